@@ -1,0 +1,191 @@
+#include <nimbus/sh/rotation.h>
+
+#include <nimbus/core/error.h>
+
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+namespace nimbus::sh {
+
+namespace {
+
+// Band matrix accessor with signed indices.
+struct Band {
+    int l;
+    std::vector<double>* data;
+    double& operator()(int m, int n) const {
+        return (*data)[std::size_t((m + l) * (2 * l + 1) + (n + l))];
+    }
+};
+
+double delta(int a, int b) { return a == b ? 1.0 : 0.0; }
+
+// Ivanic–Ruedenberg's P function (Table 2 of the 1996 paper, as corrected in 1998).
+double P(int i, int a, int b, int l, const Band& r1, const Band& prev) {
+    if (b == l) return r1(i, 1) * prev(a, l - 1) - r1(i, -1) * prev(a, -l + 1);
+    if (b == -l) return r1(i, 1) * prev(a, -l + 1) + r1(i, -1) * prev(a, l - 1);
+    return r1(i, 0) * prev(a, b);
+}
+
+} // namespace
+
+ShRotation::ShRotation(const glm::dmat3& rotation, int order) : mOrder(order), mRotation(rotation) {
+    requireOrder(order, 256, "sh::ShRotation");
+    for (int c = 0; c < 3; ++c) {
+        const glm::dvec3 col = rotation[c];
+        if (!std::isfinite(col.x) || !std::isfinite(col.y) || !std::isfinite(col.z))
+            throw InvalidArgument("sh::ShRotation: rotation: expected finite entries");
+    }
+    const glm::dmat3 shouldBeIdentity = glm::transpose(rotation) * rotation;
+    double err = 0.0;
+    for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) err = std::max(err, std::abs(shouldBeIdentity[a][b] - delta(a, b)));
+    const double det = glm::determinant(rotation);
+    if (err > 1e-6 || std::abs(det - 1.0) > 1e-6)
+        throw InvalidArgument("sh::ShRotation: rotation: expected an orthonormal matrix with "
+                              "determinant +1, got |RᵀR − I| = " + std::to_string(err) +
+                              ", det = " + std::to_string(det));
+
+    mBands.resize(std::size_t(order));
+    mBands[0] = {1.0};
+    if (order == 1) return;
+
+    // Band 1 without the Condon–Shortley phase: basis (y, z, x) for m = −1, 0, 1, so the
+    // band matrix is R with rows and columns permuted. glm is column-major: R[col][row].
+    std::vector<std::vector<double>> noPhase(static_cast<std::size_t>(order));
+    noPhase[0] = {1.0};
+    noPhase[1].assign(9, 0.0);
+    const int perm[3] = {1, 2, 0}; // m = −1 → y, 0 → z, 1 → x
+    Band r1{1, &noPhase[1]};
+    for (int m = -1; m <= 1; ++m)
+        for (int n = -1; n <= 1; ++n) r1(m, n) = rotation[perm[n + 1]][perm[m + 1]];
+
+    for (int l = 2; l < order; ++l) {
+        noPhase[std::size_t(l)].assign(std::size_t((2 * l + 1) * (2 * l + 1)), 0.0);
+        Band cur{l, &noPhase[std::size_t(l)]};
+        Band prev{l - 1, &noPhase[std::size_t(l - 1)]};
+        for (int m = -l; m <= l; ++m)
+            for (int n = -l; n <= l; ++n) {
+                const double d = (std::abs(n) < l) ? double((l + n) * (l - n)) : double((2 * l) * (2 * l - 1));
+                const int am = std::abs(m);
+                const double u = std::sqrt(double((l + m) * (l - m)) / d);
+                const double v = 0.5 * std::sqrt((1.0 + delta(m, 0)) * double((l + am - 1) * (l + am)) / d) *
+                                 (1.0 - 2.0 * delta(m, 0));
+                const double w = -0.5 * std::sqrt(double(std::max(0, (l - am - 1) * (l - am))) / d) *
+                                 (1.0 - delta(m, 0));
+                double value = 0.0;
+                if (u != 0.0) value += u * P(0, m, n, l, r1, prev);
+                if (v != 0.0) {
+                    double V;
+                    if (m == 0)
+                        V = P(1, 1, n, l, r1, prev) + P(-1, -1, n, l, r1, prev);
+                    else if (m > 0)
+                        V = P(1, m - 1, n, l, r1, prev) * std::sqrt(1.0 + delta(m, 1)) -
+                            P(-1, -m + 1, n, l, r1, prev) * (1.0 - delta(m, 1));
+                    else
+                        V = P(1, m + 1, n, l, r1, prev) * (1.0 - delta(m, -1)) +
+                            P(-1, -m - 1, n, l, r1, prev) * std::sqrt(1.0 + delta(m, -1));
+                    value += v * V;
+                }
+                if (w != 0.0) {
+                    const double W = m > 0 ? P(1, m + 1, n, l, r1, prev) + P(-1, -m - 1, n, l, r1, prev)
+                                           : P(1, m - 1, n, l, r1, prev) - P(-1, -m + 1, n, l, r1, prev);
+                    value += w * W;
+                }
+                cur(m, n) = value;
+            }
+    }
+
+    // Note [Phase]
+    // With the Condon–Shortley phase, Y_l,m = (−1)^m Y'_l,m (Y' without it), so the band
+    // matrix in nimbus's basis is D M' D with D = diag((−1)^m).
+    for (int l = 1; l < order; ++l) {
+        mBands[std::size_t(l)] = noPhase[std::size_t(l)];
+        Band b{l, &mBands[std::size_t(l)]};
+        for (int m = -l; m <= l; ++m)
+            for (int n = -l; n <= l; ++n)
+                if ((m + n) % 2 != 0) b(m, n) = -b(m, n);
+    }
+}
+
+void ShRotation::apply(std::span<const double> in, std::span<double> out) const {
+    if (out.size() < in.size())
+        throw InvalidArgument("sh::ShRotation::apply: out: expected at least " +
+                              std::to_string(in.size()) + " values, got " + std::to_string(out.size()));
+    const int bands = std::min(mOrder, int(std::sqrt(double(in.size()))));
+    if (bands * bands != int(in.size()))
+        throw InvalidArgument("sh::ShRotation::apply: in: expected a square number of coefficients, got " +
+                              std::to_string(in.size()));
+    if (bands < int(std::sqrt(double(in.size()))))
+        throw InvalidArgument("sh::ShRotation::apply: in: order " +
+                              std::to_string(int(std::sqrt(double(in.size())))) +
+                              " exceeds the rotation's order " + std::to_string(mOrder));
+    for (int l = 0; l < bands; ++l) {
+        const int size = 2 * l + 1;
+        const std::size_t base = std::size_t(l * l);
+        const std::vector<double>& m = mBands[std::size_t(l)];
+        for (int r = 0; r < size; ++r) {
+            double sum = 0.0;
+            for (int c = 0; c < size; ++c) sum += m[std::size_t(r * size + c)] * in[base + std::size_t(c)];
+            out[base + std::size_t(r)] = sum;
+        }
+    }
+}
+
+std::vector<double> ShRotation::apply(std::span<const double> in) const {
+    std::vector<double> out(in.size());
+    apply(in, out);
+    return out;
+}
+
+void ShRotation::applyRgb(const std::vector<glm::dvec3>& in, std::vector<glm::dvec3>& out) const {
+    const int n = int(std::sqrt(double(in.size())));
+    if (n > mOrder)
+        throw InvalidArgument("sh::ShRotation::apply: order " + std::to_string(n) +
+                              " exceeds the rotation's order " + std::to_string(mOrder));
+    out.resize(in.size());
+    for (int l = 0; l < n; ++l) {
+        const int size = 2 * l + 1;
+        const std::size_t base = std::size_t(l * l);
+        const std::vector<double>& m = mBands[std::size_t(l)];
+        for (int r = 0; r < size; ++r) {
+            glm::dvec3 sum(0.0);
+            for (int c = 0; c < size; ++c) sum += m[std::size_t(r * size + c)] * in[base + std::size_t(c)];
+            out[base + std::size_t(r)] = sum;
+        }
+    }
+}
+
+void rotateZonal(std::span<const double> zonal, const glm::dvec3& axis, std::span<double> out) {
+    const int order = int(zonal.size());
+    requireOrder(order, 1 << 12, "sh::rotateZonal");
+    if (out.size() < std::size_t(coefficientCount(order)))
+        throw InvalidArgument("sh::rotateZonal: out: expected " + std::to_string(coefficientCount(order)) +
+                              " values, got " + std::to_string(out.size()));
+    evalBasis(order, axis, out);
+    for (int l = 0; l < order; ++l) {
+        const double s = std::sqrt(4.0 * std::numbers::pi / (2.0 * l + 1.0)) * zonal[std::size_t(l)];
+        for (int m = -l; m <= l; ++m) out[std::size_t(index(l, m))] *= s;
+    }
+}
+
+std::vector<double> rotateZonal(std::span<const double> zonal, const glm::dvec3& axis) {
+    std::vector<double> out(zonal.size() * zonal.size());
+    rotateZonal(zonal, axis, out);
+    return out;
+}
+
+glm::dmat3 rotationAboutAxis(const glm::dvec3& axisIn, double angle) {
+    const glm::dvec3 a = glm::normalize(axisIn);
+    const double c = std::cos(angle), s = std::sin(angle), t = 1.0 - c;
+    // Rodrigues' formula, written column by column (glm is column-major).
+    return glm::dmat3(glm::dvec3(t * a.x * a.x + c, t * a.x * a.y + s * a.z, t * a.x * a.z - s * a.y),
+                      glm::dvec3(t * a.x * a.y - s * a.z, t * a.y * a.y + c, t * a.y * a.z + s * a.x),
+                      glm::dvec3(t * a.x * a.z + s * a.y, t * a.y * a.z - s * a.x, t * a.z * a.z + c));
+}
+
+} // namespace nimbus::sh

@@ -1,0 +1,132 @@
+// The nimbus command line as a user meets it: `nimbus sh project` on analytic images, its
+// JSON, and its errors (message, exit code, nothing written).
+#include "test_data.h"
+
+#include <nimbus/image/image.h>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <numbers>
+#include <string>
+#include <sys/wait.h>
+
+namespace {
+constexpr double kPi = std::numbers::pi;
+
+struct Result {
+    int exitCode;
+    std::string out; // stdout and stderr together
+};
+
+Result run(const std::string& args) {
+    const std::string cmd = std::string(NIMBUS_BIN) + " " + args + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    std::string out;
+    std::array<char, 4096> buf;
+    while (std::size_t n = std::fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
+    const int status = pclose(p);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+class Cli : public ::testing::Test {
+protected:
+    void SetUp() override { dir = nimbus::test::scratchDir("cli"); }
+    void TearDown() override { std::filesystem::remove_all(dir); }
+    std::filesystem::path dir;
+};
+} // namespace
+
+TEST_F(Cli, VersionAndHelp) {
+    EXPECT_EQ(run("--version").exitCode, 0);
+    const Result help = run("sh project --help");
+    EXPECT_EQ(help.exitCode, 0);
+    EXPECT_NE(help.out.find("--irradiance"), std::string::npos);
+}
+
+// A uniform sky of radiance L: c_0 = L√(4π), every other coefficient ≈ 0 and E = πL along
+// every axis. The lat-long row weights are exact, so the DC term carries only float
+// rounding of the image (1e-6 relative).
+TEST_F(Cli, UniformSkyJson) {
+    nimbus::image::Image sky(64, 32);
+    for (std::size_t i = 0; i < sky.rgb.size(); i += 3) {
+        sky.rgb[i] = 1.0f;
+        sky.rgb[i + 1] = 2.0f;
+        sky.rgb[i + 2] = 0.5f;
+    }
+    nimbus::image::writeImage(dir / "sky.exr", sky);
+    const Result ok = run("sh project " + (dir / "sky.exr").string() + " --order 3 --json");
+    ASSERT_EQ(ok.exitCode, 0) << ok.out;
+    const auto j = nlohmann::json::parse(ok.out);
+    EXPECT_EQ(j["order"], 3);
+    ASSERT_EQ(j["coefficients"].size(), 9u);
+    EXPECT_NEAR(j["coefficients"][0][0].get<double>(), std::sqrt(4 * kPi), 1e-5);
+    EXPECT_NEAR(j["coefficients"][0][1].get<double>(), 2 * std::sqrt(4 * kPi), 2e-5);
+    // Midpoint error of the band-2 zonal term at 32 rows: O(h²) ≈ 1e-3.
+    for (int i = 1; i < 9; ++i) EXPECT_NEAR(j["coefficients"][i][0].get<double>(), 0.0, 3e-3) << i;
+    for (const char* axis : {"+X", "-X", "+Y", "-Y", "+Z", "-Z"})
+        EXPECT_NEAR(j["irradiance"][axis][0].get<double>(), kPi, 5e-3) << axis;
+    // --irradiance prints Â_l-scaled coefficients: c_0 · π.
+    const auto ji = nlohmann::json::parse(run("sh project " + (dir / "sky.exr").string() + " --order 3 --json --irradiance").out);
+    EXPECT_EQ(ji["kind"], "irradiance");
+    EXPECT_NEAR(ji["coefficients"][0][0].get<double>(), kPi * std::sqrt(4 * kPi), 1e-4);
+    // Text output lists index, l, m and the three channels.
+    const Result text = run("sh project " + (dir / "sky.exr").string() + " --order 2");
+    EXPECT_EQ(text.exitCode, 0);
+    EXPECT_NE(text.out.find("E(+Y)"), std::string::npos) << text.out;
+}
+
+// A sky bright in the upper hemisphere (+Y) only: E(+Y) = πL, E(−Y) = 0 in the limit; at
+// order 3 the L2 clamped-cosine error bounds both by 3/32 · πL (convolution_test).
+TEST_F(Cli, HemisphereSkyAndWindow) {
+    nimbus::image::Image sky(128, 64);
+    for (int y = 0; y < 32; ++y)
+        for (int x = 0; x < 128; ++x) sky.pixel(x, y)[0] = sky.pixel(x, y)[1] = sky.pixel(x, y)[2] = 1.0f;
+    nimbus::image::writeImage(dir / "hemi.hdr", sky);
+    const auto j = nlohmann::json::parse(run("sh project " + (dir / "hemi.hdr").string() + " --order 3 --json").out);
+    EXPECT_NEAR(j["irradiance"]["+Y"][0].get<double>(), kPi, 3.0 / 32.0 * kPi);
+    EXPECT_NEAR(j["irradiance"]["-Y"][0].get<double>(), 0.0, 3.0 / 32.0 * kPi);
+    EXPECT_NEAR(j["irradiance"]["+X"][0].get<double>(), kPi / 2, 3.0 / 32.0 * kPi);
+    const auto jw = nlohmann::json::parse(
+        run("sh project " + (dir / "hemi.hdr").string() + " --order 5 --window hanning:5 --json").out);
+    EXPECT_EQ(jw["coefficients"].size(), 25u);
+    EXPECT_EQ(jw["window"], "hanning:5");
+}
+
+TEST_F(Cli, ClearErrors) {
+    // Missing file: exit 1, message names the file.
+    Result r = run("sh project " + (dir / "nope.exr").string() + " --order 3");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("nope.exr: no such file"), std::string::npos) << r.out;
+    // Unreadable (not an image).
+    std::ofstream(dir / "junk.hdr") << "junk";
+    r = run("sh project " + (dir / "junk.hdr").string() + " --order 3");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("junk.hdr"), std::string::npos) << r.out;
+    // Non-finite pixel.
+    nimbus::image::Image bad(8, 4);
+    bad.pixel(3, 2)[0] = std::nanf("");
+    nimbus::image::writeImage(dir / "nan.exr", bad);
+    r = run("sh project " + (dir / "nan.exr").string() + " --order 3");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("pixel (3, 2)"), std::string::npos) << r.out;
+    // Bad order, bad window, bad layout and an unusable aspect ratio.
+    nimbus::image::writeImage(dir / "ok.exr", nimbus::image::Image(8, 4));
+    r = run("sh project " + (dir / "ok.exr").string() + " --order 0");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("--order"), std::string::npos) << r.out;
+    r = run("sh project " + (dir / "ok.exr").string() + " --order 3 --window gauss:3");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("--window"), std::string::npos) << r.out;
+    r = run("sh project " + (dir / "ok.exr").string() + " --order 3 --layout sideways");
+    EXPECT_EQ(r.exitCode, 2);
+    nimbus::image::writeImage(dir / "odd.exr", nimbus::image::Image(10, 7));
+    r = run("sh project " + (dir / "odd.exr").string() + " --order 3");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("odd.exr"), std::string::npos) << r.out;
+    EXPECT_EQ(run("sh project").exitCode, 2);
+}

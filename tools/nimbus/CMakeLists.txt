@@ -1,0 +1,9 @@
+# build/bin/nimbus — the command-line tool. One file per command group; main.cpp alone maps
+# errors to exit codes.
+add_executable(nimbus
+  main.cpp
+  sh_command.cpp)
+target_link_libraries(nimbus PRIVATE nimbus::sh nimbus::image CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(nimbus PRIVATE NIMBUS_VERSION="${PROJECT_VERSION}")
+nimbus_target_warnings(nimbus)
+install(TARGETS nimbus RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,12 @@
+// Command groups of the nimbus tool. Each add*Command registers its subcommands on the app;
+// the callbacks throw nimbus::Error on bad input and main() maps that to exit code 1.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace nimbus::tools {
+
+/// `nimbus sh …`: SH projection of environment images.
+void addShCommand(CLI::App& app);
+
+} // namespace nimbus::tools

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages nimbus builds, tests and runs with. Idempotent: packages
+# already present are not fetched again, and apt-get is not called at all when nothing is
+# missing. Run as root (or with sudo available).
+set -euo pipefail
+
+packages=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config git
+  # the six named dependencies (see docs/build.md for the pitfalls these extras answer)
+  libopenvdb-dev libboost-iostreams-dev
+  libembree-dev
+  libglm-dev
+  libglfw3-dev
+  libopenimageio-dev openimageio-tools libopencv-core-dev libopenexr-dev
+  libvtk9-dev libopenmpi-dev
+  # the supporting libraries
+  libtbb-dev libassimp-dev libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev
+  # headless windows for the GLFW/VTK tests (Mesa llvmpipe under Xvfb)
+  xvfb xauth libgl1-mesa-dri
+  # CC0 HDR environments used by the accuracy tests when ../shared/data is absent
+  blender-data
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup: all ${#packages[@]} Debian packages present"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "setup: installing ${#missing[@]} Debian packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
