@@ -1,8 +1,9 @@
 // bench_sh: the SH core's hot paths against their slow references, in the same run.
 //   * basis evaluation: hard-coded float polynomials vs the double recurrence (orders 3, 5)
 //     and the batch path vs the recurrence at order 9 (no hard-coded path there);
-//   * cube-map projection 6×16×16 → orders 3 and 5: the precomputed-table matrix product vs
-//     the per-texel reference (basis + solid angle evaluated every call);
+//   * cube-map projection 6×16×16 → orders 3 and 5: the precomputed-table matrix product
+//     (from interleaved and from planar RGB) vs the per-texel reference (basis + solid angle
+//     evaluated every call);
 //   * rotation: applying a prebuilt ShRotation vs building it for every application.
 // Run: build/bin/bench_sh --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <nimbus/sh/basis.h>
@@ -77,6 +78,30 @@ void BM_CubeProjectTable(benchmark::State& state) {
     }
 }
 BENCHMARK(BM_CubeProjectTable)->Arg(3)->Arg(5)->Unit(benchmark::kMicrosecond);
+
+// The same product from planar channels, as a renderer can hand them over.
+void BM_CubeProjectPlanar(benchmark::State& state) {
+    const int order = int(state.range(0));
+    const CubeMapImage cube = testCube(16);
+    const std::size_t texels = 6 * 16 * 16;
+    std::vector<float> r(texels), g(texels), b(texels);
+    for (std::size_t t = 0; t < texels; ++t) {
+        r[t] = cube.rgb[3 * t];
+        g[t] = cube.rgb[3 * t + 1];
+        b[t] = cube.rgb[3 * t + 2];
+    }
+    const CubeProjection table(order, 16);
+    RadianceSH sh(order);
+    for (auto _ : state) {
+        table.projectPlanar(r, g, b, sh);
+        benchmark::DoNotOptimize(sh[0]);
+    }
+    // 2 flops (multiply, add) per weight per channel.
+    state.counters["GFLOP/s"] = benchmark::Counter(double(state.iterations()) * 2.0 * 3.0 * double(texels) *
+                                                       double(coefficientCount(order)) * 1e-9,
+                                                   benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_CubeProjectPlanar)->Arg(3)->Arg(5)->Unit(benchmark::kMicrosecond);
 
 const glm::dmat3 kRotation = rotationAboutAxis(glm::dvec3(0.234, -0.642, 0.829), 0.423);
 

@@ -4,7 +4,9 @@
 
 #include <glm/geometric.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 namespace nimbus::sh {
@@ -206,72 +208,111 @@ RadianceSH projectCubeMapReference(int order, const CubeMapView& cube) {
 }
 
 // Note [Projection table]
-// Projection is c_i = Σ_t W_t,i L_t with W_t,i = Y_i(ω_t) Ω_t: a (6R²) × n² matrix applied to
-// the RGB texels. W is stored texel-major with each row padded to a multiple of 8 floats, so
-// the inner loop over coefficients is a straight multiply-add of contiguous arrays that the
-// compiler vectorises without reassociating any sum (no -ffast-math). Accumulation is in
-// float over one row of R texels at a time, then in double across rows, so the rounding
-// error is that of an R-term float sum (below 1e-5 relative for R ≤ 64:
-// tests/sh/cubemap_test.cpp, kTableVsReference), far under the discretisation error of the
-// cube map itself, and the result is the same whatever the thread count of the caller.
+// Projection is c_i = Σ_t W_i,t L_t with W_i,t = Y_i(ω_t) Ω_t: an n² × (6R²) matrix applied to
+// the RGB texels. W is stored coefficient-major (one contiguous row of 6R² floats per
+// coefficient) and the texels are de-interleaved into planar R, G, B, so each coefficient is
+// three dot products over contiguous arrays. The dot products keep eight explicit partial
+// sums (lane j takes texels t ≡ j mod 8, a GCC vector of eight floats) that are combined in a
+// fixed order, in double, every kBlock texels. Nothing is reassociated behind our back (no
+// -ffast-math), so the result is bit-identical for the SSE2 and AVX2 clones of the kernel
+// and for any caller thread count. Float rounding is that of ≤ kBlock/8-term sums, below
+// 1e-5 relative (tests/sh/cubemap_test.cpp, kTableVsReference), far under the discretisation
+// error of the cube map itself.
+namespace {
+constexpr std::size_t kLanes = 8;
+constexpr std::size_t kBlock = 2048;
+
+// Dot products of one weight row with the planar R, G, B texels. Built twice, for AVX2 and for
+// baseline x86-64, and picked at load time; both clones do the same operations in the same
+// order, so they agree bit for bit.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+__attribute__((target_clones("avx2", "default")))
+#endif
+void dot3(const float* __restrict w, const float* __restrict r, const float* __restrict g,
+          const float* __restrict b, std::size_t count, double out[3]) {
+    // Eight float lanes as a GCC vector: one AVX register, or two SSE registers; lane j
+    // always sums the same texels in the same order.
+    typedef float Lanes __attribute__((vector_size(kLanes * sizeof(float))));
+    double sr = 0.0, sg = 0.0, sb = 0.0;
+    for (std::size_t start = 0; start < count; start += kBlock) {
+        const std::size_t end = std::min(count, start + kBlock);
+        Lanes ar = {}, ag = {}, ab = {};
+        std::size_t t = start;
+        for (; t + kLanes <= end; t += kLanes) {
+            Lanes wv, rv, gv, bv; // unaligned loads
+            std::memcpy(&wv, w + t, sizeof wv);
+            std::memcpy(&rv, r + t, sizeof rv);
+            std::memcpy(&gv, g + t, sizeof gv);
+            std::memcpy(&bv, b + t, sizeof bv);
+            ar += wv * rv;
+            ag += wv * gv;
+            ab += wv * bv;
+        }
+        for (std::size_t j = 0; t < end; ++t, ++j) {
+            ar[j] += w[t] * r[t];
+            ag[j] += w[t] * g[t];
+            ab[j] += w[t] * b[t];
+        }
+        for (std::size_t j = 0; j < kLanes; ++j) {
+            sr += double(ar[j]);
+            sg += double(ag[j]);
+            sb += double(ab[j]);
+        }
+    }
+    out[0] = sr;
+    out[1] = sg;
+    out[2] = sb;
+}
+} // namespace
+
 CubeProjection::CubeProjection(int order, int resolution) : mOrder(order), mResolution(resolution) {
     requireOrder(order, 1 << 12, "sh::CubeProjection");
     requireResolution(resolution, "sh::CubeProjection");
     const std::size_t n = std::size_t(coefficientCount(order));
-    mStride = (n + 7) / 8 * 8;
-    const std::size_t texels = std::size_t(6) * resolution * resolution;
-    mWeights.assign(texels * mStride, 0.0f);
+    mTexels = std::size_t(6) * std::size_t(resolution) * std::size_t(resolution);
+    mWeights.assign(n * mTexels, 0.0f);
     std::vector<double> y(n);
     for (int f = 0; f < kCubeFaceCount; ++f)
         for (int j = 0; j < resolution; ++j)
             for (int i = 0; i < resolution; ++i) {
                 evalBasis(order, cubeTexelDirection(CubeFace(f), i, j, resolution), y);
                 const double w = cubeTexelSolidAngle(i, j, resolution);
-                const std::size_t t = (std::size_t(f) * resolution + j) * resolution + i;
-                for (std::size_t c = 0; c < n; ++c) mWeights[t * mStride + c] = float(w * y[c]);
+                const std::size_t t = (std::size_t(f) * std::size_t(resolution) + std::size_t(j)) * std::size_t(resolution) + std::size_t(i);
+                for (std::size_t c = 0; c < n; ++c) mWeights[c * mTexels + t] = float(w * y[c]);
             }
+}
+
+void CubeProjection::projectPlanar(std::span<const float> red, std::span<const float> green,
+                                   std::span<const float> blue, RadianceSH& out) const {
+    if (red.size() != mTexels || green.size() != mTexels || blue.size() != mTexels)
+        throw InvalidArgument("sh::CubeProjection::projectPlanar: channels: expected " + std::to_string(mTexels) +
+                              " texels each, got " + std::to_string(red.size()) + ", " + std::to_string(green.size()) +
+                              ", " + std::to_string(blue.size()));
+    if (out.order() != mOrder) out = RadianceSH(mOrder);
+    double sum[3];
+    for (std::size_t c = 0; c < out.size(); ++c) {
+        dot3(mWeights.data() + c * mTexels, red.data(), green.data(), blue.data(), mTexels, sum);
+        out[c] = glm::dvec3(sum[0], sum[1], sum[2]);
+    }
 }
 
 void CubeProjection::project(const CubeMapView& cube, RadianceSH& out) const {
     requireCube(cube, "sh::CubeProjection::project");
     if (cube.resolution != mResolution)
         throw InvalidArgument("sh::CubeProjection::project: cube map resolution: expected " +
-                              std::to_string(mResolution) + ", got " +
-                              std::to_string(cube.resolution));
-    if (out.order() != mOrder) out = RadianceSH(mOrder);
-    const std::size_t stride = mStride;
-    // Float accumulators for one row of R texels, flushed into double sums after each row, so
-    // float rounding grows with R rather than with 6R² (Note [Projection table]).
-    float accStack[3 * 256];
-    std::vector<float> accHeap;
-    float* acc = accStack;
-    if (stride > 256) {
-        accHeap.resize(3 * stride);
-        acc = accHeap.data();
+                              std::to_string(mResolution) + ", got " + std::to_string(cube.resolution));
+    // De-interleave into per-thread scratch (project() may run on many threads at once).
+    thread_local std::vector<float> planar;
+    planar.resize(3 * mTexels);
+    float* r = planar.data();
+    float* g = r + mTexels;
+    float* b = g + mTexels;
+    for (std::size_t t = 0; t < mTexels; ++t) {
+        r[t] = cube.rgb[3 * t];
+        g[t] = cube.rgb[3 * t + 1];
+        b[t] = cube.rgb[3 * t + 2];
     }
-    float* __restrict accR = acc;
-    float* __restrict accG = acc + stride;
-    float* __restrict accB = acc + 2 * stride;
-    std::vector<double> total(3 * stride, 0.0);
-    const std::size_t r = std::size_t(mResolution);
-    const std::size_t rows = 6 * r;
-    const float* __restrict rgb = cube.rgb.data();
-    const float* __restrict w = mWeights.data();
-    for (std::size_t row = 0; row < rows; ++row) {
-        for (std::size_t k = 0; k < 3 * stride; ++k) acc[k] = 0.0f;
-        for (std::size_t t = row * r; t < (row + 1) * r; ++t) {
-            const float red = rgb[3 * t], green = rgb[3 * t + 1], blue = rgb[3 * t + 2];
-            const float* __restrict wt = w + t * stride;
-            for (std::size_t c = 0; c < stride; ++c) {
-                accR[c] += wt[c] * red;
-                accG[c] += wt[c] * green;
-                accB[c] += wt[c] * blue;
-            }
-        }
-        for (std::size_t k = 0; k < 3 * stride; ++k) total[k] += double(acc[k]);
-    }
-    for (std::size_t c = 0; c < out.size(); ++c)
-        out[c] = glm::dvec3(total[c], total[stride + c], total[2 * stride + c]);
+    projectPlanar({r, mTexels}, {g, mTexels}, {b, mTexels}, out);
 }
 
 RadianceSH CubeProjection::project(const CubeMapView& cube) const {

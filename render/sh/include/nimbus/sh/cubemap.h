@@ -121,18 +121,22 @@ public:
     int order() const { return mOrder; }
     int resolution() const { return mResolution; }
 
-    /// Projects `cube` (resolution must match) into `out` (order must match).
+    /// Projects `cube` (resolution must match) into `out` (re-shaped to this order).
     void project(const CubeMapView& cube, RadianceSH& out) const;
     RadianceSH project(const CubeMapView& cube) const;
+    /// The same from planar channels, 6R² floats each in the face-major texel order (what a
+    /// renderer can produce directly, saving the de-interleave).
+    void projectPlanar(std::span<const float> red, std::span<const float> green,
+                       std::span<const float> blue, RadianceSH& out) const;
 
-    /// The weight of texel `texel` (face-major index) for coefficient i.
-    float weight(std::size_t texel, int i) const { return mWeights[texel * mStride + std::size_t(i)]; }
+    /// The weight of texel `texel` (face-major index) for coefficient i: Y_i(ω_t) Ω_t.
+    float weight(std::size_t texel, int i) const { return mWeights[std::size_t(i) * mTexels + texel]; }
 
 private:
     int mOrder;
     int mResolution;
-    std::size_t mStride;        ///< n² rounded up to a multiple of 8 (SIMD-friendly rows)
-    std::vector<float> mWeights; ///< 6R² rows of mStride floats, zero padded
+    std::size_t mTexels;         ///< 6R²
+    std::vector<float> mWeights; ///< n² rows of 6R² floats (coefficient-major)
 };
 
 } // namespace nimbus::sh

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Builds nimbus and passes its tests, on a fresh Debian 12 machine as root:
+#   1. installs what is missing (tools/setup-debian.sh, idempotent);
+#   2. Release build in build/ and every test under ctest (unit tests, dependency smoke
+#      tests, CLI tests, an outside find_package(nimbus) consumer);
+#   3. the unit tests again, built with ASan and UBSan in build-asan/.
+# Ends with ctest's summary line; exits non-zero on the first failure.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+jobs=$(nproc)
+
+bash tools/setup-debian.sh
+
+echo "== Release build and tests (build/)"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j "$jobs"
+ctest --test-dir build --output-on-failure -j "$jobs"
+
+echo "== ASan/UBSan build and tests (build-asan/)"
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DNIMBUS_SANITIZE=address,undefined -DNIMBUS_BUILD_BENCH=OFF >/dev/null
+cmake --build build-asan -j "$jobs"
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
+UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build-asan --output-on-failure -j "$jobs"
