@@ -18,6 +18,7 @@ endif()
 option(NIMBUS_BUILD_TESTS "Build the unit tests" ON)
 option(NIMBUS_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(NIMBUS_BUILD_TOOLS "Build the nimbus command-line tool" ON)
+option(NIMBUS_SHARED_LIBS "Build the nimbus modules as shared libraries" OFF)
 set(NIMBUS_SANITIZE "" CACHE STRING "Sanitizers for project code, e.g. address,undefined")
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

@@ -40,7 +40,11 @@ function(nimbus_add_module name)
     target_link_libraries(${target} INTERFACE ${ARG_PUBLIC_DEPS})
     target_compile_features(${target} INTERFACE cxx_std_20)
   else()
-    add_library(${target} ${ARG_SOURCES})
+    if(NIMBUS_SHARED_LIBS)
+      add_library(${target} SHARED ${ARG_SOURCES})
+    else()
+      add_library(${target} STATIC ${ARG_SOURCES})
+    endif()
     target_include_directories(${target} PUBLIC
       $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

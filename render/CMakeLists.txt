@@ -1,3 +1,6 @@
 add_subdirectory(core)
 add_subdirectory(sh)
 add_subdirectory(image)
+add_subdirectory(scene)
+add_subdirectory(cubemap)
+add_subdirectory(reference)

@@ -16,6 +16,8 @@ endfunction()
 
 add_subdirectory(sh)
 add_subdirectory(image)
+add_subdirectory(scene)
+add_subdirectory(render)
 add_subdirectory(deps)
 if(NIMBUS_BUILD_TOOLS)
   add_subdirectory(cli)

@@ -151,6 +151,25 @@ TEST(CubeMap, TableProjectionMatchesReference) {
     EXPECT_NEAR(dc[0].x, std::sqrt(4 * kPi), 1e-5);
 }
 
+// Note [Constant-preserving weights]: a constant map gives exactly its DC term at every
+// order, although the plain midpoint rule errs by ~1% in band 4 (the cube's first invariant).
+TEST(CubeMap, ConstantProjectsExactlyAtEveryOrder) {
+    constexpr double kFloatRounding = 2e-6; // float weights, R-term float partial sums
+    for (int r : {1, 4, 16}) {
+        const CubeMapImage one = makeCube(r, [](const glm::dvec3&) { return glm::dvec3(1.0); });
+        for (int order : {1, 3, 5, 8, 12}) {
+            const RadianceSH fast = CubeProjection(order, r).project(one.view());
+            const RadianceSH ref = projectCubeMapReference(order, one.view());
+            EXPECT_NEAR(fast[0].x, std::sqrt(4 * kPi), 4e-6) << "R=" << r;
+            EXPECT_NEAR(ref[0].x, std::sqrt(4 * kPi), 1e-12) << "R=" << r;
+            for (std::size_t i = 1; i < fast.size(); ++i) {
+                EXPECT_NEAR(fast[i].x, 0.0, kFloatRounding) << "R=" << r << " order " << order << " i=" << i;
+                EXPECT_NEAR(ref[i].x, 0.0, 1e-12) << "R=" << r << " order " << order << " i=" << i;
+            }
+        }
+    }
+}
+
 // Sloan, Kautz & Snyder (2002) project a 6×16×16 cube map and report 0.2% mean and 0.5%
 // worst relative irradiance error. We measure the same: each real HDR environment is
 // resampled into 6×256² and box-filtered into 6×16² and 6×32² (each coarse texel is the

@@ -1,6 +1,7 @@
 // Helpers shared by the SH tests: random band-limited functions and Legendre polynomials.
 #pragma once
 
+#include <nimbus/core/random.h>
 #include <nimbus/sh/basis.h>
 
 #include <glm/vec3.hpp>
@@ -13,14 +14,8 @@ namespace nimbus::test {
 /// Deterministic coefficients in [−1, 1] (SplitMix64).
 inline std::vector<double> randomCoefficients(int order, std::uint64_t seed) {
     std::vector<double> c(static_cast<std::size_t>(sh::coefficientCount(order)));
-    std::uint64_t s = seed;
-    for (auto& v : c) {
-        std::uint64_t z = (s += 0x9e3779b97f4a7c15ull);
-        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-        z ^= z >> 31;
-        v = double(z >> 11) * 0x1.0p-53 * 2.0 - 1.0;
-    }
+    SplitMix64 rng(seed);
+    for (auto& v : c) v = rng.uniform() * 2.0 - 1.0;
     return c;
 }
 

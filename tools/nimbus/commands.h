@@ -8,5 +8,7 @@ namespace nimbus::tools {
 
 /// `nimbus sh …`: SH projection of environment images.
 void addShCommand(CLI::App& app);
+/// `nimbus scene …`: validate scenes, probe the light at a point.
+void addSceneCommand(CLI::App& app);
 
 } // namespace nimbus::tools

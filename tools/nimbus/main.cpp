@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
     app.set_version_flag("--version", "nimbus " NIMBUS_VERSION);
     app.require_subcommand(1);
     nimbus::tools::addShCommand(app);
+    nimbus::tools::addSceneCommand(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <numbers>
 #include <string>
 
 namespace nimbus::sh {
@@ -108,6 +109,38 @@ double cubeTexelSolidAngle(int i, int j, int resolution) {
     return area(x0, y0) - area(x0, y1) - area(x1, y0) + area(x1, y1);
 }
 
+// Note [Constant-preserving weights]
+// The projection weight of texel t for coefficient i is the midpoint rule Y_i(ω_t) Ω_t with
+// its sphere-wide error removed: W_t,i = Ω_t (Y_i(ω_t) − ε_i / 4π), ε_i = Σ_t Y_i(ω_t) Ω_t for
+// i > 0 (the rule's error in integrating Y_i itself, which is exactly 0). Then a constant
+// map projects to exactly its DC term at every order (Σ_t W_t,i = 0 for i > 0; the plain
+// midpoint rule leaves ~1% in band 4, the cube's first invariant band), while smooth maps keep
+// the midpoint rule's O(h²)-in-the-mean accuracy. (Integrating Y_i exactly over each texel
+// also preserves constants, but is measurably worse on real environments: it projects the
+// box-filtered map exactly instead of the underlying radiance approximately.)
+void constantPreservingWeights(CubeFace face, int i, int j, int resolution, int order,
+                               std::span<const double> error, std::span<double> out) {
+    evalBasis(order, cubeTexelDirection(face, i, j, resolution), out);
+    const double omega = cubeTexelSolidAngle(i, j, resolution);
+    out[0] *= omega;
+    for (std::size_t c = 1; c < std::size_t(coefficientCount(order)); ++c)
+        out[c] = omega * (out[c] - error[c] / (4.0 * std::numbers::pi));
+}
+
+// ε_i of Note [Constant-preserving weights].
+std::vector<double> midpointError(int resolution, int order) {
+    const std::size_t n = std::size_t(coefficientCount(order));
+    std::vector<double> eps(n, 0.0), y(n);
+    for (int f = 0; f < kCubeFaceCount; ++f)
+        for (int j = 0; j < resolution; ++j)
+            for (int i = 0; i < resolution; ++i) {
+                evalBasis(order, cubeTexelDirection(CubeFace(f), i, j, resolution), y);
+                const double omega = cubeTexelSolidAngle(i, j, resolution);
+                for (std::size_t c = 1; c < n; ++c) eps[c] += omega * y[c];
+            }
+    return eps;
+}
+
 CubeMapImage cubeFromCross(const RgbImageView& cross, CrossLayout layout) {
     requireValidImage(cross, "sh::cubeFromCross");
     const int cols = layout == CrossLayout::Horizontal ? 4 : 3;
@@ -194,21 +227,22 @@ RadianceSH projectCubeMapReference(int order, const CubeMapView& cube) {
     requireCube(cube, "sh::projectCubeMapReference");
     const int r = cube.resolution;
     RadianceSH out(order);
-    std::vector<double> y(std::size_t(coefficientCount(order)));
+    std::vector<double> w(std::size_t(coefficientCount(order)));
+    const std::vector<double> eps = midpointError(r, order);
     for (int f = 0; f < kCubeFaceCount; ++f)
         for (int j = 0; j < r; ++j)
             for (int i = 0; i < r; ++i) {
-                evalBasis(order, cubeTexelDirection(CubeFace(f), i, j, r), y);
-                const double w = cubeTexelSolidAngle(i, j, r);
-                const std::size_t k = ((std::size_t(f) * r + j) * r + i) * 3;
+                constantPreservingWeights(CubeFace(f), i, j, r, order, eps, w);
+                const std::size_t k = ((std::size_t(f) * std::size_t(r) + std::size_t(j)) * std::size_t(r) + std::size_t(i)) * 3;
                 const glm::dvec3 l(cube.rgb[k], cube.rgb[k + 1], cube.rgb[k + 2]);
-                for (std::size_t c = 0; c < y.size(); ++c) out[c] += (w * y[c]) * l;
+                for (std::size_t c = 0; c < w.size(); ++c) out[c] += w[c] * l;
             }
     return out;
 }
 
 // Note [Projection table]
-// Projection is c_i = Σ_t W_i,t L_t with W_i,t = Y_i(ω_t) Ω_t: an n² × (6R²) matrix applied to
+// Projection is c_i = Σ_t W_i,t L_t with W_i,t the weights of Note [Constant-preserving
+// weights]: an n² × (6R²) matrix applied to
 // the RGB texels. W is stored coefficient-major (one contiguous row of 6R² floats per
 // coefficient) and the texels are de-interleaved into planar R, G, B, so each coefficient is
 // three dot products over contiguous arrays. The dot products keep eight explicit partial
@@ -271,14 +305,14 @@ CubeProjection::CubeProjection(int order, int resolution) : mOrder(order), mReso
     const std::size_t n = std::size_t(coefficientCount(order));
     mTexels = std::size_t(6) * std::size_t(resolution) * std::size_t(resolution);
     mWeights.assign(n * mTexels, 0.0f);
-    std::vector<double> y(n);
+    std::vector<double> w(n);
+    const std::vector<double> eps = midpointError(resolution, order);
     for (int f = 0; f < kCubeFaceCount; ++f)
         for (int j = 0; j < resolution; ++j)
             for (int i = 0; i < resolution; ++i) {
-                evalBasis(order, cubeTexelDirection(CubeFace(f), i, j, resolution), y);
-                const double w = cubeTexelSolidAngle(i, j, resolution);
+                constantPreservingWeights(CubeFace(f), i, j, resolution, order, eps, w);
                 const std::size_t t = (std::size_t(f) * std::size_t(resolution) + std::size_t(j)) * std::size_t(resolution) + std::size_t(i);
-                for (std::size_t c = 0; c < n; ++c) mWeights[c * mTexels + t] = float(w * y[c]);
+                for (std::size_t c = 0; c < n; ++c) mWeights[c * mTexels + t] = float(w[c]);
             }
 }
 

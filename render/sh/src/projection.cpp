@@ -1,6 +1,7 @@
 #include <nimbus/sh/projection.h>
 
 #include <nimbus/core/error.h>
+#include <nimbus/core/random.h>
 
 #include <glm/geometric.hpp>
 
@@ -13,19 +14,6 @@ namespace nimbus::sh {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-
-// SplitMix64 (Steele, Lea, Flood 2014): tiny, fast, and the same on every platform, unlike
-// the standard distributions, whose output is implementation-defined.
-struct SplitMix64 {
-    std::uint64_t state;
-    std::uint64_t next() {
-        std::uint64_t z = (state += 0x9e3779b97f4a7c15ull);
-        z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
-        z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
-        return z ^ (z >> 31);
-    }
-    double uniform() { return double(next() >> 11) * 0x1.0p-53; } // [0, 1)
-};
 
 glm::dvec3 sphereFromSquare(double u, double v) {
     const double z = 1.0 - 2.0 * u;
@@ -68,7 +56,7 @@ RadianceSH projectSamples(int order, std::span<const RadianceSample> samples) {
 
 std::vector<glm::dvec3> uniformSphereDirections(int count, std::uint64_t seed) {
     requireCount(count, "sh::uniformSphereDirections", "count");
-    SplitMix64 rng{seed};
+    SplitMix64 rng(seed);
     std::vector<glm::dvec3> dirs(static_cast<std::size_t>(count));
     for (auto& d : dirs) {
         const double u = rng.uniform();
@@ -80,7 +68,7 @@ std::vector<glm::dvec3> uniformSphereDirections(int count, std::uint64_t seed) {
 
 std::vector<glm::dvec3> stratifiedSphereDirections(int strata, std::uint64_t seed) {
     requireCount(strata, "sh::stratifiedSphereDirections", "strata");
-    SplitMix64 rng{seed};
+    SplitMix64 rng(seed);
     std::vector<glm::dvec3> dirs;
     dirs.reserve(std::size_t(strata) * std::size_t(strata));
     for (int a = 0; a < strata; ++a)

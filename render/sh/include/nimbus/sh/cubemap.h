@@ -109,7 +109,9 @@ std::vector<float> crossFromCube(const CubeMapView& cube, CrossLayout layout, in
 /// mean of `superSamples`² bilinear lookups spread over it (a box filter over the texel).
 CubeMapImage cubeFromLatLong(const RgbImageView& latLong, int resolution, int superSamples);
 
-/// Slow reference projection in double: Σ_texels L · Y_i(texel centre) · Ω_texel.
+/// Slow reference projection in double, every weight recomputed per call: the midpoint rule
+/// Σ_t L_t Y_i(ω_t) Ω_t with its error on constants removed (Note [Constant-preserving
+/// weights] in cubemap.cpp), so that a constant map projects exactly to its DC term.
 RadianceSH projectCubeMapReference(int order, const CubeMapView& cube);
 
 /// Projection of 6×R×R cube maps onto order-n SH as one matrix product with a table of
@@ -129,7 +131,7 @@ public:
     void projectPlanar(std::span<const float> red, std::span<const float> green,
                        std::span<const float> blue, RadianceSH& out) const;
 
-    /// The weight of texel `texel` (face-major index) for coefficient i: Y_i(ω_t) Ω_t.
+    /// The weight of texel `texel` (face-major index) for coefficient i.
     float weight(std::size_t texel, int i) const { return mWeights[std::size_t(i) * mTexels + texel]; }
 
 private:

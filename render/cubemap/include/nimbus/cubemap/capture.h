@@ -1,0 +1,73 @@
+// nimbus/cubemap/capture.h — ray-cast cube maps at a point, the analytic SH of delta lights,
+// and the radiance SH a probe sees.
+//
+// A capture renders a 6×R×R cube map (the face convention of nimbus/sh/cubemap.h) at a
+// world-space point: per texel the RGB radiance arriving along the texel's direction, the
+// hit distance (infinity on a miss) and whether the ray met a back face. Radiance at a hit
+// comes from a pluggable SurfaceRadiance callback; a miss sees the environment; an area
+// light (sphere, rect) shows its radiance; a back face is black (it is the inside of a
+// solid). Point, spot and directional lights are invisible to texels: analyticLightsSH() adds
+// them in closed form, each with one shadow ray — the SH of a delta direction, or of a
+// uniform disc for a sun with an angular size.
+//
+// Determinism: supersampling jitter is seeded per texel from (seed, texel index), so a
+// capture is the same whatever thread renders it.
+//
+// Thread-safety: all functions are reentrant; many captures may run at once on one tracer.
+#pragma once
+
+#include <nimbus/scene/ray_tracer.h>
+#include <nimbus/sh/coeffs.h>
+#include <nimbus/sh/cubemap.h>
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace nimbus::cubemap {
+
+/// Exitant radiance [W·sr⁻¹·m⁻²] of a surface hit towards the viewer (−ray direction).
+using SurfaceRadiance = std::function<glm::dvec3(const scene::Hit& hit, const glm::dvec3& towardViewer)>;
+
+/// Le of the hit's material on front faces (pass 0 of a bake).
+SurfaceRadiance emissionOnly(const scene::RayTracer& tracer);
+/// Le + albedo/π · E(x, n): the exitant radiance of a diffuse surface given the irradiance
+/// E at its front side (what a later radiosity pass supplies).
+using IrradianceAt = std::function<glm::dvec3(const glm::dvec3& positionWS, const glm::dvec3& normalWS)>;
+SurfaceRadiance emissionPlusDiffuse(const scene::RayTracer& tracer, IrradianceAt irradiance);
+
+struct CaptureOptions {
+    int resolution = 16;      ///< R: each face is R×R texels
+    int supersample = 1;      ///< s: s×s jittered rays per texel, box-filtered
+    std::uint64_t seed = 0;   ///< jitter seed (unused when supersample = 1: rays go through texel centres)
+};
+
+struct Capture {
+    int resolution = 0;
+    std::vector<float> red, green, blue; ///< 6R² texels, face-major, planar
+    std::vector<float> distance;         ///< mean hit distance of the texel's rays [m]; +inf if all missed
+    std::vector<std::uint8_t> backFace;  ///< 1 where most of the texel's rays met a back face
+    std::uint64_t rays = 0;
+
+    double backFaceFraction() const;
+    sh::CubeMapImage interleaved() const;
+};
+
+Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const SurfaceRadiance& surface,
+                      const CaptureOptions& options);
+
+/// Closed-form radiance SH at `pointWS` of the scene's point, spot and directional lights,
+/// each tested with one shadow ray (occluders between the point and the light remove it).
+sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order);
+
+/// SH of a uniform disc of angular radius α > 0 around `axis` whose irradiance on a surface
+/// facing it is `irradiance`: radiance E/(π sin²α) over the cap (closed-form zonal harmonics,
+/// rotated). α = 0 gives the delta E·Y_i(axis).
+std::vector<double> discSH(int order, const glm::dvec3& axis, double angularRadius);
+
+/// The radiance SH seen at `pointWS`: the capture projected with `table` (order and
+/// resolution must match), plus analyticLightsSH().
+sh::RadianceSH probeRadianceSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const SurfaceRadiance& surface,
+                               const CaptureOptions& options, const sh::CubeProjection& table);
+
+} // namespace nimbus::cubemap

@@ -1,0 +1,194 @@
+#include <nimbus/cubemap/capture.h>
+
+#include <nimbus/core/error.h>
+#include <nimbus/core/random.h>
+#include <nimbus/sh/rotation.h>
+
+#include <glm/geometric.hpp>
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+namespace nimbus::cubemap {
+
+using scene::Hit;
+using scene::HitKind;
+using scene::Light;
+using scene::LightType;
+
+SurfaceRadiance emissionOnly(const scene::RayTracer& tracer) {
+    const scene::Scene* s = &tracer.scene();
+    return [s](const Hit& hit, const glm::dvec3&) { return s->materials[hit.material].emission; };
+}
+
+SurfaceRadiance emissionPlusDiffuse(const scene::RayTracer& tracer, IrradianceAt irradiance) {
+    const scene::RayTracer* t = &tracer;
+    return [t, irradiance = std::move(irradiance)](const Hit& hit, const glm::dvec3&) {
+        const glm::dvec3 e = irradiance(hit.position, hit.shadingNormal);
+        return t->scene().materials[hit.material].emission + t->albedo(hit) / std::numbers::pi * e;
+    };
+}
+
+double Capture::backFaceFraction() const {
+    if (backFace.empty()) return 0.0;
+    std::size_t n = 0;
+    for (std::uint8_t b : backFace) n += b;
+    return double(n) / double(backFace.size());
+}
+
+sh::CubeMapImage Capture::interleaved() const {
+    sh::CubeMapImage img{resolution, std::vector<float>(red.size() * 3)};
+    for (std::size_t t = 0; t < red.size(); ++t) {
+        img.rgb[3 * t] = red[t];
+        img.rgb[3 * t + 1] = green[t];
+        img.rgb[3 * t + 2] = blue[t];
+    }
+    return img;
+}
+
+Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& p, const SurfaceRadiance& surface,
+                      const CaptureOptions& o) {
+    if (o.resolution < 1 || o.resolution > 4096)
+        throw InvalidArgument("cubemap::renderCubeMap: resolution: expected 1 to 4096, got " + std::to_string(o.resolution));
+    if (o.supersample < 1 || o.supersample > 64)
+        throw InvalidArgument("cubemap::renderCubeMap: supersample: expected 1 to 64, got " + std::to_string(o.supersample));
+    const int r = o.resolution, s = o.supersample;
+    const std::size_t texels = std::size_t(6) * std::size_t(r) * std::size_t(r);
+    const std::size_t perTexel = std::size_t(s) * std::size_t(s);
+    Capture cap;
+    cap.resolution = r;
+    cap.red.assign(texels, 0.0f);
+    cap.green.assign(texels, 0.0f);
+    cap.blue.assign(texels, 0.0f);
+    cap.distance.assign(texels, std::numeric_limits<float>::infinity());
+    cap.backFace.assign(texels, 0);
+
+    // All rays of one face row at a time through the stream interface.
+    std::vector<scene::Ray> rays(std::size_t(r) * perTexel);
+    std::vector<Hit> hits(rays.size());
+    const scene::Scene& sc = tracer.scene();
+    for (int f = 0; f < sh::kCubeFaceCount; ++f)
+        for (int j = 0; j < r; ++j) {
+            for (int i = 0; i < r; ++i) {
+                const std::size_t t = (std::size_t(f) * std::size_t(r) + std::size_t(j)) * std::size_t(r) + std::size_t(i);
+                SplitMix64 rng(streamSeed(o.seed, t));
+                for (int a = 0; a < s; ++a)
+                    for (int b = 0; b < s; ++b) {
+                        const double ju = s == 1 ? 0.5 : (b + rng.uniform()) / s;
+                        const double jv = s == 1 ? 0.5 : (a + rng.uniform()) / s;
+                        const glm::dvec3 d = sh::cubeDirection(sh::CubeFace(f), (i + ju) / r, (j + jv) / r);
+                        scene::Ray& ray = rays[std::size_t(i) * perTexel + std::size_t(a * s + b)];
+                        ray.origin = glm::vec3(p);
+                        ray.direction = glm::vec3(d);
+                        ray.tnear = 0.0f;
+                        ray.tfar = std::numeric_limits<float>::infinity();
+                    }
+            }
+            tracer.intersect(rays, hits);
+            for (int i = 0; i < r; ++i) {
+                const std::size_t t = (std::size_t(f) * std::size_t(r) + std::size_t(j)) * std::size_t(r) + std::size_t(i);
+                glm::dvec3 sum(0.0);
+                double dist = 0.0;
+                std::size_t hitsCount = 0, back = 0;
+                for (std::size_t k = 0; k < perTexel; ++k) {
+                    const Hit& h = hits[std::size_t(i) * perTexel + k];
+                    const glm::dvec3 dir(rays[std::size_t(i) * perTexel + k].direction);
+                    if (!h.hit()) {
+                        sum += sc.environment.eval(dir);
+                        continue;
+                    }
+                    ++hitsCount;
+                    dist += double(h.t);
+                    if (h.kind == HitKind::AreaLight) {
+                        sum += tracer.areaLightRadiance(h);
+                    } else if (!h.frontFace) {
+                        ++back;
+                    } else {
+                        sum += surface(h, -dir);
+                    }
+                }
+                const glm::dvec3 mean = sum / double(perTexel);
+                cap.red[t] = float(mean.x);
+                cap.green[t] = float(mean.y);
+                cap.blue[t] = float(mean.z);
+                if (hitsCount > 0) cap.distance[t] = float(dist / double(hitsCount));
+                cap.backFace[t] = 2 * back > perTexel ? 1 : 0;
+            }
+            cap.rays += rays.size();
+        }
+    return cap;
+}
+
+std::vector<double> discSH(int order, const glm::dvec3& axis, double alpha) {
+    std::vector<double> out(std::size_t(sh::coefficientCount(order)));
+    if (alpha <= 0.0) {
+        sh::evalBasis(order, axis, out);
+        return out;
+    }
+    // Uniform radiance L over a cap of half-angle α about the axis: c_l,0 = L √((2l+1)/4π) ·
+    // 2π ∫_cosα^1 P_l, with ∫_x^1 P_l = (P_l−1(x) − P_l+1(x))/(2l+1); E = L π sin²α.
+    const double x = std::cos(alpha);
+    const double L = 1.0 / (std::numbers::pi * std::sin(alpha) * std::sin(alpha));
+    std::vector<double> zonal(static_cast<std::size_t>(order));
+    double pPrev = 1.0, pCur = x; // P_{l-1}, P_l for l = 1
+    for (int l = 0; l < order; ++l) {
+        double integral;
+        if (l == 0) {
+            integral = 1.0 - x;
+        } else {
+            const double pNext = ((2.0 * l + 1.0) * x * pCur - l * pPrev) / (l + 1.0);
+            integral = (pPrev - pNext) / (2.0 * l + 1.0);
+            pPrev = pCur;
+            pCur = pNext;
+        }
+        zonal[std::size_t(l)] = L * std::sqrt((2.0 * l + 1.0) / (4.0 * std::numbers::pi)) * 2.0 * std::numbers::pi * integral;
+    }
+    return sh::rotateZonal(zonal, axis);
+}
+
+sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order) {
+    sh::RadianceSH out(order);
+    std::vector<double> y(out.size());
+    for (const Light& l : tracer.scene().lights) {
+        if (!l.isDelta()) continue;
+        glm::dvec3 toLight, power;
+        float tfar;
+        if (l.type == LightType::Directional) {
+            toLight = -l.direction;
+            power = l.irradiance;
+            tfar = std::numeric_limits<float>::infinity();
+        } else {
+            const glm::dvec3 d = l.position - p;
+            const double dist2 = glm::dot(d, d);
+            if (!(dist2 > 0.0)) continue;
+            const double dist = std::sqrt(dist2);
+            toLight = d / dist;
+            power = l.intensity / dist2;
+            if (l.type == LightType::Spot) power *= l.spotFalloff(-toLight);
+            tfar = float(dist * (1.0 - 1e-4));
+        }
+        if (power == glm::dvec3(0.0)) continue;
+        scene::Ray shadow{glm::vec3(p), glm::vec3(toLight), 0.0f, tfar};
+        if (tracer.occluded(shadow)) continue;
+        const std::vector<double> c = l.type == LightType::Directional ? discSH(order, toLight, l.angularRadius)
+                                                                        : discSH(order, toLight, 0.0);
+        for (std::size_t i = 0; i < out.size(); ++i) out[i] += c[i] * power;
+    }
+    return out;
+}
+
+sh::RadianceSH probeRadianceSH(const scene::RayTracer& tracer, const glm::dvec3& p, const SurfaceRadiance& surface,
+                               const CaptureOptions& options, const sh::CubeProjection& table) {
+    if (table.resolution() != options.resolution)
+        throw InvalidArgument("cubemap::probeRadianceSH: table resolution " + std::to_string(table.resolution()) +
+                              " does not match the capture's " + std::to_string(options.resolution));
+    const Capture cap = renderCubeMap(tracer, p, surface, options);
+    sh::RadianceSH sh(table.order());
+    table.projectPlanar(cap.red, cap.green, cap.blue, sh);
+    const sh::RadianceSH lights = analyticLightsSH(tracer, p, table.order());
+    for (std::size_t i = 0; i < sh.size(); ++i) sh[i] += lights[i];
+    return sh;
+}
+
+} // namespace nimbus::cubemap

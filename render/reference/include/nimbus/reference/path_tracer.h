@@ -1,0 +1,63 @@
+// nimbus/reference/path_tracer.h — the slow, unbiased Monte Carlo reference every fast path
+// in nimbus is measured against.
+//
+// A unidirectional path tracer over the Lambertian scene model: next-event estimation for
+// every light (point, spot, directional — with its angular disc — sphere and rect), emission
+// of emissive surfaces and the environment counted where a path meets them, Russian roulette
+// after `rouletteDepth` bounces (survival = the path throughput's largest channel, capped at
+// 0.95, so the estimator stays unbiased). Back faces are black absorbers, as in the cube-map
+// capture. Sphere and rect lights are sampled explicitly, so a bounce ray that meets one adds
+// nothing (no energy is counted twice); a camera ray (bounce 0) sees its radiance.
+//
+// Estimates come with their own standard errors (the sample standard deviation of the
+// per-sample contributions over √N). Samples run in blocks of kBlockSize on TBB, each block
+// seeded with streamSeed(seed, block); per-block sums are reduced in block order, so the
+// result is bit-identical for any thread count.
+//
+// Thread-safety: functions are reentrant.
+#pragma once
+
+#include <nimbus/scene/ray_tracer.h>
+#include <nimbus/sh/coeffs.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace nimbus::reference {
+
+struct ReferenceOptions {
+    std::uint64_t samples = 1 << 16;
+    std::uint64_t seed = 1;
+    /// Bounces after the first hit that may still gather light: 0 = direct emission and
+    /// direct lighting only; negative = unlimited (ended by Russian roulette).
+    int maxBounces = -1;
+    int rouletteDepth = 3;
+};
+
+inline constexpr std::uint64_t kBlockSize = 256;
+
+/// Radiance arriving at `pointWS` from direction `dirWS` (one path sample).
+struct RadianceSHEstimate {
+    sh::RadianceSH mean;
+    std::vector<glm::dvec3> standardError; ///< per coefficient
+    std::uint64_t samples = 0;
+};
+
+/// Radiance SH at a free-space point: directions uniform on the sphere, each estimated by
+/// one path; c_i = 4π · mean(L(ω) Y_i(ω)).
+RadianceSHEstimate radianceSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order,
+                              const ReferenceOptions& options);
+
+struct IrradianceEstimate {
+    glm::dvec3 mean{0.0};
+    glm::dvec3 standardError{0.0};
+    std::uint64_t samples = 0;
+};
+
+/// Irradiance E(x, n) = ∫ L(x, ω) max(0, n·ω) dω at a surface or free-space point, by
+/// cosine-weighted directions (E = π · mean L) plus next-event estimation of the lights at
+/// x itself (so delta lights are included).
+IrradianceEstimate irradiance(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& normalWS,
+                              const ReferenceOptions& options);
+
+} // namespace nimbus::reference

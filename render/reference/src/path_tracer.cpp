@@ -1,0 +1,272 @@
+#include <nimbus/reference/path_tracer.h>
+
+#include <nimbus/core/error.h>
+#include <nimbus/core/random.h>
+#include <nimbus/cubemap/capture.h>
+
+#include <glm/geometric.hpp>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+
+namespace nimbus::reference {
+
+namespace {
+
+using scene::Hit;
+using scene::HitKind;
+using scene::Light;
+using scene::LightType;
+constexpr double kPi = std::numbers::pi;
+
+// An orthonormal basis around unit n (Duff et al. 2017).
+void basis(const glm::dvec3& n, glm::dvec3& t, glm::dvec3& b) {
+    const double sign = std::copysign(1.0, n.z);
+    const double a = -1.0 / (sign + n.z);
+    const double bb = n.x * n.y * a;
+    t = {1.0 + sign * n.x * n.x * a, sign * bb, -sign * n.x};
+    b = {bb, sign + n.y * n.y * a, -n.y};
+}
+
+glm::dvec3 cosineSample(const glm::dvec3& n, SplitMix64& rng) {
+    const double u = rng.uniform(), v = rng.uniform();
+    const double r = std::sqrt(u), phi = 2.0 * kPi * v;
+    glm::dvec3 t, b;
+    basis(n, t, b);
+    return glm::normalize(r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.0, 1.0 - u)) * n);
+}
+
+// Uniform direction in the cone of half-angle acos(cosMax) around unit axis.
+glm::dvec3 coneSample(const glm::dvec3& axis, double cosMax, SplitMix64& rng) {
+    const double cosT = 1.0 - rng.uniform() * (1.0 - cosMax);
+    const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT));
+    const double phi = 2.0 * kPi * rng.uniform();
+    glm::dvec3 t, b;
+    basis(axis, t, b);
+    return glm::normalize(sinT * std::cos(phi) * t + sinT * std::sin(phi) * b + cosT * axis);
+}
+
+glm::dvec3 uniformSphere(SplitMix64& rng) {
+    const double z = 1.0 - 2.0 * rng.uniform();
+    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+    const double phi = 2.0 * kPi * rng.uniform();
+    return {r * std::cos(phi), r * std::sin(phi), z};
+}
+
+class PathTracer {
+public:
+    PathTracer(const scene::RayTracer& tracer, const ReferenceOptions& o) : mT(tracer), mS(tracer.scene()), mO(o) {}
+
+    bool visible(const glm::dvec3& from, const glm::dvec3& dir, double dist) const {
+        const scene::Ray r{glm::vec3(from), glm::vec3(dir), 0.0f, float(dist)};
+        return !mT.occluded(r);
+    }
+
+    // Irradiance at x (normal n, unit) from every light by next-event estimation, one sample
+    // per area light. `ng` is the geometric normal used to step off the surface.
+    glm::dvec3 directLight(const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& ng, SplitMix64& rng) const {
+        glm::dvec3 e(0.0);
+        for (const Light& l : mS.lights) {
+            switch (l.type) {
+            case LightType::Point:
+            case LightType::Spot: {
+                const glm::dvec3 d = l.position - x;
+                const double dist = glm::length(d);
+                const glm::dvec3 w = d / dist;
+                const double c = glm::dot(n, w);
+                if (c <= 0.0) break;
+                double power = 1.0 / (dist * dist);
+                if (l.type == LightType::Spot) power *= l.spotFalloff(-w);
+                if (power == 0.0) break;
+                const glm::dvec3 o = mT.offsetFrom(x, ng, w);
+                if (visible(o, w, glm::length(l.position - o) * (1.0 - 1e-5))) e += l.intensity * (power * c);
+                break;
+            }
+            case LightType::Directional: {
+                const glm::dvec3 toL = -l.direction;
+                if (l.angularRadius <= 0.0) {
+                    const double c = glm::dot(n, toL);
+                    if (c > 0.0 && visible(mT.offsetFrom(x, ng, toL), toL, std::numeric_limits<double>::infinity()))
+                        e += l.irradiance * c;
+                } else {
+                    const double cosMax = std::cos(l.angularRadius);
+                    const glm::dvec3 w = coneSample(toL, cosMax, rng);
+                    const double c = glm::dot(n, w);
+                    const double pdf = 1.0 / (2.0 * kPi * (1.0 - cosMax));
+                    const double L = 1.0 / (kPi * std::sin(l.angularRadius) * std::sin(l.angularRadius));
+                    if (c > 0.0 && visible(mT.offsetFrom(x, ng, w), w, std::numeric_limits<double>::infinity()))
+                        e += l.irradiance * (L * c / pdf);
+                }
+                break;
+            }
+            case LightType::Sphere: {
+                const glm::dvec3 d = l.center - x;
+                const double dist2 = glm::dot(d, d);
+                if (dist2 <= l.radius * l.radius) break;
+                const double dist = std::sqrt(dist2);
+                const double cosMax = std::sqrt(std::max(0.0, 1.0 - l.radius * l.radius / dist2));
+                const glm::dvec3 w = coneSample(d / dist, cosMax, rng);
+                const double c = glm::dot(n, w);
+                if (c <= 0.0) break;
+                const glm::dvec3 o = mT.offsetFrom(x, ng, w);
+                const glm::dvec3 oc = l.center - o;
+                const double b = glm::dot(oc, w);
+                const double disc = b * b - (glm::dot(oc, oc) - l.radius * l.radius);
+                const double t = disc > 0.0 ? b - std::sqrt(disc) : b;
+                const double pdf = 1.0 / (2.0 * kPi * (1.0 - cosMax));
+                if (visible(o, w, t * (1.0 - 1e-5))) e += l.radiance * (c / pdf);
+                break;
+            }
+            case LightType::Rect: {
+                const glm::dvec3 y = l.corner + rng.uniform() * l.edgeU + rng.uniform() * l.edgeV;
+                const glm::dvec3 cr = glm::cross(l.edgeU, l.edgeV);
+                const double area = glm::length(cr);
+                const glm::dvec3 nl = cr / area;
+                const glm::dvec3 d = y - x;
+                const double dist2 = glm::dot(d, d);
+                const double dist = std::sqrt(dist2);
+                const glm::dvec3 w = d / dist;
+                double cosL = -glm::dot(nl, w);
+                if (l.twoSided) cosL = std::abs(cosL);
+                const double c = glm::dot(n, w);
+                if (cosL <= 0.0 || c <= 0.0) break;
+                const glm::dvec3 o = mT.offsetFrom(x, ng, w);
+                if (visible(o, w, glm::length(y - o) * (1.0 - 1e-5))) e += l.radiance * (c * cosL * area / dist2);
+                break;
+            }
+            }
+        }
+        return e;
+    }
+
+    // Radiance arriving at `o` from direction `d`. `seesAreaLights`: whether the first segment
+    // counts area-light emission (false when the caller sampled the lights itself).
+    glm::dvec3 Li(glm::dvec3 o, glm::dvec3 d, bool seesAreaLights, SplitMix64& rng) const {
+        glm::dvec3 throughput(1.0), L(0.0);
+        for (int bounce = 0;; ++bounce) {
+            const Hit h = mT.intersect(scene::Ray{glm::vec3(o), glm::vec3(d), 0.0f, std::numeric_limits<float>::infinity()});
+            if (!h.hit()) {
+                L += throughput * mS.environment.eval(d);
+                break;
+            }
+            if (h.kind == HitKind::AreaLight) {
+                if (bounce == 0 && seesAreaLights) L += throughput * mT.areaLightRadiance(h);
+                break;
+            }
+            if (!h.frontFace) break; // the inside of a solid is black
+            L += throughput * mS.materials[h.material].emission;
+            if (mO.maxBounces >= 0 && bounce >= mO.maxBounces) break;
+            const glm::dvec3 albedo = mT.albedo(h);
+            if (albedo == glm::dvec3(0.0)) break;
+            const glm::dvec3 n = h.shadingNormal;
+            L += throughput * albedo / kPi * directLight(h.position, n, h.geometricNormal, rng);
+            const glm::dvec3 next = cosineSample(n, rng);
+            throughput *= albedo; // cos/π · π / (cos/π) with the cosine-weighted pdf
+            if (bounce + 1 >= mO.rouletteDepth) {
+                const double q = std::min(0.95, std::max({throughput.x, throughput.y, throughput.z}));
+                if (rng.uniform() >= q) break;
+                throughput /= q;
+            }
+            o = mT.offsetFrom(h.position, h.geometricNormal, next);
+            d = next;
+        }
+        return L;
+    }
+
+private:
+    const scene::RayTracer& mT;
+    const scene::Scene& mS;
+    ReferenceOptions mO;
+};
+
+struct Moments {
+    std::vector<glm::dvec3> sum, sumSq;
+};
+
+// Runs `sample(rng, out)` options.samples times in seeded blocks and reduces in block order.
+template <typename F>
+Moments runBlocks(std::size_t width, const ReferenceOptions& o, F sample) {
+    if (o.samples == 0) throw InvalidArgument("reference: samples: expected at least 1");
+    const std::uint64_t blocks = (o.samples + kBlockSize - 1) / kBlockSize;
+    std::vector<Moments> perBlock(blocks);
+    tbb::parallel_for(std::uint64_t(0), blocks, [&](std::uint64_t b) {
+        SplitMix64 rng(streamSeed(o.seed, b));
+        Moments& m = perBlock[b];
+        m.sum.assign(width, glm::dvec3(0.0));
+        m.sumSq.assign(width, glm::dvec3(0.0));
+        std::vector<glm::dvec3> v(width);
+        const std::uint64_t end = std::min(o.samples, (b + 1) * kBlockSize);
+        for (std::uint64_t s = b * kBlockSize; s < end; ++s) {
+            sample(rng, v);
+            for (std::size_t i = 0; i < width; ++i) {
+                m.sum[i] += v[i];
+                m.sumSq[i] += v[i] * v[i];
+            }
+        }
+    });
+    Moments total{std::vector<glm::dvec3>(width, glm::dvec3(0.0)), std::vector<glm::dvec3>(width, glm::dvec3(0.0))};
+    for (const Moments& m : perBlock)
+        for (std::size_t i = 0; i < width; ++i) {
+            total.sum[i] += m.sum[i];
+            total.sumSq[i] += m.sumSq[i];
+        }
+    return total;
+}
+
+glm::dvec3 standardError(const glm::dvec3& sum, const glm::dvec3& sumSq, double n) {
+    const glm::dvec3 mean = sum / n;
+    const glm::dvec3 var = glm::max(glm::dvec3(0.0), (sumSq / n - mean * mean) * (n / std::max(1.0, n - 1.0)));
+    return glm::sqrt(var / n);
+}
+
+} // namespace
+
+RadianceSHEstimate radianceSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order, const ReferenceOptions& o) {
+    sh::requireOrder(order, 32, "reference::radianceSH");
+    const PathTracer pt(tracer, o);
+    const std::size_t n = std::size_t(sh::coefficientCount(order));
+    const Moments m = runBlocks(n, o, [&](SplitMix64& rng, std::vector<glm::dvec3>& out) {
+        const glm::dvec3 w = uniformSphere(rng);
+        const glm::dvec3 L = pt.Li(p, w, true, rng) * (4.0 * kPi);
+        thread_local std::vector<double> y;
+        y.resize(n);
+        sh::evalBasis(order, w, y);
+        for (std::size_t i = 0; i < n; ++i) out[i] = L * y[i];
+    });
+    RadianceSHEstimate est;
+    est.mean = sh::RadianceSH(order);
+    est.standardError.resize(n);
+    est.samples = o.samples;
+    const double N = double(o.samples);
+    // Delta lights are added exactly (their SH is a closed form), as the capture does.
+    const sh::RadianceSH delta = cubemap::analyticLightsSH(tracer, p, order);
+    for (std::size_t i = 0; i < n; ++i) {
+        est.mean[i] = m.sum[i] / N + delta[i];
+        est.standardError[i] = standardError(m.sum[i], m.sumSq[i], N);
+    }
+    return est;
+}
+
+IrradianceEstimate irradiance(const scene::RayTracer& tracer, const glm::dvec3& p, const glm::dvec3& nIn,
+                              const ReferenceOptions& o) {
+    const glm::dvec3 n = glm::normalize(nIn);
+    const PathTracer pt(tracer, o);
+    const Moments m = runBlocks(1, o, [&](SplitMix64& rng, std::vector<glm::dvec3>& out) {
+        // Lights by next-event estimation at p, everything else through cosine-weighted rays
+        // (which therefore ignore area lights: no energy twice).
+        const glm::dvec3 direct = pt.directLight(p, n, n, rng);
+        const glm::dvec3 w = cosineSample(n, rng);
+        out[0] = direct + kPi * pt.Li(tracer.offsetFrom(p, n, w), w, false, rng);
+    });
+    IrradianceEstimate est;
+    const double N = double(o.samples);
+    est.mean = m.sum[0] / N;
+    est.standardError = standardError(m.sum[0], m.sumSq[0], N);
+    est.samples = o.samples;
+    return est;
+}
+
+} // namespace nimbus::reference

@@ -1,0 +1,83 @@
+// Mesh import through Assimp.
+#include <nimbus/scene/scene.h>
+
+#include <nimbus/core/error.h>
+
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
+
+#include <system_error>
+
+namespace nimbus::scene {
+
+ImportedMesh importMesh(const std::filesystem::path& file, const glm::dmat4& worldFromObject) {
+    const std::string name = file.string();
+    std::error_code ec;
+    if (!std::filesystem::exists(file, ec)) throw FileError(name + ": no such file");
+    if (std::filesystem::is_directory(file, ec)) throw FileError(name + ": expected a mesh file, got a folder");
+    Assimp::Importer importer;
+    // Points and lines are split off and dropped; node transforms are baked in.
+    importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+    const aiScene* ai = importer.ReadFile(name, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                                    aiProcess_PreTransformVertices | aiProcess_SortByPType);
+    if (!ai || (ai->mFlags & AI_SCENE_FLAGS_INCOMPLETE))
+        throw FileError(name + ": not a readable mesh (" + importer.GetErrorString() + ")");
+
+    ImportedMesh out;
+    Mesh& mesh = out.mesh;
+    mesh.file = file;
+    mesh.worldFromObject = worldFromObject;
+    const glm::dmat3 normalFromObject = glm::transpose(glm::inverse(glm::dmat3(worldFromObject)));
+    bool allNormals = true, allUvs = true;
+    for (unsigned m = 0; m < ai->mNumMeshes; ++m) {
+        allNormals = allNormals && ai->mMeshes[m]->HasNormals();
+        allUvs = allUvs && ai->mMeshes[m]->HasTextureCoords(0);
+    }
+    std::size_t totalFaces = 0;
+    for (unsigned m = 0; m < ai->mNumMeshes; ++m) {
+        const aiMesh* am = ai->mMeshes[m];
+        if (!(am->mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+        const std::uint32_t base = std::uint32_t(mesh.positions.size());
+        for (unsigned v = 0; v < am->mNumVertices; ++v) {
+            const aiVector3D& p = am->mVertices[v];
+            const glm::dvec4 w = worldFromObject * glm::dvec4(p.x, p.y, p.z, 1.0);
+            mesh.positions.emplace_back(glm::dvec3(w) / w.w);
+            if (allNormals) {
+                const aiVector3D& n = am->mNormals[v];
+                const glm::dvec3 nw = normalFromObject * glm::dvec3(n.x, n.y, n.z);
+                const double len = glm::length(nw);
+                mesh.normals.emplace_back(len > 0.0 ? nw / len : glm::dvec3(0, 1, 0));
+            }
+            if (allUvs) mesh.uvs.emplace_back(am->mTextureCoords[0][v].x, am->mTextureCoords[0][v].y);
+        }
+        aiString matName;
+        if (am->mMaterialIndex < ai->mNumMaterials) ai->mMaterials[am->mMaterialIndex]->Get(AI_MATKEY_NAME, matName);
+        for (unsigned f = 0; f < am->mNumFaces; ++f) {
+            const aiFace& face = am->mFaces[f];
+            if (face.mNumIndices != 3) continue;
+            ++totalFaces;
+            const glm::uvec3 tri(base + face.mIndices[0], base + face.mIndices[1], base + face.mIndices[2]);
+            const glm::dvec3 a(mesh.positions[tri.x]), b(mesh.positions[tri.y]), c(mesh.positions[tri.z]);
+            const double area2 = glm::length(glm::cross(b - a, c - a));
+            const double scale = std::max({glm::length(b - a), glm::length(c - a), glm::length(c - b)});
+            // Degenerate: repeated vertices, or an area below rounding of the edge lengths.
+            if (tri.x == tri.y || tri.y == tri.z || tri.x == tri.z || !(area2 > 1e-12 * scale * scale)) {
+                ++mesh.degenerateTrianglesRemoved;
+                continue;
+            }
+            mesh.triangles.push_back(tri);
+            out.fileMaterialNames.emplace_back(matName.C_Str());
+        }
+    }
+    if (totalFaces == 0) throw FileError(name + ": expected triangles, got none");
+    if (mesh.triangles.empty())
+        throw FileError(name + ": expected at least one non-degenerate triangle, got " +
+                        std::to_string(totalFaces) + " degenerate ones");
+    return out;
+}
+
+} // namespace nimbus::scene

@@ -1,0 +1,261 @@
+#include <nimbus/scene/ray_tracer.h>
+
+#include <nimbus/core/error.h>
+
+#include <embree3/rtcore.h>
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <string>
+
+namespace nimbus::scene {
+
+namespace {
+
+enum class GeomKind : std::uint8_t { Mesh, SphereLight, RectLight };
+struct GeomInfo {
+    GeomKind kind;
+    std::uint32_t index; ///< mesh index or light index
+};
+
+const char* errorName(RTCError e) {
+    switch (e) {
+    case RTC_ERROR_NONE: return "none";
+    case RTC_ERROR_UNKNOWN: return "unknown error";
+    case RTC_ERROR_INVALID_ARGUMENT: return "invalid argument";
+    case RTC_ERROR_INVALID_OPERATION: return "invalid operation";
+    case RTC_ERROR_OUT_OF_MEMORY: return "out of memory";
+    case RTC_ERROR_UNSUPPORTED_CPU: return "unsupported CPU";
+    case RTC_ERROR_CANCELLED: return "cancelled";
+    }
+    return "unrecognised error";
+}
+
+RTCRay toRtc(const Ray& r) {
+    RTCRay out{};
+    out.org_x = r.origin.x;
+    out.org_y = r.origin.y;
+    out.org_z = r.origin.z;
+    out.dir_x = r.direction.x;
+    out.dir_y = r.direction.y;
+    out.dir_z = r.direction.z;
+    out.tnear = r.tnear;
+    out.tfar = r.tfar;
+    out.mask = 0xffffffffu;
+    out.flags = 0;
+    out.time = 0.0f;
+    return out;
+}
+
+} // namespace
+
+struct RayTracer::Impl {
+    RTCDevice device = nullptr;
+    RTCScene scene = nullptr;
+    std::vector<GeomInfo> geoms; ///< by Embree geometry id
+    std::mutex errorMutex;
+    std::string firstError;
+
+    static void onError(void* user, RTCError code, const char* str) {
+        auto* self = static_cast<Impl*>(user);
+        std::lock_guard<std::mutex> lock(self->errorMutex);
+        if (self->firstError.empty()) self->firstError = std::string("Embree: ") + errorName(code) + (str ? std::string(": ") + str : "");
+    }
+    void check(const char* what) {
+        std::lock_guard<std::mutex> lock(errorMutex);
+        if (!firstError.empty()) {
+            const std::string msg = std::string(what) + ": " + firstError;
+            firstError.clear();
+            throw Error(msg);
+        }
+    }
+    ~Impl() {
+        if (scene) rtcReleaseScene(scene);
+        if (device) rtcReleaseDevice(device);
+    }
+};
+
+RayTracer::RayTracer(const Scene& scene, const TracerOptions& options) : mScene(scene), mImpl(std::make_unique<Impl>()) {
+    const auto start = std::chrono::steady_clock::now();
+    Impl& im = *mImpl;
+    im.device = rtcNewDevice(nullptr);
+    if (!im.device) throw Error(std::string("Embree: could not create a device: ") + errorName(rtcGetDeviceError(nullptr)));
+    rtcSetDeviceErrorFunction(im.device, &Impl::onError, &im);
+    im.scene = rtcNewScene(im.device);
+    const RTCBuildQuality q = options.quality == BuildQuality::Low ? RTC_BUILD_QUALITY_LOW
+                              : options.quality == BuildQuality::High ? RTC_BUILD_QUALITY_HIGH
+                                                                      : RTC_BUILD_QUALITY_MEDIUM;
+    rtcSetSceneBuildQuality(im.scene, q);
+    // Robust traversal: probes sit close to walls and meet edges and vertices head-on.
+    rtcSetSceneFlags(im.scene, RTC_SCENE_FLAG_ROBUST);
+
+    auto attach = [&](RTCGeometry g, GeomInfo info) {
+        rtcSetGeometryBuildQuality(g, q);
+        rtcCommitGeometry(g);
+        const unsigned id = rtcAttachGeometry(im.scene, g);
+        rtcReleaseGeometry(g);
+        if (id >= im.geoms.size()) im.geoms.resize(id + 1);
+        im.geoms[id] = info;
+    };
+    for (std::uint32_t m = 0; m < scene.meshes.size(); ++m) {
+        const Mesh& mesh = scene.meshes[m];
+        RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
+        auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), mesh.triangles.size()));
+        im.check("building the ray-tracing scene");
+        for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+            v[3 * i] = mesh.positions[i].x;
+            v[3 * i + 1] = mesh.positions[i].y;
+            v[3 * i + 2] = mesh.positions[i].z;
+        }
+        for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+            idx[3 * t] = mesh.triangles[t].x;
+            idx[3 * t + 1] = mesh.triangles[t].y;
+            idx[3 * t + 2] = mesh.triangles[t].z;
+        }
+        attach(g, {GeomKind::Mesh, m});
+    }
+    for (std::uint32_t l = 0; l < scene.lights.size(); ++l) {
+        const Light& light = scene.lights[l];
+        if (light.type == LightType::Sphere) {
+            RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_SPHERE_POINT);
+            auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), 1));
+            im.check("building the ray-tracing scene");
+            v[0] = float(light.center.x), v[1] = float(light.center.y), v[2] = float(light.center.z), v[3] = float(light.radius);
+            attach(g, {GeomKind::SphereLight, l});
+        } else if (light.type == LightType::Rect) {
+            RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_TRIANGLE);
+            auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 4));
+            auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), 2));
+            im.check("building the ray-tracing scene");
+            const glm::dvec3 p[4] = {light.corner, light.corner + light.edgeU, light.corner + light.edgeU + light.edgeV, light.corner + light.edgeV};
+            for (int i = 0; i < 4; ++i) v[3 * i] = float(p[i].x), v[3 * i + 1] = float(p[i].y), v[3 * i + 2] = float(p[i].z);
+            const unsigned tri[6] = {0, 1, 2, 0, 2, 3};
+            for (int i = 0; i < 6; ++i) idx[i] = tri[i];
+            attach(g, {GeomKind::RectLight, l});
+        }
+    }
+    rtcCommitScene(im.scene);
+    im.check("building the ray-tracing scene");
+    const Bounds b = scene.bounds();
+    if (!b.empty()) {
+        const glm::dvec3 e = b.hi - b.lo;
+        mEpsilon = 1e-5 * std::max({e.x, e.y, e.z, 1e-3});
+    }
+    mBuildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+RayTracer::~RayTracer() = default;
+
+void* RayTracer::embreeScene() const { return mImpl->scene; }
+
+Hit RayTracer::finish(const void* rhp) const {
+    const RTCRayHit& rh = *static_cast<const RTCRayHit*>(rhp);
+    Hit h;
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
+    const GeomInfo& info = mImpl->geoms[rh.hit.geomID];
+    const glm::dvec3 org(rh.ray.org_x, rh.ray.org_y, rh.ray.org_z), dir(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
+    h.t = rh.ray.tfar;
+    h.position = org + double(rh.ray.tfar) * dir;
+    const double u = rh.hit.u, v = rh.hit.v;
+    if (info.kind == GeomKind::Mesh) {
+        const Mesh& mesh = mScene.meshes[info.index];
+        const glm::uvec3 tri = mesh.triangles[rh.hit.primID];
+        const glm::dvec3 a(mesh.positions[tri.x]), b(mesh.positions[tri.y]), c(mesh.positions[tri.z]);
+        h.kind = HitKind::Surface;
+        h.mesh = info.index;
+        h.triangle = rh.hit.primID;
+        h.material = mesh.materials[rh.hit.primID];
+        h.geometricNormal = glm::normalize(glm::cross(b - a, c - a));
+        h.shadingNormal = h.geometricNormal;
+        if (!mesh.normals.empty()) {
+            const glm::dvec3 n = (1.0 - u - v) * glm::dvec3(mesh.normals[tri.x]) + u * glm::dvec3(mesh.normals[tri.y]) + v * glm::dvec3(mesh.normals[tri.z]);
+            const double len = glm::length(n);
+            if (len > 0.0) h.shadingNormal = glm::dot(n, h.geometricNormal) >= 0.0 ? n / len : -n / len;
+        }
+        if (!mesh.uvs.empty())
+            h.uv = (1.0 - u - v) * glm::dvec2(mesh.uvs[tri.x]) + u * glm::dvec2(mesh.uvs[tri.y]) + v * glm::dvec2(mesh.uvs[tri.z]);
+    } else if (info.kind == GeomKind::SphereLight) {
+        const Light& l = mScene.lights[info.index];
+        h.kind = HitKind::AreaLight;
+        h.light = info.index;
+        h.geometricNormal = glm::normalize(h.position - l.center);
+        h.shadingNormal = h.geometricNormal;
+    } else {
+        const Light& l = mScene.lights[info.index];
+        h.kind = HitKind::AreaLight;
+        h.light = info.index;
+        h.geometricNormal = glm::normalize(glm::cross(l.edgeU, l.edgeV));
+        h.shadingNormal = h.geometricNormal;
+    }
+    h.frontFace = glm::dot(dir, h.geometricNormal) < 0.0;
+    return h;
+}
+
+Hit RayTracer::intersect(const Ray& ray) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRayHit rh;
+    rh.ray = toRtc(ray);
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(mImpl->scene, &ctx, &rh);
+    return finish(&rh);
+}
+
+void RayTracer::intersect(std::span<const Ray> rays, std::span<Hit> hits) const {
+    if (hits.size() < rays.size())
+        throw InvalidArgument("RayTracer::intersect: hits: expected " + std::to_string(rays.size()) + " slots, got " + std::to_string(hits.size()));
+    constexpr std::size_t kChunk = 256;
+    RTCRayHit buf[kChunk];
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    for (std::size_t start = 0; start < rays.size(); start += kChunk) {
+        const std::size_t n = std::min(kChunk, rays.size() - start);
+        for (std::size_t i = 0; i < n; ++i) {
+            buf[i].ray = toRtc(rays[start + i]);
+            buf[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
+            buf[i].hit.primID = RTC_INVALID_GEOMETRY_ID;
+            buf[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+        }
+        rtcIntersect1M(mImpl->scene, &ctx, buf, unsigned(n), sizeof(RTCRayHit));
+        for (std::size_t i = 0; i < n; ++i) hits[start + i] = finish(&buf[i]);
+    }
+}
+
+bool RayTracer::occluded(const Ray& ray) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRay r = toRtc(ray);
+    rtcOccluded1(mImpl->scene, &ctx, &r);
+    return r.tfar < 0.0f; // Embree sets tfar = -inf on a hit
+}
+
+glm::dvec3 RayTracer::offsetFrom(const glm::dvec3& p, const glm::dvec3& n, const glm::dvec3& dir) const {
+    return p + (glm::dot(n, dir) >= 0.0 ? mEpsilon : -mEpsilon) * n;
+}
+
+glm::dvec3 RayTracer::albedo(const Hit& hit) const {
+    const Material& m = mScene.materials[hit.material];
+    if (!m.albedoTexture) return m.albedo;
+    const image::Image& tex = *m.albedoTexture;
+    const double fu = hit.uv.x - std::floor(hit.uv.x), fv = 1.0 - (hit.uv.y - std::floor(hit.uv.y)); // v up
+    const int x = std::min(tex.width - 1, int(fu * tex.width));
+    const int y = std::min(tex.height - 1, std::max(0, int(fv * tex.height)));
+    const float* px = tex.pixel(x, y);
+    return m.albedo * glm::dvec3(px[0], px[1], px[2]);
+}
+
+glm::dvec3 RayTracer::areaLightRadiance(const Hit& hit) const {
+    const Light& l = mScene.lights[hit.light];
+    if (l.type == LightType::Rect && !hit.frontFace && !l.twoSided) return glm::dvec3(0.0);
+    return l.radiance;
+}
+
+} // namespace nimbus::scene

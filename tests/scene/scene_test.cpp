@@ -1,0 +1,197 @@
+// Scene loading and validation: the bundled scenes load, and every invalid input the
+// format documents gives an error naming the file, the field and what was expected.
+#include "test_data.h"
+
+#include <nimbus/core/error.h>
+#include <nimbus/image/image.h>
+#include <nimbus/scene/scene.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+using namespace nimbus;
+
+namespace {
+
+class SceneFiles : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir = test::scratchDir("scene");
+        std::ofstream(dir / "quad.obj") << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+        std::ofstream(dir / "flat.obj") << "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n";
+        std::ofstream(dir / "points.obj") << "v 0 0 0\nv 1 0 0\n";
+    }
+    void TearDown() override { std::filesystem::remove_all(dir); }
+
+    std::filesystem::path write(const std::string& json) {
+        const auto p = dir / "level.json";
+        std::ofstream(p) << json;
+        return p;
+    }
+    // Loads `json` and returns the error message (empty if it loaded).
+    std::string error(const std::string& json) {
+        try {
+            scene::loadScene(write(json));
+        } catch (const FileError& e) {
+            return e.what();
+        }
+        return "";
+    }
+    static std::string withLight(const std::string& rest) {
+        return R"({"materials": {"white": {"albedo": [0.5, 0.5, 0.5]}},
+                   "meshes": [{"file": "quad.obj", "material": "white"}],)" + rest + "}";
+    }
+    std::filesystem::path dir;
+};
+
+#define EXPECT_ERROR(json, needle)                                                                   \
+    do {                                                                                             \
+        const std::string msg = error(json);                                                         \
+        EXPECT_NE(msg.find("level.json"), std::string::npos) << "message must name the file: " << msg; \
+        EXPECT_NE(msg.find(needle), std::string::npos) << "expected '" << (needle) << "' in: " << msg; \
+    } while (false)
+
+} // namespace
+
+TEST_F(SceneFiles, AValidSceneLoads) {
+    const auto p = write(withLight(R"("lights": [{"type": "point", "position": [0, 1, 0], "intensity": [1, 1, 1]}],
+        "environment": {"type": "constant", "radiance": [0.1, 0.1, 0.1]},
+        "probe_volumes": [{"min": [0, 0, 0], "max": [1, 1, 1]}])"));
+    const scene::Scene s = scene::loadScene(p);
+    EXPECT_EQ(s.meshes.size(), 1u);
+    EXPECT_EQ(s.triangleCount(), 2u);
+    EXPECT_EQ(s.lights.size(), 1u);
+    EXPECT_EQ(s.probeVolumes.size(), 1u);
+    EXPECT_EQ(s.environment.eval({0, 1, 0}), glm::dvec3(0.1));
+}
+
+TEST_F(SceneFiles, TransformsApply) {
+    const auto p = write(withLight(R"("lights": [{"type": "point", "position": [0, 1, 0], "intensity": [1, 1, 1]}])"));
+    // Replace the mesh with a transformed one.
+    std::ofstream(p) << R"({"materials": {"white": {"albedo": [0.5, 0.5, 0.5]}},
+        "meshes": [{"file": "quad.obj", "material": "white",
+                    "transform": {"translate": [10, 0, 0], "rotate": {"axis": [0, 0, 1], "degrees": 90}, "scale": 2}}],
+        "environment": {"type": "constant", "radiance": [1, 1, 1]}})";
+    const scene::Scene s = scene::loadScene(p);
+    // (1, 0, 0) → scale 2 → rotate 90° about Z → (0, 2, 0) → translate → (10, 2, 0).
+    const glm::vec3 v = s.meshes[0].positions[1];
+    EXPECT_NEAR(v.x, 10.0f, 1e-5f);
+    EXPECT_NEAR(v.y, 2.0f, 1e-5f);
+}
+
+TEST_F(SceneFiles, MalformedJson) {
+    EXPECT_ERROR(R"({"materials": {)", "malformed JSON");
+    EXPECT_ERROR(R"({"lights": [1e999]})", "malformed JSON");
+}
+
+TEST_F(SceneFiles, UnknownKeySuggestsTheNearest) {
+    EXPECT_ERROR(withLight(R"("lights": [{"type": "point", "position": [0, 1, 0], "intensty": [1, 1, 1]}])"),
+                 "/lights/0/intensty: unknown key 'intensty' (did you mean 'intensity'?)");
+    EXPECT_ERROR(withLight(R"("enviroment": {"type": "none"})"), "did you mean 'environment'?");
+    EXPECT_ERROR(withLight(R"("lights": [{"type": "spott", "position": [0, 1, 0]}])"), "did you mean 'spot'?");
+}
+
+TEST_F(SceneFiles, TheIssuesExampleMessage) {
+    EXPECT_ERROR(withLight(R"("lights": [{"type": "point", "position": [0, 1, 0], "intensity": [1, 1, 1]},
+                                         {"type": "point", "position": [0, 1, 0], "intensity": [1, 1, 1]},
+                                         {"type": "point", "position": [0, 1, 0], "intensity": [1, -1, 1]}])"),
+                 "level.json: /lights/2/intensity: expected 3 non-negative numbers, got -1");
+}
+
+TEST_F(SceneFiles, MissingOrUnreadableFiles) {
+    EXPECT_ERROR(R"({"materials": {"w": {"albedo": [0.5, 0.5, 0.5]}}, "meshes": [{"file": "nope.obj", "material": "w"}]})",
+                 "/meshes/0/file: no such file 'nope.obj'");
+    std::ofstream(dir / "junk.obj") << "this is not a mesh \x01\x02";
+    std::ofstream(dir / "junk.ply") << "ply\nformat binary_little_endian 1.0\nelement vertex 99\nend_header\n";
+    EXPECT_ERROR(R"({"materials": {"w": {"albedo": [0.5, 0.5, 0.5]}}, "meshes": [{"file": "junk.ply", "material": "w"}],
+                     "environment": {"type": "constant", "radiance": [1, 1, 1]}})",
+                 "/meshes/0/file");
+    EXPECT_ERROR(withLight(R"("environment": {"type": "image", "file": "sky.exr"})"), "/environment/file: no such file 'sky.exr'");
+    std::ofstream(dir / "bad.exr") << "not an exr";
+    EXPECT_ERROR(withLight(R"("environment": {"type": "image", "file": "bad.exr"})"), "/environment/file");
+    EXPECT_ERROR(R"({"materials": {"w": {"albedo_texture": "missing.png"}}, "meshes": [{"file": "quad.obj", "material": "w"}]})",
+                 "/materials/w/albedo_texture: no such file");
+}
+
+TEST_F(SceneFiles, NonFiniteNumbers) {
+    // JSON has no NaN literal, and a number too large for a double is rejected while parsing.
+    EXPECT_ERROR(withLight(R"("lights": [{"type": "point", "position": [0, NaN, 0], "intensity": [1, 1, 1]}])"), "malformed JSON");
+    EXPECT_ERROR(withLight(R"("lights": [{"type": "point", "position": [0, 1e400, 0], "intensity": [1, 1, 1]}])"), "finite");
+    // A NaN inside an environment image is named with its pixel.
+    image::Image img(8, 4);
+    img.pixel(1, 2)[0] = std::nanf("");
+    image::writeImage(dir / "nan.exr", img);
+    EXPECT_ERROR(withLight(R"("environment": {"type": "image", "file": "nan.exr"})"), "pixel (1, 2)");
+}
+
+TEST_F(SceneFiles, MeshWithoutTriangles) {
+    EXPECT_ERROR(R"({"materials": {"w": {"albedo": [0.5, 0.5, 0.5]}}, "meshes": [{"file": "flat.obj", "material": "w"}],
+                     "environment": {"type": "constant", "radiance": [1, 1, 1]}})",
+                 "non-degenerate triangle");
+    EXPECT_ERROR(R"({"materials": {"w": {"albedo": [0.5, 0.5, 0.5]}}, "meshes": [{"file": "points.obj", "material": "w"}],
+                     "environment": {"type": "constant", "radiance": [1, 1, 1]}})",
+                 "/meshes/0/file");
+}
+
+TEST_F(SceneFiles, AlbedoMustStayBelowOne) {
+    EXPECT_ERROR(R"({"materials": {"w": {"albedo": [0.5, 1.0, 0.5]}}, "meshes": [{"file": "quad.obj", "material": "w"}],
+                     "environment": {"type": "constant", "radiance": [1, 1, 1]}})",
+                 "/materials/w/albedo: expected each channel below 1");
+    image::Image tex(2, 2);
+    for (float& v : tex.rgb) v = 0.5f;
+    tex.pixel(1, 1)[2] = 1.5f;
+    image::writeImage(dir / "tex.exr", tex);
+    EXPECT_ERROR(R"({"materials": {"w": {"albedo_texture": "tex.exr"}}, "meshes": [{"file": "quad.obj", "material": "w"}],
+                     "environment": {"type": "constant", "radiance": [1, 1, 1]}})",
+                 "/materials/w/albedo_texture: expected texel albedo in [0, 1)");
+}
+
+TEST_F(SceneFiles, NothingToLightIt) {
+    EXPECT_ERROR(withLight(R"("environment": {"type": "none"})"), "nothing lights the scene");
+    EXPECT_ERROR(withLight(R"("lights": [{"type": "point", "position": [0, 1, 0], "intensity": [0, 0, 0]}])"),
+                 "nothing lights the scene");
+}
+
+TEST_F(SceneFiles, NonInvertibleTransform) {
+    EXPECT_ERROR(R"({"materials": {"w": {"albedo": [0.5, 0.5, 0.5]}},
+                     "meshes": [{"file": "quad.obj", "material": "w", "transform": {"scale": [1, 0, 1]}}],
+                     "environment": {"type": "constant", "radiance": [1, 1, 1]}})",
+                 "/meshes/0/transform: expected an invertible affine transform");
+    EXPECT_ERROR(R"({"materials": {"w": {"albedo": [0.5, 0.5, 0.5]}},
+                     "meshes": [{"file": "quad.obj", "material": "w", "transform": {"matrix": [1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,1,1]}}],
+                     "environment": {"type": "constant", "radiance": [1, 1, 1]}})",
+                 "expected an invertible affine transform");
+}
+
+TEST_F(SceneFiles, OtherFieldErrors) {
+    EXPECT_ERROR(withLight(R"("lights": [{"type": "spot", "position": [0, 1, 0], "direction": [0, 0, 0], "intensity": [1, 1, 1], "outer_degrees": 30}])"),
+                 "/lights/0/direction: expected a non-zero direction");
+    EXPECT_ERROR(withLight(R"("lights": [{"type": "point", "position": [0, 1], "intensity": [1, 1, 1]}])"),
+                 "/lights/0/position: expected 3 numbers, got [0,1]");
+    EXPECT_ERROR(R"({"materials": {"white": {"albedo": [0.5, 0.5, 0.5]}}, "meshes": [{"file": "quad.obj", "material": "whit"}]})",
+                 "/meshes/0/material: unknown material 'whit' (did you mean 'white'?)");
+    EXPECT_ERROR(withLight(R"("version": 2, "environment": {"type": "none"})"), "/version: expected 1");
+    EXPECT_ERROR(withLight(R"("lights": [{"type": "point", "intensity": [1, 1, 1]}])"), "/lights/0/position: required field is missing");
+}
+
+TEST(BundledScenes, AllLoad) {
+    const auto root = std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes";
+    for (const char* name : {"cornell_box/cornell_box.json", "furnace/furnace.json", "two_rooms/two_rooms.json"}) {
+        const scene::Scene s = scene::loadScene(root / name);
+        EXPECT_GT(s.triangleCount(), 0u) << name;
+    }
+    // These use data Debian packages install (tools/setup-debian.sh).
+    if (std::filesystem::exists("/usr/share/blender/datafiles/studiolights/world/courtyard.exr"))
+        EXPECT_GT(scene::loadScene(root / "courtyard/courtyard.json").triangleCount(), 0u);
+    else
+        std::printf("skipped courtyard: Debian's blender-data is not installed\n");
+    if (std::filesystem::exists("/usr/share/assimp/models/IFC/AC14-FZK-Haus.ifc")) {
+        const scene::Scene level = scene::loadScene(root / "level/level.json");
+        EXPECT_GT(level.triangleCount(), 30000u);
+        EXPECT_EQ(level.lights.size(), 3u);
+    } else {
+        std::printf("skipped level: Debian's assimp-testmodels is not installed\n");
+    }
+}
