@@ -3,3 +3,8 @@
 add_executable(bench_sh bench_sh.cpp)
 target_link_libraries(bench_sh PRIVATE nimbus::sh benchmark::benchmark)
 nimbus_target_warnings(bench_sh)
+
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE nimbus::cubemap nimbus::scene embree benchmark::benchmark)
+target_compile_definitions(bench_render PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+nimbus_target_warnings(bench_render)

@@ -18,8 +18,9 @@ packages=(
   libtbb-dev libassimp-dev libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev
   # headless windows for the GLFW/VTK tests (Mesa llvmpipe under Xvfb)
   xvfb xauth libgl1-mesa-dri
-  # CC0 HDR environments used by the accuracy tests when ../shared/data is absent
-  blender-data
+  # Data the bundled scenes and tests use: CC0 HDR environments (the default environment, the
+  # courtyard scene, the accuracy tests) and the KIT FZK-Haus IFC (the bundled level)
+  blender-data assimp-testmodels
 )
 
 missing=()

@@ -130,3 +130,45 @@ TEST_F(Cli, ClearErrors) {
     EXPECT_NE(r.out.find("odd.exr"), std::string::npos) << r.out;
     EXPECT_EQ(run("sh project").exitCode, 2);
 }
+
+// `nimbus scene check` and `nimbus scene probe` on the bundled scenes.
+TEST_F(Cli, SceneCheck) {
+    const std::string scenes = std::string(NIMBUS_SOURCE_DIR) + "/scenes/";
+    Result r = run("scene check " + scenes + "cornell_box/cornell_box.json");
+    EXPECT_EQ(r.exitCode, 0) << r.out;
+    EXPECT_NE(r.out.find("30 triangles"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("rect"), std::string::npos) << r.out;
+    std::ofstream(dir / "bad.json") << R"({"lights": [{"type": "point", "position": [0, 1, 0], "intensity": [1, -1, 1]}]})";
+    r = run("scene check " + (dir / "bad.json").string());
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("bad.json: /lights/0/intensity: expected 3 non-negative numbers, got -1"), std::string::npos) << r.out;
+    r = run("scene check " + (dir / "missing.json").string());
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("missing.json: no such file"), std::string::npos) << r.out;
+}
+
+// In the furnace (albedo 0.5, emission 1) the capture sees emission only, radiance 1: c_0 =
+// √(4π) up to float rounding; the reference sees every bounce, L = 2: c_0 = 2√(4π) within
+// three standard errors.
+TEST_F(Cli, SceneProbeJsonWithReference) {
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    const Result r = run("scene probe " + furnace + " --at 0.1,0.2,0.3 --order 2 --cube-res 8 --reference 8000 --json");
+    ASSERT_EQ(r.exitCode, 0) << r.out;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["order"], 2);
+    ASSERT_EQ(j["coefficients"].size(), 4u);
+    EXPECT_NEAR(j["coefficients"][0][0].get<double>(), std::sqrt(4 * kPi), 1e-5);
+    const auto& ref = j["reference"];
+    ASSERT_EQ(ref["coefficients"].size(), 4u);
+    ASSERT_EQ(ref["standard_errors"].size(), 4u);
+    const double c0 = ref["coefficients"][0][0].get<double>(), se = ref["standard_errors"][0][0].get<double>();
+    EXPECT_GT(se, 0.0);
+    EXPECT_NEAR(c0, 2 * std::sqrt(4 * kPi), 3 * se);
+    // Bad arguments name the flag.
+    Result bad = run("scene probe " + furnace + " --at 1,2 --order 2");
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("--at"), std::string::npos) << bad.out;
+    bad = run("scene probe " + furnace + " --at 0,0,0 --order 2 --cube-res 0");
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("--cube-res"), std::string::npos) << bad.out;
+}

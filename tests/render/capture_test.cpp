@@ -28,7 +28,7 @@ sh::RadianceSH capture(const scene::RayTracer& t, const glm::dvec3& p, int order
     o.resolution = res;
     o.supersample = super;
     o.seed = 7;
-    return cubemap::probeRadianceSH(t, p, cubemap::emissionOnly(t), o, sh::CubeProjection(order, res));
+    return cubemap::probeRadianceSH(t, p, o, sh::CubeProjection(order, res));
 }
 
 double legendre(int l, double x) {
@@ -189,10 +189,10 @@ TEST(Capture, BackFacesAreFoundInsideSolidsOnly) {
     const scene::RayTracer t(s);
     cubemap::CaptureOptions o;
     o.resolution = 8;
-    const cubemap::Capture inside = cubemap::renderCubeMap(t, glm::dvec3(0.1, 0.2, 0.3), cubemap::emissionOnly(t), o);
+    const cubemap::Capture inside = cubemap::renderCubeMap(t, glm::dvec3(0.1, 0.2, 0.3), o);
     EXPECT_EQ(inside.backFaceFraction(), 1.0);
     for (float r : inside.red) EXPECT_EQ(r, 0.0f); // the inside of a solid is black
-    const cubemap::Capture outside = cubemap::renderCubeMap(t, glm::dvec3(3, 0, 0), cubemap::emissionOnly(t), o);
+    const cubemap::Capture outside = cubemap::renderCubeMap(t, glm::dvec3(3, 0, 0), o);
     EXPECT_EQ(outside.backFaceFraction(), 0.0);
     // Hit distances: the +X face seen from (3,0,0) along −X is 2 m away at the texel centre.
     const std::size_t t0 = (std::size_t(sh::CubeFace::NegX) * 8 + 3) * 8 + 3;
@@ -207,12 +207,12 @@ TEST(Capture, BundledCornellBoxHasNoBackFacesInside) {
     cubemap::CaptureOptions o;
     o.resolution = 16;
     for (const glm::dvec3 p : {glm::dvec3(0.278, 0.275, 0.28), glm::dvec3(0.1, 0.45, 0.5), glm::dvec3(0.45, 0.05, 0.1)}) {
-        const cubemap::Capture c = cubemap::renderCubeMap(t, p, cubemap::emissionOnly(t), o);
+        const cubemap::Capture c = cubemap::renderCubeMap(t, p, o);
         EXPECT_EQ(c.backFaceFraction(), 0.0) << p.x << "," << p.y << "," << p.z;
     }
     // Inside the tall block (x ≈ 0.37, y = 0.1, z ≈ 0.35) every ray meets a back face but
     // those going down: the published blocks have no bottom and stand on the floor, whose
     // front face looks up into them (one face of six, about 1/6 of the texels).
-    const cubemap::Capture in = cubemap::renderCubeMap(t, {0.37, 0.1, 0.35}, cubemap::emissionOnly(t), o);
+    const cubemap::Capture in = cubemap::renderCubeMap(t, {0.37, 0.1, 0.35}, o);
     EXPECT_GT(in.backFaceFraction(), 0.8);
 }

@@ -104,7 +104,7 @@ TEST(Reference, CornellBoxCaptureAgreesWithReference) {
     const double discretisation = perimeterTexels * texel * texel * 17.0 * yMax;
 
     // (a) Direct light only: emission-only capture against the reference without bounces.
-    const sh::RadianceSH direct = cubemap::probeRadianceSH(t, p, cubemap::emissionOnly(t), co, table);
+    const sh::RadianceSH direct = cubemap::probeRadianceSH(t, p, co, table);
     reference::ReferenceOptions ro;
     ro.samples = 400000;
     ro.seed = 9;

@@ -100,7 +100,7 @@ void runProbe(const ProbeOptions& o) {
     co.resolution = o.cubeRes;
     co.supersample = o.supersample;
     co.seed = o.seed;
-    const sh::RadianceSH sh = cubemap::probeRadianceSH(tracer, at, cubemap::emissionOnly(tracer), co, table);
+    const sh::RadianceSH sh = cubemap::probeRadianceSH(tracer, at, co, table);
     const double captureMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
     std::unique_ptr<reference::RadianceSHEstimate> ref;

@@ -17,11 +17,6 @@ using scene::HitKind;
 using scene::Light;
 using scene::LightType;
 
-SurfaceRadiance emissionOnly(const scene::RayTracer& tracer) {
-    const scene::Scene* s = &tracer.scene();
-    return [s](const Hit& hit, const glm::dvec3&) { return s->materials[hit.material].emission; };
-}
-
 SurfaceRadiance emissionPlusDiffuse(const scene::RayTracer& tracer, IrradianceAt irradiance) {
     const scene::RayTracer* t = &tracer;
     return [t, irradiance = std::move(irradiance)](const Hit& hit, const glm::dvec3&) {
@@ -47,8 +42,10 @@ sh::CubeMapImage Capture::interleaved() const {
     return img;
 }
 
-Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& p, const SurfaceRadiance& surface,
-                      const CaptureOptions& o) {
+namespace {
+
+// Shared by both renderCubeMap overloads; `surface` null means emission only.
+Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const SurfaceRadiance* surface, const CaptureOptions& o) {
     if (o.resolution < 1 || o.resolution > 4096)
         throw InvalidArgument("cubemap::renderCubeMap: resolution: expected 1 to 4096, got " + std::to_string(o.resolution));
     if (o.supersample < 1 || o.supersample > 64)
@@ -64,60 +61,108 @@ Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& p, const
     cap.distance.assign(texels, std::numeric_limits<float>::infinity());
     cap.backFace.assign(texels, 0);
 
-    // All rays of one face row at a time through the stream interface.
-    std::vector<scene::Ray> rays(std::size_t(r) * perTexel);
-    std::vector<Hit> hits(rays.size());
-    const scene::Scene& sc = tracer.scene();
-    for (int f = 0; f < sh::kCubeFaceCount; ++f)
-        for (int j = 0; j < r; ++j) {
-            for (int i = 0; i < r; ++i) {
-                const std::size_t t = (std::size_t(f) * std::size_t(r) + std::size_t(j)) * std::size_t(r) + std::size_t(i);
-                SplitMix64 rng(streamSeed(o.seed, t));
-                for (int a = 0; a < s; ++a)
-                    for (int b = 0; b < s; ++b) {
-                        const double ju = s == 1 ? 0.5 : (b + rng.uniform()) / s;
-                        const double jv = s == 1 ? 0.5 : (a + rng.uniform()) / s;
-                        const glm::dvec3 d = sh::cubeDirection(sh::CubeFace(f), (i + ju) / r, (j + jv) / r);
-                        scene::Ray& ray = rays[std::size_t(i) * perTexel + std::size_t(a * s + b)];
-                        ray.origin = glm::vec3(p);
-                        ray.direction = glm::vec3(d);
-                        ray.tnear = 0.0f;
-                        ray.tfar = std::numeric_limits<float>::infinity();
-                    }
-            }
-            tracer.intersect(rays, hits);
-            for (int i = 0; i < r; ++i) {
-                const std::size_t t = (std::size_t(f) * std::size_t(r) + std::size_t(j)) * std::size_t(r) + std::size_t(i);
-                glm::dvec3 sum(0.0);
-                double dist = 0.0;
-                std::size_t hitsCount = 0, back = 0;
-                for (std::size_t k = 0; k < perTexel; ++k) {
-                    const Hit& h = hits[std::size_t(i) * perTexel + k];
-                    const glm::dvec3 dir(rays[std::size_t(i) * perTexel + k].direction);
-                    if (!h.hit()) {
-                        sum += sc.environment.eval(dir);
-                        continue;
-                    }
-                    ++hitsCount;
-                    dist += double(h.t);
-                    if (h.kind == HitKind::AreaLight) {
-                        sum += tracer.areaLightRadiance(h);
-                    } else if (!h.frontFace) {
-                        ++back;
-                    } else {
-                        sum += surface(h, -dir);
-                    }
-                }
-                const glm::dvec3 mean = sum / double(perTexel);
-                cap.red[t] = float(mean.x);
-                cap.green[t] = float(mean.y);
-                cap.blue[t] = float(mean.z);
-                if (hitsCount > 0) cap.distance[t] = float(dist / double(hitsCount));
-                cap.backFace[t] = 2 * back > perTexel ? 1 : 0;
-            }
-            cap.rays += rays.size();
+    // Every ray of the cube map in one stream (Embree's rtcIntersect1M, coherent): measured
+    // 2.3–3.5× the throughput of single rays on cube-map rays (docs/benchmarks.md).
+    thread_local std::vector<glm::vec3> dirs;
+    thread_local std::vector<scene::HitRecord> hits;
+    const std::size_t rayCount = texels * perTexel;
+    hits.resize(rayCount);
+    // Texel-centre directions are the same for every probe: cached per thread and resolution.
+    thread_local int cachedResolution = 0;
+    if (s == 1) {
+        if (cachedResolution != r) {
+            dirs.resize(texels);
+            for (int f = 0; f < sh::kCubeFaceCount; ++f)
+                for (int j = 0; j < r; ++j)
+                    for (int i = 0; i < r; ++i)
+                        dirs[(std::size_t(f) * std::size_t(r) + std::size_t(j)) * std::size_t(r) + std::size_t(i)] =
+                            glm::vec3(sh::cubeTexelDirection(sh::CubeFace(f), i, j, r));
+            cachedResolution = r;
         }
+    } else {
+        cachedResolution = 0;
+        dirs.resize(rayCount);
+        for (int f = 0; f < sh::kCubeFaceCount; ++f)
+            for (int j = 0; j < r; ++j)
+                for (int i = 0; i < r; ++i) {
+                    const std::size_t t = (std::size_t(f) * std::size_t(r) + std::size_t(j)) * std::size_t(r) + std::size_t(i);
+                    SplitMix64 rng(streamSeed(o.seed, t));
+                    for (int a = 0; a < s; ++a)
+                        for (int b = 0; b < s; ++b) {
+                            const double ju = (b + rng.uniform()) / s, jv = (a + rng.uniform()) / s;
+                            dirs[t * perTexel + std::size_t(a * s + b)] =
+                                glm::vec3(sh::cubeDirection(sh::CubeFace(f), (i + ju) / r, (j + jv) / r));
+                        }
+                }
+    }
+    tracer.intersectFrom(glm::vec3(p), dirs, hits);
+    const scene::Scene& sc = tracer.scene();
+    const bool hasEnvironment = sc.environment.type != scene::EnvironmentType::None;
+    if (perTexel == 1 && !surface) {
+        // The hot path of a bake's first pass: one ray per texel, emission only.
+        for (std::size_t t = 0; t < texels; ++t) {
+            const scene::HitRecord& rec = hits[t];
+            glm::dvec3 v(0.0);
+            if (!rec.hit()) {
+                if (hasEnvironment) v = sc.environment.eval(glm::dvec3(dirs[t]));
+            } else {
+                cap.distance[t] = rec.t;
+                const scene::HitClass c = tracer.classify(dirs[t], rec);
+                if (c.kind == HitKind::AreaLight) v = tracer.areaLightRadiance(c.light, c.frontFace);
+                else if (!c.frontFace) cap.backFace[t] = 1;
+                else v = sc.materials[c.material].emission;
+            }
+            cap.red[t] = float(v.x);
+            cap.green[t] = float(v.y);
+            cap.blue[t] = float(v.z);
+        }
+        cap.rays = rayCount;
+        return cap;
+    }
+    for (std::size_t t = 0; t < texels; ++t) {
+        glm::dvec3 sum(0.0);
+        double dist = 0.0;
+        std::size_t hitsCount = 0, back = 0;
+        for (std::size_t k = t * perTexel; k < (t + 1) * perTexel; ++k) {
+            const scene::HitRecord& rec = hits[k];
+            if (!rec.hit()) {
+                if (hasEnvironment) sum += sc.environment.eval(glm::dvec3(dirs[k]));
+                continue;
+            }
+            ++hitsCount;
+            dist += double(rec.t);
+            const scene::HitClass c = tracer.classify(dirs[k], rec);
+            if (c.kind == HitKind::AreaLight) {
+                sum += tracer.areaLightRadiance(c.light, c.frontFace);
+            } else if (!c.frontFace) {
+                ++back;
+            } else if (surface) {
+                const scene::Ray ray{glm::vec3(p), dirs[k], 0.0f, std::numeric_limits<float>::infinity()};
+                sum += (*surface)(tracer.resolve(ray, rec), -glm::dvec3(dirs[k]));
+            } else {
+                sum += sc.materials[c.material].emission;
+            }
+        }
+    const glm::dvec3 mean = sum / double(perTexel);
+        cap.red[t] = float(mean.x);
+        cap.green[t] = float(mean.y);
+        cap.blue[t] = float(mean.z);
+        if (hitsCount > 0) cap.distance[t] = float(dist / double(hitsCount));
+        cap.backFace[t] = 2 * back > perTexel ? 1 : 0;
+    }
+    cap.rays = rayCount;
     return cap;
+}
+
+} // namespace
+
+Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& p, const SurfaceRadiance& surface,
+                      const CaptureOptions& o) {
+    return render(tracer, p, &surface, o);
+}
+
+Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& p, const CaptureOptions& o) {
+    return render(tracer, p, nullptr, o);
 }
 
 std::vector<double> discSH(int order, const glm::dvec3& axis, double alpha) {
@@ -178,17 +223,31 @@ sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3
     return out;
 }
 
-sh::RadianceSH probeRadianceSH(const scene::RayTracer& tracer, const glm::dvec3& p, const SurfaceRadiance& surface,
-                               const CaptureOptions& options, const sh::CubeProjection& table) {
-    if (table.resolution() != options.resolution)
-        throw InvalidArgument("cubemap::probeRadianceSH: table resolution " + std::to_string(table.resolution()) +
-                              " does not match the capture's " + std::to_string(options.resolution));
-    const Capture cap = renderCubeMap(tracer, p, surface, options);
+namespace {
+sh::RadianceSH project(const scene::RayTracer& tracer, const glm::dvec3& p, const Capture& cap, const sh::CubeProjection& table) {
     sh::RadianceSH sh(table.order());
     table.projectPlanar(cap.red, cap.green, cap.blue, sh);
     const sh::RadianceSH lights = analyticLightsSH(tracer, p, table.order());
     for (std::size_t i = 0; i < sh.size(); ++i) sh[i] += lights[i];
     return sh;
+}
+void requireTable(const sh::CubeProjection& table, const CaptureOptions& options) {
+    if (table.resolution() != options.resolution)
+        throw InvalidArgument("cubemap::probeRadianceSH: table resolution " + std::to_string(table.resolution()) +
+                              " does not match the capture's " + std::to_string(options.resolution));
+}
+} // namespace
+
+sh::RadianceSH probeRadianceSH(const scene::RayTracer& tracer, const glm::dvec3& p, const SurfaceRadiance& surface,
+                               const CaptureOptions& options, const sh::CubeProjection& table) {
+    requireTable(table, options);
+    return project(tracer, p, render(tracer, p, &surface, options), table);
+}
+
+sh::RadianceSH probeRadianceSH(const scene::RayTracer& tracer, const glm::dvec3& p, const CaptureOptions& options,
+                               const sh::CubeProjection& table) {
+    requireTable(table, options);
+    return project(tracer, p, render(tracer, p, nullptr, options), table);
 }
 
 } // namespace nimbus::cubemap

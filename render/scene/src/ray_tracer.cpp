@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <cmath>
 #include <mutex>
 #include <string>
@@ -15,12 +16,6 @@
 namespace nimbus::scene {
 
 namespace {
-
-enum class GeomKind : std::uint8_t { Mesh, SphereLight, RectLight };
-struct GeomInfo {
-    GeomKind kind;
-    std::uint32_t index; ///< mesh index or light index
-};
 
 const char* errorName(RTCError e) {
     switch (e) {
@@ -56,7 +51,6 @@ RTCRay toRtc(const Ray& r) {
 struct RayTracer::Impl {
     RTCDevice device = nullptr;
     RTCScene scene = nullptr;
-    std::vector<GeomInfo> geoms; ///< by Embree geometry id
     std::mutex errorMutex;
     std::string firstError;
 
@@ -98,8 +92,8 @@ RayTracer::RayTracer(const Scene& scene, const TracerOptions& options) : mScene(
         rtcCommitGeometry(g);
         const unsigned id = rtcAttachGeometry(im.scene, g);
         rtcReleaseGeometry(g);
-        if (id >= im.geoms.size()) im.geoms.resize(id + 1);
-        im.geoms[id] = info;
+        if (id >= mGeoms.size()) mGeoms.resize(id + 1);
+        mGeoms[id] = info;
     };
     for (std::uint32_t m = 0; m < scene.meshes.size(); ++m) {
         const Mesh& mesh = scene.meshes[m];
@@ -117,7 +111,7 @@ RayTracer::RayTracer(const Scene& scene, const TracerOptions& options) : mScene(
             idx[3 * t + 1] = mesh.triangles[t].y;
             idx[3 * t + 2] = mesh.triangles[t].z;
         }
-        attach(g, {GeomKind::Mesh, m});
+        attach(g, {GeomKind::Mesh, m, mesh.materials.data()});
     }
     for (std::uint32_t l = 0; l < scene.lights.size(); ++l) {
         const Light& light = scene.lights[l];
@@ -126,7 +120,7 @@ RayTracer::RayTracer(const Scene& scene, const TracerOptions& options) : mScene(
             auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT4, 4 * sizeof(float), 1));
             im.check("building the ray-tracing scene");
             v[0] = float(light.center.x), v[1] = float(light.center.y), v[2] = float(light.center.z), v[3] = float(light.radius);
-            attach(g, {GeomKind::SphereLight, l});
+            attach(g, {GeomKind::SphereLight, l, nullptr});
         } else if (light.type == LightType::Rect) {
             RTCGeometry g = rtcNewGeometry(im.device, RTC_GEOMETRY_TYPE_TRIANGLE);
             auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), 4));
@@ -136,7 +130,7 @@ RayTracer::RayTracer(const Scene& scene, const TracerOptions& options) : mScene(
             for (int i = 0; i < 4; ++i) v[3 * i] = float(p[i].x), v[3 * i + 1] = float(p[i].y), v[3 * i + 2] = float(p[i].z);
             const unsigned tri[6] = {0, 1, 2, 0, 2, 3};
             for (int i = 0; i < 6; ++i) idx[i] = tri[i];
-            attach(g, {GeomKind::RectLight, l});
+            attach(g, {GeomKind::RectLight, l, nullptr});
         }
     }
     rtcCommitScene(im.scene);
@@ -153,23 +147,42 @@ RayTracer::~RayTracer() = default;
 
 void* RayTracer::embreeScene() const { return mImpl->scene; }
 
-Hit RayTracer::finish(const void* rhp) const {
-    const RTCRayHit& rh = *static_cast<const RTCRayHit*>(rhp);
+namespace {
+HitRecord record(const RTCRayHit& rh) {
+    HitRecord r;
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return r;
+    r.t = rh.ray.tfar;
+    r.geometry = rh.hit.geomID;
+    r.primitive = rh.hit.primID;
+    r.u = rh.hit.u;
+    r.v = rh.hit.v;
+    r.ng = {rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z}; // Embree's Ng: cross(v1 − v0, v2 − v0), out of the CCW front
+    return r;
+}
+void prepare(RTCRayHit& rh, const Ray& ray) {
+    rh.ray = toRtc(ray);
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+}
+} // namespace
+
+Hit RayTracer::resolve(const Ray& ray, const HitRecord& rec) const {
     Hit h;
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
-    const GeomInfo& info = mImpl->geoms[rh.hit.geomID];
-    const glm::dvec3 org(rh.ray.org_x, rh.ray.org_y, rh.ray.org_z), dir(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
-    h.t = rh.ray.tfar;
-    h.position = org + double(rh.ray.tfar) * dir;
-    const double u = rh.hit.u, v = rh.hit.v;
+    if (!rec.hit()) return h;
+    const GeomInfo& info = mGeoms[rec.geometry];
+    const glm::dvec3 org(ray.origin), dir(ray.direction);
+    h.t = rec.t;
+    h.position = org + double(rec.t) * dir;
+    const double u = rec.u, v = rec.v;
     if (info.kind == GeomKind::Mesh) {
         const Mesh& mesh = mScene.meshes[info.index];
-        const glm::uvec3 tri = mesh.triangles[rh.hit.primID];
+        const glm::uvec3 tri = mesh.triangles[rec.primitive];
         const glm::dvec3 a(mesh.positions[tri.x]), b(mesh.positions[tri.y]), c(mesh.positions[tri.z]);
         h.kind = HitKind::Surface;
         h.mesh = info.index;
-        h.triangle = rh.hit.primID;
-        h.material = mesh.materials[rh.hit.primID];
+        h.triangle = rec.primitive;
+        h.material = mesh.materials[rec.primitive];
         h.geometricNormal = glm::normalize(glm::cross(b - a, c - a));
         h.shadingNormal = h.geometricNormal;
         if (!mesh.normals.empty()) {
@@ -200,33 +213,69 @@ Hit RayTracer::intersect(const Ray& ray) const {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     RTCRayHit rh;
-    rh.ray = toRtc(ray);
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    prepare(rh, ray);
     rtcIntersect1(mImpl->scene, &ctx, &rh);
-    return finish(&rh);
+    return resolve(ray, record(rh));
 }
 
-void RayTracer::intersect(std::span<const Ray> rays, std::span<Hit> hits) const {
-    if (hits.size() < rays.size())
-        throw InvalidArgument("RayTracer::intersect: hits: expected " + std::to_string(rays.size()) + " slots, got " + std::to_string(hits.size()));
-    constexpr std::size_t kChunk = 256;
-    RTCRayHit buf[kChunk];
+void RayTracer::intersect(std::span<const Ray> rays, std::span<HitRecord> out) const {
+    if (out.size() < rays.size())
+        throw InvalidArgument("RayTracer::intersect: records: expected " + std::to_string(rays.size()) + " slots, got " + std::to_string(out.size()));
+    // One stream call over up to kChunk rays: Embree forms its packets from the whole stream,
+    // so larger streams trace faster (a 256-ray chunk measured 1.6× slower than 16k).
+    constexpr std::size_t kChunk = 16384;
+    thread_local std::vector<RTCRayHit> buf;
+    buf.resize(std::min(kChunk, rays.size()));
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     for (std::size_t start = 0; start < rays.size(); start += kChunk) {
         const std::size_t n = std::min(kChunk, rays.size() - start);
-        for (std::size_t i = 0; i < n; ++i) {
-            buf[i].ray = toRtc(rays[start + i]);
-            buf[i].hit.geomID = RTC_INVALID_GEOMETRY_ID;
-            buf[i].hit.primID = RTC_INVALID_GEOMETRY_ID;
-            buf[i].hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-        }
-        rtcIntersect1M(mImpl->scene, &ctx, buf, unsigned(n), sizeof(RTCRayHit));
-        for (std::size_t i = 0; i < n; ++i) hits[start + i] = finish(&buf[i]);
+        for (std::size_t i = 0; i < n; ++i) prepare(buf[i], rays[start + i]);
+        rtcIntersect1M(mImpl->scene, &ctx, buf.data(), unsigned(n), sizeof(RTCRayHit));
+        for (std::size_t i = 0; i < n; ++i) out[start + i] = record(buf[i]);
     }
+}
+
+void RayTracer::intersectFrom(const glm::vec3& origin, std::span<const glm::vec3> dirs, std::span<HitRecord> out) const {
+    if (out.size() < dirs.size())
+        throw InvalidArgument("RayTracer::intersectFrom: records: expected " + std::to_string(dirs.size()) + " slots, got " + std::to_string(out.size()));
+    constexpr std::size_t kChunk = 16384;
+    thread_local std::vector<RTCRayHit> buf;
+    buf.resize(std::min(kChunk, dirs.size()));
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    for (std::size_t start = 0; start < dirs.size(); start += kChunk) {
+        const std::size_t n = std::min(kChunk, dirs.size() - start);
+        for (std::size_t i = 0; i < n; ++i) {
+            RTCRayHit& rh = buf[i];
+            rh.ray.org_x = origin.x;
+            rh.ray.org_y = origin.y;
+            rh.ray.org_z = origin.z;
+            rh.ray.tnear = 0.0f;
+            rh.ray.dir_x = dirs[start + i].x;
+            rh.ray.dir_y = dirs[start + i].y;
+            rh.ray.dir_z = dirs[start + i].z;
+            rh.ray.time = 0.0f;
+            rh.ray.tfar = std::numeric_limits<float>::infinity();
+            rh.ray.mask = 0xffffffffu;
+            rh.ray.id = 0;
+            rh.ray.flags = 0;
+            rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+            rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+        }
+        rtcIntersect1M(mImpl->scene, &ctx, buf.data(), unsigned(n), sizeof(RTCRayHit));
+        for (std::size_t i = 0; i < n; ++i) out[start + i] = record(buf[i]);
+    }
+}
+
+void RayTracer::intersect(std::span<const Ray> rays, std::span<Hit> hits) const {
+    if (hits.size() < rays.size())
+        throw InvalidArgument("RayTracer::intersect: hits: expected " + std::to_string(rays.size()) + " slots, got " + std::to_string(hits.size()));
+    std::vector<HitRecord> rec(rays.size());
+    intersect(rays, rec);
+    for (std::size_t i = 0; i < rays.size(); ++i) hits[i] = resolve(rays[i], rec[i]);
 }
 
 bool RayTracer::occluded(const Ray& ray) const {
@@ -252,9 +301,9 @@ glm::dvec3 RayTracer::albedo(const Hit& hit) const {
     return m.albedo * glm::dvec3(px[0], px[1], px[2]);
 }
 
-glm::dvec3 RayTracer::areaLightRadiance(const Hit& hit) const {
-    const Light& l = mScene.lights[hit.light];
-    if (l.type == LightType::Rect && !hit.frontFace && !l.twoSided) return glm::dvec3(0.0);
+glm::dvec3 RayTracer::areaLightRadiance(std::uint32_t light, bool frontFace) const {
+    const Light& l = mScene.lights[light];
+    if (l.type == LightType::Rect && !frontFace && !l.twoSided) return glm::dvec3(0.0);
     return l.radiance;
 }
 

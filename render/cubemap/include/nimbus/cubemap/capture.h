@@ -29,8 +29,6 @@ namespace nimbus::cubemap {
 /// Exitant radiance [W·sr⁻¹·m⁻²] of a surface hit towards the viewer (−ray direction).
 using SurfaceRadiance = std::function<glm::dvec3(const scene::Hit& hit, const glm::dvec3& towardViewer)>;
 
-/// Le of the hit's material on front faces (pass 0 of a bake).
-SurfaceRadiance emissionOnly(const scene::RayTracer& tracer);
 /// Le + albedo/π · E(x, n): the exitant radiance of a diffuse surface given the irradiance
 /// E at its front side (what a later radiosity pass supplies).
 using IrradianceAt = std::function<glm::dvec3(const glm::dvec3& positionWS, const glm::dvec3& normalWS)>;
@@ -55,6 +53,9 @@ struct Capture {
 
 Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const SurfaceRadiance& surface,
                       const CaptureOptions& options);
+/// The same with surfaces showing only their emission Le (pass 0 of a bake): no callback,
+/// the fast path.
+Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const CaptureOptions& options);
 
 /// Closed-form radiance SH at `pointWS` of the scene's point, spot and directional lights,
 /// each tested with one shadow ray (occluders between the point and the light remove it).
@@ -69,5 +70,8 @@ std::vector<double> discSH(int order, const glm::dvec3& axis, double angularRadi
 /// resolution must match), plus analyticLightsSH().
 sh::RadianceSH probeRadianceSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const SurfaceRadiance& surface,
                                const CaptureOptions& options, const sh::CubeProjection& table);
+/// The same with emission-only surfaces.
+sh::RadianceSH probeRadianceSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const CaptureOptions& options,
+                               const sh::CubeProjection& table);
 
 } // namespace nimbus::cubemap

@@ -22,6 +22,7 @@
 #include <limits>
 #include <memory>
 #include <span>
+#include <vector>
 
 namespace nimbus::scene {
 
@@ -49,12 +50,33 @@ struct Hit {
     bool hit() const { return kind != HitKind::Miss; }
 };
 
+/// Embree's raw hit, before it is resolved into a Hit: what batch callers that only need to
+/// classify hits (miss, area light, front or back face) read, without paying for positions and
+/// normals.
+struct HitRecord {
+    float t = std::numeric_limits<float>::infinity();
+    std::uint32_t geometry = ~0u; ///< ~0u on a miss
+    std::uint32_t primitive = ~0u;
+    float u = 0.0f, v = 0.0f;
+    glm::vec3 ng{0.0f};           ///< unnormalised geometric normal, out of the front face
+
+    bool hit() const { return geometry != ~0u; }
+};
+
+/// The cheap part of resolving a hit.
+struct HitClass {
+    HitKind kind = HitKind::Miss;
+    bool frontFace = false;
+    std::uint32_t material = 0; ///< Surface
+    std::uint32_t light = 0;    ///< AreaLight
+};
+
 enum class BuildQuality { Low, Medium, High };
 
 struct TracerOptions {
-    /// Embree BVH build quality. Medium is the default: on the bundled scenes and the
-    /// bunny and dragon it builds 2–3× faster than High for the same cube-map throughput
-    /// (docs/benchmarks.md, bench_render).
+    /// Embree BVH build quality. Medium (Embree's default) is kept: on the bundled scenes and
+    /// the bunny and dragon, High measured no slower and no faster to build (5 ms for the
+    /// 35k-triangle level, 14 ms for the 75k-triangle bunny; docs/benchmarks.md, bench_render).
     BuildQuality quality = BuildQuality::Medium;
 };
 
@@ -74,6 +96,28 @@ public:
     Hit intersect(const Ray& ray) const;
     /// Closest hits of many rays through Embree's stream interface (rtcIntersect1M).
     void intersect(std::span<const Ray> rays, std::span<Hit> hits) const;
+    void intersect(std::span<const Ray> rays, std::span<HitRecord> records) const;
+    /// Closest hits of rays that share one origin (a probe's cube map): `directions` need not
+    /// be unit; t is in their units. The fastest path, with no intermediate Ray array.
+    void intersectFrom(const glm::vec3& origin, std::span<const glm::vec3> directions,
+                       std::span<HitRecord> records) const;
+    /// Kind, side, material or light of a recorded hit (cheap, inline).
+    HitClass classify(const glm::vec3& direction, const HitRecord& record) const {
+        HitClass c;
+        if (!record.hit()) return c;
+        const GeomInfo& info = mGeoms[record.geometry];
+        c.frontFace = direction.x * record.ng.x + direction.y * record.ng.y + direction.z * record.ng.z < 0.0f;
+        if (info.kind == GeomKind::Mesh) {
+            c.kind = HitKind::Surface;
+            c.material = info.materials[record.primitive];
+        } else {
+            c.kind = HitKind::AreaLight;
+            c.light = info.index;
+        }
+        return c;
+    }
+    /// The full hit: position, normals, texture coordinates.
+    Hit resolve(const Ray& ray, const HitRecord& record) const;
     /// True when anything lies on the ray between tnear and tfar.
     bool occluded(const Ray& ray) const;
 
@@ -82,16 +126,23 @@ public:
     /// Albedo at a surface hit (material albedo times its texture, if any).
     glm::dvec3 albedo(const Hit& hit) const;
     /// Radiance an area-light hit emits back along the ray (zero from a one-sided rect's back).
-    glm::dvec3 areaLightRadiance(const Hit& hit) const;
+    glm::dvec3 areaLightRadiance(const Hit& hit) const { return areaLightRadiance(hit.light, hit.frontFace); }
+    glm::dvec3 areaLightRadiance(std::uint32_t light, bool frontFace) const;
 
     /// Raw Embree handle for benchmarks that compare against bare Embree (RTCScene).
     void* embreeScene() const;
 
 private:
     struct Impl;
-    Hit finish(const void* rayHit) const;
+    enum class GeomKind : std::uint8_t { Mesh, SphereLight, RectLight };
+    struct GeomInfo {
+        GeomKind kind;
+        std::uint32_t index;                  ///< mesh index or light index
+        const std::uint32_t* materials = nullptr; ///< Mesh: per-triangle materials
+    };
 
     const Scene& mScene;
+    std::vector<GeomInfo> mGeoms; ///< by Embree geometry id
     std::unique_ptr<Impl> mImpl;
     double mBuildSeconds = 0.0;
     double mEpsilon = 1e-5;
