@@ -21,6 +21,8 @@ packages=(
   # Data the bundled scenes and tests use: CC0 HDR environments (the default environment, the
   # courtyard scene, the accuracy tests) and the KIT FZK-Haus IFC (the bundled level)
   blender-data assimp-testmodels
+  # checks scenes/scene.schema.json against the bundled scenes
+  python3 python3-jsonschema
 )
 
 missing=()

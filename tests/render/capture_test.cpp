@@ -11,6 +11,7 @@
 #include <nimbus/sh/windowing.h>
 
 #include <gtest/gtest.h>
+#include <tbb/parallel_for.h>
 
 #include <glm/geometric.hpp>
 
@@ -215,4 +216,24 @@ TEST(Capture, BundledCornellBoxHasNoBackFacesInside) {
     // front face looks up into them (one face of six, about 1/6 of the texels).
     const cubemap::Capture in = cubemap::renderCubeMap(t, {0.37, 0.1, 0.35}, o);
     EXPECT_GT(in.backFaceFraction(), 0.8);
+}
+
+// Queries are safe from many threads at once, and a capture does not depend on which thread
+// rendered it (thread-local scratch, per-texel jitter seeds).
+TEST(Capture, ConcurrentCapturesMatchSerialOnes) {
+    const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/cornell_box/cornell_box.json");
+    const scene::RayTracer t(s);
+    cubemap::CaptureOptions o;
+    o.resolution = 8;
+    o.supersample = 2;
+    std::vector<glm::dvec3> points;
+    for (int i = 0; i < 32; ++i) points.push_back({0.05 + 0.014 * i, 0.03 + 0.015 * i, 0.5 - 0.012 * i});
+    std::vector<cubemap::Capture> serial, parallel(points.size());
+    for (const auto& p : points) serial.push_back(cubemap::renderCubeMap(t, p, o));
+    tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t i) { parallel[i] = cubemap::renderCubeMap(t, points[i], o); });
+    for (std::size_t i = 0; i < points.size(); ++i) {
+        EXPECT_EQ(serial[i].red, parallel[i].red) << i;
+        EXPECT_EQ(serial[i].distance, parallel[i].distance) << i;
+        EXPECT_EQ(serial[i].backFace, parallel[i].backFace) << i;
+    }
 }

@@ -4,9 +4,13 @@
 
 #include <nimbus/core/error.h>
 #include <nimbus/image/image.h>
+#include <nimbus/scene/ray_tracer.h>
 #include <nimbus/scene/scene.h>
+#include <nimbus/sh/cubemap.h>
 
 #include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
 
 #include <cmath>
 #include <fstream>
@@ -194,4 +198,83 @@ TEST(BundledScenes, AllLoad) {
     } else {
         std::printf("skipped level: Debian's assimp-testmodels is not installed\n");
     }
+}
+
+// Environment images in each layout give the same radiance in the same world direction, and
+// rotation turns the map about +Y.
+TEST_F(SceneFiles, EnvironmentLayoutsAndRotation) {
+    // A function of direction with distinct values along each axis.
+    auto f = [](const glm::dvec3& d) { return glm::dvec3(1.0 + d.x, 1.0 + d.y, 1.0 + d.z); };
+    image::Image ll(128, 64);
+    for (int r = 0; r < 64; ++r)
+        for (int c = 0; c < 128; ++c) {
+            const glm::dvec3 v = f(sh::latLongPixelDirection(c, r, 128, 64));
+            for (int k = 0; k < 3; ++k) ll.pixel(c, r)[k] = float(v[k]);
+        }
+    image::writeImage(dir / "ll.exr", ll);
+    const int n = 32;
+    sh::CubeMapImage cube{n, std::vector<float>(std::size_t(6) * n * n * 3)};
+    for (int face = 0; face < 6; ++face)
+        for (int j = 0; j < n; ++j)
+            for (int i = 0; i < n; ++i) {
+                const glm::dvec3 v = f(sh::cubeTexelDirection(sh::CubeFace(face), i, j, n));
+                float* t = cube.texel(sh::CubeFace(face), i, j);
+                t[0] = float(v.x), t[1] = float(v.y), t[2] = float(v.z);
+            }
+    int cw = 0, ch = 0;
+    const std::vector<float> cross = sh::crossFromCube(cube.view(), sh::CrossLayout::Vertical, cw, ch);
+    image::Image crossImg(cw, ch);
+    crossImg.rgb = cross;
+    image::writeImage(dir / "cross.exr", crossImg);
+    image::Image ang(128, 128);
+    for (int r = 0; r < 128; ++r)
+        for (int c = 0; c < 128; ++c) {
+            glm::dvec3 d;
+            const glm::dvec3 v = sh::angularMapPixelDirection(c, r, 128, 128, d) ? f(d) : glm::dvec3(0.0);
+            for (int k = 0; k < 3; ++k) ang.pixel(c, r)[k] = float(v[k]);
+        }
+    image::writeImage(dir / "ang.exr", ang);
+    // Resampling (nearest texel, bilinear lat-long) costs about one texel of the smooth
+    // function's gradient: 0.1 at these sizes.
+    constexpr double kResampling = 0.1;
+    for (const char* file : {"ll.exr", "cross.exr", "ang.exr"}) {
+        const scene::Scene s = scene::loadScene(write(withLight(std::string(R"("environment": {"type": "image", "file": ")") + file + "\"}")));
+        for (const glm::dvec3 d : {glm::dvec3(1, 0, 0), glm::dvec3(0, 1, 0), glm::dvec3(0, 0, -1), glm::normalize(glm::dvec3(-1, 0.3, 0.5))}) {
+            const glm::dvec3 got = s.environment.eval(d), want = f(d);
+            for (int k = 0; k < 3; ++k) EXPECT_NEAR(got[k], want[k], kResampling) << file << " dir " << d.x << "," << d.y << "," << d.z;
+        }
+    }
+    // Rotating the map by 90° about +Y moves what was seen along +X to +X rotated by 90°,
+    // which is −Z (right-handed): looking along −Z now sees the old +X value.
+    const scene::Scene rot = scene::loadScene(write(withLight(R"("environment": {"type": "image", "file": "ll.exr", "rotation_degrees": 90, "scale": 2})")));
+    const glm::dvec3 v = rot.environment.eval({0, 0, -1});
+    EXPECT_NEAR(v.x, 2.0 * 2.0, 2 * kResampling); // 2 × (1 + x) with x = 1
+    EXPECT_NEAR(v.z, 2.0 * 1.0, 2 * kResampling);
+}
+
+// Texture coordinates from the mesh reach the albedo lookup.
+TEST_F(SceneFiles, AlbedoTextureLookup) {
+    std::ofstream(dir / "uvquad.obj") << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n";
+    image::Image tex(2, 2); // row 0 is the top (v = 1)
+    const float colours[4][3] = {{0.1f, 0, 0}, {0.2f, 0, 0}, {0.3f, 0, 0}, {0.4f, 0, 0}};
+    for (int y = 0; y < 2; ++y)
+        for (int x = 0; x < 2; ++x)
+            for (int k = 0; k < 3; ++k) tex.pixel(x, y)[k] = colours[y * 2 + x][k];
+    image::writeImage(dir / "tex.exr", tex);
+    const scene::Scene s = scene::loadScene(write(R"({"materials": {"t": {"albedo_texture": "tex.exr"}},
+        "meshes": [{"file": "uvquad.obj", "material": "t"}], "environment": {"type": "constant", "radiance": [1, 1, 1]}})"));
+    const scene::RayTracer tracer(s);
+    // The point (0.75, 0.25) has uv (0.75, 0.25): right column, bottom row → texel (1, 1).
+    const scene::Hit h = tracer.intersect({glm::vec3(0.75f, 0.25f, 1.0f), glm::vec3(0, 0, -1)});
+    ASSERT_EQ(h.kind, scene::HitKind::Surface);
+    EXPECT_TRUE(h.frontFace);
+    EXPECT_NEAR(tracer.albedo(h).x, 0.4, 1e-6);
+    const scene::Hit h2 = tracer.intersect({glm::vec3(0.25f, 0.75f, 1.0f), glm::vec3(0, 0, -1)});
+    EXPECT_NEAR(tracer.albedo(h2).x, 0.1, 1e-6);
+    // From behind: the same triangle, a back face.
+    const scene::Hit back = tracer.intersect({glm::vec3(0.5f, 0.5f, -1.0f), glm::vec3(0, 0, 1)});
+    EXPECT_FALSE(back.frontFace);
+    EXPECT_NEAR(back.geometricNormal.z, 1.0, 1e-9);
+    EXPECT_TRUE(tracer.occluded({glm::vec3(0.5f, 0.5f, -1.0f), glm::vec3(0, 0, 1), 0.0f, 2.0f}));
+    EXPECT_FALSE(tracer.occluded({glm::vec3(0.5f, 0.5f, -1.0f), glm::vec3(0, 0, 1), 0.0f, 0.5f}));
 }

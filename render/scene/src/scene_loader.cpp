@@ -13,6 +13,7 @@
 #include <glm/matrix.hpp>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -294,7 +295,7 @@ Environment readEnvironment(const Reader& rd, const json& j, const std::string& 
         const std::string layout = j.contains("layout") ? rd.string(j["layout"], ptr + "/layout") : "auto";
         const int w = img->width, h = img->height;
         std::string resolved = layout;
-        if (layout == "auto") resolved = (w == 2 * h) ? "latlong" : (3 * w == 4 * h || 4 * w == 3 * h) ? "cross" : "unknown";
+        if (layout == "auto") resolved = (w == 2 * h) ? "latlong" : (3 * w == 4 * h || 4 * w == 3 * h) ? "cross" : (w == h) ? "angular" : "unknown";
         const sh::RgbImageView view{w, h, img->rgb};
         if (resolved == "latlong") {
             if (w != 2 * h) rd.fail(ptr + "/file", "expected a 2:1 lat-long image, got " + std::to_string(w) + "x" + std::to_string(h));
@@ -317,8 +318,27 @@ Environment readEnvironment(const Reader& rd, const json& j, const std::string& 
                     d[0] = t[0], d[1] = t[1], d[2] = t[2];
                 }
             env.image = ll;
+        } else if (resolved == "angular") {
+            if (w != h) rd.fail(ptr + "/file", "expected a square angular map, got " + std::to_string(w) + "x" + std::to_string(h));
+            // Debevec's angular map (nimbus/sh/image_view.h): resample to lat-long once, by
+            // inverting dir = (u/r sin πr, v/r sin πr, cos πr) at each lat-long pixel.
+            const int lh = std::max(8, h / 2);
+            auto ll = std::make_shared<image::Image>(2 * lh, lh);
+            for (int r = 0; r < lh; ++r)
+                for (int c = 0; c < 2 * lh; ++c) {
+                    const glm::dvec3 d = sh::latLongPixelDirection(c, r, 2 * lh, lh);
+                    const double rad = std::acos(std::clamp(d.z, -1.0, 1.0)) / std::numbers::pi;
+                    const double planar = std::sqrt(d.x * d.x + d.y * d.y);
+                    const double u = planar > 0.0 ? d.x / planar * rad : 0.0, v = planar > 0.0 ? d.y / planar * rad : 0.0;
+                    const int col = std::clamp(int((u + 1.0) * 0.5 * w), 0, w - 1);
+                    const int row = std::clamp(int((1.0 - v) * 0.5 * h), 0, h - 1);
+                    const float* t = img->pixel(col, row);
+                    float* dst = ll->pixel(c, r);
+                    dst[0] = t[0], dst[1] = t[1], dst[2] = t[2];
+                }
+            env.image = ll;
         } else {
-            rd.fail(ptr + "/layout", "expected latlong, cross or auto (for a " + std::to_string(w) + "x" + std::to_string(h) +
+            rd.fail(ptr + "/layout", "expected latlong, cross, angular or auto (for a " + std::to_string(w) + "x" + std::to_string(h) +
                                          " image), got '" + layout + "'");
         }
         if (j.contains("rotation_degrees")) env.rotation = rd.number(j["rotation_degrees"], ptr + "/rotation_degrees") * kDegrees;

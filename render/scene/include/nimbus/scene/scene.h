@@ -88,7 +88,7 @@ enum class EnvironmentType { None, Constant, Image, Sky };
 struct Environment {
     EnvironmentType type = EnvironmentType::None;
     glm::dvec3 radiance{0.0};    ///< constant
-    std::shared_ptr<const image::Image> image; ///< lat-long radiance (crosses and angular maps are converted)
+    std::shared_ptr<const image::Image> image; ///< lat-long radiance (crosses and angular maps are resampled to it on loading)
     std::filesystem::path imagePath;
     double rotation = 0.0;       ///< about +Y [rad], applied to the map
     double scale = 1.0;          ///< multiplies the map
