@@ -218,56 +218,52 @@ Hit RayTracer::intersect(const Ray& ray) const {
     return resolve(ray, record(rh));
 }
 
-void RayTracer::intersect(std::span<const Ray> rays, std::span<HitRecord> out) const {
-    if (out.size() < rays.size())
-        throw InvalidArgument("RayTracer::intersect: records: expected " + std::to_string(rays.size()) + " slots, got " + std::to_string(out.size()));
-    // One stream call over up to kChunk rays: Embree forms its packets from the whole stream,
-    // so larger streams trace faster (a 256-ray chunk measured 1.6× slower than 16k).
+namespace {
+// Traces `count` rays through Embree's stream interface, `fill(i, rayHit)` setting up ray i.
+// One stream call covers up to kChunk rays: Embree forms its packets from the whole stream, so
+// larger streams trace faster (a 256-ray chunk measured 1.6× slower than 16k).
+template <typename Fill>
+void traceStream(RTCScene scene, std::size_t count, std::span<HitRecord> out, const char* who, Fill fill) {
+    if (out.size() < count)
+        throw InvalidArgument(std::string(who) + ": records: expected " + std::to_string(count) + " slots, got " + std::to_string(out.size()));
     constexpr std::size_t kChunk = 16384;
     thread_local std::vector<RTCRayHit> buf;
-    buf.resize(std::min(kChunk, rays.size()));
+    buf.resize(std::min(kChunk, count));
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    for (std::size_t start = 0; start < rays.size(); start += kChunk) {
-        const std::size_t n = std::min(kChunk, rays.size() - start);
-        for (std::size_t i = 0; i < n; ++i) prepare(buf[i], rays[start + i]);
-        rtcIntersect1M(mImpl->scene, &ctx, buf.data(), unsigned(n), sizeof(RTCRayHit));
+    for (std::size_t start = 0; start < count; start += kChunk) {
+        const std::size_t n = std::min(kChunk, count - start);
+        for (std::size_t i = 0; i < n; ++i) fill(start + i, buf[i]);
+        rtcIntersect1M(scene, &ctx, buf.data(), unsigned(n), sizeof(RTCRayHit));
         for (std::size_t i = 0; i < n; ++i) out[start + i] = record(buf[i]);
     }
 }
+} // namespace
+
+void RayTracer::intersect(std::span<const Ray> rays, std::span<HitRecord> out) const {
+    traceStream(mImpl->scene, rays.size(), out, "RayTracer::intersect",
+                [&](std::size_t i, RTCRayHit& rh) { prepare(rh, rays[i]); });
+}
 
 void RayTracer::intersectFrom(const glm::vec3& origin, std::span<const glm::vec3> dirs, std::span<HitRecord> out) const {
-    if (out.size() < dirs.size())
-        throw InvalidArgument("RayTracer::intersectFrom: records: expected " + std::to_string(dirs.size()) + " slots, got " + std::to_string(out.size()));
-    constexpr std::size_t kChunk = 16384;
-    thread_local std::vector<RTCRayHit> buf;
-    buf.resize(std::min(kChunk, dirs.size()));
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    for (std::size_t start = 0; start < dirs.size(); start += kChunk) {
-        const std::size_t n = std::min(kChunk, dirs.size() - start);
-        for (std::size_t i = 0; i < n; ++i) {
-            RTCRayHit& rh = buf[i];
-            rh.ray.org_x = origin.x;
-            rh.ray.org_y = origin.y;
-            rh.ray.org_z = origin.z;
-            rh.ray.tnear = 0.0f;
-            rh.ray.dir_x = dirs[start + i].x;
-            rh.ray.dir_y = dirs[start + i].y;
-            rh.ray.dir_z = dirs[start + i].z;
-            rh.ray.time = 0.0f;
-            rh.ray.tfar = std::numeric_limits<float>::infinity();
-            rh.ray.mask = 0xffffffffu;
-            rh.ray.id = 0;
-            rh.ray.flags = 0;
-            rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-            rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-        }
-        rtcIntersect1M(mImpl->scene, &ctx, buf.data(), unsigned(n), sizeof(RTCRayHit));
-        for (std::size_t i = 0; i < n; ++i) out[start + i] = record(buf[i]);
-    }
+    traceStream(mImpl->scene, dirs.size(), out, "RayTracer::intersectFrom", [&](std::size_t i, RTCRayHit& rh) {
+        // Field by field: measurably cheaper than building a Ray and converting it.
+        rh.ray.org_x = origin.x;
+        rh.ray.org_y = origin.y;
+        rh.ray.org_z = origin.z;
+        rh.ray.tnear = 0.0f;
+        rh.ray.dir_x = dirs[i].x;
+        rh.ray.dir_y = dirs[i].y;
+        rh.ray.dir_z = dirs[i].z;
+        rh.ray.time = 0.0f;
+        rh.ray.tfar = std::numeric_limits<float>::infinity();
+        rh.ray.mask = 0xffffffffu;
+        rh.ray.id = 0;
+        rh.ray.flags = 0;
+        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    });
 }
 
 void RayTracer::intersect(std::span<const Ray> rays, std::span<Hit> hits) const {
