@@ -1,2 +1,4 @@
-# The probe lattice, bake and runtime sampling library arrive with issues 4 and 5
-# (see probes/README.md); nothing is built here yet.
+# The probe lattice and its file format, the bake (issue 4), and later the runtime library.
+add_subdirectory(lattice)
+add_subdirectory(bake)
+add_subdirectory(export)

@@ -10,5 +10,7 @@ namespace nimbus::tools {
 void addShCommand(CLI::App& app);
 /// `nimbus scene …`: validate scenes, probe the light at a point.
 void addSceneCommand(CLI::App& app);
+/// `nimbus bake`: the probe bake.
+void addBakeCommand(CLI::App& app);
 
 } // namespace nimbus::tools

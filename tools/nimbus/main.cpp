@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     nimbus::tools::addShCommand(app);
     nimbus::tools::addSceneCommand(app);
+    nimbus::tools::addBakeCommand(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

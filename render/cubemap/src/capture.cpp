@@ -60,6 +60,12 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
     cap.blue.assign(texels, 0.0f);
     cap.distance.assign(texels, std::numeric_limits<float>::infinity());
     cap.backFace.assign(texels, 0);
+    if (o.recordNormals) cap.normals.assign(texels * 3, 0.0f);
+    if (o.separateAreaLights) {
+        cap.lightRed.assign(texels, 0.0f);
+        cap.lightGreen.assign(texels, 0.0f);
+        cap.lightBlue.assign(texels, 0.0f);
+    }
 
     // Every ray of the cube map in one stream (Embree's rtcIntersect1M, coherent): measured
     // 2.3–3.5× the throughput of single rays on cube-map rays (docs/benchmarks.md).
@@ -98,7 +104,7 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
     tracer.intersectFrom(glm::vec3(p), dirs, hits);
     const scene::Scene& sc = tracer.scene();
     const bool hasEnvironment = sc.environment.type != scene::EnvironmentType::None;
-    if (perTexel == 1 && !surface) {
+    if (perTexel == 1 && !surface && !o.recordNormals && !o.separateAreaLights) {
         // The hot path of a bake's first pass: one ray per texel, emission only.
         for (std::size_t t = 0; t < texels; ++t) {
             const scene::HitRecord& rec = hits[t];
@@ -120,7 +126,7 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
         return cap;
     }
     for (std::size_t t = 0; t < texels; ++t) {
-        glm::dvec3 sum(0.0);
+        glm::dvec3 sum(0.0), lightSum(0.0);
         double dist = 0.0;
         std::size_t hitsCount = 0, back = 0;
         for (std::size_t k = t * perTexel; k < (t + 1) * perTexel; ++k) {
@@ -133,17 +139,27 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
             dist += double(rec.t);
             const scene::HitClass c = tracer.classify(dirs[k], rec);
             if (c.kind == HitKind::AreaLight) {
-                sum += tracer.areaLightRadiance(c.light, c.frontFace);
+                const glm::dvec3 le = tracer.areaLightRadiance(c.light, c.frontFace);
+                sum += le;
+                lightSum += le;
             } else if (!c.frontFace) {
                 ++back;
-            } else if (surface) {
+            } else if (surface || o.recordNormals) {
                 const scene::Ray ray{glm::vec3(p), dirs[k], 0.0f, std::numeric_limits<float>::infinity()};
-                sum += (*surface)(tracer.resolve(ray, rec), -glm::dvec3(dirs[k]));
+                const Hit h = tracer.resolve(ray, rec);
+                sum += surface ? (*surface)(h, -glm::dvec3(dirs[k])) : sc.materials[c.material].emission;
+                if (o.recordNormals && k == t * perTexel)
+                    for (int a = 0; a < 3; ++a) cap.normals[3 * t + std::size_t(a)] = float(h.geometricNormal[a]);
             } else {
                 sum += sc.materials[c.material].emission;
             }
         }
-    const glm::dvec3 mean = sum / double(perTexel);
+        const glm::dvec3 mean = sum / double(perTexel);
+        if (o.separateAreaLights) {
+            cap.lightRed[t] = float(lightSum.x / double(perTexel));
+            cap.lightGreen[t] = float(lightSum.y / double(perTexel));
+            cap.lightBlue[t] = float(lightSum.z / double(perTexel));
+        }
         cap.red[t] = float(mean.x);
         cap.green[t] = float(mean.y);
         cap.blue[t] = float(mean.z);
@@ -211,7 +227,7 @@ sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3
             toLight = d / dist;
             power = l.intensity / dist2;
             if (l.type == LightType::Spot) power *= l.spotFalloff(-toLight);
-            tfar = float(dist * (1.0 - 1e-4));
+            tfar = float(dist - 4.0 * tracer.epsilon());
         }
         if (power == glm::dvec3(0.0)) continue;
         scene::Ray shadow{glm::vec3(p), glm::vec3(toLight), 0.0f, tfar};

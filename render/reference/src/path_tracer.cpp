@@ -39,16 +39,6 @@ glm::dvec3 cosineSample(const glm::dvec3& n, SplitMix64& rng) {
     return glm::normalize(r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.0, 1.0 - u)) * n);
 }
 
-// Uniform direction in the cone of half-angle acos(cosMax) around unit axis.
-glm::dvec3 coneSample(const glm::dvec3& axis, double cosMax, SplitMix64& rng) {
-    const double cosT = 1.0 - rng.uniform() * (1.0 - cosMax);
-    const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT));
-    const double phi = 2.0 * kPi * rng.uniform();
-    glm::dvec3 t, b;
-    basis(axis, t, b);
-    return glm::normalize(sinT * std::cos(phi) * t + sinT * std::sin(phi) * b + cosT * axis);
-}
-
 glm::dvec3 uniformSphere(SplitMix64& rng) {
     const double z = 1.0 - 2.0 * rng.uniform();
     const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
@@ -60,86 +50,8 @@ class PathTracer {
 public:
     PathTracer(const scene::RayTracer& tracer, const ReferenceOptions& o) : mT(tracer), mS(tracer.scene()), mO(o) {}
 
-    bool visible(const glm::dvec3& from, const glm::dvec3& dir, double dist) const {
-        const scene::Ray r{glm::vec3(from), glm::vec3(dir), 0.0f, float(dist)};
-        return !mT.occluded(r);
-    }
-
-    // Irradiance at x (normal n, unit) from every light by next-event estimation, one sample
-    // per area light. `ng` is the geometric normal used to step off the surface.
     glm::dvec3 directLight(const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& ng, SplitMix64& rng) const {
-        glm::dvec3 e(0.0);
-        for (const Light& l : mS.lights) {
-            switch (l.type) {
-            case LightType::Point:
-            case LightType::Spot: {
-                const glm::dvec3 d = l.position - x;
-                const double dist = glm::length(d);
-                const glm::dvec3 w = d / dist;
-                const double c = glm::dot(n, w);
-                if (c <= 0.0) break;
-                double power = 1.0 / (dist * dist);
-                if (l.type == LightType::Spot) power *= l.spotFalloff(-w);
-                if (power == 0.0) break;
-                const glm::dvec3 o = mT.offsetFrom(x, ng, w);
-                if (visible(o, w, glm::length(l.position - o) * (1.0 - 1e-5))) e += l.intensity * (power * c);
-                break;
-            }
-            case LightType::Directional: {
-                const glm::dvec3 toL = -l.direction;
-                if (l.angularRadius <= 0.0) {
-                    const double c = glm::dot(n, toL);
-                    if (c > 0.0 && visible(mT.offsetFrom(x, ng, toL), toL, std::numeric_limits<double>::infinity()))
-                        e += l.irradiance * c;
-                } else {
-                    const double cosMax = std::cos(l.angularRadius);
-                    const glm::dvec3 w = coneSample(toL, cosMax, rng);
-                    const double c = glm::dot(n, w);
-                    const double pdf = 1.0 / (2.0 * kPi * (1.0 - cosMax));
-                    const double L = 1.0 / (kPi * std::sin(l.angularRadius) * std::sin(l.angularRadius));
-                    if (c > 0.0 && visible(mT.offsetFrom(x, ng, w), w, std::numeric_limits<double>::infinity()))
-                        e += l.irradiance * (L * c / pdf);
-                }
-                break;
-            }
-            case LightType::Sphere: {
-                const glm::dvec3 d = l.center - x;
-                const double dist2 = glm::dot(d, d);
-                if (dist2 <= l.radius * l.radius) break;
-                const double dist = std::sqrt(dist2);
-                const double cosMax = std::sqrt(std::max(0.0, 1.0 - l.radius * l.radius / dist2));
-                const glm::dvec3 w = coneSample(d / dist, cosMax, rng);
-                const double c = glm::dot(n, w);
-                if (c <= 0.0) break;
-                const glm::dvec3 o = mT.offsetFrom(x, ng, w);
-                const glm::dvec3 oc = l.center - o;
-                const double b = glm::dot(oc, w);
-                const double disc = b * b - (glm::dot(oc, oc) - l.radius * l.radius);
-                const double t = disc > 0.0 ? b - std::sqrt(disc) : b;
-                const double pdf = 1.0 / (2.0 * kPi * (1.0 - cosMax));
-                if (visible(o, w, t * (1.0 - 1e-5))) e += l.radiance * (c / pdf);
-                break;
-            }
-            case LightType::Rect: {
-                const glm::dvec3 y = l.corner + rng.uniform() * l.edgeU + rng.uniform() * l.edgeV;
-                const glm::dvec3 cr = glm::cross(l.edgeU, l.edgeV);
-                const double area = glm::length(cr);
-                const glm::dvec3 nl = cr / area;
-                const glm::dvec3 d = y - x;
-                const double dist2 = glm::dot(d, d);
-                const double dist = std::sqrt(dist2);
-                const glm::dvec3 w = d / dist;
-                double cosL = -glm::dot(nl, w);
-                if (l.twoSided) cosL = std::abs(cosL);
-                const double c = glm::dot(n, w);
-                if (cosL <= 0.0 || c <= 0.0) break;
-                const glm::dvec3 o = mT.offsetFrom(x, ng, w);
-                if (visible(o, w, glm::length(y - o) * (1.0 - 1e-5))) e += l.radiance * (c * cosL * area / dist2);
-                break;
-            }
-            }
-        }
-        return e;
+        return cubemap::lightIrradiance(mT, x, n, ng, rng, 1);
     }
 
     // Radiance arriving at `o` from direction `d`. `seesAreaLights`: whether the first segment

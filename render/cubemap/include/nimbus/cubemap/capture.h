@@ -16,6 +16,7 @@
 // Thread-safety: all functions are reentrant; many captures may run at once on one tracer.
 #pragma once
 
+#include <nimbus/core/random.h>
 #include <nimbus/scene/ray_tracer.h>
 #include <nimbus/sh/coeffs.h>
 #include <nimbus/sh/cubemap.h>
@@ -38,6 +39,8 @@ struct CaptureOptions {
     int resolution = 16;      ///< R: each face is R×R texels
     int supersample = 1;      ///< s: s×s jittered rays per texel, box-filtered
     std::uint64_t seed = 0;   ///< jitter seed (unused when supersample = 1: rays go through texel centres)
+    bool recordNormals = false; ///< fill Capture::normals (what capture gradients need)
+    bool separateAreaLights = false; ///< fill Capture::lightRed/Green/Blue
 };
 
 struct Capture {
@@ -45,6 +48,8 @@ struct Capture {
     std::vector<float> red, green, blue; ///< 6R² texels, face-major, planar
     std::vector<float> distance;         ///< mean hit distance of the texel's rays [m]; +inf if all missed
     std::vector<std::uint8_t> backFace;  ///< 1 where most of the texel's rays met a back face
+    std::vector<float> normals;          ///< with recordNormals: 3 per texel, the first ray's front-face normal (0 on a miss)
+    std::vector<float> lightRed, lightGreen, lightBlue; ///< with separateAreaLights: the part of each texel that area lights emit
     std::uint64_t rays = 0;
 
     double backFaceFraction() const;
@@ -60,6 +65,13 @@ Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& pointWS,
 /// Closed-form radiance SH at `pointWS` of the scene's point, spot and directional lights,
 /// each tested with one shadow ray (occluders between the point and the light remove it).
 sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order);
+
+/// Irradiance E(x, n) at a point from every light of the scene by next-event estimation,
+/// with shadow rays leaving along `geometricNormalWS`: delta lights exactly, a sun disc, sphere
+/// and rect lights with `areaSamples` random samples each (averaged), drawn from `rng`.
+/// Without `includeAreaLights`, sphere and rect lights are skipped.
+glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& normalWS,
+                           const glm::dvec3& geometricNormalWS, SplitMix64& rng, int areaSamples, bool includeAreaLights = true);
 
 /// SH of a uniform disc of angular radius α > 0 around `axis` whose irradiance on a surface
 /// facing it is `irradiance`: radiance E/(π sin²α) over the cap (closed-form zonal harmonics,

@@ -1,0 +1,5 @@
+# nimbus::export — probe fields as OpenVDB grids and VTK poly data.
+nimbus_add_module(export
+  SOURCES src/export.cpp
+  PUBLIC_DEPS nimbus::lattice
+  PRIVATE_DEPS nimbus::sh OpenVDB::openvdb ${VTK_LIBRARIES})

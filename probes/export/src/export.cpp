@@ -1,0 +1,182 @@
+#include <nimbus/export/export.h>
+
+#include <nimbus/core/atomic_file.h>
+#include <nimbus/core/error.h>
+#include <nimbus/sh/convolution.h>
+
+#include <openvdb/openvdb.h>
+#include <vtkCellArray.h>
+#include <vtkFloatArray.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkPoints.h>
+#include <vtkPolyData.h>
+#include <vtkUnsignedCharArray.h>
+#include <vtkXMLPolyDataWriter.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace nimbus::exporter {
+
+namespace {
+
+std::string coeffName(int i) {
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "sh_%02d", i);
+    return buf;
+}
+
+std::vector<std::size_t> bakedProbes(const lattice::ProbeField& f) {
+    std::vector<std::size_t> out;
+    for (std::size_t i = 0; i < f.probeCapacity(); ++i)
+        if (f.inLattice(i)) out.push_back(i);
+    return out;
+}
+
+} // namespace
+
+void writeVdb(const std::filesystem::path& path, const lattice::ProbeField& f) {
+    openvdb::initialize();
+    openvdb::math::Transform::Ptr xf = openvdb::math::Transform::createLinearTransform(f.layout.spacing);
+    xf->postTranslate(openvdb::Vec3d(f.layout.origin.x, f.layout.origin.y, f.layout.origin.z));
+    const int n = f.coefficientCount();
+    openvdb::GridPtrVec grids;
+    std::vector<openvdb::Vec3SGrid::Ptr> sh(static_cast<std::size_t>(n)), grad(f.hasGradients ? static_cast<std::size_t>(n) * 3 : 0);
+    const char* axes[3] = {"ddx", "ddy", "ddz"};
+    for (int k = 0; k < n; ++k) {
+        sh[std::size_t(k)] = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+        sh[std::size_t(k)]->setName(coeffName(k));
+        if (f.hasGradients)
+            for (int a = 0; a < 3; ++a) {
+                auto g = openvdb::Vec3SGrid::create(openvdb::Vec3s(0.0f));
+                g->setName(coeffName(k) + "_" + axes[a]);
+                grad[std::size_t(k) * 3 + std::size_t(a)] = g;
+            }
+    }
+    auto valid = openvdb::FloatGrid::create(0.0f);
+    valid->setName("valid");
+    auto flags = openvdb::Int32Grid::create(0);
+    flags->setName("flags");
+    for (std::size_t i : bakedProbes(f)) {
+        const glm::ivec3 p = f.probeCoord(i);
+        const openvdb::Coord c(p.x, p.y, p.z);
+        const float* s = f.shOf(i);
+        for (int k = 0; k < n; ++k) {
+            sh[std::size_t(k)]->tree().setValue(c, openvdb::Vec3s(s[3 * k], s[3 * k + 1], s[3 * k + 2]));
+            if (f.hasGradients) {
+                const float* g = f.gradientOf(i) + 9 * k;
+                for (int a = 0; a < 3; ++a) grad[std::size_t(k) * 3 + std::size_t(a)]->tree().setValue(c, openvdb::Vec3s(g[a], g[3 + a], g[6 + a]));
+            }
+        }
+        const std::uint8_t fl = f.flags[i];
+        valid->tree().setValue(c, (fl & lattice::kProbeValid) ? 1.0f : (fl & lattice::kProbeFilled) ? 0.5f : 0.0f);
+        flags->tree().setValue(c, int(fl));
+    }
+    auto add = [&](openvdb::GridBase::Ptr g) {
+        g->setTransform(xf);
+        g->setGridClass(openvdb::GRID_UNKNOWN);
+        g->insertMeta("nimbus_order", openvdb::Int32Metadata(f.order));
+        g->insertMeta("nimbus_units", openvdb::StringMetadata("radiance SH [W sr^-1 m^-2]; gradients per metre"));
+        g->insertMeta("nimbus_bake", openvdb::StringMetadata(f.bakeParameters));
+        grids.push_back(g);
+    };
+    for (auto& g : sh) add(g);
+    for (auto& g : grad) add(g);
+    add(valid);
+    add(flags);
+    AtomicOutput out(path);
+    try {
+        openvdb::io::File file(out.path().string());
+        file.write(grids);
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw FileError(path.string() + ": could not be written (" + e.what() + ")");
+    }
+    out.commit();
+}
+
+void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
+    const std::vector<std::size_t> probes = bakedProbes(f);
+    const int n = f.coefficientCount();
+    vtkNew<vtkPoints> points;
+    vtkNew<vtkCellArray> verts;
+    auto u8 = [&](const char* name) {
+        vtkNew<vtkUnsignedCharArray> a;
+        a->SetName(name);
+        a->SetNumberOfTuples(vtkIdType(probes.size()));
+        return a;
+    };
+    auto fl = [&](const std::string& name, int comps) {
+        vtkNew<vtkFloatArray> a;
+        a->SetName(name.c_str());
+        a->SetNumberOfComponents(comps);
+        a->SetNumberOfTuples(vtkIdType(probes.size()));
+        return a;
+    };
+    auto valid = u8("valid");
+    auto relocated = u8("relocated");
+    auto filled = u8("filled");
+    auto offset = fl("capture_offset", 3);
+    std::vector<vtkSmartPointer<vtkFloatArray>> shArrays, gradArrays, irr;
+    for (int k = 0; k < n; ++k) {
+        shArrays.push_back(fl(coeffName(k), 3));
+        if (f.hasGradients) gradArrays.push_back(fl(coeffName(k) + "_gradient", 9));
+    }
+    static const struct {
+        const char* name;
+        glm::dvec3 n;
+    } kAxes[] = {{"irradiance_+X", {1, 0, 0}}, {"irradiance_-X", {-1, 0, 0}}, {"irradiance_+Y", {0, 1, 0}},
+                 {"irradiance_-Y", {0, -1, 0}}, {"irradiance_+Z", {0, 0, 1}}, {"irradiance_-Z", {0, 0, -1}}};
+    for (const auto& a : kAxes) irr.push_back(fl(a.name, 3));
+    sh::RadianceSH s(f.order);
+    for (vtkIdType id = 0; id < vtkIdType(probes.size()); ++id) {
+        const std::size_t i = probes[std::size_t(id)];
+        const glm::dvec3 off(glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]));
+        const glm::dvec3 p = f.layout.position(f.probeCoord(i)) + off;
+        points->InsertNextPoint(p.x, p.y, p.z);
+        verts->InsertNextCell(1, &id);
+        valid->SetValue(id, (f.flags[i] & lattice::kProbeValid) ? 1 : 0);
+        relocated->SetValue(id, (f.flags[i] & lattice::kProbeRelocated) ? 1 : 0);
+        filled->SetValue(id, (f.flags[i] & lattice::kProbeFilled) ? 1 : 0);
+        offset->SetTuple3(id, off.x, off.y, off.z);
+        const float* c = f.shOf(i);
+        for (int k = 0; k < n; ++k) {
+            shArrays[std::size_t(k)]->SetTuple3(id, double(c[3 * k]), double(c[3 * k + 1]), double(c[3 * k + 2]));
+            s[std::size_t(k)] = glm::dvec3(glm::vec3(c[3 * k], c[3 * k + 1], c[3 * k + 2]));
+            if (f.hasGradients) {
+                const float* g = f.gradientOf(i) + 9 * k;
+                double t[9];
+                for (int q = 0; q < 9; ++q) t[q] = double(g[q]);
+                gradArrays[std::size_t(k)]->SetTuple(id, t);
+            }
+        }
+        const sh::IrradianceSH e = sh::irradianceFromRadiance(s);
+        for (int a = 0; a < 6; ++a) {
+            const glm::dvec3 v = sh::evalIrradiance(e, kAxes[a].n);
+            irr[std::size_t(a)]->SetTuple3(id, v.x, v.y, v.z);
+        }
+    }
+    vtkNew<vtkPolyData> poly;
+    poly->SetPoints(points);
+    poly->SetVerts(verts);
+    vtkPointData* pd = poly->GetPointData();
+    pd->AddArray(valid);
+    pd->AddArray(relocated);
+    pd->AddArray(filled);
+    pd->AddArray(offset);
+    for (auto& a : shArrays) pd->AddArray(a);
+    for (auto& a : gradArrays) pd->AddArray(a);
+    for (auto& a : irr) pd->AddArray(a);
+    pd->SetActiveScalars("irradiance_+Y");
+    AtomicOutput out(path);
+    vtkNew<vtkXMLPolyDataWriter> writer;
+    writer->SetFileName(out.path().string().c_str());
+    writer->SetInputData(poly);
+    writer->SetDataModeToBinary();
+    if (writer->Write() != 1) throw FileError(path.string() + ": could not be written by VTK");
+    out.commit();
+}
+
+} // namespace nimbus::exporter

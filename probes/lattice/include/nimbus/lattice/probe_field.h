@@ -1,0 +1,109 @@
+// nimbus/lattice/probe_field.h — a baked lattice of SH irradiance probes, and its file format.
+//
+// Layout. Probes sit on an axis-aligned lattice: probe (i, j, k) is at
+//     origin + spacing · (i, j, k)        [metres, world space, +Y up]
+// for 0 ≤ i < dims.x etc. The lattice is stored in bricks of 4×4×4 probes; only allocated
+// bricks hold data, so empty space costs one table entry per brick (a sparse bake allocates
+// only the bricks a dynamic object can reach). Within a brick, probe (a, b, c) is slot
+// a + 4b + 16c.
+//
+// Per probe: the radiance SH of the chosen order (RGB, the convention of nimbus/sh/basis.h),
+// optionally its spatial gradient (∂/∂x, ∂/∂y, ∂/∂z of every RGB coefficient, per metre),
+// flags (valid, relocated, filled by dilation), the capture offset of a relocated probe, and
+// leak statistics: the mean and mean-squared hit distance in 24 direction bins (the 6 cube
+// faces × 2×2 quadrants, face order and orientation of nimbus/sh/cubemap.h), as DDGI keeps.
+//
+// The .nprobe file (docs/probe-format.md) is versioned, little-endian, checksummed, and
+// readable with the C++ standard library alone (this module needs only GLM and std).
+//
+// Thread-safety: a ProbeField is a value; concurrent const access is safe.
+#pragma once
+
+#include <glm/vec3.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace nimbus::lattice {
+
+inline constexpr int kBrickSize = 4;
+inline constexpr int kProbesPerBrick = kBrickSize * kBrickSize * kBrickSize;
+inline constexpr int kDistanceBins = 24; ///< 6 cube faces × 2×2 quadrants
+
+enum ProbeFlags : std::uint8_t {
+    kProbeValid = 1u << 0,     ///< captured outside geometry (possibly after relocation)
+    kProbeRelocated = 1u << 1, ///< captured at position + offset
+    kProbeFilled = 1u << 2,    ///< invalid; its SH was filled from valid neighbours
+};
+
+struct LatticeLayout {
+    glm::dvec3 origin{0.0};    ///< position of probe (0, 0, 0) [m]
+    double spacing = 1.0;      ///< distance between neighbouring probes [m]
+    glm::ivec3 dims{1, 1, 1};  ///< probes along each axis
+
+    glm::ivec3 brickDims() const { return (dims + glm::ivec3(kBrickSize - 1)) / kBrickSize; }
+    glm::dvec3 position(const glm::ivec3& p) const { return origin + spacing * glm::dvec3(p); }
+    bool contains(const glm::ivec3& p) const {
+        return p.x >= 0 && p.y >= 0 && p.z >= 0 && p.x < dims.x && p.y < dims.y && p.z < dims.z;
+    }
+};
+
+class ProbeField {
+public:
+    int order = 3;
+    LatticeLayout layout;
+    bool hasGradients = false;
+    bool hasDistances = false;
+    std::string bakeParameters; ///< JSON text describing how it was baked
+
+    /// Brick b (x + bx·(y + by·z) over brickDims) → slot in the data arrays, or −1.
+    std::vector<std::int32_t> brickTable;
+    /// Slot → brick coordinates.
+    std::vector<glm::ivec3> bricks;
+
+    // Per probe slot (slot · kProbesPerBrick + local index):
+    std::vector<float> sh;        ///< n² × 3 floats per probe (r, g, b per coefficient)
+    std::vector<float> gradients; ///< n² × 3 (rgb) × 3 (xyz) per probe: [coeff][channel][axis]
+    std::vector<std::uint8_t> flags;
+    std::vector<float> offsets;   ///< 3 per probe [m]
+    std::vector<float> distances; ///< kDistanceBins × 2 (mean, mean of squares) per probe [m, m²]
+
+    /// Allocates `allocated` bricks (brick coordinates), zero-filling every array.
+    void allocate(const std::vector<glm::ivec3>& allocated);
+
+    int coefficientCount() const { return order * order; }
+    std::size_t probeCapacity() const { return bricks.size() * kProbesPerBrick; }
+    /// Data index of lattice probe p, or −1 if its brick is not allocated (or p is outside).
+    std::int64_t probeIndex(const glm::ivec3& p) const;
+    /// Lattice coordinates of data index `index`.
+    glm::ivec3 probeCoord(std::size_t index) const;
+    /// True if `index` is a real lattice probe (bricks on the boundary have padding slots).
+    bool inLattice(std::size_t index) const { return layout.contains(probeCoord(index)); }
+
+    float* shOf(std::size_t index) { return sh.data() + index * std::size_t(coefficientCount()) * 3; }
+    const float* shOf(std::size_t index) const { return sh.data() + index * std::size_t(coefficientCount()) * 3; }
+    float* gradientOf(std::size_t index) { return gradients.data() + index * std::size_t(coefficientCount()) * 9; }
+    const float* gradientOf(std::size_t index) const { return gradients.data() + index * std::size_t(coefficientCount()) * 9; }
+
+    std::size_t bytes() const; ///< memory held by the data arrays
+};
+
+/// Writes `field` as a .nprobe file, atomically (temporary file in the same folder, then
+/// rename). Throws nimbus::FileError.
+void writeProbeFile(const std::filesystem::path& path, const ProbeField& field);
+/// Reads and fully validates a .nprobe file (magic, version, sizes, bounds, checksum).
+/// Throws nimbus::FileError naming the file and the section that is wrong.
+ProbeField readProbeFile(const std::filesystem::path& path);
+/// The same from bytes in memory (`name` is used in messages).
+ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::string& name);
+std::vector<std::uint8_t> serializeProbeFile(const ProbeField& field);
+
+/// FNV-1a 64-bit hash (the file checksum).
+std::uint64_t fnv1a64(const std::uint8_t* data, std::size_t size);
+
+/// The distance bin of a unit direction (cube face × quadrant).
+int distanceBin(const glm::dvec3& dir);
+
+} // namespace nimbus::lattice

@@ -1,0 +1,283 @@
+#include <nimbus/lattice/probe_field.h>
+
+#include <nimbus/core/atomic_file.h>
+#include <nimbus/core/error.h>
+
+#include <glm/geometric.hpp>
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+
+namespace nimbus::lattice {
+
+namespace {
+
+constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'R'};
+constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kFlagGradients = 1u << 0;
+constexpr std::uint32_t kFlagDistances = 1u << 1;
+constexpr int kMaxDim = 1 << 14;
+constexpr std::uint32_t kHeaderBytes = 8 + 4 * 4 + 8 * 4 + 4 * 3 + 4 * 3;
+
+// Little-endian writer and bounds-checked reader.
+struct Writer {
+    std::vector<std::uint8_t> bytes;
+    void u8(std::uint8_t v) { bytes.push_back(v); }
+    void u32(std::uint32_t v) {
+        for (int i = 0; i < 4; ++i) bytes.push_back(std::uint8_t(v >> (8 * i)));
+    }
+    void i32(std::int32_t v) { u32(std::uint32_t(v)); }
+    void u64(std::uint64_t v) {
+        for (int i = 0; i < 8; ++i) bytes.push_back(std::uint8_t(v >> (8 * i)));
+    }
+    void f32(float v) { u32(std::bit_cast<std::uint32_t>(v)); }
+    void f64(double v) { u64(std::bit_cast<std::uint64_t>(v)); }
+};
+
+struct Reader {
+    const std::vector<std::uint8_t>& bytes;
+    const std::string& name;
+    std::size_t pos = 0;
+
+    [[noreturn]] void fail(const std::string& what) const { throw FileError(name + ": " + what); }
+    void need(std::size_t n, const char* section) const {
+        if (bytes.size() - pos < n)
+            fail(std::string(section) + ": truncated (expected " + std::to_string(n) + " more bytes at offset " +
+                 std::to_string(pos) + ", the file has " + std::to_string(bytes.size()) + ")");
+    }
+    std::uint32_t u32(const char* s) {
+        need(4, s);
+        std::uint32_t v = 0;
+        for (int i = 0; i < 4; ++i) v |= std::uint32_t(bytes[pos + std::size_t(i)]) << (8 * i);
+        pos += 4;
+        return v;
+    }
+    std::int32_t i32(const char* s) { return std::int32_t(u32(s)); }
+    std::uint64_t u64(const char* s) {
+        need(8, s);
+        std::uint64_t v = 0;
+        for (int i = 0; i < 8; ++i) v |= std::uint64_t(bytes[pos + std::size_t(i)]) << (8 * i);
+        pos += 8;
+        return v;
+    }
+    float f32(const char* s) { return std::bit_cast<float>(u32(s)); }
+    double f64(const char* s) { return std::bit_cast<double>(u64(s)); }
+    void floats(std::vector<float>& out, std::size_t n, const char* s) {
+        need(n * 4, s);
+        out.resize(n);
+        for (std::size_t i = 0; i < n; ++i) out[i] = f32(s);
+    }
+};
+
+} // namespace
+
+void ProbeField::allocate(const std::vector<glm::ivec3>& allocated) {
+    const glm::ivec3 bd = layout.brickDims();
+    brickTable.assign(std::size_t(bd.x) * std::size_t(bd.y) * std::size_t(bd.z), -1);
+    bricks = allocated;
+    for (std::size_t s = 0; s < bricks.size(); ++s) {
+        const glm::ivec3 b = bricks[s];
+        brickTable[std::size_t(b.x) + std::size_t(bd.x) * (std::size_t(b.y) + std::size_t(bd.y) * std::size_t(b.z))] = std::int32_t(s);
+    }
+    const std::size_t probes = probeCapacity();
+    const std::size_t n = std::size_t(coefficientCount());
+    sh.assign(probes * n * 3, 0.0f);
+    gradients.assign(hasGradients ? probes * n * 9 : 0, 0.0f);
+    flags.assign(probes, 0);
+    offsets.assign(probes * 3, 0.0f);
+    distances.assign(hasDistances ? probes * kDistanceBins * 2 : 0, 0.0f);
+}
+
+std::int64_t ProbeField::probeIndex(const glm::ivec3& p) const {
+    if (!layout.contains(p)) return -1;
+    const glm::ivec3 bd = layout.brickDims();
+    const glm::ivec3 b = p / kBrickSize, l = p % kBrickSize;
+    const std::int32_t slot = brickTable[std::size_t(b.x) + std::size_t(bd.x) * (std::size_t(b.y) + std::size_t(bd.y) * std::size_t(b.z))];
+    if (slot < 0) return -1;
+    return std::int64_t(slot) * kProbesPerBrick + l.x + kBrickSize * (l.y + kBrickSize * l.z);
+}
+
+glm::ivec3 ProbeField::probeCoord(std::size_t index) const {
+    const glm::ivec3 b = bricks[index / kProbesPerBrick];
+    const int l = int(index % kProbesPerBrick);
+    return b * kBrickSize + glm::ivec3(l % kBrickSize, (l / kBrickSize) % kBrickSize, l / (kBrickSize * kBrickSize));
+}
+
+std::size_t ProbeField::bytes() const {
+    return sh.size() * 4 + gradients.size() * 4 + flags.size() + offsets.size() * 4 + distances.size() * 4 +
+           brickTable.size() * 4 + bricks.size() * 12;
+}
+
+int distanceBin(const glm::dvec3& d) {
+    const double ax = std::abs(d.x), ay = std::abs(d.y), az = std::abs(d.z);
+    int face;
+    double ma, a, b; // face-plane coordinates as in nimbus/sh/cubemap.h (right, up)
+    if (ax >= ay && ax >= az) {
+        face = d.x >= 0 ? 0 : 1;
+        ma = ax;
+        a = d.x >= 0 ? d.z : -d.z;
+        b = d.y;
+    } else if (ay >= az) {
+        face = d.y >= 0 ? 2 : 3;
+        ma = ay;
+        a = d.x;
+        b = d.y >= 0 ? d.z : -d.z;
+    } else {
+        face = d.z >= 0 ? 4 : 5;
+        ma = az;
+        a = d.z >= 0 ? -d.x : d.x;
+        b = d.y;
+    }
+    (void)ma;
+    const int qs = a >= 0 ? 1 : 0;  // right half
+    const int qt = b >= 0 ? 0 : 1;  // top half is row 0
+    return face * 4 + qt * 2 + qs;
+}
+
+std::uint64_t fnv1a64(const std::uint8_t* data, std::size_t size) {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    for (std::size_t i = 0; i < size; ++i) {
+        h ^= data[i];
+        h *= 0x100000001b3ull;
+    }
+    return h;
+}
+
+std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
+    Writer w;
+    for (char c : kMagic) w.u8(std::uint8_t(c));
+    w.u32(kVersion);
+    w.u32(kHeaderBytes);
+    w.u32(std::uint32_t(f.order));
+    w.u32((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0));
+    w.f64(f.layout.origin.x);
+    w.f64(f.layout.origin.y);
+    w.f64(f.layout.origin.z);
+    w.f64(f.layout.spacing);
+    w.i32(f.layout.dims.x);
+    w.i32(f.layout.dims.y);
+    w.i32(f.layout.dims.z);
+    w.u32(std::uint32_t(f.bricks.size()));
+    w.u32(std::uint32_t(f.bakeParameters.size()));
+    w.u32(0);
+    for (std::int32_t s : f.brickTable) w.i32(s);
+    for (const glm::ivec3& b : f.bricks) {
+        w.i32(b.x);
+        w.i32(b.y);
+        w.i32(b.z);
+    }
+    for (char c : f.bakeParameters) w.u8(std::uint8_t(c));
+    for (float v : f.sh) w.f32(v);
+    for (float v : f.gradients) w.f32(v);
+    for (std::uint8_t v : f.flags) w.u8(v);
+    for (float v : f.offsets) w.f32(v);
+    for (float v : f.distances) w.f32(v);
+    w.u64(fnv1a64(w.bytes.data(), w.bytes.size()));
+    return std::move(w.bytes);
+}
+
+void writeProbeFile(const std::filesystem::path& path, const ProbeField& field) {
+    const std::vector<std::uint8_t> bytes = serializeProbeFile(field);
+    AtomicOutput out(path);
+    {
+        std::ofstream f(out.path(), std::ios::binary);
+        if (!f) throw FileError(path.string() + ": could not be opened for writing");
+        f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+        f.close();
+        if (!f) throw FileError(path.string() + ": could not be written (disk full?)");
+    }
+    out.commit();
+}
+
+ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::string& name) {
+    Reader r{bytes, name};
+    r.need(8, "header");
+    if (std::memcmp(bytes.data(), kMagic, 8) != 0) r.fail("header: not a nimbus probe file (expected magic NIMBUSPR)");
+    r.pos = 8;
+    const std::uint32_t version = r.u32("header");
+    if (version != kVersion)
+        r.fail("header: version: expected " + std::to_string(kVersion) + " (this nimbus reads version 1), got " + std::to_string(version));
+    const std::uint32_t headerBytes = r.u32("header");
+    if (headerBytes != kHeaderBytes) r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
+    // The checksum first: everything else is then known to be what the writer wrote.
+    if (bytes.size() < kHeaderBytes + 8) r.fail("truncated: the file is shorter than its header and checksum");
+    std::uint64_t stored = 0;
+    for (int i = 0; i < 8; ++i) stored |= std::uint64_t(bytes[bytes.size() - 8 + std::size_t(i)]) << (8 * i);
+    if (fnv1a64(bytes.data(), bytes.size() - 8) != stored) r.fail("checksum: mismatch (the file is corrupted or truncated)");
+
+    ProbeField f;
+    f.order = int(r.u32("header"));
+    if (f.order < 1 || f.order > 8) r.fail("header: order: expected 1 to 8, got " + std::to_string(f.order));
+    const std::uint32_t flags = r.u32("header");
+    if (flags & ~(kFlagGradients | kFlagDistances)) r.fail("header: flags: unknown bits " + std::to_string(flags));
+    f.hasGradients = flags & kFlagGradients;
+    f.hasDistances = flags & kFlagDistances;
+    f.layout.origin.x = r.f64("header");
+    f.layout.origin.y = r.f64("header");
+    f.layout.origin.z = r.f64("header");
+    f.layout.spacing = r.f64("header");
+    if (!std::isfinite(f.layout.origin.x) || !std::isfinite(f.layout.origin.y) || !std::isfinite(f.layout.origin.z))
+        r.fail("header: origin: expected finite numbers");
+    if (!(f.layout.spacing > 0.0) || !std::isfinite(f.layout.spacing)) r.fail("header: spacing: expected a finite number > 0");
+    for (int a = 0; a < 3; ++a) {
+        f.layout.dims[a] = r.i32("header");
+        if (f.layout.dims[a] < 1 || f.layout.dims[a] > kMaxDim)
+            r.fail("header: dims: expected 1 to " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(f.layout.dims[a]));
+    }
+    const std::uint32_t brickCount = r.u32("header");
+    const std::uint32_t paramBytes = r.u32("header");
+    r.u32("header"); // reserved
+    const glm::ivec3 bd = f.layout.brickDims();
+    const std::size_t tableSize = std::size_t(bd.x) * std::size_t(bd.y) * std::size_t(bd.z);
+    if (brickCount > tableSize) r.fail("header: brick count " + std::to_string(brickCount) + " exceeds the lattice's " + std::to_string(tableSize));
+    r.need(tableSize * 4, "brick table");
+    f.brickTable.resize(tableSize);
+    std::vector<std::uint8_t> seen(brickCount, 0);
+    for (std::size_t i = 0; i < tableSize; ++i) {
+        f.brickTable[i] = r.i32("brick table");
+        if (f.brickTable[i] < -1 || f.brickTable[i] >= std::int32_t(brickCount))
+            r.fail("brick table: entry " + std::to_string(i) + ": expected -1 or a slot below " + std::to_string(brickCount) + ", got " + std::to_string(f.brickTable[i]));
+        if (f.brickTable[i] >= 0 && seen[std::size_t(f.brickTable[i])]++) r.fail("brick table: slot " + std::to_string(f.brickTable[i]) + " used twice");
+    }
+    r.need(std::size_t(brickCount) * 12, "bricks");
+    f.bricks.resize(brickCount);
+    for (std::size_t s = 0; s < brickCount; ++s) {
+        glm::ivec3 b;
+        b.x = r.i32("bricks");
+        b.y = r.i32("bricks");
+        b.z = r.i32("bricks");
+        if (b.x < 0 || b.y < 0 || b.z < 0 || b.x >= bd.x || b.y >= bd.y || b.z >= bd.z ||
+            f.brickTable[std::size_t(b.x) + std::size_t(bd.x) * (std::size_t(b.y) + std::size_t(bd.y) * std::size_t(b.z))] != std::int32_t(s))
+            r.fail("bricks: slot " + std::to_string(s) + ": coordinates disagree with the brick table");
+        f.bricks[s] = b;
+    }
+    r.need(paramBytes, "bake parameters");
+    f.bakeParameters.assign(reinterpret_cast<const char*>(bytes.data() + r.pos), paramBytes);
+    r.pos += paramBytes;
+    const std::size_t probes = f.probeCapacity();
+    const std::size_t n = std::size_t(f.coefficientCount());
+    r.floats(f.sh, probes * n * 3, "sh coefficients");
+    if (f.hasGradients) r.floats(f.gradients, probes * n * 9, "gradients");
+    r.need(probes, "flags");
+    f.flags.assign(bytes.begin() + std::ptrdiff_t(r.pos), bytes.begin() + std::ptrdiff_t(r.pos + probes));
+    r.pos += probes;
+    r.floats(f.offsets, probes * 3, "offsets");
+    if (f.hasDistances) r.floats(f.distances, probes * kDistanceBins * 2, "distances");
+    if (r.pos + 8 != bytes.size())
+        r.fail("size: expected " + std::to_string(r.pos + 8) + " bytes for this header, got " + std::to_string(bytes.size()));
+    for (float v : f.sh)
+        if (!std::isfinite(v)) r.fail("sh coefficients: expected finite values");
+    return f;
+}
+
+ProbeField readProbeFile(const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw FileError(path.string() + ": " + (std::filesystem::exists(path) ? "cannot be read" : "no such file"));
+    const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return parseProbeFile(bytes, path.string());
+}
+
+} // namespace nimbus::lattice

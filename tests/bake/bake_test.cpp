@@ -1,0 +1,291 @@
+// The probe bake against closed forms and the reference: the furnace, the Cornell box,
+// determinism across thread counts, probes inside solids, light leaks, exports.
+#include "scene_builders.h"
+#include "test_data.h"
+
+#include <nimbus/bake/bake.h>
+#include <nimbus/cubemap/capture.h>
+#include <nimbus/core/random.h>
+#include <nimbus/export/export.h>
+#include <nimbus/reference/path_tracer.h>
+#include <nimbus/scene/ray_tracer.h>
+#include <nimbus/sh/convolution.h>
+
+#include <gtest/gtest.h>
+#include <openvdb/openvdb.h>
+#include <tbb/global_control.h>
+#include <vtkFloatArray.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkPolyData.h>
+#include <vtkUnsignedCharArray.h>
+#include <vtkXMLPolyDataReader.h>
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+using namespace nimbus;
+
+namespace {
+constexpr double kPi = std::numbers::pi;
+
+bake::BakeOptions furnaceOptions() {
+    bake::BakeOptions o;
+    o.spacing = 0.5;
+    o.cubeRes = 8;
+    o.bounces = 80;
+    o.tolerance = 2e-4;
+    o.errorPoints = 0;
+    return o;
+}
+} // namespace
+
+// A closed box of albedo ρ emitting Le = 1: E = π/(1−ρ) everywhere inside. The bake must land
+// within 1% (the bound) — the tolerance stops it once the remaining geometric tail
+// ρ^(k+1)/(1−ρ) is below that — and its residual must fall by about ρ per pass.
+TEST(Bake, FurnaceConvergesToClosedForm) {
+    for (double rho : {0.5, 0.9}) {
+        const scene::Scene s = test::furnace(rho, 1.0);
+        const scene::RayTracer t(s);
+        bake::BakeReport r;
+        const lattice::ProbeField f = bake::bake(t, furnaceOptions(), r);
+        const double expected = kPi / (1.0 - rho);
+        EXPECT_TRUE(r.converged) << rho;
+        EXPECT_EQ(r.invalidProbes, 0u);
+        for (const glm::dvec3 p : {glm::dvec3(0.0), glm::dvec3(0.6, -0.7, 0.2), glm::dvec3(-0.9, 0.9, -0.9)})
+            for (const glm::dvec3 n : {glm::dvec3(0, 1, 0), glm::dvec3(-1, 0, 0), glm::normalize(glm::dvec3(1, -1, 2))}) {
+                const glm::dvec3 e = bake::sampleIrradiance(f, p, n, {});
+                EXPECT_NEAR(e.x, expected, 0.01 * expected) << "rho " << rho;
+            }
+        // Residual ratios in the late passes: r_{k+1}/r_k → ρ.
+        ASSERT_GE(r.passes.size(), 6u);
+        const std::size_t k = r.passes.size() - 2;
+        const double ratio = r.passes[k + 1].residual / r.passes[k].residual;
+        std::printf("[ measure  ] furnace rho=%.1f: %zu passes, E %.5f (closed form %.5f), last residual ratio %.3f\n", rho,
+                    r.passes.size(), bake::sampleIrradiance(f, glm::dvec3(0.0), {0, 1, 0}, {}).x, expected, ratio);
+        EXPECT_NEAR(ratio, rho, 0.05) << rho;
+    }
+}
+
+// Bit-identical output whatever the thread count.
+TEST(Bake, DeterministicWhateverTheThreadCount) {
+    const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/cornell_box/cornell_box.json");
+    const scene::RayTracer t(s);
+    bake::BakeOptions o;
+    o.spacing = 0.12;
+    o.cubeRes = 8;
+    o.supersample = 2;
+    o.bounces = 2;
+    o.gradients = bake::GradientKind::Capture;
+    o.errorPoints = 0;
+    std::vector<std::uint8_t> one, two;
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+        bake::BakeReport r;
+        one = lattice::serializeProbeFile(bake::bake(t, o, r));
+    }
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 2);
+        bake::BakeReport r;
+        two = lattice::serializeProbeFile(bake::bake(t, o, r));
+    }
+    EXPECT_EQ(one, two);
+}
+
+// Probes inside a solid box see back faces: those near its surface move out (relocated),
+// the deep ones are invalid and filled from their valid neighbours; none stays "valid"
+// at its original position inside.
+TEST(Bake, ProbesInsideASolidAreDetected) {
+    scene::Scene s;
+    s.materials.push_back(test::material("grey", glm::dvec3(0.5)));
+    s.meshes.push_back(test::boxMesh(glm::dvec3(-0.45), glm::dvec3(0.45), false, 0));   // the solid
+    s.probeVolumes.push_back({glm::dvec3(-1.0), glm::dvec3(1.0)});
+    s.environment.type = scene::EnvironmentType::Constant;
+    s.environment.radiance = glm::dvec3(1.0);
+    const scene::RayTracer t(s);
+    bake::BakeOptions o;
+    o.spacing = 0.2; // probes at ±0.1, ±0.3, … : the 64 with |x|,|y|,|z| ≤ 0.3 are inside
+    o.cubeRes = 8;
+    o.bounces = 1;
+    o.errorPoints = 0;
+    bake::BakeReport r;
+    const lattice::ProbeField f = bake::bake(t, o, r);
+    std::size_t inside = 0, insideValidUnmoved = 0;
+    for (std::size_t i = 0; i < f.probeCapacity(); ++i) {
+        if (!f.inLattice(i)) continue;
+        const glm::dvec3 p = f.layout.position(f.probeCoord(i));
+        if (std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}) < 0.45) {
+            ++inside;
+            if ((f.flags[i] & lattice::kProbeValid) && !(f.flags[i] & lattice::kProbeRelocated)) ++insideValidUnmoved;
+        }
+    }
+    EXPECT_EQ(inside, 64u);
+    EXPECT_EQ(insideValidUnmoved, 0u);
+    EXPECT_GT(r.invalidProbes, 0u);
+    EXPECT_EQ(r.filledProbes, r.invalidProbes);
+    std::printf("[ measure  ] solid box: %zu probes inside, %zu relocated, %zu invalid and filled\n", inside, r.relocatedProbes, r.invalidProbes);
+}
+
+// The Cornell box: interpolated probe irradiance at 50 fixed points against the reference
+// path tracer (all bounces), relative to the reference, floored at 10% of the points' mean
+// irradiance (facing away from the light E is near zero, where a ratio means nothing).
+// Bound. Order 3 truncates the clamped cosine: for light from one small source its worst
+// error is 3/32 ≈ 9.4% of the irradiance facing the source, spread over every normal
+// (convolution_test: the L2 series is 3/32 + t/2 + 15t²/32 against max(0, t)), and the box's
+// light is small, bright and close; trilinear interpolation between probes 7 cm apart adds
+// the error of a linear fit to a field that varies on the scale of the light's distance
+// (points reach to 5 cm from the walls, beyond the outermost probes). Measured: 19.5% mean,
+// 60% p95; order 5 alone brings the mean to 15%, half the spacing alone to 16% (printed
+// below), so both sources weigh about equally. Bounds: mean 25%, p95 75%.
+TEST(Bake, CornellBoxAgainstReference) {
+    const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/cornell_box/cornell_box.json");
+    const scene::RayTracer t(s);
+    bake::BakeOptions o;
+    o.spacing = 0.07;
+    o.cubeRes = 16;
+    o.bounces = 6;
+    o.errorPoints = 0;
+    bake::BakeReport r;
+    const lattice::ProbeField f = bake::bake(t, o, r);
+    reference::ReferenceOptions ro;
+    ro.samples = 4096;
+    std::vector<glm::dvec3> refs, fields, points, normals;
+    SplitMix64 rng(99);
+    cubemap::CaptureOptions inside;
+    inside.resolution = 4;
+    while (refs.size() < 50) {
+        // Free space inside the box (not inside the blocks, whose interiors are black).
+        const glm::dvec3 p(0.06 + 0.44 * rng.uniform(), 0.05 + 0.45 * rng.uniform(), 0.06 + 0.44 * rng.uniform());
+        if (cubemap::renderCubeMap(t, p, inside).backFaceFraction() > 0.0) continue;
+        const double z = 1.0 - 2.0 * rng.uniform(), phi = 2 * kPi * rng.uniform();
+        const glm::dvec3 n(std::sqrt(1 - z * z) * std::cos(phi), std::sqrt(1 - z * z) * std::sin(phi), z);
+        points.push_back(p);
+        normals.push_back(n);
+        refs.push_back(reference::irradiance(t, p, n, ro).mean);
+        fields.push_back(bake::sampleIrradiance(f, p, n, {}));
+    }
+    double meanE = 0.0;
+    for (const auto& e : refs) meanE += (e.x + e.y + e.z) / 3.0 / double(refs.size());
+    std::vector<double> rel;
+    for (std::size_t k = 0; k < refs.size(); ++k)
+        rel.push_back(glm::length(fields[k] - refs[k]) / std::sqrt(3.0) / std::max((refs[k].x + refs[k].y + refs[k].z) / 3.0, 0.1 * meanE));
+    std::sort(rel.begin(), rel.end());
+    double mean = 0.0;
+    for (double v : rel) mean += v / double(rel.size());
+    std::printf("[ measure  ] Cornell box, %zu probes, %zu passes: irradiance mean rel. error %.2f%%, p95 %.2f%%\n", r.probes,
+                r.passes.size(), 100 * mean, 100 * rel[47]);
+    EXPECT_LE(mean, 0.25);
+    EXPECT_LE(rel[47], 0.75);
+    // What order and spacing buy (printed; docs/benchmarks.md).
+    struct Variant {
+        int order;
+        double spacing;
+        bake::GradientKind gradients;
+    };
+    for (const Variant v : {Variant{5, 0.07, bake::GradientKind::None}, Variant{3, 0.035, bake::GradientKind::None},
+                            Variant{3, 0.07, bake::GradientKind::Lattice}, Variant{3, 0.07, bake::GradientKind::Capture}}) {
+        const int order = v.order;
+        const double spacing = v.spacing;
+        bake::BakeOptions o2 = o;
+        o2.order = order;
+        o2.spacing = spacing;
+        o2.gradients = v.gradients;
+        bake::BakeReport r2;
+        const lattice::ProbeField f2 = bake::bake(t, o2, r2);
+        double m2 = 0.0;
+        for (std::size_t k = 0; k < refs.size(); ++k)
+            m2 += glm::length(bake::sampleIrradiance(f2, points[k], normals[k], {}) - refs[k]) / std::sqrt(3.0) /
+                  std::max((refs[k].x + refs[k].y + refs[k].z) / 3.0, 0.1 * meanE) / double(refs.size());
+        std::printf("[ measure  ] Cornell box, order %d, spacing %.3f m (%zu probes), gradients %s: mean rel. error %.2f%%\n", order,
+                    spacing, r2.probes, bake::gradientKindName(v.gradients), 100 * m2);
+    }
+}
+
+// The light-leak scene: only the west room is lit. In the dark east room the reference
+// irradiance is small (light arrives only through the doorway); trilinear interpolation
+// across the 10 cm wall leaks light from the lit side; the leak-aware weights (distance
+// statistics, normals) must remove most of that excess.
+TEST(Bake, LeakAwareSamplingReducesLightLeaks) {
+    const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/two_rooms/two_rooms.json");
+    const scene::RayTracer t(s);
+    bake::BakeOptions o;
+    o.spacing = 0.5;
+    o.cubeRes = 16;
+    o.bounces = 4;
+    o.errorPoints = 0;
+    bake::BakeReport r;
+    const lattice::ProbeField f = bake::bake(t, o, r);
+    reference::ReferenceOptions ro;
+    ro.samples = 4096;
+    double refSum = 0.0, plainSum = 0.0, leakSum = 0.0;
+    int count = 0;
+    for (double x : {4.2, 4.4, 4.7}) // close to the wall, on the dark side
+        for (double y : {0.5, 1.5, 2.5})
+            for (double z : {0.4, 3.6}) { // away from the doorway (z in [1.5, 2.5])
+                const glm::dvec3 p(x, y, z), n(-1, 0, 0); // facing the wall
+                refSum += reference::irradiance(t, p, n, ro).mean.x;
+                plainSum += bake::sampleIrradiance(f, p, n, {false, false}).x;
+                leakSum += bake::sampleIrradiance(f, p, n, {false, true}).x;
+                ++count;
+            }
+    const double ref = refSum / count, plain = plainSum / count, leak = leakSum / count;
+    std::printf("[ measure  ] dark room next to the wall: reference E %.3f, trilinear %.3f, leak-aware %.3f\n", ref, plain, leak);
+    EXPECT_GT(plain, ref) << "trilinear interpolation should leak light through the wall";
+    EXPECT_LT(std::abs(leak - ref), 0.5 * std::abs(plain - ref)) << "leak handling must remove at least half the leak";
+}
+
+// The .vdb export reads back with OpenVDB and the .vtp with VTK, with the same values.
+TEST(Bake, ExportsReadBackWithTheSameValues) {
+    const scene::Scene s = test::furnace(0.5, 1.0);
+    const scene::RayTracer t(s);
+    bake::BakeOptions o = furnaceOptions();
+    o.bounces = 2;
+    o.gradients = bake::GradientKind::Lattice;
+    bake::BakeReport r;
+    const lattice::ProbeField f = bake::bake(t, o, r);
+    const auto dir = test::scratchDir("bake-export");
+    exporter::writeVdb(dir / "f.vdb", f);
+    exporter::writeVtk(dir / "f.vtp", f);
+    openvdb::initialize();
+    openvdb::io::File file((dir / "f.vdb").string());
+    file.open();
+    auto sh0 = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid("sh_00"));
+    auto sh3 = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid("sh_03"));
+    auto valid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("valid"));
+    ASSERT_TRUE(sh0 && sh3 && valid);
+    EXPECT_TRUE(file.readGrid("sh_00_ddx") != nullptr);
+    file.close();
+    EXPECT_DOUBLE_EQ(sh0->voxelSize()[0], f.layout.spacing);
+    vtkNew<vtkXMLPolyDataReader> reader;
+    reader->SetFileName((dir / "f.vtp").string().c_str());
+    reader->Update();
+    vtkPolyData* poly = reader->GetOutput();
+    auto* vsh0 = vtkFloatArray::SafeDownCast(poly->GetPointData()->GetArray("sh_00"));
+    auto* virr = vtkFloatArray::SafeDownCast(poly->GetPointData()->GetArray("irradiance_+Y"));
+    auto* vvalid = vtkUnsignedCharArray::SafeDownCast(poly->GetPointData()->GetArray("valid"));
+    ASSERT_TRUE(vsh0 && virr && vvalid);
+    ASSERT_NE(poly->GetPointData()->GetArray("sh_00_gradient"), nullptr);
+    vtkIdType id = 0;
+    for (std::size_t i = 0; i < f.probeCapacity(); ++i) {
+        if (!f.inLattice(i)) continue;
+        const glm::ivec3 p = f.probeCoord(i);
+        const openvdb::Coord c(p.x, p.y, p.z);
+        EXPECT_EQ(sh0->tree().getValue(c)[0], f.shOf(i)[0]);
+        EXPECT_EQ(sh3->tree().getValue(c)[2], f.shOf(i)[3 * 3 + 2]);
+        EXPECT_EQ(valid->tree().getValue(c), 1.0f);
+        EXPECT_EQ(float(vsh0->GetComponent(id, 1)), f.shOf(i)[1]);
+        double pos[3];
+        poly->GetPoint(id, pos);
+        EXPECT_NEAR(pos[0], f.layout.position(p).x, 1e-6);
+        EXPECT_EQ(vvalid->GetValue(id), 1);
+        // Irradiance along +Y of a furnace probe: π × (1 + ρ + ρ²) after two bounces.
+        EXPECT_NEAR(virr->GetComponent(id, 0), kPi * 1.75, 0.01);
+        ++id;
+    }
+    EXPECT_EQ(id, poly->GetNumberOfPoints());
+    std::filesystem::remove_all(dir);
+}

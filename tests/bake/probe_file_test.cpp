@@ -1,0 +1,98 @@
+// The .nprobe format: round trips, and clear errors for corrupted, truncated and
+// wrong-version files (never a crash, never a partial read).
+#include "test_data.h"
+
+#include <nimbus/core/error.h>
+#include <nimbus/lattice/probe_field.h>
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+using namespace nimbus;
+
+namespace {
+lattice::ProbeField sampleField() {
+    lattice::ProbeField f;
+    f.order = 3;
+    f.layout.origin = {1, 2, 3};
+    f.layout.spacing = 0.5;
+    f.layout.dims = {5, 3, 6};
+    f.hasGradients = true;
+    f.hasDistances = true;
+    f.bakeParameters = R"({"scene": "x.json"})";
+    f.allocate({{0, 0, 0}, {1, 0, 1}});
+    for (std::size_t i = 0; i < f.sh.size(); ++i) f.sh[i] = float(i) * 0.25f;
+    for (std::size_t i = 0; i < f.gradients.size(); ++i) f.gradients[i] = -float(i);
+    for (std::size_t i = 0; i < f.flags.size(); ++i) f.flags[i] = std::uint8_t(i % 3);
+    for (std::size_t i = 0; i < f.distances.size(); ++i) f.distances[i] = float(i % 7);
+    return f;
+}
+
+std::string error(const std::vector<std::uint8_t>& bytes) {
+    try {
+        lattice::parseProbeFile(bytes, "bad.nprobe");
+    } catch (const FileError& e) {
+        return e.what();
+    }
+    return "";
+}
+} // namespace
+
+TEST(ProbeFile, RoundTrip) {
+    const lattice::ProbeField f = sampleField();
+    const auto dir = test::scratchDir("nprobe");
+    lattice::writeProbeFile(dir / "f.nprobe", f);
+    const lattice::ProbeField g = lattice::readProbeFile(dir / "f.nprobe");
+    EXPECT_EQ(g.order, f.order);
+    EXPECT_EQ(g.layout.dims, f.layout.dims);
+    EXPECT_EQ(g.layout.origin, f.layout.origin);
+    EXPECT_EQ(g.sh, f.sh);
+    EXPECT_EQ(g.gradients, f.gradients);
+    EXPECT_EQ(g.flags, f.flags);
+    EXPECT_EQ(g.distances, f.distances);
+    EXPECT_EQ(g.bakeParameters, f.bakeParameters);
+    EXPECT_EQ(g.brickTable, f.brickTable);
+    EXPECT_EQ(g.probeIndex({4, 1, 5}), f.probeIndex({4, 1, 5}));
+    EXPECT_EQ(g.probeIndex({4, 1, 1}), -1); // brick (1, 0, 0) is not allocated
+    std::filesystem::remove_all(dir);
+}
+
+TEST(ProbeFile, CorruptedTruncatedAndWrongVersionAreRejected) {
+    const std::vector<std::uint8_t> good = lattice::serializeProbeFile(sampleField());
+    // Every single-byte corruption is caught (by the checksum or an earlier header check).
+    for (std::size_t pos : {std::size_t(0), std::size_t(9), std::size_t(40), good.size() / 2, good.size() - 1}) {
+        std::vector<std::uint8_t> bad = good;
+        bad[pos] ^= 0x5a;
+        EXPECT_FALSE(error(bad).empty()) << "corruption at byte " << pos;
+        EXPECT_NE(error(bad).find("bad.nprobe"), std::string::npos);
+    }
+    // Truncation anywhere.
+    for (std::size_t len : {std::size_t(0), std::size_t(7), std::size_t(20), good.size() / 3, good.size() - 1}) {
+        const std::vector<std::uint8_t> bad(good.begin(), good.begin() + std::ptrdiff_t(len));
+        const std::string msg = error(bad);
+        EXPECT_FALSE(msg.empty()) << "truncated to " << len;
+    }
+    // Wrong version: named.
+    std::vector<std::uint8_t> v2 = good;
+    v2[8] = 2;
+    EXPECT_NE(error(v2).find("version: expected 1"), std::string::npos) << error(v2);
+    // Wrong magic.
+    std::vector<std::uint8_t> notOurs = good;
+    notOurs[0] = 'X';
+    EXPECT_NE(error(notOurs).find("not a nimbus probe file"), std::string::npos);
+    // A missing file.
+    EXPECT_THROW(lattice::readProbeFile("/nonexistent/x.nprobe"), FileError);
+}
+
+TEST(ProbeFile, DistanceBinsFollowTheCubeFaces) {
+    EXPECT_EQ(lattice::distanceBin({1, 0.1, 0.1}) / 4, 0);
+    EXPECT_EQ(lattice::distanceBin({-1, 0.1, 0.1}) / 4, 1);
+    EXPECT_EQ(lattice::distanceBin({0.1, 1, 0.1}) / 4, 2);
+    EXPECT_EQ(lattice::distanceBin({0.1, -1, 0.1}) / 4, 3);
+    EXPECT_EQ(lattice::distanceBin({0.1, 0.1, 1}) / 4, 4);
+    EXPECT_EQ(lattice::distanceBin({0.1, 0.1, -1}) / 4, 5);
+    // On +X, right is +Z and up is +Y: (+z, +y) is the top-right quadrant (index 1).
+    EXPECT_EQ(lattice::distanceBin({1, 0.3, 0.3}) % 4, 1);
+    EXPECT_EQ(lattice::distanceBin({1, -0.3, -0.3}) % 4, 2);
+}

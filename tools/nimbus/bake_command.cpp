@@ -1,0 +1,187 @@
+// `nimbus bake SCENE -o OUT.nprobe [--spacing S] [--order N] [--cube-res R] [--bounces K]
+//  [--tolerance T] [--gradients none|lattice|capture] [--sparse] [--threads N] [--seed N]
+//  [--max-memory SIZE] [--quality draft|default|high] [--vdb F] [--vtk F] [--report F.json]`
+#include "commands.h"
+
+#include <nimbus/bake/bake.h>
+#include <nimbus/core/atomic_file.h>
+#include <nimbus/core/error.h>
+#include <nimbus/export/export.h>
+#include <nimbus/lattice/probe_field.h>
+#include <nimbus/scene/ray_tracer.h>
+
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <unistd.h>
+
+namespace nimbus::tools {
+
+namespace {
+
+struct BakeArgs {
+    std::string scene, output, vdb, vtk, report, gradients = "none", quality = "default", maxMemory;
+    double spacing = 0.0, tolerance = -1.0;
+    int order = 3, cubeRes = 0, bounces = -1, threads = 0, supersample = 1, errorPoints = 24;
+    std::uint64_t seed = 1;
+    bool sparse = false;
+};
+
+std::uint64_t parseSize(const std::string& text) {
+    if (text.empty()) return 0;
+    char* end = nullptr;
+    const double v = std::strtod(text.c_str(), &end);
+    std::string unit(end);
+    for (auto& c : unit) c = char(std::toupper(static_cast<unsigned char>(c)));
+    double mul = 1.0;
+    if (unit == "" || unit == "B") mul = 1.0;
+    else if (unit == "K" || unit == "KB" || unit == "KIB") mul = 1024.0;
+    else if (unit == "M" || unit == "MB" || unit == "MIB") mul = 1024.0 * 1024.0;
+    else if (unit == "G" || unit == "GB" || unit == "GIB") mul = 1024.0 * 1024.0 * 1024.0;
+    else throw InvalidArgument("--max-memory: expected a size such as 512M or 8G, got '" + text + "'");
+    if (!(v > 0.0) || !std::isfinite(v)) throw InvalidArgument("--max-memory: expected a positive size, got '" + text + "'");
+    return std::uint64_t(v * mul);
+}
+
+std::string mib(std::uint64_t bytes) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.1f MiB", double(bytes) / (1024.0 * 1024.0));
+    return buf;
+}
+
+nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& f, const BakeArgs& a) {
+    nlohmann::json j;
+    j["scene"] = a.scene;
+    j["output"] = a.output;
+    j["options"] = nlohmann::json::parse(f.bakeParameters);
+    j["lattice"] = {{"dims", {f.layout.dims.x, f.layout.dims.y, f.layout.dims.z}},
+                    {"origin", {f.layout.origin.x, f.layout.origin.y, f.layout.origin.z}},
+                    {"spacing", f.layout.spacing},
+                    {"bricks", f.bricks.size()}};
+    j["probes"] = {{"lattice", r.latticeProbes}, {"baked", r.probes}, {"skipped", r.skippedProbes},
+                   {"invalid", r.invalidProbes}, {"relocated", r.relocatedProbes}, {"filled", r.filledProbes}};
+    j["memory"] = {{"estimate_bytes", r.memoryEstimate}, {"saved_bytes", r.memorySaved}, {"peak_bytes", r.peakMemory},
+                   {"field_bytes", f.bytes()}};
+    j["passes"] = nlohmann::json::array();
+    for (const auto& p : r.passes)
+        j["passes"].push_back({{"pass", p.pass}, {"seconds", p.seconds}, {"rays", p.rays}, {"residual", p.residual}});
+    j["converged"] = r.converged;
+    j["rays"] = r.rays;
+    j["seconds"] = r.seconds;
+    j["error_estimate"] = {{"points", r.errorPoints}, {"mean_relative_error", r.meanRelativeError},
+                           {"p95_relative_error", r.p95RelativeError}, {"reference_relative_standard_error", r.referenceStandardError},
+                           {"leak_aware_mean_relative_error", r.meanRelativeErrorLeakAware},
+                           {"leak_aware_p95_relative_error", r.p95RelativeErrorLeakAware},
+                           {"measure", "irradiance at random points between probes against the reference path tracer"}};
+    return j;
+}
+
+void runBake(const BakeArgs& a) {
+    bake::BakeOptions o;
+    o.spacing = a.spacing;
+    o.order = a.order;
+    o.cubeRes = a.cubeRes;
+    o.bounces = a.bounces;
+    o.tolerance = a.tolerance;
+    o.sparse = a.sparse;
+    o.seed = a.seed;
+    o.supersample = a.supersample;
+    o.errorPoints = a.errorPoints;
+    o.maxMemory = parseSize(a.maxMemory);
+    o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
+    o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
+    if (a.threads < 0) throw InvalidArgument("--threads: expected 0 (all cores) or more, got " + std::to_string(a.threads));
+    // Check the outputs' folders before any work.
+    for (const std::string& out : {a.output, a.vdb, a.vtk, a.report})
+        if (!out.empty()) AtomicOutput probe(out);
+
+    std::unique_ptr<tbb::global_control> limit;
+    if (a.threads > 0) limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, std::size_t(a.threads));
+    const scene::Scene s = scene::loadScene(a.scene);
+    const scene::RayTracer tracer(s);
+
+    const bool tty = ::isatty(STDERR_FILENO);
+    const auto start = std::chrono::steady_clock::now();
+    auto progress = [&](int pass, std::size_t done, std::size_t total, double residual) {
+        if (!tty) return;
+        const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        const int width = 30, filled = int(width * double(done) / double(std::max<std::size_t>(1, total)));
+        std::fprintf(stderr, "\r  pass %2d [%.*s%*s] %6zu/%zu probes  %.0f probes/s  residual %.2e  %.1fs ", pass, filled,
+                     "==============================", width - filled, "", done, total, double(done) / std::max(1e-9, t), residual, t);
+        std::fflush(stderr);
+    };
+    bake::BakeReport r;
+    const lattice::ProbeField field = bake::bake(tracer, o, r, progress);
+    if (tty) std::fprintf(stderr, "\n");
+
+    lattice::writeProbeFile(a.output, field);
+    if (!a.vdb.empty()) exporter::writeVdb(a.vdb, field);
+    if (!a.vtk.empty()) exporter::writeVtk(a.vtk, field);
+    const nlohmann::json j = reportJson(r, field, a);
+    if (!a.report.empty()) {
+        AtomicOutput out(a.report);
+        {
+            std::ofstream f(out.path());
+            f << j.dump(2) << "\n";
+            if (!f) throw FileError(a.report + ": could not be written");
+        }
+        out.commit();
+    }
+
+    std::printf("nimbus bake %s\n", a.scene.c_str());
+    std::printf("  lattice    %d x %d x %d at %.4g m (%zu bricks)\n", field.layout.dims.x, field.layout.dims.y, field.layout.dims.z,
+                field.layout.spacing, field.bricks.size());
+    std::printf("  probes     %zu baked, %zu skipped (sparse, %s saved), %zu invalid (%zu filled), %zu relocated\n", r.probes,
+                r.skippedProbes, mib(r.memorySaved).c_str(), r.invalidProbes, r.filledProbes, r.relocatedProbes);
+    std::printf("  passes     %zu%s\n", r.passes.size(), r.converged ? " (converged)" : " (bounce limit)");
+    for (const auto& p : r.passes)
+        std::printf("    pass %2d  %8.3f s  %12llu rays  residual %.3e\n", p.pass, p.seconds, static_cast<unsigned long long>(p.rays), p.residual);
+    std::printf("  rays       %llu in %.2f s (%.1f M rays/s)\n", static_cast<unsigned long long>(r.rays), r.seconds, double(r.rays) / r.seconds * 1e-6);
+    std::printf("  memory     estimate %s, peak %s\n", mib(r.memoryEstimate).c_str(), mib(r.peakMemory).c_str());
+    if (r.errorPoints > 0)
+    {
+        std::printf("  error      irradiance at %zu random points between probes against the reference (its noise %.2f%%):\n",
+                    r.errorPoints, 100 * r.referenceStandardError);
+        std::printf("             trilinear %.2f%% mean, %.2f%% p95; leak-aware %.2f%% mean, %.2f%% p95\n", 100 * r.meanRelativeError,
+                    100 * r.p95RelativeError, 100 * r.meanRelativeErrorLeakAware, 100 * r.p95RelativeErrorLeakAware);
+    }
+    std::printf("  wrote      %s", a.output.c_str());
+    if (!a.vdb.empty()) std::printf(", %s", a.vdb.c_str());
+    if (!a.vtk.empty()) std::printf(", %s", a.vtk.c_str());
+    if (!a.report.empty()) std::printf(", %s", a.report.c_str());
+    std::printf("\n");
+}
+
+} // namespace
+
+void addBakeCommand(CLI::App& app) {
+    auto a = std::make_shared<BakeArgs>();
+    CLI::App* b = app.add_subcommand("bake", "Bake a lattice of SH irradiance probes for a scene");
+    b->add_option("SCENE", a->scene, "Scene JSON file")->required();
+    b->add_option("-o,--output", a->output, "Output probe file (.nprobe)")->required();
+    b->add_option("--spacing", a->spacing, "Probe spacing in metres (default: from --quality)");
+    b->add_option("--order", a->order, "SH order 1 to 8 (default 3 = L2)");
+    b->add_option("--cube-res", a->cubeRes, "Cube-map face resolution (default: from --quality)");
+    b->add_option("--supersample", a->supersample, "Jittered rays per texel per axis (default 1)");
+    b->add_option("--bounces", a->bounces, "Radiosity passes after the direct pass (default: from --quality)");
+    b->add_option("--tolerance", a->tolerance, "Stop when probe irradiance changes less than this (relative)");
+    b->add_option("--gradients", a->gradients, "Per-probe gradients: none, lattice or capture")
+        ->check(CLI::IsMember({"none", "lattice", "capture"}));
+    b->add_flag("--sparse", a->sparse, "Allocate only bricks near geometry or in probe volumes");
+    b->add_option("--threads", a->threads, "Worker threads (0 = all cores); results do not depend on it");
+    b->add_option("--seed", a->seed, "Random seed (default 1)");
+    b->add_option("--max-memory", a->maxMemory, "Refuse to bake above this memory estimate (e.g. 2G)");
+    b->add_option("--quality", a->quality, "draft, default or high")->check(CLI::IsMember({"draft", "default", "high"}));
+    b->add_option("--error-points", a->errorPoints, "Points for the error estimate against the reference (0 = skip)");
+    b->add_option("--vdb", a->vdb, "Also write the field as OpenVDB grids");
+    b->add_option("--vtk", a->vtk, "Also write the field for ParaView (.vtp)");
+    b->add_option("--report", a->report, "Write the bake report as JSON");
+    b->callback([a] { runBake(*a); });
+}
+
+} // namespace nimbus::tools
