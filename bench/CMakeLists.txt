@@ -8,3 +8,8 @@ add_executable(bench_render bench_render.cpp)
 target_link_libraries(bench_render PRIVATE nimbus::cubemap nimbus::scene embree benchmark::benchmark)
 target_compile_definitions(bench_render PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 nimbus_target_warnings(bench_render)
+
+add_executable(bench_bake bench_bake.cpp)
+target_link_libraries(bench_bake PRIVATE nimbus::bake nimbus::scene embree TBB::tbb benchmark::benchmark)
+target_compile_definitions(bench_bake PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+nimbus_target_warnings(bench_bake)

@@ -1,11 +1,9 @@
 #!/usr/bin/env bash
-# The main job on the bundled default input, on a fresh Debian 12 machine as root:
-# installs what is missing, builds build/bin/nimbus, and runs it.
-#
-# Until the probe bake lands (issue 4), the main job projects the bundled default
-# environment — Blender's CC0 "courtyard" HDR (Debian's blender-data, installed by
-# tools/setup-debian.sh) — onto order-3 SH and prints the coefficients and the irradiance
-# they imply along the six axes.
+# The main job on the bundled default scene, on a fresh Debian 12 machine as root: installs
+# what is missing, builds build/bin/nimbus, and bakes the bundled level — the KIT FZK-Haus
+# under a clear sky and sun, with two lamps inside (scenes/level/level.json) — into
+# out/level.nprobe, with the same field as OpenVDB grids (out/level.vdb), for ParaView
+# (out/level.vtp) and the bake report (out/level.report.json).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -13,6 +11,7 @@ bash tools/setup-debian.sh
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build --target nimbus
 
-env_image=/usr/share/blender/datafiles/studiolights/world/courtyard.exr
-echo "+ build/bin/nimbus sh project $env_image --order 3"
-build/bin/nimbus sh project "$env_image" --order 3
+mkdir -p out
+echo "+ build/bin/nimbus bake scenes/level/level.json -o out/level.nprobe --sparse --vdb out/level.vdb --vtk out/level.vtp --report out/level.report.json"
+build/bin/nimbus bake scenes/level/level.json -o out/level.nprobe --sparse \
+  --vdb out/level.vdb --vtk out/level.vtp --report out/level.report.json

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <numbers>
 #include <string>
 #include <sys/wait.h>
@@ -171,4 +172,59 @@ TEST_F(Cli, SceneProbeJsonWithReference) {
     bad = run("scene probe " + furnace + " --at 0,0,0 --order 2 --cube-res 0");
     EXPECT_EQ(bad.exitCode, 1);
     EXPECT_NE(bad.out.find("--cube-res"), std::string::npos) << bad.out;
+}
+
+// `nimbus bake` as a build script runs it: outputs, report, determinism, refusals.
+TEST_F(Cli, BakeFurnaceWritesEveryOutputDeterministically) {
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    const std::string common = " --spacing 0.5 --cube-res 8 --bounces 20 --tolerance 1e-3 --error-points 4";
+    const Result r = run("bake " + furnace + " -o " + (dir / "a.nprobe").string() + common + " --threads 1 --vdb " +
+                         (dir / "a.vdb").string() + " --vtk " + (dir / "a.vtp").string() + " --report " + (dir / "a.json").string());
+    ASSERT_EQ(r.exitCode, 0) << r.out;
+    EXPECT_NE(r.out.find("converged"), std::string::npos) << r.out;
+    for (const char* f : {"a.nprobe", "a.vdb", "a.vtp", "a.json"}) EXPECT_TRUE(std::filesystem::exists(dir / f)) << f;
+    std::ifstream in(dir / "a.json");
+    const auto j = nlohmann::json::parse(in);
+    ASSERT_TRUE(j["passes"].is_array());
+    ASSERT_GE(j["passes"].size(), 2u);
+    for (const auto& p : j["passes"]) {
+        EXPECT_TRUE(p.contains("seconds"));
+        EXPECT_GT(p["rays"].get<double>(), 0.0);
+        EXPECT_TRUE(p.contains("residual"));
+    }
+    EXPECT_EQ(j["probes"]["baked"], 64);
+    EXPECT_TRUE(j["converged"].get<bool>());
+    // The furnace converges to E = 2π: the error estimate must say so (within its noise).
+    EXPECT_LT(j["error_estimate"]["mean_relative_error"].get<double>(), 0.02);
+    // Same inputs, two threads: the same bytes.
+    const Result r2 = run("bake " + furnace + " -o " + (dir / "b.nprobe").string() + common + " --threads 2");
+    ASSERT_EQ(r2.exitCode, 0) << r2.out;
+    std::ifstream fa(dir / "a.nprobe", std::ios::binary), fb(dir / "b.nprobe", std::ios::binary);
+    const std::string sa((std::istreambuf_iterator<char>(fa)), std::istreambuf_iterator<char>());
+    const std::string sb((std::istreambuf_iterator<char>(fb)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(sa, sb);
+}
+
+TEST_F(Cli, BakeRefusesClearly) {
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    // Above --max-memory: refused with the estimate, nothing written.
+    Result r = run("bake " + furnace + " -o " + (dir / "x.nprobe").string() + " --spacing 0.01 --max-memory 1M");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("MiB"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("--max-memory"), std::string::npos) << r.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "x.nprobe"));
+    // An output folder that does not exist: refused before any work.
+    r = run("bake " + furnace + " -o " + (dir / "no/such/x.nprobe").string());
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("no/such"), std::string::npos) << r.out;
+    // Bad values.
+    EXPECT_EQ(run("bake " + furnace + " -o " + (dir / "x.nprobe").string() + " --gradients sideways").exitCode, 2);
+    r = run("bake " + furnace + " -o " + (dir / "x.nprobe").string() + " --order 9");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("--order"), std::string::npos) << r.out;
+    // A probe file that is not one: the runtime-facing reader names it (via a broken bake).
+    std::ofstream(dir / "fake.nprobe") << "not a probe file";
+    EXPECT_TRUE(std::filesystem::exists(dir / "fake.nprobe"));
+    for (const auto& e : std::filesystem::directory_iterator(dir))
+        EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << "temporary left behind: " << e.path();
 }

@@ -30,6 +30,7 @@ struct BakeArgs {
     int order = 3, cubeRes = 0, bounces = -1, threads = 0, supersample = 1, errorPoints = 24;
     std::uint64_t seed = 1;
     bool sparse = false;
+    bool gradientStudy = false;
 };
 
 std::uint64_t parseSize(const std::string& text) {
@@ -122,7 +123,39 @@ void runBake(const BakeArgs& a) {
     lattice::writeProbeFile(a.output, field);
     if (!a.vdb.empty()) exporter::writeVdb(a.vdb, field);
     if (!a.vtk.empty()) exporter::writeVtk(a.vtk, field);
-    const nlohmann::json j = reportJson(r, field, a);
+    nlohmann::json j = reportJson(r, field, a);
+    std::string studyLines;
+    if (a.gradientStudy) {
+        // What gradients buy: the same error points, no gradients, each kind, and no
+        // gradients at half the spacing.
+        const bake::ErrorPoints pts = bake::makeErrorPoints(tracer, field, std::max(8, a.errorPoints), o.errorSamples, o.seed);
+        nlohmann::json study = nlohmann::json::array();
+        char line[256];
+        std::snprintf(line, sizeof line, "  gradient study: irradiance error at %zu points between probes against the reference\n", pts.points.size());
+        studyLines += line;
+        struct Variant {
+            const char* name;
+            bake::GradientKind kind;
+            double spacingScale;
+        };
+        for (const Variant v : {Variant{"none", bake::GradientKind::None, 1.0}, Variant{"lattice", bake::GradientKind::Lattice, 1.0},
+                                Variant{"capture", bake::GradientKind::Capture, 1.0}, Variant{"none, half spacing", bake::GradientKind::None, 0.5}}) {
+            bake::BakeOptions vo = o;
+            vo.gradients = v.kind;
+            vo.spacing = field.layout.spacing * v.spacingScale;
+            vo.errorPoints = 0;
+            const auto t0 = std::chrono::steady_clock::now();
+            bake::BakeReport vr;
+            const lattice::ProbeField vf = bake::bake(tracer, vo, vr);
+            const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            const bake::ErrorEstimate e = bake::estimateError(vf, pts, {v.kind != bake::GradientKind::None, false});
+            std::snprintf(line, sizeof line, "    %-20s %6zu probes %8.2f s   mean %6.2f%%  p95 %6.2f%%\n", v.name, vr.probes, secs, 100 * e.mean, 100 * e.p95);
+            studyLines += line;
+            study.push_back({{"gradients", v.name}, {"spacing", vo.spacing}, {"probes", vr.probes}, {"seconds", secs},
+                             {"mean_relative_error", e.mean}, {"p95_relative_error", e.p95}});
+        }
+        j["gradient_study"] = study;
+    }
     if (!a.report.empty()) {
         AtomicOutput out(a.report);
         {
@@ -150,6 +183,7 @@ void runBake(const BakeArgs& a) {
         std::printf("             trilinear %.2f%% mean, %.2f%% p95; leak-aware %.2f%% mean, %.2f%% p95\n", 100 * r.meanRelativeError,
                     100 * r.p95RelativeError, 100 * r.meanRelativeErrorLeakAware, 100 * r.p95RelativeErrorLeakAware);
     }
+    std::printf("%s", studyLines.c_str());
     std::printf("  wrote      %s", a.output.c_str());
     if (!a.vdb.empty()) std::printf(", %s", a.vdb.c_str());
     if (!a.vtk.empty()) std::printf(", %s", a.vtk.c_str());
@@ -178,6 +212,8 @@ void addBakeCommand(CLI::App& app) {
     b->add_option("--max-memory", a->maxMemory, "Refuse to bake above this memory estimate (e.g. 2G)");
     b->add_option("--quality", a->quality, "draft, default or high")->check(CLI::IsMember({"draft", "default", "high"}));
     b->add_option("--error-points", a->errorPoints, "Points for the error estimate against the reference (0 = skip)");
+    b->add_flag("--gradient-study", a->gradientStudy,
+                "Also bake without gradients, with each kind, and at half the spacing, and report the error of each");
     b->add_option("--vdb", a->vdb, "Also write the field as OpenVDB grids");
     b->add_option("--vtk", a->vtk, "Also write the field for ParaView (.vtp)");
     b->add_option("--report", a->report, "Write the bake report as JSON");

@@ -314,10 +314,19 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
         for (int a = 0; a < 3; ++a) key = key * 0x100000001b3ull ^ std::uint64_t(std::bit_cast<std::uint64_t>(h.position[a]));
         SplitMix64 rng(streamSeed(o.seed, key));
         const glm::dvec3 e = cubemap::lightIrradiance(tracer, h.position, h.shadingNormal, h.geometricNormal, rng, kAreaSamples) +
-                             sampleIrradiance(gather, h.position, h.shadingNormal, SampleOptions{false, false});
+                             sampleIrradiance(gather, h.position, h.shadingNormal, SampleOptions{false, true});
         return sc.materials[h.material].emission + tracer.albedo(h) / kPi * e;
     };
     const double maxDistance = 2.0 * o.spacing;
+    // Per texel of the capture: its distance bin and solid angle (the same for every probe).
+    std::vector<int> texelBin;
+    std::vector<double> texelSolidAngle;
+    for (int f = 0; f < 6; ++f)
+        for (int j = 0; j < o.cubeRes; ++j)
+            for (int ii = 0; ii < o.cubeRes; ++ii) {
+                texelBin.push_back(lattice::distanceBin(sh::cubeTexelDirection(sh::CubeFace(f), ii, j, o.cubeRes)));
+                texelSolidAngle.push_back(sh::cubeTexelSolidAngle(ii, j, o.cubeRes));
+            }
 
     auto probePosition = [&](std::size_t i) {
         return field.layout.position(field.probeCoord(i)) + glm::dvec3(glm::vec3(field.offsets[3 * i], field.offsets[3 * i + 1], field.offsets[3 * i + 2]));
@@ -387,18 +396,14 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
                 // Leak statistics: solid-angle weighted mean and mean square of the hit
                 // distance (clamped to 2 × spacing) in each of the 24 direction bins.
                 double w[lattice::kDistanceBins] = {}, m1[lattice::kDistanceBins] = {}, m2[lattice::kDistanceBins] = {};
-                const int res = o.cubeRes;
-                for (int f = 0; f < 6; ++f)
-                    for (int j = 0; j < res; ++j)
-                        for (int ii = 0; ii < res; ++ii) {
-                            const std::size_t t = (std::size_t(f) * std::size_t(res) + std::size_t(j)) * std::size_t(res) + std::size_t(ii);
-                            const int bin = lattice::distanceBin(sh::cubeTexelDirection(sh::CubeFace(f), ii, j, res));
-                            const double om = sh::cubeTexelSolidAngle(ii, j, res);
-                            const double d = std::min(double(c.distance[t]), maxDistance);
-                            w[bin] += om;
-                            m1[bin] += om * d;
-                            m2[bin] += om * d * d;
-                        }
+                for (std::size_t t = 0; t < c.distance.size(); ++t) {
+                    const int bin = texelBin[t];
+                    const double om = texelSolidAngle[t];
+                    const double d = std::min(double(c.distance[t]), maxDistance);
+                    w[bin] += om;
+                    m1[bin] += om * d;
+                    m2[bin] += om * d * d;
+                }
                 for (int b = 0; b < lattice::kDistanceBins; ++b) {
                     field.distances[i * lattice::kDistanceBins * 2 + std::size_t(b) * 2] = float(m1[b] / w[b]);
                     field.distances[i * lattice::kDistanceBins * 2 + std::size_t(b) * 2 + 1] = float(m2[b] / w[b]);
@@ -443,6 +448,7 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
         report.passes.push_back(pr);
         report.rays += pr.rays;
         previous = current;
+        if (pass == 0) gather.distances = field.distances;
         for (std::size_t i : probes) {
             gather.flags[i] = field.flags[i];
             for (int a = 0; a < 3; ++a) gather.offsets[3 * i + std::size_t(a)] = field.offsets[3 * i + std::size_t(a)];

@@ -104,7 +104,7 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
     tracer.intersectFrom(glm::vec3(p), dirs, hits);
     const scene::Scene& sc = tracer.scene();
     const bool hasEnvironment = sc.environment.type != scene::EnvironmentType::None;
-    if (perTexel == 1 && !surface && !o.recordNormals && !o.separateAreaLights) {
+    if (perTexel == 1 && !surface && !o.recordNormals) {
         // The hot path of a bake's first pass: one ray per texel, emission only.
         for (std::size_t t = 0; t < texels; ++t) {
             const scene::HitRecord& rec = hits[t];
@@ -114,9 +114,18 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
             } else {
                 cap.distance[t] = rec.t;
                 const scene::HitClass c = tracer.classify(dirs[t], rec);
-                if (c.kind == HitKind::AreaLight) v = tracer.areaLightRadiance(c.light, c.frontFace);
-                else if (!c.frontFace) cap.backFace[t] = 1;
-                else v = sc.materials[c.material].emission;
+                if (c.kind == HitKind::AreaLight) {
+                    v = tracer.areaLightRadiance(c.light, c.frontFace);
+                    if (o.separateAreaLights) {
+                        cap.lightRed[t] = float(v.x);
+                        cap.lightGreen[t] = float(v.y);
+                        cap.lightBlue[t] = float(v.z);
+                    }
+                } else if (!c.frontFace) {
+                    cap.backFace[t] = 1;
+                } else {
+                    v = sc.materials[c.material].emission;
+                }
             }
             cap.red[t] = float(v.x);
             cap.green[t] = float(v.y);

@@ -1,0 +1,188 @@
+// bench_bake: the probe bake's throughput against raw Embree on the same rays, time per
+// radiosity pass, and (with --table) the speed-versus-error table of docs/benchmarks.md.
+//   BM_RawEmbree/R/scene   rtcIntersect1M over the cube-map rays of the bake's probes
+//   BM_Pass0/R/scene       a bake with no bounce: capture + validity + projection per probe
+//   BM_Bake/R/scene        a bake with 3 bounces: counters give seconds per pass
+// Scenes: 0 the Cornell box, 1 the bundled level (needs Debian's assimp-testmodels).
+// Run:   build/bin/bench_bake --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+// Table: build/bin/bench_bake --table
+#include <nimbus/bake/bake.h>
+#include <nimbus/scene/ray_tracer.h>
+#include <nimbus/sh/cubemap.h>
+
+#include <benchmark/benchmark.h>
+#include <embree3/rtcore.h>
+#include <tbb/parallel_for.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <memory>
+
+using namespace nimbus;
+
+namespace {
+
+const std::filesystem::path kSource = NIMBUS_SOURCE_DIR;
+
+struct Fixture {
+    scene::Scene scene;
+    std::unique_ptr<scene::RayTracer> tracer;
+    double spacing;
+};
+
+Fixture* fixture(int which) {
+    static std::unique_ptr<Fixture> fx[2];
+    if (!fx[which]) {
+        if (which == 1 && !std::filesystem::exists("/usr/share/assimp/models/IFC/AC14-FZK-Haus.ifc")) return nullptr;
+        auto x = std::make_unique<Fixture>();
+        x->scene = scene::loadScene(kSource / (which == 0 ? "scenes/cornell_box/cornell_box.json" : "scenes/level/level.json"));
+        x->tracer = std::make_unique<scene::RayTracer>(x->scene);
+        x->spacing = which == 0 ? 0.07 : 1.5;
+        fx[which] = std::move(x);
+    }
+    return fx[which].get();
+}
+
+bake::BakeOptions options(const Fixture& f, int res, int bounces) {
+    bake::BakeOptions o;
+    o.spacing = f.spacing;
+    o.cubeRes = res;
+    o.bounces = bounces;
+    o.tolerance = 0.0;
+    o.errorPoints = 0;
+    return o;
+}
+
+#define NIMBUS_FIXTURE(state)                                                         \
+    Fixture* fxp = fixture(int(state.range(1)));                                      \
+    if (!fxp) {                                                                       \
+        state.SkipWithError("the level needs Debian's assimp-testmodels");            \
+        return;                                                                       \
+    }                                                                                 \
+    Fixture& fx = *fxp
+
+void BM_RawEmbree(benchmark::State& state) {
+    NIMBUS_FIXTURE(state);
+    const int r = int(state.range(0));
+    // The probe positions of a bake at this spacing.
+    bake::BakeReport rep;
+    const lattice::ProbeField field = bake::bake(*fx.tracer, options(fx, 2, 0), rep);
+    std::vector<glm::vec3> points;
+    for (std::size_t i = 0; i < field.probeCapacity(); ++i)
+        if (field.inLattice(i)) points.emplace_back(field.layout.position(field.probeCoord(i)));
+    std::vector<glm::vec3> dirs;
+    for (int f = 0; f < 6; ++f)
+        for (int j = 0; j < r; ++j)
+            for (int i = 0; i < r; ++i) dirs.emplace_back(sh::cubeTexelDirection(sh::CubeFace(f), i, j, r));
+    auto* scene = static_cast<RTCScene>(fx.tracer->embreeScene());
+    std::int64_t rays = 0;
+    for (auto _ : state) {
+        tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t p) {
+            thread_local std::vector<RTCRayHit> buf;
+            buf.resize(dirs.size());
+            for (std::size_t k = 0; k < dirs.size(); ++k) {
+                RTCRayHit& rh = buf[k];
+                std::memset(&rh, 0, sizeof rh);
+                rh.ray.org_x = points[p].x, rh.ray.org_y = points[p].y, rh.ray.org_z = points[p].z;
+                rh.ray.dir_x = dirs[k].x, rh.ray.dir_y = dirs[k].y, rh.ray.dir_z = dirs[k].z;
+                rh.ray.tfar = std::numeric_limits<float>::infinity();
+                rh.ray.mask = 0xffffffffu;
+                rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+            }
+            RTCIntersectContext ctx;
+            rtcInitIntersectContext(&ctx);
+            ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+            rtcIntersect1M(scene, &ctx, buf.data(), unsigned(buf.size()), sizeof(RTCRayHit));
+            benchmark::DoNotOptimize(buf.data());
+        });
+        rays += std::int64_t(points.size() * dirs.size());
+    }
+    state.counters["rays/s"] = benchmark::Counter(double(rays), benchmark::Counter::kIsRate);
+    state.counters["probes/s"] = benchmark::Counter(double(rays) / double(dirs.size()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_RawEmbree)->ArgsProduct({{8, 16, 32}, {0, 1}})->ArgNames({"R", "scene"})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Pass0(benchmark::State& state) {
+    NIMBUS_FIXTURE(state);
+    const bake::BakeOptions o = options(fx, int(state.range(0)), 0);
+    std::int64_t rays = 0, probes = 0;
+    for (auto _ : state) {
+        bake::BakeReport rep;
+        const lattice::ProbeField f = bake::bake(*fx.tracer, o, rep);
+        benchmark::DoNotOptimize(f.sh.data());
+        rays += std::int64_t(rep.rays);
+        probes += std::int64_t(rep.probes);
+    }
+    state.counters["rays/s"] = benchmark::Counter(double(rays), benchmark::Counter::kIsRate);
+    state.counters["probes/s"] = benchmark::Counter(double(probes), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_Pass0)->ArgsProduct({{8, 16, 32}, {0, 1}})->ArgNames({"R", "scene"})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_Bake(benchmark::State& state) {
+    NIMBUS_FIXTURE(state);
+    const bake::BakeOptions o = options(fx, int(state.range(0)), 3);
+    double pass0 = 0.0, later = 0.0;
+    int n = 0;
+    for (auto _ : state) {
+        bake::BakeReport rep;
+        const lattice::ProbeField f = bake::bake(*fx.tracer, o, rep);
+        benchmark::DoNotOptimize(f.sh.data());
+        pass0 += rep.passes[0].seconds;
+        for (std::size_t p = 1; p < rep.passes.size(); ++p) later += rep.passes[p].seconds / double(rep.passes.size() - 1);
+        ++n;
+    }
+    state.counters["pass0_ms"] = 1e3 * pass0 / n;
+    state.counters["radiosity_pass_ms"] = 1e3 * later / n;
+}
+BENCHMARK(BM_Bake)->ArgsProduct({{8, 16}, {0, 1}})->ArgNames({"R", "scene"})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The speed-versus-error table: cube resolution × order × spacing × passes → bake time and
+// irradiance error at fixed random points against the reference.
+void table() {
+    for (int which : {0, 1}) {
+        Fixture* f = fixture(which);
+        if (!f) {
+            std::printf("%s: skipped (Debian's assimp-testmodels is not installed)\n", which ? "level" : "cornell");
+            continue;
+        }
+        // Fixed points from a reference-quality field's lattice.
+        bake::BakeReport rep;
+        const lattice::ProbeField base = bake::bake(*f->tracer, options(*f, 8, 0), rep);
+        const bake::ErrorPoints pts = bake::makeErrorPoints(*f->tracer, base, 32, 2048, 7);
+        std::printf("\n%s (%zu error points, 2048 reference samples each)\n", which ? "level (FZK-Haus)" : "Cornell box", pts.points.size());
+        std::printf("| cube | order | spacing [m] | bounces | probes | time [s] | mean error | p95 error |\n|---|---|---|---|---|---|---|---|\n");
+        for (int res : {8, 16})
+            for (int order : {2, 3, 5}) // order 4 adds only band 3, whose irradiance factor is 0
+                for (double scale : {1.0, 0.5})
+                    for (int bounces : {1, 4}) {
+                        bake::BakeOptions o = options(*f, res, bounces);
+                        o.order = order;
+                        o.spacing = f->spacing * scale;
+                        const auto t0 = std::chrono::steady_clock::now();
+                        bake::BakeReport r;
+                        const lattice::ProbeField field = bake::bake(*f->tracer, o, r);
+                        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                        const bake::ErrorEstimate e = bake::estimateError(field, pts, {false, false});
+                        std::printf("| %d | %d | %.3f | %d | %zu | %.2f | %.1f%% | %.1f%% |\n", res, order, o.spacing, bounces, r.probes, secs,
+                                    100 * e.mean, 100 * e.p95);
+                        std::fflush(stdout);
+                    }
+    }
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    for (int i = 1; i < argc; ++i)
+        if (std::strcmp(argv[i], "--table") == 0) {
+            table();
+            return 0;
+        }
+    benchmark::Initialize(&argc, argv);
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}
