@@ -17,8 +17,13 @@ constexpr double kPi = std::numbers::pi;
 // Shadow rays towards a light stop this many scene epsilons short of it (RayTracer::epsilon).
 constexpr double kShadowMargin = 4.0;
 
-// An orthonormal basis around unit n (Duff et al. 2017).
-void basis(const glm::dvec3& n, glm::dvec3& t, glm::dvec3& b) {
+bool visible(const scene::RayTracer& tracer, const glm::dvec3& from, const glm::dvec3& dir, double dist) {
+    return !tracer.occluded(scene::Ray{glm::vec3(from), glm::vec3(dir), 0.0f, float(dist)});
+}
+
+} // namespace
+
+void orthonormalBasis(const glm::dvec3& n, glm::dvec3& t, glm::dvec3& b) {
     const double sign = std::copysign(1.0, n.z);
     const double a = -1.0 / (sign + n.z);
     const double bb = n.x * n.y * a;
@@ -26,21 +31,14 @@ void basis(const glm::dvec3& n, glm::dvec3& t, glm::dvec3& b) {
     b = {bb, sign + n.y * n.y * a, -n.y};
 }
 
-// Uniform direction in the cone of half-angle acos(cosMax) around unit axis.
 glm::dvec3 coneSample(const glm::dvec3& axis, double cosMax, SplitMix64& rng) {
     const double cosT = 1.0 - rng.uniform() * (1.0 - cosMax);
     const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT));
     const double phi = 2.0 * kPi * rng.uniform();
     glm::dvec3 t, b;
-    basis(axis, t, b);
+    orthonormalBasis(axis, t, b);
     return glm::normalize(sinT * std::cos(phi) * t + sinT * std::sin(phi) * b + cosT * axis);
 }
-
-bool visible(const scene::RayTracer& tracer, const glm::dvec3& from, const glm::dvec3& dir, double dist) {
-    return !tracer.occluded(scene::Ray{glm::vec3(from), glm::vec3(dir), 0.0f, float(dist)});
-}
-
-} // namespace
 
 glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& ng,
                            SplitMix64& rng, int areaSamples, bool includeAreaLights) {

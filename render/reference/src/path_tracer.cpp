@@ -22,20 +22,11 @@ using scene::Light;
 using scene::LightType;
 constexpr double kPi = std::numbers::pi;
 
-// An orthonormal basis around unit n (Duff et al. 2017).
-void basis(const glm::dvec3& n, glm::dvec3& t, glm::dvec3& b) {
-    const double sign = std::copysign(1.0, n.z);
-    const double a = -1.0 / (sign + n.z);
-    const double bb = n.x * n.y * a;
-    t = {1.0 + sign * n.x * n.x * a, sign * bb, -sign * n.x};
-    b = {bb, sign + n.y * n.y * a, -n.y};
-}
-
 glm::dvec3 cosineSample(const glm::dvec3& n, SplitMix64& rng) {
     const double u = rng.uniform(), v = rng.uniform();
     const double r = std::sqrt(u), phi = 2.0 * kPi * v;
     glm::dvec3 t, b;
-    basis(n, t, b);
+    cubemap::orthonormalBasis(n, t, b);
     return glm::normalize(r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.0, 1.0 - u)) * n);
 }
 
