@@ -12,6 +12,6 @@ cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build --target nimbus
 
 mkdir -p out
-echo "+ build/bin/nimbus bake scenes/level/level.json -o out/level.nprobe --sparse --vdb out/level.vdb --vtk out/level.vtp --report out/level.report.json"
-build/bin/nimbus bake scenes/level/level.json -o out/level.nprobe --sparse \
+echo "+ build/bin/nimbus bake scenes/level/level.json -o out/level.nprobe --spacing 0.75 --sparse --vdb out/level.vdb --vtk out/level.vtp --report out/level.report.json"
+build/bin/nimbus bake scenes/level/level.json -o out/level.nprobe --spacing 0.75 --sparse \
   --vdb out/level.vdb --vtk out/level.vtp --report out/level.report.json

@@ -289,3 +289,37 @@ TEST(Bake, ExportsReadBackWithTheSameValues) {
     EXPECT_EQ(id, poly->GetNumberOfPoints());
     std::filesystem::remove_all(dir);
 }
+
+// --sparse allocates only the bricks near geometry: two small boxes 10 m apart leave the
+// space between them unallocated, and the report says how much that saved.
+TEST(Bake, SparseSkipsEmptySpace) {
+    scene::Scene s;
+    s.materials.push_back(test::material("grey", glm::dvec3(0.5)));
+    s.meshes.push_back(test::boxMesh(glm::dvec3(0.0), glm::dvec3(0.5), false, 0));
+    s.meshes.push_back(test::boxMesh(glm::dvec3(9.5, 2.5, 2.5), glm::dvec3(10.0, 3.0, 3.0), false, 0));
+    s.environment.type = scene::EnvironmentType::Constant;
+    s.environment.radiance = glm::dvec3(1.0);
+    const scene::RayTracer t(s);
+    bake::BakeOptions o;
+    o.spacing = 0.25;
+    o.cubeRes = 8;
+    o.bounces = 1;
+    o.errorPoints = 0;
+    bake::BakeReport dense, sparse;
+    const lattice::ProbeField fd = bake::bake(t, o, dense);
+    o.sparse = true;
+    const lattice::ProbeField fs = bake::bake(t, o, sparse);
+    std::printf("[ measure  ] sparse: %zu of %zu probes baked, %zu skipped, %.1f KiB saved\n", sparse.probes, sparse.latticeProbes,
+                sparse.skippedProbes, double(sparse.memorySaved) / 1024.0);
+    EXPECT_EQ(dense.skippedProbes, 0u);
+    EXPECT_GT(sparse.skippedProbes, dense.probes / 3);
+    EXPECT_GT(sparse.memorySaved, 0u);
+    EXPECT_LT(fs.bytes(), fd.bytes());
+    // Probes next to the boxes are kept; the middle of the gap is not allocated.
+    EXPECT_GE(fs.probeIndex(glm::ivec3(3, 3, 3)), 0);                          // 0.4 m from the first box
+    EXPECT_LT(fs.probeIndex(glm::ivec3(fs.layout.dims.x / 2, 6, 6)), 0);       // 4 m from both
+    // Where both have the probe, the values agree.
+    const std::int64_t a = fd.probeIndex({3, 3, 3}), b = fs.probeIndex({3, 3, 3});
+    ASSERT_GE(b, 0);
+    EXPECT_EQ(fd.shOf(std::size_t(a))[0], fs.shOf(std::size_t(b))[0]);
+}
