@@ -2,3 +2,4 @@
 add_subdirectory(lattice)
 add_subdirectory(bake)
 add_subdirectory(export)
+add_subdirectory(runtime)

@@ -19,6 +19,7 @@ add_subdirectory(image)
 add_subdirectory(scene)
 add_subdirectory(render)
 add_subdirectory(bake)
+add_subdirectory(runtime)
 add_subdirectory(deps)
 if(NIMBUS_BUILD_TOOLS)
   add_subdirectory(cli)
@@ -34,4 +35,11 @@ if(NOT NIMBUS_SANITIZE)
              -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer-work
              -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
   set_tests_properties(consumer.find_package PROPERTIES TIMEOUT 600)
+  add_test(NAME consumer.find_package_runtime
+           COMMAND ${CMAKE_COMMAND}
+             -DNIMBUS_BUILD_DIR=${PROJECT_BINARY_DIR}
+             -DCONSUMER_SOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer_runtime
+             -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/consumer-runtime-work
+             -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer.cmake)
+  set_tests_properties(consumer.find_package_runtime PROPERTIES TIMEOUT 600)
 endif()

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <iterator>
 #include <numbers>
+#include <sstream>
 #include <string>
 #include <sys/wait.h>
 
@@ -227,4 +228,37 @@ TEST_F(Cli, BakeRefusesClearly) {
     EXPECT_TRUE(std::filesystem::exists(dir / "fake.nprobe"));
     for (const auto& e : std::filesystem::directory_iterator(dir))
         EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << "temporary left behind: " << e.path();
+}
+
+// `nimbus sample` on a furnace bake: E = 2π everywhere, as JSON, as CSV, and clear errors.
+TEST_F(Cli, SampleProbeFile) {
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    const std::string probes = (dir / "f.nprobe").string();
+    ASSERT_EQ(run("bake " + furnace + " -o " + probes + " --spacing 0.5 --cube-res 8 --bounces 30 --tolerance 1e-4 --error-points 0").exitCode, 0);
+    Result r = run("sample " + probes + " --at 0.1,0.2,0.3 --normal 1,0,0 --json");
+    ASSERT_EQ(r.exitCode, 0) << r.out;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_NEAR(j["irradiance"][0].get<double>(), 2 * kPi, 0.01 * 2 * kPi);
+    EXPECT_EQ(j["sh"].size(), 9u);
+    std::ofstream(dir / "p.csv") << "# x,y,z,nx,ny,nz\n0,0,0,0,1,0\n0.5,-0.5,0.2,0,0,-1\n";
+    r = run("sample " + probes + " --points " + (dir / "p.csv").string());
+    ASSERT_EQ(r.exitCode, 0) << r.out;
+    std::stringstream ss(r.out);
+    std::string header, line;
+    std::getline(ss, header);
+    EXPECT_EQ(header, "r,g,b");
+    int lines = 0;
+    while (std::getline(ss, line)) {
+        EXPECT_NEAR(std::stod(line.substr(0, line.find(','))), 2 * kPi, 0.01 * 2 * kPi) << line;
+        ++lines;
+    }
+    EXPECT_EQ(lines, 2);
+    std::ofstream(dir / "bad.csv") << "1,2,3,0,1\n";
+    r = run("sample " + probes + " --points " + (dir / "bad.csv").string());
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("bad.csv: line 1"), std::string::npos) << r.out;
+    std::ofstream(dir / "junk.nprobe") << "junk";
+    r = run("sample " + (dir / "junk.nprobe").string() + " --at 0,0,0");
+    EXPECT_EQ(r.exitCode, 1);
+    EXPECT_NE(r.out.find("junk.nprobe"), std::string::npos) << r.out;
 }

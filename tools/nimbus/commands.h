@@ -12,5 +12,7 @@ void addShCommand(CLI::App& app);
 void addSceneCommand(CLI::App& app);
 /// `nimbus bake`: the probe bake.
 void addBakeCommand(CLI::App& app);
+/// `nimbus sample`: sample a probe file with the runtime library.
+void addSampleCommand(CLI::App& app);
 
 } // namespace nimbus::tools

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
     nimbus::tools::addShCommand(app);
     nimbus::tools::addSceneCommand(app);
     nimbus::tools::addBakeCommand(app);
+    nimbus::tools::addSampleCommand(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -1,0 +1,102 @@
+// `nimbus sample FILE.nprobe --at x,y,z [--normal x,y,z] [--json]` and
+// `nimbus sample FILE.nprobe --points FILE.csv` (x,y,z,nx,ny,nz per line → CSV r,g,b on stdout).
+// Samples a baked probe field with the runtime library (nimbus::runtime).
+#include "commands.h"
+
+#include <nimbus/core/error.h>
+#include <nimbus/runtime/probe_volume.h>
+
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+namespace nimbus::tools {
+
+namespace {
+
+struct SampleArgs {
+    std::string file, at, normal = "0,1,0", points;
+    bool json = false, gradients = true, leakAware = false;
+};
+
+glm::vec3 parseVec(const std::string& text, const std::string& what) {
+    std::stringstream ss(text);
+    glm::dvec3 p;
+    char c1 = 0, c2 = 0;
+    if (!(ss >> p.x >> c1 >> p.y >> c2 >> p.z) || c1 != ',' || c2 != ',' || !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+        throw InvalidArgument(what + ": expected x,y,z (three finite numbers), got '" + text + "'");
+    std::string rest;
+    if (ss >> rest) throw InvalidArgument(what + ": expected x,y,z, got '" + text + "'");
+    return glm::vec3(p);
+}
+
+void runSample(const SampleArgs& a) {
+    const runtime::ProbeVolume v = runtime::ProbeVolume::load(a.file);
+    runtime::SampleOptions o;
+    o.gradients = a.gradients;
+    o.leakAware = a.leakAware;
+    if (!a.points.empty()) {
+        std::ifstream in(a.points);
+        if (!in) throw FileError(a.points + ": " + (std::filesystem::exists(a.points) ? "cannot be read" : "no such file"));
+        std::string line;
+        int lineNo = 0;
+        std::printf("r,g,b\n");
+        while (std::getline(in, line)) {
+            ++lineNo;
+            if (line.empty() || line[0] == '#') continue;
+            std::stringstream ss(line);
+            float vals[6];
+            for (int k = 0; k < 6; ++k) {
+                std::string cell;
+                if (!std::getline(ss, cell, ',')) throw FileError(a.points + ": line " + std::to_string(lineNo) + ": expected x,y,z,nx,ny,nz");
+                char* end = nullptr;
+                vals[k] = std::strtof(cell.c_str(), &end);
+                if (end == cell.c_str() || !std::isfinite(vals[k]))
+                    throw FileError(a.points + ": line " + std::to_string(lineNo) + ", column " + std::to_string(k + 1) +
+                                    ": expected a finite number, got '" + cell + "'");
+            }
+            const glm::vec3 e = v.irradiance({vals[0], vals[1], vals[2]}, {vals[3], vals[4], vals[5]}, o);
+            std::printf("%.9g,%.9g,%.9g\n", double(e.x), double(e.y), double(e.z));
+        }
+        return;
+    }
+    if (a.at.empty()) throw InvalidArgument("nimbus sample: expected --at x,y,z or --points FILE.csv");
+    const glm::vec3 p = parseVec(a.at, "--at"), n = parseVec(a.normal, "--normal");
+    if (!(glm::length(n) > 0.0f)) throw InvalidArgument("--normal: expected a non-zero vector");
+    const glm::vec3 e = v.irradiance(p, n, o);
+    std::vector<glm::vec3> sh(std::size_t(v.order() * v.order()));
+    v.radianceSH(p, n, o, sh);
+    if (a.json) {
+        nlohmann::json j;
+        j["irradiance"] = {e.x, e.y, e.z};
+        j["sh"] = nlohmann::json::array();
+        for (const auto& c : sh) j["sh"].push_back({c.x, c.y, c.z});
+        std::printf("%s\n", j.dump(2).c_str());
+        return;
+    }
+    std::printf("irradiance %.6g %.6g %.6g W/m^2 at (%g, %g, %g) facing (%g, %g, %g)\n", double(e.x), double(e.y), double(e.z),
+                double(p.x), double(p.y), double(p.z), double(n.x), double(n.y), double(n.z));
+    for (std::size_t i = 0; i < sh.size(); ++i) std::printf("  sh %2zu %13.6g %13.6g %13.6g\n", i, double(sh[i].x), double(sh[i].y), double(sh[i].z));
+}
+
+} // namespace
+
+void addSampleCommand(CLI::App& app) {
+    auto a = std::make_shared<SampleArgs>();
+    CLI::App* s = app.add_subcommand("sample", "Sample a baked probe file with the runtime library");
+    s->add_option("FILE", a->file, "Probe file (.nprobe)")->required();
+    s->add_option("--at", a->at, "Position x,y,z [m]");
+    s->add_option("--normal", a->normal, "Normal x,y,z (default 0,1,0)");
+    s->add_option("--points", a->points, "CSV of x,y,z,nx,ny,nz per line; prints r,g,b per line");
+    s->add_flag("--json", a->json, "Machine-readable output");
+    s->add_flag("!--no-gradients", a->gradients, "Do not extrapolate along gradients");
+    s->add_flag("--leak-aware", a->leakAware, "Weight probes by visibility and normal");
+    s->callback([a] { runSample(*a); });
+}
+
+} // namespace nimbus::tools
