@@ -1,1 +1,2 @@
 add_subdirectory(nimbus)
+add_subdirectory(examples)
