@@ -1,5 +1,5 @@
 # nimbus::runtime — the sampling library engines link: GLM and the standard library only
-# (through nimbus::lattice, which is GLM and std too).
+# (through nimbus::lattice and nimbus::sh, which are GLM and std too).
 nimbus_add_module(runtime
   SOURCES src/probe_volume.cpp
-  PUBLIC_DEPS nimbus::lattice nimbus::core glm::glm)
+  PUBLIC_DEPS nimbus::lattice nimbus::sh nimbus::core glm::glm)

@@ -1,73 +1,20 @@
 #include <nimbus/runtime/probe_volume.h>
 
 #include <nimbus/core/error.h>
+#include <nimbus/sh/basis.h>
+#include <nimbus/sh/convolution.h>
 
 #include <glm/geometric.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 
 namespace nimbus::runtime {
-
-namespace {
-
-// Â_l of the clamped cosine (Ramamoorthi & Hanrahan), by the same recurrence as nimbus::sh
-// (kept here so that the runtime needs nothing but GLM and std).
-float clampedCosine(int l) {
-    double v = (l % 2 == 0) ? 0.5 : 1.0 / 3.0;
-    for (int k = (l % 2 == 0) ? 2 : 3; k <= l; k += 2) v *= (1.0 - k + 2.0) / (1.0 + k + 1.0);
-    return float(2.0 * std::numbers::pi * v);
-}
-
-// Real SH with the Condon–Shortley phase, orders ≤ 8, in float (nimbus/sh/basis.h's
-// convention), by the normalised Legendre recurrence.
-void basis(int order, const glm::vec3& d, float* out) {
-    const float x = d.x, y = d.y, z = d.z;
-    float qmm = 0.28209479177387814f, cm = 1.0f, sm = 0.0f;
-    for (int m = 0; m < order; ++m) {
-        if (m > 0) {
-            qmm *= -std::sqrt((2.0f * float(m) + 1.0f) / (2.0f * float(m)));
-            const float c = x * cm - y * sm, s = x * sm + y * cm;
-            cm = c;
-            sm = s;
-        }
-        auto store = [&](int l, float q) {
-            if (m == 0) out[l * (l + 1)] = q;
-            else {
-                out[l * (l + 1) + m] = std::numbers::sqrt2_v<float> * q * cm;
-                out[l * (l + 1) - m] = std::numbers::sqrt2_v<float> * q * sm;
-            }
-        };
-        store(m, qmm);
-        float p2 = 0.0f, p1 = qmm;
-        if (m + 1 < order) {
-            p2 = qmm;
-            p1 = std::sqrt(2.0f * float(m) + 3.0f) * z * qmm;
-            store(m + 1, p1);
-        }
-        for (int l = m + 2; l < order; ++l) {
-            const float l2 = float(l * l), m2 = float(m * m), lm1 = float(l - 1);
-            const float a = std::sqrt((4.0f * l2 - 1.0f) / (l2 - m2));
-            const float b = std::sqrt((lm1 * lm1 - m2) / (4.0f * lm1 * lm1 - 1.0f));
-            const float q = a * (z * p1 - b * p2);
-            store(l, q);
-            p2 = p1;
-            p1 = q;
-        }
-    }
-}
-
-} // namespace
 
 ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
     const int n = mField.coefficientCount();
     mFallback.assign(std::size_t(n), glm::vec3(0.0f));
-    for (int i = 0; i < n; ++i) {
-        int l = 0;
-        while ((l + 1) * (l + 1) <= i) ++l;
-        mIrradianceScale.push_back(clampedCosine(l));
-    }
+    for (int i = 0; i < n; ++i) mIrradianceScale.push_back(float(sh::clampedCosineCoefficient(sh::bandOf(i))));
 }
 
 ProbeVolume ProbeVolume::load(const std::filesystem::path& file) { return ProbeVolume(lattice::readProbeFile(file)); }
@@ -156,7 +103,14 @@ glm::vec3 ProbeVolume::irradiance(const glm::vec3& pos, const glm::vec3& normal,
     radianceSH(pos, normal, o, std::span<glm::vec3>(sh, std::size_t(n)));
     float y[64];
     const float len = glm::length(normal);
-    basis(mField.order, len > 0.0f ? normal / len : glm::vec3(0, 1, 0), y);
+    const glm::vec3 dir = len > 0.0f ? normal / len : glm::vec3(0, 1, 0);
+    if (mField.order <= sh::kMaxFastOrder) {
+        sh::evalBasisFast(mField.order, dir, std::span<float>(y, std::size_t(n)));
+    } else {
+        double yd[64];
+        sh::evalBasis(mField.order, glm::dvec3(dir), std::span<double>(yd, std::size_t(n)));
+        for (int k = 0; k < n; ++k) y[k] = float(yd[k]);
+    }
     glm::vec3 e(0.0f);
     for (int k = 0; k < n; ++k) e += mIrradianceScale[std::size_t(k)] * y[k] * sh[k];
     return e;
