@@ -13,3 +13,8 @@ add_executable(bench_bake bench_bake.cpp)
 target_link_libraries(bench_bake PRIVATE nimbus::bake nimbus::scene embree TBB::tbb benchmark::benchmark)
 target_compile_definitions(bench_bake PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 nimbus_target_warnings(bench_bake)
+
+add_executable(bench_runtime bench_runtime.cpp)
+target_link_libraries(bench_runtime PRIVATE nimbus::runtime benchmark::benchmark)
+target_include_directories(bench_runtime PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+nimbus_target_warnings(bench_runtime)

@@ -3,3 +3,5 @@
 nimbus_add_module(runtime
   SOURCES src/probe_volume.cpp
   PUBLIC_DEPS nimbus::lattice nimbus::sh nimbus::core glm::glm)
+# Lets the batch kernel's square roots vectorise (errno is never read); results unchanged.
+target_compile_options(nimbus_runtime PRIVATE -fno-math-errno)

@@ -16,9 +16,10 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& f, const glm::dvec3& po
     sh::RadianceSH out(f.order);
     const lattice::LatticeLayout& L = f.layout;
     glm::ivec3 base;
-    glm::dvec3 frac;
-    for (int a = 0; a < 3; ++a) {
+    glm::dvec3 frac, clamped; // outside the lattice everything (gradients, leak weights) uses
+    for (int a = 0; a < 3; ++a) { // the position clamped to it
         const double g = std::clamp((pos[a] - L.origin[a]) / L.spacing, 0.0, double(L.dims[a] - 1));
+        clamped[a] = L.origin[a] + g * L.spacing;
         base[a] = std::min(int(std::floor(g)), std::max(0, L.dims[a] - 2));
         frac[a] = L.dims[a] == 1 ? 0.0 : g - base[a];
     }
@@ -48,9 +49,9 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& f, const glm::dvec3& po
             // DDGI-style weights (Majercik et al. 2019): a wrapped normal term and Chebyshev's
             // bound on the chance that the probe sees the point, from the probe's hit-distance
             // mean and variance towards the point.
-            const glm::dvec3 d = pos - probePos;
+            const glm::dvec3 d = clamped - probePos;
             const double dist = glm::length(d);
-            if (dist > 1e-9) {
+            if (dist > 1e-3 * L.spacing) { // closer: the probe is at the point (as the runtime)
                 const glm::dvec3 dir = d / dist;
                 if (nlen > 0.0) {
                     const double wrap = 0.5 * (glm::dot(-dir, normal / nlen) + 1.0);
@@ -69,7 +70,7 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& f, const glm::dvec3& po
         }
         const float* s = f.shOf(i);
         const float* g = useGradients ? f.gradientOf(i) : nullptr;
-        const glm::dvec3 dx = pos - probePos;
+        const glm::dvec3 dx = clamped - probePos;
         for (int k = 0; k < n; ++k)
             for (int ch = 0; ch < 3; ++ch) {
                 double v = double(s[3 * k + ch]);

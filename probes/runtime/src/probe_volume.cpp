@@ -8,13 +8,70 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 namespace nimbus::runtime {
+
+namespace {
+// A probe closer to the point than this fraction of the spacing sits at the point: the
+// direction between them is float rounding, so the leak-aware weights skip the visibility
+// and normal terms (as the bake's sampler does).
+constexpr float kCoincident = 1e-3f;
+
+// Visibility and normal factor of one probe for one point (the DDGI-style weight of
+// radianceSH(), before the trilinear weight).
+inline float leakFactor(const lattice::ProbeField& f, std::size_t i, const glm::vec3& dx, const glm::vec3& normal) {
+    const float dist = glm::length(dx);
+    if (!(dist > kCoincident * float(f.layout.spacing))) return 1.0f;
+    const glm::vec3 dir = dx / dist;
+    float w = 1.0f;
+    const float nlen = glm::length(normal);
+    if (nlen > 0.0f) {
+        const float wrap = 0.5f * (glm::dot(-dir, normal / nlen) + 1.0f);
+        w *= wrap * wrap + 0.2f;
+    }
+    const int bin = lattice::distanceBin(glm::dvec3(dir));
+    const float mean = f.distances[i * lattice::kDistanceBins * 2 + std::size_t(bin) * 2];
+    const float mean2 = f.distances[i * lattice::kDistanceBins * 2 + std::size_t(bin) * 2 + 1];
+    if (dist > mean) {
+        const double spacing = f.layout.spacing;
+        const float var = std::max(mean2 - mean * mean, 1e-4f * float(spacing * spacing));
+        const float cheb = var / (var + (dist - mean) * (dist - mean));
+        w *= std::max(cheb * cheb * cheb, 1e-4f);
+    }
+    return w;
+}
+} // namespace
 
 ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
     const int n = mField.coefficientCount();
     mFallback.assign(std::size_t(n), glm::vec3(0.0f));
     for (int i = 0; i < n; ++i) mIrradianceScale.push_back(float(sh::clampedCosineCoefficient(sh::bandOf(i))));
+    const glm::ivec3 bd = mField.layout.brickDims();
+    mBrickNeighbours.resize(mField.bricks.size() * 8);
+    for (std::size_t slot = 0; slot < mField.bricks.size(); ++slot)
+        for (int c = 0; c < 8; ++c) {
+            const glm::ivec3 b = mField.bricks[slot] + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+            const bool inside = b.x < bd.x && b.y < bd.y && b.z < bd.z;
+            mBrickNeighbours[slot * 8 + std::size_t(c)] =
+                inside ? mField.brickTable[std::size_t(b.x) + std::size_t(bd.x) * (std::size_t(b.y) + std::size_t(bd.y) * std::size_t(b.z))] : -1;
+        }
+    if (mField.hasGradients) {
+        mShAtLattice = mField.sh;
+        for (std::size_t i = 0; i < mField.probeCapacity(); ++i) {
+            const float* o = &mField.offsets[3 * i];
+            if (o[0] == 0.0f && o[1] == 0.0f && o[2] == 0.0f) continue;
+            const float* g = mField.gradientOf(i);
+            float* k = mShAtLattice.data() + i * std::size_t(n) * 3;
+            for (int j = 0; j < 3 * n; ++j) k[j] -= g[3 * j] * o[0] + g[3 * j + 1] * o[1] + g[3 * j + 2] * o[2];
+        }
+    }
+}
+
+std::size_t ProbeVolume::bytes() const {
+    return mField.bytes() + sizeof(float) * mShAtLattice.size() + sizeof(std::int32_t) * mBrickNeighbours.size() + sizeof(glm::vec3) * mFallback.size() +
+           sizeof(float) * mIrradianceScale.size();
 }
 
 ProbeVolume ProbeVolume::load(const std::filesystem::path& file) { return ProbeVolume(lattice::readProbeFile(file)); }
@@ -31,19 +88,24 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
     const int n = f.coefficientCount();
     const lattice::LatticeLayout& L = f.layout;
     for (int k = 0; k < n; ++k) out[std::size_t(k)] = glm::vec3(0.0f);
+    // The same float arithmetic as the batch kernel, so that both pick the same cell.
+    const float h = float(L.spacing), invH = float(1.0 / L.spacing);
+    const glm::vec3 origin(L.origin);
     glm::ivec3 base;
     glm::vec3 frac;
     float outsideDistance = 0.0f;
     for (int a = 0; a < 3; ++a) {
-        const float raw = float((double(pos[a]) - L.origin[a]) / L.spacing);
-        const float g = std::clamp(raw, 0.0f, float(L.dims[a] - 1));
-        outsideDistance = std::max(outsideDistance, std::abs(raw - g) * float(L.spacing));
-        base[a] = std::min(int(std::floor(g)), std::max(0, L.dims[a] - 2));
+        const float raw = (pos[a] - origin[a]) * invH;
+        const float g = std::min(raw > 0.0f ? raw : 0.0f, float(L.dims[a] - 1)); // NaN → 0
+        outsideDistance = std::max(outsideDistance, std::abs(raw - g) * h);
+        base[a] = std::min(int(g), std::max(0, L.dims[a] - 2));
         frac[a] = L.dims[a] == 1 ? 0.0f : g - float(base[a]);
     }
+    // Outside the lattice, gradients and leak weights use the position clamped to it.
+    const glm::vec3 cellPos = origin + h * glm::vec3(base);
+    const glm::vec3 clamped = cellPos + frac * h;
     const bool useGradients = o.gradients && f.hasGradients;
     const bool leak = o.leakAware && f.hasDistances;
-    const float nlen = glm::length(normal);
     const std::uint8_t usable = leak ? std::uint8_t(lattice::kProbeValid) : std::uint8_t(lattice::kProbeValid | lattice::kProbeFilled);
     float wsum = 0.0f;
     for (int round = 0; round < 2 && wsum <= 0.0f; ++round)
@@ -58,25 +120,10 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
             if (round == 0)
                 for (int a = 0; a < 3; ++a) w *= corner[a] ? frac[a] : 1.0f - frac[a];
             if (w <= 0.0f) continue;
-            const glm::vec3 probePos = glm::vec3(L.position(p)) + glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]);
-            const glm::vec3 dx = pos - probePos;
+            const glm::vec3 probePos = cellPos + h * glm::vec3(corner) + glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]);
+            const glm::vec3 dx = clamped - probePos;
             if (leak) {
-                const float dist = glm::length(dx);
-                if (dist > 1e-6f) {
-                    const glm::vec3 dir = dx / dist;
-                    if (nlen > 0.0f) {
-                        const float wrap = 0.5f * (glm::dot(-dir, normal / nlen) + 1.0f);
-                        w *= wrap * wrap + 0.2f;
-                    }
-                    const int bin = lattice::distanceBin(glm::dvec3(dir));
-                    const float mean = f.distances[i * lattice::kDistanceBins * 2 + std::size_t(bin) * 2];
-                    const float mean2 = f.distances[i * lattice::kDistanceBins * 2 + std::size_t(bin) * 2 + 1];
-                    if (dist > mean) {
-                        const float var = std::max(mean2 - mean * mean, 1e-4f * float(L.spacing * L.spacing));
-                        const float cheb = var / (var + (dist - mean) * (dist - mean));
-                        w *= std::max(cheb * cheb * cheb, 1e-4f);
-                    }
-                }
+                w *= leakFactor(f, i, dx, normal);
                 w = std::max(w, 1e-8f);
             }
             const float* s = f.shOf(i);
@@ -97,7 +144,7 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
     }
 }
 
-glm::vec3 ProbeVolume::irradiance(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {
+glm::vec3 ProbeVolume::irradianceScalar(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {
     const int n = mField.coefficientCount();
     glm::vec3 sh[64];
     radianceSH(pos, normal, o, std::span<glm::vec3>(sh, std::size_t(n)));
@@ -116,6 +163,337 @@ glm::vec3 ProbeVolume::irradiance(const glm::vec3& pos, const glm::vec3& normal,
     return e;
 }
 
+namespace {
+
+// Note [Batch kernel]
+// The batch irradiance runs 8 points per block, one point per SIMD lane (GCC vector
+// extensions; compiled for AVX-512, AVX2+FMA and baseline x86-64 and chosen at load time).
+// For a point p with unit normal n, trilinear weights w_c over the usable corners c of its
+// lattice cell and SH coefficients L_c,k:
+//     E(p, n) = Σ_k Â_l(k) Y_k(n) · Σ_c w_c L_c,k / Σ_c w_c.
+// The lanes of a block that share a cell share the corners, so the corner coefficients are
+// scalars broadcast to every lane and one pass over them serves all those lanes: a raster
+// over a surface (coherent) needs one or two passes per block, random points up to eight.
+// Lanes outside the pass's cell compute unused values and are masked, so a point's result
+// never depends on which points share its block.
+// With gradients each corner extrapolates from its capture point, L_c + G_c · (p − P_c)
+// with P_c = lattice position + relocation offset o_c. The constructor stores
+// K_c = L_c − G_c · o_c, so that the kernel needs only p − (lattice position), which for the
+// eight corners takes six lane vectors (q and q − spacing per axis).
+constexpr int kLanes = 8;
+using V = float __attribute__((vector_size(kLanes * sizeof(float))));
+using VI = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t))));
+
+// Bit l set where lane l of a comparison mask is true (a movemask in portable vector code).
+[[gnu::always_inline]] inline unsigned laneBits(VI m) {
+    VI t = m & VI{1, 2, 4, 8, 16, 32, 64, 128};
+    t |= __builtin_shufflevector(t, t, 4, 5, 6, 7, 0, 1, 2, 3);
+    t |= __builtin_shufflevector(t, t, 2, 3, 0, 1, 6, 7, 4, 5);
+    t |= __builtin_shufflevector(t, t, 1, 0, 3, 2, 5, 4, 7, 6);
+    return unsigned(t[0]);
+}
+
+struct KernelInput {
+    const lattice::ProbeField* field;
+    const float* shAtLattice; // K_c table, or null without gradients
+    const float* scale;       // Â per coefficient
+    const float* zeros;       // 64 × 9 zeros: the row of an unusable corner
+    const std::int32_t* brickNeighbours;
+    const glm::vec3* fallback;
+    SampleOptions options;
+    bool gradients;
+    bool leak;
+};
+
+struct Points {
+    const float* in[6]; // px, py, pz, nx, ny, nz
+    float* out[3];      // r, g, b
+    std::size_t count;
+};
+
+// N: the coefficient count when known at compile time (4, 9), else 0 (read from the field).
+template <int N>
+[[gnu::always_inline]] inline void runBlocks(const KernelInput& in, const Points& pts) {
+    const lattice::ProbeField& f = *in.field;
+    const lattice::LatticeLayout& L = f.layout;
+    const int n = N > 0 ? N : f.coefficientCount();
+    const int order = N == 4 ? 2 : N == 9 ? 3 : f.order;
+    const float h = float(L.spacing), invH = float(1.0 / L.spacing);
+    const glm::vec3 origin(L.origin);
+    const std::uint8_t usableFlags = in.leak ? std::uint8_t(lattice::kProbeValid) : std::uint8_t(lattice::kProbeValid | lattice::kProbeFilled);
+    const bool fade = in.options.outside == Outside::Fade;
+    const glm::ivec3 brickDims = L.brickDims();
+    const std::int32_t* brickTable = f.brickTable.data();
+    const std::uint8_t* flags = f.flags.data();
+    const float* shBase = in.gradients ? in.shAtLattice : f.sh.data();
+    const float* gradBase = in.gradients ? f.gradients.data() : nullptr;
+    VI maxBase[3];
+    V maxCoord[3];
+    bool flat[3];
+    for (int a = 0; a < 3; ++a) {
+        maxBase[a] = VI{} + std::max(0, L.dims[a] - 2);
+        maxCoord[a] = V{} + float(L.dims[a] - 1);
+        flat[a] = L.dims[a] == 1;
+    }
+
+    struct CellCorners {
+        glm::ivec3 cell{-1};
+        std::size_t index[8];
+        const float* corner[8];
+        const float* grad[8];
+        float usable[8];
+        bool any;
+    } cache;
+    for (std::size_t i0 = 0; i0 < pts.count; i0 += kLanes) {
+        const std::size_t m = std::min<std::size_t>(kLanes, pts.count - i0);
+        V v[6];
+        if (m == kLanes) {
+            for (int a = 0; a < 6; ++a) std::memcpy(&v[a], pts.in[a] + i0, sizeof(V));
+        } else { // the tail: pad with the last point (its lanes join that point's pass)
+            for (int a = 0; a < 6; ++a)
+                for (int l = 0; l < kLanes; ++l) v[a][l] = pts.in[a][i0 + std::min<std::size_t>(std::size_t(l), m - 1)];
+        }
+        const V px = v[0], py = v[1], pz = v[2];
+
+        // Unit normal (a zero normal means +Y) and the cosine-convolved basis Â_l Y_k(n).
+        const V len2 = v[3] * v[3] + v[4] * v[4] + v[5] * v[5];
+        // 1/|n|: engines pass unit normals, so near 1 two Newton steps from 1 give it to float
+        // precision (relative error < 1e-8 for |len² − 1| < 0.01) without the square root and
+        // division; other lanes take the exact path. Each lane's choice depends on its own
+        // normal only.
+        const V eps = len2 - 1.0f;
+        const VI nearUnit = (eps < 0.01f) & (eps > -0.01f);
+        V invLen = 1.5f - 0.5f * len2;
+        invLen = invLen * (1.5f - 0.5f * len2 * invLen * invLen);
+        const VI zeroNormal = len2 <= 0.0f;
+        if (laneBits(nearUnit) != (1u << kLanes) - 1) {
+            V len;
+            for (int l = 0; l < kLanes; ++l) len[l] = std::sqrt(len2[l]);
+            invLen = nearUnit ? invLen : 1.0f / (zeroNormal ? (V{} + 1.0f) : len);
+        }
+        const V dx = zeroNormal ? V{} : v[3] * invLen;
+        const V dy = zeroNormal ? (V{} + 1.0f) : v[4] * invLen;
+        const V dz = zeroNormal ? V{} : v[5] * invLen;
+        V y[N > 0 ? N : 64];
+        if constexpr (N == 0) std::fill(std::begin(y), std::end(y), V{});
+        if (order <= sh::kMaxFastOrder) {
+            sh::basisPolynomials(order, dx, dy, dz, y);
+        } else {
+            double yd[64];
+            for (int l = 0; l < kLanes; ++l) {
+                sh::evalBasis(order, glm::dvec3(dx[l], dy[l], dz[l]), std::span<double>(yd, std::size_t(n)));
+                for (int k = 0; k < n; ++k) y[k][l] = float(yd[k]);
+            }
+        }
+        for (int k = 0; k < n; ++k) y[k] *= in.scale[k];
+
+        // Lattice cell, fractions and distance outside the lattice.
+        const V p[3] = {px, py, pz};
+        V frac[3], q[3], outside{};
+        VI base[3];
+        for (int a = 0; a < 3; ++a) {
+            const V raw = (p[a] - origin[a]) * invH;
+            V g = raw > 0.0f ? raw : V{}; // NaN → 0
+            g = g < maxCoord[a] ? g : maxCoord[a];
+            const V d = (raw - g) * h;
+            const V ad = d < 0.0f ? -d : d;
+            outside = ad > outside ? ad : outside;
+            const VI b = __builtin_convertvector(g, VI);
+            base[a] = b < maxBase[a] ? b : maxBase[a];
+            frac[a] = flat[a] ? V{} : g - __builtin_convertvector(base[a], V);
+            q[a] = frac[a] * h; // clamped position − cell corner [m]
+        }
+
+        V outR{}, outG{}, outB{};
+        unsigned remaining = (1u << kLanes) - 1;
+        while (remaining) {
+            const int lead = __builtin_ctz(remaining);
+            const glm::ivec3 cell(base[0][lead], base[1][lead], base[2][lead]);
+            const VI inCell = (base[0] == cell.x) & (base[1] == cell.y) & (base[2] == cell.z);
+            const unsigned inCellBits = laneBits(inCell);
+            remaining &= ~inCellBits;
+
+            // The usable corners of this cell and their weights per lane.
+            const glm::vec3 cellPos = origin + h * glm::vec3(cell);
+            // All eight corners, always: an unusable one reads a zero row with zero weight,
+            // so the loops below have fixed trip counts and no branches.
+            // The corners' data, cached: consecutive passes of a coherent batch share cells.
+            if (cell != cache.cell) {
+                cache.cell = cell;
+                std::int64_t idx[8]; // data indices (−1: unallocated)
+                const glm::ivec3 lc = cell & 3, cb0 = cell >> 2;
+                const std::int32_t slot0 = brickTable[std::size_t(cb0.x) + std::size_t(brickDims.x) * (std::size_t(cb0.y) + std::size_t(brickDims.y) * std::size_t(cb0.z))];
+                if (slot0 >= 0) { // the cell's brick, then its neighbours' slots
+                    const std::int32_t* nb = in.brickNeighbours + std::size_t(slot0) * 8;
+                    for (int c = 0; c < 8; ++c) {
+                        const glm::ivec3 pc = lc + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1); // 0…4 per axis
+                        const std::int32_t slot = nb[(pc.x >> 2) + 2 * (pc.y >> 2) + 4 * (pc.z >> 2)];
+                        const glm::ivec3 l = pc & 3;
+                        idx[c] = slot < 0 ? -1 : std::int64_t(slot) * lattice::kProbesPerBrick + l.x + 4 * (l.y + 4 * l.z);
+                    }
+                } else { // the cell's own brick is not allocated; its neighbours may be
+                    for (int c = 0; c < 8; ++c) {
+                        const glm::ivec3 pc = cell + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+                        idx[c] = -1;
+                        if (pc.x < L.dims.x && pc.y < L.dims.y && pc.z < L.dims.z) { // cell ≥ 0 by construction
+                            const glm::ivec3 b = pc >> 2, l = pc & 3;
+                            const std::int32_t slot = brickTable[std::size_t(b.x) + std::size_t(brickDims.x) * (std::size_t(b.y) + std::size_t(brickDims.y) * std::size_t(b.z))];
+                            if (slot >= 0) idx[c] = std::int64_t(slot) * lattice::kProbesPerBrick + l.x + 4 * (l.y + 4 * l.z);
+                        }
+                    }
+                }
+                // A corner past the lattice's far face (a lattice one probe thick there) may be
+                // a padding slot of an allocated brick: the dims test keeps it out.
+                cache.any = false;
+                for (int c = 0; c < 8; ++c) {
+                    const bool inside = cell.x + (c & 1) < L.dims.x && cell.y + ((c >> 1) & 1) < L.dims.y && cell.z + (c >> 2) < L.dims.z;
+                    const bool usable = inside && idx[c] >= 0 && (flags[std::size_t(idx[c])] & usableFlags);
+                    const std::size_t i = usable ? std::size_t(idx[c]) : 0;
+                    cache.index[c] = i;
+                    cache.corner[c] = usable ? shBase + i * std::size_t(n) * 3 : in.zeros;
+                    cache.grad[c] = usable && in.gradients ? gradBase + i * std::size_t(n) * 9 : in.zeros;
+                    cache.usable[c] = usable ? 1.0f : 0.0f;
+                    cache.any |= usable;
+                }
+            }
+            const float* const* corner = cache.corner;
+            const float* const* grad = cache.grad;
+            const float* usableF = cache.usable;
+            const bool anyUsable = cache.any;
+
+            // Trilinear weights per lane (times the leak-aware factors).
+            V w[8];
+            V wsum{};
+            float leakF[8][kLanes];
+            const V wx[2] = {1.0f - frac[0], frac[0]}, wy[2] = {1.0f - frac[1], frac[1]}, wz[2] = {1.0f - frac[2], frac[2]};
+            const V wxy[4] = {wx[0] * wy[0], wx[1] * wy[0], wx[0] * wy[1], wx[1] * wy[1]};
+            for (int c = 0; c < 8; ++c) {
+                V tri = wxy[c & 3] * wz[c >> 2] * usableF[c];
+                if (in.leak && usableF[c] > 0.0f) {
+                    const std::size_t i = cache.index[c];
+                    const glm::vec3 cb(float(c & 1), float((c >> 1) & 1), float(c >> 2));
+                    const glm::vec3 probePos = cellPos + h * cb + glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]);
+                    V lf = (V{} + 1.0f);
+                    for (int l = 0; l < kLanes; ++l)
+                        if (inCellBits & (1u << l))
+                            lf[l] = leakFactor(f, i, cellPos + glm::vec3(q[0][l], q[1][l], q[2][l]) - probePos, glm::vec3(v[3][l], v[4][l], v[5][l]));
+                    for (int l = 0; l < kLanes; ++l) leakF[c][l] = lf[l];
+                    const V lw = tri * lf;
+                    tri = tri > 0.0f ? (lw > 1e-8f ? lw : (V{} + 1e-8f)) : V{};
+                }
+                w[c] = tri;
+                wsum += tri;
+            }
+            if (!anyUsable) { // no usable probe: zero lighting (then the fade, if any)
+                outR = inCell ? V{} : outR;
+                outG = inCell ? V{} : outG;
+                outB = inCell ? V{} : outB;
+                continue;
+            }
+            // Every usable corner has zero trilinear weight (the point lies on the far face
+            // of the cell from them): weight them equally, as radianceSH() does.
+            const VI none = wsum <= 0.0f;
+            if (laneBits(none) & inCellBits) {
+                wsum = V{};
+                for (int c = 0; c < 8; ++c) {
+                    V alt = V{} + usableF[c];
+                    if (in.leak && usableF[c] > 0.0f)
+                        for (int l = 0; l < kLanes; ++l) alt[l] = std::max(leakF[c][l], 1e-8f);
+                    w[c] = none ? alt : w[c];
+                    wsum += w[c];
+                }
+            }
+            const V invSum = 1.0f / (wsum > 0.0f ? wsum : (V{} + 1.0f));
+
+            // Sums over the corners in two chains of four (FMA latency bounds one chain of
+            // eight; a full tree costs more additions).
+            V accR{}, accG{}, accB{};
+            if (!in.gradients) {
+#pragma GCC unroll 16
+                for (int k = 0; k < n; ++k) {
+                    V t[3];
+                    for (int ch = 0; ch < 3; ++ch) {
+                        V half[2];
+                        for (int hh = 0; hh < 2; ++hh) {
+                            const int c = 4 * hh;
+                            half[hh] = w[c] * corner[c][3 * k + ch];
+                            half[hh] += w[c + 1] * corner[c + 1][3 * k + ch];
+                            half[hh] += w[c + 2] * corner[c + 2][3 * k + ch];
+                            half[hh] += w[c + 3] * corner[c + 3][3 * k + ch];
+                        }
+                        t[ch] = half[0] + half[1];
+                    }
+                    accR += y[k] * t[0];
+                    accG += y[k] * t[1];
+                    accB += y[k] * t[2];
+                }
+            } else {
+                V qa[3][2];
+                for (int a = 0; a < 3; ++a) {
+                    qa[a][0] = q[a];
+                    qa[a][1] = q[a] - h;
+                }
+                for (int k = 0; k < n; ++k) {
+                    V t[3];
+                    for (int ch = 0; ch < 3; ++ch) {
+                        V term[8];
+                        for (int c = 0; c < 8; ++c) {
+                            const float* g = grad[c] + 9 * k + 3 * ch;
+                            term[c] = w[c] * (corner[c][3 * k + ch] + g[0] * qa[0][c & 1] + g[1] * qa[1][(c >> 1) & 1] + g[2] * qa[2][(c >> 2) & 1]);
+                        }
+                        t[ch] = ((term[0] + term[1]) + (term[2] + term[3])) + ((term[4] + term[5]) + (term[6] + term[7]));
+                    }
+                    accR += y[k] * t[0];
+                    accG += y[k] * t[1];
+                    accB += y[k] * t[2];
+                }
+            }
+            outR = inCell ? accR * invSum : outR;
+            outG = inCell ? accG * invSum : outG;
+            outB = inCell ? accB * invSum : outB;
+        }
+
+        if (fade) {
+            if (laneBits(outside > 0.0f)) {
+                const float fd = in.options.fadeDistance;
+                V t = fd > 0.0f ? outside * (1.0f / fd) : (outside > 0.0f ? (V{} + 1.0f) : V{});
+                t = t < 1.0f ? t : (V{} + 1.0f);
+                V fr{}, fg{}, fb{};
+                for (int k = 0; k < n; ++k) {
+                    fr += y[k] * in.fallback[k].x;
+                    fg += y[k] * in.fallback[k].y;
+                    fb += y[k] * in.fallback[k].z;
+                }
+                outR = (1.0f - t) * outR + t * fr;
+                outG = (1.0f - t) * outG + t * fg;
+                outB = (1.0f - t) * outB + t * fb;
+            }
+        }
+        if (m == kLanes) {
+            std::memcpy(pts.out[0] + i0, &outR, sizeof(V));
+            std::memcpy(pts.out[1] + i0, &outG, sizeof(V));
+            std::memcpy(pts.out[2] + i0, &outB, sizeof(V));
+        } else {
+            for (std::size_t l = 0; l < m; ++l) {
+                pts.out[0][i0 + l] = outR[l];
+                pts.out[1][i0 + l] = outG[l];
+                pts.out[2][i0 + l] = outB[l];
+            }
+        }
+    }
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+void irradianceKernel(const KernelInput& in, const Points& pts) {
+    switch (in.field->coefficientCount()) {
+    case 4: runBlocks<4>(in, pts); break;
+    case 9: runBlocks<9>(in, pts); break;
+    default: runBlocks<0>(in, pts); break;
+    }
+}
+
+} // namespace
+
 void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz,
                                   std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
                                   std::span<float> r, std::span<float> g, std::span<float> b, const SampleOptions& o) const {
@@ -123,12 +501,19 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
     if (py.size() != count || pz.size() != count || nx.size() != count || ny.size() != count || nz.size() != count ||
         r.size() < count || g.size() < count || b.size() < count)
         throw InvalidArgument("ProbeVolume::irradianceBatch: arrays: expected equal sizes (" + std::to_string(count) + ")");
-    for (std::size_t i = 0; i < count; ++i) {
-        const glm::vec3 e = irradiance({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, o);
-        r[i] = e.x;
-        g[i] = e.y;
-        b[i] = e.z;
-    }
+    if (count == 0) return;
+    static const std::vector<float> zeros(64 * 9, 0.0f);
+    KernelInput in{&mField, nullptr, mIrradianceScale.data(), zeros.data(), mBrickNeighbours.data(), mFallback.data(), o, o.gradients && mField.hasGradients,
+                   o.leakAware && mField.hasDistances};
+    if (in.gradients) in.shAtLattice = mShAtLattice.data();
+    const Points pts{{px.data(), py.data(), pz.data(), nx.data(), ny.data(), nz.data()}, {r.data(), g.data(), b.data()}, count};
+    irradianceKernel(in, pts);
+}
+
+glm::vec3 ProbeVolume::irradiance(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {
+    float r, g, b;
+    irradianceBatch({&pos.x, 1}, {&pos.y, 1}, {&pos.z, 1}, {&normal.x, 1}, {&normal.y, 1}, {&normal.z, 1}, {&r, 1}, {&g, 1}, {&b, 1}, o);
+    return {r, g, b};
 }
 
 } // namespace nimbus::runtime

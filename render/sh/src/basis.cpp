@@ -126,42 +126,8 @@ double evalSum(int order, std::span<const double> coeffs, const glm::dvec3& dir)
     return sum;
 }
 
-// Note [Hard-coded polynomials]
-// Bands 0…4 written out as polynomials in (x, y, z), with the constants of the recurrence
-// above (Condon–Shortley phase: odd m carries a minus sign). tests/sh/basis_test.cpp checks
-// every one against evalBasis() over thousands of directions.
 void evalBasisFast(int order, const glm::vec3& d, std::span<float> out) {
-    const float x = d.x, y = d.y, z = d.z;
-    out[0] = 0.282094791773878f;
-    if (order <= 1) return;
-    out[1] = -0.488602511902920f * y;
-    out[2] = 0.488602511902920f * z;
-    out[3] = -0.488602511902920f * x;
-    if (order <= 2) return;
-    const float x2 = x * x, y2 = y * y, z2 = z * z;
-    out[4] = 1.092548430592079f * x * y;
-    out[5] = -1.092548430592079f * y * z;
-    out[6] = 0.315391565252520f * (3.0f * z2 - 1.0f);
-    out[7] = -1.092548430592079f * x * z;
-    out[8] = 0.546274215296040f * (x2 - y2);
-    if (order <= 3) return;
-    out[9] = -0.590043589926644f * y * (3.0f * x2 - y2);
-    out[10] = 2.890611442640554f * x * y * z;
-    out[11] = -0.457045799464466f * y * (5.0f * z2 - 1.0f);
-    out[12] = 0.373176332590115f * z * (5.0f * z2 - 3.0f);
-    out[13] = -0.457045799464466f * x * (5.0f * z2 - 1.0f);
-    out[14] = 1.445305721320277f * z * (x2 - y2);
-    out[15] = -0.590043589926644f * x * (x2 - 3.0f * y2);
-    if (order <= 4) return;
-    out[16] = 2.503342941796705f * x * y * (x2 - y2);
-    out[17] = -1.770130769779931f * y * z * (3.0f * x2 - y2);
-    out[18] = 0.946174695757560f * x * y * (7.0f * z2 - 1.0f);
-    out[19] = -0.669046543557289f * y * z * (7.0f * z2 - 3.0f);
-    out[20] = 0.105785546915204f * (35.0f * z2 * z2 - 30.0f * z2 + 3.0f);
-    out[21] = -0.669046543557289f * x * z * (7.0f * z2 - 3.0f);
-    out[22] = 0.473087347878780f * (x2 - y2) * (7.0f * z2 - 1.0f);
-    out[23] = -1.770130769779931f * x * z * (x2 - 3.0f * y2);
-    out[24] = 0.625835735449176f * (x2 * (x2 - 3.0f * y2) - y2 * (3.0f * x2 - y2));
+    basisPolynomials(order, d.x, d.y, d.z, out.data());
 }
 
 void evalBasisBatch(int order, std::span<const glm::vec3> dirs, std::span<float> out) {

@@ -50,17 +50,39 @@ public:
     /// Interpolated radiance SH at a position (order² RGB triples into `out`).
     void radianceSH(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options,
                     std::span<glm::vec3> out) const;
+    /// Irradiance [W/m²] at a point with a normal (the normal need not be unit length; a zero
+    /// normal means +Y). Runs the batch kernel on one point, so it equals irradianceBatch()
+    /// bit for bit.
     glm::vec3 irradiance(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options = {}) const;
 
-    /// Batch irradiance over structure-of-arrays positions and normals; outputs r, g, b arrays.
+    /// Batch irradiance over structure-of-arrays positions and normals; outputs r, g, b arrays
+    /// (at least as long as the inputs). The hot path: 8 points per SIMD block, and the
+    /// points of a block that share a lattice cell are interpolated together (Note [Batch
+    /// kernel] in probe_volume.cpp), so coherent batches (a raster over a surface) run
+    /// fastest. A point's result does not depend on the other points of the batch.
     void irradianceBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz,
                          std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
                          std::span<float> r, std::span<float> g, std::span<float> b, const SampleOptions& options = {}) const;
+
+    /// The straightforward implementation, one point at a time: interpolate the radiance SH
+    /// (radianceSH), then convolve with the clamped cosine and evaluate at the normal. The
+    /// reference the batch kernel is tested and benchmarked against; agrees with it to float
+    /// rounding.
+    glm::vec3 irradianceScalar(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options = {}) const;
+
+    /// Memory held by the volume [bytes]: the probe field plus the kernel's tables.
+    std::size_t bytes() const;
 
 private:
     lattice::ProbeField mField;
     std::vector<glm::vec3> mFallback;
     std::vector<float> mIrradianceScale; ///< Â_l per coefficient (clamped cosine, band-wise)
+    /// With gradients: per probe, SH − gradient · capture offset (n² × 3 floats), so that the
+    /// kernel extrapolates from lattice positions (Note [Batch kernel]).
+    std::vector<float> mShAtLattice;
+    /// Per allocated brick, the slots of the 8 bricks at +(0|1, 0|1, 0|1) (itself first; −1
+    /// when unallocated or outside), so that a cell finds its corners with one table lookup.
+    std::vector<std::int32_t> mBrickNeighbours;
 };
 
 } // namespace nimbus::runtime

@@ -1,0 +1,208 @@
+// bench_runtime: the runtime's batch irradiance (the per-frame hot path) against, in the same
+// run:
+//   * the straightforward scalar implementation (ProbeVolume::irradianceScalar: interpolate
+//     the radiance SH point by point, then convolve and evaluate);
+//   * this core's measured memory bandwidth (a streaming read) and FMA peak (independent
+//     8-lane FMA chains), turned into samples/s limits with the kernel's bytes and FLOPs per
+//     sample (counters bw_limit and flop_limit, in samples/s);
+// for SH orders 2 (L1) and 3 (L2), with and without gradients, for coherent batches (a
+// 128×128 raster over a wall, row by row, as a shader would ask) and random ones (uniform
+// points and normals in the lattice), on one core.
+// Run: build/bin/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include "probe_builders.h"
+
+#include <nimbus/core/random.h>
+#include <nimbus/runtime/probe_volume.h>
+
+#include <benchmark/benchmark.h>
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <vector>
+
+using namespace nimbus;
+
+namespace {
+
+using V = float __attribute__((vector_size(32)));
+
+// A level-sized field: 40 × 12 × 40 probes at 0.4 m (16 m × 4.4 m × 16 m), nearly all valid.
+const runtime::ProbeVolume& volume(int order) {
+    static const runtime::ProbeVolume v2(test::syntheticField(2, {40, 12, 40}, 2, {0.02, 0.03, 0.0}));
+    static const runtime::ProbeVolume v3(test::syntheticField(3, {40, 12, 40}, 3, {0.02, 0.03, 0.0}));
+    return order == 2 ? v2 : v3;
+}
+
+struct Batch {
+    std::vector<float> in[6], out[3];
+};
+
+// Coherent (kind 1, 2): a 128 × 128 raster over a wall (z = const) seen by a camera, row by
+// row, normals facing it with a slight per-pixel wobble (a normal-mapped surface); kind 1
+// spans 1.5 m × 1.5 m (34 pixels per lattice cell along a row, as a screen-space pass sees a
+// nearby wall), kind 2 spans 6 m × 3 m (8.5 pixels per cell: a low-resolution buffer or the
+// vertices of an object). Random (kind 0): uniform points and normals in the lattice.
+Batch makeBatch(const runtime::ProbeVolume& v, int kind) {
+    const bool coherent = kind != 0;
+    const float width = kind == 1 ? 1.5f : 6.0f, height = kind == 1 ? 1.5f : 3.0f;
+    const std::size_t side = 128, n = side * side;
+    Batch b;
+    for (auto& a : b.in) a.resize(n);
+    for (auto& a : b.out) a.resize(n);
+    const glm::vec3 lo(v.field().layout.origin);
+    const glm::vec3 ext = float(v.field().layout.spacing) * glm::vec3(v.field().layout.dims - 1);
+    SplitMix64 rng(7);
+    for (std::size_t i = 0; i < n; ++i) {
+        glm::vec3 p, nrm;
+        if (coherent) {
+            p = lo + glm::vec3(2.0f + width * float(i % side) / float(side), 0.5f + height * float(i / side) / float(side), 0.5f * ext.z);
+            nrm = glm::normalize(glm::vec3(0.2f * float(rng.uniform() - 0.5), 0.2f * float(rng.uniform() - 0.5), 1.0f));
+        } else {
+            p = lo + ext * glm::vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+            const double z = 1 - 2 * rng.uniform(), phi = 2 * std::numbers::pi * rng.uniform();
+            nrm = glm::vec3(glm::dvec3(std::sqrt(1 - z * z) * std::cos(phi), std::sqrt(1 - z * z) * std::sin(phi), z));
+        }
+        for (int a = 0; a < 3; ++a) {
+            b.in[a][i] = p[a];
+            b.in[3 + a][i] = nrm[a];
+        }
+    }
+    return b;
+}
+
+// FLOPs per sample of the kernel's useful arithmetic: per corner and RGB coefficient one FMA
+// (with gradients four), then the basis dot product.
+double flopsPerSample(int order, bool gradients) {
+    const double n = order * order;
+    return 2.0 * 8 * 3 * n * (gradients ? 4 : 1) + 2.0 * 3 * n;
+}
+
+// Streamed bytes per sample: six input and three output floats.
+constexpr double kBytesPerSample = 9 * sizeof(float);
+
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+float streamSum(const float* data, std::size_t n) {
+    V acc[4] = {};
+    for (std::size_t i = 0; i + 32 <= n; i += 32)
+        for (int j = 0; j < 4; ++j) {
+            V x;
+            __builtin_memcpy(&x, data + i + 8 * std::size_t(j), sizeof(V));
+            acc[j] += x;
+        }
+    V s = acc[0] + acc[1] + acc[2] + acc[3];
+    float t = 0.0f;
+    for (int l = 0; l < 8; ++l) t += s[l];
+    return t;
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+float fmaChains(std::int64_t rounds, float seed) {
+    V acc[12];
+    for (int j = 0; j < 12; ++j) acc[j] = V{} + (seed + float(j));
+    const V a = V{} + 0.999999f, b = V{} + 1e-7f;
+    for (std::int64_t r = 0; r < rounds; ++r)
+        for (int j = 0; j < 12; ++j) acc[j] = acc[j] * a + b; // contracted to FMA
+    V s{};
+    for (int j = 0; j < 12; ++j) s += acc[j];
+    return s[0] + s[7];
+}
+
+// Measured once per run: one core's streaming-read bandwidth [B/s] and FMA peak [FLOP/s].
+double bandwidth() {
+    static const double bw = [] {
+        std::vector<float> big(std::size_t(64) << 20, 1.0f); // 256 MB
+        benchmark::DoNotOptimize(streamSum(big.data(), big.size()));
+        double best = 0.0;
+        for (int r = 0; r < 5; ++r) {
+            const auto t0 = std::chrono::steady_clock::now();
+            benchmark::DoNotOptimize(streamSum(big.data(), big.size()));
+            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            best = std::max(best, double(big.size() * sizeof(float)) / s);
+        }
+        return best;
+    }();
+    return bw;
+}
+
+double flopPeak() {
+    static const double peak = [] {
+        const std::int64_t rounds = 20'000'000;
+        double best = 0.0;
+        for (int r = 0; r < 5; ++r) {
+            const auto t0 = std::chrono::steady_clock::now();
+            benchmark::DoNotOptimize(fmaChains(rounds, float(r)));
+            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            best = std::max(best, double(rounds) * 12 * 8 * 2 / s);
+        }
+        return best;
+    }();
+    return peak;
+}
+
+void BM_MemoryBandwidth(benchmark::State& state) {
+    std::vector<float> big(std::size_t(64) << 20, 1.0f);
+    for (auto _ : state) benchmark::DoNotOptimize(streamSum(big.data(), big.size()));
+    state.SetBytesProcessed(state.iterations() * std::int64_t(big.size() * sizeof(float)));
+}
+BENCHMARK(BM_MemoryBandwidth)->Unit(benchmark::kMillisecond);
+
+void BM_FmaPeak(benchmark::State& state) {
+    const std::int64_t rounds = 1'000'000;
+    for (auto _ : state) benchmark::DoNotOptimize(fmaChains(rounds, 1.0f));
+    state.counters["FLOPs"] = benchmark::Counter(double(state.iterations()) * double(rounds) * 12 * 8 * 2, benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_FmaPeak)->Unit(benchmark::kMillisecond);
+
+// Args: order, gradients, batch kind (0 random, 1 coherent screen-like, 2 coherent coarse),
+// leak-aware.
+void BM_Batch(benchmark::State& state) {
+    const int order = int(state.range(0));
+    const runtime::SampleOptions o{state.range(1) != 0, state.range(3) != 0};
+    const runtime::ProbeVolume& v = volume(order);
+    Batch b = makeBatch(v, int(state.range(2)));
+    for (auto _ : state) {
+        v.irradianceBatch(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], b.out[0], b.out[1], b.out[2], o);
+        benchmark::DoNotOptimize(b.out[0].data());
+    }
+    state.SetItemsProcessed(state.iterations() * std::int64_t(b.in[0].size()));
+    state.counters["flop_limit"] = flopPeak() / flopsPerSample(order, o.gradients);
+    state.counters["bw_limit"] = bandwidth() / kBytesPerSample;
+}
+BENCHMARK(BM_Batch)
+    ->ArgNames({"order", "grad", "batch", "leak"})
+    ->Args({2, 0, 1, 0})->Args({2, 1, 1, 0})->Args({2, 0, 2, 0})->Args({2, 1, 2, 0})->Args({2, 0, 0, 0})->Args({2, 1, 0, 0})
+    ->Args({3, 0, 1, 0})->Args({3, 1, 1, 0})->Args({3, 0, 2, 0})->Args({3, 1, 2, 0})->Args({3, 0, 0, 0})->Args({3, 1, 0, 0})
+    ->Args({3, 0, 1, 1})->Args({3, 1, 1, 1})
+    ->Unit(benchmark::kMicrosecond);
+
+void BM_Scalar(benchmark::State& state) {
+    const int order = int(state.range(0));
+    const runtime::SampleOptions o{state.range(1) != 0, state.range(3) != 0};
+    const runtime::ProbeVolume& v = volume(order);
+    Batch b = makeBatch(v, int(state.range(2)));
+    const std::size_t n = b.in[0].size();
+    for (auto _ : state) {
+        for (std::size_t i = 0; i < n; ++i) {
+            const glm::vec3 e = v.irradianceScalar({b.in[0][i], b.in[1][i], b.in[2][i]}, {b.in[3][i], b.in[4][i], b.in[5][i]}, o);
+            b.out[0][i] = e.x;
+            b.out[1][i] = e.y;
+            b.out[2][i] = e.z;
+        }
+        benchmark::DoNotOptimize(b.out[0].data());
+    }
+    state.SetItemsProcessed(state.iterations() * std::int64_t(n));
+}
+BENCHMARK(BM_Scalar)
+    ->ArgNames({"order", "grad", "batch", "leak"})
+    ->Args({2, 0, 1, 0})->Args({2, 1, 1, 0})->Args({3, 0, 1, 0})->Args({3, 1, 1, 0})->Args({3, 0, 2, 0})->Args({3, 0, 0, 0})
+    ->Args({3, 0, 1, 1})
+    ->Unit(benchmark::kMicrosecond);
+
+} // namespace
+
+BENCHMARK_MAIN();

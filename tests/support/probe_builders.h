@@ -1,0 +1,53 @@
+// Synthetic probe fields for tests and benchmarks of the runtime sampler.
+#pragma once
+
+#include <nimbus/core/random.h>
+#include <nimbus/lattice/probe_field.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace nimbus::test {
+
+// A synthetic field exercising every branch of the batch kernel: random SH and gradients,
+// relocated, filled and invalid probes, unallocated bricks, random hit-distance statistics.
+struct SyntheticMix {
+    double invalid = 0.1;       ///< fraction of probes neither valid nor filled
+    double filled = 0.1;        ///< fraction filled by dilation
+    double missingBricks = 0.2; ///< fraction of bricks not allocated
+};
+inline lattice::ProbeField syntheticField(int order, glm::ivec3 dims, std::uint64_t seed, SyntheticMix mix = {}) {
+    SplitMix64 rng(seed);
+    lattice::ProbeField f;
+    f.order = order;
+    f.layout.origin = glm::dvec3(-1.0, 0.5, 2.0);
+    f.layout.spacing = 0.4;
+    f.layout.dims = dims;
+    f.hasGradients = true;
+    f.hasDistances = true;
+    const glm::ivec3 bd = f.layout.brickDims();
+    std::vector<glm::ivec3> bricks;
+    for (int z = 0; z < bd.z; ++z)
+        for (int y = 0; y < bd.y; ++y)
+            for (int x = 0; x < bd.x; ++x)
+                if (bd.x * bd.y * bd.z == 1 || rng.uniform() >= mix.missingBricks) bricks.emplace_back(x, y, z);
+    f.allocate(bricks);
+    for (float& v : f.sh) v = float(2 * rng.uniform() - 1);
+    for (float& v : f.gradients) v = float(2 * rng.uniform() - 1);
+    for (std::size_t i = 0; i < f.probeCapacity(); ++i) {
+        const double u = rng.uniform();
+        f.flags[i] = u < mix.invalid ? std::uint8_t(0) : u < mix.invalid + mix.filled ? std::uint8_t(lattice::kProbeFilled) : std::uint8_t(lattice::kProbeValid);
+        if (rng.uniform() < 0.3) {
+            f.flags[i] |= lattice::kProbeRelocated;
+            for (int a = 0; a < 3; ++a) f.offsets[3 * i + std::size_t(a)] = float(0.1 * (2 * rng.uniform() - 1));
+        }
+        for (int bin = 0; bin < lattice::kDistanceBins; ++bin) {
+            const float mean = float(0.05 + 0.6 * rng.uniform());
+            f.distances[(i * lattice::kDistanceBins + std::size_t(bin)) * 2] = mean;
+            f.distances[(i * lattice::kDistanceBins + std::size_t(bin)) * 2 + 1] = mean * mean * float(1 + 0.3 * rng.uniform());
+        }
+    }
+    return f;
+}
+
+} // namespace nimbus::test
