@@ -14,6 +14,8 @@ packages=(
   libglfw3-dev
   libopenimageio-dev openimageio-tools libopencv-core-dev libopenexr-dev
   libvtk9-dev libopenmpi-dev
+  # clang and its libFuzzer runtime for the probe-file fuzzer (tests/fuzz)
+  clang-14 libclang-rt-14-dev
   # the supporting libraries
   libtbb-dev libassimp-dev libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev
   # headless windows for the GLFW/VTK tests (Mesa llvmpipe under Xvfb)

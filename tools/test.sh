@@ -3,7 +3,8 @@
 #   1. installs what is missing (tools/setup-debian.sh, idempotent);
 #   2. Release build in build/ and every test under ctest (unit tests, dependency smoke
 #      tests, CLI tests, an outside find_package(nimbus) consumer);
-#   3. the unit tests again, built with ASan and UBSan in build-asan/.
+#   3. the unit tests again, built with ASan and UBSan in build-asan/;
+#   4. the .nprobe loader under libFuzzer for 60 s (tools/fuzz.sh, clang, build-fuzz/).
 # Ends with ctest's summary line; exits non-zero on the first failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -23,3 +24,6 @@ cmake --build build-asan -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j "$jobs"
+
+echo "== libFuzzer: the .nprobe loader and the runtime sampler (build-fuzz/, 60 s)"
+FUZZ_SECONDS=60 bash tools/fuzz.sh

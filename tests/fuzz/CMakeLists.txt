@@ -1,0 +1,49 @@
+# The .nprobe loader's fuzz target, two ways:
+#  * inside the nimbus build (any compiler): make_seeds writes the seed corpus and
+#    fuzz_replay runs it and tests/fuzz/regressions/ through the target (ctest fuzz.replay;
+#    under NIMBUS_SANITIZE with ASan/UBSan);
+#  * standalone with clang (tools/fuzz.sh): `cmake -S tests/fuzz -B build-fuzz
+#    -DCMAKE_CXX_COMPILER=clang++` builds fuzz_probe_file with -fsanitize=fuzzer,address,
+#    undefined from the loader's and the runtime's sources (GLM and std only).
+if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  cmake_minimum_required(VERSION 3.25)
+  project(nimbus_fuzz LANGUAGES CXX)
+  set(CMAKE_CXX_STANDARD 20)
+  set(CMAKE_CXX_STANDARD_REQUIRED ON)
+  find_package(glm REQUIRED)
+  set(root ${CMAKE_CURRENT_SOURCE_DIR}/../..)
+  file(GLOB sh_sources ${root}/render/sh/src/*.cpp)
+  set(sources ${root}/probes/lattice/src/probe_field.cpp ${root}/probes/runtime/src/probe_volume.cpp ${sh_sources})
+  set(includes ${root}/render/core/include ${root}/render/sh/include ${root}/probes/lattice/include
+               ${root}/probes/runtime/include ${root}/tests/support)
+  # -Wno-psabi: clang warns that the runtime kernel's always-inlined, file-local helpers take
+  # AVX-sized vectors in the baseline clone; no such function crosses a translation unit.
+  set(warnings -Wall -Wextra -Werror -Wno-psabi)
+  set(fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
+
+  add_executable(fuzz_probe_file fuzz_probe_file.cpp ${sources})
+  target_include_directories(fuzz_probe_file PRIVATE ${includes})
+  target_compile_options(fuzz_probe_file PRIVATE ${warnings} ${fuzz_flags} -fno-math-errno)
+  target_link_options(fuzz_probe_file PRIVATE ${fuzz_flags})
+  target_link_libraries(fuzz_probe_file PRIVATE glm::glm)
+
+  add_executable(make_seeds make_seeds.cpp ${root}/probes/lattice/src/probe_field.cpp)
+  target_include_directories(make_seeds PRIVATE ${includes})
+  target_compile_options(make_seeds PRIVATE ${warnings})
+  target_link_libraries(make_seeds PRIVATE glm::glm)
+  return()
+endif()
+
+add_executable(make_seeds make_seeds.cpp)
+target_link_libraries(make_seeds PRIVATE nimbus::lattice)
+target_include_directories(make_seeds PRIVATE ${NIMBUS_TEST_SUPPORT_DIR})
+nimbus_target_warnings(make_seeds)
+
+add_executable(fuzz_replay fuzz_probe_file.cpp replay_main.cpp)
+target_link_libraries(fuzz_replay PRIVATE nimbus::runtime)
+nimbus_target_warnings(fuzz_replay)
+
+add_test(NAME fuzz.seeds COMMAND make_seeds ${CMAKE_CURRENT_BINARY_DIR}/seeds)
+set_tests_properties(fuzz.seeds PROPERTIES FIXTURES_SETUP fuzz_seeds)
+add_test(NAME fuzz.replay COMMAND fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/regressions ${CMAKE_CURRENT_BINARY_DIR}/seeds)
+set_tests_properties(fuzz.replay PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 300)

@@ -1,0 +1,42 @@
+// Writes the fuzzer's seed corpus: small valid .nprobe files covering the format's options
+// (orders 1–4, with and without gradients and distance statistics, sparse bricks, relocated
+// and filled probes, a one-probe-thick lattice), plus truncations of one of them.
+// Usage: make_seeds DIR
+#include "probe_builders.h"
+
+#include <nimbus/lattice/probe_field.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+int main(int argc, char** argv) {
+    if (argc != 2) {
+        std::fprintf(stderr, "usage: make_seeds DIR\n");
+        return 2;
+    }
+    const std::filesystem::path dir = argv[1];
+    std::filesystem::create_directories(dir);
+    int count = 0;
+    auto write = [&](const std::vector<std::uint8_t>& bytes) {
+        std::ofstream(dir / ("seed" + std::to_string(count++) + ".nprobe"), std::ios::binary)
+            .write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+    };
+    std::vector<std::uint8_t> last;
+    for (int order = 1; order <= 4; ++order)
+        for (const glm::ivec3 dims : {glm::ivec3(2, 2, 2), glm::ivec3(5, 1, 3)})
+            for (int variant = 0; variant < 3; ++variant) {
+                nimbus::lattice::ProbeField f = nimbus::test::syntheticField(order, dims, std::uint64_t(order * 10 + variant));
+                f.hasGradients = variant != 1;
+                f.hasDistances = variant != 2;
+                if (!f.hasGradients) f.gradients.clear();
+                if (!f.hasDistances) f.distances.clear();
+                f.bakeParameters = "{\"seed\": " + std::to_string(variant) + "}";
+                last = nimbus::lattice::serializeProbeFile(f);
+                write(last);
+            }
+    for (std::size_t cut : {std::size_t(0), std::size_t(7), std::size_t(64), last.size() / 2, last.size() - 1})
+        write(std::vector<std::uint8_t>(last.begin(), last.begin() + std::ptrdiff_t(cut)));
+    std::printf("make_seeds: wrote %d files to %s\n", count, dir.string().c_str());
+    return 0;
+}
