@@ -18,3 +18,10 @@ add_executable(bench_runtime bench_runtime.cpp)
 target_link_libraries(bench_runtime PRIVATE nimbus::runtime benchmark::benchmark)
 target_include_directories(bench_runtime PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 nimbus_target_warnings(bench_runtime)
+
+# Accuracy study (not a Google Benchmark): a dynamic sphere moving through the level against
+# the reference integrator (docs/benchmarks.md).
+add_executable(study_dynamic study_dynamic.cpp)
+target_link_libraries(study_dynamic PRIVATE nimbus::runtime nimbus::bake nimbus::reference nimbus::cubemap nimbus::scene TBB::tbb)
+target_compile_definitions(study_dynamic PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+nimbus_target_warnings(study_dynamic)

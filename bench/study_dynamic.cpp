@@ -1,0 +1,254 @@
+// study_dynamic: how well the runtime lights a dynamic object moving through the bundled level.
+//
+// Bakes scenes/level/level.json as the main command does (0.75 m, sparse) plus lattice
+// gradients, then moves a sphere (radius 0.3 m) along a path — a walk through the ground floor,
+// one through the upper floor, through the doorways found on both floors, and two walks out
+// of the house across the lattice's faces — and
+// compares the runtime's irradiance at points on the sphere (centre + r·n, normal n; 8 per
+// position, 1,000 in all) with the reference path tracer. The relative error is that of the
+// bake report (floored at 10% of the mean irradiance: near-zero E makes ratios meaningless).
+// Points are grouped: next to a wall (a surface within 0.3 m), in a doorway (free width under
+// 1.3 m across, over 2.5 m along), just outside the lattice, and in the open.
+// Usage: build/bin/study_dynamic [--samples N] [--spacing METRES] [--threads T]
+// (prints a Markdown table; defaults 16384 samples, 0.75 m)
+#include <nimbus/bake/bake.h>
+#include <nimbus/core/random.h>
+#include <nimbus/cubemap/capture.h>
+#include <nimbus/reference/path_tracer.h>
+#include <nimbus/runtime/probe_volume.h>
+#include <nimbus/scene/ray_tracer.h>
+#include <nimbus/scene/scene.h>
+
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <numbers>
+#include <string>
+#include <vector>
+
+using namespace nimbus;
+
+namespace {
+
+constexpr double kRadius = 0.3;          // [m] the dynamic sphere
+constexpr std::size_t kPoints = 1000;
+constexpr int kNormalsPerPosition = 8;
+
+enum Group { Wall, Doorway, Outside, Open, kGroups };
+
+double freeDistance(const scene::RayTracer& t, const glm::dvec3& p, const glm::dvec3& d) {
+    scene::Ray r;
+    r.origin = glm::vec3(p);
+    r.direction = glm::vec3(d);
+    const scene::Hit h = t.intersect(r);
+    return h.hit() ? double(h.t) : 1e9;
+}
+
+bool insideGeometry(const scene::RayTracer& t, const glm::dvec3& p) {
+    cubemap::CaptureOptions o;
+    o.resolution = 4;
+    return cubemap::renderCubeMap(t, p, o).backFaceFraction() > 0.0;
+}
+
+// A walk through free space at height y: straight runs in random horizontal directions,
+// stopping 0.5 m before whatever they meet; sphere positions every 0.25 m.
+void walk(const scene::RayTracer& t, glm::dvec3 p, int positions, SplitMix64& rng, std::vector<glm::dvec3>& out) {
+    int added = 0;
+    for (int attempt = 0; attempt < 2000 && added < positions; ++attempt) {
+        const double phi = 2 * std::numbers::pi * rng.uniform();
+        const glm::dvec3 d(std::cos(phi), 0.0, std::sin(phi));
+        const double run = std::min(freeDistance(t, p, d) - 0.5, 1.0 + 3.0 * rng.uniform());
+        if (run < 0.5) continue;
+        for (double s = 0.25; s <= run && added < positions; s += 0.25, ++added) out.push_back(p + s * d);
+        p += run * d;
+    }
+}
+
+void line(const glm::dvec3& a, const glm::dvec3& b, int positions, std::vector<glm::dvec3>& out) {
+    for (int i = 0; i < positions; ++i) out.push_back(a + (b - a) * (double(i) / double(positions - 1)));
+}
+
+// Free width across x and z at p (wall to wall through p).
+glm::dvec2 widths(const scene::RayTracer& t, const glm::dvec3& p) {
+    return {freeDistance(t, p, {1, 0, 0}) + freeDistance(t, p, {-1, 0, 0}), freeDistance(t, p, {0, 0, 1}) + freeDistance(t, p, {0, 0, -1})};
+}
+
+bool doorwayLike(const glm::dvec2& w) { return (w.x < 1.3 && w.y > 2.5) || (w.y < 1.3 && w.x > 2.5); }
+
+// Doorways at height y: scan the box for points that are narrow across one axis and long
+// along the other, keep centres at least 2 m apart, and pass the sphere through each (from
+// 1 m before to 1 m after, along the long axis).
+void throughDoorways(const scene::RayTracer& t, const glm::dvec3& lo, const glm::dvec3& hi, double y, int maxDoors,
+                     std::vector<glm::dvec3>& out) {
+    std::vector<glm::dvec3> doors;
+    for (double z = lo.z; z <= hi.z; z += 0.1)
+        for (double x = lo.x; x <= hi.x; x += 0.1) {
+            const glm::dvec3 p(x, y, z);
+            const glm::dvec2 w = widths(t, p);
+            if (!doorwayLike(w) || std::min(w.x, w.y) < 0.7 || std::max(w.x, w.y) > 12.0 || insideGeometry(t, p)) continue;
+            bool near = false;
+            for (const auto& d : doors) near |= glm::length(d - p) < 2.0;
+            if (!near && int(doors.size()) < maxDoors) doors.push_back(p);
+        }
+    std::fprintf(stderr, "study_dynamic: %zu doorways at y = %.1f m\n", doors.size(), y);
+    for (const auto& d : doors) {
+        const glm::dvec2 w = widths(t, d);
+        const glm::dvec3 along = w.x < w.y ? glm::dvec3(0, 0, 1) : glm::dvec3(1, 0, 0);
+        line(d - along, d + along, 7, out);
+    }
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    std::uint64_t samples = 16384;
+    double spacing = 0.75;
+    int threads = 0;
+    for (int i = 1; i < argc; ++i) {
+        if (std::strcmp(argv[i], "--samples") == 0 && i + 1 < argc) samples = std::strtoull(argv[++i], nullptr, 10);
+        else if (std::strcmp(argv[i], "--threads") == 0 && i + 1 < argc) threads = std::atoi(argv[++i]);
+        else if (std::strcmp(argv[i], "--spacing") == 0 && i + 1 < argc) spacing = std::atof(argv[++i]);
+        else {
+            std::fprintf(stderr, "usage: study_dynamic [--samples N] [--spacing METRES] [--threads T]\n");
+            return 2;
+        }
+    }
+    tbb::global_control tc(tbb::global_control::max_allowed_parallelism, threads > 0 ? std::size_t(threads) : tbb::this_task_arena::max_concurrency());
+    try {
+        const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/level/level.json");
+        const scene::RayTracer tracer(s);
+        bake::BakeOptions o;
+        o.spacing = spacing;
+        o.sparse = true;
+        o.gradients = bake::GradientKind::Lattice;
+        o.errorPoints = 0;
+        bake::BakeReport report;
+        const auto t0 = std::chrono::steady_clock::now();
+        const runtime::ProbeVolume volume(bake::bake(tracer, o, report));
+        const double bakeSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const lattice::LatticeLayout& L = volume.field().layout;
+        const glm::dvec3 lo = L.origin, hi = L.position(L.dims - 1);
+
+        // The path: ground floor, upper floor, doorways, out of the house across two lattice faces.
+        SplitMix64 rng(2026);
+        std::vector<glm::dvec3> centres;
+        scene::Bounds house; // the FZK-Haus mesh, not the ground slab
+        for (const scene::Mesh& m : s.meshes)
+            if (m.name == "fzk_haus")
+                for (const glm::vec3& v : m.positions) house.extend(glm::dvec3(v));
+        // Outside first and doorways next, so that the 1,000 points hold them all; the walks
+        // fill the rest.
+        line({lo.x + 1.5, 1.0, -5.0}, {lo.x - 1.5, 1.0, -5.0}, 9, centres);
+        line({6.0, 1.0, hi.z - 1.5}, {6.0, 1.0, hi.z + 1.5}, 9, centres);
+        throughDoorways(tracer, house.lo, house.hi, 1.0, 4, centres);
+        throughDoorways(tracer, house.lo, house.hi, 3.9, 3, centres);
+        walk(tracer, {4.0, 1.0, -4.0}, 60, rng, centres);
+        walk(tracer, {8.0, 3.9, -6.0}, 40, rng, centres);
+        glm::dvec3 toSun(0.0);
+        for (const scene::Light& l : s.lights)
+            if (l.type == scene::LightType::Directional) toSun = -glm::normalize(l.direction);
+
+        std::vector<glm::dvec3> points, normals;
+        std::vector<int> group;
+        std::vector<bool> sunlit; // the sun reaches the point and its side of the sphere
+        for (std::size_t c = 0; c < centres.size() && points.size() < kPoints; ++c) {
+            for (int k = 0; k < kNormalsPerPosition && points.size() < kPoints; ++k) {
+                // A Fibonacci set of normals, turned per position.
+                const double z = 1 - (2 * k + 1) / double(kNormalsPerPosition);
+                const double phi = k * std::numbers::pi * (3 - std::sqrt(5.0)) + 0.7 * double(c);
+                const glm::dvec3 n(std::sqrt(1 - z * z) * std::cos(phi), z, std::sqrt(1 - z * z) * std::sin(phi));
+                const glm::dvec3 p = centres[c] + kRadius * n;
+                if (insideGeometry(tracer, p)) continue;
+                int g = Open;
+                const bool outside = glm::any(glm::lessThan(p, lo)) || glm::any(glm::greaterThan(p, hi));
+                double nearest = 1e9;
+                for (int dz = -1; dz <= 1; ++dz)
+                    for (int dy = -1; dy <= 1; ++dy)
+                        for (int dx = -1; dx <= 1; ++dx)
+                            if (dx || dy || dz) nearest = std::min(nearest, freeDistance(tracer, p, glm::normalize(glm::dvec3(dx, dy, dz))));
+                const double wx = freeDistance(tracer, p, {1, 0, 0}) + freeDistance(tracer, p, {-1, 0, 0});
+                const double wz = freeDistance(tracer, p, {0, 0, 1}) + freeDistance(tracer, p, {0, 0, -1});
+                if (outside) g = Outside;
+                else if (doorwayLike({wx, wz})) g = Doorway;
+                else if (nearest < 0.3) g = Wall;
+                points.push_back(p);
+                normals.push_back(n);
+                group.push_back(g);
+                sunlit.push_back(glm::dot(n, toSun) > 0.0 && freeDistance(tracer, p, toSun) > 1e8);
+            }
+        }
+
+        std::vector<glm::dvec3> ref(points.size());
+        std::vector<double> refNoise(points.size());
+        reference::ReferenceOptions ro;
+        ro.samples = samples;
+        ro.seed = 11;
+        const auto t1 = std::chrono::steady_clock::now();
+        tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t k) {
+            const reference::IrradianceEstimate e = reference::irradiance(tracer, points[k], normals[k], ro);
+            ref[k] = e.mean;
+            refNoise[k] = glm::length(e.standardError) / std::sqrt(3.0);
+        });
+        const double refSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+        double meanE = 0.0;
+        for (const auto& e : ref) meanE += (e.x + e.y + e.z) / 3.0 / double(ref.size());
+
+        int counts[kGroups] = {};
+        for (int g : group) ++counts[g];
+        std::printf("Level at %.2f m, sparse, lattice gradients: %zu probes, bake %.1f s; %zu sphere positions, %zu points "
+                    "(%d next to a wall, %d in a doorway, %d outside the lattice, %d in the open); reference %llu samples "
+                    "per point (%.0f s)\n\n",
+                    spacing, report.probes, bakeSeconds, centres.size(), points.size(), counts[Wall], counts[Doorway], counts[Outside], counts[Open],
+                    static_cast<unsigned long long>(samples), refSeconds);
+        const auto shaded = std::count(sunlit.begin(), sunlit.end(), false);
+        std::printf("| sampling | all: mean | all: p95 | out of direct sun (%td): mean | p95 | wall | doorway | outside | open |\n"
+                    "|---|---|---|---|---|---|---|---|---|\n", shaded);
+        double noise = 0.0;
+        for (std::size_t k = 0; k < points.size(); ++k) {
+            const glm::dvec3& r = ref[k];
+            noise += refNoise[k] / std::max({(r.x + r.y + r.z) / 3.0, 0.1 * meanE, 1e-12}) / double(points.size());
+        }
+        for (int leak = 0; leak < 2; ++leak)
+            for (int gradients = 0; gradients < 2; ++gradients) {
+                runtime::SampleOptions so;
+                so.gradients = gradients != 0;
+                so.leakAware = leak != 0;
+                std::vector<double> rel(points.size()), shade;
+                std::vector<double> byGroup[kGroups];
+                for (std::size_t k = 0; k < points.size(); ++k) {
+                    const glm::dvec3 e(volume.irradiance(glm::vec3(points[k]), glm::vec3(normals[k]), so));
+                    const glm::dvec3& r = ref[k];
+                    rel[k] = glm::length(e - r) / std::sqrt(3.0) / std::max({(r.x + r.y + r.z) / 3.0, 0.1 * meanE, 1e-12});
+                    byGroup[group[k]].push_back(rel[k]);
+                    if (!sunlit[k]) shade.push_back(rel[k]);
+                }
+                auto mean = [](const std::vector<double>& v) {
+                    double m = 0.0;
+                    for (double x : v) m += x / double(std::max<std::size_t>(1, v.size()));
+                    return m;
+                };
+                auto p95 = [](std::vector<double> v) {
+                    if (v.empty()) return 0.0;
+                    std::sort(v.begin(), v.end());
+                    return v[std::min(v.size() - 1, std::size_t(0.95 * double(v.size())))];
+                };
+                std::printf("| %s%s | %.1f%% | %.1f%% | %.1f%% | %.1f%% |", so.gradients ? "gradients" : "trilinear",
+                            so.leakAware ? " + leak-aware" : "", 100 * mean(rel), 100 * p95(rel), 100 * mean(shade), 100 * p95(shade));
+                for (int g = 0; g < kGroups; ++g) std::printf(" %.1f%% |", 100 * mean(byGroup[g]));
+                std::printf("\n");
+            }
+        std::printf("\n(reference noise: %.1f%% mean relative standard error; per-group columns are means)\n", 100 * noise);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "study_dynamic: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}
