@@ -16,9 +16,7 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   set(sources ${root}/probes/lattice/src/probe_field.cpp ${root}/probes/runtime/src/probe_volume.cpp ${sh_sources})
   set(includes ${root}/render/core/include ${root}/render/sh/include ${root}/probes/lattice/include
                ${root}/probes/runtime/include ${root}/tests/support)
-  # -Wno-psabi: clang warns that the runtime kernel's always-inlined, file-local helpers take
-  # AVX-sized vectors in the baseline clone; no such function crosses a translation unit.
-  set(warnings -Wall -Wextra -Werror -Wno-psabi)
+  set(warnings -Wall -Wextra -Werror)
   set(fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined -g -O1)
 
   add_executable(fuzz_probe_file fuzz_probe_file.cpp ${sources})

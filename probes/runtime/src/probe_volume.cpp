@@ -185,7 +185,7 @@ using V = float __attribute__((vector_size(kLanes * sizeof(float))));
 using VI = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t))));
 
 // Bit l set where lane l of a comparison mask is true (a movemask in portable vector code).
-[[gnu::always_inline]] inline unsigned laneBits(VI m) {
+[[gnu::always_inline]] inline unsigned laneBits(const VI& m) {
     VI t = m & VI{1, 2, 4, 8, 16, 32, 64, 128};
     t |= __builtin_shufflevector(t, t, 4, 5, 6, 7, 0, 1, 2, 3);
     t |= __builtin_shufflevector(t, t, 2, 3, 0, 1, 6, 7, 4, 5);

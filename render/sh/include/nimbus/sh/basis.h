@@ -63,7 +63,7 @@ void evalBasisFast(int order, const glm::vec3& dirUnit, std::span<float> out);
 // polynomials serve one float direction and SIMD lanes of directions (T is float or a GCC
 // vector of floats: anything with +, −, × and scalar float operands).
 template <class T>
-inline void basisPolynomials(int order, T x, T y, T z, T* out) {
+inline void basisPolynomials(int order, const T& x, const T& y, const T& z, T* out) {
     out[0] = T{} + 0.282094791773878f;
     if (order <= 1) return;
     out[1] = -0.488602511902920f * y;
