@@ -1,2 +1,2 @@
-# Cloud-volume PRT and AO/shadow fields arrive with issues 6 and 7 (see volume/README.md);
-# nothing is built here yet.
+# Volumetric lighting beside the probes (see volume/README.md).
+add_subdirectory(cloud)

@@ -1,0 +1,54 @@
+// nimbus/cloud/render.h — ray-marching a relit cloud, and the delta-tracking reference.
+//
+// The medium is continuous: σ_t and the scattered radiance J are trilinear between voxel
+// centres (J premultiplied by σ_t, so the cloud's edges do not darken) and zero outside the
+// box. A camera ray gathers emission–absorption, L = ∫ Tr σ_t J ds + Tr_total · background.
+#pragma once
+
+#include <nimbus/cloud/medium.h>
+#include <nimbus/sh/coeffs.h>
+
+#include <cstdint>
+#include <vector>
+
+namespace nimbus::cloud {
+
+struct Camera {
+    glm::dvec3 eye{0.0, 0.0, 10.0};
+    glm::dvec3 target{0.0};
+    glm::dvec3 up{0.0, 1.0, 0.0};
+    double fovDegrees = 40.0; ///< vertical
+    int width = 512, height = 512;
+};
+
+/// Looks at the medium's centre from the +Z side and a little above, framing the whole box.
+Camera defaultCamera(const Medium& medium, int width, int height);
+
+struct MarchOptions {
+    double stepVoxels = 0.5; ///< march step in voxels
+};
+
+/// Renders width × height linear RGB (row 0 at the top). `radiance` holds J (3 floats per
+/// voxel of the dense box, from relight()); `background` (may be null) is the radiance SH
+/// seen behind the cloud, clamped at zero.
+std::vector<float> renderCloud(const Medium& medium, const std::vector<float>& radiance, const sh::RadianceSH* background,
+                               const Camera& camera, const MarchOptions& options = {});
+
+struct ScatterEstimate {
+    glm::dvec3 mean{0.0};
+    glm::dvec3 standardError{0.0};
+};
+
+/// Brute-force reference for J(x) under distant lighting (radiance SH `lighting`, evaluated
+/// as is, without clamping, to match what the transfer integrates): uniform directions,
+/// delta tracking against the box's majorant, isotropic scattering with survival
+/// probability = albedo, up to `maxScatterings` further scatterings (−1: unlimited; paths end
+/// by absorption). The medium is taken through effectiveMedium() as the transfer is.
+/// Deterministic for a seed, whatever the thread count.
+ScatterEstimate referenceScattered(const Medium& medium, const glm::dvec3& pointWS, const sh::RadianceSH& lighting,
+                                   std::uint64_t samples, std::uint64_t seed, int maxScatterings = -1);
+
+/// σ_t at a world point, trilinear (zero outside the box).
+double extinctionAt(const Medium& medium, const glm::dvec3& pointWS);
+
+} // namespace nimbus::cloud

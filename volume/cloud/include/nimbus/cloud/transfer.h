@@ -1,0 +1,90 @@
+// nimbus/cloud/transfer.h — diffuse precomputed radiance transfer of a cloud (Sloan, Kautz &
+// Snyder 2002), its storage as OpenVDB grids, and relighting.
+//
+// For distant lighting L(ω) = Σ_k L_k Y_k(ω) (radiance arriving from direction ω; SH as in
+// nimbus/sh/basis.h), the radiance the medium scatters at voxel x, the same towards every
+// direction since the phase function is isotropic, is
+//     J(x) = Σ_k t_k(x) L_k,
+// with the transfer vector t(x) = t⁰(x) + t¹(x) + … :
+//     t⁰_k(x)   = a/(4π) ∫ Y_k(ω) Tr(x, ω) dω                      (direct, self-shadowed)
+//     tᵇ⁺¹_k(x) = a/(4π) ∫ ∫₀^∞ Tr(x, x+sω) σ_t(x+sω) tᵇ_k(x+sω) ds dω   (one more bounce)
+// where Tr(x, ω) is the transmittance from x to the medium's edge along ω.
+//
+// Both integrals run as sweeps (Note [Sweeps] in transfer.cpp): for each of D directions,
+// layer by layer through the box against the light, each voxel taking its upstream value by
+// bilinear interpolation in the layer before, with the exact exponential of each step's
+// optical depth (stable from optical depth 0 to ∞). A bounce stops the iteration once it adds
+// less than `tolerance` of the transfer so far (band 0, summed over voxels).
+//
+// Thread-safety: precomputeTransfer() runs on the caller's TBB arena; results are
+// bit-identical whatever the thread count.
+#pragma once
+
+#include <nimbus/cloud/medium.h>
+#include <nimbus/sh/coeffs.h>
+
+#include <filesystem>
+#include <functional>
+#include <vector>
+
+namespace nimbus::cloud {
+
+struct TransferOptions {
+    int order = 4;             ///< SH order n (n² coefficients); 1 to 8
+    int maxBounces = 16;       ///< scattering bounces after the direct transfer
+    double tolerance = 1e-3;   ///< stop when a bounce adds less than this fraction
+    /// Directions of the sweeps (a Fibonacci set, equal weights); 0 = max(64, 4 n²). Direct
+    /// and bounce sweeps use the same set: then light that does not escape in one bounce is
+    /// exactly what the next scatters, and no energy is created (the volume furnace holds to
+    /// float rounding); a different set would be off by its quadrature error.
+    int directions = 0;
+};
+
+struct BounceReport {
+    int bounce = 0;       ///< 0 = direct transfer
+    double added = 0.0;   ///< this bounce's band-0 transfer over all voxels / the total so far
+    double seconds = 0.0;
+};
+
+struct TransferReport {
+    std::vector<BounceReport> bounces;
+    bool converged = false;
+    std::size_t activeVoxels = 0;
+    std::size_t boxVoxels = 0;
+    int directions = 0;
+    double seconds = 0.0;
+};
+
+/// Transfer vectors of the active voxels (density > 0), in the medium's dense order.
+struct TransferField {
+    Medium medium;                   ///< as precomputed (isotropic: see effectiveMedium())
+    int order = 4;
+    std::vector<std::uint32_t> active; ///< dense voxel index of each active voxel, ascending
+    std::vector<float> transfer;       ///< active.size() × order² floats, voxel-major
+    int bounces = 0;
+    bool converged = false;
+
+    int coefficientCount() const { return order * order; }
+    const float* of(std::size_t activeIndex) const { return transfer.data() + activeIndex * std::size_t(coefficientCount()); }
+};
+
+using BounceCallback = std::function<void(const BounceReport&)>;
+
+/// Throws nimbus::InvalidArgument for an invalid medium or options.
+TransferField precomputeTransfer(const Medium& medium, const TransferOptions& options, TransferReport& report,
+                                 const BounceCallback& onBounce = {});
+
+/// Writes the field as OpenVDB grids: `density` (float) and `transfer_00` … (one float grid
+/// per coefficient, active voxels only), with metadata nimbus_order, nimbus_albedo,
+/// nimbus_density_scale, nimbus_bounces, nimbus_converged. Atomic (temporary file, then
+/// rename). Throws nimbus::FileError.
+void writeTransfer(const std::filesystem::path& file, const TransferField& field);
+/// Reads what writeTransfer() wrote; throws nimbus::FileError naming the file and the grid or
+/// metadata that is missing or wrong.
+TransferField readTransfer(const std::filesystem::path& file);
+
+/// Relighting: J_rgb = Σ_k t_k L_k for every active voxel, into `radiance` (3 floats per
+/// voxel of the dense box; empty voxels untouched). `lighting` must have the field's order.
+void relight(const TransferField& field, const sh::RadianceSH& lighting, std::vector<float>& radiance);
+
+} // namespace nimbus::cloud

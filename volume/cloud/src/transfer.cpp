@@ -1,0 +1,376 @@
+#include <nimbus/cloud/transfer.h>
+
+#include <nimbus/core/atomic_file.h>
+#include <nimbus/core/error.h>
+#include <nimbus/sh/basis.h>
+#include <nimbus/sh/windowing.h>
+
+#include <openvdb/openvdb.h>
+
+#include <glm/common.hpp>
+#include <glm/geometric.hpp>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+
+namespace nimbus::cloud {
+
+namespace {
+
+// Note [Sweeps]
+// Quantities along rays towards a direction ω (where the light comes from) obey one-step
+// recurrences from x to the upstream point u = x + Δω:
+//     Tr(x) = e^{−τ} Tr(u),          G(x) = (1 − e^{−τ}) S̄ + e^{−τ} G(u),
+// with τ = ½ (σ(x) + σ(u)) Δ the step's optical depth (trapezoid) and S̄ = (σ(x) S(x) +
+// σ(u) S(u)) / (σ(x) + σ(u)) the step's extinction-weighted source, so that G(x) =
+// ∫₀^∞ Tr σ S ds to second order in the voxel size. Choosing Δ = h / |ω_m| along the major
+// axis m of ω puts u exactly on the next layer along m; its values come from bilinear
+// interpolation in that layer, computed just before (the sweep runs against the light).
+// Outside the box σ = 0, Tr = 1 and G = 0. Every step is a convex combination, so
+// 0 ≤ Tr ≤ 1 and G ≤ max S whatever the optical depth: no overflow at 1e4 per voxel, no
+// energy created. Bilinear interpolation blurs sharp shadows over a few voxels (numerical
+// diffusion), which the tests bound against closed forms.
+struct Sweep {
+    int major = 0, b = 1, c = 2; // axes: major, then the two others
+    int sign = 1;                // of ω along the major axis
+    int ob = 0, oc = 0;          // upstream lower neighbour offsets in the next layer
+    float tb = 0.0f, tc = 0.0f;  // bilinear weights towards ob + 1, oc + 1
+    float step = 0.0f;           // Δ [m]
+};
+
+Sweep makeSweep(const glm::dvec3& w, double h) {
+    Sweep s;
+    const glm::dvec3 a = glm::abs(w);
+    s.major = a.x >= a.y && a.x >= a.z ? 0 : (a.y >= a.z ? 1 : 2);
+    s.b = (s.major + 1) % 3;
+    s.c = (s.major + 2) % 3;
+    s.sign = w[s.major] > 0 ? 1 : -1;
+    const double fb = w[s.b] / a[s.major], fc = w[s.c] / a[s.major];
+    s.ob = int(std::floor(fb));
+    s.oc = int(std::floor(fc));
+    s.tb = float(fb - s.ob);
+    s.tc = float(fc - s.oc);
+    s.step = float(h * std::sqrt(1.0 + fb * fb + fc * fc));
+    return s;
+}
+
+// Runs one sweep with C channels (C = 0: transmittance, 1 value per voxel; C > 0: the gather
+// of `source`, C values per voxel, voxel-major, dense). Calls visit(denseIndex, values) once
+// per voxel, from parallel rows of one layer at a time (distinct voxels).
+template <class Visit>
+void runSweep(const Medium& m, const std::vector<float>& sigma, const Sweep& s, int C, const std::vector<float>* source, Visit&& visit) {
+    const glm::ivec3 d = m.dims;
+    const int nb = d[s.b], nc = d[s.c], layers = d[s.major];
+    const int width = C == 0 ? 1 : C;
+    const float boundary = C == 0 ? 1.0f : 0.0f;
+    // Per layer: values, σ and (for gathers) the source, indexed [ic][ib][channel].
+    std::vector<float> prev(std::size_t(nb) * nc * width, boundary), cur(prev.size());
+    std::vector<float> prevSigma(std::size_t(nb) * nc, 0.0f), curSigma(prevSigma.size());
+    std::vector<float> prevSrc(C > 0 ? prev.size() : 0, 0.0f), curSrc(prevSrc.size());
+    for (int li = 0; li < layers; ++li) {
+        const int layer = s.sign > 0 ? layers - 1 - li : li; // against the light
+        tbb::parallel_for(tbb::blocked_range<int>(0, nc), [&](const tbb::blocked_range<int>& rows) {
+            for (int ic = rows.begin(); ic < rows.end(); ++ic)
+                for (int ib = 0; ib < nb; ++ib) {
+                    glm::ivec3 p;
+                    p[s.major] = layer;
+                    p[s.b] = ib;
+                    p[s.c] = ic;
+                    const std::size_t vi = m.index(p);
+                    const std::size_t li2 = std::size_t(ic) * nb + std::size_t(ib);
+                    const float sx = sigma[vi];
+                    curSigma[li2] = sx;
+                    // Bilinear upstream weights over the four neighbours in the previous layer.
+                    float w4[4];
+                    std::ptrdiff_t n4[4];
+                    float su = 0.0f;
+                    for (int q = 0; q < 4; ++q) {
+                        const int jb = ib + s.ob + (q & 1), jc = ic + s.oc + (q >> 1);
+                        w4[q] = ((q & 1) ? s.tb : 1.0f - s.tb) * ((q >> 1) ? s.tc : 1.0f - s.tc);
+                        const bool inside = li > 0 && jb >= 0 && jb < nb && jc >= 0 && jc < nc;
+                        n4[q] = inside ? std::ptrdiff_t(jc) * nb + jb : -1;
+                        if (inside) su += w4[q] * prevSigma[std::size_t(n4[q])];
+                    }
+                    const float e = std::exp(-0.5f * (sx + su) * s.step);
+                    float* out = &cur[li2 * std::size_t(width)];
+                    if (C == 0) {
+                        float tu = 0.0f;
+                        for (int q = 0; q < 4; ++q) tu += w4[q] * (n4[q] >= 0 ? prev[std::size_t(n4[q])] : boundary);
+                        out[0] = e * tu;
+                    } else {
+                        const float* sxv = source->data() + vi * std::size_t(C);
+                        float* srcOut = &curSrc[li2 * std::size_t(C)];
+                        const float total = sx + su;
+                        const float ws = total > 0.0f ? sx / total : 0.0f, wu = total > 0.0f ? su / total : 0.0f;
+                        for (int k = 0; k < C; ++k) {
+                            float gu = 0.0f, srcU = 0.0f;
+                            for (int q = 0; q < 4; ++q)
+                                if (n4[q] >= 0) {
+                                    const std::size_t at = std::size_t(n4[q]) * std::size_t(C) + std::size_t(k);
+                                    gu += w4[q] * prev[at];
+                                    // σ-weighted: the neighbour's σ times its source, over su.
+                                    srcU += w4[q] * prevSigma[std::size_t(n4[q])] * prevSrc[at];
+                                }
+                            srcOut[k] = sxv[k];
+                            const float sBar = ws * sxv[k] + (su > 0.0f ? wu * srcU / su : 0.0f);
+                            out[k] = (1.0f - e) * sBar + e * gu;
+                        }
+                    }
+                    visit(vi, out);
+                }
+        });
+        std::swap(prev, cur);
+        std::swap(prevSigma, curSigma);
+        std::swap(prevSrc, curSrc);
+    }
+}
+
+double bandZeroSum(const std::vector<float>& t, int n) {
+    double s = 0.0;
+    for (std::size_t i = 0; i < t.size(); i += std::size_t(n)) s += double(t[i]);
+    return s;
+}
+
+} // namespace
+
+TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, TransferReport& report, const BounceCallback& onBounce) {
+    validate(input, "cloud medium");
+    if (o.order < 1 || o.order > 8) throw InvalidArgument("cloud transfer: order: expected 1 to 8, got " + std::to_string(o.order));
+    if (o.maxBounces < 0) throw InvalidArgument("cloud transfer: bounces: expected >= 0");
+    if (!(o.tolerance >= 0.0)) throw InvalidArgument("cloud transfer: tolerance: expected >= 0");
+    if (o.directions < 0) throw InvalidArgument("cloud transfer: directions: expected >= 0");
+    const auto start = std::chrono::steady_clock::now();
+    const Medium m = effectiveMedium(input);
+    const int n = o.order * o.order;
+    const int D = o.directions > 0 ? o.directions : std::max(64, 4 * n);
+
+    TransferField field;
+    field.medium = m;
+    field.order = o.order;
+    std::vector<std::int32_t> slot(m.voxelCount(), -1);
+    for (std::size_t i = 0; i < m.voxelCount(); ++i)
+        if (m.density[i] > 0.0f) {
+            slot[i] = std::int32_t(field.active.size());
+            field.active.push_back(std::uint32_t(i));
+        }
+    std::vector<float> sigma(m.voxelCount());
+    for (std::size_t i = 0; i < sigma.size(); ++i) sigma[i] = float(m.densityScale * double(m.density[i]));
+    report = {};
+    report.activeVoxels = field.active.size();
+    report.boxVoxels = m.voxelCount();
+    report.directions = D;
+    field.transfer.assign(field.active.size() * std::size_t(n), 0.0f);
+    if (field.active.empty() || m.albedo == 0.0) { // nothing scatters
+        report.converged = field.converged = true;
+        report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        return field;
+    }
+
+    auto now = [] { return std::chrono::steady_clock::now(); };
+    // Direct transfer: t⁰_k += (a/D) Y_k(ω) Tr(x, ω) per direction (equal-weight Fibonacci
+    // quadrature, 4π/D each, times the phase 1/4π).
+    {
+        const auto t0 = now();
+        const float c = float(m.albedo / D);
+        std::vector<double> yd(static_cast<std::size_t>(n));
+        std::vector<float> y(static_cast<std::size_t>(n));
+        for (const glm::dvec3& w : sh::fibonacciSphere(D)) {
+            sh::evalBasis(o.order, w, yd);
+            for (int k = 0; k < n; ++k) y[std::size_t(k)] = c * float(yd[std::size_t(k)]);
+            runSweep(m, sigma, makeSweep(w, m.voxelSize), 0, nullptr, [&](std::size_t vi, const float* tr) {
+                if (slot[vi] < 0) return;
+                float* t = field.transfer.data() + std::size_t(slot[vi]) * std::size_t(n);
+                for (int k = 0; k < n; ++k) t[k] += y[std::size_t(k)] * tr[0];
+            });
+        }
+        BounceReport b{0, 1.0, std::chrono::duration<double>(now() - t0).count()};
+        report.bounces.push_back(b);
+        if (onBounce) onBounce(b);
+    }
+
+    // Bounces: the source is the last bounce's transfer, dense.
+    std::vector<float> last = field.transfer;
+    double total = bandZeroSum(field.transfer, n);
+    const float cb = float(m.albedo / D);
+    const std::vector<glm::dvec3> bounceDirs = sh::fibonacciSphere(D);
+    for (int bounce = 1; bounce <= o.maxBounces; ++bounce) {
+        const auto t0 = now();
+        std::vector<float> dense(m.voxelCount() * std::size_t(n), 0.0f);
+        for (std::size_t a = 0; a < field.active.size(); ++a)
+            std::copy_n(last.data() + a * std::size_t(n), n, dense.data() + std::size_t(field.active[a]) * std::size_t(n));
+        std::vector<float> next(field.transfer.size(), 0.0f);
+        for (const glm::dvec3& w : bounceDirs)
+            runSweep(m, sigma, makeSweep(w, m.voxelSize), n, &dense, [&](std::size_t vi, const float* g) {
+                if (slot[vi] < 0) return;
+                float* t = next.data() + std::size_t(slot[vi]) * std::size_t(n);
+                for (int k = 0; k < n; ++k) t[k] += cb * g[k];
+            });
+        const double added = bandZeroSum(next, n);
+        for (std::size_t i = 0; i < next.size(); ++i) field.transfer[i] += next[i];
+        total += added;
+        BounceReport b{bounce, total > 0.0 ? added / total : 0.0, std::chrono::duration<double>(now() - t0).count()};
+        report.bounces.push_back(b);
+        if (onBounce) onBounce(b);
+        field.bounces = bounce;
+        last = std::move(next);
+        if (b.added < o.tolerance) {
+            field.converged = true;
+            break;
+        }
+    }
+    report.converged = field.converged;
+    report.seconds = std::chrono::duration<double>(now() - start).count();
+    return field;
+}
+
+void relight(const TransferField& f, const sh::RadianceSH& lighting, std::vector<float>& radiance) {
+    const int n = f.coefficientCount();
+    if (lighting.order() != f.order)
+        throw InvalidArgument("cloud relight: lighting: expected order " + std::to_string(f.order) + ", got " + std::to_string(lighting.order()));
+    radiance.resize(f.medium.voxelCount() * 3, 0.0f);
+    float L[3][64];
+    for (int k = 0; k < n; ++k)
+        for (int ch = 0; ch < 3; ++ch) L[ch][k] = float(lighting[k][ch]);
+    const std::size_t count = f.active.size();
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t a = r.begin(); a < r.end(); ++a) {
+            const float* t = f.of(a);
+            float rr = 0.0f, gg = 0.0f, bb = 0.0f;
+            for (int k = 0; k < n; ++k) {
+                rr += t[k] * L[0][k];
+                gg += t[k] * L[1][k];
+                bb += t[k] * L[2][k];
+            }
+            float* out = radiance.data() + std::size_t(f.active[a]) * 3;
+            out[0] = rr;
+            out[1] = gg;
+            out[2] = bb;
+        }
+    });
+}
+
+namespace {
+
+std::once_flag gVdbOnce;
+void initVdb() {
+    std::call_once(gVdbOnce, [] { openvdb::initialize(); });
+}
+
+std::string coeffName(int k) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "transfer_%02d", k);
+    return buf;
+}
+
+} // namespace
+
+void writeTransfer(const std::filesystem::path& path, const TransferField& f) {
+    initVdb();
+    const Medium& m = f.medium;
+    const int n = f.coefficientCount();
+    openvdb::math::Transform::Ptr xform = openvdb::math::Transform::createLinearTransform(m.voxelSize);
+    xform->postTranslate(openvdb::Vec3d(m.origin.x, m.origin.y, m.origin.z));
+    openvdb::GridPtrVec grids;
+    auto makeGrid = [&](const std::string& name) {
+        openvdb::FloatGrid::Ptr g = openvdb::FloatGrid::create(0.0f);
+        g->setName(name);
+        g->setTransform(xform);
+        g->setGridClass(openvdb::GRID_FOG_VOLUME);
+        g->insertMeta("nimbus_order", openvdb::Int32Metadata(f.order));
+        g->insertMeta("nimbus_albedo", openvdb::DoubleMetadata(m.albedo));
+        g->insertMeta("nimbus_density_scale", openvdb::DoubleMetadata(m.densityScale));
+        g->insertMeta("nimbus_bounces", openvdb::Int32Metadata(f.bounces));
+        g->insertMeta("nimbus_converged", openvdb::BoolMetadata(f.converged));
+        grids.push_back(g);
+        return g;
+    };
+    openvdb::FloatGrid::Ptr density = makeGrid("density");
+    std::vector<openvdb::FloatGrid::Ptr> coeff;
+    for (int k = 0; k < n; ++k) coeff.push_back(makeGrid(coeffName(k)));
+    {
+        auto acc = density->getAccessor();
+        std::vector<openvdb::FloatGrid::Accessor> accs;
+        for (auto& g : coeff) accs.push_back(g->getAccessor());
+        for (std::size_t a = 0; a < f.active.size(); ++a) {
+            const std::size_t vi = f.active[a];
+            const openvdb::Coord c(int(vi % std::size_t(m.dims.x)), int((vi / std::size_t(m.dims.x)) % std::size_t(m.dims.y)),
+                                   int(vi / (std::size_t(m.dims.x) * std::size_t(m.dims.y))));
+            acc.setValue(c, m.density[vi]);
+            for (int k = 0; k < n; ++k) accs[std::size_t(k)].setValue(c, f.of(a)[k]);
+        }
+    }
+    AtomicOutput out(path);
+    try {
+        openvdb::io::File file(out.path().string());
+        openvdb::MetaMap meta;
+        meta.insertMeta("creator", openvdb::StringMetadata("nimbus cloud precompute"));
+        file.write(grids, meta);
+        file.close();
+    } catch (const openvdb::Exception& e) {
+        throw FileError(path.string() + ": cannot write (" + e.what() + ")");
+    }
+    out.commit();
+}
+
+TransferField readTransfer(const std::filesystem::path& path) {
+    initVdb();
+    const std::string name = path.string();
+    const Medium m = loadMedium(path, "density");
+    openvdb::io::File file(name);
+    file.open();
+    const openvdb::GridBase::Ptr first = file.readGridMetadata("density");
+    auto metaInt = [&](const char* key) {
+        const auto v = first->getMetadata<openvdb::Int32Metadata>(key);
+        if (!v) throw FileError(name + ": grid 'density': metadata " + key + " missing; not written by nimbus cloud precompute");
+        return v->value();
+    };
+    auto metaDouble = [&](const char* key) {
+        const auto v = first->getMetadata<openvdb::DoubleMetadata>(key);
+        if (!v) throw FileError(name + ": grid 'density': metadata " + key + " missing; not written by nimbus cloud precompute");
+        return v->value();
+    };
+    TransferField f;
+    f.order = metaInt("nimbus_order");
+    if (f.order < 1 || f.order > 8) throw FileError(name + ": metadata nimbus_order: expected 1 to 8, got " + std::to_string(f.order));
+    f.bounces = metaInt("nimbus_bounces");
+    const auto conv = first->getMetadata<openvdb::BoolMetadata>("nimbus_converged");
+    f.converged = conv && conv->value();
+    f.medium = m;
+    f.medium.albedo = metaDouble("nimbus_albedo");
+    f.medium.densityScale = metaDouble("nimbus_density_scale");
+    const int n = f.coefficientCount();
+    for (std::size_t i = 0; i < m.voxelCount(); ++i)
+        if (m.density[i] > 0.0f) f.active.push_back(std::uint32_t(i));
+    f.transfer.assign(f.active.size() * std::size_t(n), 0.0f);
+    // The density grid's bounding box fixes the dense box; coefficients are read in it.
+    const openvdb::FloatGrid::Ptr dgrid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("density"));
+    const openvdb::Coord lo = dgrid->evalActiveVoxelBoundingBox().min();
+    for (int k = 0; k < n; ++k) {
+        openvdb::GridBase::Ptr base;
+        try {
+            base = file.readGrid(coeffName(k));
+        } catch (const openvdb::Exception&) {
+            throw FileError(name + ": grid '" + coeffName(k) + "' missing (order " + std::to_string(f.order) + " needs " +
+                            std::to_string(n) + " transfer grids)");
+        }
+        const openvdb::FloatGrid::Ptr g = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
+        if (!g) throw FileError(name + ": grid '" + coeffName(k) + "': expected float values");
+        auto acc = g->getConstAccessor();
+        for (std::size_t a = 0; a < f.active.size(); ++a) {
+            const std::size_t vi = f.active[a];
+            const openvdb::Coord c = lo + openvdb::Coord(int(vi % std::size_t(m.dims.x)), int((vi / std::size_t(m.dims.x)) % std::size_t(m.dims.y)),
+                                                         int(vi / (std::size_t(m.dims.x) * std::size_t(m.dims.y))));
+            const float v = acc.getValue(c);
+            if (!std::isfinite(v)) throw FileError(name + ": grid '" + coeffName(k) + "': non-finite value");
+            f.transfer[a * std::size_t(n) + std::size_t(k)] = v;
+        }
+    }
+    return f;
+}
+
+} // namespace nimbus::cloud
