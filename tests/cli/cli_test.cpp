@@ -262,3 +262,49 @@ TEST_F(Cli, SampleProbeFile) {
     EXPECT_EQ(r.exitCode, 1);
     EXPECT_NE(r.out.find("junk.nprobe"), std::string::npos) << r.out;
 }
+
+// `nimbus cloud precompute` on the procedural cloud, then `render` with a uniform-sky SH file:
+// the JSON report, the frames' timings, images that are not blank, and deterministic output.
+TEST_F(Cli, CloudPrecomputeAndRender) {
+    const std::string vdb = (dir / "c.vdb").string();
+    const Result pre = run("cloud precompute -o " + vdb + " --resolution 24 --order 3 --bounces 3 --json");
+    ASSERT_EQ(pre.exitCode, 0) << pre.out;
+    const nlohmann::json j = nlohmann::json::parse(pre.out);
+    EXPECT_EQ(j["order"], 3);
+    EXPECT_EQ(j["bounces"].size(), 4u); // direct + 3
+    EXPECT_GT(j["active_voxels"].get<int>(), 100);
+    std::ofstream(dir / "sky.json") << R"({"coefficients": [[3.5449, 3.5449, 3.5449]]})"; // radiance 1
+    const Result ren = run("cloud render " + vdb + " --sh " + (dir / "sky.json").string() + " -o " + (dir / "c.exr").string() +
+                           " --size 64x48 --frames 2 --json");
+    ASSERT_EQ(ren.exitCode, 0) << ren.out;
+    const nlohmann::json r = nlohmann::json::parse(ren.out);
+    ASSERT_EQ(r["frames"].size(), 2u);
+    EXPECT_GE(r["frames"][0]["relight_ms"].get<double>(), 0.0);
+    const nimbus::image::Image img = nimbus::image::readImage(dir / "c_0000.exr");
+    EXPECT_EQ(img.width, 64);
+    double sum = 0.0, maxV = 0.0;
+    for (float v : img.rgb) {
+        sum += double(v);
+        maxV = std::max(maxV, double(v));
+    }
+    EXPECT_GT(sum, 0.0);    // the cloud is there
+    EXPECT_LE(maxV, 1.0001); // under radiance 1 and albedo 0.9 nothing brighter than the sky
+    // Same inputs, same transfer file contents.
+    const std::string vdb2 = (dir / "c2.vdb").string();
+    ASSERT_EQ(run("cloud precompute -o " + vdb2 + " --resolution 24 --order 3 --bounces 3 --threads 1").exitCode, 0);
+    ASSERT_EQ(run("cloud render " + vdb2 + " --sh " + (dir / "sky.json").string() + " -o " + (dir / "d.exr").string() + " --size 64x48").exitCode, 0);
+    EXPECT_EQ(nimbus::image::readImage(dir / "d.exr").rgb, nimbus::image::readImage(dir / "c_0000.exr").rgb);
+}
+
+TEST_F(Cli, CloudRefusesClearly) {
+    const Result missing = run("cloud precompute " + (dir / "none.vdb").string() + " -o " + (dir / "o.vdb").string());
+    EXPECT_EQ(missing.exitCode, 1);
+    EXPECT_NE(missing.out.find("none.vdb: no such file"), std::string::npos) << missing.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "o.vdb"));
+    const Result badAlbedo = run("cloud precompute -o " + (dir / "o.vdb").string() + " --albedo 1.5");
+    EXPECT_EQ(badAlbedo.exitCode, 1);
+    EXPECT_NE(badAlbedo.out.find("--albedo"), std::string::npos);
+    const Result notTransfer = run("cloud render " + (dir / "none.vdb").string() + " -o " + (dir / "x.png").string());
+    EXPECT_EQ(notTransfer.exitCode, 1);
+    EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));
+}

@@ -14,5 +14,7 @@ void addSceneCommand(CLI::App& app);
 void addBakeCommand(CLI::App& app);
 /// `nimbus sample`: sample a probe file with the runtime library.
 void addSampleCommand(CLI::App& app);
+/// `nimbus cloud …`: cloud PRT precompute and render.
+void addCloudCommand(CLI::App& app);
 
 } // namespace nimbus::tools

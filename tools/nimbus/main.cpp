@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
     nimbus::tools::addSceneCommand(app);
     nimbus::tools::addBakeCommand(app);
     nimbus::tools::addSampleCommand(app);
+    nimbus::tools::addCloudCommand(app);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -23,24 +23,6 @@ glm::dvec3 uniformDirection(SplitMix64& rng) {
     return {r * std::cos(phi), r * std::sin(phi), z};
 }
 
-// Entry and exit of the box spanned by the voxel centres ± half a voxel.
-bool boxSpan(const Medium& m, const glm::dvec3& o, const glm::dvec3& d, double& tExit) {
-    const glm::dvec3 lo = m.origin - 0.5 * m.voxelSize, hi = m.position(m.dims - 1) + 0.5 * m.voxelSize;
-    double t0 = 0.0, t1 = 1e300;
-    for (int a = 0; a < 3; ++a) {
-        if (std::abs(d[a]) < 1e-300) {
-            if (o[a] < lo[a] || o[a] > hi[a]) return false;
-            continue;
-        }
-        double ta = (lo[a] - o[a]) / d[a], tb = (hi[a] - o[a]) / d[a];
-        if (ta > tb) std::swap(ta, tb);
-        t0 = std::max(t0, ta);
-        t1 = std::min(t1, tb);
-    }
-    tExit = t1;
-    return t0 <= t1;
-}
-
 } // namespace
 
 ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, const sh::RadianceSH& lighting, std::uint64_t samples,
@@ -63,8 +45,8 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
     auto incoming = [&](glm::dvec3 p, glm::dvec3 d, SplitMix64& rng) {
         int scatterings = 0;
         for (int guard = 0; guard < 100000; ++guard) {
-            double tExit = 0.0;
-            if (majorant <= 0.0 || !boxSpan(m, p, d, tExit)) return environment(d);
+            double tEnter = 0.0, tExit = 0.0;
+            if (majorant <= 0.0 || !clipToMedium(m, p, d, tEnter, tExit)) return environment(d);
             double t = 0.0;
             bool collided = false;
             while (true) {

@@ -31,8 +31,9 @@ void sampleTrilinear(const Medium& m, const std::vector<float>& grid, int channe
     }
 }
 
-// Ray–box overlap [t0, t1] of the box spanned by the voxel centres ± half a voxel.
-bool clipToBox(const Medium& m, const glm::dvec3& o, const glm::dvec3& d, double& t0, double& t1) {
+} // namespace
+
+bool clipToMedium(const Medium& m, const glm::dvec3& o, const glm::dvec3& d, double& t0, double& t1) {
     const glm::dvec3 lo = m.origin - 0.5 * m.voxelSize, hi = m.position(m.dims - 1) + 0.5 * m.voxelSize;
     t0 = 0.0;
     t1 = 1e300;
@@ -48,8 +49,6 @@ bool clipToBox(const Medium& m, const glm::dvec3& o, const glm::dvec3& d, double
     }
     return t0 < t1;
 }
-
-} // namespace
 
 double extinctionAt(const Medium& m, const glm::dvec3& p) {
     float d;
@@ -98,7 +97,7 @@ std::vector<float> renderCloud(const Medium& m, const std::vector<float>& radian
                 glm::dvec3 L(0.0);
                 double T = 1.0;
                 double t0, t1;
-                if (clipToBox(m, cam.eye, d, t0, t1)) {
+                if (clipToMedium(m, cam.eye, d, t0, t1)) {
                     for (double t = t0 + 0.5 * step; t < t1 && T > 1e-4; t += step) {
                         float v[4];
                         sampleTrilinear(m, grid, 4, cam.eye + t * d, v);

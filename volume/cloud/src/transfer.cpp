@@ -61,17 +61,26 @@ Sweep makeSweep(const glm::dvec3& w, double h) {
 
 // Runs one sweep with C channels (C = 0: transmittance, 1 value per voxel; C > 0: the gather
 // of `source`, C values per voxel, voxel-major, dense). Calls visit(denseIndex, values) once
-// per voxel, from parallel rows of one layer at a time (distinct voxels).
+// per voxel, from parallel rows of one layer at a time (distinct voxels). The layer buffers
+// carry a border of outside values (σ = 0, Tr = 1, G = 0), so the inner loops need no bounds
+// tests and vectorise over the channels.
 template <class Visit>
 void runSweep(const Medium& m, const std::vector<float>& sigma, const Sweep& s, int C, const std::vector<float>* source, Visit&& visit) {
     const glm::ivec3 d = m.dims;
     const int nb = d[s.b], nc = d[s.c], layers = d[s.major];
     const int width = C == 0 ? 1 : C;
+    const std::size_t pitch = std::size_t(nb) + 2, cells = pitch * (std::size_t(nc) + 2);
     const float boundary = C == 0 ? 1.0f : 0.0f;
-    // Per layer: values, σ and (for gathers) the source, indexed [ic][ib][channel].
-    std::vector<float> prev(std::size_t(nb) * nc * width, boundary), cur(prev.size());
-    std::vector<float> prevSigma(std::size_t(nb) * nc, 0.0f), curSigma(prevSigma.size());
-    std::vector<float> prevSrc(C > 0 ? prev.size() : 0, 0.0f), curSrc(prevSrc.size());
+    std::vector<float> prev(cells * std::size_t(width), boundary), cur(prev);
+    std::vector<float> prevSigma(cells, 0.0f), curSigma(cells, 0.0f);
+    std::vector<float> prevSrc(C > 0 ? prev.size() : 0, 0.0f), curSrc(prevSrc.size(), 0.0f);
+    // Neighbour offsets (in padded cells) and bilinear weights, the same for every voxel.
+    std::ptrdiff_t off4[4];
+    float w4[4];
+    for (int q = 0; q < 4; ++q) {
+        off4[q] = std::ptrdiff_t(s.oc + (q >> 1)) * std::ptrdiff_t(pitch) + (s.ob + (q & 1));
+        w4[q] = ((q & 1) ? s.tb : 1.0f - s.tb) * ((q >> 1) ? s.tc : 1.0f - s.tc);
+    }
     for (int li = 0; li < layers; ++li) {
         const int layer = s.sign > 0 ? layers - 1 - li : li; // against the light
         tbb::parallel_for(tbb::blocked_range<int>(0, nc), [&](const tbb::blocked_range<int>& rows) {
@@ -82,43 +91,44 @@ void runSweep(const Medium& m, const std::vector<float>& sigma, const Sweep& s, 
                     p[s.b] = ib;
                     p[s.c] = ic;
                     const std::size_t vi = m.index(p);
-                    const std::size_t li2 = std::size_t(ic) * nb + std::size_t(ib);
+                    const std::size_t cell = (std::size_t(ic) + 1) * pitch + std::size_t(ib) + 1;
                     const float sx = sigma[vi];
-                    curSigma[li2] = sx;
-                    // Bilinear upstream weights over the four neighbours in the previous layer.
-                    float w4[4];
-                    std::ptrdiff_t n4[4];
+                    curSigma[cell] = sx;
+                    std::size_t n4[4];
                     float su = 0.0f;
                     for (int q = 0; q < 4; ++q) {
-                        const int jb = ib + s.ob + (q & 1), jc = ic + s.oc + (q >> 1);
-                        w4[q] = ((q & 1) ? s.tb : 1.0f - s.tb) * ((q >> 1) ? s.tc : 1.0f - s.tc);
-                        const bool inside = li > 0 && jb >= 0 && jb < nb && jc >= 0 && jc < nc;
-                        n4[q] = inside ? std::ptrdiff_t(jc) * nb + jb : -1;
-                        if (inside) su += w4[q] * prevSigma[std::size_t(n4[q])];
+                        n4[q] = std::size_t(std::ptrdiff_t(cell) + off4[q]);
+                        su += w4[q] * prevSigma[n4[q]];
                     }
                     const float e = std::exp(-0.5f * (sx + su) * s.step);
-                    float* out = &cur[li2 * std::size_t(width)];
+                    float* out = &cur[cell * std::size_t(width)];
                     if (C == 0) {
                         float tu = 0.0f;
-                        for (int q = 0; q < 4; ++q) tu += w4[q] * (n4[q] >= 0 ? prev[std::size_t(n4[q])] : boundary);
+                        for (int q = 0; q < 4; ++q) tu += w4[q] * prev[n4[q]];
                         out[0] = e * tu;
                     } else {
+                        // out = (1 − e) S̄ + e G(u), S̄ = (σx Sx + Σ w σ S) / (σx + su).
+                        const float total = sx + su, inv = total > 0.0f ? (1.0f - e) / total : 0.0f;
+                        const float a0 = inv * sx;
+                        float bq[4], cq[4];
+                        for (int q = 0; q < 4; ++q) {
+                            bq[q] = inv * w4[q] * prevSigma[n4[q]];
+                            cq[q] = e * w4[q];
+                        }
                         const float* sxv = source->data() + vi * std::size_t(C);
-                        float* srcOut = &curSrc[li2 * std::size_t(C)];
-                        const float total = sx + su;
-                        const float ws = total > 0.0f ? sx / total : 0.0f, wu = total > 0.0f ? su / total : 0.0f;
+                        float* srcOut = &curSrc[cell * std::size_t(C)];
+                        const float* g0 = &prev[n4[0] * std::size_t(C)];
+                        const float* g1 = &prev[n4[1] * std::size_t(C)];
+                        const float* g2 = &prev[n4[2] * std::size_t(C)];
+                        const float* g3 = &prev[n4[3] * std::size_t(C)];
+                        const float* s0 = &prevSrc[n4[0] * std::size_t(C)];
+                        const float* s1 = &prevSrc[n4[1] * std::size_t(C)];
+                        const float* s2 = &prevSrc[n4[2] * std::size_t(C)];
+                        const float* s3 = &prevSrc[n4[3] * std::size_t(C)];
                         for (int k = 0; k < C; ++k) {
-                            float gu = 0.0f, srcU = 0.0f;
-                            for (int q = 0; q < 4; ++q)
-                                if (n4[q] >= 0) {
-                                    const std::size_t at = std::size_t(n4[q]) * std::size_t(C) + std::size_t(k);
-                                    gu += w4[q] * prev[at];
-                                    // σ-weighted: the neighbour's σ times its source, over su.
-                                    srcU += w4[q] * prevSigma[std::size_t(n4[q])] * prevSrc[at];
-                                }
                             srcOut[k] = sxv[k];
-                            const float sBar = ws * sxv[k] + (su > 0.0f ? wu * srcU / su : 0.0f);
-                            out[k] = (1.0f - e) * sBar + e * gu;
+                            out[k] = a0 * sxv[k] + bq[0] * s0[k] + bq[1] * s1[k] + bq[2] * s2[k] + bq[3] * s3[k] + cq[0] * g0[k] +
+                                     cq[1] * g1[k] + cq[2] * g2[k] + cq[3] * g3[k];
                         }
                     }
                     visit(vi, out);

@@ -48,6 +48,9 @@ struct ScatterEstimate {
 ScatterEstimate referenceScattered(const Medium& medium, const glm::dvec3& pointWS, const sh::RadianceSH& lighting,
                                    std::uint64_t samples, std::uint64_t seed, int maxScatterings = -1);
 
+/// The ray o + t d, t ≥ 0, inside the medium's box (voxel centres ± half a voxel): [t0, t1].
+bool clipToMedium(const Medium& medium, const glm::dvec3& origin, const glm::dvec3& dir, double& t0, double& t1);
+
 /// σ_t at a world point, trilinear (zero outside the box).
 double extinctionAt(const Medium& medium, const glm::dvec3& pointWS);
 

@@ -1,0 +1,247 @@
+// `nimbus cloud precompute [IN.vdb] -o OUT.vdb [--grid NAME] [--order N] [--bounces K]
+//      [--albedo A] [--density-scale S] [--g G] [--tolerance T] [--directions D]
+//      [--resolution R] [--seed N] [--threads N] [--json]`
+// `nimbus cloud render OUT.vdb [--env IMAGE | --scene SCENE | --sh FILE] [--camera …]
+//      -o IMAGE [--size WxH] [--frames N] [--exposure E] [--background] [--json]`
+// Diffuse cloud PRT (nimbus::cloud, docs/cloud.md): precompute the transfer of an OpenVDB
+// density grid (or of the built-in procedural cloud), then relight and ray-march it.
+#include "commands.h"
+
+#include <nimbus/cloud/medium.h>
+#include <nimbus/cloud/render.h>
+#include <nimbus/cloud/transfer.h>
+#include <nimbus/core/error.h>
+#include <nimbus/cubemap/capture.h>
+#include <nimbus/image/image.h>
+#include <nimbus/scene/ray_tracer.h>
+#include <nimbus/scene/scene.h>
+#include <nimbus/sh/cubemap.h>
+#include <nimbus/sh/projection.h>
+#include <nimbus/sh/rotation.h>
+
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <numbers>
+#include <sstream>
+
+namespace nimbus::tools {
+
+namespace {
+
+struct PrecomputeArgs {
+    std::string input, output, grid = "density";
+    int order = 4, bounces = 16, directions = 0, resolution = 64, threads = 0;
+    double albedo = 0.9, densityScale = -1.0, g = 0.0, tolerance = 1e-3;
+    std::uint64_t seed = 1;
+    bool json = false;
+};
+
+struct RenderArgs {
+    std::string input, output, env, scene, shFile, camera, size = "512x512";
+    int frames = 1;
+    double exposure = 1.0;
+    bool json = false, background = false;
+};
+
+std::unique_ptr<tbb::global_control> threadLimit(int threads) {
+    if (threads < 0) throw InvalidArgument("--threads: expected 0 (all cores) or more, got " + std::to_string(threads));
+    return threads > 0 ? std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, std::size_t(threads)) : nullptr;
+}
+
+void runPrecompute(const PrecomputeArgs& a) {
+    if (a.order < 1 || a.order > 8) throw InvalidArgument("--order: expected 1 to 8, got " + std::to_string(a.order));
+    if (a.bounces < 0) throw InvalidArgument("--bounces: expected 0 or more, got " + std::to_string(a.bounces));
+    if (!(a.albedo >= 0.0 && a.albedo <= 1.0)) throw InvalidArgument("--albedo: expected a value in [0, 1]");
+    if (!(a.g > -1.0 && a.g < 1.0)) throw InvalidArgument("--g: expected a value in (-1, 1)");
+    const auto limit = threadLimit(a.threads);
+    cloud::Medium m = a.input.empty() ? cloud::proceduralCloud({a.resolution, 10.0, a.seed}) : cloud::loadMedium(a.input, a.grid);
+    if (a.densityScale >= 0.0) m.densityScale = a.densityScale;
+    else if (!a.input.empty()) m.densityScale = 1.0;
+    m.albedo = a.albedo;
+    m.g = a.g;
+    cloud::TransferOptions o;
+    o.order = a.order;
+    o.maxBounces = a.bounces;
+    o.tolerance = a.tolerance;
+    o.directions = a.directions;
+    cloud::TransferReport rep;
+    const std::string source = a.input.empty() ? "procedural cloud (" + std::to_string(a.resolution) + " voxels across)" : a.input;
+    if (!a.json)
+        std::printf("cloud: %s: %d x %d x %d voxels of %.4g m, %zu with density\n", source.c_str(), m.dims.x, m.dims.y, m.dims.z,
+                    m.voxelSize, m.activeCount());
+    const cloud::TransferField f = cloud::precomputeTransfer(m, o, rep, [&](const cloud::BounceReport& b) {
+        if (!a.json)
+            std::printf("  %s %2d: adds %8.4f%% of the transfer, %.2f s\n", b.bounce == 0 ? "direct" : "bounce", b.bounce, 100 * b.added, b.seconds);
+    });
+    cloud::writeTransfer(a.output, f);
+    if (a.json) {
+        nlohmann::json j;
+        j["input"] = source;
+        j["dims"] = {m.dims.x, m.dims.y, m.dims.z};
+        j["active_voxels"] = rep.activeVoxels;
+        j["order"] = a.order;
+        j["directions"] = rep.directions;
+        j["converged"] = rep.converged;
+        j["seconds"] = rep.seconds;
+        for (const auto& b : rep.bounces) j["bounces"].push_back({{"bounce", b.bounce}, {"added", b.added}, {"seconds", b.seconds}});
+        std::printf("%s\n", j.dump(2).c_str());
+    } else {
+        std::printf("cloud: order %d, %d directions, %zu bounces%s, %.2f s -> %s\n", a.order, rep.directions, rep.bounces.size() - 1,
+                    rep.converged ? " (converged)" : " (not converged: raise --bounces)", rep.seconds, a.output.c_str());
+    }
+}
+
+std::vector<double> parseNumbers(const std::string& text, const std::string& what) {
+    std::vector<double> v;
+    std::stringstream ss(text);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+        char* end = nullptr;
+        const double x = std::strtod(item.c_str(), &end);
+        if (item.empty() || *end != '\0' || !std::isfinite(x)) throw InvalidArgument(what + ": expected comma-separated numbers, got '" + text + "'");
+        v.push_back(x);
+    }
+    return v;
+}
+
+// The lighting SH at the transfer's order: from a lat-long image, a scene's emitters seen
+// from the cloud's centre, an SH file (nimbus sh project --json), or a built-in sky with a sun.
+sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
+    const int order = f.order;
+    const int given = int(!a.env.empty()) + int(!a.scene.empty()) + int(!a.shFile.empty());
+    if (given > 1) throw InvalidArgument("--env, --scene, --sh: expected at most one lighting source");
+    if (!a.env.empty()) {
+        const image::Image img = image::readImage(a.env);
+        if (img.width != 2 * img.height)
+            throw FileError(a.env + ": expected a lat-long (2:1) environment, got " + std::to_string(img.width) + " x " + std::to_string(img.height));
+        return sh::projectLatLong(order, sh::RgbImageView{img.width, img.height, img.rgb});
+    }
+    if (!a.scene.empty()) {
+        const scene::Scene s = scene::loadScene(a.scene);
+        const scene::RayTracer tracer(s);
+        cubemap::CaptureOptions co;
+        co.resolution = 16;
+        return cubemap::probeRadianceSH(tracer, f.medium.centre(), co, sh::CubeProjection(order, co.resolution));
+    }
+    sh::RadianceSH out(order);
+    if (!a.shFile.empty()) {
+        std::ifstream in(a.shFile);
+        if (!in) throw FileError(a.shFile + ": cannot open");
+        nlohmann::json j;
+        try {
+            in >> j;
+        } catch (const nlohmann::json::exception& e) {
+            throw FileError(a.shFile + ": not JSON (" + e.what() + ")");
+        }
+        if (!j.contains("coefficients") || !j["coefficients"].is_array())
+            throw FileError(a.shFile + ": /coefficients: expected an array of [r, g, b] (as nimbus sh project --json writes)");
+        const auto& c = j["coefficients"];
+        for (std::size_t k = 0; k < c.size() && k < std::size_t(order * order); ++k) {
+            if (!c[k].is_array() || c[k].size() != 3 || !c[k][0].is_number() || !c[k][1].is_number() || !c[k][2].is_number())
+                throw FileError(a.shFile + ": /coefficients/" + std::to_string(k) + ": expected [r, g, b]");
+            out[int(k)] = glm::dvec3(c[k][0].get<double>(), c[k][1].get<double>(), c[k][2].get<double>());
+        }
+        return out;
+    }
+    // Built-in: a sky of radiance (0.3, 0.4, 0.6) and a sun of irradiance 5 at 40° elevation.
+    out[0] = glm::dvec3(0.3, 0.4, 0.6) * std::sqrt(4 * std::numbers::pi);
+    const std::vector<double> sun = cubemap::discSH(order, glm::normalize(glm::dvec3(0.6, 0.64, 0.48)), 0.00465);
+    for (int k = 0; k < order * order; ++k) out[k] += glm::dvec3(5.0, 4.8, 4.4) * sun[std::size_t(k)];
+    return out;
+}
+
+std::string frameName(const std::string& output, int frame, int frames) {
+    if (frames == 1) return output;
+    const std::filesystem::path p(output);
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "_%04d", frame);
+    return (p.parent_path() / (p.stem().string() + buf + p.extension().string())).string();
+}
+
+void runRender(const RenderArgs& a) {
+    if (a.frames < 1) throw InvalidArgument("--frames: expected 1 or more, got " + std::to_string(a.frames));
+    int w = 0, h = 0;
+    char x = 0;
+    std::stringstream ss(a.size);
+    if (!(ss >> w >> x >> h) || x != 'x' || w < 1 || h < 1 || w > 16384 || h > 16384)
+        throw InvalidArgument("--size: expected WxH (1 to 16384), got '" + a.size + "'");
+    const cloud::TransferField f = cloud::readTransfer(a.input);
+    const sh::RadianceSH light = lighting(a, f);
+    cloud::Camera cam = cloud::defaultCamera(f.medium, w, h);
+    if (!a.camera.empty()) {
+        const std::vector<double> c = parseNumbers(a.camera, "--camera");
+        if (c.size() != 6 && c.size() != 7) throw InvalidArgument("--camera: expected eye_x,eye_y,eye_z,target_x,target_y,target_z[,fov_degrees]");
+        cam.eye = {c[0], c[1], c[2]};
+        cam.target = {c[3], c[4], c[5]};
+        if (c.size() == 7) cam.fovDegrees = c[6];
+    }
+    nlohmann::json frames = nlohmann::json::array();
+    std::vector<float> radiance;
+    for (int frame = 0; frame < a.frames; ++frame) {
+        // The animation orbits the lighting (its sun, its sky) about +Y once over the frames.
+        const sh::RadianceSH lit =
+            sh::ShRotation(sh::rotationAboutAxis({0, 1, 0}, 2 * std::numbers::pi * frame / a.frames), f.order).apply(light);
+        const auto t0 = std::chrono::steady_clock::now();
+        cloud::relight(f, lit, radiance);
+        const auto t1 = std::chrono::steady_clock::now();
+        image::Image img(w, h);
+        img.rgb = cloud::renderCloud(f.medium, radiance, a.background ? &lit : nullptr, cam);
+        for (float& v : img.rgb) v *= float(a.exposure);
+        const auto t2 = std::chrono::steady_clock::now();
+        image::writeImage(frameName(a.output, frame, a.frames), img);
+        const double relightMs = 1e3 * std::chrono::duration<double>(t1 - t0).count();
+        const double renderMs = 1e3 * std::chrono::duration<double>(t2 - t1).count();
+        frames.push_back({{"relight_ms", relightMs}, {"render_ms", renderMs}});
+        if (!a.json) std::printf("frame %d: relight %.2f ms, render %.1f ms -> %s\n", frame, relightMs, renderMs, frameName(a.output, frame, a.frames).c_str());
+    }
+    if (a.json) std::printf("%s\n", nlohmann::json{{"frames", frames}}.dump(2).c_str());
+}
+
+} // namespace
+
+void addCloudCommand(CLI::App& app) {
+    CLI::App* cloudCmd = app.add_subcommand("cloud", "Diffuse cloud PRT on OpenVDB grids");
+    cloudCmd->require_subcommand(1);
+
+    auto pa = std::make_shared<PrecomputeArgs>();
+    CLI::App* pre = cloudCmd->add_subcommand("precompute", "Precompute the SH transfer of a density grid (or the built-in procedural cloud)");
+    pre->add_option("input", pa->input, "OpenVDB file with a float density grid (default: the procedural cloud)");
+    pre->add_option("-o,--output", pa->output, "Output .vdb (density and transfer_NN grids)")->required();
+    pre->add_option("--grid", pa->grid, "Density grid name")->capture_default_str();
+    pre->add_option("--order", pa->order, "SH order (3 to 6 typical; 1 to 8)")->capture_default_str();
+    pre->add_option("--bounces", pa->bounces, "Maximum scattering bounces after the direct transfer")->capture_default_str();
+    pre->add_option("--albedo", pa->albedo, "Single-scattering albedo")->capture_default_str();
+    pre->add_option("--density-scale", pa->densityScale, "Extinction per unit density [1/m] (default: 1 for files, 2 for the procedural cloud)");
+    pre->add_option("--g", pa->g, "Henyey-Greenstein asymmetry (similarity relation)")->capture_default_str();
+    pre->add_option("--tolerance", pa->tolerance, "Stop when a bounce adds less than this fraction")->capture_default_str();
+    pre->add_option("--directions", pa->directions, "Sweep directions (0: max(64, 4 n^2))")->capture_default_str();
+    pre->add_option("--resolution", pa->resolution, "Procedural cloud: voxels along its longest axis")->capture_default_str();
+    pre->add_option("--seed", pa->seed, "Procedural cloud: seed")->capture_default_str();
+    pre->add_option("--threads", pa->threads, "Worker threads (0: all cores)")->capture_default_str();
+    pre->add_flag("--json", pa->json, "Print the report as JSON");
+    pre->callback([pa] { runPrecompute(*pa); });
+
+    auto ra = std::make_shared<RenderArgs>();
+    CLI::App* ren = cloudCmd->add_subcommand("render", "Relight a precomputed cloud and ray-march it into an image");
+    ren->add_option("input", ra->input, "Transfer .vdb from nimbus cloud precompute")->required();
+    ren->add_option("-o,--output", ra->output, "Output image (.exr, .hdr, .pfm, .png); with --frames N, NAME_0000.EXT …")->required();
+    ren->add_option("--env", ra->env, "Lat-long environment image as the lighting");
+    ren->add_option("--scene", ra->scene, "Scene whose emitters, seen from the cloud's centre, light it");
+    ren->add_option("--sh", ra->shFile, "Lighting SH as JSON (nimbus sh project --json)");
+    ren->add_option("--camera", ra->camera, "eye_x,eye_y,eye_z,target_x,target_y,target_z[,fov_degrees]");
+    ren->add_option("--size", ra->size, "Image size WxH")->capture_default_str();
+    ren->add_option("--frames", ra->frames, "Frames: the lighting orbits about +Y once")->capture_default_str();
+    ren->add_option("--exposure", ra->exposure, "Multiplies the image")->capture_default_str();
+    ren->add_flag("--background", ra->background, "Show the lighting (its SH, clamped at 0) behind the cloud instead of black");
+    ren->add_flag("--json", ra->json, R"(Print {"frames": [{"relight_ms": …, "render_ms": …}, …]})");
+    ren->callback([ra] { runRender(*ra); });
+}
+
+} // namespace nimbus::tools
