@@ -9,6 +9,7 @@
 // 128×128 raster over a wall, row by row, as a shader would ask) and random ones (uniform
 // points and normals in the lattice), on one core.
 // Run: build/bin/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include "machine_limits.h"
 #include "probe_builders.h"
 
 #include <nimbus/core/random.h>
@@ -28,8 +29,6 @@
 using namespace nimbus;
 
 namespace {
-
-using V = float __attribute__((vector_size(32)));
 
 // A level-sized field: 40 × 12 × 40 probes at 0.4 m (16 m × 4.4 m × 16 m), nearly all valid.
 const runtime::ProbeVolume& volume(int order) {
@@ -85,78 +84,8 @@ double flopsPerSample(int order, bool gradients) {
 // Streamed bytes per sample: six input and three output floats.
 constexpr double kBytesPerSample = 9 * sizeof(float);
 
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-float streamSum(const float* data, std::size_t n) {
-    V acc[4] = {};
-    for (std::size_t i = 0; i + 32 <= n; i += 32)
-        for (int j = 0; j < 4; ++j) {
-            V x;
-            __builtin_memcpy(&x, data + i + 8 * std::size_t(j), sizeof(V));
-            acc[j] += x;
-        }
-    V s = acc[0] + acc[1] + acc[2] + acc[3];
-    float t = 0.0f;
-    for (int l = 0; l < 8; ++l) t += s[l];
-    return t;
-}
-
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-float fmaChains(std::int64_t rounds, float seed) {
-    V acc[12];
-    for (int j = 0; j < 12; ++j) acc[j] = V{} + (seed + float(j));
-    const V a = V{} + 0.999999f, b = V{} + 1e-7f;
-    for (std::int64_t r = 0; r < rounds; ++r)
-        for (int j = 0; j < 12; ++j) acc[j] = acc[j] * a + b; // contracted to FMA
-    V s{};
-    for (int j = 0; j < 12; ++j) s += acc[j];
-    return s[0] + s[7];
-}
-
-// Measured once per run: one core's streaming-read bandwidth [B/s] and FMA peak [FLOP/s].
-double bandwidth() {
-    static const double bw = [] {
-        std::vector<float> big(std::size_t(64) << 20, 1.0f); // 256 MB
-        benchmark::DoNotOptimize(streamSum(big.data(), big.size()));
-        double best = 0.0;
-        for (int r = 0; r < 5; ++r) {
-            const auto t0 = std::chrono::steady_clock::now();
-            benchmark::DoNotOptimize(streamSum(big.data(), big.size()));
-            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            best = std::max(best, double(big.size() * sizeof(float)) / s);
-        }
-        return best;
-    }();
-    return bw;
-}
-
-double flopPeak() {
-    static const double peak = [] {
-        const std::int64_t rounds = 20'000'000;
-        double best = 0.0;
-        for (int r = 0; r < 5; ++r) {
-            const auto t0 = std::chrono::steady_clock::now();
-            benchmark::DoNotOptimize(fmaChains(rounds, float(r)));
-            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            best = std::max(best, double(rounds) * 12 * 8 * 2 / s);
-        }
-        return best;
-    }();
-    return peak;
-}
-
-void BM_MemoryBandwidth(benchmark::State& state) {
-    std::vector<float> big(std::size_t(64) << 20, 1.0f);
-    for (auto _ : state) benchmark::DoNotOptimize(streamSum(big.data(), big.size()));
-    state.SetBytesProcessed(state.iterations() * std::int64_t(big.size() * sizeof(float)));
-}
-BENCHMARK(BM_MemoryBandwidth)->Unit(benchmark::kMillisecond);
-
-void BM_FmaPeak(benchmark::State& state) {
-    const std::int64_t rounds = 1'000'000;
-    for (auto _ : state) benchmark::DoNotOptimize(fmaChains(rounds, 1.0f));
-    state.counters["FLOPs"] = benchmark::Counter(double(state.iterations()) * double(rounds) * 12 * 8 * 2, benchmark::Counter::kIsRate);
-}
-BENCHMARK(BM_FmaPeak)->Unit(benchmark::kMillisecond);
+BENCHMARK(bench::BM_MemoryBandwidth)->Unit(benchmark::kMillisecond);
+BENCHMARK(bench::BM_FmaPeak)->Unit(benchmark::kMillisecond);
 
 // Args: order, gradients, batch kind (0 random, 1 coherent screen-like, 2 coherent coarse),
 // leak-aware.
@@ -170,8 +99,8 @@ void BM_Batch(benchmark::State& state) {
         benchmark::DoNotOptimize(b.out[0].data());
     }
     state.SetItemsProcessed(state.iterations() * std::int64_t(b.in[0].size()));
-    state.counters["flop_limit"] = flopPeak() / flopsPerSample(order, o.gradients);
-    state.counters["bw_limit"] = bandwidth() / kBytesPerSample;
+    state.counters["flop_limit"] = bench::flopPeak() / flopsPerSample(order, o.gradients);
+    state.counters["bw_limit"] = bench::bandwidth() / kBytesPerSample;
 }
 BENCHMARK(BM_Batch)
     ->ArgNames({"order", "grad", "batch", "leak"})

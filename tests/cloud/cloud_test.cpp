@@ -49,10 +49,13 @@ double sphereDirect(int l, double r, double R, double sigma, double a) {
     return 0.5 * a * sum;
 }
 
-const float* transferAt(const cloud::TransferField& f, const glm::ivec3& p) {
+std::vector<float> transferAt(const cloud::TransferField& f, const glm::ivec3& p) {
     const std::size_t vi = f.medium.index(p);
     const auto it = std::lower_bound(f.active.begin(), f.active.end(), std::uint32_t(vi));
-    return it != f.active.end() && *it == vi ? f.of(std::size_t(it - f.active.begin())) : nullptr;
+    std::vector<float> t;
+    if (it != f.active.end() && *it == vi)
+        for (int k = 0; k < f.coefficientCount(); ++k) t.push_back(f.value(std::size_t(it - f.active.begin()), k));
+    return t;
 }
 } // namespace
 
@@ -78,8 +81,8 @@ TEST(CloudTransfer, DirectMatchesTheSphereClosedForm) {
         const glm::ivec3 p(16, 16, k);
         const double r = m.position(p).z;
         if (r > 0.8 * R) break;
-        const float* t = transferAt(f, p);
-        ASSERT_NE(t, nullptr);
+        const std::vector<float> t = transferAt(f, p);
+        ASSERT_FALSE(t.empty());
         for (int l = 0; l < 3; ++l) {
             const double want = sphereDirect(l, r, R, sigma, a);
             worst = std::max(worst, std::abs(double(t[l * l + l]) - want) / t0centre);

@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <mutex>
 
 namespace nimbus::cloud {
@@ -174,7 +175,9 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
     report.activeVoxels = field.active.size();
     report.boxVoxels = m.voxelCount();
     report.directions = D;
-    field.transfer.assign(field.active.size() * std::size_t(n), 0.0f);
+    field.allocate();
+    // Voxel-major while sweeping (each voxel's n² values together), packed at the end.
+    std::vector<float> work(field.active.size() * std::size_t(n), 0.0f);
     if (field.active.empty() || m.albedo == 0.0) { // nothing scatters
         report.converged = field.converged = true;
         report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -194,7 +197,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
             for (int k = 0; k < n; ++k) y[std::size_t(k)] = c * float(yd[std::size_t(k)]);
             runSweep(m, sigma, makeSweep(w, m.voxelSize), 0, nullptr, [&](std::size_t vi, const float* tr) {
                 if (slot[vi] < 0) return;
-                float* t = field.transfer.data() + std::size_t(slot[vi]) * std::size_t(n);
+                float* t = work.data() + std::size_t(slot[vi]) * std::size_t(n);
                 for (int k = 0; k < n; ++k) t[k] += y[std::size_t(k)] * tr[0];
             });
         }
@@ -204,8 +207,8 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
     }
 
     // Bounces: the source is the last bounce's transfer, dense.
-    std::vector<float> last = field.transfer;
-    double total = bandZeroSum(field.transfer, n);
+    std::vector<float> last = work;
+    double total = bandZeroSum(work, n);
     const float cb = float(m.albedo / D);
     const std::vector<glm::dvec3> bounceDirs = sh::fibonacciSphere(D);
     for (int bounce = 1; bounce <= o.maxBounces; ++bounce) {
@@ -213,7 +216,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
         std::vector<float> dense(m.voxelCount() * std::size_t(n), 0.0f);
         for (std::size_t a = 0; a < field.active.size(); ++a)
             std::copy_n(last.data() + a * std::size_t(n), n, dense.data() + std::size_t(field.active[a]) * std::size_t(n));
-        std::vector<float> next(field.transfer.size(), 0.0f);
+        std::vector<float> next(work.size(), 0.0f);
         for (const glm::dvec3& w : bounceDirs)
             runSweep(m, sigma, makeSweep(w, m.voxelSize), n, &dense, [&](std::size_t vi, const float* g) {
                 if (slot[vi] < 0) return;
@@ -221,7 +224,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
                 for (int k = 0; k < n; ++k) t[k] += cb * g[k];
             });
         const double added = bandZeroSum(next, n);
-        for (std::size_t i = 0; i < next.size(); ++i) field.transfer[i] += next[i];
+        for (std::size_t i = 0; i < next.size(); ++i) work[i] += next[i];
         total += added;
         BounceReport b{bounce, total > 0.0 ? added / total : 0.0, std::chrono::duration<double>(now() - t0).count()};
         report.bounces.push_back(b);
@@ -233,34 +236,55 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
             break;
         }
     }
+    for (std::size_t a = 0; a < field.active.size(); ++a)
+        for (int k = 0; k < n; ++k) field.transfer[field.at(a, k)] = work[a * std::size_t(n) + std::size_t(k)];
     report.converged = field.converged;
     report.seconds = std::chrono::duration<double>(now() - start).count();
     return field;
 }
+
+namespace {
+
+using V8 = float __attribute__((vector_size(TransferField::kBlock * sizeof(float))));
+
+// One block of 8 voxels per step: 3 n² FMAs on 8 lanes, the transfer read once, in order.
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+void relightBlocks(const float* transfer, const float* L /* [3][n] */, int n, std::size_t firstBlock, std::size_t lastBlock,
+                   const std::uint32_t* active, std::size_t count, float* radiance) {
+    for (std::size_t blk = firstBlock; blk < lastBlock; ++blk) {
+        const float* t = transfer + blk * TransferField::kBlock * std::size_t(n);
+        V8 r{}, g{}, b{};
+        for (int k = 0; k < n; ++k) {
+            V8 tk;
+            std::memcpy(&tk, t + std::size_t(k) * TransferField::kBlock, sizeof(V8));
+            r += tk * L[k];
+            g += tk * L[n + k];
+            b += tk * L[2 * n + k];
+        }
+        const std::size_t a0 = blk * TransferField::kBlock;
+        const std::size_t lanes = std::min(TransferField::kBlock, count - a0);
+        for (std::size_t l = 0; l < lanes; ++l) {
+            float* out = radiance + std::size_t(active[a0 + l]) * 3;
+            out[0] = r[l];
+            out[1] = g[l];
+            out[2] = b[l];
+        }
+    }
+}
+
+} // namespace
 
 void relight(const TransferField& f, const sh::RadianceSH& lighting, std::vector<float>& radiance) {
     const int n = f.coefficientCount();
     if (lighting.order() != f.order)
         throw InvalidArgument("cloud relight: lighting: expected order " + std::to_string(f.order) + ", got " + std::to_string(lighting.order()));
     radiance.resize(f.medium.voxelCount() * 3, 0.0f);
-    float L[3][64];
+    float L[3 * 64];
     for (int k = 0; k < n; ++k)
-        for (int ch = 0; ch < 3; ++ch) L[ch][k] = float(lighting[k][ch]);
-    const std::size_t count = f.active.size();
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t a = r.begin(); a < r.end(); ++a) {
-            const float* t = f.of(a);
-            float rr = 0.0f, gg = 0.0f, bb = 0.0f;
-            for (int k = 0; k < n; ++k) {
-                rr += t[k] * L[0][k];
-                gg += t[k] * L[1][k];
-                bb += t[k] * L[2][k];
-            }
-            float* out = radiance.data() + std::size_t(f.active[a]) * 3;
-            out[0] = rr;
-            out[1] = gg;
-            out[2] = bb;
-        }
+        for (int ch = 0; ch < 3; ++ch) L[ch * n + k] = float(lighting[k][ch]);
+    const std::size_t blocks = (f.active.size() + TransferField::kBlock - 1) / TransferField::kBlock;
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1024), [&](const tbb::blocked_range<std::size_t>& r) {
+        relightBlocks(f.transfer.data(), L, n, r.begin(), r.end(), f.active.data(), f.active.size(), radiance.data());
     });
 }
 
@@ -311,7 +335,7 @@ void writeTransfer(const std::filesystem::path& path, const TransferField& f) {
             const openvdb::Coord c(int(vi % std::size_t(m.dims.x)), int((vi / std::size_t(m.dims.x)) % std::size_t(m.dims.y)),
                                    int(vi / (std::size_t(m.dims.x) * std::size_t(m.dims.y))));
             acc.setValue(c, m.density[vi]);
-            for (int k = 0; k < n; ++k) accs[std::size_t(k)].setValue(c, f.of(a)[k]);
+            for (int k = 0; k < n; ++k) accs[std::size_t(k)].setValue(c, f.value(a, k));
         }
     }
     AtomicOutput out(path);
@@ -356,7 +380,7 @@ TransferField readTransfer(const std::filesystem::path& path) {
     const int n = f.coefficientCount();
     for (std::size_t i = 0; i < m.voxelCount(); ++i)
         if (m.density[i] > 0.0f) f.active.push_back(std::uint32_t(i));
-    f.transfer.assign(f.active.size() * std::size_t(n), 0.0f);
+    f.allocate();
     // The density grid's bounding box fixes the dense box; coefficients are read in it.
     const openvdb::FloatGrid::Ptr dgrid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("density"));
     const openvdb::Coord lo = dgrid->evalActiveVoxelBoundingBox().min();
@@ -377,7 +401,7 @@ TransferField readTransfer(const std::filesystem::path& path) {
                                                          int(vi / (std::size_t(m.dims.x) * std::size_t(m.dims.y))));
             const float v = acc.getValue(c);
             if (!std::isfinite(v)) throw FileError(name + ": grid '" + coeffName(k) + "': non-finite value");
-            f.transfer[a * std::size_t(n) + std::size_t(k)] = v;
+            f.transfer[f.at(a, k)] = v;
         }
     }
     return f;

@@ -56,16 +56,26 @@ struct TransferReport {
 };
 
 /// Transfer vectors of the active voxels (density > 0), in the medium's dense order.
+///
+/// Layout: blocks of 8 active voxels, coefficient-major within a block
+/// (transfer[(a / 8) · 8n² + k · 8 + a % 8]), the last block padded with zeros, so that the
+/// relight streams the array once with 8-voxel SIMD lanes and no shuffles.
 struct TransferField {
+    static constexpr std::size_t kBlock = 8;
     Medium medium;                   ///< as precomputed (isotropic: see effectiveMedium())
     int order = 4;
     std::vector<std::uint32_t> active; ///< dense voxel index of each active voxel, ascending
-    std::vector<float> transfer;       ///< active.size() × order² floats, voxel-major
+    std::vector<float> transfer;       ///< see Layout
     int bounces = 0;
     bool converged = false;
 
     int coefficientCount() const { return order * order; }
-    const float* of(std::size_t activeIndex) const { return transfer.data() + activeIndex * std::size_t(coefficientCount()); }
+    std::size_t at(std::size_t activeIndex, int k) const {
+        return (activeIndex / kBlock) * kBlock * std::size_t(coefficientCount()) + std::size_t(k) * kBlock + activeIndex % kBlock;
+    }
+    float value(std::size_t activeIndex, int k) const { return transfer[at(activeIndex, k)]; }
+    /// Sizes `transfer` for `active` (zeros).
+    void allocate() { transfer.assign((active.size() + kBlock - 1) / kBlock * kBlock * std::size_t(coefficientCount()), 0.0f); }
 };
 
 using BounceCallback = std::function<void(const BounceReport&)>;

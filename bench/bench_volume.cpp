@@ -1,0 +1,202 @@
+// bench_volume: cloud PRT costs, each beside a baseline from the same run.
+//   * relight (J = T·L for every voxel, order 4) at 128³ and 256³, one core, against the
+//     streaming-read bandwidth measured here (counter of_bandwidth: bytes moved / time over
+//     that bandwidth; a relight is bandwidth-bound);
+//   * precompute time against resolution (the procedural cloud at 64³ and 128³, the Disney
+//     cloud at 1/16 when ../shared/data has it), per bounce and for the direct transfer;
+//   * render time of a 512² frame.
+// With --study it prints instead the accuracy tables of docs/benchmarks.md: the transfer
+// against the delta-tracking reference by SH order and by bounce count.
+// Run: build/bin/bench_volume --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//      build/bin/bench_volume --study
+#include "machine_limits.h"
+#include "test_data.h"
+
+#include <nimbus/cloud/medium.h>
+#include <nimbus/cloud/render.h>
+#include <nimbus/cloud/transfer.h>
+#include <nimbus/core/random.h>
+#include <nimbus/cubemap/capture.h>
+
+#include <benchmark/benchmark.h>
+#include <tbb/global_control.h>
+
+#include <glm/geometric.hpp>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <numbers>
+#include <vector>
+
+using namespace nimbus;
+
+namespace {
+
+// Every voxel active, random transfer: the relight's memory traffic at full size.
+cloud::TransferField syntheticField(int resolution, int order) {
+    cloud::TransferField f;
+    f.medium.dims = glm::ivec3(resolution);
+    f.medium.density.assign(f.medium.voxelCount(), 1.0f);
+    f.order = order;
+    f.active.resize(f.medium.voxelCount());
+    for (std::size_t i = 0; i < f.active.size(); ++i) f.active[i] = std::uint32_t(i);
+    f.allocate();
+    SplitMix64 rng(1);
+    for (float& t : f.transfer) t = float(rng.uniform());
+    return f;
+}
+
+sh::RadianceSH skyAndSun(int order) {
+    sh::RadianceSH s(order);
+    s[0] = glm::dvec3(0.3, 0.4, 0.6) * std::sqrt(4 * std::numbers::pi);
+    const std::vector<double> sun = cubemap::discSH(order, glm::normalize(glm::dvec3(0.6, 0.64, 0.48)), 0.00465);
+    for (int k = 0; k < order * order; ++k) s[k] += glm::dvec3(5.0, 4.8, 4.4) * sun[std::size_t(k)];
+    return s;
+}
+
+void BM_Relight(benchmark::State& state) {
+    const int res = int(state.range(0)), order = 4;
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    const cloud::TransferField f = syntheticField(res, order);
+    const sh::RadianceSH L = skyAndSun(order);
+    std::vector<float> radiance;
+    cloud::relight(f, L, radiance); // first touch
+    for (auto _ : state) {
+        cloud::relight(f, L, radiance);
+        benchmark::DoNotOptimize(radiance.data());
+    }
+    const double bytesPerVoxel = double(order * order) * 4 + 4 + 12;
+    state.SetBytesProcessed(state.iterations() * std::int64_t(bytesPerVoxel * double(f.active.size())));
+    state.counters["voxels"] = double(f.active.size());
+    state.counters["bw_GBps"] = bench::bandwidth() * 1e-9;
+}
+BENCHMARK(BM_Relight)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond)->Iterations(10);
+
+void precompute(benchmark::State& state, const cloud::Medium& m, int bounces) {
+    cloud::TransferOptions o;
+    o.order = 4;
+    o.maxBounces = bounces;
+    o.tolerance = 0.0; // a fixed number of bounces, for comparable timings
+    cloud::TransferReport rep;
+    for (auto _ : state) {
+        const cloud::TransferField f = cloud::precomputeTransfer(m, o, rep);
+        benchmark::DoNotOptimize(f.transfer.data());
+    }
+    state.counters["box_voxels"] = double(rep.boxVoxels);
+    state.counters["active_voxels"] = double(rep.activeVoxels);
+    state.counters["direct_s"] = rep.bounces[0].seconds;
+    state.counters["per_bounce_s"] = bounces > 0 ? rep.bounces[1].seconds : 0.0;
+}
+
+void BM_PrecomputeProcedural(benchmark::State& state) {
+    precompute(state, cloud::proceduralCloud({int(state.range(0)), 10.0, 1}), 4);
+}
+BENCHMARK(BM_PrecomputeProcedural)->Arg(64)->Arg(128)->Unit(benchmark::kSecond)->Iterations(1);
+
+void BM_PrecomputeDisney(benchmark::State& state) {
+    const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb");
+    if (!file) {
+        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
+        return;
+    }
+    cloud::Medium m = cloud::loadMedium(*file);
+    m.densityScale = 0.05;
+    precompute(state, m, 2);
+}
+BENCHMARK(BM_PrecomputeDisney)->Unit(benchmark::kSecond)->Iterations(1);
+
+void BM_Render512(benchmark::State& state) {
+    cloud::TransferOptions o;
+    o.maxBounces = 2;
+    cloud::TransferReport rep;
+    const cloud::TransferField f = cloud::precomputeTransfer(cloud::proceduralCloud({64, 10.0, 1}), o, rep);
+    std::vector<float> radiance;
+    cloud::relight(f, skyAndSun(4), radiance);
+    const cloud::Camera cam = cloud::defaultCamera(f.medium, 512, 512);
+    for (auto _ : state) benchmark::DoNotOptimize(cloud::renderCloud(f.medium, radiance, nullptr, cam).data());
+}
+BENCHMARK(BM_Render512)->Unit(benchmark::kMillisecond);
+
+// The accuracy tables: J at points of a medium, PRT against the delta-tracking reference
+// under sky + sun given at order 8 (the "true" lighting; PRT sees its truncation).
+void study() {
+    struct Case {
+        const char* name;
+        cloud::Medium medium;
+        std::vector<glm::ivec3> points;
+    };
+    std::vector<Case> cases;
+    {
+        cloud::Medium s = cloud::homogeneousSphere(33, 1.0, 2.0, 0.9);
+        cases.push_back({"homogeneous sphere (33³, σR = 2, albedo 0.9)", s, {{16, 16, 16}, {16, 24, 16}, {24, 16, 16}, {16, 16, 8}, {10, 22, 20}}});
+    }
+    if (const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb")) {
+        cloud::Medium m = cloud::loadMedium(*file);
+        m.densityScale = 0.05;
+        m.albedo = 0.9;
+        std::vector<glm::ivec3> pts;
+        SplitMix64 rng(4);
+        while (pts.size() < 5) {
+            const glm::ivec3 p(int(rng.uniform() * m.dims.x), int(rng.uniform() * m.dims.y), int(rng.uniform() * m.dims.z));
+            if (m.density[m.index(p)] > 0.2f) pts.push_back(p);
+        }
+        cases.push_back({"Disney cloud 1/16 (123×84×152, 3.33 m voxels, σ = 0.05 density /m, albedo 0.9)", m, pts});
+    } else {
+        std::printf("(Disney cloud skipped: ../shared/data/volumes/wdas_cloud not present)\n");
+    }
+    const sh::RadianceSH truth = skyAndSun(8);
+    for (const Case& c : cases) {
+        std::printf("\n%s, %zu points, reference 20,000 paths each\n\n", c.name, c.points.size());
+        std::vector<glm::dvec3> ref;
+        std::vector<double> noise;
+        for (const glm::ivec3& p : c.points) {
+            const cloud::ScatterEstimate e = cloud::referenceScattered(c.medium, c.medium.position(p), truth, 20000, 9);
+            ref.push_back(e.mean);
+            noise.push_back(glm::length(e.standardError) / glm::length(e.mean));
+        }
+        double meanNoise = 0.0;
+        for (double v : noise) meanNoise += v / double(noise.size());
+        std::printf("| order | bounces | mean rel. error | max | precompute |\n|---|---|---|---|---|\n");
+        for (const int order : {3, 4, 5, 6})
+            for (const int bounces : {0, 2, 8, 32}) {
+                if (order != 4 && bounces != 32) continue; // order study at full bounces, bounce study at order 4
+                cloud::TransferOptions o;
+                o.order = order;
+                o.maxBounces = bounces;
+                o.tolerance = 1e-4;
+                cloud::TransferReport rep;
+                const cloud::TransferField f = cloud::precomputeTransfer(c.medium, o, rep);
+                sh::RadianceSH L(order);
+                for (int k = 0; k < order * order; ++k) L[k] = truth[k];
+                std::vector<float> J;
+                cloud::relight(f, L, J);
+                double mean = 0.0, worst = 0.0;
+                for (std::size_t i = 0; i < c.points.size(); ++i) {
+                    const std::size_t vi = f.medium.index(c.points[i]);
+                    const glm::dvec3 got(J[3 * vi], J[3 * vi + 1], J[3 * vi + 2]);
+                    const double e = glm::length(got - ref[i]) / glm::length(ref[i]);
+                    mean += e / double(c.points.size());
+                    worst = std::max(worst, e);
+                }
+                std::printf("| %d | %d%s | %.1f%% | %.1f%% | %.1f s |\n", order, int(rep.bounces.size()) - 1, rep.converged ? " (converged)" : "",
+                            100 * mean, 100 * worst, rep.seconds);
+            }
+        std::printf("\n(reference noise %.1f%% mean relative standard error)\n", 100 * meanNoise);
+    }
+}
+
+} // namespace
+
+int main(int argc, char** argv) {
+    for (int i = 1; i < argc; ++i)
+        if (std::strcmp(argv[i], "--study") == 0) {
+            study();
+            return 0;
+        }
+    benchmark::Initialize(&argc, argv);
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::Shutdown();
+    return 0;
+}
