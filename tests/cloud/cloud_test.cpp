@@ -8,6 +8,7 @@
 #include <nimbus/cloud/render.h>
 #include <nimbus/cloud/transfer.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/random.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/projection.h>
 
@@ -293,4 +294,36 @@ TEST(CloudMedium, LoadsTheDisneyCloud) {
     const cloud::Medium m = cloud::loadMedium(*file);
     EXPECT_GT(m.activeCount(), 10000u);
     std::printf("Disney cloud 1/16: %d x %d x %d voxels of %.4g m, %zu active\n", m.dims.x, m.dims.y, m.dims.z, m.voxelSize, m.activeCount());
+}
+
+// The SIMD relight (8-voxel blocks, interleaved stores for consecutive voxels) against the
+// plain sum Σ_k t_k L_k, channel by channel, with coloured lighting, runs of consecutive and
+// scattered active voxels and a partial last block. kRounding: float sums of 36 products
+// of values in [0, 1] agree to ~1e-6.
+TEST(CloudTransfer, RelightMatchesThePlainSum) {
+    constexpr double kRounding = 1e-5;
+    cloud::TransferField f;
+    f.medium.dims = {11, 7, 5};
+    f.medium.density.assign(f.medium.voxelCount(), 0.0f);
+    f.order = 6;
+    SplitMix64 rng(12);
+    for (std::size_t i = 0; i < f.medium.voxelCount(); ++i)
+        if (i < 40 || rng.uniform() < 0.6) { // a consecutive run first, then scattered voxels
+            f.medium.density[i] = 1.0f;
+            f.active.push_back(std::uint32_t(i));
+        }
+    f.allocate();
+    for (float& t : f.transfer) t = float(rng.uniform());
+    for (std::size_t a = f.active.size(); a % cloud::TransferField::kBlock; ++a) // padding stays zero
+        for (int k = 0; k < f.coefficientCount(); ++k) f.transfer[f.at(a, k)] = 0.0f;
+    sh::RadianceSH L(6);
+    for (int k = 0; k < 36; ++k) L[k] = glm::dvec3(rng.uniform(), 2 * rng.uniform(), -rng.uniform());
+    std::vector<float> J;
+    cloud::relight(f, L, J);
+    for (std::size_t a = 0; a < f.active.size(); ++a)
+        for (int ch = 0; ch < 3; ++ch) {
+            double want = 0.0;
+            for (int k = 0; k < 36; ++k) want += double(f.value(a, k)) * L[k][ch];
+            ASSERT_NEAR(double(J[3 * f.active[a] + std::size_t(ch)]), want, kRounding * std::max(1.0, std::abs(want))) << a << " " << ch;
+        }
 }

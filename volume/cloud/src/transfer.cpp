@@ -263,6 +263,24 @@ void relightBlocks(const float* transfer, const float* L /* [3][n] */, int n, st
         }
         const std::size_t a0 = blk * TransferField::kBlock;
         const std::size_t lanes = std::min(TransferField::kBlock, count - a0);
+        if (lanes == TransferField::kBlock && active[a0 + 7] - active[a0] == 7) {
+            // Eight consecutive voxels: interleave to rgb rgb … and store 24 floats at once.
+            const V8 rg0 = __builtin_shufflevector(r, g, 0, 8, 0, 1, 9, 1, 2, 10);   // r0 g0 _ r1 g1 _ r2 g2
+            const V8 o0 = __builtin_shufflevector(rg0, b, 0, 1, 8, 3, 4, 9, 6, 7);   // r0 g0 b0 r1 g1 b1 r2 g2
+            const V8 rb1 = __builtin_shufflevector(r, b, 3, 3, 11, 4, 4, 12, 5, 5);  // r3 _ b3 r4 _ b4 r5 _
+            const V8 t1 = __builtin_shufflevector(rb1, g, 0, 11, 2, 3, 12, 5, 6, 13); // r3 g3 b3 r4 g4 b4 r5 g5
+            const V8 o1 = __builtin_shufflevector(t1, b, 10, 0, 1, 2, 3, 4, 5, 6);   // b2 r3 g3 b3 r4 g4 b4 r5
+            const V8 o1b = __builtin_shufflevector(t1, t1, 7, 7, 7, 7, 7, 7, 7, 7);  // g5
+            const V8 gb2 = __builtin_shufflevector(g, b, 6, 14, 7, 15, 7, 15, 7, 15); // g6 b6 g7 b7 …
+            const V8 o2 = __builtin_shufflevector(__builtin_shufflevector(o1b, b, 0, 13, 0, 0, 0, 0, 0, 0), // g5 b5
+                                                  __builtin_shufflevector(r, gb2, 6, 8, 9, 7, 10, 11, 0, 0),  // r6 g6 b6 r7 g7 b7
+                                                  0, 1, 8, 9, 10, 11, 12, 13);                                 // g5 b5 r6 g6 b6 r7 g7 b7
+            float* out = radiance + std::size_t(active[a0]) * 3;
+            std::memcpy(out, &o0, sizeof(V8));
+            std::memcpy(out + 8, &o1, sizeof(V8));
+            std::memcpy(out + 16, &o2, sizeof(V8));
+            continue;
+        }
         for (std::size_t l = 0; l < lanes; ++l) {
             float* out = radiance + std::size_t(active[a0 + l]) * 3;
             out[0] = r[l];
