@@ -56,6 +56,8 @@ sh::RadianceSH skyAndSun(int order) {
     return s;
 }
 
+BENCHMARK(bench::BM_MemoryBandwidth)->Unit(benchmark::kMillisecond);
+
 void BM_Relight(benchmark::State& state) {
     const int res = int(state.range(0)), order = 4;
     tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
@@ -126,11 +128,13 @@ void study() {
         const char* name;
         cloud::Medium medium;
         std::vector<glm::ivec3> points;
+        std::vector<int> orders, bounces; // the order study runs at the last bounce count, the bounce study at order 4
     };
     std::vector<Case> cases;
     {
         cloud::Medium s = cloud::homogeneousSphere(33, 1.0, 2.0, 0.9);
-        cases.push_back({"homogeneous sphere (33³, σR = 2, albedo 0.9)", s, {{16, 16, 16}, {16, 24, 16}, {24, 16, 16}, {16, 16, 8}, {10, 22, 20}}});
+        cases.push_back({"homogeneous sphere (33³, σR = 2, albedo 0.9)", s, {{16, 16, 16}, {16, 24, 16}, {24, 16, 16}, {16, 16, 8}, {10, 22, 20}},
+                         {3, 4, 5, 6}, {0, 1, 2, 4, 8, 32}});
     }
     if (const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb")) {
         cloud::Medium m = cloud::loadMedium(*file);
@@ -142,7 +146,7 @@ void study() {
             const glm::ivec3 p(int(rng.uniform() * m.dims.x), int(rng.uniform() * m.dims.y), int(rng.uniform() * m.dims.z));
             if (m.density[m.index(p)] > 0.2f) pts.push_back(p);
         }
-        cases.push_back({"Disney cloud 1/16 (123×84×152, 3.33 m voxels, σ = 0.05 density /m, albedo 0.9)", m, pts});
+        cases.push_back({"Disney cloud 1/16 (123×84×152, 3.33 m voxels, σ = 0.05 density /m, albedo 0.9)", m, pts, {3, 4, 5}, {0, 2, 8, 16}});
     } else {
         std::printf("(Disney cloud skipped: ../shared/data/volumes/wdas_cloud not present)\n");
     }
@@ -159,9 +163,10 @@ void study() {
         double meanNoise = 0.0;
         for (double v : noise) meanNoise += v / double(noise.size());
         std::printf("| order | bounces | mean rel. error | max | precompute |\n|---|---|---|---|---|\n");
-        for (const int order : {3, 4, 5, 6})
-            for (const int bounces : {0, 2, 8, 32}) {
-                if (order != 4 && bounces != 32) continue; // order study at full bounces, bounce study at order 4
+        std::fflush(stdout);
+        for (const int order : c.orders)
+            for (const int bounces : c.bounces) {
+                if (order != 4 && bounces != c.bounces.back()) continue;
                 cloud::TransferOptions o;
                 o.order = order;
                 o.maxBounces = bounces;
@@ -184,6 +189,7 @@ void study() {
                             100 * mean, 100 * worst, rep.seconds);
             }
         std::printf("\n(reference noise %.1f%% mean relative standard error)\n", 100 * meanNoise);
+        std::fflush(stdout);
     }
 }
 
