@@ -294,6 +294,13 @@ TEST_F(Cli, CloudPrecomputeAndRender) {
     ASSERT_EQ(run("cloud precompute -o " + vdb2 + " --resolution 24 --order 3 --bounces 3 --threads 1").exitCode, 0);
     ASSERT_EQ(run("cloud render " + vdb2 + " --sh " + (dir / "sky.json").string() + " -o " + (dir / "d.exr").string() + " --size 64x48").exitCode, 0);
     EXPECT_EQ(nimbus::image::readImage(dir / "d.exr").rgb, nimbus::image::readImage(dir / "c_0000.exr").rgb);
+    // Lit by a scene's emitters seen from where the cloud sits in it (the courtyard's sky).
+    const std::string courtyard = std::string(NIMBUS_SOURCE_DIR) + "/scenes/courtyard/courtyard.json";
+    const Result lit = run("cloud render " + vdb + " --scene " + courtyard + " --light-at 0,3,0 -o " + (dir / "s.exr").string() + " --size 32x24");
+    ASSERT_EQ(lit.exitCode, 0) << lit.out;
+    double litSum = 0.0;
+    for (float v : nimbus::image::readImage(dir / "s.exr").rgb) litSum += double(v);
+    EXPECT_GT(litSum, 0.0);
 }
 
 TEST_F(Cli, CloudRefusesClearly) {

@@ -1,7 +1,7 @@
 // `nimbus cloud precompute [IN.vdb] -o OUT.vdb [--grid NAME] [--order N] [--bounces K]
 //      [--albedo A] [--density-scale S] [--g G] [--tolerance T] [--directions D]
 //      [--resolution R] [--seed N] [--threads N] [--json]`
-// `nimbus cloud render OUT.vdb [--env IMAGE | --scene SCENE | --sh FILE] [--camera …]
+// `nimbus cloud render OUT.vdb [--env IMAGE | --scene SCENE [--light-at x,y,z] | --sh FILE] [--camera …]
 //      -o IMAGE [--size WxH] [--frames N] [--exposure E] [--background] [--json]`
 // Diffuse cloud PRT (nimbus::cloud, docs/cloud.md): precompute the transfer of an OpenVDB
 // density grid (or of the built-in procedural cloud), then relight and ray-march it.
@@ -44,7 +44,7 @@ struct PrecomputeArgs {
 };
 
 struct RenderArgs {
-    std::string input, output, env, scene, shFile, camera, size = "512x512";
+    std::string input, output, env, scene, shFile, camera, lightAt, size = "512x512";
     int frames = 1;
     double exposure = 1.0;
     bool json = false, background = false;
@@ -128,7 +128,13 @@ sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
         const scene::RayTracer tracer(s);
         cubemap::CaptureOptions co;
         co.resolution = 16;
-        return cubemap::probeRadianceSH(tracer, f.medium.centre(), co, sh::CubeProjection(order, co.resolution));
+        glm::dvec3 at = f.medium.centre();
+        if (!a.lightAt.empty()) {
+            const std::vector<double> v = parseNumbers(a.lightAt, "--light-at");
+            if (v.size() != 3) throw InvalidArgument("--light-at: expected x,y,z");
+            at = {v[0], v[1], v[2]};
+        }
+        return cubemap::probeRadianceSH(tracer, at, co, sh::CubeProjection(order, co.resolution));
     }
     sh::RadianceSH out(order);
     if (!a.shFile.empty()) {
@@ -235,6 +241,7 @@ void addCloudCommand(CLI::App& app) {
     ren->add_option("--env", ra->env, "Lat-long environment image as the lighting");
     ren->add_option("--scene", ra->scene, "Scene whose emitters, seen from the cloud's centre, light it");
     ren->add_option("--sh", ra->shFile, "Lighting SH as JSON (nimbus sh project --json)");
+    ren->add_option("--light-at", ra->lightAt, "With --scene: where in the scene the cloud's lighting is sampled (default: the cloud's centre)");
     ren->add_option("--camera", ra->camera, "eye_x,eye_y,eye_z,target_x,target_y,target_z[,fov_degrees]");
     ren->add_option("--size", ra->size, "Image size WxH")->capture_default_str();
     ren->add_option("--frames", ra->frames, "Frames: the lighting orbits about +Y once")->capture_default_str();
