@@ -180,6 +180,9 @@ namespace {
 // with P_c = lattice position + relocation offset o_c. The constructor stores
 // K_c = L_c − G_c · o_c, so that the kernel needs only p − (lattice position), which for the
 // eight corners takes six lane vectors (q and q − spacing per axis).
+// What a pass costs besides the FMAs is finding the corners' data; it is cached for the last
+// cell (consecutive passes of a coherent batch revisit it) and found through a table of each
+// brick's neighbours. Unit normals skip the square root (two Newton steps from 1).
 constexpr int kLanes = 8;
 using V = float __attribute__((vector_size(kLanes * sizeof(float))));
 using VI = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t))));
