@@ -1,7 +1,8 @@
 // bench_volume: cloud PRT costs, each beside a baseline from the same run.
 //   * relight (J = T·L for every voxel, order 4) at 128³ and 256³, one core, against the
-//     streaming-read bandwidth measured here (counter of_bandwidth: bytes moved / time over
-//     that bandwidth; a relight is bandwidth-bound);
+//     streaming-read bandwidth measured here (BM_MemoryBandwidth, counter bw_GBps) and against
+//     a plain streaming sum over the same transfer array (BM_ReadTransfer); a relight is
+//     bandwidth-bound;
 //   * precompute time against resolution (the procedural cloud at 64³ and 128³, the Disney
 //     cloud at 1/16 when ../shared/data has it), per bounce and for the direct transfer;
 //   * render time of a 512² frame.
@@ -75,6 +76,15 @@ void BM_Relight(benchmark::State& state) {
     state.counters["bw_GBps"] = bench::bandwidth() * 1e-9;
 }
 BENCHMARK(BM_Relight)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond)->Iterations(10);
+
+// Baseline at the same size: a plain streaming sum over the same transfer array (what a
+// relight could at best cost if writing its output were free).
+void BM_ReadTransfer(benchmark::State& state) {
+    const cloud::TransferField f = syntheticField(int(state.range(0)), 4);
+    for (auto _ : state) benchmark::DoNotOptimize(bench::streamSum(f.transfer.data(), f.transfer.size()));
+    state.SetBytesProcessed(state.iterations() * std::int64_t(f.transfer.size() * sizeof(float)));
+}
+BENCHMARK(BM_ReadTransfer)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond)->Iterations(10);
 
 void precompute(benchmark::State& state, const cloud::Medium& m, int bounces) {
     cloud::TransferOptions o;
