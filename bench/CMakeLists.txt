@@ -27,7 +27,7 @@ target_compile_definitions(study_dynamic PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SO
 nimbus_target_warnings(study_dynamic)
 
 add_executable(bench_volume bench_volume.cpp)
-target_link_libraries(bench_volume PRIVATE nimbus::cloud nimbus::cubemap TBB::tbb benchmark::benchmark)
+target_link_libraries(bench_volume PRIVATE nimbus::cloud TBB::tbb benchmark::benchmark)
 target_include_directories(bench_volume PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 target_compile_definitions(bench_volume PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 nimbus_target_warnings(bench_volume)

@@ -17,7 +17,6 @@
 #include <nimbus/cloud/render.h>
 #include <nimbus/cloud/transfer.h>
 #include <nimbus/core/random.h>
-#include <nimbus/cubemap/capture.h>
 
 #include <benchmark/benchmark.h>
 #include <tbb/global_control.h>
@@ -49,21 +48,13 @@ cloud::TransferField syntheticField(int resolution, int order) {
     return f;
 }
 
-sh::RadianceSH skyAndSun(int order) {
-    sh::RadianceSH s(order);
-    s[0] = glm::dvec3(0.3, 0.4, 0.6) * std::sqrt(4 * std::numbers::pi);
-    const std::vector<double> sun = cubemap::discSH(order, glm::normalize(glm::dvec3(0.6, 0.64, 0.48)), 0.00465);
-    for (int k = 0; k < order * order; ++k) s[k] += glm::dvec3(5.0, 4.8, 4.4) * sun[std::size_t(k)];
-    return s;
-}
-
 BENCHMARK(bench::BM_MemoryBandwidth)->Unit(benchmark::kMillisecond);
 
 void BM_Relight(benchmark::State& state) {
     const int res = int(state.range(0)), order = 4;
     tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
     const cloud::TransferField f = syntheticField(res, order);
-    const sh::RadianceSH L = skyAndSun(order);
+    const sh::RadianceSH L = cloud::builtInSky(order);
     std::vector<float> radiance;
     cloud::relight(f, L, radiance); // first touch
     for (auto _ : state) {
@@ -125,7 +116,7 @@ void BM_Render512(benchmark::State& state) {
     cloud::TransferReport rep;
     const cloud::TransferField f = cloud::precomputeTransfer(cloud::proceduralCloud({64, 10.0, 1}), o, rep);
     std::vector<float> radiance;
-    cloud::relight(f, skyAndSun(4), radiance);
+    cloud::relight(f, cloud::builtInSky(4), radiance);
     const cloud::Camera cam = cloud::defaultCamera(f.medium, 512, 512);
     for (auto _ : state) benchmark::DoNotOptimize(cloud::renderCloud(f.medium, radiance, nullptr, cam).data());
 }
@@ -160,7 +151,7 @@ void study() {
     } else {
         std::printf("(Disney cloud skipped: ../shared/data/volumes/wdas_cloud not present)\n");
     }
-    const sh::RadianceSH truth = skyAndSun(8);
+    const sh::RadianceSH truth = cloud::builtInSky(8);
     for (const Case& c : cases) {
         std::printf("\n%s, %zu points, reference 20,000 paths each\n\n", c.name, c.points.size());
         std::vector<glm::dvec3> ref;

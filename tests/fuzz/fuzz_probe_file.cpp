@@ -18,19 +18,6 @@
 
 namespace {
 
-void sampleEverywhere(nimbus::lattice::ProbeField field);
-
-// Parses `bytes`; a file that loads is sampled. Rejection must be a nimbus::Error.
-void parseAndSample(const std::vector<std::uint8_t>& bytes) {
-    nimbus::lattice::ProbeField field;
-    try {
-        field = nimbus::lattice::parseProbeFile(bytes, "fuzz.nprobe");
-    } catch (const nimbus::Error&) {
-        return; // rejected cleanly
-    }
-    sampleEverywhere(std::move(field));
-}
-
 void sampleEverywhere(nimbus::lattice::ProbeField field) {
     const nimbus::runtime::ProbeVolume volume(std::move(field));
     const auto& L = volume.field().layout;
@@ -50,6 +37,18 @@ void sampleEverywhere(nimbus::lattice::ProbeField field) {
                 }
     volatile float sink = sum; // keep the work
     (void)sink;
+}
+
+
+// Parses `bytes`; a file that loads is sampled. Rejection must be a nimbus::Error.
+void parseAndSample(const std::vector<std::uint8_t>& bytes) {
+    nimbus::lattice::ProbeField field;
+    try {
+        field = nimbus::lattice::parseProbeFile(bytes, "fuzz.nprobe");
+    } catch (const nimbus::Error&) {
+        return; // rejected cleanly
+    }
+    sampleEverywhere(std::move(field));
 }
 
 } // namespace

@@ -156,11 +156,7 @@ sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
         }
         return out;
     }
-    // Built-in: a sky of radiance (0.3, 0.4, 0.6) and a sun of irradiance 5 at 40° elevation.
-    out[0] = glm::dvec3(0.3, 0.4, 0.6) * std::sqrt(4 * std::numbers::pi);
-    const std::vector<double> sun = cubemap::discSH(order, glm::normalize(glm::dvec3(0.6, 0.64, 0.48)), 0.00465);
-    for (int k = 0; k < order * order; ++k) out[k] += glm::dvec3(5.0, 4.8, 4.4) * sun[std::size_t(k)];
-    return out;
+    return cloud::builtInSky(order);
 }
 
 std::string frameName(const std::string& output, int frame, int frames) {

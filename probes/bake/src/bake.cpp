@@ -8,6 +8,7 @@
 #include <nimbus/reference/path_tracer.h>
 #include <nimbus/sh/convolution.h>
 #include <nimbus/sh/cubemap.h>
+#include <nimbus/sh/projection.h>
 
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
@@ -121,8 +122,7 @@ ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::Probe
     const glm::dvec3 lo = field.layout.origin, hi = field.layout.position(field.layout.dims - glm::ivec3(1));
     for (int attempt = 0; attempt < 50 * count && int(out.points.size()) < count; ++attempt) {
         const glm::dvec3 x(lo.x + rng.uniform() * (hi.x - lo.x), lo.y + rng.uniform() * (hi.y - lo.y), lo.z + rng.uniform() * (hi.z - lo.z));
-        const double z = 1.0 - 2.0 * rng.uniform(), phi = 2.0 * kPi * rng.uniform(), rr = std::sqrt(std::max(0.0, 1.0 - z * z));
-        const glm::dvec3 nrm(rr * std::cos(phi), rr * std::sin(phi), z);
+        const glm::dvec3 nrm = sh::uniformSphereDirection(rng);
         const glm::ivec3 cell = glm::clamp(glm::ivec3(glm::floor((x - lo) / field.layout.spacing + 0.5)), glm::ivec3(0),
                                            field.layout.dims - glm::ivec3(1));
         if (field.probeIndex(cell) < 0) continue; // outside the allocated (sparse) lattice

@@ -190,33 +190,6 @@ Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& p, const
     return render(tracer, p, nullptr, o);
 }
 
-std::vector<double> discSH(int order, const glm::dvec3& axis, double alpha) {
-    std::vector<double> out(std::size_t(sh::coefficientCount(order)));
-    if (alpha <= 0.0) {
-        sh::evalBasis(order, axis, out);
-        return out;
-    }
-    // Uniform radiance L over a cap of half-angle α about the axis: c_l,0 = L √((2l+1)/4π) ·
-    // 2π ∫_cosα^1 P_l, with ∫_x^1 P_l = (P_l−1(x) − P_l+1(x))/(2l+1); E = L π sin²α.
-    const double x = std::cos(alpha);
-    const double L = 1.0 / (std::numbers::pi * std::sin(alpha) * std::sin(alpha));
-    std::vector<double> zonal(static_cast<std::size_t>(order));
-    double pPrev = 1.0, pCur = x; // P_{l-1}, P_l for l = 1
-    for (int l = 0; l < order; ++l) {
-        double integral;
-        if (l == 0) {
-            integral = 1.0 - x;
-        } else {
-            const double pNext = ((2.0 * l + 1.0) * x * pCur - l * pPrev) / (l + 1.0);
-            integral = (pPrev - pNext) / (2.0 * l + 1.0);
-            pPrev = pCur;
-            pCur = pNext;
-        }
-        zonal[std::size_t(l)] = L * std::sqrt((2.0 * l + 1.0) / (4.0 * std::numbers::pi)) * 2.0 * std::numbers::pi * integral;
-    }
-    return sh::rotateZonal(zonal, axis);
-}
-
 sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order) {
     sh::RadianceSH out(order);
     std::vector<double> y(out.size());
@@ -241,8 +214,8 @@ sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3
         if (power == glm::dvec3(0.0)) continue;
         scene::Ray shadow{glm::vec3(p), glm::vec3(toLight), 0.0f, tfar};
         if (tracer.occluded(shadow)) continue;
-        const std::vector<double> c = l.type == LightType::Directional ? discSH(order, toLight, l.angularRadius)
-                                                                        : discSH(order, toLight, 0.0);
+        const std::vector<double> c = l.type == LightType::Directional ? sh::discSH(order, toLight, l.angularRadius)
+                                                                        : sh::discSH(order, toLight, 0.0);
         for (std::size_t i = 0; i < out.size(); ++i) out[i] += c[i] * power;
     }
     return out;

@@ -1,5 +1,7 @@
 #include <nimbus/reference/path_tracer.h>
 
+#include <nimbus/sh/projection.h>
+
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 #include <nimbus/cubemap/capture.h>
@@ -28,13 +30,6 @@ glm::dvec3 cosineSample(const glm::dvec3& n, SplitMix64& rng) {
     glm::dvec3 t, b;
     cubemap::orthonormalBasis(n, t, b);
     return glm::normalize(r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.0, 1.0 - u)) * n);
-}
-
-glm::dvec3 uniformSphere(SplitMix64& rng) {
-    const double z = 1.0 - 2.0 * rng.uniform();
-    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
-    const double phi = 2.0 * kPi * rng.uniform();
-    return {r * std::cos(phi), r * std::sin(phi), z};
 }
 
 class PathTracer {
@@ -132,7 +127,7 @@ RadianceSHEstimate radianceSH(const scene::RayTracer& tracer, const glm::dvec3& 
     const PathTracer pt(tracer, o);
     const std::size_t n = std::size_t(sh::coefficientCount(order));
     const Moments m = runBlocks(n, o, [&](SplitMix64& rng, std::vector<glm::dvec3>& out) {
-        const glm::dvec3 w = uniformSphere(rng);
+        const glm::dvec3 w = sh::uniformSphereDirection(rng);
         const glm::dvec3 L = pt.Li(p, w, true, rng) * (4.0 * kPi);
         thread_local std::vector<double> y;
         y.resize(n);

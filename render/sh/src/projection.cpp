@@ -15,12 +15,6 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-glm::dvec3 sphereFromSquare(double u, double v) {
-    const double z = 1.0 - 2.0 * u;
-    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
-    const double phi = 2.0 * kPi * v;
-    return {r * std::cos(phi), r * std::sin(phi), z};
-}
 
 void requireCount(int n, const char* who, const char* what) {
     if (n < 1)
@@ -52,6 +46,13 @@ RadianceSH projectSamples(int order, std::span<const RadianceSample> samples) {
         for (std::size_t i = 0; i < y.size(); ++i) out[i] += y[i] * v;
     }
     return out;
+}
+
+glm::dvec3 sphereFromSquare(double u, double v) {
+    const double z = 1.0 - 2.0 * u;
+    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
+    const double phi = 2.0 * kPi * v;
+    return {r * std::cos(phi), r * std::sin(phi), z};
 }
 
 std::vector<glm::dvec3> uniformSphereDirections(int count, std::uint64_t seed) {

@@ -1,5 +1,7 @@
 #include <nimbus/sh/rotation.h>
 
+#include <nimbus/sh/basis.h>
+
 #include <nimbus/core/error.h>
 
 #include <glm/geometric.hpp>
@@ -187,5 +189,33 @@ glm::dmat3 rotationAboutAxis(const glm::dvec3& axisIn, double angle) {
                       glm::dvec3(t * a.x * a.y - s * a.z, t * a.y * a.y + c, t * a.y * a.z + s * a.x),
                       glm::dvec3(t * a.x * a.z + s * a.y, t * a.y * a.z - s * a.x, t * a.z * a.z + c));
 }
+
+std::vector<double> discSH(int order, const glm::dvec3& axis, double alpha) {
+    std::vector<double> out(std::size_t(coefficientCount(order)));
+    if (alpha <= 0.0) {
+        evalBasis(order, axis, out);
+        return out;
+    }
+    // Uniform radiance L over a cap of half-angle α about the axis: c_l,0 = L √((2l+1)/4π) ·
+    // 2π ∫_cosα^1 P_l, with ∫_x^1 P_l = (P_l−1(x) − P_l+1(x))/(2l+1); E = L π sin²α.
+    const double x = std::cos(alpha);
+    const double L = 1.0 / (std::numbers::pi * std::sin(alpha) * std::sin(alpha));
+    std::vector<double> zonal(static_cast<std::size_t>(order));
+    double pPrev = 1.0, pCur = x; // P_{l-1}, P_l for l = 1
+    for (int l = 0; l < order; ++l) {
+        double integral;
+        if (l == 0) {
+            integral = 1.0 - x;
+        } else {
+            const double pNext = ((2.0 * l + 1.0) * x * pCur - l * pPrev) / (l + 1.0);
+            integral = (pPrev - pNext) / (2.0 * l + 1.0);
+            pPrev = pCur;
+            pCur = pNext;
+        }
+        zonal[std::size_t(l)] = L * std::sqrt((2.0 * l + 1.0) / (4.0 * std::numbers::pi)) * 2.0 * std::numbers::pi * integral;
+    }
+    return rotateZonal(zonal, axis);
+}
+
 
 } // namespace nimbus::sh

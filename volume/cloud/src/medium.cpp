@@ -14,17 +14,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <mutex>
 #include <sstream>
 
 namespace nimbus::cloud {
 
 namespace {
-
-void initializeVdb() {
-    static std::once_flag once;
-    std::call_once(once, [] { openvdb::initialize(); });
-}
 
 std::string coordText(const openvdb::Coord& c) {
     return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " + std::to_string(c.z()) + ")";
@@ -86,7 +80,7 @@ std::size_t Medium::activeCount() const {
 }
 
 Medium loadMedium(const std::filesystem::path& path, const std::string& gridName) {
-    initializeVdb();
+    openvdb::initialize(); // idempotent and thread-safe
     const std::string name = path.string();
     if (!std::filesystem::exists(path)) throw FileError(name + ": no such file");
     openvdb::io::File file(name);
@@ -218,7 +212,7 @@ double fbm(const glm::dvec3& p, std::uint64_t seed) {
 
 Medium proceduralCloud(const ProceduralOptions& o) {
     if (o.resolution < 8 || o.resolution > 1024) throw InvalidArgument("proceduralCloud: resolution: expected 8 to 1024");
-    initializeVdb();
+    openvdb::initialize(); // idempotent and thread-safe
     const double voxel = o.size / o.resolution;
     const float halfWidth = 3.0f;
     // A cumulus: a wide base of spheres and a few towers on it, as a level set.

@@ -3,6 +3,7 @@
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 #include <nimbus/sh/basis.h>
+#include <nimbus/sh/projection.h>
 
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
@@ -17,11 +18,6 @@ namespace nimbus::cloud {
 
 namespace {
 
-glm::dvec3 uniformDirection(SplitMix64& rng) {
-    const double z = 1.0 - 2.0 * rng.uniform(), phi = 2.0 * std::numbers::pi * rng.uniform();
-    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
-    return {r * std::cos(phi), r * std::sin(phi), z};
-}
 
 } // namespace
 
@@ -35,10 +31,10 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
     const double majorant = m.densityScale * double(maxDensity);
     const int order = lighting.order(), n = order * order;
     auto environment = [&](const glm::dvec3& dir) {
-        std::vector<double> y(static_cast<std::size_t>(n));
-        sh::evalBasis(order, dir, y);
+        double y[64];
+        sh::evalBasis(order, dir, std::span<double>(y, std::size_t(n)));
         glm::dvec3 L(0.0);
-        for (int k = 0; k < n; ++k) L += lighting[k] * y[std::size_t(k)];
+        for (int k = 0; k < n; ++k) L += lighting[k] * y[k];
         return L;
     };
     // Radiance arriving at p from direction d (the path travels along d, against the light).
@@ -62,7 +58,7 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
             if (rng.uniform() >= m.albedo) return glm::dvec3(0.0); // absorbed
             ++scatterings;
             p += t * d;
-            d = uniformDirection(rng);
+            d = sh::uniformSphereDirection(rng);
         }
         return glm::dvec3(0.0);
     };
@@ -73,7 +69,7 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
         SplitMix64 rng(streamSeed(seed, b));
         const std::uint64_t end = std::min(samples, (b + 1) * kBlock);
         for (std::uint64_t s = b * kBlock; s < end; ++s) {
-            const glm::dvec3 v = m.albedo * incoming(x, uniformDirection(rng), rng);
+            const glm::dvec3 v = m.albedo * incoming(x, sh::uniformSphereDirection(rng), rng);
             sum[b] += v;
             sum2[b] += v * v;
         }

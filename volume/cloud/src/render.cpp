@@ -2,6 +2,7 @@
 
 #include <nimbus/core/error.h>
 #include <nimbus/sh/basis.h>
+#include <nimbus/sh/rotation.h>
 
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
@@ -11,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace nimbus::cloud {
 
@@ -54,6 +56,14 @@ double extinctionAt(const Medium& m, const glm::dvec3& p) {
     float d;
     sampleTrilinear(m, m.density, 1, p, &d);
     return m.densityScale * double(d);
+}
+
+sh::RadianceSH builtInSky(int order) {
+    sh::RadianceSH s(order);
+    s[0] = glm::dvec3(0.3, 0.4, 0.6) * std::sqrt(4 * std::numbers::pi);
+    const std::vector<double> sun = sh::discSH(order, glm::normalize(glm::dvec3(0.6, 0.64, 0.48)), 0.00465);
+    for (int k = 0; k < order * order; ++k) s[k] += glm::dvec3(5.0, 4.8, 4.4) * sun[std::size_t(k)];
+    return s;
 }
 
 Camera defaultCamera(const Medium& m, int width, int height) {

@@ -17,7 +17,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <mutex>
 
 namespace nimbus::cloud {
 
@@ -308,11 +307,6 @@ void relight(const TransferField& f, const sh::RadianceSH& lighting, std::vector
 
 namespace {
 
-std::once_flag gVdbOnce;
-void initVdb() {
-    std::call_once(gVdbOnce, [] { openvdb::initialize(); });
-}
-
 std::string coeffName(int k) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "transfer_%02d", k);
@@ -322,7 +316,7 @@ std::string coeffName(int k) {
 } // namespace
 
 void writeTransfer(const std::filesystem::path& path, const TransferField& f) {
-    initVdb();
+    openvdb::initialize(); // idempotent and thread-safe
     const Medium& m = f.medium;
     const int n = f.coefficientCount();
     openvdb::math::Transform::Ptr xform = openvdb::math::Transform::createLinearTransform(m.voxelSize);
@@ -350,8 +344,8 @@ void writeTransfer(const std::filesystem::path& path, const TransferField& f) {
         for (auto& g : coeff) accs.push_back(g->getAccessor());
         for (std::size_t a = 0; a < f.active.size(); ++a) {
             const std::size_t vi = f.active[a];
-            const openvdb::Coord c(int(vi % std::size_t(m.dims.x)), int((vi / std::size_t(m.dims.x)) % std::size_t(m.dims.y)),
-                                   int(vi / (std::size_t(m.dims.x) * std::size_t(m.dims.y))));
+            const glm::ivec3 p = m.coord(vi);
+            const openvdb::Coord c(p.x, p.y, p.z);
             acc.setValue(c, m.density[vi]);
             for (int k = 0; k < n; ++k) accs[std::size_t(k)].setValue(c, f.value(a, k));
         }
@@ -370,7 +364,7 @@ void writeTransfer(const std::filesystem::path& path, const TransferField& f) {
 }
 
 TransferField readTransfer(const std::filesystem::path& path) {
-    initVdb();
+    openvdb::initialize(); // idempotent and thread-safe
     const std::string name = path.string();
     const Medium m = loadMedium(path, "density");
     openvdb::io::File file(name);
@@ -399,9 +393,6 @@ TransferField readTransfer(const std::filesystem::path& path) {
     for (std::size_t i = 0; i < m.voxelCount(); ++i)
         if (m.density[i] > 0.0f) f.active.push_back(std::uint32_t(i));
     f.allocate();
-    // The density grid's bounding box fixes the dense box; coefficients are read in it.
-    const openvdb::FloatGrid::Ptr dgrid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("density"));
-    const openvdb::Coord lo = dgrid->evalActiveVoxelBoundingBox().min();
     for (int k = 0; k < n; ++k) {
         openvdb::GridBase::Ptr base;
         try {
@@ -412,11 +403,12 @@ TransferField readTransfer(const std::filesystem::path& path) {
         }
         const openvdb::FloatGrid::Ptr g = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
         if (!g) throw FileError(name + ": grid '" + coeffName(k) + "': expected float values");
+        // The dense box starts at the index of loadMedium()'s origin in this grid.
+        const openvdb::Coord lo = g->transform().worldToIndexNodeCentered(openvdb::Vec3d(m.origin.x, m.origin.y, m.origin.z));
         auto acc = g->getConstAccessor();
         for (std::size_t a = 0; a < f.active.size(); ++a) {
-            const std::size_t vi = f.active[a];
-            const openvdb::Coord c = lo + openvdb::Coord(int(vi % std::size_t(m.dims.x)), int((vi / std::size_t(m.dims.x)) % std::size_t(m.dims.y)),
-                                                         int(vi / (std::size_t(m.dims.x) * std::size_t(m.dims.y))));
+            const glm::ivec3 p = m.coord(f.active[a]);
+            const openvdb::Coord c = lo + openvdb::Coord(p.x, p.y, p.z);
             const float v = acc.getValue(c);
             if (!std::isfinite(v)) throw FileError(name + ": grid '" + coeffName(k) + "': non-finite value");
             f.transfer[f.at(a, k)] = v;

@@ -78,11 +78,6 @@ void orthonormalBasis(const glm::dvec3& n, glm::dvec3& t, glm::dvec3& b);
 /// A uniform direction in the cone of half-angle acos(cosMax) around unit `axis`.
 glm::dvec3 coneSample(const glm::dvec3& axis, double cosMax, SplitMix64& rng);
 
-/// SH of a uniform disc of angular radius α > 0 around `axis` whose irradiance on a surface
-/// facing it is `irradiance`: radiance E/(π sin²α) over the cap (closed-form zonal harmonics,
-/// rotated). α = 0 gives the delta E·Y_i(axis).
-std::vector<double> discSH(int order, const glm::dvec3& axis, double angularRadius);
-
 /// The radiance SH seen at `pointWS`: the capture projected with `table` (order and
 /// resolution must match), plus analyticLightsSH().
 sh::RadianceSH probeRadianceSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const SurfaceRadiance& surface,

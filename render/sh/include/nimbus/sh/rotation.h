@@ -64,6 +64,11 @@ private:
 void rotateZonal(std::span<const double> zonal, const glm::dvec3& axis, std::span<double> out);
 std::vector<double> rotateZonal(std::span<const double> zonal, const glm::dvec3& axis);
 
+/// SH of a uniform disc of angular radius α > 0 around `axis` whose irradiance on a surface
+/// facing it is 1: radiance 1/(π sin²α) over the cap (closed-form zonal harmonics, rotated).
+/// α = 0 gives the delta Y_i(axis). Scale by the irradiance (a sun, a distant lamp).
+std::vector<double> discSH(int order, const glm::dvec3& axis, double angularRadius);
+
 /// Rotation matrix of `angle` radians about `axis` (right-handed).
 glm::dmat3 rotationAboutAxis(const glm::dvec3& axis, double angle);
 

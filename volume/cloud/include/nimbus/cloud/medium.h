@@ -36,6 +36,10 @@ struct Medium {
     std::size_t index(const glm::ivec3& p) const {
         return std::size_t(p.x) + std::size_t(dims.x) * (std::size_t(p.y) + std::size_t(dims.y) * std::size_t(p.z));
     }
+    glm::ivec3 coord(std::size_t i) const {
+        const std::size_t x = std::size_t(dims.x), xy = x * std::size_t(dims.y);
+        return {int(i % x), int((i / x) % std::size_t(dims.y)), int(i / xy)};
+    }
     glm::dvec3 position(const glm::ivec3& p) const { return origin + voxelSize * glm::dvec3(p); }
     glm::dvec3 centre() const { return origin + 0.5 * voxelSize * glm::dvec3(dims - 1); }
     /// Voxels with density > 0.

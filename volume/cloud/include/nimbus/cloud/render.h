@@ -21,6 +21,10 @@ struct Camera {
     int width = 512, height = 512;
 };
 
+/// The default lighting: a sky of radiance (0.3, 0.4, 0.6) and a sun disc (0.53°) of
+/// irradiance (5, 4.8, 4.4) at 40° elevation, as radiance SH of `order`.
+sh::RadianceSH builtInSky(int order);
+
 /// Looks at the medium's centre from the +Z side and a little above, framing the whole box.
 Camera defaultCamera(const Medium& medium, int width, int height);
 
