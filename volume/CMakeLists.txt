@@ -1,3 +1,7 @@
 # Volumetric lighting beside the probes (see volume/README.md).
-add_subdirectory(cloud)
-add_subdirectory(fields)
+if(NIMBUS_HAVE_CLOUD)
+  add_subdirectory(cloud)
+endif()
+if(NIMBUS_HAVE_SCENE)
+  add_subdirectory(fields)
+endif()

@@ -5,6 +5,7 @@ nimbus_add_module(sh
     src/basis.cpp
     src/convolution.cpp
     src/cubemap.cpp
+    src/exponential.cpp
     src/image_view.cpp
     src/product.cpp
     src/projection.cpp

@@ -2,6 +2,7 @@
 // JSON, and its errors (message, exit code, nothing written).
 #include "test_data.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/image/image.h>
 
 #include <gtest/gtest.h>
@@ -15,13 +16,13 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
-#include <numbers>
 #include <sstream>
 #include <string>
 #include <sys/wait.h>
 
 namespace {
-constexpr double kPi = std::numbers::pi;
+
+using nimbus::kPi;
 
 struct Result {
     int exitCode;

@@ -7,6 +7,7 @@
 #include <nimbus/cloud/medium.h>
 #include <nimbus/cloud/render.h>
 #include <nimbus/cloud/transfer.h>
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 #include <nimbus/sh/basis.h>
@@ -20,12 +21,10 @@
 
 #include <cmath>
 #include <fstream>
-#include <numbers>
 
 using namespace nimbus;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 
 // Uniform lighting of radiance `L`: only band 0, √(4π) L.
 sh::RadianceSH uniformLight(int order, double L) {

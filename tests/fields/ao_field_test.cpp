@@ -4,8 +4,10 @@
 // the torus against the ray-traced reference, the extremes, determinism and the file.
 #include "test_data.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
+#include <nimbus/core/sampling.h>
 #include <nimbus/fields/ao_field.h>
 #include <nimbus/fields/shapes.h>
 #include <nimbus/sh/projection.h>
@@ -19,13 +21,11 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
-#include <numbers>
 
 using namespace nimbus;
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 double sphereSolidAngle(double r, double R) { return 2 * kPi * (1 - std::sqrt(std::max(0.0, 1 - (R / r) * (R / r)))); }
 
@@ -100,9 +100,9 @@ TEST(AoField, SphereMatchesClosedForm) {
     SplitMix64 rng(3);
     double worstOmega = 0.0, worstAo = 0.0;
     for (int s = 0; s < 2000; ++s) {
-        const glm::dvec3 w = sh::uniformSphereDirection(rng);
+        const glm::dvec3 w = uniformSphereDirection(rng);
         const double r = 1.05 + (0.8 * f.outerRadius() - 1.05) * std::pow(rng.uniform(), 3.0);
-        const glm::dvec3 p = r * w, n = sh::uniformSphereDirection(rng);
+        const glm::dvec3 p = r * w, n = uniformSphereDirection(rng);
         const fields::Cap cap = f.cap(p);
         const double exact = sphereSolidAngle(r, 1.0);
         worstOmega = std::max(worstOmega, std::abs(cap.solidAngle - exact) / exact);
@@ -122,13 +122,13 @@ TEST(AoField, PlacementsAreSimilarities) {
     SplitMix64 rng(4);
     for (int s = 0; s < 200; ++s) {
         fields::AoInstance inst{&f, {}};
-        inst.placement.rotation = sh::rotationAboutAxis(sh::uniformSphereDirection(rng), 2 * kPi * rng.uniform());
+        inst.placement.rotation = sh::rotationAboutAxis(uniformSphereDirection(rng), 2 * kPi * rng.uniform());
         inst.placement.translation = glm::dvec3(rng.uniform(), rng.uniform(), rng.uniform()) * 10.0 - 5.0;
         inst.placement.scale = 0.1 + 3 * rng.uniform();
         const double R = inst.placement.scale;
         const glm::dvec3 c = inst.placement.translation;
-        const glm::dvec3 p = c + R * (1.1 + 4 * rng.uniform()) * sh::uniformSphereDirection(rng);
-        const glm::dvec3 n = sh::uniformSphereDirection(rng);
+        const glm::dvec3 p = c + R * (1.1 + 4 * rng.uniform()) * uniformSphereDirection(rng);
+        const glm::dvec3 n = uniformSphereDirection(rng);
         ASSERT_NEAR(fields::ambientOcclusion(std::span(&inst, 1), p, n), sphereOcclusion(c, R, p, n), kSphereAo) << s;
     }
 }
@@ -195,9 +195,9 @@ TEST(AoField, ExtremesStayBoundedAndContinuous) {
     const fields::AoField& f = unitSphereField();
     SplitMix64 rng(5);
     for (int s = 0; s < 5000; ++s) {
-        const glm::dvec3 w = sh::uniformSphereDirection(rng);
+        const glm::dvec3 w = uniformSphereDirection(rng);
         const double r = std::pow(rng.uniform(), 2.0) * 1.2 * f.outerRadius();
-        glm::dvec3 n = sh::uniformSphereDirection(rng);
+        glm::dvec3 n = uniformSphereDirection(rng);
         if (s % 3 == 0) n = glm::normalize(glm::cross(w, n)); // grazing to the field direction
         const double a = f.occlusion(r * w, n);
         ASSERT_TRUE(std::isfinite(a));
@@ -214,7 +214,7 @@ TEST(AoField, ExtremesStayBoundedAndContinuous) {
     }
     for (int s = 0; s < 500; ++s) {
         const glm::dvec3 p = glm::dvec3(rng.uniform(), rng.uniform(), rng.uniform()) * 8.0 - 4.0;
-        const double a = fields::ambientOcclusion(many, p, sh::uniformSphereDirection(rng));
+        const double a = fields::ambientOcclusion(many, p, uniformSphereDirection(rng));
         ASSERT_TRUE(std::isfinite(a));
         ASSERT_GE(a, 0.0);
         ASSERT_LE(a, 1.0);

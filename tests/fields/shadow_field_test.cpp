@@ -4,8 +4,10 @@
 // influence radius, grazing normals, 100 blockers), determinism and the file.
 #include "test_data.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
+#include <nimbus/core/sampling.h>
 #include <nimbus/fields/shadow_field.h>
 #include <nimbus/fields/shapes.h>
 #include <nimbus/reference/path_tracer.h>
@@ -23,13 +25,11 @@
 #include <cstring>
 #include <fstream>
 #include <map>
-#include <numbers>
 
 using namespace nimbus;
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 const double kUnitDC = 2.0 * std::sqrt(kPi);
 
 std::vector<double> capSH(int order, const glm::dvec3& axis, double alpha) {
@@ -109,7 +109,7 @@ TEST(OcclusionField, SphereIsItsCap) {
         SplitMix64 rng(7);
         double worst = 0.0;
         for (int k = 0; k < 40; ++k) {
-            const glm::dvec3 dir = sh::uniformSphereDirection(rng);
+            const glm::dvec3 dir = uniformSphereDirection(rng);
             const double d = 1.1 + 6.0 * rng.uniform();
             std::vector<double> o(std::size_t(order * order));
             f.occlusion(d * dir, o);
@@ -123,33 +123,6 @@ TEST(OcclusionField, SphereIsItsCap) {
     }
 }
 
-// exp* of a constant is the scalar exponential exactly; exp*(f) · exp*(−f) = 1 and, for a
-// small f, exp*(f) ≈ proj(e^f) up to the truncation of the products (O(‖f‖²) high bands).
-TEST(ShExp, AgreesWithItsAlgebra) {
-    const int n = 5;
-    const sh::TripleProduct P(n);
-    std::vector<double> f(25, 0.0), e(25), g(25), one(25);
-    f[0] = -3.0 * kUnitDC;
-    fields::shExp(P, f, e);
-    EXPECT_NEAR(e[0], std::exp(-3.0) * kUnitDC, 1e-14);
-    for (std::size_t i = 1; i < 25; ++i) EXPECT_EQ(e[i], 0.0);
-    // A smooth zonal log-visibility, rotated off-axis.
-    const glm::dvec3 axis = glm::normalize(glm::dvec3(0.2, 0.9, -0.4));
-    const std::vector<double> fz = sh::projectQuadrature(n, [&](const glm::dvec3& w) { return -0.3 * std::max(0.0, glm::dot(w, axis)); }, 16);
-    fields::shExp(P, fz, e);
-    const std::vector<double> want = sh::projectQuadrature(n, [&](const glm::dvec3& w) { return std::exp(-0.3 * std::max(0.0, glm::dot(w, axis))); }, 16);
-    std::printf("exp* vs proj(exp) %.2e\n", l2(e, want));
-    EXPECT_LT(l2(e, want), 2e-3);
-    std::vector<double> neg(fz);
-    for (double& v : neg) v = -v;
-    fields::shExp(P, neg, g);
-    P.multiply(e, g, one);
-    one[0] -= kUnitDC;
-    std::vector<double> zero(25, 0.0);
-    std::printf("exp*(f) exp*(-f) - 1: %.2e\n", l2(one, zero));
-    EXPECT_LT(l2(one, zero), 2e-3);
-}
-
 // A sphere light's SRF against the closed form between its sample points, and the light's
 // irradiance on a surface facing it, π L sin²α, up to the truncation of the clamped cosine
 // at the order (kTruncation: 3.1% at order 6 for a small disc, measured 2.8%).
@@ -159,7 +132,7 @@ TEST(SourceField, SphereLightMatchesClosedForm) {
     SplitMix64 rng(3);
     double worst = 0.0;
     for (int k = 0; k < 30; ++k) {
-        const glm::dvec3 p = light.center + (0.7 + 12.0 * rng.uniform()) * sh::uniformSphereDirection(rng);
+        const glm::dvec3 p = light.center + (0.7 + 12.0 * rng.uniform()) * uniformSphereDirection(rng);
         const sh::RadianceSH a = f.radiance(p), b = fields::localLightSH(light, p, 6);
         double err = 0.0, norm = 0.0;
         for (std::size_t i = 0; i < a.size(); ++i) {
@@ -330,7 +303,7 @@ TEST(ShadowScene, ExtremesStayBounded) {
     SplitMix64 rng(11);
     for (int b = 0; b < 100; ++b) {
         fields::Placement p;
-        p.rotation = sh::rotationAboutAxis(sh::uniformSphereDirection(rng), 6.0 * rng.uniform());
+        p.rotation = sh::rotationAboutAxis(uniformSphereDirection(rng), 6.0 * rng.uniform());
         p.scale = 0.15 + 0.35 * rng.uniform();
         p.translation = {-3.0 + 6.0 * rng.uniform(), 0.2 + 2.0 * rng.uniform(), -3.0 + 6.0 * rng.uniform()};
         many.push_back({b % 2 ? &sphere : &torus, p});

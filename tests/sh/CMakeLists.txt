@@ -3,6 +3,7 @@ nimbus_add_gtest(test_sh
     basis_test.cpp
     convolution_test.cpp
     cubemap_test.cpp
+    exponential_test.cpp
     peer_test.cpp
     product_test.cpp
     projection_test.cpp

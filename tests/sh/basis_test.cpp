@@ -1,5 +1,6 @@
 // Tests of the SH basis: orthonormality, closed forms, stability at the poles and at high
 // order, and the hard-coded float path against the double recurrence.
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/projection.h>
@@ -9,14 +10,12 @@
 #include <glm/geometric.hpp>
 
 #include <cmath>
-#include <numbers>
 #include <vector>
 
 using namespace nimbus;
 using namespace nimbus::sh;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 }
 
 TEST(Basis, IndexAndCounts) {

@@ -2,6 +2,7 @@
 // light against the closed form, and the spherical cap's zonal harmonics at every order.
 #include "sh_test_util.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/convolution.h>
 #include <nimbus/sh/cubemap.h>
@@ -13,13 +14,11 @@
 #include <glm/geometric.hpp>
 
 #include <cmath>
-#include <numbers>
 
 using namespace nimbus;
 using namespace nimbus::sh;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 
 // Ramamoorthi & Hanrahan 2001, eq. 8, with factorials through lgamma (fine to l = 60).
 double rhClosedForm(int l) {

@@ -3,6 +3,7 @@
 #include "sh_test_util.h"
 #include "test_data.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/image/image.h>
 #include <nimbus/sh/convolution.h>
@@ -16,13 +17,11 @@
 
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 
 using namespace nimbus;
 using namespace nimbus::sh;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 
 CubeMapImage makeCube(int r, const std::function<glm::dvec3(const glm::dvec3&)>& f) {
     CubeMapImage cube{r, std::vector<float>(std::size_t(6) * r * r * 3)};

@@ -8,6 +8,7 @@
 #include "sh_test_util.h"
 #include "test_data.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/sh/convolution.h>
 #include <nimbus/sh/projection.h>
 #include <nimbus/sh/rotation.h>
@@ -20,13 +21,11 @@
 
 #include <cmath>
 #include <fstream>
-#include <numbers>
 
 using namespace nimbus;
 using namespace nimbus::sh;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 
 class PeerVectors : public ::testing::Test {
 protected:

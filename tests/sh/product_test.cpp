@@ -2,6 +2,7 @@
 // Wigner-3j computation, symmetry, and products of projected functions.
 #include "sh_test_util.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/product.h>
 #include <nimbus/sh/projection.h>
@@ -13,13 +14,11 @@
 #include <cmath>
 #include <complex>
 #include <cstdio>
-#include <numbers>
 
 using namespace nimbus;
 using namespace nimbus::sh;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 
 double factorial(int n) { return std::tgamma(n + 1.0); }
 

@@ -2,6 +2,7 @@
 // the lat-long and angular-map quadratures.
 #include "sh_test_util.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/projection.h>
 
@@ -10,13 +11,11 @@
 #include <glm/geometric.hpp>
 
 #include <cmath>
-#include <numbers>
 
 using namespace nimbus;
 using namespace nimbus::sh;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 const double kSqrt4Pi = std::sqrt(4.0 * kPi);
 
 std::vector<float> renderLatLong(int w, int h, const std::function<glm::dvec3(const glm::dvec3&)>& f) {

@@ -2,6 +2,7 @@
 // identity, 180° turns, zonal rotation.
 #include "sh_test_util.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/projection.h>
 #include <nimbus/sh/rotation.h>
@@ -12,13 +13,11 @@
 #include <glm/matrix.hpp>
 
 #include <cmath>
-#include <numbers>
 
 using namespace nimbus;
 using namespace nimbus::sh;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 const glm::dmat3 kSomeRotation = rotationAboutAxis(glm::dvec3(0.234, -0.642, 0.829), 0.423);
 } // namespace
 

@@ -2,6 +2,7 @@
 // bright small source.
 #include "sh_test_util.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/convolution.h>
 #include <nimbus/sh/projection.h>
@@ -14,13 +15,11 @@
 
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 
 using namespace nimbus;
 using namespace nimbus::sh;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 
 // A small bright cap (half-angle 5°, radiance 1000) about `axis`, closed-form SH:
 // c_l,0 = √((2l+1)/4π) · 2π ∫_cosα^1 P_l, rotated to `axis`.

@@ -1,6 +1,6 @@
 #include <nimbus/lattice/probe_field.h>
 
-#include <nimbus/core/atomic_file.h>
+#include <nimbus/core/binary_io.h>
 #include <nimbus/core/error.h>
 
 #include <glm/geometric.hpp>
@@ -19,58 +19,8 @@ constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'R'};
 constexpr std::uint32_t kVersion = 1;
 constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
-constexpr int kMaxDim = 1 << 14;
+constexpr int kMaxDim = kMaxLatticeDim; // nimbus/core/limits.h
 constexpr std::uint32_t kHeaderBytes = 8 + 4 * 4 + 8 * 4 + 4 * 3 + 4 * 3;
-
-// Little-endian writer and bounds-checked reader.
-struct Writer {
-    std::vector<std::uint8_t> bytes;
-    void u8(std::uint8_t v) { bytes.push_back(v); }
-    void u32(std::uint32_t v) {
-        for (int i = 0; i < 4; ++i) bytes.push_back(std::uint8_t(v >> (8 * i)));
-    }
-    void i32(std::int32_t v) { u32(std::uint32_t(v)); }
-    void u64(std::uint64_t v) {
-        for (int i = 0; i < 8; ++i) bytes.push_back(std::uint8_t(v >> (8 * i)));
-    }
-    void f32(float v) { u32(std::bit_cast<std::uint32_t>(v)); }
-    void f64(double v) { u64(std::bit_cast<std::uint64_t>(v)); }
-};
-
-struct Reader {
-    const std::vector<std::uint8_t>& bytes;
-    const std::string& name;
-    std::size_t pos = 0;
-
-    [[noreturn]] void fail(const std::string& what) const { throw FileError(name + ": " + what); }
-    void need(std::size_t n, const char* section) const {
-        if (bytes.size() - pos < n)
-            fail(std::string(section) + ": truncated (expected " + std::to_string(n) + " more bytes at offset " +
-                 std::to_string(pos) + ", the file has " + std::to_string(bytes.size()) + ")");
-    }
-    std::uint32_t u32(const char* s) {
-        need(4, s);
-        std::uint32_t v = 0;
-        for (int i = 0; i < 4; ++i) v |= std::uint32_t(bytes[pos + std::size_t(i)]) << (8 * i);
-        pos += 4;
-        return v;
-    }
-    std::int32_t i32(const char* s) { return std::int32_t(u32(s)); }
-    std::uint64_t u64(const char* s) {
-        need(8, s);
-        std::uint64_t v = 0;
-        for (int i = 0; i < 8; ++i) v |= std::uint64_t(bytes[pos + std::size_t(i)]) << (8 * i);
-        pos += 8;
-        return v;
-    }
-    float f32(const char* s) { return std::bit_cast<float>(u32(s)); }
-    double f64(const char* s) { return std::bit_cast<double>(u64(s)); }
-    void floats(std::vector<float>& out, std::size_t n, const char* s) {
-        need(n * 4, s);
-        out.resize(n);
-        for (std::size_t i = 0; i < n; ++i) out[i] = f32(s);
-    }
-};
 
 } // namespace
 
@@ -80,7 +30,7 @@ void ProbeField::allocate(const std::vector<glm::ivec3>& allocated) {
     bricks = allocated;
     for (std::size_t s = 0; s < bricks.size(); ++s) {
         const glm::ivec3 b = bricks[s];
-        brickTable[std::size_t(b.x) + std::size_t(bd.x) * (std::size_t(b.y) + std::size_t(bd.y) * std::size_t(b.z))] = std::int32_t(s);
+        brickTable[LatticeLayout::brickIndex(b, bd)] = std::int32_t(s);
     }
     const std::size_t probes = probeCapacity();
     const std::size_t n = std::size_t(coefficientCount());
@@ -95,7 +45,7 @@ std::int64_t ProbeField::probeIndex(const glm::ivec3& p) const {
     if (!layout.contains(p)) return -1;
     const glm::ivec3 bd = layout.brickDims();
     const glm::ivec3 b = p / kBrickSize, l = p % kBrickSize;
-    const std::int32_t slot = brickTable[std::size_t(b.x) + std::size_t(bd.x) * (std::size_t(b.y) + std::size_t(bd.y) * std::size_t(b.z))];
+    const std::int32_t slot = brickTable[LatticeLayout::brickIndex(b, bd)];
     if (slot < 0) return -1;
     return std::int64_t(slot) * kProbesPerBrick + l.x + kBrickSize * (l.y + kBrickSize * l.z);
 }
@@ -138,89 +88,76 @@ int distanceBin(const glm::dvec3& d) {
 }
 
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
-    Writer w;
-    for (char c : kMagic) w.u8(std::uint8_t(c));
-    w.u32(kVersion);
-    w.u32(kHeaderBytes);
-    w.u32(std::uint32_t(f.order));
-    w.u32((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0));
-    w.f64(f.layout.origin.x);
-    w.f64(f.layout.origin.y);
-    w.f64(f.layout.origin.z);
-    w.f64(f.layout.spacing);
-    w.i32(f.layout.dims.x);
-    w.i32(f.layout.dims.y);
-    w.i32(f.layout.dims.z);
-    w.u32(std::uint32_t(f.bricks.size()));
-    w.u32(std::uint32_t(f.bakeParameters.size()));
-    w.u32(0);
-    for (std::int32_t s : f.brickTable) w.i32(s);
+    ByteWriter w(std::string_view(kMagic, 8));
+    w.put(kVersion);
+    w.put(kHeaderBytes);
+    w.put(std::uint32_t(f.order));
+    w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0)));
+    w.put(f.layout.origin.x);
+    w.put(f.layout.origin.y);
+    w.put(f.layout.origin.z);
+    w.put(f.layout.spacing);
+    w.put(std::int32_t(f.layout.dims.x));
+    w.put(std::int32_t(f.layout.dims.y));
+    w.put(std::int32_t(f.layout.dims.z));
+    w.put(std::uint32_t(f.bricks.size()));
+    w.put(std::uint32_t(f.bakeParameters.size()));
+    w.put(std::uint32_t(0));
+    for (std::int32_t s : f.brickTable) w.put(s);
     for (const glm::ivec3& b : f.bricks) {
-        w.i32(b.x);
-        w.i32(b.y);
-        w.i32(b.z);
+        w.put(std::int32_t(b.x));
+        w.put(std::int32_t(b.y));
+        w.put(std::int32_t(b.z));
     }
-    for (char c : f.bakeParameters) w.u8(std::uint8_t(c));
-    for (float v : f.sh) w.f32(v);
-    for (float v : f.gradients) w.f32(v);
-    for (std::uint8_t v : f.flags) w.u8(v);
-    for (float v : f.offsets) w.f32(v);
-    for (float v : f.distances) w.f32(v);
-    w.u64(fnv1a64(w.bytes.data(), w.bytes.size()));
-    return std::move(w.bytes);
+    w.putBytes(f.bakeParameters.data(), f.bakeParameters.size());
+    for (float v : f.sh) w.put(v);
+    for (float v : f.gradients) w.put(v);
+    w.putBytes(f.flags.data(), f.flags.size());
+    for (float v : f.offsets) w.put(v);
+    for (float v : f.distances) w.put(v);
+    w.appendChecksum();
+    return w.take();
 }
 
-void writeProbeFile(const std::filesystem::path& path, const ProbeField& field) {
-    const std::vector<std::uint8_t> bytes = serializeProbeFile(field);
-    AtomicOutput out(path);
-    {
-        std::ofstream f(out.path(), std::ios::binary);
-        if (!f) throw FileError(path.string() + ": could not be opened for writing");
-        f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-        f.close();
-        if (!f) throw FileError(path.string() + ": could not be written (disk full?)");
-    }
-    out.commit();
-}
+void writeProbeFile(const std::filesystem::path& path, const ProbeField& field) { writeBytesAtomically(path, serializeProbeFile(field)); }
 
 ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::string& name) {
-    Reader r{bytes, name};
+    ByteReader r(bytes, name);
     r.need(8, "header");
     if (std::memcmp(bytes.data(), kMagic, 8) != 0) r.fail("header: not a nimbus probe file (expected magic NIMBUSPR)");
-    r.pos = 8;
-    const std::uint32_t version = r.u32("header");
+    r.seek(8);
+    const std::uint32_t version = r.get<std::uint32_t>("header");
     if (version != kVersion)
         r.fail("header: version: expected " + std::to_string(kVersion) + " (this nimbus reads version 1), got " + std::to_string(version));
-    const std::uint32_t headerBytes = r.u32("header");
+    const std::uint32_t headerBytes = r.get<std::uint32_t>("header");
     if (headerBytes != kHeaderBytes) r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
     // The checksum first: everything else is then known to be what the writer wrote.
     if (bytes.size() < kHeaderBytes + 8) r.fail("truncated: the file is shorter than its header and checksum");
-    std::uint64_t stored = 0;
-    for (int i = 0; i < 8; ++i) stored |= std::uint64_t(bytes[bytes.size() - 8 + std::size_t(i)]) << (8 * i);
-    if (fnv1a64(bytes.data(), bytes.size() - 8) != stored) r.fail("checksum: mismatch (the file is corrupted or truncated)");
+    if (!r.checksumMatches()) r.fail("checksum: mismatch (the file is corrupted or truncated)");
 
     ProbeField f;
-    f.order = int(r.u32("header"));
-    if (f.order < 1 || f.order > 8) r.fail("header: order: expected 1 to 8, got " + std::to_string(f.order));
-    const std::uint32_t flags = r.u32("header");
+    f.order = int(r.get<std::uint32_t>("header"));
+    if (f.order < 1 || f.order > kMaxFileOrder)
+        r.fail("header: order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(f.order));
+    const std::uint32_t flags = r.get<std::uint32_t>("header");
     if (flags & ~(kFlagGradients | kFlagDistances)) r.fail("header: flags: unknown bits " + std::to_string(flags));
     f.hasGradients = flags & kFlagGradients;
     f.hasDistances = flags & kFlagDistances;
-    f.layout.origin.x = r.f64("header");
-    f.layout.origin.y = r.f64("header");
-    f.layout.origin.z = r.f64("header");
-    f.layout.spacing = r.f64("header");
+    f.layout.origin.x = r.get<double>("header");
+    f.layout.origin.y = r.get<double>("header");
+    f.layout.origin.z = r.get<double>("header");
+    f.layout.spacing = r.get<double>("header");
     if (!std::isfinite(f.layout.origin.x) || !std::isfinite(f.layout.origin.y) || !std::isfinite(f.layout.origin.z))
         r.fail("header: origin: expected finite numbers");
     if (!(f.layout.spacing > 0.0) || !std::isfinite(f.layout.spacing)) r.fail("header: spacing: expected a finite number > 0");
     for (int a = 0; a < 3; ++a) {
-        f.layout.dims[a] = r.i32("header");
+        f.layout.dims[a] = r.get<std::int32_t>("header");
         if (f.layout.dims[a] < 1 || f.layout.dims[a] > kMaxDim)
             r.fail("header: dims: expected 1 to " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(f.layout.dims[a]));
     }
-    const std::uint32_t brickCount = r.u32("header");
-    const std::uint32_t paramBytes = r.u32("header");
-    r.u32("header"); // reserved
+    const std::uint32_t brickCount = r.get<std::uint32_t>("header");
+    const std::uint32_t paramBytes = r.get<std::uint32_t>("header");
+    (void)r.get<std::uint32_t>("header"); // reserved
     const glm::ivec3 bd = f.layout.brickDims();
     const std::size_t tableSize = std::size_t(bd.x) * std::size_t(bd.y) * std::size_t(bd.z);
     if (brickCount > tableSize) r.fail("header: brick count " + std::to_string(brickCount) + " exceeds the lattice's " + std::to_string(tableSize));
@@ -228,7 +165,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     f.brickTable.resize(tableSize);
     std::vector<std::uint8_t> seen(brickCount, 0);
     for (std::size_t i = 0; i < tableSize; ++i) {
-        f.brickTable[i] = r.i32("brick table");
+        f.brickTable[i] = r.get<std::int32_t>("brick table");
         if (f.brickTable[i] < -1 || f.brickTable[i] >= std::int32_t(brickCount))
             r.fail("brick table: entry " + std::to_string(i) + ": expected -1 or a slot below " + std::to_string(brickCount) + ", got " + std::to_string(f.brickTable[i]));
         if (f.brickTable[i] >= 0 && seen[std::size_t(f.brickTable[i])]++) r.fail("brick table: slot " + std::to_string(f.brickTable[i]) + " used twice");
@@ -237,28 +174,28 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     f.bricks.resize(brickCount);
     for (std::size_t s = 0; s < brickCount; ++s) {
         glm::ivec3 b;
-        b.x = r.i32("bricks");
-        b.y = r.i32("bricks");
-        b.z = r.i32("bricks");
+        b.x = r.get<std::int32_t>("bricks");
+        b.y = r.get<std::int32_t>("bricks");
+        b.z = r.get<std::int32_t>("bricks");
         if (b.x < 0 || b.y < 0 || b.z < 0 || b.x >= bd.x || b.y >= bd.y || b.z >= bd.z ||
-            f.brickTable[std::size_t(b.x) + std::size_t(bd.x) * (std::size_t(b.y) + std::size_t(bd.y) * std::size_t(b.z))] != std::int32_t(s))
+            f.brickTable[LatticeLayout::brickIndex(b, bd)] != std::int32_t(s))
             r.fail("bricks: slot " + std::to_string(s) + ": coordinates disagree with the brick table");
         f.bricks[s] = b;
     }
     r.need(paramBytes, "bake parameters");
-    f.bakeParameters.assign(reinterpret_cast<const char*>(bytes.data() + r.pos), paramBytes);
-    r.pos += paramBytes;
+    f.bakeParameters.assign(reinterpret_cast<const char*>(bytes.data() + r.position()), paramBytes);
+    r.seek(r.position() + paramBytes);
     const std::size_t probes = f.probeCapacity();
     const std::size_t n = std::size_t(f.coefficientCount());
     r.floats(f.sh, probes * n * 3, "sh coefficients");
     if (f.hasGradients) r.floats(f.gradients, probes * n * 9, "gradients");
     r.need(probes, "flags");
-    f.flags.assign(bytes.begin() + std::ptrdiff_t(r.pos), bytes.begin() + std::ptrdiff_t(r.pos + probes));
-    r.pos += probes;
+    f.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + probes));
+    r.seek(r.position() + probes);
     r.floats(f.offsets, probes * 3, "offsets");
     if (f.hasDistances) r.floats(f.distances, probes * kDistanceBins * 2, "distances");
-    if (r.pos + 8 != bytes.size())
-        r.fail("size: expected " + std::to_string(r.pos + 8) + " bytes for this header, got " + std::to_string(bytes.size()));
+    if (r.position() + 8 != bytes.size())
+        r.fail("size: expected " + std::to_string(r.position() + 8) + " bytes for this header, got " + std::to_string(bytes.size()));
     for (float v : f.sh)
         if (!std::isfinite(v)) r.fail("sh coefficients: expected finite values");
     return f;

@@ -1,6 +1,7 @@
 #include <nimbus/runtime/probe_volume.h>
 
 #include <nimbus/core/error.h>
+#include <nimbus/lattice/leak_weights.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/convolution.h>
 
@@ -14,10 +15,15 @@
 namespace nimbus::runtime {
 
 namespace {
-// A probe closer to the point than this fraction of the spacing sits at the point: the
-// direction between them is float rounding, so the leak-aware weights skip the visibility
-// and normal terms (as the bake's sampler does).
-constexpr float kCoincident = 1e-3f;
+// The leak-aware weights' constants in float (nimbus/lattice/leak_weights.h); each converts
+// exactly to the float literal the kernels used before they were shared.
+constexpr float kCoincident = float(lattice::kLeakCoincident);
+constexpr float kWrapBias = float(lattice::kLeakWrapBias);
+constexpr float kVarianceFloor = float(lattice::kLeakVarianceFloor);
+constexpr float kChebyshevFloor = float(lattice::kLeakChebyshevFloor);
+constexpr float kWeightFloor = float(lattice::kLeakWeightFloor);
+static_assert(kCoincident == 1e-3f && kWrapBias == 0.2f && kVarianceFloor == 1e-4f && kChebyshevFloor == 1e-4f &&
+              kWeightFloor == 1e-8f);
 
 // Visibility and normal factor of one probe for one point (the DDGI-style weight of
 // radianceSH(), before the trilinear weight).
@@ -29,22 +35,25 @@ inline float leakFactor(const lattice::ProbeField& f, std::size_t i, const glm::
     const float nlen = glm::length(normal);
     if (nlen > 0.0f) {
         const float wrap = 0.5f * (glm::dot(-dir, normal / nlen) + 1.0f);
-        w *= wrap * wrap + 0.2f;
+        w *= wrap * wrap + kWrapBias;
     }
     const int bin = lattice::distanceBin(glm::dvec3(dir));
     const float mean = f.distances[i * lattice::kDistanceBins * 2 + std::size_t(bin) * 2];
     const float mean2 = f.distances[i * lattice::kDistanceBins * 2 + std::size_t(bin) * 2 + 1];
     if (dist > mean) {
         const double spacing = f.layout.spacing;
-        const float var = std::max(mean2 - mean * mean, 1e-4f * float(spacing * spacing));
+        const float var = std::max(mean2 - mean * mean, kVarianceFloor * float(spacing * spacing));
         const float cheb = var / (var + (dist - mean) * (dist - mean));
-        w *= std::max(cheb * cheb * cheb, 1e-4f);
+        w *= std::max(lattice::leakChebyshevPower(cheb), kChebyshevFloor);
     }
     return w;
 }
 } // namespace
 
 ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
+    if (mField.order < 1 || mField.order > kMaxRuntimeOrder) // the kernels' stack buffers
+        throw InvalidArgument("ProbeVolume: field.order: expected 1 to " + std::to_string(kMaxRuntimeOrder) + ", got " +
+                              std::to_string(mField.order));
     const int n = mField.coefficientCount();
     mFallback.assign(std::size_t(n), glm::vec3(0.0f));
     for (int i = 0; i < n; ++i) mIrradianceScale.push_back(float(sh::clampedCosineCoefficient(sh::bandOf(i))));
@@ -55,7 +64,7 @@ ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
             const glm::ivec3 b = mField.bricks[slot] + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
             const bool inside = b.x < bd.x && b.y < bd.y && b.z < bd.z;
             mBrickNeighbours[slot * 8 + std::size_t(c)] =
-                inside ? mField.brickTable[std::size_t(b.x) + std::size_t(bd.x) * (std::size_t(b.y) + std::size_t(bd.y) * std::size_t(b.z))] : -1;
+                inside ? mField.brickTable[lattice::LatticeLayout::brickIndex(b, bd)] : -1;
         }
     if (mField.hasGradients) {
         mShAtLattice = mField.sh;
@@ -106,16 +115,14 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
     const glm::vec3 clamped = cellPos + frac * h;
     const bool useGradients = o.gradients && f.hasGradients;
     const bool leak = o.leakAware && f.hasDistances;
-    const std::uint8_t usable = leak ? std::uint8_t(lattice::kProbeValid) : std::uint8_t(lattice::kProbeValid | lattice::kProbeFilled);
+    const std::uint8_t usable = lattice::ProbeField::usableFlags(leak);
     float wsum = 0.0f;
     for (int round = 0; round < 2 && wsum <= 0.0f; ++round)
         for (int c = 0; c < 8; ++c) {
             const glm::ivec3 corner(c & 1, (c >> 1) & 1, (c >> 2) & 1);
-            const glm::ivec3 p = base + corner;
-            const std::int64_t idx = f.probeIndex(p);
+            const std::int64_t idx = f.cornerProbe(base, c, usable);
             if (idx < 0) continue;
             const std::size_t i = std::size_t(idx);
-            if (!(f.flags[i] & usable)) continue;
             float w = 1.0f;
             if (round == 0)
                 for (int a = 0; a < 3; ++a) w *= corner[a] ? frac[a] : 1.0f - frac[a];
@@ -124,7 +131,7 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
             const glm::vec3 dx = clamped - probePos;
             if (leak) {
                 w *= leakFactor(f, i, dx, normal);
-                w = std::max(w, 1e-8f);
+                w = std::max(w, kWeightFloor);
             }
             const float* s = f.shOf(i);
             const float* g = useGradients ? f.gradientOf(i) : nullptr;
@@ -146,15 +153,15 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
 
 glm::vec3 ProbeVolume::irradianceScalar(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {
     const int n = mField.coefficientCount();
-    glm::vec3 sh[64];
+    glm::vec3 sh[kMaxRuntimeCoefficients];
     radianceSH(pos, normal, o, std::span<glm::vec3>(sh, std::size_t(n)));
-    float y[64];
+    float y[kMaxRuntimeCoefficients];
     const float len = glm::length(normal);
     const glm::vec3 dir = len > 0.0f ? normal / len : glm::vec3(0, 1, 0);
     if (mField.order <= sh::kMaxFastOrder) {
         sh::evalBasisFast(mField.order, dir, std::span<float>(y, std::size_t(n)));
     } else {
-        double yd[64];
+        double yd[kMaxRuntimeCoefficients];
         sh::evalBasis(mField.order, glm::dvec3(dir), std::span<double>(yd, std::size_t(n)));
         for (int k = 0; k < n; ++k) y[k] = float(yd[k]);
     }
@@ -277,12 +284,12 @@ template <int N>
         const V dx = zeroNormal ? V{} : v[3] * invLen;
         const V dy = zeroNormal ? (V{} + 1.0f) : v[4] * invLen;
         const V dz = zeroNormal ? V{} : v[5] * invLen;
-        V y[N > 0 ? N : 64];
+        V y[N > 0 ? N : kMaxRuntimeCoefficients];
         if constexpr (N == 0) std::fill(std::begin(y), std::end(y), V{});
         if (order <= sh::kMaxFastOrder) {
             sh::basisPolynomials(order, dx, dy, dz, y);
         } else {
-            double yd[64];
+            double yd[kMaxRuntimeCoefficients];
             for (int l = 0; l < kLanes; ++l) {
                 sh::evalBasis(order, glm::dvec3(dx[l], dy[l], dz[l]), std::span<double>(yd, std::size_t(n)));
                 for (int k = 0; k < n; ++k) y[k][l] = float(yd[k]);
@@ -325,7 +332,7 @@ template <int N>
                 cache.cell = cell;
                 std::int64_t idx[8]; // data indices (−1: unallocated)
                 const glm::ivec3 lc = cell & 3, cb0 = cell >> 2;
-                const std::int32_t slot0 = brickTable[std::size_t(cb0.x) + std::size_t(brickDims.x) * (std::size_t(cb0.y) + std::size_t(brickDims.y) * std::size_t(cb0.z))];
+                const std::int32_t slot0 = brickTable[lattice::LatticeLayout::brickIndex(cb0, brickDims)];
                 if (slot0 >= 0) { // the cell's brick, then its neighbours' slots
                     const std::int32_t* nb = in.brickNeighbours + std::size_t(slot0) * 8;
                     for (int c = 0; c < 8; ++c) {
@@ -340,7 +347,7 @@ template <int N>
                         idx[c] = -1;
                         if (pc.x < L.dims.x && pc.y < L.dims.y && pc.z < L.dims.z) { // cell ≥ 0 by construction
                             const glm::ivec3 b = pc >> 2, l = pc & 3;
-                            const std::int32_t slot = brickTable[std::size_t(b.x) + std::size_t(brickDims.x) * (std::size_t(b.y) + std::size_t(brickDims.y) * std::size_t(b.z))];
+                            const std::int32_t slot = brickTable[lattice::LatticeLayout::brickIndex(b, brickDims)];
                             if (slot >= 0) idx[c] = std::int64_t(slot) * lattice::kProbesPerBrick + l.x + 4 * (l.y + 4 * l.z);
                         }
                     }
@@ -382,7 +389,7 @@ template <int N>
                             lf[l] = leakFactor(f, i, cellPos + glm::vec3(q[0][l], q[1][l], q[2][l]) - probePos, glm::vec3(v[3][l], v[4][l], v[5][l]));
                     for (int l = 0; l < kLanes; ++l) leakF[c][l] = lf[l];
                     const V lw = tri * lf;
-                    tri = tri > 0.0f ? (lw > 1e-8f ? lw : (V{} + 1e-8f)) : V{};
+                    tri = tri > 0.0f ? (lw > kWeightFloor ? lw : (V{} + kWeightFloor)) : V{};
                 }
                 w[c] = tri;
                 wsum += tri;
@@ -401,7 +408,7 @@ template <int N>
                 for (int c = 0; c < 8; ++c) {
                     V alt = V{} + usableF[c];
                     if (in.leak && usableF[c] > 0.0f)
-                        for (int l = 0; l < kLanes; ++l) alt[l] = std::max(leakF[c][l], 1e-8f);
+                        for (int l = 0; l < kLanes; ++l) alt[l] = std::max(leakF[c][l], kWeightFloor);
                     w[c] = none ? alt : w[c];
                     wsum += w[c];
                 }
@@ -505,7 +512,7 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
         r.size() < count || g.size() < count || b.size() < count)
         throw InvalidArgument("ProbeVolume::irradianceBatch: arrays: expected equal sizes (" + std::to_string(count) + ")");
     if (count == 0) return;
-    static const std::vector<float> zeros(64 * 9, 0.0f);
+    static const std::vector<float> zeros(std::size_t(kMaxRuntimeCoefficients) * 9, 0.0f);
     KernelInput in{&mField, nullptr, mIrradianceScale.data(), zeros.data(), mBrickNeighbours.data(), mFallback.data(), o, o.gradients && mField.hasGradients,
                    o.leakAware && mField.hasDistances};
     if (in.gradients) in.shAtLattice = mShAtLattice.data();

@@ -1,11 +1,13 @@
 // Light sampling shared by the capture's radiosity passes and the reference path tracer.
 #include <nimbus/cubemap/capture.h>
 
+#include <nimbus/core/constants.h>
+#include <nimbus/core/sampling.h>
+
 #include <glm/geometric.hpp>
 
 #include <cmath>
 #include <limits>
-#include <numbers>
 
 namespace nimbus::cubemap {
 
@@ -13,7 +15,6 @@ namespace {
 
 using scene::Light;
 using scene::LightType;
-constexpr double kPi = std::numbers::pi;
 // Shadow rays towards a light stop this many scene epsilons short of it (RayTracer::epsilon).
 constexpr double kShadowMargin = 4.0;
 
@@ -22,23 +23,6 @@ bool visible(const scene::RayTracer& tracer, const glm::dvec3& from, const glm::
 }
 
 } // namespace
-
-void orthonormalBasis(const glm::dvec3& n, glm::dvec3& t, glm::dvec3& b) {
-    const double sign = std::copysign(1.0, n.z);
-    const double a = -1.0 / (sign + n.z);
-    const double bb = n.x * n.y * a;
-    t = {1.0 + sign * n.x * n.x * a, sign * bb, -sign * n.x};
-    b = {bb, sign + n.y * n.y * a, -n.y};
-}
-
-glm::dvec3 coneSample(const glm::dvec3& axis, double cosMax, SplitMix64& rng) {
-    const double cosT = 1.0 - rng.uniform() * (1.0 - cosMax);
-    const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT));
-    const double phi = 2.0 * kPi * rng.uniform();
-    glm::dvec3 t, b;
-    orthonormalBasis(axis, t, b);
-    return glm::normalize(sinT * std::cos(phi) * t + sinT * std::sin(phi) * b + cosT * axis);
-}
 
 glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& ng,
                            SplitMix64& rng, int areaSamples, bool includeAreaLights) {
@@ -71,7 +55,7 @@ glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, 
                             contribution += l.irradiance * c;
                     } else {
                         const double cosMax = std::cos(l.angularRadius);
-                        const glm::dvec3 w = coneSample(toL, cosMax, rng);
+                        const glm::dvec3 w = uniformConeDirection(toL, cosMax, rng);
                         const double c = glm::dot(n, w);
                         const double pdf = 1.0 / (2.0 * kPi * (1.0 - cosMax));
                         const double L = 1.0 / (kPi * std::sin(l.angularRadius) * std::sin(l.angularRadius));
@@ -86,7 +70,7 @@ glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, 
                     if (dist2 <= l.radius * l.radius) break;
                     const double dist = std::sqrt(dist2);
                     const double cosMax = std::sqrt(std::max(0.0, 1.0 - l.radius * l.radius / dist2));
-                    const glm::dvec3 w = coneSample(d / dist, cosMax, rng);
+                    const glm::dvec3 w = uniformConeDirection(d / dist, cosMax, rng);
                     const double c = glm::dot(n, w);
                     if (c <= 0.0) break;
                     const glm::dvec3 o = tracer.offsetFrom(x, ng, w);

@@ -1,5 +1,8 @@
 #include <nimbus/reference/path_tracer.h>
 
+#include <nimbus/core/constants.h>
+#include <nimbus/core/sampling.h>
+
 #include <nimbus/sh/projection.h>
 
 #include <nimbus/core/error.h>
@@ -12,7 +15,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numbers>
 
 namespace nimbus::reference {
 
@@ -22,15 +24,6 @@ using scene::Hit;
 using scene::HitKind;
 using scene::Light;
 using scene::LightType;
-constexpr double kPi = std::numbers::pi;
-
-glm::dvec3 cosineSample(const glm::dvec3& n, SplitMix64& rng) {
-    const double u = rng.uniform(), v = rng.uniform();
-    const double r = std::sqrt(u), phi = 2.0 * kPi * v;
-    glm::dvec3 t, b;
-    cubemap::orthonormalBasis(n, t, b);
-    return glm::normalize(r * std::cos(phi) * t + r * std::sin(phi) * b + std::sqrt(std::max(0.0, 1.0 - u)) * n);
-}
 
 class PathTracer {
 public:
@@ -61,7 +54,7 @@ public:
             if (albedo == glm::dvec3(0.0)) break;
             const glm::dvec3 n = h.shadingNormal;
             L += throughput * albedo / kPi * directLight(h.position, n, h.geometricNormal, rng);
-            const glm::dvec3 next = cosineSample(n, rng);
+            const glm::dvec3 next = cosineHemisphereDirection(n, rng);
             throughput *= albedo; // cos/π · π / (cos/π) with the cosine-weighted pdf
             if (bounce + 1 >= mO.rouletteDepth) {
                 const double q = std::min(0.95, std::max({throughput.x, throughput.y, throughput.z}));
@@ -123,11 +116,11 @@ glm::dvec3 standardError(const glm::dvec3& sum, const glm::dvec3& sumSq, double 
 } // namespace
 
 RadianceSHEstimate radianceSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order, const ReferenceOptions& o) {
-    sh::requireOrder(order, 32, "reference::radianceSH");
+    sh::requireOrder(order, kMaxTestedShOrder, "reference::radianceSH");
     const PathTracer pt(tracer, o);
     const std::size_t n = std::size_t(sh::coefficientCount(order));
     const Moments m = runBlocks(n, o, [&](SplitMix64& rng, std::vector<glm::dvec3>& out) {
-        const glm::dvec3 w = sh::uniformSphereDirection(rng);
+        const glm::dvec3 w = uniformSphereDirection(rng);
         const glm::dvec3 L = pt.Li(p, w, true, rng) * (4.0 * kPi);
         thread_local std::vector<double> y;
         y.resize(n);
@@ -156,7 +149,7 @@ IrradianceEstimate irradiance(const scene::RayTracer& tracer, const glm::dvec3& 
         // Lights by next-event estimation at p, everything else through cosine-weighted rays
         // (which therefore ignore area lights: no energy twice).
         const glm::dvec3 direct = pt.directLight(p, n, n, rng);
-        const glm::dvec3 w = cosineSample(n, rng);
+        const glm::dvec3 w = cosineHemisphereDirection(n, rng);
         out[0] = direct + kPi * pt.Li(tracer.offsetFrom(p, n, w), w, false, rng);
     });
     IrradianceEstimate est;

@@ -53,7 +53,7 @@ glm::dvec3 normalisedOrThrow(const glm::dvec3& d, const char* who) {
 } // namespace
 
 void evalBasis(int order, const glm::dvec3& dirIn, std::span<double> out) {
-    requireOrder(order, 1 << 12, "sh::evalBasis");
+    requireOrder(order, kMaxShOrder, "sh::evalBasis");
     if (out.size() < std::size_t(coefficientCount(order)))
         throw InvalidArgument("sh::evalBasis: out: expected " +
                               std::to_string(coefficientCount(order)) + " values, got " +
@@ -102,7 +102,7 @@ void evalBasis(int order, const glm::dvec3& dirIn, std::span<double> out) {
 }
 
 std::vector<double> evalBasis(int order, const glm::dvec3& dir) {
-    requireOrder(order, 1 << 12, "sh::evalBasis");
+    requireOrder(order, kMaxShOrder, "sh::evalBasis");
     std::vector<double> out(std::size_t(coefficientCount(order)));
     evalBasis(order, dir, out);
     return out;
@@ -131,7 +131,7 @@ void evalBasisFast(int order, const glm::vec3& d, std::span<float> out) {
 }
 
 void evalBasisBatch(int order, std::span<const glm::vec3> dirs, std::span<float> out) {
-    requireOrder(order, 1 << 12, "sh::evalBasisBatch");
+    requireOrder(order, kMaxShOrder, "sh::evalBasisBatch");
     const std::size_t n = std::size_t(coefficientCount(order));
     if (out.size() < dirs.size() * n)
         throw InvalidArgument("sh::evalBasisBatch: out: expected " +

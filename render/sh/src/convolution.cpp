@@ -25,16 +25,6 @@ double phongLobeCoefficient(double exponent, int l) {
     return (exponent + 1.0) * clampedPowerLegendreMoment(exponent, l);
 }
 
-void convolveZonal(std::span<double> coeffs, std::span<const double> kernel) {
-    for (std::size_t i = 0; i < coeffs.size(); ++i) {
-        const std::size_t l = std::size_t(bandOf(int(i)));
-        if (l >= kernel.size())
-            throw InvalidArgument("sh::convolveZonal: kernel: expected " + std::to_string(l + 1) +
-                                  " bands, got " + std::to_string(kernel.size()));
-        coeffs[i] *= kernel[l];
-    }
-}
-
 IrradianceSH irradianceFromRadiance(const RadianceSH& radiance) {
     IrradianceSH out(radiance.order());
     for (std::size_t i = 0; i < out.size(); ++i) out[i] = radiance[i] * clampedCosineCoefficient(bandOf(int(i)));
@@ -47,12 +37,6 @@ glm::dvec3 evalIrradiance(const IrradianceSH& irradiance, const glm::dvec3& norm
 
 glm::dvec3 irradiance(const RadianceSH& radiance, const glm::dvec3& normal) {
     return evalIrradiance(irradianceFromRadiance(radiance), normal);
-}
-
-RadianceSH convolvePhong(const RadianceSH& radiance, double exponent) {
-    RadianceSH out = radiance;
-    for (std::size_t i = 0; i < out.size(); ++i) out[i] *= phongLobeCoefficient(exponent, bandOf(int(i)));
-    return out;
 }
 
 } // namespace nimbus::sh

@@ -223,7 +223,7 @@ CubeMapImage cubeFromLatLong(const RgbImageView& latLong, int resolution, int su
 }
 
 RadianceSH projectCubeMapReference(int order, const CubeMapView& cube) {
-    requireOrder(order, 1 << 12, "sh::projectCubeMapReference");
+    requireOrder(order, kMaxShOrder, "sh::projectCubeMapReference");
     requireCube(cube, "sh::projectCubeMapReference");
     const int r = cube.resolution;
     RadianceSH out(order);
@@ -300,7 +300,7 @@ void dot3(const float* __restrict w, const float* __restrict r, const float* __r
 } // namespace
 
 CubeProjection::CubeProjection(int order, int resolution) : mOrder(order), mResolution(resolution) {
-    requireOrder(order, 1 << 12, "sh::CubeProjection");
+    requireOrder(order, kMaxShOrder, "sh::CubeProjection");
     requireResolution(resolution, "sh::CubeProjection");
     const std::size_t n = std::size_t(coefficientCount(order));
     mTexels = std::size_t(6) * std::size_t(resolution) * std::size_t(resolution);

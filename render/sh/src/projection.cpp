@@ -1,19 +1,19 @@
 #include <nimbus/sh/projection.h>
 
+#include <nimbus/core/constants.h>
+#include <nimbus/core/sampling.h>
+
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 
 #include <glm/geometric.hpp>
 
 #include <cmath>
-#include <numbers>
 #include <string>
 
 namespace nimbus::sh {
 
 namespace {
-
-constexpr double kPi = std::numbers::pi;
 
 
 void requireCount(int n, const char* who, const char* what) {
@@ -37,7 +37,7 @@ RadianceSH projectDirections(int order, const RadianceFunction& f,
 } // namespace
 
 RadianceSH projectSamples(int order, std::span<const RadianceSample> samples) {
-    requireOrder(order, 1 << 12, "sh::projectSamples");
+    requireOrder(order, kMaxShOrder, "sh::projectSamples");
     RadianceSH out(order);
     std::vector<double> y(out.size());
     for (const RadianceSample& s : samples) {
@@ -46,13 +46,6 @@ RadianceSH projectSamples(int order, std::span<const RadianceSample> samples) {
         for (std::size_t i = 0; i < y.size(); ++i) out[i] += y[i] * v;
     }
     return out;
-}
-
-glm::dvec3 sphereFromSquare(double u, double v) {
-    const double z = 1.0 - 2.0 * u;
-    const double r = std::sqrt(std::max(0.0, 1.0 - z * z));
-    const double phi = 2.0 * kPi * v;
-    return {r * std::cos(phi), r * std::sin(phi), z};
 }
 
 std::vector<glm::dvec3> uniformSphereDirections(int count, std::uint64_t seed) {
@@ -83,14 +76,14 @@ std::vector<glm::dvec3> stratifiedSphereDirections(int strata, std::uint64_t see
 
 RadianceSH projectMonteCarlo(int order, const RadianceFunction& f, int sampleCount,
                              std::uint64_t seed) {
-    requireOrder(order, 1 << 12, "sh::projectMonteCarlo");
+    requireOrder(order, kMaxShOrder, "sh::projectMonteCarlo");
     const auto dirs = uniformSphereDirections(sampleCount, seed);
     return projectDirections(order, f, dirs, 4.0 * kPi / sampleCount);
 }
 
 RadianceSH projectStratified(int order, const RadianceFunction& f, int strata,
                              std::uint64_t seed) {
-    requireOrder(order, 1 << 12, "sh::projectStratified");
+    requireOrder(order, kMaxShOrder, "sh::projectStratified");
     const auto dirs = stratifiedSphereDirections(strata, seed);
     return projectDirections(order, f, dirs, 4.0 * kPi / double(dirs.size()));
 }
@@ -143,7 +136,7 @@ SphereQuadrature sphereQuadrature(int nodes) {
 }
 
 RadianceSH projectQuadrature(int order, const RadianceFunction& f, int nodes) {
-    requireOrder(order, 1 << 12, "sh::projectQuadrature");
+    requireOrder(order, kMaxShOrder, "sh::projectQuadrature");
     const SphereQuadrature q = sphereQuadrature(nodes);
     RadianceSH out(order);
     std::vector<double> y(out.size());
@@ -156,7 +149,7 @@ RadianceSH projectQuadrature(int order, const RadianceFunction& f, int nodes) {
 }
 
 std::vector<double> projectQuadrature(int order, const ScalarFunction& f, int nodes) {
-    requireOrder(order, 1 << 12, "sh::projectQuadrature");
+    requireOrder(order, kMaxShOrder, "sh::projectQuadrature");
     const SphereQuadrature q = sphereQuadrature(nodes);
     std::vector<double> out(std::size_t(coefficientCount(order)), 0.0), y(out.size());
     for (std::size_t k = 0; k < q.dirs.size(); ++k) {
@@ -168,7 +161,7 @@ std::vector<double> projectQuadrature(int order, const ScalarFunction& f, int no
 }
 
 RadianceSH projectLatLong(int order, const RgbImageView& image) {
-    requireOrder(order, 1 << 12, "sh::projectLatLong");
+    requireOrder(order, kMaxShOrder, "sh::projectLatLong");
     requireValidImage(image, "sh::projectLatLong");
     RadianceSH out(order);
     std::vector<double> y(out.size());
@@ -189,7 +182,7 @@ RadianceSH projectLatLong(int order, const RgbImageView& image) {
 }
 
 RadianceSH projectAngularMap(int order, const RgbImageView& image) {
-    requireOrder(order, 1 << 12, "sh::projectAngularMap");
+    requireOrder(order, kMaxShOrder, "sh::projectAngularMap");
     requireValidImage(image, "sh::projectAngularMap");
     const int w = image.width, h = image.height;
     if (w != h)

@@ -36,7 +36,7 @@ double P(int i, int a, int b, int l, const Band& r1, const Band& prev) {
 } // namespace
 
 ShRotation::ShRotation(const glm::dmat3& rotation, int order) : mOrder(order), mRotation(rotation) {
-    requireOrder(order, 256, "sh::ShRotation");
+    requireOrder(order, kMaxRotationOrder, "sh::ShRotation");
     for (int c = 0; c < 3; ++c) {
         const glm::dvec3 col = rotation[c];
         if (!std::isfinite(col.x) || !std::isfinite(col.y) || !std::isfinite(col.z))
@@ -229,7 +229,7 @@ void ZyzRotator::apply(const glm::dmat3& R, std::span<const double> in, std::spa
 
 void rotateZonal(std::span<const double> zonal, const glm::dvec3& axis, std::span<double> out) {
     const int order = int(zonal.size());
-    requireOrder(order, 1 << 12, "sh::rotateZonal");
+    requireOrder(order, kMaxShOrder, "sh::rotateZonal");
     if (out.size() < std::size_t(coefficientCount(order)))
         throw InvalidArgument("sh::rotateZonal: out: expected " + std::to_string(coefficientCount(order)) +
                               " values, got " + std::to_string(out.size()));

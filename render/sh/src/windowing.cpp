@@ -10,7 +10,7 @@
 namespace nimbus::sh {
 
 std::vector<double> windowWeights(WindowKind kind, double width, int order) {
-    requireOrder(order, 1 << 12, "sh::windowWeights");
+    requireOrder(order, kMaxShOrder, "sh::windowWeights");
     if (!(width > 0.0) || !std::isfinite(width))
         throw InvalidArgument("sh::windowWeights: width: expected a finite value > 0");
     std::vector<double> w(std::size_t(order), 0.0);
@@ -24,7 +24,7 @@ std::vector<double> windowWeights(WindowKind kind, double width, int order) {
 }
 
 std::vector<double> heatKernelWeights(double lambda, int order) {
-    requireOrder(order, 1 << 12, "sh::heatKernelWeights");
+    requireOrder(order, kMaxShOrder, "sh::heatKernelWeights");
     std::vector<double> w(static_cast<std::size_t>(order));
     for (int l = 0; l < order; ++l) w[std::size_t(l)] = std::exp(-lambda * l * (l + 1.0));
     return w;

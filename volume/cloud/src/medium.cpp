@@ -102,7 +102,7 @@ Medium loadMedium(const std::filesystem::path& path, const std::string& gridName
             have += (have.empty() ? "" : ", ") + ("'" + g + "' (" + meta->valueType() + ")");
         }
         throw FileError(name + ": no grid named '" + gridName + "'; the file has " + (have.empty() ? "no grids" : have) +
-                        " (choose one with --grid)");
+                        " (choose one by its name: loadMedium's gridName)");
     }
     const openvdb::GridBase::Ptr base = file.readGrid(gridName);
     file.close();

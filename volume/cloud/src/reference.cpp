@@ -2,6 +2,7 @@
 
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
+#include <nimbus/core/sampling.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/projection.h>
 
@@ -28,10 +29,11 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
     const Medium m = effectiveMedium(input);
     float maxDensity = 0.0f;
     for (float d : m.density) maxDensity = std::max(maxDensity, d);
-    const double majorant = m.densityScale * double(maxDensity);
+    const double majorant = m.extinction(maxDensity);
+    sh::requireOrder(lighting.order(), kMaxFileOrder, "referenceScattered: lighting"); // the stack buffer below
     const int order = lighting.order(), n = order * order;
     auto environment = [&](const glm::dvec3& dir) {
-        double y[64];
+        double y[kMaxFileOrder * kMaxFileOrder];
         sh::evalBasis(order, dir, std::span<double>(y, std::size_t(n)));
         glm::dvec3 L(0.0);
         for (int k = 0; k < n; ++k) L += lighting[k] * y[k];
@@ -58,7 +60,7 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
             if (rng.uniform() >= m.albedo) return glm::dvec3(0.0); // absorbed
             ++scatterings;
             p += t * d;
-            d = sh::uniformSphereDirection(rng);
+            d = uniformSphereDirection(rng);
         }
         return glm::dvec3(0.0);
     };
@@ -69,7 +71,7 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
         SplitMix64 rng(streamSeed(seed, b));
         const std::uint64_t end = std::min(samples, (b + 1) * kBlock);
         for (std::uint64_t s = b * kBlock; s < end; ++s) {
-            const glm::dvec3 v = m.albedo * incoming(x, sh::uniformSphereDirection(rng), rng);
+            const glm::dvec3 v = m.albedo * incoming(x, uniformSphereDirection(rng), rng);
             sum[b] += v;
             sum2[b] += v * v;
         }

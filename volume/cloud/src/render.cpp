@@ -55,7 +55,7 @@ bool clipToMedium(const Medium& m, const glm::dvec3& o, const glm::dvec3& d, dou
 double extinctionAt(const Medium& m, const glm::dvec3& p) {
     float d;
     sampleTrilinear(m, m.density, 1, p, &d);
-    return m.densityScale * double(d);
+    return m.extinction(d);
 }
 
 sh::RadianceSH builtInSky(int order) {
@@ -85,7 +85,7 @@ std::vector<float> renderCloud(const Medium& m, const std::vector<float>& radian
     // σ and σJ, premultiplied (Note in render.h).
     std::vector<float> grid(m.voxelCount() * 4);
     for (std::size_t i = 0; i < m.voxelCount(); ++i) {
-        const float s = float(m.densityScale) * m.density[i];
+        const float s = float(m.extinction(i));
         grid[4 * i] = s;
         for (int ch = 0; ch < 3; ++ch) grid[4 * i + 1 + std::size_t(ch)] = s * radiance[3 * i + std::size_t(ch)];
     }

@@ -187,7 +187,8 @@ double bandZeroSum(const std::vector<float>& t, int n) {
 
 TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, TransferReport& report, const BounceCallback& onBounce) {
     validate(input, "cloud medium");
-    if (o.order < 1 || o.order > 8) throw InvalidArgument("cloud transfer: order: expected 1 to 8, got " + std::to_string(o.order));
+    if (o.order < 1 || o.order > kMaxFileOrder)
+        throw InvalidArgument("cloud transfer: order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(o.order));
     if (o.maxBounces < 0) throw InvalidArgument("cloud transfer: bounces: expected >= 0");
     if (!(o.tolerance >= 0.0)) throw InvalidArgument("cloud transfer: tolerance: expected >= 0");
     if (o.directions < 0) throw InvalidArgument("cloud transfer: directions: expected >= 0");
@@ -206,7 +207,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
             field.active.push_back(std::uint32_t(i));
         }
     std::vector<float> sigma(m.voxelCount());
-    for (std::size_t i = 0; i < sigma.size(); ++i) sigma[i] = float(m.densityScale * double(m.density[i]));
+    for (std::size_t i = 0; i < sigma.size(); ++i) sigma[i] = float(m.extinction(i));
     report = {};
     report.activeVoxels = field.active.size();
     report.boxVoxels = m.voxelCount();
@@ -451,7 +452,8 @@ TransferField readTransfer(const std::filesystem::path& path) {
     };
     TransferField f;
     f.order = metaInt("nimbus_order");
-    if (f.order < 1 || f.order > 8) throw FileError(name + ": metadata nimbus_order: expected 1 to 8, got " + std::to_string(f.order));
+    if (f.order < 1 || f.order > kMaxFileOrder)
+        throw FileError(name + ": metadata nimbus_order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(f.order));
     f.bounces = metaInt("nimbus_bounces");
     const auto conv = first->getMetadata<openvdb::BoolMetadata>("nimbus_converged");
     f.converged = conv && conv->value();

@@ -4,6 +4,7 @@
 
 #include <nimbus/core/atomic_file.h>
 #include <nimbus/core/checksum.h>
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 #include <nimbus/scene/ray_tracer.h>
@@ -31,7 +32,6 @@ namespace nimbus::fields {
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 constexpr double kFourPi = 4.0 * std::numbers::pi;
 
 // ∫₀^{2π} max(0, A + B cos φ) dφ for B ≥ 0.
@@ -255,8 +255,8 @@ AoField AoField::bake(const scene::Mesh& mesh, const AoFieldOptions& o, AoBakeRe
                 // Inside the bounding sphere every direction may be blocked; outside, only
                 // those towards it: sample that cone (far more precise at a distance).
                 const double cosBeta = r > f.mRadius ? std::sqrt(1.0 - (f.mRadius / r) * (f.mRadius / r)) : -1.0;
-                detail::capDirections(N, cosBeta, 2.0 * kPi * rng.uniform(), local);
-                const glm::dmat3 frame = detail::frameAround(-w);
+                fibonacciCapDirections(N, cosBeta, 2.0 * kPi * rng.uniform(), local);
+                const glm::dmat3 frame = Frame::fromZ(-w).matrix();
                 for (int n = 0; n < N; ++n) dirs[std::size_t(n)] = glm::vec3(frame * local[std::size_t(n)]);
                 tracer.intersectFrom(glm::vec3(q.x), dirs, hits);
                 cast += std::uint64_t(N);
@@ -381,18 +381,18 @@ constexpr std::uint32_t kVersion = 1;
 } // namespace
 
 void AoField::write(const std::filesystem::path& file) const {
-    detail::BinaryWriter b(kMagic);
+    ByteWriter b(std::string_view(kMagic, 8));
     b.put(kVersion);
     b.put(std::uint32_t(mResolution));
     for (double v : {mCenter.x, mCenter.y, mCenter.z, mRadius, mOuter}) b.put(v);
     for (const Texel& t : mTexels)
         for (float x : {t.a, t.b, t.c, t.c0[0], t.c0[1], t.c0[2], t.r0}) b.put(x);
-    b.commit(file, "AO field");
+    detail::commitFieldFile(file, b);
 }
 
 AoField AoField::read(const std::filesystem::path& file) {
     constexpr std::size_t kHeader = 8 + 4 + 4 + 5 * 8;
-    detail::BinaryReader b(file, kMagic, kHeader, "an AO field", "an AO field from 'nimbus fields bake --kind ao'");
+    detail::FieldFileReader b(file, std::string_view(kMagic, 8), kHeader, "an AO field", "an AO field written by nimbus");
     std::uint32_t version = 0, res = 0;
     b.get(version);
     if (version != kVersion) b.fail("version: expected " + std::to_string(kVersion) + ", got " + std::to_string(version));

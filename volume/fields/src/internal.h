@@ -1,9 +1,9 @@
 // Helpers shared by the AO field and the shadow fields (not installed).
 #pragma once
 
-#include <nimbus/core/atomic_file.h>
-#include <nimbus/core/checksum.h>
+#include <nimbus/core/binary_io.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/sampling.h>
 #include <nimbus/scene/scene.h>
 #include <nimbus/sh/cubemap.h>
 
@@ -23,25 +23,6 @@
 #include <vector>
 
 namespace nimbus::fields::detail {
-
-/// A Fibonacci lattice on the cap of half-angle β around +Z (cos β = cosBeta), rotated by
-/// `spin` about the axis: low discrepancy with equal solid angle per direction.
-inline void capDirections(int n, double cosBeta, double spin, std::vector<glm::dvec3>& out) {
-    out.resize(std::size_t(n));
-    const double golden = std::numbers::pi * (3.0 - std::sqrt(5.0));
-    for (int i = 0; i < n; ++i) {
-        const double z = 1.0 - (i + 0.5) / n * (1.0 - cosBeta);
-        const double s = std::sqrt(std::max(0.0, 1.0 - z * z)), phi = spin + golden * i;
-        out[std::size_t(i)] = {s * std::cos(phi), s * std::sin(phi), z};
-    }
-}
-
-/// An orthonormal frame whose third column is the unit vector z.
-inline glm::dmat3 frameAround(const glm::dvec3& z) {
-    const glm::dvec3 helper = std::abs(z.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
-    const glm::dvec3 x = glm::normalize(glm::cross(helper, z));
-    return glm::dmat3(x, glm::cross(z, x), z);
-}
 
 /// The four texels of a cube map (face resolution R, sh/cubemap.h layout, index
 /// (face·R + j)·R + i) nearest a unit direction, with bilinear weights clamped at the face's
@@ -86,65 +67,26 @@ inline scene::Scene occluderScene(const scene::Mesh& mesh) {
     return sc;
 }
 
-/// Little-endian binary record with a trailing FNV-1a checksum.
-class BinaryWriter {
+/// A field file in memory with the shared reader over it (nimbus/core/binary_io.h): its magic
+/// and minimum size checked, positioned after the magic.
+struct OwnedBytes {
+    std::vector<std::uint8_t> bytes;
+};
+class FieldFileReader : private OwnedBytes, public ByteReader {
 public:
-    explicit BinaryWriter(const char (&magic)[8]) { mBytes.insert(mBytes.end(), magic, magic + 8); }
-    template <class T>
-    void put(const T& v) {
-        const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
-        mBytes.insert(mBytes.end(), p, p + sizeof(T));
+    FieldFileReader(const std::filesystem::path& file, std::string_view magic, std::size_t headerBytes, const std::string& what,
+                    const std::string& producer)
+        : OwnedBytes{readFileBytes(file, what)}, ByteReader(OwnedBytes::bytes, file.string()) {
+        if (size() < headerBytes + 8)
+            fail("expected " + what + " (at least " + std::to_string(headerBytes + 8) + " bytes), got " + std::to_string(size()) + " bytes");
+        requireMagic(magic, producer);
     }
-    /// Appends the checksum and writes the file atomically (FileError names `what`).
-    void commit(const std::filesystem::path& file, const std::string& what) {
-        put(fnv1a64(mBytes.data(), mBytes.size()));
-        AtomicOutput out(file);
-        {
-            std::ofstream s(out.path(), std::ios::binary);
-            s.write(reinterpret_cast<const char*>(mBytes.data()), std::streamsize(mBytes.size()));
-            if (!s) throw FileError(file.string() + ": could not write the " + what);
-        }
-        out.commit();
-    }
-
-private:
-    std::vector<std::uint8_t> mBytes;
 };
 
-class BinaryReader {
-public:
-    /// Reads the whole file and checks its magic and minimum size (FileError otherwise).
-    BinaryReader(const std::filesystem::path& file, const char (&magic)[8], std::size_t headerBytes, const std::string& what,
-                 const std::string& producer)
-        : mFile(file) {
-        std::ifstream s(file, std::ios::binary);
-        if (!s) throw FileError(file.string() + ": cannot open the " + what + " file");
-        mBytes.assign(std::istreambuf_iterator<char>(s), std::istreambuf_iterator<char>());
-        if (mBytes.size() < headerBytes + 8)
-            fail("expected " + what + " (at least " + std::to_string(headerBytes + 8) + " bytes), got " + std::to_string(mBytes.size()) + " bytes");
-        if (std::memcmp(mBytes.data(), magic, 8) != 0) fail(std::string("magic: expected ") + magic + " (" + producer + ")");
-        mAt = 8;
-    }
-    [[noreturn]] void fail(const std::string& what) const { throw FileError(mFile.string() + ": " + what); }
-    template <class T>
-    void get(T& v) {
-        if (mAt + sizeof(T) > mBytes.size()) fail("truncated");
-        std::memcpy(&v, mBytes.data() + mAt, sizeof(T));
-        mAt += sizeof(T);
-    }
-    /// Checks that the file is exactly `want` bytes and that its checksum matches.
-    void requireSizeAndChecksum(std::size_t want, const std::string& forWhat) const {
-        if (mBytes.size() != want)
-            fail("size: expected " + std::to_string(want) + " bytes for " + forWhat + ", got " + std::to_string(mBytes.size()));
-        std::uint64_t stored = 0;
-        std::memcpy(&stored, mBytes.data() + mBytes.size() - 8, 8);
-        if (fnv1a64(mBytes.data(), mBytes.size() - 8) != stored) fail("checksum: mismatch (the file is corrupted or truncated)");
-    }
-
-private:
-    std::filesystem::path mFile;
-    std::vector<std::uint8_t> mBytes;
-    std::size_t mAt = 0;
-};
+/// Appends the checksum and writes the file atomically.
+inline void commitFieldFile(const std::filesystem::path& file, ByteWriter& b) {
+    b.appendChecksum();
+    writeBytesAtomically(file, b.bytes());
+}
 
 } // namespace nimbus::fields::detail

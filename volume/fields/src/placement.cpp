@@ -1,6 +1,7 @@
 #include <nimbus/fields/placement.h>
 
 #include <nimbus/core/random.h>
+#include <nimbus/core/sampling.h>
 
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
@@ -22,17 +23,14 @@ scene::Mesh placeMesh(const scene::Mesh& m, const Placement& pl) {
 
 double rayTracedOcclusion(const scene::RayTracer& tracer, const glm::dvec3& p, const glm::dvec3& n, int samples, std::uint64_t seed) {
     const int side = std::max(1, int(std::lround(std::sqrt(double(samples)))));
-    const glm::dvec3 helper = std::abs(n.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0);
-    const glm::dvec3 t = glm::normalize(glm::cross(helper, n)), b = glm::cross(n, t);
+    const Frame frame = Frame::fromZ(n);
     SplitMix64 rng(seed);
     std::vector<glm::vec3> dirs;
     dirs.reserve(std::size_t(side) * std::size_t(side));
     for (int i = 0; i < side; ++i)
         for (int j = 0; j < side; ++j) { // cosine-weighted: a uniform disc lifted to the hemisphere
             const double u = (i + rng.uniform()) / side, v = (j + rng.uniform()) / side;
-            const double r = std::sqrt(u), phi = 2.0 * std::numbers::pi * v;
-            const double x = r * std::cos(phi), y = r * std::sin(phi), z = std::sqrt(std::max(0.0, 1.0 - u));
-            dirs.emplace_back(x * t + y * b + z * n);
+            dirs.emplace_back(cosineHemisphereDirection(frame, u, v));
         }
     const glm::dvec3 origin = p + tracer.epsilon() * n;
     std::vector<scene::HitRecord> hits(dirs.size());

@@ -2,6 +2,7 @@
 
 #include "internal.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/random.h>
 #include <nimbus/scene/ray_tracer.h>
 #include <nimbus/sh/basis.h>
@@ -20,7 +21,6 @@ namespace nimbus::fields {
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 constexpr double kFourPi = 4.0 * std::numbers::pi;
 const double kUnitDC = 2.0 * std::sqrt(kPi); // SH coefficient of the constant 1 (Y₀₀ = 1/(2√π))
 
@@ -39,10 +39,7 @@ void requireLayout(int shells, int resolution, const char* who) {
 } // namespace
 
 glm::dmat3 sampleFrame(const glm::dvec3& dir, int face) {
-    const glm::dvec3 z = -dir;
-    const glm::dvec3& right = sh::cubeFaceFrame(sh::CubeFace(face)).right;
-    const glm::dvec3 x = glm::normalize(right - glm::dot(right, z) * z);
-    return glm::dmat3(x, glm::cross(z, x), z);
+    return Frame::fromZX(-dir, sh::cubeFaceFrame(sh::CubeFace(face)).right).matrix();
 }
 
 // ---- Shells ---------------------------------------------------------------------------------
@@ -147,7 +144,7 @@ ShellLayout::Taps ShellLayout::taps(const glm::dvec3& p, bool fadeOut) const {
 // Ṽ, the order-n reconstruction, is clamped below at e^kLogFloor and projected back (a
 // Gauss–Legendre product rule of 2n + 2 nodes in cos θ), which keeps e^kLogFloor (1.8%) of
 // the light behind a fully blocking object. Its log is then the f with exp*(f) = that
-// vector in the truncated product algebra (shLog: Newton from the projection of the
+// vector in the truncated product algebra (sh::logStar: Newton from the projection of the
 // pointwise log), so that one blocker alone exponentiates back to its own visibility and the
 // two paths differ only where several blockers meet. The projected pointwise log alone
 // would not: exp* of it darkened a lamp's shadow by 16% more than the product path did.
@@ -202,8 +199,8 @@ OcclusionField OcclusionField::bake(const scene::Mesh& mesh, const OcclusionFiel
             // that cone (equal solid angle per ray); inside, the whole sphere.
             const double cosBeta = r > f.mRadius ? std::sqrt(1.0 - (f.mRadius / r) * (f.mRadius / r)) : -1.0;
             SplitMix64 rng(streamSeed(o.seed, s));
-            detail::capDirections(M, cosBeta, 2.0 * kPi * rng.uniform(), local);
-            const glm::dmat3 frame = detail::frameAround(r > 0.0 ? (L.center - p) / r : glm::dvec3(0, 0, 1));
+            fibonacciCapDirections(M, cosBeta, 2.0 * kPi * rng.uniform(), local);
+            const glm::dmat3 frame = Frame::fromZ(r > 0.0 ? (L.center - p) / r : glm::dvec3(0, 0, 1)).matrix();
             for (int k = 0; k < M; ++k) dirs[std::size_t(k)] = glm::vec3(frame * local[std::size_t(k)]);
             tracer.intersectFrom(glm::vec3(p), dirs, hits);
             cast += std::uint64_t(M);
@@ -229,7 +226,7 @@ OcclusionField OcclusionField::bake(const scene::Mesh& mesh, const OcclusionFiel
                     target[std::size_t(i)] += vc * quad.weights[q] * yq[i];
                 }
             }
-            shLog(product, target, lg, lg);
+            sh::logStar(product, target, lg, lg);
             // Into the sample's own frame (Note [Aligned interpolation]).
             const std::size_t perShell = L.texelsPerShell();
             const int face = int(s % perShell / (std::size_t(L.resolution) * std::size_t(L.resolution)));
@@ -284,7 +281,7 @@ constexpr std::size_t kOofHeader = 8 + 4 * 4 + 4 * 8; // then the radii
 } // namespace
 
 void OcclusionField::write(const std::filesystem::path& file) const {
-    detail::BinaryWriter b(kOofMagic);
+    ByteWriter b(std::string_view(kOofMagic, 8));
     b.put(kOofVersion);
     b.put(std::uint32_t(mOrder));
     b.put(std::uint32_t(mLayout.shells()));
@@ -293,11 +290,11 @@ void OcclusionField::write(const std::filesystem::path& file) const {
     for (double r : mLayout.radii) b.put(r);
     for (float v : mOcclusion) b.put(v);
     for (float v : mLog) b.put(v);
-    b.commit(file, "occlusion field");
+    detail::commitFieldFile(file, b);
 }
 
 OcclusionField OcclusionField::read(const std::filesystem::path& file) {
-    detail::BinaryReader b(file, kOofMagic, kOofHeader, "an occlusion field", "a shadow field from 'nimbus fields bake --kind shadow'");
+    detail::FieldFileReader b(file, std::string_view(kOofMagic, 8), kOofHeader, "an occlusion field", "a shadow field written by nimbus");
     std::uint32_t version = 0, order = 0, shells = 0, res = 0;
     b.get(version);
     if (version != kOofVersion) b.fail("version: expected " + std::to_string(kOofVersion) + ", got " + std::to_string(version));
@@ -495,123 +492,6 @@ std::vector<double> cosineZonal(int order) {
 
 std::vector<double> cosineTransfer(int order, const glm::dvec3& normal) { return sh::rotateZonal(cosineZonal(order), normal); }
 
-// ---- exp* -----------------------------------------------------------------------------------
-
-// Note [exp*]. In the algebra of order-n SH vectors with the truncated product a * b
-// (sh::TripleProduct), exp*(f) = Σ f^k / k!. Ren et al. isolate the DC term, which commutes
-// with everything and exponentiates as a scalar: exp*(f) = e^{f₀/(2√π)} exp*(f̂), f̂ = f − f₀.
-// The rest is evaluated by scaling and squaring: with s = ‖f̂‖ n / (2√π) — a bound on
-// max |f̂(ω)| (Cauchy–Schwarz and Σ Y_i² = n²/4π) — and h = f̂ / 2^k for the least k with
-// s / 2^k ≤ 1/2, exp*(h) ≈ 1 + h(1 + h/2(1 + h/3(1 + h/4))) (truncation ≤ 0.5⁵/5! = 2.6e-4
-// relative) by 3 products, then squared k times. 3 + k products in all, whatever the number
-// of blockers summed into f; Ren et al.'s optimal-linear table would be cheaper still (one
-// scaled sum) at some accuracy.
-void shExp(const sh::TripleProduct& product, std::span<const double> f, std::span<double> out) {
-    const int n = product.order();
-    const std::size_t nn = std::size_t(n) * std::size_t(n);
-    thread_local std::vector<double> h, e, t; // no allocation per call once a thread has run one
-    h.assign(f.begin(), f.begin() + std::ptrdiff_t(nn));
-    e.assign(nn, 0.0);
-    t.resize(nn);
-    const double dc = h[0] / kUnitDC;
-    h[0] = 0.0;
-    double norm = 0.0;
-    for (double v : h) norm += v * v;
-    const double bound = std::sqrt(norm) * n / kUnitDC;
-    int k = 0;
-    while (bound / std::ldexp(1.0, k) > 0.5 && k < 60) ++k;
-    for (double& v : h) v = std::ldexp(v, -k);
-    e[0] = kUnitDC; // 1
-    for (int term = 4; term >= 1; --term) {
-        // e ← 1 + (h / term) * e
-        product.multiply(h, e, t);
-        for (std::size_t i = 0; i < nn; ++i) e[i] = t[i] / term;
-        e[0] += kUnitDC;
-    }
-    for (int s = 0; s < k; ++s) {
-        product.multiply(e, e, t);
-        e.swap(t);
-    }
-    const double scale = std::exp(dc);
-    for (std::size_t i = 0; i < nn; ++i) out[i] = scale * e[i];
-}
-
-namespace {
-
-// Solves A x = b (A n×n row-major, overwritten) by Gaussian elimination with partial
-// pivoting; false when singular.
-bool solveDense(std::vector<double>& A, std::vector<double>& b, std::size_t n) {
-    for (std::size_t c = 0; c < n; ++c) {
-        std::size_t p = c;
-        for (std::size_t r = c + 1; r < n; ++r)
-            if (std::abs(A[r * n + c]) > std::abs(A[p * n + c])) p = r;
-        if (!(std::abs(A[p * n + c]) > 1e-300)) return false;
-        if (p != c) {
-            for (std::size_t k = 0; k < n; ++k) std::swap(A[c * n + k], A[p * n + k]);
-            std::swap(b[c], b[p]);
-        }
-        for (std::size_t r = c + 1; r < n; ++r) {
-            const double f = A[r * n + c] / A[c * n + c];
-            if (f == 0.0) continue;
-            for (std::size_t k = c; k < n; ++k) A[r * n + k] -= f * A[c * n + k];
-            b[r] -= f * b[c];
-        }
-    }
-    for (std::size_t c = n; c-- > 0;) {
-        double v = b[c];
-        for (std::size_t k = c + 1; k < n; ++k) v -= A[c * n + k] * b[k];
-        b[c] = v / A[c * n + c];
-    }
-    for (std::size_t c = 0; c < n; ++c)
-        if (!std::isfinite(b[c])) return false;
-    return true;
-}
-
-double norm2(std::span<const double> v) {
-    double s = 0.0;
-    for (double x : v) s += x * x;
-    return std::sqrt(s);
-}
-
-} // namespace
-
-// Newton on F(f) = exp*(f) − g with the Jacobian approximated by multiplication by exp*(f)
-// (exact in a commutative, associative algebra; the truncated product is commutative but
-// only nearly associative), each step halved until the residual falls. Stops at a residual
-// of 1e-9 ‖g‖, after 12 steps, or when no step helps; returns the best iterate.
-void shLog(const sh::TripleProduct& product, std::span<const double> g, std::span<const double> initial, std::span<double> out) {
-    const std::size_t nn = std::size_t(product.order()) * std::size_t(product.order());
-    std::vector<double> f(initial.begin(), initial.begin() + std::ptrdiff_t(nn)), e(nn), r(nn), trial(nn), A;
-    auto residual = [&](const std::vector<double>& x, std::vector<double>& ex, std::vector<double>& res) {
-        shExp(product, x, ex);
-        for (std::size_t i = 0; i < nn; ++i) res[i] = g[i] - ex[i];
-        return norm2(res);
-    };
-    double err = residual(f, e, r);
-    const double goal = 1e-9 * norm2(g);
-    std::vector<double> eTrial(nn), rTrial(nn);
-    for (int it = 0; it < 12 && err > goal; ++it) {
-        A = product.productMatrix(e);
-        std::vector<double> step = r;
-        if (!solveDense(A, step, nn)) break;
-        bool improved = false;
-        for (double scale = 1.0; scale > 1.0 / 64; scale *= 0.5) {
-            for (std::size_t i = 0; i < nn; ++i) trial[i] = f[i] + scale * step[i];
-            const double t = residual(trial, eTrial, rTrial);
-            if (t < err) {
-                f.swap(trial);
-                e.swap(eTrial);
-                r.swap(rTrial);
-                err = t;
-                improved = true;
-                break;
-            }
-        }
-        if (!improved) break;
-    }
-    std::copy(f.begin(), f.end(), out.begin());
-}
-
 // ---- Receiver ---------------------------------------------------------------------------------
 
 ShadowScene::ShadowScene(int order, std::vector<ShadowBlocker> blockers, std::vector<ShadowLight> lights, sh::RadianceSH distant)
@@ -716,7 +596,7 @@ glm::dvec3 ShadowScene::irradiance(const glm::dvec3& x, const glm::dvec3& nrm, S
                 for (std::size_t i = 0; i < nn; ++i) q.sum[i] += q.rotated[i];
                 any = true;
             }
-            if (any) shExp(mProduct, q.sum, q.V);
+            if (any) sh::expStar(mProduct, q.sum, q.V);
         }
         if (any)
             mProduct.multiply(q.V, q.T, out);

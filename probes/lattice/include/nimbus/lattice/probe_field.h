@@ -20,9 +20,11 @@
 #pragma once
 
 #include <nimbus/core/checksum.h>
+#include <nimbus/core/limits.h>
 
 #include <glm/vec3.hpp>
 
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -46,6 +48,12 @@ struct LatticeLayout {
     glm::ivec3 dims{1, 1, 1};  ///< probes along each axis
 
     glm::ivec3 brickDims() const { return (dims + glm::ivec3(kBrickSize - 1)) / kBrickSize; }
+    /// Entry of brick `b` (brick coordinates, each below brickDims()) in ProbeField::brickTable:
+    /// b.x + bx·(b.y + by·b.z). The static form takes brickDims() precomputed, for hot loops.
+    static std::size_t brickIndex(const glm::ivec3& b, const glm::ivec3& brickDims) {
+        return std::size_t(b.x) + std::size_t(brickDims.x) * (std::size_t(b.y) + std::size_t(brickDims.y) * std::size_t(b.z));
+    }
+    std::size_t brickIndex(const glm::ivec3& b) const { return brickIndex(b, brickDims()); }
     glm::dvec3 position(const glm::ivec3& p) const { return origin + spacing * glm::dvec3(p); }
     bool contains(const glm::ivec3& p) const {
         return p.x >= 0 && p.y >= 0 && p.z >= 0 && p.x < dims.x && p.y < dims.y && p.z < dims.z;
@@ -81,6 +89,17 @@ public:
     std::int64_t probeIndex(const glm::ivec3& p) const;
     /// Lattice coordinates of data index `index`.
     glm::ivec3 probeCoord(std::size_t index) const;
+    /// The flags a sampler accepts: measured probes only when leak-aware (a filled probe is a
+    /// guess from its neighbours, possibly across a wall), else measured and filled ones.
+    static std::uint8_t usableFlags(bool leakAware) {
+        return leakAware ? std::uint8_t(kProbeValid) : std::uint8_t(kProbeValid | kProbeFilled);
+    }
+    /// Data index of corner `c` (bit 0: +x, bit 1: +y, bit 2: +z) of the lattice cell whose
+    /// lowest corner is `base`, or −1 when that probe is not allocated or has none of `accepted`.
+    std::int64_t cornerProbe(const glm::ivec3& base, int c, std::uint8_t accepted) const {
+        const std::int64_t idx = probeIndex(base + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1));
+        return idx >= 0 && (flags[std::size_t(idx)] & accepted) ? idx : -1;
+    }
     /// True if `index` is a real lattice probe (bricks on the boundary have padding slots).
     bool inLattice(std::size_t index) const { return layout.contains(probeCoord(index)); }
 

@@ -5,7 +5,8 @@
 // .nprobe file (fully validated by nimbus::lattice) and answers, for world-space positions
 // [m] and unit normals:
 //   * irradiance(positionWS, normalWS) → RGB [W/m²];
-//   * radianceSH(positionWS) → the interpolated radiance SH (for PRT objects, glossy shading);
+//   * radianceSH(positionWS, normalWS, options, out) → the interpolated radiance SH (for PRT
+//     objects, glossy shading; the normal only steers the leak-aware weights);
 //   * batch forms over structure-of-arrays inputs.
 // Interpolation is trilinear over the 8 surrounding probes, optionally extrapolating each
 // along its gradient and weighting it by visibility (the bake's distance statistics) and the

@@ -73,10 +73,6 @@ sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3
 glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& normalWS,
                            const glm::dvec3& geometricNormalWS, SplitMix64& rng, int areaSamples, bool includeAreaLights = true);
 
-/// An orthonormal basis (t, b) around unit `n` (Duff et al. 2017, branchless).
-void orthonormalBasis(const glm::dvec3& n, glm::dvec3& t, glm::dvec3& b);
-/// A uniform direction in the cone of half-angle acos(cosMax) around unit `axis`.
-glm::dvec3 coneSample(const glm::dvec3& axis, double cosMax, SplitMix64& rng);
 
 /// The radiance SH seen at `pointWS`: the capture projected with `table` (order and
 /// resolution must match), plus analyticLightsSH().

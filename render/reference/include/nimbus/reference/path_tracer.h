@@ -36,7 +36,7 @@ struct ReferenceOptions {
 
 inline constexpr std::uint64_t kBlockSize = 256;
 
-/// Radiance arriving at `pointWS` from direction `dirWS` (one path sample).
+/// A Monte Carlo estimate of radiance SH: the mean and the standard error of each coefficient.
 struct RadianceSHEstimate {
     sh::RadianceSH mean;
     std::vector<glm::dvec3> standardError; ///< per coefficient

@@ -17,6 +17,8 @@
 // Thread-safety: every function here is pure and may be called concurrently.
 #pragma once
 
+#include <nimbus/core/limits.h>
+
 #include <glm/vec3.hpp>
 
 #include <cstddef>
@@ -29,7 +31,7 @@ namespace nimbus::sh {
 inline constexpr int kMaxFastOrder = 5;
 /// Highest order the recurrence is tested to (bands 0…31). It works well beyond, but the
 /// tests, and therefore the promise, stop here.
-inline constexpr int kMaxTestedOrder = 32;
+inline constexpr int kMaxTestedOrder = kMaxTestedShOrder; // nimbus/core/limits.h
 
 /// Index of (l, m) in a coefficient vector: l(l+1)+m.
 constexpr int index(int l, int m) { return l * (l + 1) + m; }

@@ -28,7 +28,7 @@ public:
     ShRgb() = default;
     /// An order-n expansion with all n² coefficients zero.
     explicit ShRgb(int order) : mOrder(order), mCoeffs(std::size_t(coefficientCount(order))) {
-        requireOrder(order, 1 << 16, "ShRgb");
+        requireOrder(order, kMaxShOrder, "ShRgb");
     }
 
     int order() const { return mOrder; }

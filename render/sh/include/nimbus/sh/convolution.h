@@ -33,18 +33,11 @@ double clampedCosineCoefficient(int l);
 /// over the sphere (so Λ_0 = 1): Λ_l = (s+1) ∫₀¹ tˢ P_l(t) dt. s ≥ 0.
 double phongLobeCoefficient(double exponent, int l);
 
-/// Multiplies band l of `coeffs` by kernel[l] in place (kernel has ≥ order entries).
-void convolveZonal(std::span<double> coeffs, std::span<const double> kernel);
-
 /// Irradiance SH from radiance SH: E_l,m = Â_l L_l,m.
 IrradianceSH irradianceFromRadiance(const RadianceSH& radiance);
 /// E(n) evaluated from irradiance SH (n of any length, normalised inside).
 glm::dvec3 evalIrradiance(const IrradianceSH& irradiance, const glm::dvec3& normal);
 /// E(n) straight from radiance SH.
 glm::dvec3 irradiance(const RadianceSH& radiance, const glm::dvec3& normal);
-
-/// Convolves radiance with a normalised Phong lobe of the given exponent (a glossy
-/// pre-filter): the result is again a radiance-like quantity, so it keeps RadianceSH.
-RadianceSH convolvePhong(const RadianceSH& radiance, double exponent);
 
 } // namespace nimbus::sh

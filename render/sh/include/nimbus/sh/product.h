@@ -21,7 +21,7 @@
 
 namespace nimbus::sh {
 
-inline constexpr int kMaxProductOrder = 12;
+using nimbus::kMaxProductOrder; // nimbus/core/limits.h
 
 class TripleProduct {
 public:

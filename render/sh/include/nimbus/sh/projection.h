@@ -44,14 +44,6 @@ RadianceSH projectSamples(int order, std::span<const RadianceSample> samples);
 
 /// `count` uniformly distributed directions on the sphere (deterministic for `seed`).
 std::vector<glm::dvec3> uniformSphereDirections(int count, std::uint64_t seed);
-/// The equal-area map of the unit square onto the sphere: z = 1 − 2u, φ = 2πv.
-glm::dvec3 sphereFromSquare(double u, double v);
-/// One uniformly distributed unit direction: sphereFromSquare of two draws (u first).
-inline glm::dvec3 uniformSphereDirection(SplitMix64& rng) {
-    const double u = rng.uniform();
-    const double v = rng.uniform();
-    return sphereFromSquare(u, v);
-}
 /// `strata`² directions, one jittered sample in each cell of an equal-area grid
 /// (cos θ × φ) over the sphere.
 std::vector<glm::dvec3> stratifiedSphereDirections(int strata, std::uint64_t seed);

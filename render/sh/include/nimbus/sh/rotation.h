@@ -64,7 +64,7 @@ private:
 /// order: applying costs 2 Σ(2l+1)² + O(n²) multiply-adds with nothing to build, where an
 /// ShRotation builds its band matrices first (2.4 µs at order 5; bench_sh). Same meaning as
 /// ShRotation(R).apply, to 1e-12 (tests).
-inline constexpr int kMaxZyzOrder = 16;
+using nimbus::kMaxZyzOrder; // nimbus/core/limits.h
 inline constexpr int kMaxZyzCoefficients = kMaxZyzOrder * kMaxZyzOrder;
 
 class ZyzRotator {

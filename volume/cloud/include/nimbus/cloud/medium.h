@@ -42,6 +42,10 @@ struct Medium {
     }
     glm::dvec3 position(const glm::ivec3& p) const { return origin + voxelSize * glm::dvec3(p); }
     glm::dvec3 centre() const { return origin + 0.5 * voxelSize * glm::dvec3(dims - 1); }
+    /// Extinction σ_t [1/m] of a density value, and of voxel i: the one place density becomes
+    /// extinction.
+    double extinction(float densityValue) const { return densityScale * double(densityValue); }
+    double extinction(std::size_t i) const { return extinction(density[i]); }
     /// Voxels with density > 0.
     std::size_t activeCount() const;
 };

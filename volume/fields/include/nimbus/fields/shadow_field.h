@@ -50,6 +50,7 @@
 #include <nimbus/fields/placement.h>
 #include <nimbus/scene/scene.h>
 #include <nimbus/sh/coeffs.h>
+#include <nimbus/sh/exponential.h>
 #include <nimbus/sh/product.h>
 #include <nimbus/sh/rotation.h>
 
@@ -66,7 +67,7 @@
 namespace nimbus::fields {
 
 inline constexpr int kMinShadowOrder = 1;
-inline constexpr int kMaxShadowOrder = 8;
+inline constexpr int kMaxShadowOrder = kMaxFileOrder; // nimbus/core/limits.h
 
 /// K shells × 6·R² texels around `center`, at increasing radii.
 struct ShellLayout {
@@ -210,13 +211,6 @@ private:
 /// normal n: the clamped cosine's zonal coefficients Â_l √((2l+1)/4π), rotated to n.
 std::vector<double> cosineTransfer(int order, const glm::dvec3& normal);
 
-/// exp* in the order-n SH product algebra by DC isolation and scaling and squaring
-/// (Note [exp*]): coefficients of exp(f) as far as order-n products can say.
-void shExp(const sh::TripleProduct& product, std::span<const double> f, std::span<double> out);
-
-/// log* in the same algebra: the f with exp*(f) = g (g the SH of a positive function), by
-/// Newton's method from `initial` (Note [log V]); `out` may alias `initial`.
-void shLog(const sh::TripleProduct& product, std::span<const double> g, std::span<const double> initial, std::span<double> out);
 
 enum class ShadowMethod { Product, Exponentiation };
 

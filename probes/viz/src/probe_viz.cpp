@@ -1,6 +1,7 @@
 #include <nimbus/viz/probe_viz.h>
 
 #include <nimbus/core/atomic_file.h>
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/image/image.h>
 #include <nimbus/runtime/probe_volume.h>
@@ -38,15 +39,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <numbers>
 #include <string>
 #include <vector>
 
 namespace nimbus::viz {
 
 namespace {
-
-constexpr double kPi = std::numbers::pi;
 
 double luminance(const glm::dvec3& c) { return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z; }
 
@@ -178,7 +176,7 @@ VizReport renderProbeField(const lattice::ProbeField& f, const VizOptions& o, co
         throw InvalidArgument("viz: size: expected 16 to 8192 pixels each way, got " + std::to_string(o.width) + "x" + std::to_string(o.height));
     if (o.sliceAxis < 0 || o.sliceAxis > 2) throw InvalidArgument("viz: slice axis: expected 0 (x), 1 (y) or 2 (z)");
     if (o.mode == Mode::Gradients && !f.hasGradients)
-        throw InvalidArgument("viz: gradients: the probe field was baked without gradients (bake with --gradients)");
+        throw InvalidArgument("viz: gradients: the probe field was baked without gradients (expected one baked with BakeOptions::gradients)");
     if (!(o.exposure >= 0.0) || !(o.probeRadius >= 0.0)) throw InvalidArgument("viz: exposure and probe radius: expected >= 0");
     if (!std::getenv("DISPLAY"))
         throw FileError("viz: no X display to render with (DISPLAY is unset): run under xvfb-run, or let 'nimbus viz' start it");

@@ -1,0 +1,160 @@
+// nimbus/core/binary_io.h — the one binary encoding every nimbus file format uses: explicit
+// little-endian integers and IEEE-754 floats whatever the host, a bounds-checked reader
+// whose errors name the file and the section, and a trailing FNV-1a 64 checksum
+// (nimbus/core/checksum.h) over everything before it.
+//
+//     ByteWriter w("NIMBUSAO");           // 8-byte magic
+//     w.put(std::uint32_t(1));            // version …
+//     w.appendChecksum();
+//     writeBytesAtomically(path, w.bytes());
+//
+//     const std::vector<std::uint8_t> bytes = readFileBytes(path, "an AO field");
+//     ByteReader r(bytes, path.string());
+//     r.requireMagic("NIMBUSAO", "an AO field written by nimbus");
+//     const auto version = r.get<std::uint32_t>("header");
+//
+// Supported values: std::uint8_t, std::int32_t, std::uint32_t, std::uint64_t, float, double.
+//
+// Thread-safety: writers and readers are plain values.
+#pragma once
+
+#include <nimbus/core/atomic_file.h>
+#include <nimbus/core/checksum.h>
+#include <nimbus/core/error.h>
+
+#include <bit>
+#include <cstddef>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <span>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <vector>
+
+namespace nimbus {
+
+namespace detail {
+template <typename T>
+inline constexpr bool kBinaryValue = std::is_same_v<T, std::uint8_t> || std::is_same_v<T, std::int32_t> ||
+                                     std::is_same_v<T, std::uint32_t> || std::is_same_v<T, std::uint64_t> ||
+                                     std::is_same_v<T, float> || std::is_same_v<T, double>;
+template <typename T>
+using BinaryBits = std::conditional_t<sizeof(T) == 8, std::uint64_t, std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint8_t>>;
+} // namespace detail
+
+class ByteWriter {
+public:
+    ByteWriter() = default;
+    /// Starts with `magic` (its bytes, no terminator).
+    explicit ByteWriter(std::string_view magic) { mBytes.insert(mBytes.end(), magic.begin(), magic.end()); }
+
+    template <typename T>
+    void put(T v) {
+        static_assert(detail::kBinaryValue<T>, "ByteWriter::put: not a value of the nimbus binary encoding");
+        const auto bits = std::bit_cast<detail::BinaryBits<T>>(v);
+        for (std::size_t i = 0; i < sizeof(T); ++i) mBytes.push_back(std::uint8_t(bits >> (8 * i)));
+    }
+    void putBytes(const void* data, std::size_t n) {
+        const auto* p = static_cast<const std::uint8_t*>(data);
+        mBytes.insert(mBytes.end(), p, p + n);
+    }
+    /// Appends the FNV-1a 64 checksum of every byte so far.
+    void appendChecksum() { put(fnv1a64(mBytes.data(), mBytes.size())); }
+
+    const std::vector<std::uint8_t>& bytes() const { return mBytes; }
+    std::vector<std::uint8_t> take() { return std::move(mBytes); }
+
+private:
+    std::vector<std::uint8_t> mBytes;
+};
+
+/// Writes `bytes` to `path` all or nothing (AtomicOutput); FileError naming the file when the
+/// folder is missing, the file cannot be opened, or a write or the close fails (disk full).
+inline void writeBytesAtomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
+    AtomicOutput out(path);
+    {
+        std::ofstream f(out.path(), std::ios::binary);
+        if (!f) throw FileError(path.string() + ": could not be opened for writing");
+        f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+        f.close();
+        if (!f) throw FileError(path.string() + ": could not be written (disk full?)");
+    }
+    out.commit();
+}
+
+/// The whole file; FileError naming it (and `what` it should be) when it cannot be opened.
+inline std::vector<std::uint8_t> readFileBytes(const std::filesystem::path& path, const std::string& what) {
+    std::ifstream s(path, std::ios::binary);
+    if (!s) throw FileError(path.string() + ": cannot open the " + what + " file");
+    return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(s), std::istreambuf_iterator<char>());
+}
+
+class ByteReader {
+public:
+    /// Reads `bytes` (which must outlive the reader); `name` (the file) starts every message.
+    ByteReader(std::span<const std::uint8_t> bytes, std::string name) : mBytes(bytes), mName(std::move(name)) {}
+
+    [[noreturn]] void fail(const std::string& what) const { throw FileError(mName + ": " + what); }
+    /// FileError "<section>: truncated …" unless `n` more bytes remain.
+    void need(std::size_t n, const char* section) const {
+        if (mBytes.size() - mPos < n)
+            fail(std::string(section) + ": truncated (expected " + std::to_string(n) + " more bytes at offset " + std::to_string(mPos) +
+                 ", the file has " + std::to_string(mBytes.size()) + ")");
+    }
+    /// Checks the 8-byte magic at the start and moves past it.
+    void requireMagic(std::string_view magic, const std::string& expected) {
+        need(magic.size(), "header");
+        if (std::memcmp(mBytes.data(), magic.data(), magic.size()) != 0)
+            fail("magic: expected " + std::string(magic.substr(0, magic.find('\0'))) + " (" + expected + ")");
+        mPos = magic.size();
+    }
+
+    template <typename T>
+    T get(const char* section) {
+        static_assert(detail::kBinaryValue<T>, "ByteReader::get: not a value of the nimbus binary encoding");
+        need(sizeof(T), section);
+        detail::BinaryBits<T> bits = 0;
+        for (std::size_t i = 0; i < sizeof(T); ++i) bits |= detail::BinaryBits<T>(mBytes[mPos + i]) << (8 * i);
+        mPos += sizeof(T);
+        return std::bit_cast<T>(bits);
+    }
+    template <typename T>
+    void get(T& v, const char* section = "data") {
+        v = get<T>(section);
+    }
+    void floats(std::vector<float>& out, std::size_t n, const char* section) {
+        need(n * 4, section);
+        out.resize(n);
+        for (std::size_t i = 0; i < n; ++i) out[i] = get<float>(section);
+    }
+
+    /// True when the last 8 bytes are the FNV-1a 64 checksum of the rest.
+    bool checksumMatches() const {
+        if (mBytes.size() < 8) return false;
+        std::uint64_t stored = 0;
+        for (std::size_t i = 0; i < 8; ++i) stored |= std::uint64_t(mBytes[mBytes.size() - 8 + i]) << (8 * i);
+        return fnv1a64(mBytes.data(), mBytes.size() - 8) == stored;
+    }
+    /// FileError unless the file is exactly `want` bytes (for `forWhat`) with a matching checksum.
+    void requireSizeAndChecksum(std::size_t want, const std::string& forWhat) const {
+        if (mBytes.size() != want)
+            fail("size: expected " + std::to_string(want) + " bytes for " + forWhat + ", got " + std::to_string(mBytes.size()));
+        if (!checksumMatches()) fail("checksum: mismatch (the file is corrupted or truncated)");
+    }
+
+    std::size_t position() const { return mPos; }
+    void seek(std::size_t pos) { mPos = pos; }
+    std::size_t size() const { return mBytes.size(); }
+    std::span<const std::uint8_t> bytes() const { return mBytes; }
+
+private:
+    std::span<const std::uint8_t> mBytes;
+    std::string mName;
+    std::size_t mPos = 0;
+};
+
+} // namespace nimbus

@@ -1,0 +1,49 @@
+// nimbus/core/limits.h — every size limit nimbus enforces, named once per meaning.
+//
+// A check anywhere in nimbus uses one of these names; a fixed-size buffer that depends on one
+// derives its size from it and static_asserts the relation, so raising a limit cannot
+// silently overflow a stack array. "Order n" is the SH convention of nimbus/sh/basis.h:
+// bands 0 … n−1, n² coefficients.
+#pragma once
+
+#include <cstdint>
+
+namespace nimbus {
+
+// ---- The SH core (nimbus::sh)
+
+/// Largest order the SH core evaluates and projects (the recurrence of Note [Recurrence] is
+/// stable far beyond it; the limit only keeps n² coefficients addressable).
+inline constexpr int kMaxShOrder = 1 << 12;
+/// Largest order the test suite checks against closed forms and the peer's vectors; what the
+/// command line offers for `sh project`, and the reference path tracer's SH.
+inline constexpr int kMaxTestedShOrder = 32;
+/// Largest order of a dense per-band rotation (sh::ShRotation; its matrices grow as n³).
+inline constexpr int kMaxRotationOrder = 256;
+/// Largest order of the Euler-angle rotator (sh::ZyzRotator; stack buffers of n² doubles).
+inline constexpr int kMaxZyzOrder = 16;
+/// Largest order of triple products (sh::TripleProduct; its Gaunt tensor grows as n⁵).
+inline constexpr int kMaxProductOrder = 12;
+/// Largest order a probe capture at one point is offered at (`nimbus scene probe`).
+inline constexpr int kMaxCaptureOrder = 16;
+
+// ---- Files and the runtime
+
+/// Largest SH order any nimbus file stores: the .nprobe lattice, the cloud transfer grids and
+/// the shadow fields. Every loader rejects more, so code that reads files may size its
+/// buffers by it.
+inline constexpr int kMaxFileOrder = 8;
+/// Largest order the runtime library samples: whatever a file may hold.
+inline constexpr int kMaxRuntimeOrder = kMaxFileOrder;
+/// Coefficients of the runtime's largest order: its stack buffers.
+inline constexpr int kMaxRuntimeCoefficients = kMaxRuntimeOrder * kMaxRuntimeOrder;
+/// Largest lattice extent of a .nprobe file, probes per axis.
+inline constexpr int kMaxLatticeDim = 1 << 14;
+
+static_assert(kMaxRuntimeOrder <= kMaxFileOrder, "the runtime reads every order a file may hold");
+static_assert(kMaxFileOrder <= kMaxZyzOrder, "stored SH must be rotatable by sh::ZyzRotator");
+static_assert(kMaxFileOrder <= kMaxProductOrder, "shadow fields multiply stored SH");
+static_assert(kMaxZyzOrder <= kMaxRotationOrder && kMaxRotationOrder <= kMaxShOrder);
+static_assert(kMaxTestedShOrder <= kMaxShOrder && kMaxCaptureOrder <= kMaxTestedShOrder);
+
+} // namespace nimbus
