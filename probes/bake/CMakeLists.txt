@@ -1,5 +1,13 @@
-# nimbus::bake — the probe bake: capture passes, progressive radiosity, validity, gradients.
+# nimbus::bake — the probe bake as named stages (include/nimbus/bake/bake.h lists them).
 nimbus_add_module(bake
-  SOURCES src/bake.cpp src/sample.cpp
-  PUBLIC_DEPS nimbus::lattice nimbus::scene nimbus::sh
-  PRIVATE_DEPS nimbus::cubemap nimbus::reference TBB::tbb nlohmann_json::nlohmann_json)
+  SOURCES
+    src/bake.cpp
+    src/capture_pass.cpp
+    src/dilate.cpp
+    src/error_estimate.cpp
+    src/gradients.cpp
+    src/lattice_plan.cpp
+    src/relocate.cpp
+    src/sample.cpp
+  PUBLIC_DEPS nimbus::lattice nimbus::scene nimbus::sh nimbus::cubemap
+  PRIVATE_DEPS nimbus::reference TBB::tbb nlohmann_json::nlohmann_json)

@@ -1,45 +1,33 @@
 // The probe bake against closed forms and the reference: the furnace, the Cornell box,
 // determinism across thread counts, probes inside solids, light leaks, exports.
+#include "bake_fixture.h"
 #include "scene_builders.h"
 #include "test_data.h"
 
 #include <nimbus/bake/bake.h>
+#include <nimbus/core/constants.h>
 #include <nimbus/cubemap/capture.h>
 #include <nimbus/core/random.h>
-#include <nimbus/export/export.h>
 #include <nimbus/reference/path_tracer.h>
 #include <nimbus/scene/ray_tracer.h>
 #include <nimbus/sh/convolution.h>
 
 #include <gtest/gtest.h>
-#include <openvdb/openvdb.h>
 #include <tbb/global_control.h>
-#include <vtkFloatArray.h>
-#include <vtkNew.h>
-#include <vtkPointData.h>
-#include <vtkPolyData.h>
-#include <vtkUnsignedCharArray.h>
-#include <vtkXMLPolyDataReader.h>
 
 #include <glm/geometric.hpp>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 
 using namespace nimbus;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 
 bake::BakeOptions furnaceOptions() {
-    bake::BakeOptions o;
-    o.spacing = 0.5;
-    o.cubeRes = 8;
-    o.bounces = 80;
+    bake::BakeOptions o = test::bakeOptions(0.5, 8, 80);
     o.tolerance = 2e-4;
-    o.errorPoints = 0;
     return o;
 }
 } // namespace
@@ -73,15 +61,11 @@ TEST(Bake, FurnaceConvergesToClosedForm) {
 
 // Bit-identical output whatever the thread count.
 TEST(Bake, DeterministicWhateverTheThreadCount) {
-    const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/cornell_box/cornell_box.json");
-    const scene::RayTracer t(s);
-    bake::BakeOptions o;
-    o.spacing = 0.12;
-    o.cubeRes = 8;
+    const test::TracedScene traced("cornell_box");
+    const scene::RayTracer& t = traced.tracer;
+    bake::BakeOptions o = test::bakeOptions(0.12, 8, 2);
     o.supersample = 2;
-    o.bounces = 2;
     o.gradients = bake::GradientKind::Capture;
-    o.errorPoints = 0;
     std::vector<std::uint8_t> one, two;
     {
         tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
@@ -142,13 +126,9 @@ TEST(Bake, ProbesInsideASolidAreDetected) {
 // 60% p95; order 5 alone brings the mean to 15%, half the spacing alone to 16% (printed
 // below), so both sources weigh about equally. Bounds: mean 25%, p95 75%.
 TEST(Bake, CornellBoxAgainstReference) {
-    const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/cornell_box/cornell_box.json");
-    const scene::RayTracer t(s);
-    bake::BakeOptions o;
-    o.spacing = 0.07;
-    o.cubeRes = 16;
-    o.bounces = 6;
-    o.errorPoints = 0;
+    const test::TracedScene traced("cornell_box");
+    const scene::RayTracer& t = traced.tracer;
+    bake::BakeOptions o = test::bakeOptions(0.07, 16, 6);
     bake::BakeReport r;
     const lattice::ProbeField f = bake::bake(t, o, r);
     reference::ReferenceOptions ro;
@@ -210,15 +190,10 @@ TEST(Bake, CornellBoxAgainstReference) {
 // across the 10 cm wall leaks light from the lit side; the leak-aware weights (distance
 // statistics, normals) must remove most of that excess.
 TEST(Bake, LeakAwareSamplingReducesLightLeaks) {
-    const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/two_rooms/two_rooms.json");
-    const scene::RayTracer t(s);
-    bake::BakeOptions o;
-    o.spacing = 0.5;
-    o.cubeRes = 16;
-    o.bounces = 4;
-    o.errorPoints = 0;
-    bake::BakeReport r;
-    const lattice::ProbeField f = bake::bake(t, o, r);
+    const test::TracedScene traced("two_rooms");
+    const scene::RayTracer& t = traced.tracer;
+    bake::BakeOptions o = test::bakeOptions(0.5, 16, 4);
+    const lattice::ProbeField f = test::bakeField(t, o);
     reference::ReferenceOptions ro;
     ro.samples = 4096;
     double refSum = 0.0, plainSum = 0.0, leakSum = 0.0;
@@ -238,58 +213,6 @@ TEST(Bake, LeakAwareSamplingReducesLightLeaks) {
     EXPECT_LT(std::abs(leak - ref), 0.5 * std::abs(plain - ref)) << "leak handling must remove at least half the leak";
 }
 
-// The .vdb export reads back with OpenVDB and the .vtp with VTK, with the same values.
-TEST(Bake, ExportsReadBackWithTheSameValues) {
-    const scene::Scene s = test::furnace(0.5, 1.0);
-    const scene::RayTracer t(s);
-    bake::BakeOptions o = furnaceOptions();
-    o.bounces = 2;
-    o.gradients = bake::GradientKind::Lattice;
-    bake::BakeReport r;
-    const lattice::ProbeField f = bake::bake(t, o, r);
-    const auto dir = test::scratchDir("bake-export");
-    exporter::writeVdb(dir / "f.vdb", f);
-    exporter::writeVtk(dir / "f.vtp", f);
-    openvdb::initialize();
-    openvdb::io::File file((dir / "f.vdb").string());
-    file.open();
-    auto sh0 = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid("sh_00"));
-    auto sh3 = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid("sh_03"));
-    auto valid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("valid"));
-    ASSERT_TRUE(sh0 && sh3 && valid);
-    EXPECT_TRUE(file.readGrid("sh_00_ddx") != nullptr);
-    file.close();
-    EXPECT_DOUBLE_EQ(sh0->voxelSize()[0], f.layout.spacing);
-    vtkNew<vtkXMLPolyDataReader> reader;
-    reader->SetFileName((dir / "f.vtp").string().c_str());
-    reader->Update();
-    vtkPolyData* poly = reader->GetOutput();
-    auto* vsh0 = vtkFloatArray::SafeDownCast(poly->GetPointData()->GetArray("sh_00"));
-    auto* virr = vtkFloatArray::SafeDownCast(poly->GetPointData()->GetArray("irradiance_+Y"));
-    auto* vvalid = vtkUnsignedCharArray::SafeDownCast(poly->GetPointData()->GetArray("valid"));
-    ASSERT_TRUE(vsh0 && virr && vvalid);
-    ASSERT_NE(poly->GetPointData()->GetArray("sh_00_gradient"), nullptr);
-    vtkIdType id = 0;
-    for (std::size_t i = 0; i < f.probeCapacity(); ++i) {
-        if (!f.inLattice(i)) continue;
-        const glm::ivec3 p = f.probeCoord(i);
-        const openvdb::Coord c(p.x, p.y, p.z);
-        EXPECT_EQ(sh0->tree().getValue(c)[0], f.shOf(i)[0]);
-        EXPECT_EQ(sh3->tree().getValue(c)[2], f.shOf(i)[3 * 3 + 2]);
-        EXPECT_EQ(valid->tree().getValue(c), 1.0f);
-        EXPECT_EQ(float(vsh0->GetComponent(id, 1)), f.shOf(i)[1]);
-        double pos[3];
-        poly->GetPoint(id, pos);
-        EXPECT_NEAR(pos[0], f.layout.position(p).x, 1e-6);
-        EXPECT_EQ(vvalid->GetValue(id), 1);
-        // Irradiance along +Y of a furnace probe: π × (1 + ρ + ρ²) after two bounces.
-        EXPECT_NEAR(virr->GetComponent(id, 0), kPi * 1.75, 0.01);
-        ++id;
-    }
-    EXPECT_EQ(id, poly->GetNumberOfPoints());
-    std::filesystem::remove_all(dir);
-}
-
 // --sparse allocates only the bricks near geometry: two small boxes 10 m apart leave the
 // space between them unallocated, and the report says how much that saved.
 TEST(Bake, SparseSkipsEmptySpace) {
@@ -300,11 +223,7 @@ TEST(Bake, SparseSkipsEmptySpace) {
     s.environment.type = scene::EnvironmentType::Constant;
     s.environment.radiance = glm::dvec3(1.0);
     const scene::RayTracer t(s);
-    bake::BakeOptions o;
-    o.spacing = 0.25;
-    o.cubeRes = 8;
-    o.bounces = 1;
-    o.errorPoints = 0;
+    bake::BakeOptions o = test::bakeOptions(0.25, 8, 1);
     bake::BakeReport dense, sparse;
     const lattice::ProbeField fd = bake::bake(t, o, dense);
     o.sparse = true;

@@ -1,10 +1,12 @@
 // The runtime sampler (float, GLM and std only) against the bake's double-precision sampler
 // on real bakes, and its edge behaviour: fade outside, bad files, batches, threads.
 #include "probe_builders.h"
+#include "bake_fixture.h"
 #include "scene_builders.h"
 #include "test_data.h"
 
 #include <nimbus/bake/bake.h>
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 #include <nimbus/runtime/probe_volume.h>
@@ -17,25 +19,18 @@
 
 #include <cmath>
 #include <fstream>
-#include <numbers>
 
 using namespace nimbus;
 
 namespace {
-constexpr double kPi = std::numbers::pi;
 
 const lattice::ProbeField& cornellField() {
     static const lattice::ProbeField f = [] {
-        const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/cornell_box/cornell_box.json");
-        const scene::RayTracer t(s);
-        bake::BakeOptions o;
-        o.spacing = 0.1;
-        o.cubeRes = 8;
-        o.bounces = 2;
+        const test::TracedScene traced("cornell_box");
+        const scene::RayTracer& t = traced.tracer;
+        bake::BakeOptions o = test::bakeOptions(0.1, 8, 2);
         o.gradients = bake::GradientKind::Lattice;
-        o.errorPoints = 0;
-        bake::BakeReport r;
-        return bake::bake(t, o, r);
+        return test::bakeField(t, o);
     }();
     return f;
 }
@@ -68,14 +63,9 @@ TEST(Runtime, MatchesTheBakeSamplerEverywhere) {
 TEST(Runtime, FurnaceIsUniform) {
     const scene::Scene s = test::furnace(0.5, 1.0);
     const scene::RayTracer t(s);
-    bake::BakeOptions o;
-    o.spacing = 0.5;
-    o.cubeRes = 8;
-    o.bounces = 30;
+    bake::BakeOptions o = test::bakeOptions(0.5, 8, 30);
     o.tolerance = 1e-4;
-    o.errorPoints = 0;
-    bake::BakeReport r;
-    const runtime::ProbeVolume v(bake::bake(t, o, r));
+    const runtime::ProbeVolume v(test::bakeField(t, o));
     for (const glm::vec3 p : {glm::vec3(0.0f), glm::vec3(0.7f, -0.3f, 0.1f)})
         EXPECT_NEAR(v.irradiance(p, {0, 1, 0}).x, 2 * kPi, 0.01 * 2 * kPi);
 }

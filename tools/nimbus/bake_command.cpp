@@ -114,8 +114,14 @@ void runBake(const BakeArgs& a) {
                      "==============================", width - filled, "", done, total, double(done) / std::max(1e-9, t), residual, t);
         std::fflush(stderr);
     };
+    // The library names its options; the user reads the flags that set them.
+    static const FlagNames kFlags = {{"BakeOptions::spacing", "--spacing"},   {"BakeOptions::order", "--order"},
+                                     {"BakeOptions::cubeRes", "--cube-res"},  {"BakeOptions::supersample", "--supersample"},
+                                     {"BakeOptions::bounces", "--bounces"},   {"BakeOptions::tolerance", "--tolerance"},
+                                     {"BakeOptions::maxMemory", "--max-memory"}, {"a sparse lattice", "--sparse"}};
     bake::BakeReport r;
-    const lattice::ProbeField field = bake::bake(tracer, o, r, progress);
+    lattice::ProbeField field;
+    withFlagNames(kFlags, [&] { field = bake::bake(tracer, o, r, progress); });
     if (tty) std::fprintf(stderr, "\n");
 
     lattice::writeProbeFile(a.output, field);

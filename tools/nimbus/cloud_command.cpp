@@ -50,7 +50,8 @@ struct RenderArgs {
 };
 
 void runPrecompute(const PrecomputeArgs& a) {
-    if (a.order < 1 || a.order > 8) throw InvalidArgument("--order: expected 1 to 8, got " + std::to_string(a.order));
+    if (a.order < 1 || a.order > kMaxFileOrder)
+        throw InvalidArgument("--order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(a.order));
     if (a.bounces < 0) throw InvalidArgument("--bounces: expected 0 or more, got " + std::to_string(a.bounces));
     if (!(a.albedo >= 0.0 && a.albedo <= 1.0)) throw InvalidArgument("--albedo: expected a value in [0, 1]");
     if (!(a.g > -1.0 && a.g < 1.0)) throw InvalidArgument("--g: expected a value in (-1, 1)");
@@ -111,9 +112,7 @@ sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
         co.resolution = 16;
         glm::dvec3 at = f.medium.centre();
         if (!a.lightAt.empty()) {
-            const std::vector<double> v = parseNumbers(a.lightAt, "--light-at");
-            if (v.size() != 3) throw InvalidArgument("--light-at: expected x,y,z");
-            at = {v[0], v[1], v[2]};
+            at = parsePoint(a.lightAt, "--light-at");
         }
         return cubemap::probeRadianceSH(tracer, at, co, sh::CubeProjection(order, co.resolution));
     }

@@ -40,6 +40,43 @@ inline std::vector<double> parseNumbers(const std::string& text, const std::stri
     return v;
 }
 
+/// "x,y,z" → a point; InvalidArgument naming `what` (the flag) otherwise.
+inline glm::dvec3 parsePoint(const std::string& text, const std::string& what) {
+    std::vector<double> v;
+    try {
+        v = parseNumbers(text, what);
+    } catch (const InvalidArgument&) {
+    }
+    if (v.size() != 3) throw InvalidArgument(what + ": expected x,y,z (three finite numbers), got '" + text + "'");
+    return {v[0], v[1], v[2]};
+}
+
+/// A library option's name and the flag that sets it: {"BakeOptions::spacing", "--spacing"}.
+using FlagNames = std::vector<std::pair<std::string, std::string>>;
+
+/// Runs `work`; a nimbus::Error it throws is rethrown (same type) with every library option
+/// name replaced by its flag, so the user reads the flag they typed. Libraries name their own
+/// options; only the command line knows its flags.
+template <typename Work>
+void withFlagNames(const FlagNames& names, Work&& work) {
+    auto rename = [&](std::string m) {
+        for (const auto& [field, flag] : names)
+            for (std::size_t at = m.find(field); at != std::string::npos; at = m.find(field, at + flag.size())) m.replace(at, field.size(), flag);
+        return m;
+    };
+    try {
+        work();
+    } catch (const InternalError&) {
+        throw;
+    } catch (const InvalidArgument& e) {
+        throw InvalidArgument(rename(e.what()));
+    } catch (const FileError& e) {
+        throw FileError(rename(e.what()));
+    } catch (const Error& e) {
+        throw Error(rename(e.what()));
+    }
+}
+
 /// `--camera eye_x,eye_y,eye_z,target_x,target_y,target_z[,fov_degrees]`: applies what is
 /// given to eye, target and fov (the fov only when given); nothing for an empty text.
 inline void parseCamera(const std::string& text, glm::dvec3& eye, glm::dvec3& target, double& fovDegrees) {

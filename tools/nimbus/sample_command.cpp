@@ -24,17 +24,6 @@ struct SampleArgs {
     bool json = false, gradients = true, leakAware = false;
 };
 
-glm::vec3 parseVec(const std::string& text, const std::string& what) {
-    std::stringstream ss(text);
-    glm::dvec3 p;
-    char c1 = 0, c2 = 0;
-    if (!(ss >> p.x >> c1 >> p.y >> c2 >> p.z) || c1 != ',' || c2 != ',' || !std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-        throw InvalidArgument(what + ": expected x,y,z (three finite numbers), got '" + text + "'");
-    std::string rest;
-    if (ss >> rest) throw InvalidArgument(what + ": expected x,y,z, got '" + text + "'");
-    return glm::vec3(p);
-}
-
 void runSample(const SampleArgs& a) {
     const runtime::ProbeVolume v = runtime::ProbeVolume::load(a.file);
     runtime::SampleOptions o;
@@ -66,7 +55,7 @@ void runSample(const SampleArgs& a) {
         return;
     }
     if (a.at.empty()) throw InvalidArgument("nimbus sample: expected --at x,y,z or --points FILE.csv");
-    const glm::vec3 p = parseVec(a.at, "--at"), n = parseVec(a.normal, "--normal");
+    const glm::vec3 p(parsePoint(a.at, "--at")), n(parsePoint(a.normal, "--normal"));
     if (!(glm::length(n) > 0.0f)) throw InvalidArgument("--normal: expected a non-zero vector");
     const glm::vec3 e = v.irradiance(p, n, o);
     std::vector<glm::vec3> sh(std::size_t(v.order() * v.order()));

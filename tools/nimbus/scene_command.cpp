@@ -42,16 +42,6 @@ const char* environmentName(scene::EnvironmentType t) {
     return "?";
 }
 
-glm::dvec3 parsePoint(const std::string& text, const char* flag) {
-    std::stringstream ss(text);
-    glm::dvec3 p;
-    char c1 = 0, c2 = 0;
-    if (!(ss >> p.x >> c1 >> p.y >> c2 >> p.z) || c1 != ',' || c2 != ',' || !ss.eof() || !std::isfinite(p.x) ||
-        !std::isfinite(p.y) || !std::isfinite(p.z))
-        throw InvalidArgument(std::string(flag) + ": expected x,y,z (three finite numbers), got '" + text + "'");
-    return p;
-}
-
 nlohmann::json rgb(const glm::dvec3& v) { return nlohmann::json::array({v.x, v.y, v.z}); }
 
 void runCheck(const std::string& path) {
@@ -88,7 +78,7 @@ struct ProbeOptions {
 };
 
 void runProbe(const ProbeOptions& o) {
-    sh::requireOrder(o.order, 16, "--order");
+    sh::requireOrder(o.order, kMaxCaptureOrder, "--order");
     if (o.cubeRes < 1 || o.cubeRes > 1024) throw InvalidArgument("--cube-res: expected 1 to 1024, got " + std::to_string(o.cubeRes));
     if (o.supersample < 1 || o.supersample > 16) throw InvalidArgument("--supersample: expected 1 to 16, got " + std::to_string(o.supersample));
     const glm::dvec3 at = parsePoint(o.at, "--at");

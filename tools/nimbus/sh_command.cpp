@@ -67,7 +67,7 @@ nlohmann::json rgb(const glm::dvec3& v) { return nlohmann::json::array({v.x, v.y
 
 void runProject(const ProjectOptions& o) {
     // Validate everything cheap before the (possibly slow) read.
-    sh::requireOrder(o.order, 32, "--order");
+    sh::requireOrder(o.order, kMaxTestedShOrder, "--order");
     std::unique_ptr<Window> window;
     if (!o.window.empty()) window = std::make_unique<Window>(parseWindow(o.window));
 

@@ -14,6 +14,7 @@
 
 #include <nimbus/cloud/render.h>
 #include <nimbus/cloud/transfer.h>
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/fields/ao_field.h>
 #include <nimbus/fields/shapes.h>
@@ -32,7 +33,6 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <numbers>
 #include <optional>
 #include <span>
 #include <string>
@@ -42,7 +42,6 @@ namespace nimbus::tools {
 
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 struct ViewArgs {
     std::string scene, probes, cloud, screenshot, objectAt, camera, size = "960x640";
@@ -186,11 +185,7 @@ struct Viewer {
         objectRadius = 0.05 * diag;
         object = fields::sphereMesh(glm::dvec3(0.0), 1.0, 3);
         objectAt = 0.5 * (lo + hi);
-        if (!a.objectAt.empty()) {
-            const std::vector<double> v = parseNumbers(a.objectAt, "--object-at");
-            if (v.size() != 3) throw InvalidArgument("--object-at: expected x,y,z");
-            objectAt = {v[0], v[1], v[2]};
-        }
+        if (!a.objectAt.empty()) objectAt = parsePoint(a.objectAt, "--object-at");
         target = 0.5 * (lo + hi);
         distance = 1.3 * diag;
         if (!a.camera.empty()) {
@@ -325,7 +320,7 @@ struct Viewer {
         }
         cloudPoints = {};
         for (std::size_t i : cloudVoxels) {
-            const double sigma = m.densityScale * double(m.density[i]);
+            const double sigma = m.extinction(i);
             const double alpha = 1.0 - std::exp(-sigma * m.voxelSize * 2.0);
             const glm::dvec3 J(cloudRadiance[3 * i], cloudRadiance[3 * i + 1], cloudRadiance[3 * i + 2]);
             cloudPoints.add(m.position(m.coord(i)), 0.6 * J, alpha);

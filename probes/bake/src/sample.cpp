@@ -1,6 +1,8 @@
-// Trilinear, gradient-extrapolated and leak-aware sampling of a baked probe field.
-#include <nimbus/bake/bake.h>
+// Trilinear, gradient-extrapolated and leak-aware sampling of a baked probe field
+// (nimbus/bake/sample.h).
+#include <nimbus/bake/sample.h>
 
+#include <nimbus/lattice/leak_weights.h>
 #include <nimbus/sh/convolution.h>
 
 #include <glm/geometric.hpp>
@@ -34,12 +36,9 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& f, const glm::dvec3& po
     for (int c = 0; c < 8; ++c) {
         const glm::ivec3 corner(c & 1, (c >> 1) & 1, (c >> 2) & 1);
         const glm::ivec3 p = base + corner;
-        const std::int64_t idx = f.probeIndex(p);
+        const std::int64_t idx = f.cornerProbe(base, c, lattice::ProbeField::usableFlags(leak));
         if (idx < 0) continue;
         const std::size_t i = std::size_t(idx);
-        // Filled probes are a guess from their neighbours (possibly across a wall): the
-        // leak-aware sampler uses measured probes only.
-        if (!(f.flags[i] & (leak ? lattice::kProbeValid : (lattice::kProbeValid | lattice::kProbeFilled)))) continue;
         double w = 1.0;
         if (round == 0)
             for (int a = 0; a < 3; ++a) w *= corner[a] ? frac[a] : 1.0 - frac[a];
@@ -51,22 +50,22 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& f, const glm::dvec3& po
             // mean and variance towards the point.
             const glm::dvec3 d = clamped - probePos;
             const double dist = glm::length(d);
-            if (dist > 1e-3 * L.spacing) { // closer: the probe is at the point (as the runtime)
+            if (dist > lattice::kLeakCoincident * L.spacing) { // closer: the probe is at the point (as the runtime)
                 const glm::dvec3 dir = d / dist;
                 if (nlen > 0.0) {
                     const double wrap = 0.5 * (glm::dot(-dir, normal / nlen) + 1.0);
-                    w *= wrap * wrap + 0.2;
+                    w *= wrap * wrap + lattice::kLeakWrapBias;
                 }
                 const int bin = lattice::distanceBin(dir);
                 const double mean = double(f.distances[i * lattice::kDistanceBins * 2 + std::size_t(bin) * 2]);
                 const double mean2 = double(f.distances[i * lattice::kDistanceBins * 2 + std::size_t(bin) * 2 + 1]);
                 if (dist > mean) {
-                    const double var = std::max(mean2 - mean * mean, 1e-4 * L.spacing * L.spacing);
+                    const double var = std::max(mean2 - mean * mean, lattice::kLeakVarianceFloor * L.spacing * L.spacing);
                     const double cheb = var / (var + (dist - mean) * (dist - mean));
-                    w *= std::max(cheb * cheb * cheb, 1e-4);
+                    w *= std::max(lattice::leakChebyshevPower(cheb), lattice::kLeakChebyshevFloor);
                 }
             }
-            w = std::max(w, 1e-8);
+            w = std::max(w, lattice::kLeakWeightFloor);
         }
         const float* s = f.shOf(i);
         const float* g = useGradients ? f.gradientOf(i) : nullptr;
@@ -87,24 +86,6 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& f, const glm::dvec3& po
 glm::dvec3 sampleIrradiance(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::dvec3& normal,
                             const SampleOptions& o) {
     return sh::irradiance(sampleRadiance(f, pos, normal, o), normal);
-}
-
-const char* gradientKindName(GradientKind k) {
-    switch (k) {
-    case GradientKind::None: return "none";
-    case GradientKind::Lattice: return "lattice";
-    case GradientKind::Capture: return "capture";
-    }
-    return "?";
-}
-
-const char* qualityName(Quality q) {
-    switch (q) {
-    case Quality::Draft: return "draft";
-    case Quality::Default: return "default";
-    case Quality::High: return "high";
-    }
-    return "?";
 }
 
 } // namespace nimbus::bake

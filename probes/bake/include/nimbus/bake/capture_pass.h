@@ -1,0 +1,89 @@
+// nimbus/bake/capture_pass.h — stage: one capture pass of progressive radiosity over every
+// probe (Nijasure 2004; Greger's irradiance volume), and the state it carries between passes.
+//
+// Pass 0 captures what each probe sees directly (emission, area lights, the environment),
+// tests it for geometry (relocate.h), records its leak statistics and the closed-form SH of
+// the delta lights. Each later pass captures again with every surface shading to
+//     Le + albedo/π · (E_lights(x, n) + E_probes(x, n))
+// (bounceRadiance) where E_probes gathers the previous pass's probes without their delta
+// lights and the area lights they saw directly, dilated; no light is counted twice.
+//
+// Determinism: every probe writes its own slots; reductions run in probe order, so the result
+// does not depend on the thread count. A pass takes the list of probes it captures, so a
+// distributed bake can split them across processes.
+//
+// Thread-safety: a CaptureContext is read-only once built; capturePass writes `field` and
+// `state` from the caller's task arena.
+#pragma once
+
+#include <nimbus/bake/options.h>
+#include <nimbus/cubemap/capture.h>
+#include <nimbus/lattice/probe_field.h>
+#include <nimbus/scene/ray_tracer.h>
+#include <nimbus/sh/cubemap.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace nimbus::bake {
+
+/// What every capture stage of one bake shares.
+class CaptureContext {
+public:
+    /// `resolved` and `tracer` must outlive the context; `field` gives the probes to capture.
+    CaptureContext(const scene::RayTracer& tracer, const BakeOptions& resolved, const lattice::ProbeField& field,
+                   Progress progress = {});
+
+    const scene::RayTracer& tracer;
+    const BakeOptions& options;
+    /// Data slots that are real lattice points, in slot order.
+    std::vector<std::size_t> probes;
+    /// The cube-map projection of the bake's order and face resolution.
+    sh::CubeProjection table;
+    /// Per texel of a capture (the same for every probe): its distance bin and solid angle.
+    std::vector<int> texelBin;
+    std::vector<double> texelSolidAngle;
+
+    /// The capture options of probe slot `probe` (seeded by it); `normals` records hit normals.
+    cubemap::CaptureOptions captureOptions(std::size_t probe, bool normals) const;
+    /// Runs `work(slot)` over `probes` in parallel chunks, reporting progress between chunks.
+    void forEachProbe(int pass, double residual, const std::function<void(std::size_t)>& work) const;
+
+private:
+    Progress mProgress;
+};
+
+/// Per-probe radiance of the radiosity passes, indexed by data slot (n² RGB each).
+struct RadiosityState {
+    std::vector<glm::dvec3> delta;      ///< closed-form SH of the delta lights (pass 0)
+    std::vector<glm::dvec3> current;    ///< this pass's capture
+    std::vector<glm::dvec3> previous;   ///< the previous pass's capture
+    std::vector<glm::dvec3> gatherable; ///< `current` without the area lights seen directly
+    /// The previous pass's gatherable SH as a field (float, no gradients, dilated): what
+    /// surfaces gather from in the next pass.
+    lattice::ProbeField gather;
+    std::vector<std::uint64_t> rays; ///< rays of the last pass, per slot
+
+    /// Zeroed state for the allocated `field`.
+    explicit RadiosityState(const lattice::ProbeField& field);
+};
+
+/// Where probe slot `i` is captured: its lattice point plus its relocation offset.
+glm::dvec3 probePosition(const lattice::ProbeField& field, std::size_t i);
+
+/// Exitant radiance of a surface in passes ≥ 1 (the file comment): lights by next-event
+/// estimation at the hit, seeded by the hit position so that the result does not depend on
+/// which thread shades it; everything else from `gather`, which must outlive the callback.
+cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, std::uint64_t seed);
+
+/// Pass `pass` over ctx.probes: captures (pass 0 also relocates, records leak statistics and
+/// delta lights into `field` and `state`), the residual against the previous pass, and the
+/// gather field for the next. `residual` is the previous pass's, for progress only.
+PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lattice::ProbeField& field, RadiosityState& state);
+
+/// The output SH of every valid probe: the last pass's full capture plus the delta lights.
+void composeProbes(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field);
+
+} // namespace nimbus::bake

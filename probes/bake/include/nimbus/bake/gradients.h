@@ -1,0 +1,41 @@
+// nimbus/bake/gradients.h — stage: per-probe spatial gradients of the radiance SH
+// (`BakeOptions::gradients`), stored as ∂/∂x, ∂/∂y, ∂/∂z of every RGB coefficient [per m].
+//
+//   lattice  central differences between neighbouring probes (one-sided at the lattice's
+//            edge and next to unusable probes)
+//   capture  the translational gradient from each probe's own cube map and hit distances
+//            (Annen et al. 2004; Note [Capture gradient] in docs/bake.md), plus central
+//            differences of the delta lights' closed-form SH
+//
+// Thread-safety: latticeGradients is serial; captureGradients runs on the caller's arena.
+#pragma once
+
+#include <nimbus/bake/capture_pass.h>
+#include <nimbus/cubemap/capture.h>
+#include <nimbus/lattice/probe_field.h>
+
+#include <cstddef>
+#include <vector>
+
+namespace nimbus::bake {
+
+/// Lattice gradients of `probes` from the field's (already dilated) SH.
+void latticeGradients(lattice::ProbeField& field, const std::vector<std::size_t>& probes);
+
+/// The gradient of the radiance SH projected from one capture, with respect to the capture
+/// point, from its texels alone (surfaces seen, not the environment, which has no parallax).
+/// The capture must record distances, back faces and normals (CaptureOptions::recordNormals).
+/// Returns n² × 3 vectors: [coefficient · 3 + channel] → (∂x, ∂y, ∂z).
+std::vector<glm::dvec3> captureTexelGradient(const cubemap::Capture& capture, int order, int resolution);
+
+/// Adds the gradient of cubemap::analyticLightsSH at `pointWS` by central differences of step
+/// `h` [m] to `gradient` (the layout of captureTexelGradient).
+void addDeltaLightGradient(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order, double h,
+                           std::vector<glm::dvec3>& gradient);
+
+/// Capture gradients of every valid probe, captured with `bounce` (the last pass's lighting);
+/// reported as one more pass numbered `pass`.
+PassReport captureGradients(const CaptureContext& ctx, const cubemap::SurfaceRadiance& bounce, int pass, double residual,
+                            lattice::ProbeField& field);
+
+} // namespace nimbus::bake

@@ -1,0 +1,88 @@
+// nimbus/bake/options.h — what a bake is asked to do (BakeOptions) and what it reports
+// (BakeReport). Units: metres, radiance SH in W·sr⁻¹·m⁻² (nimbus/sh/basis.h convention).
+//
+// Errors name the options by their field here (`BakeOptions::spacing`), never by a
+// command-line flag: the `nimbus bake` command maps its flags onto these fields.
+#pragma once
+
+#include <nimbus/core/limits.h>
+#include <nimbus/scene/scene.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace nimbus::bake {
+
+enum class GradientKind { None, Lattice, Capture };
+enum class Quality { Draft, Default, High };
+
+/// Largest probe count of one lattice (dims.x · dims.y · dims.z).
+inline constexpr std::uint64_t kMaxLatticeProbes = 1ull << 26;
+
+struct BakeOptions {
+    Quality quality = Quality::Default;
+    double spacing = 0.0;       ///< [m]; 0 = from quality (longest extent / 6, 12, 24)
+    int order = 3;              ///< SH order, 1 to kMaxFileOrder
+    int cubeRes = 0;            ///< 0 = from quality (8, 16, 32); 2 to 256
+    int supersample = 1;        ///< 1 to 8
+    int bounces = -1;           ///< radiosity passes after pass 0; −1 = from quality (4, 8, 16)
+    double tolerance = -1.0;    ///< relative change to stop at; −1 = from quality (0.02, 0.01, 0.005)
+    GradientKind gradients = GradientKind::None;
+    bool sparse = false;
+    double sparseDistance = 0.0; ///< [m]; 0 = 1.5 × spacing
+    double backFaceThreshold = 0.25;
+    std::uint64_t seed = 1;
+    std::uint64_t maxMemory = 0; ///< bytes; 0 = no limit
+    int errorPoints = 24;        ///< random points for the error estimate (0 = skip)
+    std::uint64_t errorSamples = 2048; ///< reference samples per error point
+
+    /// Fills the quality-derived defaults for a scene with the given bounds and checks every
+    /// field (InvalidArgument naming the field otherwise).
+    BakeOptions resolved(const scene::Bounds& domain) const;
+};
+
+struct PassReport {
+    int pass = 0;
+    double seconds = 0.0;
+    std::uint64_t rays = 0;
+    double residual = 0.0; ///< relative change of probe irradiance against the previous pass (1 for pass 0)
+};
+
+struct BakeReport {
+    std::size_t latticeProbes = 0;   ///< dims.x · dims.y · dims.z
+    std::size_t probes = 0;          ///< allocated and in the lattice
+    std::size_t skippedProbes = 0;   ///< not allocated (sparse)
+    std::size_t invalidProbes = 0;
+    std::size_t relocatedProbes = 0;
+    std::size_t filledProbes = 0;
+    std::uint64_t memoryEstimate = 0; ///< bytes, before the bake
+    std::uint64_t memorySaved = 0;    ///< bytes the sparse lattice did not allocate
+    std::uint64_t peakMemory = 0;     ///< bytes (process peak resident set)
+    std::vector<PassReport> passes;
+    bool converged = false;
+    std::uint64_t rays = 0;
+    double seconds = 0.0;
+    // Error estimate: irradiance at random points between probes against the reference.
+    std::size_t errorPoints = 0;
+    double meanRelativeError = 0.0;
+    double p95RelativeError = 0.0;
+    double referenceStandardError = 0.0; ///< mean relative standard error of the reference itself
+    double meanRelativeErrorLeakAware = 0.0; ///< the same with leak-aware sampling
+    double p95RelativeErrorLeakAware = 0.0;
+    BakeOptions options;                 ///< as resolved
+};
+
+/// Called from the bake's main thread between chunks of probes: pass, probes done, probes in
+/// the pass, last residual.
+using Progress = std::function<void(int pass, std::size_t done, std::size_t total, double residual)>;
+
+/// Bytes the bake will need for a lattice of `probes` probes: probe data, per-thread capture
+/// buffers and the BVH. Checked against maxMemory before anything is allocated.
+std::uint64_t estimateMemory(std::size_t probes, const BakeOptions& resolved, std::size_t triangles, int threads);
+
+const char* gradientKindName(GradientKind k);
+const char* qualityName(Quality q);
+
+} // namespace nimbus::bake

@@ -1,0 +1,33 @@
+// nimbus/bake/relocate.h — stage: probes inside geometry (pass 0).
+//
+// A probe whose capture meets back faces on more than the threshold's share of texels is
+// inside geometry. It moves along its freest direction (the longest front-face or missed
+// ray, by half that distance, up to 0.45 × spacing) or, when it sees nothing but back faces
+// and the nearest one is within half a spacing, through that one (by its distance plus 5%
+// of the spacing), and is captured again there. If that capture is still inside, the probe
+// is invalid (dilation fills it later).
+//
+// Thread-safety: reentrant (one probe per call).
+#pragma once
+
+#include <nimbus/cubemap/capture.h>
+#include <nimbus/scene/ray_tracer.h>
+
+#include <cstdint>
+
+namespace nimbus::bake {
+
+struct Relocation {
+    bool valid = true;       ///< the probe's final capture is outside geometry
+    bool relocated = false;  ///< it was captured again at `position`
+    glm::dvec3 position{0.0}; ///< where the returned capture was taken [m, world space]
+    cubemap::Capture capture; ///< the capture to use (the original unless relocated)
+    std::uint64_t extraRays = 0; ///< rays of the second capture, whether or not it was kept
+};
+
+/// Tests `capture` (taken at `positionWS` with `options`) and, if it is inside geometry,
+/// tries one move. `spacing` [m] bounds the step.
+Relocation relocate(const scene::RayTracer& tracer, const glm::dvec3& positionWS, cubemap::Capture capture,
+                    const cubemap::CaptureOptions& options, double spacing, double backFaceThreshold);
+
+} // namespace nimbus::bake

@@ -1,0 +1,210 @@
+// Stage: one capture pass of progressive radiosity (nimbus/bake/capture_pass.h).
+#include <nimbus/bake/capture_pass.h>
+
+#include <nimbus/bake/dilate.h>
+#include <nimbus/bake/relocate.h>
+#include <nimbus/bake/sample.h>
+#include <nimbus/core/constants.h>
+#include <nimbus/core/random.h>
+#include <nimbus/sh/convolution.h>
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <bit>
+#include <chrono>
+#include <cmath>
+
+namespace nimbus::bake {
+
+namespace {
+
+// Irradiance at 6 axis normals from an SH (the residual's measure of a probe).
+void axisIrradiance(int order, const std::vector<glm::dvec3>& sh, double out[18]) {
+    static const glm::dvec3 axes[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    const std::size_t n = std::size_t(order * order);
+    thread_local std::vector<double> y;
+    y.resize(n);
+    for (int a = 0; a < 6; ++a) {
+        sh::evalBasis(order, axes[a], y);
+        glm::dvec3 e(0.0);
+        for (std::size_t i = 0; i < n; ++i) e += sh::clampedCosineCoefficient(sh::bandOf(int(i))) * y[i] * sh[i];
+        for (int c = 0; c < 3; ++c) out[3 * a + c] = e[c];
+    }
+}
+
+// Leak statistics of one capture: the solid-angle weighted mean and mean square of the hit
+// distance (clamped to `maxDistance`) in each of the kDistanceBins direction bins.
+void leakStatistics(const CaptureContext& ctx, const cubemap::Capture& c, double maxDistance, float* out) {
+    double w[lattice::kDistanceBins] = {}, m1[lattice::kDistanceBins] = {}, m2[lattice::kDistanceBins] = {};
+    for (std::size_t t = 0; t < c.distance.size(); ++t) {
+        const int bin = ctx.texelBin[t];
+        const double om = ctx.texelSolidAngle[t];
+        const double d = std::min(double(c.distance[t]), maxDistance);
+        w[bin] += om;
+        m1[bin] += om * d;
+        m2[bin] += om * d * d;
+    }
+    for (int b = 0; b < lattice::kDistanceBins; ++b) {
+        out[std::size_t(b) * 2] = float(m1[b] / w[b]);
+        out[std::size_t(b) * 2 + 1] = float(m2[b] / w[b]);
+    }
+}
+
+// Relative change of the probes' irradiance along the six axes, in probe order.
+double passResidual(const CaptureContext& ctx, const lattice::ProbeField& field, const RadiosityState& state) {
+    const std::size_t n = std::size_t(field.coefficientCount());
+    double num = 0.0, den = 0.0;
+    for (std::size_t i : ctx.probes) {
+        if (!(field.flags[i] & lattice::kProbeValid)) continue;
+        std::vector<glm::dvec3> tot(n), prev(n);
+        for (std::size_t k = 0; k < n; ++k) {
+            tot[k] = state.current[i * n + k] + state.delta[i * n + k];
+            prev[k] = state.previous[i * n + k] + state.delta[i * n + k];
+        }
+        double a[18], b[18];
+        axisIrradiance(field.order, tot, a);
+        axisIrradiance(field.order, prev, b);
+        for (int k = 0; k < 18; ++k) {
+            num += (a[k] - b[k]) * (a[k] - b[k]);
+            den += a[k] * a[k];
+        }
+    }
+    return den > 0.0 ? std::sqrt(num / den) : 0.0;
+}
+
+// The next pass gathers from this pass's gatherable SH, dilated so that surfaces next to
+// invalid probes still gather light.
+void updateGather(const CaptureContext& ctx, int pass, const lattice::ProbeField& field, RadiosityState& state) {
+    const std::size_t n = std::size_t(field.coefficientCount());
+    lattice::ProbeField& gather = state.gather;
+    if (pass == 0) gather.distances = field.distances;
+    for (std::size_t i : ctx.probes) {
+        gather.flags[i] = field.flags[i];
+        for (int a = 0; a < 3; ++a) gather.offsets[3 * i + std::size_t(a)] = field.offsets[3 * i + std::size_t(a)];
+        for (std::size_t k = 0; k < n; ++k)
+            for (int ch = 0; ch < 3; ++ch) gather.shOf(i)[3 * k + std::size_t(ch)] = float(state.gatherable[i * n + k][ch]);
+    }
+    dilate(gather, ctx.probes);
+}
+
+} // namespace
+
+CaptureContext::CaptureContext(const scene::RayTracer& t, const BakeOptions& resolved, const lattice::ProbeField& field,
+                               Progress progress)
+    : tracer(t), options(resolved), table(resolved.order, resolved.cubeRes), mProgress(std::move(progress)) {
+    for (std::size_t i = 0; i < field.probeCapacity(); ++i)
+        if (field.inLattice(i)) probes.push_back(i);
+    const int res = options.cubeRes;
+    for (int f = 0; f < 6; ++f)
+        for (int j = 0; j < res; ++j)
+            for (int ii = 0; ii < res; ++ii) {
+                texelBin.push_back(lattice::distanceBin(sh::cubeTexelDirection(sh::CubeFace(f), ii, j, res)));
+                texelSolidAngle.push_back(sh::cubeTexelSolidAngle(ii, j, res));
+            }
+}
+
+cubemap::CaptureOptions CaptureContext::captureOptions(std::size_t probe, bool normals) const {
+    cubemap::CaptureOptions co;
+    co.resolution = options.cubeRes;
+    co.supersample = options.supersample;
+    co.seed = streamSeed(options.seed, probe);
+    co.recordNormals = normals;
+    co.separateAreaLights = true;
+    return co;
+}
+
+void CaptureContext::forEachProbe(int pass, double residual, const std::function<void(std::size_t)>& work) const {
+    const std::size_t chunk = std::max<std::size_t>(64, probes.size() / 100);
+    for (std::size_t s = 0; s < probes.size(); s += chunk) {
+        const std::size_t e = std::min(probes.size(), s + chunk);
+        tbb::parallel_for(s, e, [&](std::size_t k) { work(probes[k]); });
+        if (mProgress) mProgress(pass, e, probes.size(), residual);
+    }
+}
+
+RadiosityState::RadiosityState(const lattice::ProbeField& field) : gather(field) {
+    const std::size_t cells = field.probeCapacity() * std::size_t(field.coefficientCount());
+    delta.assign(cells, glm::dvec3(0.0));
+    current.assign(cells, glm::dvec3(0.0));
+    previous.assign(cells, glm::dvec3(0.0));
+    gatherable.assign(cells, glm::dvec3(0.0));
+    rays.assign(field.probeCapacity(), 0);
+    gather.hasGradients = false;
+    gather.gradients.clear();
+}
+
+glm::dvec3 probePosition(const lattice::ProbeField& field, std::size_t i) {
+    return field.layout.position(field.probeCoord(i)) + glm::dvec3(glm::vec3(field.offsets[3 * i], field.offsets[3 * i + 1], field.offsets[3 * i + 2]));
+}
+
+cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, std::uint64_t seed) {
+    // Sphere and rect lights with kAreaSamples shadow rays each; delta lights exactly.
+    constexpr int kAreaSamples = 4;
+    return [&tracer, &gather, seed](const scene::Hit& h, const glm::dvec3&) {
+        std::uint64_t key = 0;
+        for (int a = 0; a < 3; ++a) key = key * 0x100000001b3ull ^ std::uint64_t(std::bit_cast<std::uint64_t>(h.position[a]));
+        SplitMix64 rng(streamSeed(seed, key));
+        const glm::dvec3 e = cubemap::lightIrradiance(tracer, h.position, h.shadingNormal, h.geometricNormal, rng, kAreaSamples) +
+                             sampleIrradiance(gather, h.position, h.shadingNormal, SampleOptions{false, true});
+        return tracer.scene().materials[h.material].emission + tracer.albedo(h) / kPi * e;
+    };
+}
+
+PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lattice::ProbeField& field, RadiosityState& state) {
+    const auto start = std::chrono::steady_clock::now();
+    const BakeOptions& o = ctx.options;
+    const std::size_t n = std::size_t(field.coefficientCount());
+    const double maxDistance = 2.0 * o.spacing;
+    const cubemap::SurfaceRadiance bounce = bounceRadiance(ctx.tracer, state.gather, o.seed);
+    std::fill(state.rays.begin(), state.rays.end(), 0);
+    ctx.forEachProbe(pass, residual, [&](std::size_t i) {
+        glm::dvec3 pos = probePosition(field, i);
+        cubemap::Capture c = pass == 0 ? cubemap::renderCubeMap(ctx.tracer, pos, ctx.captureOptions(i, false))
+                                       : cubemap::renderCubeMap(ctx.tracer, pos, bounce, ctx.captureOptions(i, false));
+        std::uint64_t rays = c.rays;
+        if (pass == 0) {
+            Relocation r = relocate(ctx.tracer, pos, std::move(c), ctx.captureOptions(i, false), o.spacing, o.backFaceThreshold);
+            rays += r.extraRays;
+            field.flags[i] = r.valid ? std::uint8_t(lattice::kProbeValid | (r.relocated ? lattice::kProbeRelocated : 0)) : std::uint8_t(0);
+            if (r.relocated)
+                for (int a = 0; a < 3; ++a)
+                    field.offsets[3 * i + std::size_t(a)] = float(r.position[a] - field.layout.position(field.probeCoord(i))[a]);
+            pos = r.position;
+            c = std::move(r.capture);
+            leakStatistics(ctx, c, maxDistance, &field.distances[i * lattice::kDistanceBins * 2]);
+            const sh::RadianceSH d = cubemap::analyticLightsSH(ctx.tracer, pos, o.order);
+            for (std::size_t k = 0; k < n; ++k) state.delta[i * n + k] = d[k];
+        }
+        sh::RadianceSH s(o.order), lights(o.order);
+        if (field.flags[i] & lattice::kProbeValid) {
+            ctx.table.projectPlanar(c.red, c.green, c.blue, s);
+            ctx.table.projectPlanar(c.lightRed, c.lightGreen, c.lightBlue, lights);
+        }
+        for (std::size_t k = 0; k < n; ++k) {
+            state.current[i * n + k] = s[k];
+            state.gatherable[i * n + k] = s[k] - lights[k];
+        }
+        state.rays[i] = rays;
+    });
+    PassReport pr;
+    pr.pass = pass;
+    pr.residual = pass == 0 ? 1.0 : passResidual(ctx, field, state);
+    for (std::size_t i : ctx.probes) pr.rays += state.rays[i];
+    state.previous = state.current;
+    updateGather(ctx, pass, field, state);
+    pr.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return pr;
+}
+
+void composeProbes(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field) {
+    const std::size_t n = std::size_t(field.coefficientCount());
+    for (std::size_t i : ctx.probes) {
+        if (!(field.flags[i] & lattice::kProbeValid)) continue;
+        for (std::size_t k = 0; k < n; ++k)
+            for (int ch = 0; ch < 3; ++ch)
+                field.shOf(i)[3 * k + std::size_t(ch)] = float(state.current[i * n + k][ch] + state.delta[i * n + k][ch]);
+    }
+}
+
+} // namespace nimbus::bake

@@ -1,0 +1,102 @@
+// Stages 1–2 of the bake: the domain, the lattice and its bricks (nimbus/bake/lattice_plan.h).
+#include <nimbus/bake/lattice_plan.h>
+
+#include <nimbus/core/error.h>
+#include <nimbus/cubemap/capture.h>
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <string>
+
+namespace nimbus::bake {
+
+namespace {
+
+bool overlapsVolume(const scene::Scene& s, const glm::dvec3& lo, const glm::dvec3& hi) {
+    for (const auto& v : s.probeVolumes)
+        if (lo.x <= v.hi.x && hi.x >= v.lo.x && lo.y <= v.hi.y && hi.y >= v.lo.y && lo.z <= v.hi.z && hi.z >= v.lo.z) return true;
+    return false;
+}
+
+} // namespace
+
+scene::Bounds bakeDomain(const scene::Scene& s) {
+    scene::Bounds b;
+    if (!s.probeVolumes.empty()) {
+        for (const auto& v : s.probeVolumes) {
+            b.extend(v.lo);
+            b.extend(v.hi);
+        }
+        return b;
+    }
+    for (const auto& m : s.meshes)
+        for (const auto& p : m.positions) b.extend(glm::dvec3(p));
+    if (b.empty()) throw InvalidArgument(s.path.string() + ": nothing to bake: expected meshes or probe_volumes");
+    return b;
+}
+
+lattice::LatticeLayout planLattice(const scene::Bounds& domain, const BakeOptions& o) {
+    lattice::LatticeLayout layout;
+    const glm::dvec3 extent = domain.hi - domain.lo;
+    std::uint64_t total = 1;
+    for (int a = 0; a < 3; ++a) {
+        layout.dims[a] = std::max(1, int(std::ceil(extent[a] / o.spacing - 1e-9)));
+        total *= std::uint64_t(layout.dims[a]);
+    }
+    if (total > kMaxLatticeProbes)
+        throw InvalidArgument("BakeOptions::spacing: " + std::to_string(o.spacing) + " m gives " + std::to_string(total) +
+                              " probes; expected at most " + std::to_string(kMaxLatticeProbes) +
+                              " (use a larger spacing or a sparse lattice)");
+    layout.spacing = o.spacing;
+    layout.origin = 0.5 * (domain.lo + domain.hi) - 0.5 * o.spacing * glm::dvec3(layout.dims - glm::ivec3(1));
+    return layout;
+}
+
+std::vector<glm::ivec3> allocateBricks(const scene::RayTracer& tracer, const lattice::LatticeLayout& layout, const BakeOptions& o) {
+    const scene::Scene& sc = tracer.scene();
+    const glm::ivec3 bd = layout.brickDims();
+    std::vector<glm::ivec3> candidates;
+    for (int z = 0; z < bd.z; ++z)
+        for (int y = 0; y < bd.y; ++y)
+            for (int x = 0; x < bd.x; ++x) candidates.emplace_back(x, y, z);
+    if (!o.sparse) return candidates;
+
+    std::vector<std::uint8_t> keep(candidates.size(), 0);
+    cubemap::CaptureOptions probeCo;
+    probeCo.resolution = 4;
+    tbb::parallel_for(std::size_t(0), candidates.size(), [&](std::size_t b) {
+        const glm::ivec3 lo = candidates[b] * lattice::kBrickSize;
+        const glm::ivec3 hi = glm::min(lo + glm::ivec3(lattice::kBrickSize - 1), layout.dims - glm::ivec3(1));
+        const bool inVolume = !sc.probeVolumes.empty() && overlapsVolume(sc, layout.position(lo), layout.position(hi));
+        bool near = false, allInside = true;
+        for (int z = lo.z; z <= hi.z; ++z)
+            for (int y = lo.y; y <= hi.y; ++y)
+                for (int x = lo.x; x <= hi.x; ++x) {
+                    const cubemap::Capture c = cubemap::renderCubeMap(tracer, layout.position({x, y, z}), probeCo);
+                    const double dmin = double(*std::min_element(c.distance.begin(), c.distance.end()));
+                    const double back = c.backFaceFraction();
+                    if (back < 0.99) allInside = false;
+                    if (dmin <= o.sparseDistance && back < 0.99) near = true;
+                }
+        keep[b] = (inVolume || near) && !allInside;
+    });
+    std::vector<glm::ivec3> kept;
+    for (std::size_t b = 0; b < candidates.size(); ++b)
+        if (keep[b]) kept.push_back(candidates[b]);
+    return kept;
+}
+
+std::size_t countProbes(const lattice::LatticeLayout& layout, const std::vector<glm::ivec3>& bricks) {
+    std::size_t n = 0;
+    for (const auto& b : bricks) {
+        const glm::ivec3 lo = b * lattice::kBrickSize;
+        const glm::ivec3 hi = glm::min(lo + glm::ivec3(lattice::kBrickSize), layout.dims);
+        n += std::size_t(hi.x - lo.x) * std::size_t(hi.y - lo.y) * std::size_t(hi.z - lo.z);
+    }
+    return n;
+}
+
+} // namespace nimbus::bake

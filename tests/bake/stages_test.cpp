@@ -1,0 +1,180 @@
+// The bake's stages on their own (nimbus/bake/*.h): the lattice plan, relocation, dilation
+// and the capture gradient against closed forms, without a whole bake around them.
+#include "bake_fixture.h"
+#include "scene_builders.h"
+
+#include <nimbus/bake/bake.h>
+#include <nimbus/core/constants.h>
+#include <nimbus/core/error.h>
+#include <nimbus/cubemap/capture.h>
+
+#include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+using namespace nimbus;
+
+namespace {
+
+// A solid box [−0.45, 0.45]³ (outward faces) under a constant sky.
+scene::Scene solidBox() {
+    scene::Scene s;
+    s.materials.push_back(test::material("grey", glm::dvec3(0.5)));
+    s.meshes.push_back(test::boxMesh(glm::dvec3(-0.45), glm::dvec3(0.45), false, 0));
+    s.environment.type = scene::EnvironmentType::Constant;
+    s.environment.radiance = glm::dvec3(1.0);
+    return s;
+}
+
+cubemap::CaptureOptions captureOptions() {
+    cubemap::CaptureOptions co;
+    co.resolution = 8;
+    return co;
+}
+
+bool insideBox(const glm::dvec3& p, double h) { return std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}) < h; }
+
+} // namespace
+
+TEST(LatticePlan, CentresTheCellsOnTheDomain) {
+    scene::Bounds domain;
+    domain.extend(glm::dvec3(-1.0, 0.0, 2.0));
+    domain.extend(glm::dvec3(1.0, 0.5, 2.25));
+    bake::BakeOptions o = test::bakeOptions(0.5, 8, 0);
+    o = o.resolved(domain);
+    const lattice::LatticeLayout l = bake::planLattice(domain, o);
+    EXPECT_EQ(l.dims, glm::ivec3(4, 1, 1)); // ⌈2/0.5⌉, ⌈0.5/0.5⌉, ⌈0.25/0.5⌉ → at least 1
+    // Cell centres: the first probe half a cell inside the domain, the lattice centred on it.
+    EXPECT_DOUBLE_EQ(l.origin.x, -0.75);
+    EXPECT_DOUBLE_EQ(l.origin.y, 0.25);
+    EXPECT_DOUBLE_EQ(l.origin.z, 2.125);
+    EXPECT_EQ(bake::countProbes(l, {glm::ivec3(0)}), 4u); // one brick, padded to 4×4×4
+}
+
+// A lattice above the probe limit is refused with the option's own name, not a flag.
+TEST(LatticePlan, RefusesTooManyProbesNamingTheOption) {
+    scene::Bounds domain;
+    domain.extend(glm::dvec3(0.0));
+    domain.extend(glm::dvec3(100.0));
+    bake::BakeOptions o = test::bakeOptions(0.1, 8, 0); // 10⁹ probes
+    try {
+        (void)bake::planLattice(domain, o.resolved(domain));
+        FAIL() << "expected InvalidArgument";
+    } catch (const InvalidArgument& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("BakeOptions::spacing"), std::string::npos) << m;
+        EXPECT_EQ(m.find("--"), std::string::npos) << m;
+    }
+}
+
+// A probe in free space is left where it is; one just inside a solid's face moves out
+// through the nearest face; one deep inside (nearest face beyond half a spacing) stays
+// invalid.
+TEST(Relocate, ProbeInsideABoxMovesOut) {
+    const test::TracedScene box(solidBox());
+    const cubemap::CaptureOptions co = captureOptions();
+    constexpr double kSpacing = 0.5, kThreshold = 0.25;
+
+    const glm::dvec3 free(0.0, 0.8, 0.0);
+    bake::Relocation r = bake::relocate(box.tracer, free, cubemap::renderCubeMap(box.tracer, free, co), co, kSpacing, kThreshold);
+    EXPECT_TRUE(r.valid);
+    EXPECT_FALSE(r.relocated);
+    EXPECT_EQ(r.position, free);
+    EXPECT_EQ(r.extraRays, 0u);
+
+    const glm::dvec3 shallow(0.3, 0.1, 0.0); // 0.15 m inside the +X face
+    const cubemap::Capture inside = cubemap::renderCubeMap(box.tracer, shallow, co);
+    ASSERT_GT(inside.backFaceFraction(), 0.99);
+    r = bake::relocate(box.tracer, shallow, inside, co, kSpacing, kThreshold);
+    EXPECT_TRUE(r.valid);
+    EXPECT_TRUE(r.relocated);
+    EXPECT_FALSE(insideBox(r.position, 0.45)) << r.position.x << " " << r.position.y << " " << r.position.z;
+    EXPECT_GT(r.position.x, 0.45); // through the nearest face
+    // The step is the face's distance plus 5% of the spacing, along a texel direction.
+    EXPECT_LT(glm::length(r.position - shallow), 0.5 * kSpacing);
+    EXPECT_LE(r.capture.backFaceFraction(), kThreshold);
+    EXPECT_GT(r.extraRays, 0u);
+
+    const glm::dvec3 deep(0.0, 0.0, 0.0); // 0.45 m from every face > 0.5 × 0.5 m
+    r = bake::relocate(box.tracer, deep, cubemap::renderCubeMap(box.tracer, deep, co), co, kSpacing, kThreshold);
+    EXPECT_FALSE(r.valid);
+    EXPECT_FALSE(r.relocated);
+    EXPECT_EQ(r.position, deep);
+}
+
+// An invalid probe between valid ones takes their mean; one with no usable neighbour at
+// first is filled in a later round.
+TEST(Dilate, FillsFromValidNeighbours) {
+    lattice::ProbeField f;
+    f.order = 1;
+    f.layout.dims = {4, 1, 1};
+    f.allocate({glm::ivec3(0)});
+    std::vector<std::size_t> probes;
+    for (int x = 0; x < 4; ++x) probes.push_back(std::size_t(f.probeIndex({x, 0, 0})));
+    const float values[4] = {1.0f, 0.0f, 0.0f, 5.0f};
+    for (int x = 0; x < 4; ++x) {
+        f.shOf(probes[std::size_t(x)])[0] = values[x];
+        f.flags[probes[std::size_t(x)]] = x == 0 ? lattice::kProbeValid : 0; // only the first is valid
+    }
+    EXPECT_EQ(bake::dilate(f, probes), 3u);
+    EXPECT_FLOAT_EQ(f.shOf(probes[1])[0], 1.0f); // round 1: its one valid neighbour
+    EXPECT_FLOAT_EQ(f.shOf(probes[2])[0], 1.0f); // round 2: from the probe filled in round 1
+    EXPECT_FLOAT_EQ(f.shOf(probes[3])[0], 1.0f);
+    for (std::size_t k = 1; k < 4; ++k) EXPECT_TRUE(f.flags[probes[k]] & lattice::kProbeFilled);
+}
+
+// The capture gradient of a point light (intensity I at L) against the analytic derivative
+// of its closed-form SH, c_i(x) = I Y_i(ω) / r² with ω = (L − x)/r:
+//   ∇c_00    = I Y_00 · 2ω / r³
+//   ∇c_1m    = ±I √(3/4π) (3 ω_a ω − e_a) / r³   (a = y, z, x for m = −1, 0, 1; minus for m ≠ 0)
+// The bake differentiates the delta light by central differences of step h = 0.01 × spacing:
+// their truncation error is (h/r)² times the third derivative's scale, about 1e-4 relative
+// here, stored in float (1e-7). Bound: 1e-3 of the largest gradient component.
+TEST(CaptureGradient, PointLightMatchesTheAnalyticDerivative) {
+    scene::Scene s;
+    s.materials.push_back(test::material("black", glm::dvec3(0.0)));
+    s.meshes.push_back(test::boxMesh(glm::dvec3(20.0), glm::dvec3(20.1), false, 0)); // far and black
+    s.probeVolumes.push_back({glm::dvec3(-1.0), glm::dvec3(1.0)});
+    scene::Light light;
+    light.type = scene::LightType::Point;
+    light.position = glm::dvec3(0.3, 1.7, -0.4);
+    light.intensity = glm::dvec3(1.0, 2.0, 3.0);
+    s.lights.push_back(light);
+    const test::TracedScene ts(std::move(s));
+
+    bake::BakeOptions o = test::bakeOptions(0.5, 8, 0);
+    o.order = 2;
+    o.gradients = bake::GradientKind::Capture;
+    bake::BakeReport report;
+    const lattice::ProbeField f = bake::bake(ts.tracer, o, report);
+    ASSERT_TRUE(f.hasGradients);
+
+    const double k1 = std::sqrt(3.0 / (4.0 * kPi)), y00 = 0.5 / std::sqrt(kPi);
+    std::size_t checked = 0;
+    for (std::size_t i = 0; i < f.probeCapacity(); ++i) {
+        if (!f.inLattice(i)) continue;
+        const glm::dvec3 x = bake::probePosition(f, i);
+        const glm::dvec3 d = light.position - x;
+        const double r = glm::length(d);
+        const glm::dvec3 w = d / r;
+        // [coefficient] → gradient per unit intensity.
+        const glm::dvec3 expected[4] = {y00 * 2.0 * w / (r * r * r),
+                                        -k1 * (3.0 * w.y * w - glm::dvec3(0, 1, 0)) / (r * r * r),
+                                        k1 * (3.0 * w.z * w - glm::dvec3(0, 0, 1)) / (r * r * r),
+                                        -k1 * (3.0 * w.x * w - glm::dvec3(1, 0, 0)) / (r * r * r)};
+        double scale = 0.0;
+        for (const glm::dvec3& e : expected) scale = std::max({scale, std::abs(e.x), std::abs(e.y), std::abs(e.z)});
+        const float* g = f.gradientOf(i);
+        for (int k = 0; k < 4; ++k)
+            for (int ch = 0; ch < 3; ++ch)
+                for (int axis = 0; axis < 3; ++axis)
+                    EXPECT_NEAR(double(g[9 * k + 3 * ch + axis]), light.intensity[ch] * expected[k][axis], 1e-3 * light.intensity[ch] * scale)
+                        << "probe " << i << " coefficient " << k << " channel " << ch << " axis " << axis;
+        ++checked;
+    }
+    EXPECT_EQ(checked, 64u);
+}

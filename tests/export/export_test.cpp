@@ -1,0 +1,74 @@
+// nimbus::export: the .vdb export reads back with OpenVDB and the .vtp with VTK, with the
+// values of the field.
+#include "bake_fixture.h"
+#include "scene_builders.h"
+#include "test_data.h"
+
+#include <nimbus/bake/bake.h>
+#include <nimbus/core/constants.h>
+#include <nimbus/export/export.h>
+
+#include <gtest/gtest.h>
+#include <openvdb/openvdb.h>
+#include <vtkFloatArray.h>
+#include <vtkNew.h>
+#include <vtkPointData.h>
+#include <vtkPolyData.h>
+#include <vtkUnsignedCharArray.h>
+#include <vtkXMLPolyDataReader.h>
+
+#include <filesystem>
+
+using namespace nimbus;
+
+// The .vdb export reads back with OpenVDB and the .vtp with VTK, with the same values.
+TEST(Export, ReadsBackWithTheSameValues) {
+    const scene::Scene s = test::furnace(0.5, 1.0);
+    const scene::RayTracer t(s);
+    bake::BakeOptions o = test::bakeOptions(0.5, 8, 2);
+    o.tolerance = 2e-4;
+    o.gradients = bake::GradientKind::Lattice;
+    const lattice::ProbeField f = test::bakeField(t, o);
+    const auto dir = test::scratchDir("bake-export");
+    exporter::writeVdb(dir / "f.vdb", f);
+    exporter::writeVtk(dir / "f.vtp", f);
+    openvdb::initialize();
+    openvdb::io::File file((dir / "f.vdb").string());
+    file.open();
+    auto sh0 = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid("sh_00"));
+    auto sh3 = openvdb::gridPtrCast<openvdb::Vec3SGrid>(file.readGrid("sh_03"));
+    auto valid = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("valid"));
+    ASSERT_TRUE(sh0 && sh3 && valid);
+    EXPECT_TRUE(file.readGrid("sh_00_ddx") != nullptr);
+    file.close();
+    EXPECT_DOUBLE_EQ(sh0->voxelSize()[0], f.layout.spacing);
+    vtkNew<vtkXMLPolyDataReader> reader;
+    reader->SetFileName((dir / "f.vtp").string().c_str());
+    reader->Update();
+    vtkPolyData* poly = reader->GetOutput();
+    auto* vsh0 = vtkFloatArray::SafeDownCast(poly->GetPointData()->GetArray("sh_00"));
+    auto* virr = vtkFloatArray::SafeDownCast(poly->GetPointData()->GetArray("irradiance_+Y"));
+    auto* vvalid = vtkUnsignedCharArray::SafeDownCast(poly->GetPointData()->GetArray("valid"));
+    ASSERT_TRUE(vsh0 && virr && vvalid);
+    ASSERT_NE(poly->GetPointData()->GetArray("sh_00_gradient"), nullptr);
+    vtkIdType id = 0;
+    for (std::size_t i = 0; i < f.probeCapacity(); ++i) {
+        if (!f.inLattice(i)) continue;
+        const glm::ivec3 p = f.probeCoord(i);
+        const openvdb::Coord c(p.x, p.y, p.z);
+        EXPECT_EQ(sh0->tree().getValue(c)[0], f.shOf(i)[0]);
+        EXPECT_EQ(sh3->tree().getValue(c)[2], f.shOf(i)[3 * 3 + 2]);
+        EXPECT_EQ(valid->tree().getValue(c), 1.0f);
+        EXPECT_EQ(float(vsh0->GetComponent(id, 1)), f.shOf(i)[1]);
+        double pos[3];
+        poly->GetPoint(id, pos);
+        EXPECT_NEAR(pos[0], f.layout.position(p).x, 1e-6);
+        EXPECT_EQ(vvalid->GetValue(id), 1);
+        // Irradiance along +Y of a furnace probe: π × (1 + ρ + ρ²) after two bounces.
+        EXPECT_NEAR(virr->GetComponent(id, 0), kPi * 1.75, 0.01);
+        ++id;
+    }
+    EXPECT_EQ(id, poly->GetNumberOfPoints());
+    std::filesystem::remove_all(dir);
+}
+
