@@ -28,7 +28,9 @@ endfunction()
 
 # nimbus_add_module(<name> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...] [HEADER_ONLY])
 # Defines target nimbus_<name> with alias nimbus::<name>, public headers in include/, and
-# registers it for installation under the export set nimbus-<name>-targets.
+# registers it for installation under the export set nimbus-<name>-targets, with the
+# dependencies nimbusConfig.cmake loads for it. Call in dependency order (the config includes
+# the modules' target files in the order they were added).
 function(nimbus_add_module name)
   cmake_parse_arguments(ARG "HEADER_ONLY" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   set(target nimbus_${name})
@@ -64,4 +66,26 @@ function(nimbus_add_module name)
           FILE nimbus-${name}-targets.cmake
           DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nimbus)
   set_property(GLOBAL APPEND PROPERTY NIMBUS_MODULES ${name})
+
+  # What an installed consumer of this module must load first: the nimbus modules it links
+  # and the packages of its imported targets (private ones too: a static library's link
+  # interface names them). nimbusConfig.cmake is generated from these lines.
+  set(_modules "")
+  set(_packages "")
+  set(_vtk "")
+  foreach(_dep IN LISTS ARG_PUBLIC_DEPS ARG_PRIVATE_DEPS)
+    if(_dep MATCHES "^nimbus::(.+)$")
+      list(APPEND _modules ${CMAKE_MATCH_1})
+    elseif(_dep MATCHES "^VTK::(.+)$")
+      list(APPEND _vtk ${CMAKE_MATCH_1})
+    elseif(DEFINED NIMBUS_PACKAGE_${_dep})
+      list(APPEND _packages "${NIMBUS_PACKAGE_${_dep}}")
+    else()
+      message(FATAL_ERROR "nimbus_add_module(${name}): no package is known for '${_dep}': add NIMBUS_PACKAGE_${_dep} "
+                          "to cmake/NimbusDependencies.cmake")
+    endif()
+  endforeach()
+  list(REMOVE_DUPLICATES _packages)
+  set_property(GLOBAL APPEND_STRING PROPERTY NIMBUS_CONFIG_GRAPH
+    "set(_nimbus_deps_${name} \"${_modules}\")\nset(_nimbus_packages_${name} \"${_packages}\")\nset(_nimbus_vtk_${name} \"${_vtk}\")\n")
 endfunction()

@@ -4,6 +4,7 @@
 # requested components (all installed ones by default) and finds their dependencies.
 include(CMakePackageConfigHelpers)
 get_property(NIMBUS_INSTALLED_MODULES GLOBAL PROPERTY NIMBUS_MODULES)
+get_property(NIMBUS_CONFIG_GRAPH GLOBAL PROPERTY NIMBUS_CONFIG_GRAPH)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/nimbusConfig.cmake.in
   ${PROJECT_BINARY_DIR}/nimbusConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nimbus)

@@ -1,36 +1,58 @@
-# Tests: one GoogleTest executable per module, dependency smoke tests, CLI tests and an
-# outside consumer of the installed package. All run under ctest.
-include(GoogleTest)
+# Tests: one GoogleTest executable per module (tests/<module>/, named like it), dependency
+# smoke tests, CLI tests and outside consumers of the installed package. All run under ctest.
+# A module's tests are built when the module is (cmake/NimbusDependencies.cmake); the
+# runtime-only build (NIMBUS_RUNTIME_ONLY) has no GoogleTest and runs the probe-file fuzz
+# corpus and the runtime consumer.
 set(NIMBUS_TEST_SUPPORT_DIR ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
-# nimbus_add_gtest(<name> SOURCES ... LIBS ...)
-function(nimbus_add_gtest name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
-  add_executable(${name} ${ARG_SOURCES})
-  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main)
-  target_include_directories(${name} PRIVATE ${NIMBUS_TEST_SUPPORT_DIR})
-  target_compile_definitions(${name} PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  nimbus_target_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
-endfunction()
+if(NOT NIMBUS_RUNTIME_ONLY)
+  include(GoogleTest)
 
-add_subdirectory(sh)
-add_subdirectory(image)
-add_subdirectory(scene)
-add_subdirectory(render)
-add_subdirectory(bake)
-add_subdirectory(runtime)
-add_subdirectory(cloud)
-add_subdirectory(fields)
-add_subdirectory(viz)
-add_subdirectory(deps)
-add_subdirectory(fuzz)
-if(NIMBUS_BUILD_TOOLS)
-  add_subdirectory(cli)
+  # nimbus_add_gtest(<name> SOURCES ... LIBS ...)
+  function(nimbus_add_gtest name)
+    cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+    add_executable(${name} ${ARG_SOURCES})
+    target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest_main)
+    target_include_directories(${name} PRIVATE ${NIMBUS_TEST_SUPPORT_DIR})
+    target_compile_definitions(${name} PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    nimbus_target_warnings(${name})
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+  endfunction()
+
+  add_subdirectory(core)
+  add_subdirectory(lattice)
+  if(NIMBUS_HAVE_IMAGE AND TARGET nlohmann_json::nlohmann_json)
+    add_subdirectory(sh)
+  endif()
+  if(NIMBUS_HAVE_IMAGE)
+    add_subdirectory(image)
+  endif()
+  if(NIMBUS_HAVE_SCENE)
+    foreach(module IN ITEMS scene cubemap reference bake runtime fields)
+      add_subdirectory(${module})
+    endforeach()
+  endif()
+  if(NIMBUS_HAVE_SCENE AND NIMBUS_HAVE_EXPORT)
+    add_subdirectory(export)
+  endif()
+  if(NIMBUS_HAVE_CLOUD)
+    add_subdirectory(cloud)
+  endif()
+  if(NIMBUS_HAVE_VIZ)
+    add_subdirectory(viz)
+  endif()
+  if(NIMBUS_HAVE_ALL)
+    add_subdirectory(deps)
+  endif()
+  if(NIMBUS_BUILD_TOOLS)
+    add_subdirectory(cli)
+  endif()
 endif()
+add_subdirectory(fuzz)
 
-# An outside CMake project that find_package(nimbus)s the installed tree and links
-# nimbus::sh. Not under sanitizers: it installs and builds a separate project.
+# Outside CMake projects that find_package(nimbus) the installed tree: one links nimbus::sh,
+# one nimbus::runtime (and fails if that brings in a heavy package). Not under sanitizers:
+# each installs and builds a separate project.
 if(NOT NIMBUS_SANITIZE)
   add_test(NAME consumer.find_package
            COMMAND ${CMAKE_COMMAND}

@@ -4,7 +4,10 @@
 #   2. Release build in build/ and every test under ctest (unit tests, dependency smoke
 #      tests, CLI tests, an outside find_package(nimbus) consumer);
 #   3. the unit tests again, built with ASan and UBSan in build-asan/;
-#   4. the .nprobe loader under libFuzzer for 60 s (tools/fuzz.sh, clang, build-fuzz/).
+#   4. the runtime alone (build-runtime/): configured with NIMBUS_RUNTIME_ONLY and every heavy
+#      package hidden from CMake, built from GLM and a compiler, its fuzz corpus replayed and
+#      an outside consumer built against its install;
+#   5. the .nprobe loader under libFuzzer for 60 s (tools/fuzz.sh, clang, build-fuzz/).
 # Ends with ctest's summary line; exits non-zero on the first failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,6 +27,15 @@ cmake --build build-asan -j "$jobs"
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1 \
 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j "$jobs"
+
+echo "== The runtime alone: GLM and a compiler (build-runtime/)"
+hidden=()
+for pkg in OpenVDB embree VTK MPI glfw3 OpenGL OpenImageIO TBB assimp CLI11 nlohmann_json GTest benchmark Boost; do
+  hidden+=("-DCMAKE_DISABLE_FIND_PACKAGE_${pkg}=ON")
+done
+cmake -S . -B build-runtime -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME_ONLY=ON --no-warn-unused-cli "${hidden[@]}" >/dev/null
+cmake --build build-runtime -j "$jobs"
+ctest --test-dir build-runtime --output-on-failure -j "$jobs"
 
 echo "== libFuzzer: the .nprobe loader and the runtime sampler (build-fuzz/, 60 s)"
 FUZZ_SECONDS=60 bash tools/fuzz.sh

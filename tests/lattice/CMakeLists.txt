@@ -1,0 +1,1 @@
+nimbus_add_gtest(test_lattice SOURCES probe_file_test.cpp LIBS nimbus::lattice)
