@@ -6,6 +6,9 @@
 // Scenes: 0 the Cornell box, 1 the bundled level (needs Debian's assimp-testmodels).
 // Run:   build/bin/bench_bake --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 // Table: build/bin/bench_bake --table
+#include "bench_main.h"
+#include "bench_scenes.h"
+
 #include <nimbus/bake/bake.h>
 #include <nimbus/scene/ray_tracer.h>
 #include <nimbus/sh/cubemap.h>
@@ -25,30 +28,12 @@ using namespace nimbus;
 
 namespace {
 
-const std::filesystem::path kSource = NIMBUS_SOURCE_DIR;
+// Probe spacing per bundled scene: 7 cm in the Cornell box, 1.5 m in the level.
+double spacingOf(int which) { return which == 0 ? 0.07 : 1.5; }
 
-struct Fixture {
-    scene::Scene scene;
-    std::unique_ptr<scene::RayTracer> tracer;
-    double spacing;
-};
-
-Fixture* fixture(int which) {
-    static std::unique_ptr<Fixture> fx[2];
-    if (!fx[which]) {
-        if (which == 1 && !std::filesystem::exists("/usr/share/assimp/models/IFC/AC14-FZK-Haus.ifc")) return nullptr;
-        auto x = std::make_unique<Fixture>();
-        x->scene = scene::loadScene(kSource / (which == 0 ? "scenes/cornell_box/cornell_box.json" : "scenes/level/level.json"));
-        x->tracer = std::make_unique<scene::RayTracer>(x->scene);
-        x->spacing = which == 0 ? 0.07 : 1.5;
-        fx[which] = std::move(x);
-    }
-    return fx[which].get();
-}
-
-bake::BakeOptions options(const Fixture& f, int res, int bounces) {
+bake::BakeOptions options(int which, int res, int bounces) {
     bake::BakeOptions o;
-    o.spacing = f.spacing;
+    o.spacing = spacingOf(which);
     o.cubeRes = res;
     o.bounces = bounces;
     o.tolerance = 0.0;
@@ -57,19 +42,17 @@ bake::BakeOptions options(const Fixture& f, int res, int bounces) {
 }
 
 #define NIMBUS_FIXTURE(state)                                                         \
-    Fixture* fxp = fixture(int(state.range(1)));                                      \
-    if (!fxp) {                                                                       \
-        state.SkipWithError("the level needs Debian's assimp-testmodels");            \
-        return;                                                                       \
-    }                                                                                 \
-    Fixture& fx = *fxp
+    const bench::BundledScene* fxp = bench::sceneOf(state);                             \
+    if (!fxp) return;                                                                   \
+    const bench::BundledScene& fx = *fxp;                                               \
+    const int which = int(state.range(1))
 
 void BM_RawEmbree(benchmark::State& state) {
     NIMBUS_FIXTURE(state);
     const int r = int(state.range(0));
     // The probe positions of a bake at this spacing.
     bake::BakeReport rep;
-    const lattice::ProbeField field = bake::bake(*fx.tracer, options(fx, 2, 0), rep);
+    const lattice::ProbeField field = bake::bake(*fx.tracer, options(which, 2, 0), rep);
     std::vector<glm::vec3> points;
     for (std::size_t i = 0; i < field.probeCapacity(); ++i)
         if (field.inLattice(i)) points.emplace_back(field.layout.position(field.probeCoord(i)));
@@ -107,7 +90,7 @@ BENCHMARK(BM_RawEmbree)->ArgsProduct({{8, 16, 32}, {0, 1}})->ArgNames({"R", "sce
 
 void BM_Pass0(benchmark::State& state) {
     NIMBUS_FIXTURE(state);
-    const bake::BakeOptions o = options(fx, int(state.range(0)), 0);
+    const bake::BakeOptions o = options(which, int(state.range(0)), 0);
     std::int64_t rays = 0, probes = 0;
     for (auto _ : state) {
         bake::BakeReport rep;
@@ -123,7 +106,7 @@ BENCHMARK(BM_Pass0)->ArgsProduct({{8, 16, 32}, {0, 1}})->ArgNames({"R", "scene"}
 
 void BM_Bake(benchmark::State& state) {
     NIMBUS_FIXTURE(state);
-    const bake::BakeOptions o = options(fx, int(state.range(0)), 3);
+    const bake::BakeOptions o = options(which, int(state.range(0)), 3);
     double pass0 = 0.0, later = 0.0;
     int n = 0;
     for (auto _ : state) {
@@ -143,14 +126,14 @@ BENCHMARK(BM_Bake)->ArgsProduct({{8, 16}, {0, 1}})->ArgNames({"R", "scene"})->Un
 // irradiance error at fixed random points against the reference.
 void table() {
     for (int which : {0, 1}) {
-        Fixture* f = fixture(which);
+        const bench::BundledScene* f = bench::bundledScene(which);
         if (!f) {
             std::printf("%s: skipped (Debian's assimp-testmodels is not installed)\n", which ? "level" : "cornell");
             continue;
         }
         // Fixed points from a reference-quality field's lattice.
         bake::BakeReport rep;
-        const lattice::ProbeField base = bake::bake(*f->tracer, options(*f, 8, 0), rep);
+        const lattice::ProbeField base = bake::bake(*f->tracer, options(which, 8, 0), rep);
         const bake::ErrorPoints pts = bake::makeErrorPoints(*f->tracer, base, 32, 2048, 7);
         std::printf("\n%s (%zu error points, 2048 reference samples each)\n", which ? "level (FZK-Haus)" : "Cornell box", pts.points.size());
         std::printf("| cube | order | spacing [m] | bounces | probes | time [s] | mean error | p95 error |\n|---|---|---|---|---|---|---|---|\n");
@@ -158,9 +141,9 @@ void table() {
             for (int order : {2, 3, 5}) // order 4 adds only band 3, whose irradiance factor is 0
                 for (double scale : {1.0, 0.5})
                     for (int bounces : {1, 4}) {
-                        bake::BakeOptions o = options(*f, res, bounces);
+                        bake::BakeOptions o = options(which, res, bounces);
                         o.order = order;
-                        o.spacing = f->spacing * scale;
+                        o.spacing = spacingOf(which) * scale;
                         const auto t0 = std::chrono::steady_clock::now();
                         bake::BakeReport r;
                         const lattice::ProbeField field = bake::bake(*f->tracer, o, r);
@@ -175,14 +158,4 @@ void table() {
 
 } // namespace
 
-int main(int argc, char** argv) {
-    for (int i = 1; i < argc; ++i)
-        if (std::strcmp(argv[i], "--table") == 0) {
-            table();
-            return 0;
-        }
-    benchmark::Initialize(&argc, argv);
-    benchmark::RunSpecifiedBenchmarks();
-    benchmark::Shutdown();
-    return 0;
-}
+int main(int argc, char** argv) { return nimbus::bench::benchMain(argc, argv, "--table", table); }

@@ -8,6 +8,8 @@
 // Scenes (scene:0 / scene:1 in the names): the bundled Cornell box and level (when Debian's assimp-testmodels is installed), the
 // bunny and dragon of ../shared/data/meshes (when present).
 // Run: build/bin/bench_render --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+#include "bench_scenes.h"
+
 #include <nimbus/cubemap/capture.h>
 #include <nimbus/scene/ray_tracer.h>
 
@@ -23,39 +25,26 @@ using namespace nimbus;
 
 namespace {
 
-const std::filesystem::path kSource = NIMBUS_SOURCE_DIR;
-
-struct Fixture {
-    scene::Scene scene;
-    std::unique_ptr<scene::RayTracer> tracer;
-    std::vector<glm::dvec3> points;
-};
-
-// Scene 0: the bundled Cornell box (30 triangles); scene 1: the bundled level (the FZK-Haus,
-// 35k triangles), when Debian's assimp-testmodels is installed. 16 probe points each.
-Fixture* fixture(int which) {
-    static std::unique_ptr<Fixture> fx[2];
-    if (!fx[which]) {
-        auto x = std::make_unique<Fixture>();
-        const auto file = which == 0 ? kSource / "scenes/cornell_box/cornell_box.json" : kSource / "scenes/level/level.json";
-        if (which == 1 && !std::filesystem::exists("/usr/share/assimp/models/IFC/AC14-FZK-Haus.ifc")) return nullptr;
-        x->scene = scene::loadScene(file);
-        x->tracer = std::make_unique<scene::RayTracer>(x->scene);
-        for (int i = 0; i < 16; ++i)
-            x->points.push_back(which == 0 ? glm::dvec3(0.05 + 0.03 * i, 0.05 + 0.028 * i, 0.04 + 0.031 * i)
-                                           : glm::dvec3(-1.0 + 1.0 * i, 0.3 + 0.35 * i, -11.0 + 0.8 * i));
-        fx[which] = std::move(x);
-    }
-    return fx[which].get();
+// 16 probe points in each bundled scene (bench_scenes.h).
+const std::vector<glm::dvec3>& pointsOf(int which) {
+    static const std::vector<glm::dvec3> points[2] = {[] {
+                                                          std::vector<glm::dvec3> p;
+                                                          for (int i = 0; i < 16; ++i) p.emplace_back(0.05 + 0.03 * i, 0.05 + 0.028 * i, 0.04 + 0.031 * i);
+                                                          return p;
+                                                      }(),
+                                                      [] {
+                                                          std::vector<glm::dvec3> p;
+                                                          for (int i = 0; i < 16; ++i) p.emplace_back(-1.0 + 1.0 * i, 0.3 + 0.35 * i, -11.0 + 0.8 * i);
+                                                          return p;
+                                                      }()};
+    return points[which];
 }
 
 #define NIMBUS_FIXTURE(state)                                                                  \
-    Fixture* fxp = fixture(int(state.range(1)));                                               \
-    if (!fxp) {                                                                                \
-        state.SkipWithError("the level needs Debian's assimp-testmodels");                     \
-        return;                                                                                \
-    }                                                                                          \
-    Fixture& fx = *fxp
+    const bench::BundledScene* fxp = bench::sceneOf(state);                                    \
+    if (!fxp) return;                                                                          \
+    const bench::BundledScene& fx = *fxp;                                                      \
+    const std::vector<glm::dvec3>& points = pointsOf(int(state.range(1)))
 
 std::vector<RTCRayHit> cubeRays(const glm::dvec3& p, int r) {
     std::vector<RTCRayHit> rays;
@@ -75,11 +64,14 @@ std::vector<RTCRayHit> cubeRays(const glm::dvec3& p, int r) {
     return rays;
 }
 
-void BM_EmbreeSingle(benchmark::State& state) {
+// The raw-Embree baselines: the cube rays of every probe point, traced by `trace` (one
+// context per point, as a capture does).
+template <typename Trace>
+void embreeBaseline(benchmark::State& state, Trace&& trace) {
     NIMBUS_FIXTURE(state);
     const int r = int(state.range(0));
     std::vector<std::vector<RTCRayHit>> all;
-    for (const auto& p : fx.points) all.push_back(cubeRays(p, r));
+    for (const auto& p : points) all.push_back(cubeRays(p, r));
     auto* scene = static_cast<RTCScene>(fx.tracer->embreeScene());
     std::vector<RTCRayHit> work;
     std::int64_t rays = 0;
@@ -88,35 +80,26 @@ void BM_EmbreeSingle(benchmark::State& state) {
             work = set;
             RTCIntersectContext ctx;
             rtcInitIntersectContext(&ctx);
-            for (RTCRayHit& rh : work) rtcIntersect1(scene, &ctx, &rh);
+            trace(scene, ctx, work);
             benchmark::DoNotOptimize(work.data());
             rays += std::int64_t(work.size());
         }
     }
     state.counters["rays/s"] = benchmark::Counter(double(rays), benchmark::Counter::kIsRate);
 }
+
+void BM_EmbreeSingle(benchmark::State& state) {
+    embreeBaseline(state, [](RTCScene scene, RTCIntersectContext& ctx, std::vector<RTCRayHit>& work) {
+        for (RTCRayHit& rh : work) rtcIntersect1(scene, &ctx, &rh);
+    });
+}
 BENCHMARK(BM_EmbreeSingle)->ArgsProduct({{8, 16, 32}, {0, 1}})->ArgNames({"R", "scene"});
 
 void BM_EmbreeStream(benchmark::State& state) {
-    NIMBUS_FIXTURE(state);
-    const int r = int(state.range(0));
-    std::vector<std::vector<RTCRayHit>> all;
-    for (const auto& p : fx.points) all.push_back(cubeRays(p, r));
-    auto* scene = static_cast<RTCScene>(fx.tracer->embreeScene());
-    std::vector<RTCRayHit> work;
-    std::int64_t rays = 0;
-    for (auto _ : state) {
-        for (const auto& set : all) {
-            work = set;
-            RTCIntersectContext ctx;
-            rtcInitIntersectContext(&ctx);
-            ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-            rtcIntersect1M(scene, &ctx, work.data(), unsigned(work.size()), sizeof(RTCRayHit));
-            benchmark::DoNotOptimize(work.data());
-            rays += std::int64_t(work.size());
-        }
-    }
-    state.counters["rays/s"] = benchmark::Counter(double(rays), benchmark::Counter::kIsRate);
+    embreeBaseline(state, [](RTCScene scene, RTCIntersectContext& ctx, std::vector<RTCRayHit>& work) {
+        ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+        rtcIntersect1M(scene, &ctx, work.data(), unsigned(work.size()), sizeof(RTCRayHit));
+    });
 }
 BENCHMARK(BM_EmbreeStream)->ArgsProduct({{8, 16, 32}, {0, 1}})->ArgNames({"R", "scene"});
 
@@ -126,7 +109,7 @@ void BM_Capture(benchmark::State& state) {
     o.resolution = int(state.range(0));
     std::int64_t rays = 0;
     for (auto _ : state) {
-        for (const auto& p : fx.points) {
+        for (const auto& p : points) {
             const cubemap::Capture c = cubemap::renderCubeMap(*fx.tracer, p, o);
             benchmark::DoNotOptimize(c.red.data());
             rays += std::int64_t(c.rays);
@@ -143,7 +126,7 @@ void BM_CaptureProbeSH(benchmark::State& state) {
     const sh::CubeProjection table(3, o.resolution);
     std::int64_t probes = 0;
     for (auto _ : state) {
-        for (const auto& p : fx.points) {
+        for (const auto& p : points) {
             const sh::RadianceSH s = cubemap::probeRadianceSH(*fx.tracer, p, o, table);
             benchmark::DoNotOptimize(s[0]);
             ++probes;
@@ -179,10 +162,10 @@ void buildBenchmark(benchmark::State& state, std::filesystem::path file, scene::
 } // namespace
 
 int main(int argc, char** argv) {
-    const std::filesystem::path shared = kSource / ".." / "shared" / "data" / "meshes";
+    const std::filesystem::path shared = bench::kSource / ".." / "shared" / "data" / "meshes";
     const std::pair<const char*, std::filesystem::path> scenes[] = {
-        {"cornell_box", kSource / "scenes/cornell_box/cornell_box.json"},
-        {"level_fzk_haus", kSource / "scenes/level/level.json"},
+        {"cornell_box", bench::kSource / "scenes/cornell_box/cornell_box.json"},
+        {"level_fzk_haus", bench::kSource / "scenes/level/level.json"},
         {"bunny", shared / "bunny00.off"},
         {"dragon", shared / "ChineseDragon-10kv.off"},
     };

@@ -11,6 +11,7 @@
 // against the delta-tracking reference by SH order and by bounce count.
 // Run: build/bin/bench_volume --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //      build/bin/bench_volume --study
+#include "bench_main.h"
 #include "machine_limits.h"
 #include "test_data.h"
 
@@ -212,14 +213,4 @@ void study() {
 
 } // namespace
 
-int main(int argc, char** argv) {
-    for (int i = 1; i < argc; ++i)
-        if (std::strcmp(argv[i], "--study") == 0) {
-            study();
-            return 0;
-        }
-    benchmark::Initialize(&argc, argv);
-    benchmark::RunSpecifiedBenchmarks();
-    benchmark::Shutdown();
-    return 0;
-}
+int main(int argc, char** argv) { return nimbus::bench::benchMain(argc, argv, "--study", study); }
