@@ -480,3 +480,170 @@ TEST_F(Cli, ViewScreenshotsAndTheObjectsShading) {
     std::printf("view: RMSE %.2f levels against %s\n", e, ref.string().c_str());
     EXPECT_LT(e, kRmse);
 }
+
+// ---- Data loss: a full disk or a file-size limit never replaces a good file.
+
+namespace {
+
+// Every command that writes, with its outputs under `out` and its inputs in `in`.
+struct WritingCommand {
+    std::string name, args;
+    std::vector<std::string> outputs; // file names under `out`
+    std::vector<std::string> side = {}; // file names under `side`, a folder with room to spare
+};
+
+std::vector<WritingCommand> writingCommands(const std::filesystem::path& in, const std::filesystem::path& out,
+                                            const std::filesystem::path& side) {
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    const std::string o = out.string() + "/", q = side.string() + "/";
+    const std::string bake = "bake " + furnace + " --spacing 0.5 --cube-res 8 --bounces 1 --error-points 0 -o " + q + "a.nprobe";
+    return {
+        // The probe file fits; a secondary output does not: nothing is committed.
+        {"bake --vdb", bake + " --vdb " + o + "a.vdb", {"a.vdb"}, {"a.nprobe"}},
+        {"bake --vtk", bake + " --vtk " + o + "a.vtp", {"a.vtp"}, {"a.nprobe"}},
+        {"bake --report", bake + " --report " + o + "a.json", {"a.json"}, {"a.nprobe"}},
+        {"bake", "bake " + furnace + " -o " + o + "a.nprobe --spacing 0.5 --cube-res 8 --bounces 1 --error-points 0 --vdb " + o +
+                     "a.vdb --vtk " + o + "a.vtp --report " + o + "a.json",
+         {"a.nprobe", "a.vdb", "a.vtp", "a.json"}},
+        {"cloud precompute", "cloud precompute -o " + o + "c.vdb --resolution 16 --order 2 --bounces 1", {"c.vdb"}},
+        {"cloud render", "cloud render " + (in / "t.vdb").string() + " -o " + o + "c.png --size 128x128 --frames 2", {"c_0000.png", "c_0001.png"}},
+        {"fields bake", "fields bake " + (in / "cube.obj").string() + " --kind ao -o " + o + "f.naof --res 8 --rays 64", {"f.naof"}},
+        {"fields bake shadow", "fields bake " + (in / "cube.obj").string() + " --kind shadow -o " + o + "f.nsof --res 4 --shells 4 --order 3 --rays 64",
+         {"f.nsof"}},
+    };
+}
+
+std::string slurp(const std::filesystem::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+// After a failed command: exit 1, the message names an output, every old file is as it was
+// and no temporary is left behind.
+void prepareGoodFiles(const WritingCommand& c, const std::filesystem::path& out, const std::filesystem::path& side) {
+    for (const auto& folder : {out, side})
+        for (const auto& e : std::filesystem::directory_iterator(folder)) std::filesystem::remove(e.path());
+    for (const std::string& f : c.outputs) std::ofstream(out / f) << "good " << f;
+    for (const std::string& f : c.side) std::ofstream(side / f) << "good " << f;
+}
+
+void expectNothingLost(const WritingCommand& c, const Result& r, const std::filesystem::path& out, const std::filesystem::path& side) {
+    EXPECT_EQ(r.exitCode, 1) << c.name << ": " << r.out;
+    bool named = false;
+    for (const std::string& f : c.outputs) named = named || r.out.find(f) != std::string::npos;
+    EXPECT_TRUE(named) << c.name << ": the message names no output: " << r.out;
+    for (const std::string& f : c.outputs) EXPECT_EQ(slurp(out / f), "good " + f) << c.name << ": " << f << " was replaced";
+    for (const std::string& f : c.side) EXPECT_EQ(slurp(side / f), "good " + f) << c.name << ": " << f << " was committed alone";
+    for (const auto& folder : {out, side})
+        for (const auto& e : std::filesystem::directory_iterator(folder))
+            EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << c.name << ": left " << e.path();
+}
+
+} // namespace
+
+class CliDataLoss : public Cli {
+protected:
+    void SetUp() override {
+        Cli::SetUp();
+        in = dir / "in";
+        side = dir / "side";
+        std::filesystem::create_directories(in);
+        std::filesystem::create_directories(side);
+        std::ofstream(in / "cube.obj") << "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n"
+                                          "f 1 4 3 2\nf 5 6 7 8\nf 1 5 8 4\nf 2 3 7 6\nf 1 2 6 5\nf 4 8 7 3\n";
+        ASSERT_EQ(run("cloud precompute -o " + (in / "t.vdb").string() + " --resolution 16 --order 2 --bounces 1").exitCode, 0);
+    }
+    std::filesystem::path in, side;
+};
+
+// A tmpfs filled to its last 2 KiB under every command's outputs (each output holding a
+// known "good" file first). Needs root (mount); skipped with a message where mounting fails.
+TEST_F(CliDataLoss, FullDiskKeepsEveryOldFile) {
+    const std::filesystem::path out = dir / "full";
+    std::filesystem::create_directories(out);
+    if (std::system(("mount -t tmpfs -o size=512k tmpfs " + out.string() + " 2>/dev/null").c_str()) != 0)
+        GTEST_SKIP() << "cannot mount a tmpfs here (needs root): the full-disk test did not run";
+    struct Unmount { // also when an assertion below ends the test early
+        std::string path;
+        ~Unmount() { EXPECT_EQ(std::system(("umount " + path).c_str()), 0); }
+    } unmount{out.string()};
+    for (const WritingCommand& c : writingCommands(in, out, side)) {
+        prepareGoodFiles(c, out, side);
+        // Fill all but 2 KiB: every output of every command is larger than that.
+        const std::uintmax_t free = std::filesystem::space(out).available;
+        ASSERT_GT(free, 4096u);
+        { std::ofstream(out / "filler", std::ios::binary) << std::string(std::size_t(free - 2048), 'x'); }
+        const Result r = run(c.args);
+        std::filesystem::remove(out / "filler");
+        expectNothingLost(c, r, out, side);
+    }
+}
+
+// The same under a file-size limit (`ulimit -f 4` in the tests' /bin/sh: 2 KiB in dash's
+// 512-byte blocks, below every output); nimbus ignores SIGXFSZ itself, so the write fails
+// with EFBIG and the command reports it.
+TEST_F(CliDataLoss, FileSizeLimitKeepsEveryOldFile) {
+    const std::filesystem::path out = dir / "limited";
+    std::filesystem::create_directories(out);
+    for (const WritingCommand& c : writingCommands(in, out, side)) {
+        if (!c.side.empty()) continue; // a file-size limit applies to every folder alike
+        prepareGoodFiles(c, out, side);
+        const Result r = run(c.args, "ulimit -f 4; ");
+        expectNothingLost(c, r, out, side);
+    }
+}
+
+// Output paths are checked before any work: the input as output, one path twice, a folder
+// as a file, a missing or read-only folder; and a stale temporary of a dead process is
+// removed by the next run.
+TEST_F(Cli, OutputPathsAreCheckedBeforeAnyWork) {
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    const std::string quick = " --spacing 0.5 --cube-res 8 --bounces 1 --error-points 0";
+    const std::string a = (dir / "a.nprobe").string();
+    auto refused = [&](const std::string& args, const std::string& fragment) {
+        const Result r = run(args);
+        EXPECT_EQ(r.exitCode, 1) << args << "\n" << r.out;
+        EXPECT_NE(r.out.find(fragment), std::string::npos) << args << "\n" << r.out;
+        EXPECT_EQ(r.out.find("pass"), std::string::npos) << "work was done before the refusal: " << r.out;
+    };
+    std::filesystem::copy_file(furnace, dir / "scene.json");
+    refused("bake " + (dir / "scene.json").string() + " -o " + (dir / "scene.json").string() + quick, "the input itself");
+    refused("bake " + furnace + " -o " + a + " --report " + a + quick, "the one given for --output");
+    refused("bake " + furnace + " -o " + a + " --vdb " + (dir / "x.vdb").string() + " --vtk " + (dir / "x.vdb").string() + quick, "--vdb");
+    std::filesystem::create_directories(dir / "folder.nprobe");
+    refused("bake " + furnace + " -o " + (dir / "folder.nprobe").string() + quick, "got a folder");
+    refused("bake " + furnace + " -o " + (dir / "missing/a.nprobe").string() + quick, "expected an existing folder");
+    std::filesystem::create_directories(dir / "ro");
+    std::filesystem::permissions(dir / "ro", std::filesystem::perms::owner_read | std::filesystem::perms::owner_exec);
+    if (::geteuid() != 0) refused("bake " + furnace + " -o " + (dir / "ro/a.nprobe").string() + quick, "not writable");
+    std::filesystem::permissions(dir / "ro", std::filesystem::perms::owner_all);
+    // A temporary left by a process that no longer exists (pid 2^22 + 1 is above Linux's
+    // default pid_max) is cleaned by the next write to that destination; a live one is kept.
+    std::ofstream(dir / "a.tmp-4194305-0.nprobe") << "stale";
+    const std::string live = "a.tmp-" + std::to_string(::getpid()) + "-99.nprobe";
+    std::ofstream(dir / live) << "mine";
+    ASSERT_EQ(run("bake " + furnace + " -o " + a + quick).exitCode, 0);
+    EXPECT_FALSE(std::filesystem::exists(dir / "a.tmp-4194305-0.nprobe"));
+    EXPECT_TRUE(std::filesystem::exists(dir / live));
+}
+
+// Out-of-range values are errors naming the option and its range, never silent defaults;
+// lattice counts that overflow are refused before anything is allocated.
+TEST_F(Cli, BakeOptionRangesAreErrors) {
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    const std::string out = (dir / "x.nprobe").string();
+    const std::pair<std::string, std::string> cases[] = {
+        {"--spacing 0", "--spacing"},          {"--spacing -1", "--spacing"},       {"--spacing nan", "--spacing"},
+        {"--spacing 1e-12", "--spacing"},      {"--spacing 4.77e-7", "--spacing"},  {"--cube-res 0", "--cube-res"},
+        {"--cube-res 1000", "--cube-res"},     {"--bounces -5", "--bounces"},       {"--tolerance -1", "--tolerance"},
+        {"--max-memory 0.5", "--max-memory"}, {"--max-memory 1e-300", "--max-memory"}, {"--max-memory 1e30G", "--max-memory"},
+        {"--error-points -1", "--error-points"}, {"--supersample 0", "--supersample"}, {"--order 0", "--order"},
+    };
+    for (const auto& [args, flag] : cases) {
+        const Result r = run("bake " + furnace + " -o " + out + " " + args);
+        EXPECT_EQ(r.exitCode, 1) << args << "\n" << r.out;
+        EXPECT_NE(r.out.find(flag), std::string::npos) << args << "\n" << r.out;
+        EXPECT_EQ(r.out.find("BakeOptions"), std::string::npos) << "a library name reached the user: " << r.out;
+        EXPECT_FALSE(std::filesystem::exists(out)) << args;
+    }
+}

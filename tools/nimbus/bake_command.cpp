@@ -17,6 +17,8 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <new>
+#include <optional>
 #include <unistd.h>
 
 namespace nimbus::tools {
@@ -25,15 +27,24 @@ namespace {
 
 struct BakeArgs {
     std::string scene, output, vdb, vtk, report, gradients = "none", quality = "default", maxMemory;
-    double spacing = 0.0, tolerance = -1.0;
-    int order = 3, cubeRes = 0, bounces = -1, threads = 0, supersample = 1, errorPoints = 24;
+    // Unset means "from --quality"; a value given must be in its documented range.
+    std::optional<double> spacing, tolerance;
+    std::optional<int> cubeRes, bounces;
+    int order = 3, threads = 0, supersample = 1, errorPoints = 24;
     std::uint64_t seed = 1;
     bool sparse = false;
     bool gradientStudy = false;
 };
 
+// The default --max-memory: three quarters of this machine's physical memory.
+std::uint64_t defaultMaxMemory() {
+    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
+    return pages > 0 && page > 0 ? std::uint64_t(pages) / 4 * 3 * std::uint64_t(page) : 0;
+}
+
+// `--max-memory SIZE`: 1 MiB to 1 EiB.
 std::uint64_t parseSize(const std::string& text) {
-    if (text.empty()) return 0;
+    if (text.empty()) return defaultMaxMemory();
     char* end = nullptr;
     const double v = std::strtod(text.c_str(), &end);
     std::string unit(end);
@@ -44,8 +55,10 @@ std::uint64_t parseSize(const std::string& text) {
     else if (unit == "M" || unit == "MB" || unit == "MIB") mul = 1024.0 * 1024.0;
     else if (unit == "G" || unit == "GB" || unit == "GIB") mul = 1024.0 * 1024.0 * 1024.0;
     else throw InvalidArgument("--max-memory: expected a size such as 512M or 8G, got '" + text + "'");
-    if (!(v > 0.0) || !std::isfinite(v)) throw InvalidArgument("--max-memory: expected a positive size, got '" + text + "'");
-    return std::uint64_t(v * mul);
+    const double bytes = v * mul;
+    if (!(bytes >= 1024.0 * 1024.0 && bytes <= 0x1p60))
+        throw InvalidArgument("--max-memory: expected a size from 1M to 1073741824G, got '" + text + "'");
+    return std::uint64_t(bytes);
 }
 
 std::string mib(std::uint64_t bytes) {
@@ -82,12 +95,19 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
 }
 
 void runBake(const BakeArgs& a) {
+    if (a.spacing && !(*a.spacing > 0.0 && std::isfinite(*a.spacing)))
+        throw InvalidArgument("--spacing: expected a finite number of metres > 0, got " + std::to_string(*a.spacing));
+    if (a.cubeRes && (*a.cubeRes < 2 || *a.cubeRes > 256)) throw InvalidArgument("--cube-res: expected 2 to 256, got " + std::to_string(*a.cubeRes));
+    if (a.bounces && (*a.bounces < 0 || *a.bounces > 1000)) throw InvalidArgument("--bounces: expected 0 to 1000, got " + std::to_string(*a.bounces));
+    if (a.tolerance && !(*a.tolerance >= 0.0 && *a.tolerance < 1.0))
+        throw InvalidArgument("--tolerance: expected a relative change in [0, 1), got " + std::to_string(*a.tolerance));
+    if (a.errorPoints < 0 || a.errorPoints > 100000) throw InvalidArgument("--error-points: expected 0 to 100000, got " + std::to_string(a.errorPoints));
     bake::BakeOptions o;
-    o.spacing = a.spacing;
+    o.spacing = a.spacing.value_or(0.0);
     o.order = a.order;
-    o.cubeRes = a.cubeRes;
-    o.bounces = a.bounces;
-    o.tolerance = a.tolerance;
+    o.cubeRes = a.cubeRes.value_or(0);
+    o.bounces = a.bounces.value_or(-1);
+    o.tolerance = a.tolerance.value_or(-1.0);
     o.sparse = a.sparse;
     o.seed = a.seed;
     o.supersample = a.supersample;
@@ -96,9 +116,12 @@ void runBake(const BakeArgs& a) {
     o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
     o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
     if (a.threads < 0) throw InvalidArgument("--threads: expected 0 (all cores) or more, got " + std::to_string(a.threads));
-    // Check the outputs' folders before any work.
-    for (const std::string& out : {a.output, a.vdb, a.vtk, a.report})
-        if (!out.empty()) AtomicOutput probe(out);
+    // Every output checked before any work (folders, collisions, the scene itself), and
+    // committed together after the bake: all of them or none.
+    AtomicOutputSet outputs;
+    outputs.addInput(a.scene);
+    const std::filesystem::path probeOut = outputs.add(a.output, "--output"), vdbOut = outputs.add(a.vdb, "--vdb"),
+                                vtkOut = outputs.add(a.vtk, "--vtk"), reportOut = outputs.add(a.report, "--report");
 
     const auto limit = threadLimit(a.threads);
     const scene::Scene s = scene::loadScene(a.scene);
@@ -121,12 +144,19 @@ void runBake(const BakeArgs& a) {
                                      {"BakeOptions::maxMemory", "--max-memory"}, {"a sparse lattice", "--sparse"}};
     bake::BakeReport r;
     lattice::ProbeField field;
-    withFlagNames(kFlags, [&] { field = bake::bake(tracer, o, r, progress); });
+    withFlagNames(kFlags, [&] {
+        try {
+            field = bake::bake(tracer, o, r, progress);
+        } catch (const std::bad_alloc&) {
+            throw Error("bake " + a.scene + ": out of memory (the estimate was " + mib(r.memoryEstimate) + " for " + std::to_string(r.probes) +
+                        " probes; the limit " + mib(o.maxMemory) + "): use a larger --spacing, --sparse or a lower --order");
+        }
+    });
     if (tty) std::fprintf(stderr, "\n");
 
-    lattice::writeProbeFile(a.output, field);
-    if (!a.vdb.empty()) exporter::writeVdb(a.vdb, field);
-    if (!a.vtk.empty()) exporter::writeVtk(a.vtk, field);
+    outputs.write(probeOut, [&](const std::filesystem::path& p) { lattice::writeProbeFile(p, field); });
+    if (!vdbOut.empty()) outputs.write(vdbOut, [&](const std::filesystem::path& p) { exporter::writeVdb(p, field); });
+    if (!vtkOut.empty()) outputs.write(vtkOut, [&](const std::filesystem::path& p) { exporter::writeVtk(p, field); });
     nlohmann::json j = reportJson(r, field, a);
     std::string studyLines;
     if (a.gradientStudy) {
@@ -160,15 +190,11 @@ void runBake(const BakeArgs& a) {
         }
         j["gradient_study"] = study;
     }
-    if (!a.report.empty()) {
-        AtomicOutput out(a.report);
-        {
-            std::ofstream f(out.path());
-            f << j.dump(2) << "\n";
-            if (!f) throw FileError(a.report + ": could not be written");
-        }
-        out.commit();
+    if (!reportOut.empty()) {
+        const std::string text = j.dump(2) + "\n";
+        outputs.write(reportOut, [&](const std::filesystem::path& p) { writeWholeFile(p, text.data(), text.size(), a.report); });
     }
+    outputs.commitAll();
 
     std::printf("nimbus bake %s\n", a.scene.c_str());
     std::printf("  lattice    %d x %d x %d at %.4g m (%zu bricks)\n", field.layout.dims.x, field.layout.dims.y, field.layout.dims.z,
@@ -202,18 +228,18 @@ void addBakeCommand(CLI::App& app) {
     CLI::App* b = app.add_subcommand("bake", "Bake a lattice of SH irradiance probes for a scene");
     b->add_option("SCENE", a->scene, "Scene JSON file")->required();
     b->add_option("-o,--output", a->output, "Output probe file (.nprobe)")->required();
-    b->add_option("--spacing", a->spacing, "Probe spacing in metres (default: from --quality)");
+    b->add_option("--spacing", a->spacing, "Probe spacing in metres, > 0 (default: from --quality)");
     b->add_option("--order", a->order, "SH order 1 to 8 (default 3 = L2)");
-    b->add_option("--cube-res", a->cubeRes, "Cube-map face resolution (default: from --quality)");
+    b->add_option("--cube-res", a->cubeRes, "Cube-map face resolution, 2 to 256 (default: from --quality)");
     b->add_option("--supersample", a->supersample, "Jittered rays per texel per axis (default 1)");
-    b->add_option("--bounces", a->bounces, "Radiosity passes after the direct pass (default: from --quality)");
-    b->add_option("--tolerance", a->tolerance, "Stop when probe irradiance changes less than this (relative)");
+    b->add_option("--bounces", a->bounces, "Radiosity passes after the direct pass, 0 to 1000 (default: from --quality)");
+    b->add_option("--tolerance", a->tolerance, "Stop when probe irradiance changes less than this, in [0, 1) (default: from --quality)");
     b->add_option("--gradients", a->gradients, "Per-probe gradients: none, lattice or capture")
         ->check(CLI::IsMember({"none", "lattice", "capture"}));
     b->add_flag("--sparse", a->sparse, "Allocate only bricks near geometry or in probe volumes");
     b->add_option("--threads", a->threads, "Worker threads (0 = all cores); results do not depend on it");
     b->add_option("--seed", a->seed, "Random seed (default 1)");
-    b->add_option("--max-memory", a->maxMemory, "Refuse to bake above this memory estimate (e.g. 2G)");
+    b->add_option("--max-memory", a->maxMemory, "Refuse to bake above this memory estimate, 1M to 1073741824G (default: 3/4 of this machine's memory)");
     b->add_option("--quality", a->quality, "draft, default or high")->check(CLI::IsMember({"draft", "default", "high"}));
     b->add_option("--error-points", a->errorPoints, "Points for the error estimate against the reference (0 = skip)");
     b->add_flag("--gradient-study", a->gradientStudy,

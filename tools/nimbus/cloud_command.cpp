@@ -55,6 +55,9 @@ void runPrecompute(const PrecomputeArgs& a) {
     if (a.bounces < 0) throw InvalidArgument("--bounces: expected 0 or more, got " + std::to_string(a.bounces));
     if (!(a.albedo >= 0.0 && a.albedo <= 1.0)) throw InvalidArgument("--albedo: expected a value in [0, 1]");
     if (!(a.g > -1.0 && a.g < 1.0)) throw InvalidArgument("--g: expected a value in (-1, 1)");
+    AtomicOutputSet outputs; // checked before any work
+    outputs.addInput(a.input);
+    const std::filesystem::path out = outputs.add(a.output, "--output");
     const auto limit = threadLimit(a.threads);
     cloud::Medium m = a.input.empty() ? cloud::proceduralCloud({a.resolution, 10.0, a.seed}) : cloud::loadMedium(a.input, a.grid);
     if (a.densityScale >= 0.0) m.densityScale = a.densityScale;
@@ -75,7 +78,8 @@ void runPrecompute(const PrecomputeArgs& a) {
         if (!a.json)
             std::printf("  %s %2d: adds %8.4f%% of the transfer, %.2f s\n", b.bounce == 0 ? "direct" : "bounce", b.bounce, 100 * b.added, b.seconds);
     });
-    cloud::writeTransfer(a.output, f);
+    outputs.write(out, [&](const std::filesystem::path& p) { cloud::writeTransfer(p, f); });
+    outputs.commitAll();
     if (a.json) {
         nlohmann::json j;
         j["input"] = source;
@@ -142,11 +146,17 @@ sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
 void runRender(const RenderArgs& a) {
     if (a.frames < 1) throw InvalidArgument("--frames: expected 1 or more, got " + std::to_string(a.frames));
     const auto [w, h] = parseImageSize(a.size);
+    // Every frame's file checked before any work, and all committed together at the end.
+    AtomicOutputSet outputs;
+    for (const std::string& in : {a.input, a.env, a.scene, a.shFile}) outputs.addInput(in);
+    std::vector<std::filesystem::path> frameFiles;
+    for (int frame = 0; frame < a.frames; ++frame) frameFiles.push_back(outputs.add(frameName(a.output, frame, a.frames), "--output"));
     const cloud::TransferField f = cloud::readTransfer(a.input);
     const sh::RadianceSH light = lighting(a, f);
     cloud::Camera cam = cloud::defaultCamera(f.medium, w, h);
     parseCamera(a.camera, cam.eye, cam.target, cam.fovDegrees);
     nlohmann::json frames = nlohmann::json::array();
+    std::string lines;
     std::vector<float> radiance;
     for (int frame = 0; frame < a.frames; ++frame) {
         // The animation orbits the lighting (its sun, its sky) about +Y once over the frames.
@@ -159,12 +169,17 @@ void runRender(const RenderArgs& a) {
         img.rgb = cloud::renderCloud(f.medium, radiance, a.background ? &lit : nullptr, cam);
         for (float& v : img.rgb) v *= float(a.exposure);
         const auto t2 = std::chrono::steady_clock::now();
-        image::writeImage(frameName(a.output, frame, a.frames), img);
+        outputs.write(frameFiles[std::size_t(frame)], [&](const std::filesystem::path& p) { image::writeImage(p, img); });
         const double relightMs = 1e3 * std::chrono::duration<double>(t1 - t0).count();
         const double renderMs = 1e3 * std::chrono::duration<double>(t2 - t1).count();
         frames.push_back({{"relight_ms", relightMs}, {"render_ms", renderMs}});
-        if (!a.json) std::printf("frame %d: relight %.2f ms, render %.1f ms -> %s\n", frame, relightMs, renderMs, frameName(a.output, frame, a.frames).c_str());
+        char line[512];
+        std::snprintf(line, sizeof line, "frame %d: relight %.2f ms, render %.1f ms -> %s\n", frame, relightMs, renderMs,
+                      frameName(a.output, frame, a.frames).c_str());
+        lines += line;
     }
+    outputs.commitAll();
+    if (!a.json) std::printf("%s", lines.c_str());
     if (a.json) std::printf("%s\n", nlohmann::json{{"frames", frames}}.dump(2).c_str());
 }
 

@@ -2,6 +2,7 @@
 // the callbacks throw nimbus::Error on bad input and main() maps that to exit code 1.
 #pragma once
 
+#include <nimbus/core/atomic_file.h>
 #include <nimbus/core/error.h>
 
 #include <CLI/CLI.hpp>

@@ -53,13 +53,14 @@ Options commonOptions(const BakeArgs& a) {
     return o;
 }
 
-void runShadowBake(const BakeArgs& a, const scene::Mesh& mesh) {
+void runShadowBake(const BakeArgs& a, const scene::Mesh& mesh, AtomicOutputSet& outputs, const std::filesystem::path& out) {
     auto o = commonOptions<fields::OcclusionFieldOptions>(a);
     o.shells = a.shells;
     o.order = a.order;
     fields::ShadowBakeReport rep;
     const fields::OcclusionField f = fields::OcclusionField::bake(mesh, o, &rep);
-    f.write(a.output);
+    outputs.write(out, [&](const std::filesystem::path& p) { f.write(p); });
+    outputs.commitAll();
     const fields::ShellLayout& L = f.layout();
     if (a.json) {
         nlohmann::json j{{"kind", "shadow"},
@@ -87,14 +88,18 @@ void runShadowBake(const BakeArgs& a, const scene::Mesh& mesh) {
 }
 
 void runBake(const BakeArgs& a) {
+    AtomicOutputSet outputs; // checked before any work
+    outputs.addInput(a.mesh);
+    const std::filesystem::path out = outputs.add(a.output, "--output");
     const auto limit = threadLimit(a.threads);
     const scene::ImportedMesh imported = scene::importMesh(a.mesh, glm::dmat4(1.0));
-    if (a.kind == "shadow") return runShadowBake(a, imported.mesh);
+    if (a.kind == "shadow") return runShadowBake(a, imported.mesh, outputs, out);
     auto o = commonOptions<fields::AoFieldOptions>(a);
     o.radialSamples = a.radial;
     fields::AoBakeReport rep;
     const fields::AoField f = fields::AoField::bake(imported.mesh, o, &rep);
-    f.write(a.output);
+    outputs.write(out, [&](const std::filesystem::path& p) { f.write(p); });
+    outputs.commitAll();
     if (a.json) {
         nlohmann::json j{{"kind", "ao"},
                          {"mesh", a.mesh},
@@ -154,6 +159,11 @@ fields::Placement demoPlacement(const DemoObject& o, int i, int n, int f, int fr
 void runRender(const RenderArgs& a) {
     if (a.frames < 1) throw InvalidArgument("--frames: expected 1 or more, got " + std::to_string(a.frames));
     const auto [w, h] = parseImageSize(a.size);
+    // Every frame's file checked before any work, and all committed together at the end.
+    AtomicOutputSet outputs;
+    outputs.addInput(a.scene);
+    std::vector<std::filesystem::path> frameFiles;
+    for (int frame = 0; frame < a.frames; ++frame) frameFiles.push_back(outputs.add(frameName(a.output, frame, a.frames), "--output"));
     const auto limit = threadLimit(a.threads);
     const fields::ShadowMethod method = a.method == "exp" ? fields::ShadowMethod::Exponentiation : fields::ShadowMethod::Product;
     const scene::Scene sc = scene::loadScene(a.scene);
@@ -268,7 +278,7 @@ void runRender(const RenderArgs& a) {
             queries += local;
         });
         const auto t3 = std::chrono::steady_clock::now();
-        image::writeImage(frameName(a.output, frame, a.frames), img);
+        outputs.write(frameFiles[std::size_t(frame)], [&](const std::filesystem::path& p) { image::writeImage(p, img); });
         auto ms = [](auto d) { return 1e3 * std::chrono::duration<double>(d).count(); };
         const double shadeMs = ms(t3 - t2);
         frames.push_back({{"prepare_ms", ms(t1 - t0)},
@@ -281,6 +291,7 @@ void runRender(const RenderArgs& a) {
                         ms(t2 - t1), shadeMs, static_cast<unsigned long long>(queries.load()), 1e3 * double(queries.load()) / shadeMs,
                         frameName(a.output, frame, a.frames).c_str());
     }
+    outputs.commitAll();
     if (a.json) {
         nlohmann::json objs = nlohmann::json::array();
         for (const DemoObject& o : objects)

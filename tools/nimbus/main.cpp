@@ -8,10 +8,14 @@
 
 #include <CLI/CLI.hpp>
 
+#include <csignal>
 #include <cstdio>
 #include <exception>
 
 int main(int argc, char** argv) {
+    // Past a file-size limit (ulimit -f) a write fails with EFBIG, which the writers report
+    // with the file's name, instead of the process being killed mid-write.
+    std::signal(SIGXFSZ, SIG_IGN);
     CLI::App app{"nimbus: volumetric lighting and SH irradiance volumes", "nimbus"};
     app.set_version_flag("--version", "nimbus " NIMBUS_VERSION);
     app.require_subcommand(1);

@@ -388,6 +388,9 @@ struct Viewer {
 void runView(const ViewArgs& a) {
     const auto [w, h] = parseImageSize(a.size);
     if (a.frames < 1) throw InvalidArgument("--frames: expected 1 or more, got " + std::to_string(a.frames));
+    AtomicOutputSet outputs; // checked before any work
+    for (const std::string& in : {a.scene, a.probes, a.cloud}) outputs.addInput(in);
+    const std::filesystem::path shot = outputs.add(a.screenshot, "--screenshot");
     if (!a.screenshot.empty()) reexecUnderXvfb(w, h);
     Viewer v(a, w, h);
 
@@ -465,7 +468,8 @@ void runView(const ViewArgs& a) {
             for (int x = 0; x < w; ++x)
                 for (int c = 0; c < 3; ++c) // GL rows run bottom-up; the image's top-down; bytes are sRGB
                     img.pixel(x, y)[c] = image::srgbToLinear(float(px[(std::size_t(h - 1 - y) * std::size_t(w) + std::size_t(x)) * 3 + std::size_t(c)]) / 255.0f);
-        image::writeImage(a.screenshot, img);
+        outputs.write(shot, [&](const std::filesystem::path& p) { image::writeImage(p, img); });
+        outputs.commitAll();
     }
     glfwDestroyWindow(win);
     if (a.json) {

@@ -11,11 +11,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cctype>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <map>
-#include <optional>
 #include <memory>
+#include <optional>
 
 namespace nimbus::tools {
 
@@ -29,6 +31,13 @@ struct VizArgs {
 };
 
 void runViz(const VizArgs& a) {
+    // The image is a PNG (VTK's writer): another extension would be a PNG under a wrong name.
+    std::string ext = std::filesystem::path(a.output).extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    if (ext != ".png") throw InvalidArgument("--output: " + a.output + ": expected a .png file (nimbus viz writes PNG), got '" + ext + "'");
+    AtomicOutputSet outputs; // checked before any work
+    outputs.addInput(a.file);
+    const std::filesystem::path out = outputs.add(a.output, "--output");
     const auto [w, h] = parseImageSize(a.size);
     reexecUnderXvfb(w, h);
     static const std::map<std::string, viz::Mode> kModes{
@@ -64,7 +73,9 @@ void runViz(const VizArgs& a) {
         context = std::make_unique<scene::Scene>(scene::loadScene(scenePath));
         o.context = context.get();
     }
-    const viz::VizReport rep = viz::renderProbeField(field, o, a.output);
+    viz::VizReport rep;
+    outputs.write(out, [&](const std::filesystem::path& p) { rep = viz::renderProbeField(field, o, p); });
+    outputs.commitAll();
     if (a.json) {
         std::printf("%s\n", nlohmann::json{{"mode", a.mode},
                                            {"output", a.output},

@@ -53,6 +53,22 @@ std::string bakeParameters(const scene::Scene& sc, const BakeOptions& o, std::si
 
 BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     BakeOptions o = *this;
+    // Only the documented sentinels mean "from quality"; every other value out of range is an
+    // error naming the field (NaN fails every comparison below).
+    if (!(o.spacing >= 0.0) || !std::isfinite(o.spacing))
+        throw InvalidArgument("BakeOptions::spacing: expected a finite number > 0 (or 0: from the quality), got " + std::to_string(o.spacing));
+    if (o.cubeRes < 0) throw InvalidArgument("BakeOptions::cubeRes: expected 2 to 256 (or 0: from the quality), got " + std::to_string(o.cubeRes));
+    if (o.bounces < -1) throw InvalidArgument("BakeOptions::bounces: expected 0 to 1000 (or -1: from the quality), got " + std::to_string(o.bounces));
+    if (!(o.tolerance >= 0.0 || o.tolerance == -1.0))
+        throw InvalidArgument("BakeOptions::tolerance: expected a number >= 0 (or -1: from the quality), got " + std::to_string(o.tolerance));
+    if (o.errorPoints < 0 || o.errorPoints > 100000)
+        throw InvalidArgument("BakeOptions::errorPoints: expected 0 to 100000, got " + std::to_string(o.errorPoints));
+    if (o.errorSamples < 1 || o.errorSamples > (1ull << 24))
+        throw InvalidArgument("BakeOptions::errorSamples: expected 1 to 16777216, got " + std::to_string(o.errorSamples));
+    if (!(o.sparseDistance >= 0.0) || !std::isfinite(o.sparseDistance))
+        throw InvalidArgument("BakeOptions::sparseDistance: expected a finite distance >= 0 (or 0: 1.5 spacings)");
+    if (!(o.backFaceThreshold >= 0.0 && o.backFaceThreshold <= 1.0))
+        throw InvalidArgument("BakeOptions::backFaceThreshold: expected a fraction in [0, 1]");
     const int q = quality == Quality::Draft ? 0 : quality == Quality::Default ? 1 : 2;
     const glm::dvec3 extent = domain.hi - domain.lo;
     const double longest = std::max({extent.x, extent.y, extent.z, 1e-3});

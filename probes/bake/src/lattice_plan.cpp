@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <string>
 
@@ -19,6 +20,12 @@ bool overlapsVolume(const scene::Scene& s, const glm::dvec3& lo, const glm::dvec
     for (const auto& v : s.probeVolumes)
         if (lo.x <= v.hi.x && hi.x >= v.lo.x && lo.y <= v.hi.y && hi.y >= v.lo.y && lo.z <= v.hi.z && hi.z >= v.lo.z) return true;
     return false;
+}
+
+std::string number(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
 }
 
 } // namespace
@@ -41,15 +48,19 @@ scene::Bounds bakeDomain(const scene::Scene& s) {
 lattice::LatticeLayout planLattice(const scene::Bounds& domain, const BakeOptions& o) {
     lattice::LatticeLayout layout;
     const glm::dvec3 extent = domain.hi - domain.lo;
-    std::uint64_t total = 1;
+    // Counted in double and checked before any integer conversion: a tiny spacing must be
+    // refused, not wrapped around.
+    double total = 1.0;
+    double cells[3];
     for (int a = 0; a < 3; ++a) {
-        layout.dims[a] = std::max(1, int(std::ceil(extent[a] / o.spacing - 1e-9)));
-        total *= std::uint64_t(layout.dims[a]);
+        cells[a] = std::max(1.0, std::ceil(extent[a] / o.spacing - 1e-9));
+        total *= cells[a];
     }
-    if (total > kMaxLatticeProbes)
-        throw InvalidArgument("BakeOptions::spacing: " + std::to_string(o.spacing) + " m gives " + std::to_string(total) +
-                              " probes; expected at most " + std::to_string(kMaxLatticeProbes) +
-                              " (use a larger spacing or a sparse lattice)");
+    if (!(total <= double(kMaxLatticeProbes)) || cells[0] > kMaxLatticeDim || cells[1] > kMaxLatticeDim || cells[2] > kMaxLatticeDim)
+        throw InvalidArgument("BakeOptions::spacing: " + number(o.spacing) + " m gives " + number(total) + " probes (" + number(cells[0]) +
+                              " x " + number(cells[1]) + " x " + number(cells[2]) + "); expected at most " + std::to_string(kMaxLatticeProbes) + " and " + std::to_string(kMaxLatticeDim) +
+                              " per axis (use a larger spacing or a sparse lattice)");
+    for (int a = 0; a < 3; ++a) layout.dims[a] = int(cells[a]);
     layout.spacing = o.spacing;
     layout.origin = 0.5 * (domain.lo + domain.hi) - 0.5 * o.spacing * glm::dvec3(layout.dims - glm::ivec3(1));
     return layout;

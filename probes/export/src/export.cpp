@@ -3,6 +3,7 @@
 #include <nimbus/core/atomic_file.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/convolution.h>
+#include <nimbus/vdb/vdb_file.h>
 
 #include <openvdb/openvdb.h>
 #include <vtkCellArray.h>
@@ -14,7 +15,9 @@
 #include <vtkUnsignedCharArray.h>
 #include <vtkXMLPolyDataWriter.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -33,6 +36,24 @@ std::vector<std::size_t> bakedProbes(const lattice::ProbeField& f) {
     for (std::size_t i = 0; i < f.probeCapacity(); ++i)
         if (f.inLattice(i)) out.push_back(i);
     return out;
+}
+
+} // namespace
+
+namespace {
+
+// VTK's XML writer reports some write failures but not all: a finished file ends with its
+// closing tag.
+void requireVtkFileComplete(const std::filesystem::path& written, const std::string& name) {
+    std::ifstream in(written, std::ios::binary | std::ios::ate);
+    const std::streamoff size = in ? std::streamoff(in.tellg()) : 0;
+    std::string tail(std::size_t(std::min<std::streamoff>(size, 32)), '\0');
+    if (size > 0) {
+        in.seekg(size - std::streamoff(tail.size()));
+        in.read(tail.data(), std::streamsize(tail.size()));
+    }
+    if (!in || tail.find("</VTKFile>") == std::string::npos)
+        throw FileError(name + ": could not be written (the file is incomplete: is the disk full?)");
 }
 
 } // namespace
@@ -86,15 +107,7 @@ void writeVdb(const std::filesystem::path& path, const lattice::ProbeField& f) {
     for (auto& g : grad) add(g);
     add(valid);
     add(flags);
-    AtomicOutput out(path);
-    try {
-        openvdb::io::File file(out.path().string());
-        file.write(grids);
-        file.close();
-    } catch (const openvdb::Exception& e) {
-        throw FileError(path.string() + ": could not be written (" + e.what() + ")");
-    }
-    out.commit();
+    vdb::writeVdbFile(path, openvdb::GridCPtrVec(grids.begin(), grids.end()));
 }
 
 void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
@@ -176,6 +189,7 @@ void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
     writer->SetInputData(poly);
     writer->SetDataModeToBinary();
     if (writer->Write() != 1) throw FileError(path.string() + ": could not be written by VTK");
+    requireVtkFileComplete(out.path(), path.string());
     out.commit();
 }
 

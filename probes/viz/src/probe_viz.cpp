@@ -39,6 +39,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <string>
 #include <vector>
 
@@ -474,8 +477,17 @@ VizReport renderProbeField(const lattice::ProbeField& f, const VizOptions& o, co
     writer->SetFileName(tmp.c_str());
     writer->SetInputConnection(grab->GetOutputPort());
     writer->Write();
-    if (writer->GetErrorCode() != 0 || !std::filesystem::exists(out.path()) || std::filesystem::file_size(out.path()) == 0)
-        throw FileError(png.string() + ": could not write the PNG");
+    // A finished PNG ends with its IEND chunk; VTK does not report every failed write.
+    static const char kIend[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', '\xae', '\x42', '\x60', '\x82'};
+    char tail[12] = {};
+    std::ifstream check(out.path(), std::ios::binary | std::ios::ate);
+    const std::streamoff size = check ? std::streamoff(check.tellg()) : 0;
+    if (size >= 12) {
+        check.seekg(size - 12);
+        check.read(tail, 12);
+    }
+    if (writer->GetErrorCode() != 0 || size < 12 || !check || std::memcmp(tail, kIend, 12) != 0)
+        throw FileError(png.string() + ": could not write the PNG (is the disk full?)");
     out.commit();
     return rep;
 }

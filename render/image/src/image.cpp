@@ -1,6 +1,7 @@
 #include <nimbus/image/image.h>
 
 #include <nimbus/core/atomic_file.h>
+#include <nimbus/core/binary_io.h>
 #include <nimbus/core/error.h>
 
 #include <OpenImageIO/imageio.h>
@@ -36,14 +37,16 @@ std::string lowerExtension(const std::filesystem::path& p) {
 // writer for it: "PF\n<w> <h>\n-1.0\n" (negative scale = little-endian), then float RGB
 // rows from the bottom of the image to the top.
 void writePfm(const std::filesystem::path& tmp, const Image& image, const std::string& name) {
-    std::ofstream f(tmp, std::ios::binary);
-    if (!f) throw FileError(name + ": could not be opened for writing");
-    f << "PF\n" << image.width << " " << image.height << "\n-1.0\n";
+    const std::string header = "PF\n" + std::to_string(image.width) + " " + std::to_string(image.height) + "\n-1.0\n";
     static_assert(std::endian::native == std::endian::little, "PFM writer assumes a little-endian host");
-    for (int y = image.height - 1; y >= 0; --y)
-        f.write(reinterpret_cast<const char*>(image.pixel(0, y)), std::streamsize(sizeof(float) * 3 * std::size_t(image.width)));
-    f.close();
-    if (!f) throw FileError(name + ": pixel data could not be written");
+    const std::size_t row = sizeof(float) * 3 * std::size_t(image.width);
+    std::vector<char> bytes(header.begin(), header.end());
+    bytes.reserve(header.size() + row * std::size_t(image.height));
+    for (int y = image.height - 1; y >= 0; --y) {
+        const char* p = reinterpret_cast<const char*>(image.pixel(0, y));
+        bytes.insert(bytes.end(), p, p + row);
+    }
+    writeWholeFile(tmp, bytes.data(), bytes.size(), name);
 }
 
 } // namespace
@@ -53,6 +56,7 @@ Image readImage(const std::filesystem::path& path, const ReadOptions& options) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw FileError(name + ": no such file");
     if (std::filesystem::is_directory(path, ec)) throw FileError(name + ": expected an image file, got a folder");
+    requireRegularFile(path, "an image");
     auto in = OIIO::ImageInput::open(name);
     if (!in) {
         std::string why = OIIO::geterror();
@@ -141,6 +145,17 @@ void writeImage(const std::filesystem::path& path, const Image& image, const Wri
     }
     if (!ok || !writer->close())
         throw FileError(name + ": pixel data could not be written (" + writer->geterror() + ")");
+    // OpenImageIO's writers do not all report a full disk: the file must read back whole.
+    {
+        auto check = OIIO::ImageInput::open(out.path().string());
+        std::vector<float> back(image.rgb.size());
+        if (!check || check->spec().width != image.width || check->spec().height != image.height ||
+            !check->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, back.data())) {
+            (void)OIIO::geterror(); // consumed here: the message below says what happened
+            throw FileError(name + ": could not be written (the file does not read back whole: is the disk full?)");
+        }
+        check->close();
+    }
     out.commit();
 }
 

@@ -1,9 +1,9 @@
 #include <nimbus/cloud/transfer.h>
 
-#include <nimbus/core/atomic_file.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/windowing.h>
+#include <nimbus/vdb/vdb_file.h>
 
 #include <openvdb/openvdb.h>
 
@@ -420,17 +420,9 @@ void writeTransfer(const std::filesystem::path& path, const TransferField& f) {
             for (int k = 0; k < n; ++k) accs[std::size_t(k)].setValue(c, f.value(a, k));
         }
     }
-    AtomicOutput out(path);
-    try {
-        openvdb::io::File file(out.path().string());
-        openvdb::MetaMap meta;
-        meta.insertMeta("creator", openvdb::StringMetadata("nimbus cloud precompute"));
-        file.write(grids, meta);
-        file.close();
-    } catch (const openvdb::Exception& e) {
-        throw FileError(path.string() + ": cannot write (" + e.what() + ")");
-    }
-    out.commit();
+    openvdb::MetaMap meta;
+    meta.insertMeta("creator", openvdb::StringMetadata("nimbus cloud precompute"));
+    vdb::writeVdbFile(path, openvdb::GridCPtrVec(grids.begin(), grids.end()), meta);
 }
 
 TransferField readTransfer(const std::filesystem::path& path) {

@@ -76,18 +76,30 @@ private:
 /// folder is missing, the file cannot be opened, or a write or the close fails (disk full).
 inline void writeBytesAtomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
     AtomicOutput out(path);
-    {
-        std::ofstream f(out.path(), std::ios::binary);
-        if (!f) throw FileError(path.string() + ": could not be opened for writing");
-        f.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-        f.close();
-        if (!f) throw FileError(path.string() + ": could not be written (disk full?)");
-    }
+    writeWholeFile(out.path(), bytes.data(), bytes.size(), path.string());
     out.commit();
+}
+
+/// Largest input file nimbus reads whole into memory.
+inline constexpr std::uintmax_t kMaxInputFileBytes = std::uintmax_t(1) << 34; // 16 GiB
+
+/// FileError naming `path` unless it is a regular file of at most `maxBytes` (a device such
+/// as /dev/zero, a FIFO or a folder would be read forever or not at all). Returns its size.
+inline std::uintmax_t requireRegularFile(const std::filesystem::path& path, const std::string& what,
+                                         std::uintmax_t maxBytes = kMaxInputFileBytes) {
+    std::error_code ec;
+    const auto status = std::filesystem::status(path, ec);
+    if (ec || !std::filesystem::exists(status)) throw FileError(path.string() + ": no such file");
+    if (!std::filesystem::is_regular_file(status)) throw FileError(path.string() + ": expected " + what + " file, got something else (a folder or a device)");
+    const std::uintmax_t size = std::filesystem::file_size(path, ec);
+    if (ec || size > maxBytes)
+        throw FileError(path.string() + ": expected " + what + " file of at most " + std::to_string(maxBytes) + " bytes, got " + std::to_string(size));
+    return size;
 }
 
 /// The whole file; FileError naming it (and `what` it should be) when it cannot be opened.
 inline std::vector<std::uint8_t> readFileBytes(const std::filesystem::path& path, const std::string& what) {
+    requireRegularFile(path, "the " + what);
     std::ifstream s(path, std::ios::binary);
     if (!s) throw FileError(path.string() + ": cannot open the " + what + " file");
     return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(s), std::istreambuf_iterator<char>());
