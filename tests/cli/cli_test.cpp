@@ -647,3 +647,18 @@ TEST_F(Cli, BakeOptionRangesAreErrors) {
         EXPECT_FALSE(std::filesystem::exists(out)) << args;
     }
 }
+
+// Inputs that would crash or never end: 100,000 nested brackets (stack overflow in the
+// parser before), and devices read as files (/dev/zero read forever before).
+TEST_F(Cli, HostileInputsAreRefusedNotFollowed) {
+    std::ofstream(dir / "deep.json") << std::string(100000, '[') << std::string(100000, ']');
+    Result r = run("scene check " + (dir / "deep.json").string());
+    EXPECT_EQ(r.exitCode, 1) << r.out;
+    EXPECT_NE(r.out.find("deep.json: malformed JSON: expected at most 64 nested"), std::string::npos) << r.out;
+    for (const std::string& args : {std::string("scene check /dev/zero"), std::string("sh project /dev/zero --order 2"),
+                                    std::string("sample /dev/zero --at 0,0,0")}) {
+        r = run(args);
+        EXPECT_EQ(r.exitCode, 1) << args << "\n" << r.out;
+        EXPECT_NE(r.out.find("/dev/zero: expected"), std::string::npos) << args << "\n" << r.out;
+    }
+}

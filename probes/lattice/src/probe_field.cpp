@@ -8,8 +8,6 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 
 namespace nimbus::lattice {
 
@@ -202,10 +200,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
 }
 
 ProbeField readProbeFile(const std::filesystem::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw FileError(path.string() + ": " + (std::filesystem::exists(path) ? "cannot be read" : "no such file"));
-    const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    return parseProbeFile(bytes, path.string());
+    return parseProbeFile(readFileBytes(path, "probe"), path.string());
 }
 
 } // namespace nimbus::lattice

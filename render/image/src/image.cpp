@@ -56,7 +56,7 @@ Image readImage(const std::filesystem::path& path, const ReadOptions& options) {
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) throw FileError(name + ": no such file");
     if (std::filesystem::is_directory(path, ec)) throw FileError(name + ": expected an image file, got a folder");
-    requireRegularFile(path, "an image");
+    requireRegularFile(path, "an image file");
     auto in = OIIO::ImageInput::open(name);
     if (!in) {
         std::string why = OIIO::geterror();

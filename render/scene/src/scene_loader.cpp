@@ -5,6 +5,7 @@
 // keys are errors, with the nearest valid key suggested.
 #include <nimbus/scene/scene.h>
 
+#include <nimbus/core/binary_io.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/cubemap.h>
 
@@ -367,12 +368,40 @@ Environment readEnvironment(const Reader& rd, const json& j, const std::string& 
 
 } // namespace
 
+namespace {
+
+// A scene nests a few levels deep; the parser and the tree it builds recurse per level, so a
+// file of 100,000 nested brackets would overflow the stack. Counted outside strings.
+constexpr int kMaxJsonDepth = 64;
+
+void requireShallowJson(const std::string& text, const std::string& name) {
+    int depth = 0;
+    bool inString = false, escaped = false;
+    for (const char c : text) {
+        if (inString) {
+            if (escaped) escaped = false;
+            else if (c == '\\') escaped = true;
+            else if (c == '"') inString = false;
+            continue;
+        }
+        if (c == '"') inString = true;
+        else if (c == '[' || c == '{') {
+            if (++depth > kMaxJsonDepth)
+                throw FileError(name + ": malformed JSON: expected at most " + std::to_string(kMaxJsonDepth) + " nested arrays and objects");
+        } else if (c == ']' || c == '}') --depth;
+    }
+}
+
+} // namespace
+
 Scene loadScene(const std::filesystem::path& file) {
     const std::string name = file.string();
+    requireRegularFile(file, "a scene JSON file", std::uintmax_t(1) << 28); // 256 MiB
     std::ifstream in(file);
     if (!in) throw FileError(name + ": " + (std::filesystem::exists(file) ? "cannot be read" : "no such file"));
     std::stringstream text;
     text << in.rdbuf();
+    requireShallowJson(text.str(), name);
     json j;
     try {
         j = json::parse(text.str());

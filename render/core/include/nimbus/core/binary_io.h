@@ -84,22 +84,24 @@ inline void writeBytesAtomically(const std::filesystem::path& path, std::span<co
 inline constexpr std::uintmax_t kMaxInputFileBytes = std::uintmax_t(1) << 34; // 16 GiB
 
 /// FileError naming `path` unless it is a regular file of at most `maxBytes` (a device such
-/// as /dev/zero, a FIFO or a folder would be read forever or not at all). Returns its size.
+/// as /dev/zero, a FIFO or a folder would be read forever or not at all). `what` names the
+/// file's kind with its article ("a scene JSON file"). Returns its size.
 inline std::uintmax_t requireRegularFile(const std::filesystem::path& path, const std::string& what,
                                          std::uintmax_t maxBytes = kMaxInputFileBytes) {
     std::error_code ec;
     const auto status = std::filesystem::status(path, ec);
-    if (ec || !std::filesystem::exists(status)) throw FileError(path.string() + ": no such file");
-    if (!std::filesystem::is_regular_file(status)) throw FileError(path.string() + ": expected " + what + " file, got something else (a folder or a device)");
+    if (ec || !std::filesystem::exists(status)) throw FileError(path.string() + ": no such file (cannot open " + what + ")");
+    if (!std::filesystem::is_regular_file(status))
+        throw FileError(path.string() + ": expected " + what + ", got something else (a folder or a device)");
     const std::uintmax_t size = std::filesystem::file_size(path, ec);
     if (ec || size > maxBytes)
-        throw FileError(path.string() + ": expected " + what + " file of at most " + std::to_string(maxBytes) + " bytes, got " + std::to_string(size));
+        throw FileError(path.string() + ": expected " + what + " of at most " + std::to_string(maxBytes) + " bytes, got " + std::to_string(size));
     return size;
 }
 
 /// The whole file; FileError naming it (and `what` it should be) when it cannot be opened.
 inline std::vector<std::uint8_t> readFileBytes(const std::filesystem::path& path, const std::string& what) {
-    requireRegularFile(path, "the " + what);
+    requireRegularFile(path, "the " + what + " file");
     std::ifstream s(path, std::ios::binary);
     if (!s) throw FileError(path.string() + ": cannot open the " + what + " file");
     return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(s), std::istreambuf_iterator<char>());
