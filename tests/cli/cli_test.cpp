@@ -662,3 +662,25 @@ TEST_F(Cli, HostileInputsAreRefusedNotFollowed) {
         EXPECT_NE(r.out.find("/dev/zero: expected"), std::string::npos) << args << "\n" << r.out;
     }
 }
+
+// Cameras looking straight up or down render (cloud render hung and fields render aborted
+// on them before); a camera whose eye is its target is an error naming --camera.
+TEST_F(Cli, DegenerateCamerasRenderOrAreRefused) {
+    const std::string vdb = (dir / "t.vdb").string();
+    ASSERT_EQ(run("cloud precompute -o " + vdb + " --resolution 16 --order 2 --bounces 1").exitCode, 0);
+    const std::string fields = std::string(NIMBUS_SOURCE_DIR) + "/scenes/fields/fields.json";
+    for (const std::string cam : {"0,30,0,0,0,0", "0,-30,0,0,0,0"}) {
+        const Result c = run("cloud render " + vdb + " -o " + (dir / "c.png").string() + " --size 32x32 --camera " + cam);
+        EXPECT_EQ(c.exitCode, 0) << cam << "\n" << c.out;
+    }
+    for (const std::string cam : {"0,3,0,0,0,0", "0,-3,0,0,0,0"}) {
+        const Result f = run("fields render " + fields + " -o " + (dir / "f.png").string() + " --size 24x16 --camera " + cam);
+        EXPECT_EQ(f.exitCode, 0) << cam << "\n" << f.out;
+    }
+    for (const std::string& cmd : {"cloud render " + vdb, "fields render " + fields}) {
+        const Result r = run(cmd + " -o " + (dir / "x.png").string() + " --size 32x32 --camera 1,1,1,1,1,1");
+        EXPECT_EQ(r.exitCode, 1) << cmd << "\n" << r.out;
+        EXPECT_NE(r.out.find("camera"), std::string::npos) << cmd << "\n" << r.out;
+        EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));
+    }
+}

@@ -184,3 +184,21 @@ TEST(Limits, AreTheDocumentedOnes) {
     EXPECT_EQ(kMaxZyzOrder, 16);
     EXPECT_EQ(kMaxShOrder, 4096);
 }
+
+// The camera frame exists for every view direction, straight up and down included, and is
+// refused for a camera whose eye is its target.
+TEST(Frame, LookAtHasAFrameForEveryViewDirection) {
+    constexpr double kTol = 1e-12;
+    for (const glm::dvec3 target : {glm::dvec3(0, 5, 0), glm::dvec3(0, -5, 0), glm::dvec3(3, 0, 1), glm::dvec3(1e-9, 7, 0)}) {
+        const ViewFrame v = lookAt(glm::dvec3(0.0), target, "test");
+        EXPECT_NEAR(glm::length(v.right), 1.0, kTol);
+        EXPECT_NEAR(glm::length(v.up), 1.0, kTol);
+        EXPECT_NEAR(glm::dot(v.right, v.forward), 0.0, kTol);
+        EXPECT_NEAR(glm::dot(v.up, v.forward), 0.0, kTol);
+        EXPECT_NEAR(glm::dot(glm::normalize(target), v.forward), 1.0, kTol);
+    }
+    const ViewFrame level = lookAt(glm::dvec3(0.0), glm::dvec3(0, 0, -1), "test"); // up stays +Y
+    EXPECT_NEAR(level.up.y, 1.0, kTol);
+    EXPECT_THROW(lookAt(glm::dvec3(1.0), glm::dvec3(1.0), "test"), InvalidArgument);
+    EXPECT_THROW(lookAt(glm::dvec3(0.0), glm::dvec3(1e308, 1e308, 0.0) * 10.0, "test"), InvalidArgument);
+}

@@ -10,6 +10,7 @@
 #include "commands.h"
 
 #include <nimbus/core/error.h>
+#include <nimbus/core/frame.h>
 #include <nimbus/fields/ao_field.h>
 #include <nimbus/fields/shadow_field.h>
 #include <nimbus/fields/shapes.h>
@@ -218,7 +219,8 @@ void runRender(const RenderArgs& a) {
     glm::dvec3 eye(0.0, 3.6, 5.2), target(0.0, 0.3, 0.0);
     double fov = 45.0;
     parseCamera(a.camera, eye, target, fov);
-    const glm::dvec3 fwd = glm::normalize(target - eye), right = glm::normalize(glm::cross(fwd, glm::dvec3(0, 1, 0))), up = glm::cross(right, fwd);
+    const ViewFrame view = lookAt(eye, target, "--camera");
+    const glm::dvec3 fwd = view.forward, right = view.right, up = view.up;
     const double tanHalf = std::tan(0.5 * fov * std::numbers::pi / 180.0), aspect = double(w) / h;
     constexpr double kPlaneHalf = 3.0, kPlaneAlbedo = 0.6;
 

@@ -16,6 +16,7 @@
 #include <nimbus/cloud/transfer.h>
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/frame.h>
 #include <nimbus/fields/ao_field.h>
 #include <nimbus/fields/shapes.h>
 #include <nimbus/image/image.h>
@@ -131,9 +132,8 @@ void lookAt(const glm::dvec3& eye, const glm::dvec3& target, double fovDegrees, 
     glFrustum(-t * aspect, t * aspect, -t, t, nearZ, farZ);
     glMatrixMode(GL_MODELVIEW);
     glLoadIdentity();
-    const glm::dvec3 f = glm::normalize(target - eye);
-    const glm::dvec3 s = glm::normalize(glm::cross(f, std::abs(f.y) > 0.999 ? glm::dvec3(0, 0, -1) : glm::dvec3(0, 1, 0)));
-    const glm::dvec3 u = glm::cross(s, f);
+    const ViewFrame view = nimbus::lookAt(eye, target, "--camera");
+    const glm::dvec3 f = view.forward, s = view.right, u = view.up;
     const double m[16] = {s.x, u.x, -f.x, 0, s.y, u.y, -f.y, 0, s.z, u.z, -f.z, 0, 0, 0, 0, 1};
     glMultMatrixd(m);
     glTranslated(-eye.x, -eye.y, -eye.z);

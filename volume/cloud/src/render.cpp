@@ -1,6 +1,7 @@
 #include <nimbus/cloud/render.h>
 
 #include <nimbus/core/error.h>
+#include <nimbus/core/frame.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/rotation.h>
 
@@ -89,9 +90,8 @@ std::vector<float> renderCloud(const Medium& m, const std::vector<float>& radian
         grid[4 * i] = s;
         for (int ch = 0; ch < 3; ++ch) grid[4 * i + 1 + std::size_t(ch)] = s * radiance[3 * i + std::size_t(ch)];
     }
-    const glm::dvec3 fwd = glm::normalize(cam.target - cam.eye);
-    const glm::dvec3 right = glm::normalize(glm::cross(fwd, cam.up));
-    const glm::dvec3 up = glm::cross(right, fwd);
+    const ViewFrame view = lookAt(cam.eye, cam.target, "renderCloud");
+    const glm::dvec3 fwd = view.forward, right = view.right, up = view.up;
     const double tanHalf = std::tan(0.5 * cam.fovDegrees * 3.14159265358979 / 180.0);
     const double aspect = double(cam.width) / cam.height;
     const double step = o.stepVoxels * m.voxelSize;

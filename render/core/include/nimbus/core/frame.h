@@ -13,12 +13,15 @@
 // Thread-safety: a plain value.
 #pragma once
 
+#include <nimbus/core/error.h>
+
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
 #include <cassert>
 #include <cmath>
+#include <string>
 
 namespace nimbus {
 
@@ -48,5 +51,26 @@ private:
         return f;
     }
 };
+
+/// A camera's axes looking from `eye` at `target`: forward, right = forward × up (unit) and
+/// up = right × forward. The up hint is +Y unless the view is within 2.6° of it (looking
+/// straight up or down), where it becomes −Z, so every view direction has a valid frame.
+struct ViewFrame {
+    glm::dvec3 forward, right, up;
+};
+/// The one camera frame every renderer and viewer uses. Throws nimbus::InvalidArgument
+/// (naming `who`) when eye and target coincide or are not finite.
+inline ViewFrame lookAt(const glm::dvec3& eye, const glm::dvec3& target, const char* who) {
+    const glm::dvec3 d = target - eye;
+    const double len = glm::length(d);
+    if (!(len > 0.0) || !std::isfinite(len))
+        throw InvalidArgument(std::string(who) + ": camera: expected distinct, finite eye and target points");
+    ViewFrame v;
+    v.forward = d / len;
+    const glm::dvec3 hint = std::abs(v.forward.y) > 0.999 ? glm::dvec3(0, 0, -1) : glm::dvec3(0, 1, 0);
+    v.right = glm::normalize(glm::cross(v.forward, hint));
+    v.up = glm::cross(v.right, v.forward);
+    return v;
+}
 
 } // namespace nimbus

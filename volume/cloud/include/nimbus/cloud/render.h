@@ -16,7 +16,6 @@ namespace nimbus::cloud {
 struct Camera {
     glm::dvec3 eye{0.0, 0.0, 10.0};
     glm::dvec3 target{0.0};
-    glm::dvec3 up{0.0, 1.0, 0.0};
     double fovDegrees = 40.0; ///< vertical
     int width = 512, height = 512;
 };
