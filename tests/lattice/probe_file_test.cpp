@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <limits>
+#include <string>
 
 using namespace nimbus;
 
@@ -95,4 +97,44 @@ TEST(ProbeFile, DistanceBinsFollowTheCubeFaces) {
     // On +X, right is +Z and up is +Y: (+z, +y) is the top-right quadrant (index 1).
     EXPECT_EQ(lattice::distanceBin({1, 0.3, 0.3}) % 4, 1);
     EXPECT_EQ(lattice::distanceBin({1, -0.3, -0.3}) % 4, 2);
+}
+
+// Every field is validated, not only the SH: a non-finite gradient, offset or distance, an
+// unknown flag, a relocation beyond a spacing or a lattice beyond float range is refused
+// with its section named (each file is otherwise well formed, checksum included).
+TEST(ProbeFile, EveryFieldIsValidated) {
+    auto expectRefused = [](const lattice::ProbeField& f, const std::string& section) {
+        try {
+            (void)lattice::parseProbeFile(lattice::serializeProbeFile(f), "bad.nprobe");
+            ADD_FAILURE() << "no error for a bad " << section;
+        } catch (const FileError& e) {
+            EXPECT_NE(std::string(e.what()).find("bad.nprobe: " + section), std::string::npos) << e.what();
+        }
+    };
+    const float nan = std::numeric_limits<float>::quiet_NaN(), inf = std::numeric_limits<float>::infinity();
+    lattice::ProbeField f = sampleField();
+    f.gradients[7] = nan;
+    expectRefused(f, "gradients");
+    f = sampleField();
+    f.offsets[5] = inf;
+    expectRefused(f, "offsets");
+    f = sampleField();
+    f.offsets[5] = float(2.0 * f.layout.spacing);
+    expectRefused(f, "offsets");
+    f = sampleField();
+    f.distances[3] = nan;
+    expectRefused(f, "distances");
+    f = sampleField();
+    f.distances[3] = -1.0f;
+    expectRefused(f, "distances");
+    f = sampleField();
+    f.flags[2] = 0x80;
+    expectRefused(f, "flags");
+    f = sampleField();
+    f.layout.origin.x = 1e300;
+    expectRefused(f, "header: origin and spacing");
+    f = sampleField();
+    f.layout.spacing = 1e36;
+    expectRefused(f, "header: origin and spacing");
+    (void)lattice::parseProbeFile(lattice::serializeProbeFile(sampleField()), "good.nprobe"); // and the good one loads
 }

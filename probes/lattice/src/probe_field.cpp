@@ -18,6 +18,7 @@ constexpr std::uint32_t kVersion = 1;
 constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
 constexpr int kMaxDim = kMaxLatticeDim; // nimbus/core/limits.h
+constexpr double kMaxLatticeExtent = 1e30; // [m], far inside float range (3.4e38)
 constexpr std::uint32_t kHeaderBytes = 8 + 4 * 4 + 8 * 4 + 4 * 3 + 4 * 3;
 
 } // namespace
@@ -148,10 +149,15 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     if (!std::isfinite(f.layout.origin.x) || !std::isfinite(f.layout.origin.y) || !std::isfinite(f.layout.origin.z))
         r.fail("header: origin: expected finite numbers");
     if (!(f.layout.spacing > 0.0) || !std::isfinite(f.layout.spacing)) r.fail("header: spacing: expected a finite number > 0");
+    // Positions are computed in float by the runtime: the whole lattice must lie well inside
+    // float range (kMaxLatticeExtent) so that no sample position overflows.
     for (int a = 0; a < 3; ++a) {
         f.layout.dims[a] = r.get<std::int32_t>("header");
         if (f.layout.dims[a] < 1 || f.layout.dims[a] > kMaxDim)
             r.fail("header: dims: expected 1 to " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(f.layout.dims[a]));
+        const double far = std::abs(f.layout.origin[a]) + f.layout.spacing * double(f.layout.dims[a]);
+        if (!(far <= kMaxLatticeExtent))
+            r.fail("header: origin and spacing: expected a lattice within " + std::to_string(kMaxLatticeExtent) + " m of the origin");
     }
     const std::uint32_t brickCount = r.get<std::uint32_t>("header");
     const std::uint32_t paramBytes = r.get<std::uint32_t>("header");
@@ -194,8 +200,24 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     if (f.hasDistances) r.floats(f.distances, probes * kDistanceBins * 2, "distances");
     if (r.position() + 8 != bytes.size())
         r.fail("size: expected " + std::to_string(r.position() + 8) + " bytes for this header, got " + std::to_string(bytes.size()));
-    for (float v : f.sh)
-        if (!std::isfinite(v)) r.fail("sh coefficients: expected finite values");
+    // Every value is checked, not only the SH: a NaN gradient, offset or distance statistic
+    // would make every sample near that probe NaN.
+    auto requireFinite = [&](const std::vector<float>& values, const char* section) {
+        for (std::size_t i = 0; i < values.size(); ++i)
+            if (!std::isfinite(values[i])) r.fail(std::string(section) + ": value " + std::to_string(i) + ": expected a finite number");
+    };
+    requireFinite(f.sh, "sh coefficients");
+    requireFinite(f.gradients, "gradients");
+    requireFinite(f.offsets, "offsets");
+    requireFinite(f.distances, "distances");
+    for (std::size_t i = 0; i < f.flags.size(); ++i)
+        if (f.flags[i] & ~(kProbeValid | kProbeRelocated | kProbeFilled))
+            r.fail("flags: probe " + std::to_string(i) + ": unknown bits " + std::to_string(int(f.flags[i])));
+    for (std::size_t i = 0; i < f.offsets.size(); ++i)
+        if (std::abs(double(f.offsets[i])) > f.layout.spacing)
+            r.fail("offsets: value " + std::to_string(i) + ": expected a relocation within one spacing (" + std::to_string(f.layout.spacing) + " m)");
+    for (std::size_t i = 0; i < f.distances.size(); ++i)
+        if (f.distances[i] < 0.0f) r.fail("distances: value " + std::to_string(i) + ": expected a distance >= 0");
     return f;
 }
 
