@@ -684,3 +684,34 @@ TEST_F(Cli, DegenerateCamerasRenderOrAreRefused) {
         EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));
     }
 }
+
+// Coordinates Embree cannot take (it aborted on them) are refused with the field named:
+// lights at 1e39, a sphere light of radius 1e300, probe volumes of ±1e300, --at 1e20; and
+// a normal past float range does not make sample print NaN.
+TEST_F(Cli, CoordinatesBeyondFloatPrecisionAreRefused) {
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    auto scene = [&](const std::string& name, const std::string& body) {
+        const std::filesystem::path p = dir / name;
+        std::ofstream(p) << R"({"format": "nimbus-scene", "version": 1, "materials": {}, "meshes": [],
+                             "environment": {"type": "constant", "radiance": [1, 1, 1]}, )" << body << "}";
+        return p.string();
+    };
+    const std::pair<std::string, std::string> cases[] = {
+        {scene("point.json", R"("lights": [{"type": "point", "position": [1e39, 0, 0], "intensity": [1, 1, 1]}])"), "/lights/0/position"},
+        {scene("sphere.json", R"("lights": [{"type": "sphere", "center": [0, 0, 0], "radius": 1e300, "radiance": [1, 1, 1]}])"), "/lights/0/radius"},
+        {scene("volume.json", R"("probe_volumes": [{"min": [-1e300, -1, -1], "max": [1e300, 1, 1]}])"), "/probe_volumes/0/min"},
+    };
+    for (const auto& [file, field] : cases) {
+        const Result r = run("scene check " + file);
+        EXPECT_EQ(r.exitCode, 1) << file << "\n" << r.out;
+        EXPECT_NE(r.out.find(field), std::string::npos) << file << "\n" << r.out;
+    }
+    Result r = run("scene probe " + furnace + " --at 1e20,0,0 --order 2");
+    EXPECT_EQ(r.exitCode, 1) << r.out;
+    EXPECT_NE(r.out.find("--at"), std::string::npos) << r.out;
+    const std::string probes = (dir / "f.nprobe").string();
+    ASSERT_EQ(run("bake " + furnace + " -o " + probes + " --spacing 0.5 --cube-res 8 --bounces 1 --error-points 0").exitCode, 0);
+    r = run("sample " + probes + " --at 0,0,0 --normal 1e39,0,0");
+    EXPECT_EQ(r.exitCode, 1) << r.out;
+    EXPECT_NE(r.out.find("--normal"), std::string::npos) << r.out;
+}

@@ -4,6 +4,7 @@
 
 #include <nimbus/core/atomic_file.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/limits.h>
 
 #include <CLI/CLI.hpp>
 #include <glm/vec3.hpp>
@@ -50,6 +51,16 @@ inline glm::dvec3 parsePoint(const std::string& text, const std::string& what) {
     }
     if (v.size() != 3) throw InvalidArgument(what + ": expected x,y,z (three finite numbers), got '" + text + "'");
     return {v[0], v[1], v[2]};
+}
+
+/// parsePoint, with every coordinate within ±`limit` (by default kMaxSceneCoordinate: a point
+/// handed to Embree or the float capture).
+inline glm::dvec3 parsePoint(const std::string& text, const std::string& what, double limit) {
+    const glm::dvec3 p = parsePoint(text, what);
+    for (int a = 0; a < 3; ++a)
+        if (!(std::abs(p[a]) <= limit))
+            throw InvalidArgument(what + ": expected coordinates within ±" + std::to_string(limit) + ", got '" + text + "'");
+    return p;
 }
 
 /// A library option's name and the flag that sets it: {"BakeOptions::spacing", "--spacing"}.

@@ -55,7 +55,8 @@ void runSample(const SampleArgs& a) {
         return;
     }
     if (a.at.empty()) throw InvalidArgument("nimbus sample: expected --at x,y,z or --points FILE.csv");
-    const glm::vec3 p(parsePoint(a.at, "--at")), n(parsePoint(a.normal, "--normal"));
+    // The runtime computes in float: every coordinate must stay far inside float range.
+    const glm::vec3 p(parsePoint(a.at, "--at", 1e30)), n(parsePoint(a.normal, "--normal", 1e30));
     if (!(glm::length(n) > 0.0f)) throw InvalidArgument("--normal: expected a non-zero vector");
     const glm::vec3 e = v.irradiance(p, n, o);
     std::vector<glm::vec3> sh(std::size_t(v.order() * v.order()));

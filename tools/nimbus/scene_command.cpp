@@ -81,7 +81,7 @@ void runProbe(const ProbeOptions& o) {
     sh::requireOrder(o.order, kMaxCaptureOrder, "--order");
     if (o.cubeRes < 1 || o.cubeRes > 1024) throw InvalidArgument("--cube-res: expected 1 to 1024, got " + std::to_string(o.cubeRes));
     if (o.supersample < 1 || o.supersample > 16) throw InvalidArgument("--supersample: expected 1 to 16, got " + std::to_string(o.supersample));
-    const glm::dvec3 at = parsePoint(o.at, "--at");
+    const glm::dvec3 at = parsePoint(o.at, "--at", kMaxSceneCoordinate);
     const scene::Scene s = scene::loadScene(o.scene);
     const scene::RayTracer tracer(s);
     const auto t0 = std::chrono::steady_clock::now();
@@ -95,6 +95,8 @@ void runProbe(const ProbeOptions& o) {
 
     std::unique_ptr<reference::RadianceSHEstimate> ref;
     double refMs = 0.0;
+    if (o.reference > (std::uint64_t(1) << 32))
+        throw InvalidArgument("--reference: expected 0 to 4294967296 path samples, got " + std::to_string(o.reference));
     if (o.reference > 0) {
         reference::ReferenceOptions ro;
         ro.samples = o.reference;

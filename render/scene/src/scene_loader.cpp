@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -394,6 +395,44 @@ void requireShallowJson(const std::string& text, const std::string& name) {
 
 } // namespace
 
+namespace {
+
+std::string shortNumber(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", v);
+    return buf;
+}
+
+// Everything Embree and the float capture see must lie within ±kMaxSceneCoordinate: past
+// float range Embree aborts, and near it triangles collapse.
+void requireFloatExtent(const Scene& scene, const Reader& rd) {
+    const double limit = kMaxSceneCoordinate;
+    auto within = [&](const glm::dvec3& p, double pad, const std::string& ptr) {
+        const double m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}) + pad;
+        if (!(m <= limit))
+            rd.fail(ptr, "expected coordinates within ±" + shortNumber(limit) + " m (float precision), got " + shortNumber(m) + " m");
+    };
+    for (std::size_t i = 0; i < scene.lights.size(); ++i) {
+        const Light& l = scene.lights[i];
+        const std::string ptr = "/lights/" + std::to_string(i);
+        switch (l.type) {
+        case LightType::Point:
+        case LightType::Spot: within(l.position, 0.0, ptr + "/position"); break;
+        case LightType::Sphere: within(l.center, l.radius, ptr + "/radius"); break;
+        case LightType::Rect: within(l.corner, glm::length(l.edgeU) + glm::length(l.edgeV), ptr + "/corner"); break;
+        case LightType::Directional: break;
+        }
+    }
+    for (std::size_t i = 0; i < scene.probeVolumes.size(); ++i) {
+        within(scene.probeVolumes[i].lo, 0.0, "/probe_volumes/" + std::to_string(i) + "/min");
+        within(scene.probeVolumes[i].hi, 0.0, "/probe_volumes/" + std::to_string(i) + "/max");
+    }
+    for (std::size_t i = 0; i < scene.meshes.size(); ++i)
+        for (const glm::vec3& p : scene.meshes[i].positions) within(glm::dvec3(p), 0.0, "/meshes/" + std::to_string(i) + " (" + scene.meshes[i].name + ")");
+}
+
+} // namespace
+
 Scene loadScene(const std::filesystem::path& file) {
     const std::string name = file.string();
     requireRegularFile(file, "a scene JSON file", std::uintmax_t(1) << 28); // 256 MiB
@@ -506,6 +545,7 @@ Scene loadScene(const std::filesystem::path& file) {
             scene.probeVolumes.push_back(b);
         }
     }
+    requireFloatExtent(scene, rd);
     scene.requireSomethingLit();
     return scene;
 }

@@ -40,6 +40,13 @@ inline constexpr int kMaxRuntimeCoefficients = kMaxRuntimeOrder * kMaxRuntimeOrd
 /// Largest lattice extent of a .nprobe file, probes per axis.
 inline constexpr int kMaxLatticeDim = 1 << 14;
 
+// ---- Scenes
+
+/// Largest coordinate [m] of anything a scene places (vertices, lights, probe volumes) and of
+/// any point a command queries: Embree and the capture work in float, whose spacing is 1 m
+/// at 1e7 m, and beyond float range Embree aborts.
+inline constexpr double kMaxSceneCoordinate = 1e7;
+
 static_assert(kMaxRuntimeOrder <= kMaxFileOrder, "the runtime reads every order a file may hold");
 static_assert(kMaxFileOrder <= kMaxZyzOrder, "stored SH must be rotatable by sh::ZyzRotator");
 static_assert(kMaxFileOrder <= kMaxProductOrder, "shadow fields multiply stored SH");
