@@ -715,3 +715,26 @@ TEST_F(Cli, CoordinatesBeyondFloatPrecisionAreRefused) {
     EXPECT_EQ(r.exitCode, 1) << r.out;
     EXPECT_NE(r.out.find("--normal"), std::string::npos) << r.out;
 }
+
+// The other commands' numeric options: out of range is an error naming the option (these
+// became defaults, wrapped around or ran unbounded before).
+TEST_F(Cli, OptionRangesAreErrorsInEveryCommand) {
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    const std::string vdb = (dir / "t.vdb").string();
+    ASSERT_EQ(run("cloud precompute -o " + vdb + " --resolution 16 --order 2 --bounces 1").exitCode, 0);
+    const std::pair<std::string, std::string> cases[] = {
+        {"cloud precompute -o " + (dir / "a.vdb").string() + " --density-scale -5", "--density-scale"},
+        {"cloud precompute -o " + (dir / "a.vdb").string() + " --directions 100000000", "--directions"},
+        {"cloud precompute -o " + (dir / "a.vdb").string() + " --resolution 0", "--resolution"},
+        {"cloud render " + vdb + " -o " + (dir / "a.png").string() + " --exposure nan", "--exposure"},
+        {"cloud render " + vdb + " -o " + (dir / "a.png").string() + " --light-at 1e39,0,0 --scene " + furnace, "--light-at"},
+        {"scene probe " + furnace + " --at 0,0,0 --order 2 --reference -1", "--reference"},
+    };
+    for (const auto& [args, flag] : cases) {
+        const Result r = run(args);
+        EXPECT_NE(r.exitCode, 0) << args << "\n" << r.out;
+        EXPECT_NE(r.out.find(flag), std::string::npos) << args << "\n" << r.out;
+    }
+    EXPECT_FALSE(std::filesystem::exists(dir / "a.vdb"));
+    EXPECT_FALSE(std::filesystem::exists(dir / "a.png"));
+}

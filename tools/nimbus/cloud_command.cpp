@@ -27,6 +27,7 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <numbers>
 #include <sstream>
 
@@ -37,7 +38,8 @@ namespace {
 struct PrecomputeArgs {
     std::string input, output, grid = "density";
     int order = 4, bounces = 16, directions = 0, resolution = 64, threads = 0;
-    double albedo = 0.9, densityScale = -1.0, g = 0.0, tolerance = 1e-3;
+    double albedo = 0.9, g = 0.0, tolerance = 1e-3;
+    std::optional<double> densityScale; // unset: 1 for files, 2 for the procedural cloud
     std::uint64_t seed = 1;
     bool json = false;
 };
@@ -55,12 +57,17 @@ void runPrecompute(const PrecomputeArgs& a) {
     if (a.bounces < 0) throw InvalidArgument("--bounces: expected 0 or more, got " + std::to_string(a.bounces));
     if (!(a.albedo >= 0.0 && a.albedo <= 1.0)) throw InvalidArgument("--albedo: expected a value in [0, 1]");
     if (!(a.g > -1.0 && a.g < 1.0)) throw InvalidArgument("--g: expected a value in (-1, 1)");
+    if (a.densityScale && !(*a.densityScale >= 0.0 && *a.densityScale <= 1e6))
+        throw InvalidArgument("--density-scale: expected an extinction per unit density in [0, 1e6] 1/m, got " + std::to_string(*a.densityScale));
+    if (!(a.tolerance >= 0.0 && a.tolerance < 1.0)) throw InvalidArgument("--tolerance: expected a fraction in [0, 1)");
+    if (a.directions < 0 || a.directions > 65536) throw InvalidArgument("--directions: expected 0 (automatic) to 65536, got " + std::to_string(a.directions));
+    if (a.resolution < 2 || a.resolution > 1024) throw InvalidArgument("--resolution: expected 2 to 1024 voxels, got " + std::to_string(a.resolution));
     AtomicOutputSet outputs; // checked before any work
     outputs.addInput(a.input);
     const std::filesystem::path out = outputs.add(a.output, "--output");
     const auto limit = threadLimit(a.threads);
     cloud::Medium m = a.input.empty() ? cloud::proceduralCloud({a.resolution, 10.0, a.seed}) : cloud::loadMedium(a.input, a.grid);
-    if (a.densityScale >= 0.0) m.densityScale = a.densityScale;
+    if (a.densityScale) m.densityScale = *a.densityScale;
     else if (!a.input.empty()) m.densityScale = 1.0;
     m.albedo = a.albedo;
     m.g = a.g;
@@ -116,7 +123,7 @@ sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
         co.resolution = 16;
         glm::dvec3 at = f.medium.centre();
         if (!a.lightAt.empty()) {
-            at = parsePoint(a.lightAt, "--light-at");
+            at = parsePoint(a.lightAt, "--light-at", kMaxSceneCoordinate);
         }
         return cubemap::probeRadianceSH(tracer, at, co, sh::CubeProjection(order, co.resolution));
     }
@@ -144,7 +151,8 @@ sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
 }
 
 void runRender(const RenderArgs& a) {
-    if (a.frames < 1) throw InvalidArgument("--frames: expected 1 or more, got " + std::to_string(a.frames));
+    if (a.frames < 1 || a.frames > 100000) throw InvalidArgument("--frames: expected 1 to 100000, got " + std::to_string(a.frames));
+    if (!(a.exposure >= 0.0 && a.exposure <= 1e30)) throw InvalidArgument("--exposure: expected a finite factor >= 0, got " + std::to_string(a.exposure));
     const auto [w, h] = parseImageSize(a.size);
     // Every frame's file checked before any work, and all committed together at the end.
     AtomicOutputSet outputs;

@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -49,6 +50,8 @@ void runViz(const VizArgs& a) {
     o.height = h;
     o.exposure = a.exposure;
     o.sliceAxis = a.sliceAxis == "x" ? 0 : a.sliceAxis == "y" ? 1 : 2;
+    if (a.sliceAt && !(std::abs(*a.sliceAt) <= kMaxSceneCoordinate))
+        throw InvalidArgument("--slice-at: expected a finite position within ±1e7 m, got " + std::to_string(*a.sliceAt));
     o.sliceAt = a.sliceAt;
     if (!a.camera.empty()) {
         viz::Camera c;
