@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cstring>
 #include <fstream>
 #include <cctype>
 #include <cmath>
@@ -146,15 +147,34 @@ void writeImage(const std::filesystem::path& path, const Image& image, const Wri
     if (!ok || !writer->close())
         throw FileError(name + ": pixel data could not be written (" + writer->geterror() + ")");
     // OpenImageIO's writers do not all report a full disk: the file must read back whole.
+    // A failed read's error is taken from the input before it closes (else OpenImageIO moves
+    // it to a global error nobody reads, and LeakSanitizer reports its string).
+    if (ext == ".png") { // a finished PNG ends with its IEND chunk: no decoder needed to see a cut
+        static const unsigned char kIend[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};
+        unsigned char tail[12] = {};
+        std::ifstream in(out.path(), std::ios::binary | std::ios::ate);
+        const std::streamoff size = in ? std::streamoff(in.tellg()) : 0;
+        if (size >= 12) {
+            in.seekg(size - 12);
+            in.read(reinterpret_cast<char*>(tail), 12);
+        }
+        if (size < 12 || !in || std::memcmp(tail, kIend, 12) != 0)
+            throw FileError(name + ": could not be written (the file is incomplete: is the disk full?)");
+    }
     {
         auto check = OIIO::ImageInput::open(out.path().string());
         std::vector<float> back(image.rgb.size());
-        if (!check || check->spec().width != image.width || check->spec().height != image.height ||
-            !check->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, back.data())) {
-            (void)OIIO::geterror(); // consumed here: the message below says what happened
+        const bool whole = check && check->spec().width == image.width && check->spec().height == image.height &&
+                           check->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, back.data());
+        if (check) {
+            if (!whole) (void)check->geterror();
+            check->close();
+            check.reset();
+        }
+        if (!whole) {
+            (void)OIIO::geterror();
             throw FileError(name + ": could not be written (the file does not read back whole: is the disk full?)");
         }
-        check->close();
     }
     out.commit();
 }
