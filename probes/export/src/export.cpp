@@ -1,6 +1,7 @@
 #include <nimbus/export/export.h>
 
 #include <nimbus/core/atomic_file.h>
+#include <nimbus/core/binary_io.h>
 #include <nimbus/core/error.h>
 #include <nimbus/sh/convolution.h>
 #include <nimbus/vdb/vdb_file.h>
@@ -15,9 +16,7 @@
 #include <vtkUnsignedCharArray.h>
 #include <vtkXMLPolyDataWriter.h>
 
-#include <algorithm>
 #include <cstdio>
-#include <fstream>
 #include <string>
 #include <vector>
 
@@ -45,14 +44,7 @@ namespace {
 // VTK's XML writer reports some write failures but not all: a finished file ends with its
 // closing tag.
 void requireVtkFileComplete(const std::filesystem::path& written, const std::string& name) {
-    std::ifstream in(written, std::ios::binary | std::ios::ate);
-    const std::streamoff size = in ? std::streamoff(in.tellg()) : 0;
-    std::string tail(std::size_t(std::min<std::streamoff>(size, 32)), '\0');
-    if (size > 0) {
-        in.seekg(size - std::streamoff(tail.size()));
-        in.read(tail.data(), std::streamsize(tail.size()));
-    }
-    if (!in || tail.find("</VTKFile>") == std::string::npos)
+    if (fileTail(written, 32).find("</VTKFile>") == std::string::npos)
         throw FileError(name + ": could not be written (the file is incomplete: is the disk full?)");
 }
 

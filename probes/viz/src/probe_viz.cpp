@@ -1,6 +1,7 @@
 #include <nimbus/viz/probe_viz.h>
 
 #include <nimbus/core/atomic_file.h>
+#include <nimbus/core/binary_io.h>
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/image/image.h>
@@ -39,9 +40,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <string>
 #include <vector>
 
@@ -478,15 +477,7 @@ VizReport renderProbeField(const lattice::ProbeField& f, const VizOptions& o, co
     writer->SetInputConnection(grab->GetOutputPort());
     writer->Write();
     // A finished PNG ends with its IEND chunk; VTK does not report every failed write.
-    static const char kIend[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', '\xae', '\x42', '\x60', '\x82'};
-    char tail[12] = {};
-    std::ifstream check(out.path(), std::ios::binary | std::ios::ate);
-    const std::streamoff size = check ? std::streamoff(check.tellg()) : 0;
-    if (size >= 12) {
-        check.seekg(size - 12);
-        check.read(tail, 12);
-    }
-    if (writer->GetErrorCode() != 0 || size < 12 || !check || std::memcmp(tail, kIend, 12) != 0)
+    if (writer->GetErrorCode() != 0 || fileTail(out.path(), kPngTrailer.size()) != kPngTrailer)
         throw FileError(png.string() + ": could not write the PNG (is the disk full?)");
     out.commit();
     return rep;

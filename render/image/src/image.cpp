@@ -8,8 +8,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <cstring>
-#include <fstream>
 #include <cctype>
 #include <cmath>
 #include <memory>
@@ -149,18 +147,8 @@ void writeImage(const std::filesystem::path& path, const Image& image, const Wri
     // OpenImageIO's writers do not all report a full disk: the file must read back whole.
     // A failed read's error is taken from the input before it closes (else OpenImageIO moves
     // it to a global error nobody reads, and LeakSanitizer reports its string).
-    if (ext == ".png") { // a finished PNG ends with its IEND chunk: no decoder needed to see a cut
-        static const unsigned char kIend[12] = {0, 0, 0, 0, 'I', 'E', 'N', 'D', 0xae, 0x42, 0x60, 0x82};
-        unsigned char tail[12] = {};
-        std::ifstream in(out.path(), std::ios::binary | std::ios::ate);
-        const std::streamoff size = in ? std::streamoff(in.tellg()) : 0;
-        if (size >= 12) {
-            in.seekg(size - 12);
-            in.read(reinterpret_cast<char*>(tail), 12);
-        }
-        if (size < 12 || !in || std::memcmp(tail, kIend, 12) != 0)
-            throw FileError(name + ": could not be written (the file is incomplete: is the disk full?)");
-    }
+    if (ext == ".png" && fileTail(out.path(), kPngTrailer.size()) != kPngTrailer) // a cut PNG, no decoder needed
+        throw FileError(name + ": could not be written (the file is incomplete: is the disk full?)");
     {
         auto check = OIIO::ImageInput::open(out.path().string());
         std::vector<float> back(image.rgb.size());

@@ -22,6 +22,7 @@
 #include <nimbus/core/checksum.h>
 #include <nimbus/core/error.h>
 
+#include <algorithm>
 #include <bit>
 #include <cstddef>
 #include <cstdint>
@@ -98,6 +99,21 @@ inline std::uintmax_t requireRegularFile(const std::filesystem::path& path, cons
         throw FileError(path.string() + ": expected " + what + " of at most " + std::to_string(maxBytes) + " bytes, got " + std::to_string(size));
     return size;
 }
+
+/// The last `n` bytes of a file (fewer when it is shorter; empty when it cannot be read): how
+/// writers that do not report failed writes are checked for a finished file's trailer.
+inline std::string fileTail(const std::filesystem::path& path, std::size_t n) {
+    std::ifstream in(path, std::ios::binary | std::ios::ate);
+    if (!in) return {};
+    const std::streamoff size = std::streamoff(in.tellg());
+    std::string tail(std::size_t(std::min<std::streamoff>(size, std::streamoff(n))), '\0');
+    in.seekg(size - std::streamoff(tail.size()));
+    in.read(tail.data(), std::streamsize(tail.size()));
+    return in ? tail : std::string();
+}
+
+/// The 12-byte IEND chunk every finished PNG ends with.
+inline constexpr std::string_view kPngTrailer{"\0\0\0\0IEND\xae\x42\x60\x82", 12};
 
 /// The whole file; FileError naming it (and `what` it should be) when it cannot be opened.
 inline std::vector<std::uint8_t> readFileBytes(const std::filesystem::path& path, const std::string& what) {
