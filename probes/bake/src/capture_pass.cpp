@@ -155,9 +155,14 @@ glm::dvec3 hitLightIrradiance(const scene::RayTracer& tracer, const scene::Hit& 
 
 } // namespace
 
+glm::dvec3 gatherIrradiance(const lattice::ProbeField& gather, const scene::Hit& h) {
+    return sampleIrradiance(gather, h.position + kGatherNormalBias * gather.layout.spacing * h.shadingNormal, h.shadingNormal,
+                            SampleOptions{false, true});
+}
+
 cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, std::uint64_t seed) {
     return [&tracer, &gather, seed](const scene::Hit& h, const glm::dvec3&) {
-        const glm::dvec3 e = hitLightIrradiance(tracer, h, seed) + sampleIrradiance(gather, h.position, h.shadingNormal, SampleOptions{false, true});
+        const glm::dvec3 e = hitLightIrradiance(tracer, h, seed) + gatherIrradiance(gather, h);
         return tracer.scene().materials[h.material].emission + tracer.albedo(h) / kPi * e;
     };
 }
@@ -193,7 +198,7 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
                 el = hitLightIrradiance(ctx.tracer, h, o.seed);
                 if (fill) cache->push_back(el);
             }
-            const glm::dvec3 e = el + sampleIrradiance(state.gather, h.position, h.shadingNormal, SampleOptions{false, true});
+            const glm::dvec3 e = el + gatherIrradiance(state.gather, h);
             return ctx.tracer.scene().materials[h.material].emission + ctx.tracer.albedo(h) / kPi * e;
         };
         cubemap::Capture c = pass == 0 ? cubemap::renderCubeMap(ctx.tracer, pos, ctx.captureOptions(i, false))

@@ -6,7 +6,8 @@
 // the delta lights. Each later pass captures again with every surface shading to
 //     Le + albedo/π · (E_lights(x, n) + E_probes(x, n))
 // (bounceRadiance) where E_probes gathers the previous pass's probes without their delta
-// lights and the area lights they saw directly, dilated; no light is counted twice.
+// lights and the area lights they saw directly, dilated, a little above the surface
+// (kGatherNormalBias); no light is counted twice.
 //
 // Determinism: every probe writes its own slots; reductions run in probe order, so the result
 // does not depend on the thread count. A pass takes the list of probes it captures, so a
@@ -76,6 +77,19 @@ struct RadiosityState {
 
 /// Where probe slot `i` is captured: its lattice point plus its relocation offset.
 glm::dvec3 probePosition(const lattice::ProbeField& field, std::size_t i);
+
+/// How far above a surface hit its gather samples the probes [spacings, along the shading
+/// normal]. On the surface itself a probe just behind a thin wall sees the wall at about the
+/// hit's distance, so its visibility weight stays near 1 and the next room's light leaks into
+/// the bounce; lifted by a quarter spacing (DDGI's normal bias, Majercik et al. 2019) the
+/// point is farther than that probe's hit distances and Chebyshev's bound drops it. Measured on
+/// the bundled level at 96 error points (0.75 m): leak-aware mean error 51% → 28%, under the
+/// lamps 48% → 10%; the other bundled scenes change by under 1.1 points (docs/benchmarks.md).
+inline constexpr double kGatherNormalBias = 0.25;
+
+/// The probes' irradiance a surface hit gathers in a bounce pass (leak-aware, lifted by
+/// kGatherNormalBias).
+glm::dvec3 gatherIrradiance(const lattice::ProbeField& gather, const scene::Hit& h);
 
 /// Exitant radiance of a surface in passes ≥ 1 (the file comment): lights by next-event
 /// estimation at the hit, seeded by the hit position so that the result does not depend on
