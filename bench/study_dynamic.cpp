@@ -11,8 +11,9 @@
 // 1.3 m across, over 2.5 m along), just outside the lattice, and in the open.
 // The last two rows add the runtime lights shadowed exactly at each point to the baked layer,
 // as an engine that shades them with its own shadow maps would.
-// Usage: build/bin/study_dynamic [--samples N] [--spacing METRES] [--threads T]
-// (prints a Markdown table; defaults 16384 samples, 0.75 m)
+// Usage: build/bin/study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N]
+//        [--levels N] [--target-error E] [--max-probes N] [--threads T]
+// (prints a Markdown table; defaults 16384 samples, 0.75 m, the bake's default capture and bounces)
 #include <nimbus/bake/bake.h>
 #include <nimbus/core/random.h>
 #include <nimbus/cubemap/capture.h>
@@ -105,13 +106,20 @@ void throughDoorways(const scene::RayTracer& t, const glm::dvec3& lo, const glm:
 int main(int argc, char** argv) {
     std::uint64_t samples = 16384;
     double spacing = 0.75;
-    int threads = 0;
+    int threads = 0, cubeRes = 0, bounces = -1, levels = 0;
+    double targetError = 0.0;
+    std::uint64_t maxProbes = 0;
     for (int i = 1; i < argc; ++i) {
         if (std::strcmp(argv[i], "--samples") == 0 && i + 1 < argc) samples = std::strtoull(argv[++i], nullptr, 10);
         else if (std::strcmp(argv[i], "--threads") == 0 && i + 1 < argc) threads = std::atoi(argv[++i]);
         else if (std::strcmp(argv[i], "--spacing") == 0 && i + 1 < argc) spacing = std::atof(argv[++i]);
+        else if (std::strcmp(argv[i], "--cube-res") == 0 && i + 1 < argc) cubeRes = std::atoi(argv[++i]);
+        else if (std::strcmp(argv[i], "--bounces") == 0 && i + 1 < argc) bounces = std::atoi(argv[++i]);
+        else if (std::strcmp(argv[i], "--levels") == 0 && i + 1 < argc) levels = std::atoi(argv[++i]);
+        else if (std::strcmp(argv[i], "--target-error") == 0 && i + 1 < argc) targetError = std::atof(argv[++i]);
+        else if (std::strcmp(argv[i], "--max-probes") == 0 && i + 1 < argc) maxProbes = std::strtoull(argv[++i], nullptr, 10);
         else {
-            std::fprintf(stderr, "usage: study_dynamic [--samples N] [--spacing METRES] [--threads T]\n");
+            std::fprintf(stderr, "usage: study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N] [--levels N] [--target-error E] [--max-probes N] [--threads T]\n");
             return 2;
         }
     }
@@ -121,6 +129,11 @@ int main(int argc, char** argv) {
         const scene::RayTracer tracer(s);
         bake::BakeOptions o;
         o.spacing = spacing;
+        o.cubeRes = cubeRes;
+        o.bounces = bounces;
+        o.levels = levels;
+        o.targetError = targetError;
+        o.maxProbes = maxProbes;
         o.sparse = true;
         o.gradients = bake::GradientKind::Lattice;
         o.errorPoints = 0;
@@ -197,10 +210,12 @@ int main(int argc, char** argv) {
 
         int counts[kGroups] = {};
         for (int g : group) ++counts[g];
-        std::printf("Level at %.2f m, sparse, lattice gradients: %zu probes, bake %.1f s; %zu sphere positions, %zu points "
+        std::size_t levelProbes = 0;
+        for (const bake::LevelReport& l : report.levels) levelProbes += l.probes;
+        std::printf("Level at %.2f m, sparse, lattice gradients, %zu finer levels (target %.0f%%): %zu + %zu probes, bake %.1f s; %zu sphere positions, %zu points "
                     "(%d next to a wall, %d in a doorway, %d outside the lattice, %d in the open); reference %llu samples "
                     "per point (%.0f s)\n\n",
-                    spacing, report.probes, bakeSeconds, centres.size(), points.size(), counts[Wall], counts[Doorway], counts[Outside], counts[Open],
+                    spacing, report.levels.size(), 100 * report.options.targetError, report.probes, levelProbes, bakeSeconds, centres.size(), points.size(), counts[Wall], counts[Doorway], counts[Outside], counts[Open],
                     static_cast<unsigned long long>(samples), refSeconds);
         const auto shaded = std::count(sunlit.begin(), sunlit.end(), false);
         std::printf("| sampling | all: mean | all: p95 | out of direct sun (%td): mean | p95 | wall | doorway | outside | open |\n"

@@ -7,6 +7,7 @@ nimbus_add_module(bake
     src/error_estimate.cpp
     src/gradients.cpp
     src/lattice_plan.cpp
+    src/refine.cpp
     src/light_layers.cpp
     src/relocate.cpp
     src/sample.cpp

@@ -1,3 +1,3 @@
 nimbus_add_gtest(test_bake
-  SOURCES bake_test.cpp stages_test.cpp
-  LIBS nimbus::bake nimbus::lattice nimbus::reference nimbus::cubemap nimbus::scene TBB::tbb)
+  SOURCES bake_test.cpp levels_test.cpp stages_test.cpp
+  LIBS nimbus::bake nimbus::runtime nimbus::lattice nimbus::reference nimbus::cubemap nimbus::scene TBB::tbb)

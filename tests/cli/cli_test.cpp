@@ -6,6 +6,7 @@
 
 #include <nimbus/core/constants.h>
 #include <nimbus/image/image.h>
+#include <nimbus/lattice/probe_field.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -421,6 +422,34 @@ TEST_F(Cli, SamplePrintsTheLightLayers) {
     EXPECT_NE(area.out.find("only point, spot and directional"), std::string::npos) << area.out;
 }
 
+// Finer levels from the command line: the summary and the report say what was refined and
+// whether the target was reached; a target the budget cannot reach still writes the bake
+// and exits 0, unless --require-target asks for a non-zero exit.
+TEST_F(Cli, BakeWithLevelsReportsWhatItRefinedAndTheTarget) {
+    const std::string scene = std::string(NIMBUS_SOURCE_DIR) + "/scenes/two_rooms/two_rooms.json";
+    const std::string out = (dir / "levels.nprobe").string(), report = (dir / "levels.json").string();
+    const std::string base = "bake " + scene + " -o " + out + " --spacing 0.9 --cube-res 8 --bounces 2 --error-points 8 --report " + report;
+    const Result r = run(base + " --target-error 0.1");
+    ASSERT_EQ(r.exitCode, 0) << r.out;
+    EXPECT_NE(r.out.find("level 1"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("target     10.0% mean error"), std::string::npos) << r.out;
+    nlohmann::json j = nlohmann::json::parse(std::ifstream(report));
+    ASSERT_GE(j["levels"].size(), 1u) << j.dump(2);
+    EXPECT_GT(j["levels"][0]["refined"].get<int>(), 0);
+    EXPECT_DOUBLE_EQ(j["levels"][0]["spacing"].get<double>(), j["lattice"]["spacing"].get<double>() / 2);
+    EXPECT_TRUE(j["target"].contains("reached"));
+    EXPECT_EQ(nimbus::lattice::readProbeFile(out).levels.size(), j["levels"].size() - (j["levels"].back()["refined"] == 0 ? 1 : 0));
+    // A budget below the coarse lattice: nothing refined, said so, exit 0, or 1 when required.
+    const Result capped = run(base + " --target-error 0.01 --max-probes 10");
+    EXPECT_EQ(capped.exitCode, 0) << capped.out;
+    EXPECT_NE(capped.out.find("--max-probes reached"), std::string::npos) << capped.out;
+    EXPECT_NE(capped.out.find("not reached"), std::string::npos) << capped.out;
+    const Result required = run(base + " --target-error 0.01 --max-probes 10 --require-target");
+    EXPECT_EQ(required.exitCode, 1) << required.out;
+    EXPECT_NE(required.out.find("--require-target: the target error 0.01 was not reached"), std::string::npos) << required.out;
+    EXPECT_TRUE(std::filesystem::exists(out)) << "the outputs are written even when the target is missed";
+}
+
 // `nimbus viz` on a draft bake of the Cornell box: every mode writes its PNG (under Xvfb,
 // which the command starts itself when there is no display), and bad requests are refused.
 TEST_F(Cli, VizRendersEveryMode) {
@@ -680,6 +709,9 @@ TEST_F(Cli, BakeOptionRangesAreErrors) {
         {"--cube-res 1000", "--cube-res"},     {"--bounces -5", "--bounces"},       {"--tolerance -1", "--tolerance"},
         {"--max-memory 0.5", "--max-memory"}, {"--max-memory 1e-300", "--max-memory"}, {"--max-memory 1e30G", "--max-memory"},
         {"--error-points -1", "--error-points"}, {"--supersample 0", "--supersample"}, {"--order 0", "--order"},
+        {"--target-error 0", "--target-error"}, {"--target-error -0.1", "--target-error"}, {"--target-error nan", "--target-error"},
+        {"--levels 4", "--levels"}, {"--levels -1", "--levels"},
+        {"--require-target", "--require-target"},
     };
     for (const auto& [args, flag] : cases) {
         const Result r = run("bake " + furnace + " -o " + out + " " + args);
@@ -688,6 +720,11 @@ TEST_F(Cli, BakeOptionRangesAreErrors) {
         EXPECT_EQ(r.out.find("BakeOptions"), std::string::npos) << "a library name reached the user: " << r.out;
         EXPECT_FALSE(std::filesystem::exists(out)) << args;
     }
+    // Not a number: the option parser's usage error (exit 2), naming the flag.
+    const Result notNumber = run("bake " + furnace + " -o " + out + " --target-error abc");
+    EXPECT_EQ(notNumber.exitCode, 2) << notNumber.out;
+    EXPECT_NE(notNumber.out.find("--target-error"), std::string::npos) << notNumber.out;
+    EXPECT_FALSE(std::filesystem::exists(out));
 }
 
 // Inputs that would crash or never end: 100,000 nested brackets (stack overflow in the

@@ -1,6 +1,7 @@
 // Writes the fuzzer's seed corpus: small valid .nprobe files covering the format's options
 // (orders 1–4, with and without gradients and distance statistics, sparse bricks, relocated
-// and filled probes, a one-probe-thick lattice, light layers), plus truncations of one of them.
+// and filled probes, a one-probe-thick lattice, light layers, a finer level), plus truncations
+// of one of them.
 // Usage: make_seeds DIR
 #include "probe_builders.h"
 
@@ -36,6 +37,17 @@ int main(int argc, char** argv) {
                 write(last);
                 if (variant == 0) { // version 2: the same field with light layers
                     nimbus::test::addRuntimeLights(f, std::uint64_t(order));
+                    write(nimbus::lattice::serializeProbeFile(f));
+                }
+                if (variant == 1) { // version 3: a finer level over the whole lattice
+                    nimbus::lattice::ProbeField fine = nimbus::test::syntheticField(order, f.levelLayout(1).dims, std::uint64_t(order * 10 + 7));
+                    fine.layout = f.levelLayout(1);
+                    fine.hasGradients = false;
+                    fine.gradients.clear();
+                    fine.hasDistances = f.hasDistances;
+                    if (!fine.hasDistances) fine.distances.clear();
+                    for (std::size_t i = 0; i < fine.flags.size(); i += 3) fine.flags[i] |= nimbus::lattice::kProbeRefined;
+                    f.levels.push_back(std::move(fine));
                     write(nimbus::lattice::serializeProbeFile(f));
                 }
             }

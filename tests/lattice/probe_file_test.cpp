@@ -98,10 +98,10 @@ TEST(ProbeFile, CorruptedTruncatedAndWrongVersionAreRejected) {
         const std::string msg = error(bad);
         EXPECT_FALSE(msg.empty()) << "truncated to " << len;
     }
-    // A version this nimbus does not read (1 and 2 it does): named.
-    std::vector<std::uint8_t> v3 = good;
-    v3[8] = 3;
-    EXPECT_NE(error(v3).find("version: expected 1 or 2"), std::string::npos) << error(v3);
+    // A version this nimbus does not read (1 to 3 it does): named.
+    std::vector<std::uint8_t> v4 = good;
+    v4[8] = 4;
+    EXPECT_NE(error(v4).find("version: expected 1, 2 or 3"), std::string::npos) << error(v4);
     // Wrong magic.
     std::vector<std::uint8_t> notOurs = good;
     notOurs[0] = 'X';

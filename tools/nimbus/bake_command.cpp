@@ -1,6 +1,7 @@
 // `nimbus bake SCENE -o OUT.nprobe [--spacing S] [--order N] [--cube-res R] [--bounces K]
 //  [--tolerance T] [--gradients none|lattice|capture] [--sparse] [--threads N] [--seed N]
-//  [--max-memory SIZE] [--quality draft|default|high] [--vdb F] [--vtk F] [--report F.json]`
+//  [--max-memory SIZE] [--quality draft|default|high] [--levels N] [--target-error E]
+//  [--max-probes N] [--require-target] [--vdb F] [--vtk F] [--report F.json]`
 #include "commands.h"
 
 #include <nimbus/bake/bake.h>
@@ -29,8 +30,10 @@ namespace {
 struct BakeArgs {
     std::string scene, output, vdb, vtk, report, gradients = "none", quality = "default", maxMemory;
     // Unset means "from --quality"; a value given must be in its documented range.
-    std::optional<double> spacing, tolerance;
-    std::optional<int> cubeRes, bounces;
+    std::optional<double> spacing, tolerance, targetError;
+    std::optional<int> cubeRes, bounces, levels;
+    std::uint64_t maxProbes = 0;
+    bool requireTarget = false;
     int order = 3, threads = 0, supersample = 1, errorPoints = 24;
     std::uint64_t seed = 1;
     bool sparse = false;
@@ -84,6 +87,18 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
     j["passes"] = nlohmann::json::array();
     for (const auto& p : r.passes)
         j["passes"].push_back({{"pass", p.pass}, {"seconds", p.seconds}, {"rays", p.rays}, {"residual", p.residual}});
+    j["levels"] = nlohmann::json::array();
+    for (const auto& l : r.levels)
+        j["levels"].push_back({{"level", l.level}, {"spacing", l.spacing}, {"candidates", l.candidates}, {"refined", l.refined},
+                               {"probes", l.probes}, {"captures", l.captures}, {"mean_cell_error", l.meanCellError},
+                               {"worst_cell_error", l.worstCellError}, {"worst_unrefined_error", l.worstUnrefinedError},
+                               {"budget_reached", l.budgetReached}, {"rays", l.rays}, {"seconds", l.seconds}});
+    j["level_passes"] = nlohmann::json::array();
+    for (const auto& p : r.levelPasses)
+        j["level_passes"].push_back({{"pass", p.pass}, {"seconds", p.seconds}, {"rays", p.rays}, {"change", p.residual}});
+    if (r.options.targetError > 0.0)
+        j["target"] = {{"error", r.options.targetError}, {"reached", r.errorPoints == 0 || r.meanRelativeErrorLeakAware <= r.options.targetError},
+                       {"measure", "leak-aware mean relative error at the error points"}};
     j["converged"] = r.converged;
     j["light_cache_bytes"] = r.lightCacheBytes;
     j["rays"] = r.rays;
@@ -110,6 +125,11 @@ void runBake(const BakeArgs& a) {
     if (a.tolerance && !(*a.tolerance >= 0.0 && *a.tolerance < 1.0))
         throw InvalidArgument("--tolerance: expected a relative change in [0, 1), got " + formatNumber(*a.tolerance));
     if (a.errorPoints < 0 || a.errorPoints > 100000) throw InvalidArgument("--error-points: expected 0 to 100000, got " + std::to_string(a.errorPoints));
+    if (a.targetError && !(*a.targetError > 0.0 && *a.targetError < 10.0))
+        throw InvalidArgument("--target-error: expected a relative error > 0 and below 10 (0.1 = 10%), got " + formatNumber(*a.targetError));
+    if (a.levels && (*a.levels < 0 || *a.levels > kMaxProbeLevels))
+        throw InvalidArgument("--levels: expected 0 to " + std::to_string(kMaxProbeLevels) + ", got " + std::to_string(*a.levels));
+    if (a.requireTarget && !a.targetError) throw InvalidArgument("--require-target: needs --target-error");
     bake::BakeOptions o;
     o.spacing = a.spacing.value_or(0.0);
     o.order = a.order;
@@ -120,6 +140,9 @@ void runBake(const BakeArgs& a) {
     o.seed = a.seed;
     o.supersample = a.supersample;
     o.errorPoints = a.errorPoints;
+    o.levels = a.levels.value_or(-1);
+    o.targetError = a.targetError.value_or(0.0);
+    o.maxProbes = a.maxProbes;
     o.maxMemory = parseSize(a.maxMemory);
     o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
     o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
@@ -149,7 +172,8 @@ void runBake(const BakeArgs& a) {
     static const FlagNames kFlags = {{"BakeOptions::spacing", "--spacing"},   {"BakeOptions::order", "--order"},
                                      {"BakeOptions::cubeRes", "--cube-res"},  {"BakeOptions::supersample", "--supersample"},
                                      {"BakeOptions::bounces", "--bounces"},   {"BakeOptions::tolerance", "--tolerance"},
-                                     {"BakeOptions::maxMemory", "--max-memory"}, {"a sparse lattice", "--sparse"}};
+                                     {"BakeOptions::maxMemory", "--max-memory"}, {"a sparse lattice", "--sparse"},
+                                     {"BakeOptions::levels", "--levels"},     {"BakeOptions::targetError", "--target-error"}};
     bake::BakeReport r;
     lattice::ProbeField field;
     withFlagNames(kFlags, [&] {
@@ -209,6 +233,13 @@ void runBake(const BakeArgs& a) {
                 field.layout.spacing, field.bricks.size());
     std::printf("  probes     %zu baked, %zu skipped (sparse, %s saved), %zu invalid (%zu filled), %zu relocated\n", r.probes,
                 r.skippedProbes, mib(r.memorySaved).c_str(), r.invalidProbes, r.filledProbes, r.relocatedProbes);
+    for (const auto& l : r.levels)
+        std::printf("  level %d    %.4g m: %zu of %zu cells refined (cell error %.1f%% mean, %.1f%% worst%s), %zu probes, %zu captures, %.2f s\n",
+                    l.level, l.spacing, l.refined, l.candidates, 100 * l.meanCellError, 100 * l.worstCellError,
+                    l.budgetReached ? (", --max-probes reached with " + std::to_string(int(std::lround(100 * l.worstUnrefinedError))) + "% left").c_str() : "", l.probes,
+                    l.captures, l.seconds);
+    for (const auto& p : r.levelPasses)
+        std::printf("    level pass %d  %8.3f s  %12llu rays  change %.3e\n", p.pass, p.seconds, static_cast<unsigned long long>(p.rays), p.residual);
     std::printf("  passes     %zu%s\n", r.passes.size(), r.converged ? " (converged)" : " (bounce limit)");
     for (const auto& p : r.passes)
         std::printf("    pass %2d  %8.3f s  %12llu rays  residual %.3e\n", p.pass, p.seconds, static_cast<unsigned long long>(p.rays), p.residual);
@@ -227,12 +258,19 @@ void runBake(const BakeArgs& a) {
                     r.errorPoints, 100 * r.meanRelativeError, 100 * r.p95RelativeError, 100 * r.meanRelativeErrorLeakAware,
                     100 * r.p95RelativeErrorLeakAware);
     }
+    bool targetMissed = false;
+    if (r.options.targetError > 0.0 && r.errorPoints > 0) {
+        targetMissed = r.meanRelativeErrorLeakAware > r.options.targetError;
+        std::printf("  target     %.1f%% mean error: %s (%.2f%% mean leak-aware at the error points)\n", 100 * r.options.targetError,
+                    targetMissed ? "not reached, the best within the budget was kept" : "reached", 100 * r.meanRelativeErrorLeakAware);
+    }
     std::printf("%s", studyLines.c_str());
     std::printf("  wrote      %s", a.output.c_str());
     if (!a.vdb.empty()) std::printf(", %s", a.vdb.c_str());
     if (!a.vtk.empty()) std::printf(", %s", a.vtk.c_str());
     if (!a.report.empty()) std::printf(", %s", a.report.c_str());
     std::printf("\n");
+    if (targetMissed && a.requireTarget) throw Error("bake " + a.scene + ": --require-target: the target error " + formatNumber(a.targetError.value()) + " was not reached (the outputs were written)");
 }
 
 } // namespace
@@ -256,6 +294,10 @@ void addBakeCommand(CLI::App& app) {
     b->add_option("--max-memory", a->maxMemory, "Refuse to bake above this memory estimate, 1M to 1073741824G (default: 3/4 of this machine's memory)");
     b->add_option("--quality", a->quality, "draft, default or high")->check(CLI::IsMember({"draft", "default", "high"}));
     b->add_option("--error-points", a->errorPoints, "Points for the error estimate against the reference (0 = skip)");
+    b->add_option("--levels", a->levels, "Finer levels (spacing / 2, / 4, / 8) where the measured error is above the target, 0 to 3 (default: 2 with --target-error, else 0)");
+    b->add_option("--target-error", a->targetError, "Refine cells whose measured relative error is above this (0.1 = 10%; default 0.1 with --levels)");
+    b->add_option("--max-probes", a->maxProbes, "Probes over every level at most: refinement stops there, worst cells first (default: no limit)");
+    b->add_flag("--require-target", a->requireTarget, "Exit non-zero when the error estimate misses --target-error (the outputs are still written)");
     b->add_flag("--gradient-study", a->gradientStudy,
                 "Also bake without gradients, with each kind, and at half the spacing, and report the error of each");
     b->add_option("--vdb", a->vdb, "Also write the field as OpenVDB grids");

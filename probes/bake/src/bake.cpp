@@ -47,6 +47,9 @@ std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& fi
     params["seed"] = o.seed;
     params["quality"] = qualityName(o.quality);
     params["passes"] = passes;
+    params["levels"] = o.levels;
+    params["target_error"] = o.targetError;
+    params["max_probes"] = o.maxProbes;
     if (!field.runtimeLights.empty()) { // their names as the file stores them ("light N" when unnamed)
         nlohmann::json& names = params["runtime_lights"] = nlohmann::json::array();
         for (const lattice::RuntimeLight& l : field.runtimeLights) names.push_back(l.name);
@@ -67,6 +70,10 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     if (o.bounces < -1) throw InvalidArgument("BakeOptions::bounces: expected 0 to 1000 (or -1: from the quality), got " + std::to_string(o.bounces));
     if (!(o.tolerance >= 0.0 || o.tolerance == -1.0))
         throw InvalidArgument("BakeOptions::tolerance: expected a number >= 0 (or -1: from the quality), got " + formatNumber(o.tolerance));
+    if (o.levels < -1 || o.levels > kMaxProbeLevels)
+        throw InvalidArgument("BakeOptions::levels: expected 0 to " + std::to_string(kMaxProbeLevels) + " (or -1: 2 with a target error), got " + std::to_string(o.levels));
+    if (!(o.targetError >= 0.0) || !std::isfinite(o.targetError))
+        throw InvalidArgument("BakeOptions::targetError: expected a finite relative error > 0 (or 0: no target), got " + formatNumber(o.targetError));
     if (o.errorPoints < 0 || o.errorPoints > 100000)
         throw InvalidArgument("BakeOptions::errorPoints: expected 0 to 100000, got " + std::to_string(o.errorPoints));
     if (o.errorSamples < 1 || o.errorSamples > (1ull << 24))
@@ -83,6 +90,8 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     if (o.bounces < 0) o.bounces = q == 0 ? 4 : q == 1 ? 8 : 16;
     if (o.tolerance < 0.0) o.tolerance = q == 0 ? 0.02 : q == 1 ? 0.01 : 0.005;
     if (o.sparseDistance <= 0.0) o.sparseDistance = 1.5 * o.spacing;
+    if (o.levels < 0) o.levels = o.targetError > 0.0 ? 2 : 0;
+    if (o.levels > 0 && o.targetError == 0.0) o.targetError = kDefaultTargetError;
     if (!(o.spacing > 0.0) || !std::isfinite(o.spacing)) throw InvalidArgument("BakeOptions::spacing: expected a finite number > 0");
     sh::requireOrder(o.order, kMaxFileOrder, "BakeOptions::order");
     if (o.cubeRes < 2 || o.cubeRes > 256) throw InvalidArgument("BakeOptions::cubeRes: expected 2 to 256, got " + std::to_string(o.cubeRes));
@@ -181,7 +190,10 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
         report.rays += pr.rays;
     }
 
-    // 7. The error against the reference where receivers are (open, near surfaces, doorways, lights).
+    // 7. Finer levels where the lattice interpolates worse than the target.
+    if (o.levels > 0) refineLevels(ctx, state, field, report);
+
+    // 8. The error against the reference where receivers are (open, near surfaces, doorways, lights).
     if (o.errorPoints > 0) {
         const ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed);
         const ErrorEstimate est = estimateError(field, pts, SampleOptions{o.gradients != GradientKind::None, false});

@@ -240,6 +240,37 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
     return pr;
 }
 
+ProbeCapture captureProbe(const CaptureContext& ctx, const lattice::ProbeField& gather, const glm::dvec3& pos, double spacing, std::uint64_t key) {
+    const BakeOptions& o = ctx.options;
+    const cubemap::SurfaceRadiance bounce = bounceRadiance(ctx.tracer, gather, o.seed);
+    const cubemap::CaptureOptions co = ctx.captureOptions(key, false);
+    cubemap::Capture c = cubemap::renderCubeMap(ctx.tracer, pos, bounce, co);
+    ProbeCapture out;
+    out.rays = c.rays;
+    Relocation r = relocate(ctx.tracer, pos, std::move(c), co, spacing, o.backFaceThreshold, &bounce);
+    out.rays += r.extraRays;
+    out.flags = r.valid ? std::uint8_t(lattice::kProbeValid | (r.relocated ? lattice::kProbeRelocated : 0)) : std::uint8_t(0);
+    out.position = r.position;
+    out.distances.resize(lattice::kDistanceBins * 2);
+    leakStatistics(ctx, r.capture, 2.0 * spacing, out.distances.data());
+    out.visibility.resize(gather.runtimeLights.size());
+    runtimeLightVisibility(ctx.tracer, r.position, out.visibility.data());
+    const std::size_t n = std::size_t(o.order * o.order);
+    out.sh.assign(n, glm::dvec3(0.0));
+    out.gatherable.assign(n, glm::dvec3(0.0));
+    if (r.valid) {
+        sh::RadianceSH s(o.order), lights(o.order);
+        ctx.table.projectPlanar(r.capture.red, r.capture.green, r.capture.blue, s);
+        ctx.table.projectPlanar(r.capture.lightRed, r.capture.lightGreen, r.capture.lightBlue, lights);
+        const sh::RadianceSH d = cubemap::analyticLightsSH(ctx.tracer, r.position, o.order, false);
+        for (std::size_t k = 0; k < n; ++k) {
+            out.sh[k] = s[k] + d[k];
+            out.gatherable[k] = s[k] - lights[k];
+        }
+    }
+    return out;
+}
+
 void composeProbes(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field) {
     const std::size_t n = std::size_t(field.coefficientCount());
     for (std::size_t i : ctx.probes) {

@@ -10,7 +10,7 @@
 namespace nimbus::bake {
 
 Relocation relocate(const scene::RayTracer& tracer, const glm::dvec3& pos, cubemap::Capture c, const cubemap::CaptureOptions& co,
-                    double spacing, double backFaceThreshold) {
+                    double spacing, double backFaceThreshold, const cubemap::SurfaceRadiance* surface) {
     Relocation out;
     out.position = pos;
     if (c.backFaceFraction() <= backFaceThreshold) {
@@ -41,7 +41,7 @@ Relocation relocate(const scene::RayTracer& tracer, const glm::dvec3& pos, cubem
         const glm::dvec3 dir = sh::cubeTexelDirection(sh::CubeFace(face), ii, j, res);
         const double step = pushThrough ? bestD + 0.05 * spacing : std::min(0.45 * spacing, std::isinf(bestD) ? 0.45 * spacing : 0.5 * bestD);
         const glm::dvec3 moved = pos + step * dir;
-        cubemap::Capture c2 = cubemap::renderCubeMap(tracer, moved, co);
+        cubemap::Capture c2 = surface ? cubemap::renderCubeMap(tracer, moved, *surface, co) : cubemap::renderCubeMap(tracer, moved, co);
         out.extraRays = c2.rays;
         if (c2.backFaceFraction() <= backFaceThreshold) {
             out.valid = true;

@@ -116,7 +116,8 @@ double visibilityAt(const lattice::ProbeField& f, const Corners& cs, std::size_t
 
 } // namespace
 
-sh::RadianceSH sampleRadiance(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+    const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
     const Corners cs = corners(f, pos, normal, o);
     sh::RadianceSH out = bakedSH(f, cs, o.gradients && f.hasGradients);
     if (o.layer == Layer::Total && !f.runtimeLights.empty()) {
@@ -131,7 +132,8 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& f, const glm::dvec3& po
     return out;
 }
 
-glm::dvec3 sampleIrradiance(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+    const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
     const Corners cs = corners(f, pos, normal, o);
     glm::dvec3 e = sh::irradiance(bakedSH(f, cs, o.gradients && f.hasGradients), normal);
     if (o.layer == Layer::Total) {
@@ -143,7 +145,8 @@ glm::dvec3 sampleIrradiance(const lattice::ProbeField& f, const glm::dvec3& pos,
     return e;
 }
 
-std::vector<double> sampleVisibility(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+std::vector<double> sampleVisibility(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+    const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
     const Corners cs = corners(f, pos, normal, o);
     std::vector<double> out(f.runtimeLights.size());
     for (std::size_t l = 0; l < out.size(); ++l) out[l] = visibilityAt(f, cs, l);

@@ -113,7 +113,12 @@ void writeVdb(const std::filesystem::path& path, const lattice::ProbeField& f) {
 }
 
 void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
-    const std::vector<std::size_t> probes = bakedProbes(f);
+    // Every level's probes, level 0 first (a finer level's: those its refined cells use).
+    std::vector<std::pair<std::size_t, std::size_t>> probes; // (level, slot)
+    for (std::size_t i : bakedProbes(f)) probes.emplace_back(0, i);
+    for (std::size_t k = 1; k <= f.levels.size(); ++k)
+        for (std::size_t i : bakedProbes(f.level(k)))
+            if (f.level(k).flags[i] != 0) probes.emplace_back(k, i);
     const int n = f.coefficientCount();
     vtkNew<vtkPoints> points;
     vtkNew<vtkCellArray> verts;
@@ -131,6 +136,8 @@ void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
         return a;
     };
     auto valid = u8("valid");
+    auto level = u8("level");
+    auto refined = u8("refined");
     auto relocated = u8("relocated");
     auto filled = u8("filled");
     auto offset = fl("capture_offset", 3);
@@ -149,25 +156,28 @@ void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
     for (const lattice::RuntimeLight& l : f.runtimeLights) visibility.push_back(fl(visibilityName(l), 1));
     sh::RadianceSH s(f.order);
     for (vtkIdType id = 0; id < vtkIdType(probes.size()); ++id) {
-        const std::size_t i = probes[std::size_t(id)];
-        const glm::dvec3 off(glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]));
-        const glm::dvec3 p = f.layout.position(f.probeCoord(i)) + off;
+        const auto [k, i] = probes[std::size_t(id)];
+        const lattice::ProbeField& lf = f.level(k);
+        level->SetValue(id, static_cast<unsigned char>(k));
+        refined->SetValue(id, (lf.flags[i] & lattice::kProbeRefined) ? 1 : 0);
+        const glm::dvec3 off(glm::vec3(lf.offsets[3 * i], lf.offsets[3 * i + 1], lf.offsets[3 * i + 2]));
+        const glm::dvec3 p = lf.layout.position(lf.probeCoord(i)) + off;
         points->InsertNextPoint(p.x, p.y, p.z);
         verts->InsertNextCell(1, &id);
-        valid->SetValue(id, (f.flags[i] & lattice::kProbeValid) ? 1 : 0);
-        relocated->SetValue(id, (f.flags[i] & lattice::kProbeRelocated) ? 1 : 0);
-        filled->SetValue(id, (f.flags[i] & lattice::kProbeFilled) ? 1 : 0);
+        valid->SetValue(id, (lf.flags[i] & lattice::kProbeValid) ? 1 : 0);
+        relocated->SetValue(id, (lf.flags[i] & lattice::kProbeRelocated) ? 1 : 0);
+        filled->SetValue(id, (lf.flags[i] & lattice::kProbeFilled) ? 1 : 0);
         offset->SetTuple3(id, off.x, off.y, off.z);
-        for (std::size_t l = 0; l < visibility.size(); ++l) visibility[l]->SetValue(id, f.visibilityOf(i)[l]);
-        const float* c = f.shOf(i);
-        for (int k = 0; k < n; ++k) {
-            shArrays[std::size_t(k)]->SetTuple3(id, double(c[3 * k]), double(c[3 * k + 1]), double(c[3 * k + 2]));
-            s[std::size_t(k)] = glm::dvec3(glm::vec3(c[3 * k], c[3 * k + 1], c[3 * k + 2]));
-            if (f.hasGradients) {
-                const float* g = f.gradientOf(i) + 9 * k;
+        for (std::size_t l = 0; l < visibility.size(); ++l) visibility[l]->SetValue(id, lf.visibilityOf(i)[l]);
+        const float* c = lf.shOf(i);
+        for (int j = 0; j < n; ++j) {
+            shArrays[std::size_t(j)]->SetTuple3(id, double(c[3 * j]), double(c[3 * j + 1]), double(c[3 * j + 2]));
+            s[std::size_t(j)] = glm::dvec3(glm::vec3(c[3 * j], c[3 * j + 1], c[3 * j + 2]));
+            if (f.hasGradients) { // a finer level has none: zeros
+                const float* g = lf.hasGradients ? lf.gradientOf(i) + 9 * j : nullptr;
                 double t[9];
-                for (int q = 0; q < 9; ++q) t[q] = double(g[q]);
-                gradArrays[std::size_t(k)]->SetTuple(id, t);
+                for (int q = 0; q < 9; ++q) t[q] = g ? double(g[q]) : 0.0;
+                gradArrays[std::size_t(j)]->SetTuple(id, t);
             }
         }
         const sh::IrradianceSH e = sh::irradianceFromRadiance(s);
@@ -181,6 +191,8 @@ void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
     poly->SetVerts(verts);
     vtkPointData* pd = poly->GetPointData();
     pd->AddArray(valid);
+    pd->AddArray(level);
+    pd->AddArray(refined);
     pd->AddArray(relocated);
     pd->AddArray(filled);
     pd->AddArray(offset);

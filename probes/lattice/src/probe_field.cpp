@@ -15,8 +15,9 @@ namespace nimbus::lattice {
 namespace {
 
 constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'R'};
-constexpr std::uint32_t kVersion = 2;        // newest: version 1 plus the runtime lights
-constexpr std::uint32_t kVersionNoLayers = 1; // what a field without runtime lights is written as
+constexpr std::uint32_t kVersion = 3;        // newest: version 2 plus finer levels
+constexpr std::uint32_t kVersionNoLevels = 2; // version 1 plus the runtime lights
+constexpr std::uint32_t kVersionNoLayers = 1; // neither: what such a field is written as
 constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
 constexpr int kMaxDim = kMaxLatticeDim; // nimbus/core/limits.h
@@ -59,8 +60,17 @@ glm::ivec3 ProbeField::probeCoord(std::size_t index) const {
 }
 
 std::size_t ProbeField::bytes() const {
-    return sh.size() * 4 + gradients.size() * 4 + flags.size() + offsets.size() * 4 + distances.size() * 4 +
-           visibility.size() * 4 + brickTable.size() * 4 + bricks.size() * 12 + runtimeLights.size() * sizeof(RuntimeLight);
+    std::size_t b = sh.size() * 4 + gradients.size() * 4 + flags.size() + offsets.size() * 4 + distances.size() * 4 +
+                    visibility.size() * 4 + brickTable.size() * 4 + bricks.size() * 12 + runtimeLights.size() * sizeof(RuntimeLight);
+    for (const ProbeField& l : levels) b += l.bytes();
+    return b;
+}
+
+LatticeLayout ProbeField::levelLayout(int k) const {
+    LatticeLayout L = layout;
+    L.spacing = layout.spacing / double(1 << k);
+    L.dims = (layout.dims - 1) * (1 << k) + 1;
+    return L;
 }
 
 int distanceBin(const glm::dvec3& d) {
@@ -91,7 +101,7 @@ int distanceBin(const glm::dvec3& d) {
 
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     ByteWriter w(std::string_view(kMagic, 8));
-    w.put(f.runtimeLights.empty() ? kVersionNoLayers : kVersion);
+    w.put(!f.levels.empty() ? kVersion : f.runtimeLights.empty() ? kVersionNoLayers : kVersionNoLevels);
     w.put(kHeaderBytes);
     w.put(std::uint32_t(f.order));
     w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0)));
@@ -128,6 +138,23 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
         w.put(l.angularRadius);
     }
     for (float v : f.visibility) w.put(v);
+    if (!f.levels.empty()) {
+        w.put(std::uint32_t(f.levels.size()));
+        for (const ProbeField& l : f.levels) {
+            w.put(std::uint32_t(l.bricks.size()));
+            for (std::int32_t s : l.brickTable) w.put(s);
+            for (const glm::ivec3& b : l.bricks) {
+                w.put(std::int32_t(b.x));
+                w.put(std::int32_t(b.y));
+                w.put(std::int32_t(b.z));
+            }
+            for (float v : l.sh) w.put(v);
+            w.putBytes(l.flags.data(), l.flags.size());
+            for (float v : l.offsets) w.put(v);
+            for (float v : l.distances) w.put(v);
+            for (float v : l.visibility) w.put(v);
+        }
+    }
     w.appendChecksum();
     return w.take();
 }
@@ -144,14 +171,71 @@ void writeProbeFile(const std::filesystem::path& path, const ProbeField& field) 
     writeBytesAtomically(path, bytes);
 }
 
+namespace {
+
+// The brick table and brick list of `f` (its layout set), `at` prefixing every section name
+// ("" for level 0, "level K: " for the finer ones).
+void readBricks(ByteReader& r, ProbeField& f, std::uint32_t brickCount, const std::string& at) {
+    const glm::ivec3 bd = f.layout.brickDims();
+    const std::size_t tableSize = std::size_t(bd.x) * std::size_t(bd.y) * std::size_t(bd.z);
+    if (brickCount > tableSize) r.fail(at + "header: brick count " + std::to_string(brickCount) + " exceeds the lattice's " + std::to_string(tableSize));
+    const std::string table = at + "brick table", list = at + "bricks";
+    r.need(tableSize * 4, table.c_str());
+    f.brickTable.resize(tableSize);
+    std::vector<std::uint8_t> seen(brickCount, 0);
+    for (std::size_t i = 0; i < tableSize; ++i) {
+        f.brickTable[i] = r.get<std::int32_t>(table.c_str());
+        if (f.brickTable[i] < -1 || f.brickTable[i] >= std::int32_t(brickCount))
+            r.fail(table + ": entry " + std::to_string(i) + ": expected -1 or a slot below " + std::to_string(brickCount) + ", got " + std::to_string(f.brickTable[i]));
+        if (f.brickTable[i] >= 0 && seen[std::size_t(f.brickTable[i])]++) r.fail(table + ": slot " + std::to_string(f.brickTable[i]) + " used twice");
+    }
+    r.need(std::size_t(brickCount) * 12, list.c_str());
+    f.bricks.resize(brickCount);
+    for (std::size_t s = 0; s < brickCount; ++s) {
+        glm::ivec3 b;
+        b.x = r.get<std::int32_t>(list.c_str());
+        b.y = r.get<std::int32_t>(list.c_str());
+        b.z = r.get<std::int32_t>(list.c_str());
+        if (b.x < 0 || b.y < 0 || b.z < 0 || b.x >= bd.x || b.y >= bd.y || b.z >= bd.z ||
+            f.brickTable[LatticeLayout::brickIndex(b, bd)] != std::int32_t(s))
+            r.fail(list + ": slot " + std::to_string(s) + ": coordinates disagree with the brick table");
+        f.bricks[s] = b;
+    }
+}
+
+// Every value of one level is checked, not only the SH: a NaN gradient, offset or distance
+// statistic would make every sample near that probe NaN. Relocation offsets are bounded by
+// `maxOffset` (level 0's spacing: a finer level reuses the coarser levels' probes).
+void validateValues(const ByteReader& r, const ProbeField& f, const std::string& at, double maxOffset, std::uint8_t knownFlags) {
+    auto requireFinite = [&](const std::vector<float>& values, const char* section) {
+        for (std::size_t i = 0; i < values.size(); ++i)
+            if (!std::isfinite(values[i])) r.fail(at + section + ": value " + std::to_string(i) + ": expected a finite number");
+    };
+    requireFinite(f.sh, "sh coefficients");
+    requireFinite(f.gradients, "gradients");
+    requireFinite(f.offsets, "offsets");
+    requireFinite(f.distances, "distances");
+    for (std::size_t i = 0; i < f.flags.size(); ++i)
+        if (f.flags[i] & ~knownFlags) r.fail(at + "flags: probe " + std::to_string(i) + ": unknown bits " + std::to_string(int(f.flags[i])));
+    for (std::size_t i = 0; i < f.offsets.size(); ++i)
+        if (std::abs(double(f.offsets[i])) > maxOffset)
+            r.fail(at + "offsets: value " + std::to_string(i) + ": expected a relocation within one spacing (" + std::to_string(maxOffset) + " m)");
+    for (std::size_t i = 0; i < f.distances.size(); ++i)
+        if (f.distances[i] < 0.0f) r.fail(at + "distances: value " + std::to_string(i) + ": expected a distance >= 0");
+    for (std::size_t i = 0; i < f.visibility.size(); ++i)
+        if (!(f.visibility[i] >= 0.0f && f.visibility[i] <= 1.0f)) r.fail(at + "visibility: value " + std::to_string(i) + ": expected a fraction from 0 to 1");
+}
+
+} // namespace
+
 ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::string& name) {
     ByteReader r(bytes, name);
     r.need(8, "header");
     if (std::memcmp(bytes.data(), kMagic, 8) != 0) r.fail("header: not a nimbus probe file (expected magic NIMBUSPR)");
     r.seek(8);
     const std::uint32_t version = r.get<std::uint32_t>("header");
-    if (version != kVersion && version != kVersionNoLayers)
-        r.fail("header: version: expected 1 or 2 (the versions this nimbus reads), got " + std::to_string(version));
+    if (version != kVersion && version != kVersionNoLevels && version != kVersionNoLayers)
+        r.fail("header: version: expected 1, 2 or 3 (the versions this nimbus reads), got " + std::to_string(version));
     const std::uint32_t headerBytes = r.get<std::uint32_t>("header");
     if (headerBytes != kHeaderBytes) r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
     // The checksum first: everything else is then known to be what the writer wrote.
@@ -186,33 +270,13 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     const std::uint32_t brickCount = r.get<std::uint32_t>("header");
     const std::uint32_t paramBytes = r.get<std::uint32_t>("header");
     const std::uint32_t lightCount = r.get<std::uint32_t>("header"); // reserved in version 1
-    if (version == kVersionNoLayers ? lightCount != 0 : (lightCount < 1 || lightCount > std::uint32_t(kMaxRuntimeLights)))
-        r.fail("header: runtime lights: expected " + (version == kVersionNoLayers ? std::string("0 in a version 1 file") : "1 to " + std::to_string(kMaxRuntimeLights)) +
+    // Version 1 has none, version 2 at least one (else it is written as version 1), version 3 any.
+    const std::uint32_t minLights = version == kVersionNoLevels ? 1 : 0;
+    const std::uint32_t maxLights = version == kVersionNoLayers ? 0 : std::uint32_t(kMaxRuntimeLights);
+    if (lightCount < minLights || lightCount > maxLights)
+        r.fail("header: runtime lights: expected " + (version == kVersionNoLayers ? std::string("0 in a version 1 file") : std::to_string(minLights) + " to " + std::to_string(kMaxRuntimeLights)) +
                ", got " + std::to_string(lightCount));
-    const glm::ivec3 bd = f.layout.brickDims();
-    const std::size_t tableSize = std::size_t(bd.x) * std::size_t(bd.y) * std::size_t(bd.z);
-    if (brickCount > tableSize) r.fail("header: brick count " + std::to_string(brickCount) + " exceeds the lattice's " + std::to_string(tableSize));
-    r.need(tableSize * 4, "brick table");
-    f.brickTable.resize(tableSize);
-    std::vector<std::uint8_t> seen(brickCount, 0);
-    for (std::size_t i = 0; i < tableSize; ++i) {
-        f.brickTable[i] = r.get<std::int32_t>("brick table");
-        if (f.brickTable[i] < -1 || f.brickTable[i] >= std::int32_t(brickCount))
-            r.fail("brick table: entry " + std::to_string(i) + ": expected -1 or a slot below " + std::to_string(brickCount) + ", got " + std::to_string(f.brickTable[i]));
-        if (f.brickTable[i] >= 0 && seen[std::size_t(f.brickTable[i])]++) r.fail("brick table: slot " + std::to_string(f.brickTable[i]) + " used twice");
-    }
-    r.need(std::size_t(brickCount) * 12, "bricks");
-    f.bricks.resize(brickCount);
-    for (std::size_t s = 0; s < brickCount; ++s) {
-        glm::ivec3 b;
-        b.x = r.get<std::int32_t>("bricks");
-        b.y = r.get<std::int32_t>("bricks");
-        b.z = r.get<std::int32_t>("bricks");
-        if (b.x < 0 || b.y < 0 || b.z < 0 || b.x >= bd.x || b.y >= bd.y || b.z >= bd.z ||
-            f.brickTable[LatticeLayout::brickIndex(b, bd)] != std::int32_t(s))
-            r.fail("bricks: slot " + std::to_string(s) + ": coordinates disagree with the brick table");
-        f.bricks[s] = b;
-    }
+    readBricks(r, f, brickCount, "");
     r.need(paramBytes, "bake parameters");
     f.bakeParameters.assign(reinterpret_cast<const char*>(bytes.data() + r.position()), paramBytes);
     r.seek(r.position() + paramBytes);
@@ -259,28 +323,37 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
         f.runtimeLights.push_back(std::move(l));
     }
     if (lightCount > 0) r.floats(f.visibility, probes * lightCount, "visibility");
+    if (version == kVersion) {
+        const std::uint32_t levelCount = r.get<std::uint32_t>("levels");
+        if (levelCount < 1 || levelCount > std::uint32_t(kMaxProbeLevels))
+            r.fail("levels: count: expected 1 to " + std::to_string(kMaxProbeLevels) + " finer levels in a version 3 file, got " + std::to_string(levelCount));
+        for (std::uint32_t k = 1; k <= levelCount; ++k) {
+            const std::string at = "level " + std::to_string(k) + ": ";
+            ProbeField l;
+            l.order = f.order;
+            l.hasDistances = f.hasDistances;
+            l.runtimeLights = f.runtimeLights;
+            l.layout = f.levelLayout(int(k));
+            for (int a = 0; a < 3; ++a)
+                if (l.layout.dims[a] > kMaxDim)
+                    r.fail(at + "dims: expected at most " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(l.layout.dims[a]) + " (the lattice's dims refined " + std::to_string(k) + " times)");
+            readBricks(r, l, r.get<std::uint32_t>((at + "header").c_str()), at);
+            const std::size_t lp = l.probeCapacity();
+            r.floats(l.sh, lp * n * 3, (at + "sh coefficients").c_str());
+            r.need(lp, (at + "flags").c_str());
+            l.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + lp));
+            r.seek(r.position() + lp);
+            r.floats(l.offsets, lp * 3, (at + "offsets").c_str());
+            if (l.hasDistances) r.floats(l.distances, lp * kDistanceBins * 2, (at + "distances").c_str());
+            if (lightCount > 0) r.floats(l.visibility, lp * lightCount, (at + "visibility").c_str());
+            f.levels.push_back(std::move(l));
+        }
+    }
     if (r.position() + 8 != bytes.size())
         r.fail("size: expected " + std::to_string(r.position() + 8) + " bytes for this header, got " + std::to_string(bytes.size()));
-    // Every value is checked, not only the SH: a NaN gradient, offset or distance statistic
-    // would make every sample near that probe NaN.
-    auto requireFinite = [&](const std::vector<float>& values, const char* section) {
-        for (std::size_t i = 0; i < values.size(); ++i)
-            if (!std::isfinite(values[i])) r.fail(std::string(section) + ": value " + std::to_string(i) + ": expected a finite number");
-    };
-    requireFinite(f.sh, "sh coefficients");
-    requireFinite(f.gradients, "gradients");
-    requireFinite(f.offsets, "offsets");
-    requireFinite(f.distances, "distances");
-    for (std::size_t i = 0; i < f.flags.size(); ++i)
-        if (f.flags[i] & ~(kProbeValid | kProbeRelocated | kProbeFilled))
-            r.fail("flags: probe " + std::to_string(i) + ": unknown bits " + std::to_string(int(f.flags[i])));
-    for (std::size_t i = 0; i < f.offsets.size(); ++i)
-        if (std::abs(double(f.offsets[i])) > f.layout.spacing)
-            r.fail("offsets: value " + std::to_string(i) + ": expected a relocation within one spacing (" + std::to_string(f.layout.spacing) + " m)");
-    for (std::size_t i = 0; i < f.distances.size(); ++i)
-        if (f.distances[i] < 0.0f) r.fail("distances: value " + std::to_string(i) + ": expected a distance >= 0");
-    for (std::size_t i = 0; i < f.visibility.size(); ++i)
-        if (!(f.visibility[i] >= 0.0f && f.visibility[i] <= 1.0f)) r.fail("visibility: value " + std::to_string(i) + ": expected a fraction from 0 to 1");
+    validateValues(r, f, "", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled);
+    for (std::size_t k = 0; k < f.levels.size(); ++k)
+        validateValues(r, f.levels[k], "level " + std::to_string(k + 1) + ": ", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled | kProbeRefined);
     return f;
 }
 

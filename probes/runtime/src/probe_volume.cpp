@@ -51,6 +51,22 @@ inline float leakFactor(const lattice::ProbeField& f, std::size_t i, const glm::
 }
 } // namespace
 
+namespace {
+// Per allocated brick of `f`, the slots of the 8 bricks at +(0|1, 0|1, 0|1) (itself first; −1
+// when unallocated or outside).
+std::vector<std::int32_t> brickNeighbours(const lattice::ProbeField& f) {
+    const glm::ivec3 bd = f.layout.brickDims();
+    std::vector<std::int32_t> out(f.bricks.size() * 8);
+    for (std::size_t slot = 0; slot < f.bricks.size(); ++slot)
+        for (int c = 0; c < 8; ++c) {
+            const glm::ivec3 b = f.bricks[slot] + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+            const bool inside = b.x < bd.x && b.y < bd.y && b.z < bd.z;
+            out[slot * 8 + std::size_t(c)] = inside ? f.brickTable[lattice::LatticeLayout::brickIndex(b, bd)] : -1;
+        }
+    return out;
+}
+} // namespace
+
 ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
     if (mField.order < 1 || mField.order > kMaxRuntimeOrder) // the kernels' stack buffers
         throw InvalidArgument("ProbeVolume: field.order: expected 1 to " + std::to_string(kMaxRuntimeOrder) + ", got " +
@@ -58,15 +74,7 @@ ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
     const int n = mField.coefficientCount();
     mFallback.assign(std::size_t(n), glm::vec3(0.0f));
     for (int i = 0; i < n; ++i) mIrradianceScale.push_back(float(sh::clampedCosineCoefficient(sh::bandOf(i))));
-    const glm::ivec3 bd = mField.layout.brickDims();
-    mBrickNeighbours.resize(mField.bricks.size() * 8);
-    for (std::size_t slot = 0; slot < mField.bricks.size(); ++slot)
-        for (int c = 0; c < 8; ++c) {
-            const glm::ivec3 b = mField.bricks[slot] + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
-            const bool inside = b.x < bd.x && b.y < bd.y && b.z < bd.z;
-            mBrickNeighbours[slot * 8 + std::size_t(c)] =
-                inside ? mField.brickTable[lattice::LatticeLayout::brickIndex(b, bd)] : -1;
-        }
+    for (std::size_t k = 0; k <= mField.levels.size(); ++k) mBrickNeighbours.push_back(brickNeighbours(mField.level(k)));
     if (mField.hasGradients) {
         mShAtLattice = mField.sh;
         for (std::size_t i = 0; i < mField.probeCapacity(); ++i) {
@@ -80,7 +88,9 @@ ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
 }
 
 std::size_t ProbeVolume::bytes() const {
-    return mField.bytes() + sizeof(float) * mShAtLattice.size() + sizeof(std::int32_t) * mBrickNeighbours.size() + sizeof(glm::vec3) * mFallback.size() +
+    std::size_t neighbours = 0;
+    for (const std::vector<std::int32_t>& t : mBrickNeighbours) neighbours += t.size();
+    return mField.bytes() + sizeof(float) * mShAtLattice.size() + sizeof(std::int32_t) * neighbours + sizeof(glm::vec3) * mFallback.size() +
            sizeof(float) * mIrradianceScale.size();
 }
 
@@ -94,6 +104,7 @@ void ProbeVolume::setFallback(std::vector<glm::vec3> sh) {
 }
 
 struct ProbeVolume::Corners {
+    const lattice::ProbeField* field = nullptr; // the level sampled (ProbeField::levelAt)
     int count = 0;
     std::size_t index[8];
     float weight[8];    // normalised
@@ -103,12 +114,12 @@ struct ProbeVolume::Corners {
 
 float ProbeVolume::visibilityAt(const Corners& cs, std::size_t light) const {
     float v = 0.0f;
-    for (int c = 0; c < cs.count; ++c) v += cs.weight[c] * mField.visibilityOf(cs.index[c])[light];
+    for (int c = 0; c < cs.count; ++c) v += cs.weight[c] * cs.field->visibilityOf(cs.index[c])[light];
     return v;
 }
 
 ProbeVolume::Corners ProbeVolume::corners(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {
-    const lattice::ProbeField& f = mField;
+    const lattice::ProbeField& f = mField.level(mField.levelAt(pos));
     const lattice::LatticeLayout& L = f.layout;
     // The same float arithmetic as the batch kernel, so that both pick the same cell.
     const float h = float(L.spacing), invH = float(1.0 / L.spacing);
@@ -129,6 +140,7 @@ ProbeVolume::Corners ProbeVolume::corners(const glm::vec3& pos, const glm::vec3&
     const bool leak = o.leakAware && f.hasDistances;
     const std::uint8_t usable = lattice::ProbeField::usableFlags(leak);
     Corners cs;
+    cs.field = &f;
     float wsum = 0.0f;
     for (int round = 0; round < 2 && wsum <= 0.0f; ++round) {
         cs.count = 0;
@@ -165,12 +177,12 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
     const int n = f.coefficientCount();
     for (int k = 0; k < n; ++k) out[std::size_t(k)] = glm::vec3(0.0f);
     const Corners cs = corners(pos, normal, o);
-    const bool useGradients = o.gradients && f.hasGradients;
+    const bool useGradients = o.gradients && cs.field->hasGradients;
     for (int c = 0; c < cs.count; ++c) {
         const float w = cs.weight[c];
         const glm::vec3 dx = cs.offset[c];
-        const float* s = f.shOf(cs.index[c]);
-        const float* g = useGradients ? f.gradientOf(cs.index[c]) : nullptr;
+        const float* s = cs.field->shOf(cs.index[c]);
+        const float* g = useGradients ? cs.field->gradientOf(cs.index[c]) : nullptr;
         for (int k = 0; k < n; ++k) {
             glm::vec3 v(s[3 * k], s[3 * k + 1], s[3 * k + 2]);
             if (g)
@@ -254,6 +266,15 @@ namespace {
 // the corners' visibility rows broadcast like their SH and the direct term evaluated per lane
 // (addRuntimeLight, the lanes' form of lattice::directIrradiance); it is added after the
 // fade, scaled by (1 − t) as irradianceScalar() does.
+//
+// Note [Levels]
+// A multi-resolution field samples each point in the finest level refined there
+// (ProbeField::levelAt: one brick-table lookup per level, finest first). The batch entry sorts
+// each chunk of 256 points by level (a stable counting sort, so a coherent batch stays
+// coherent within each level), runs the kernel above on each level's points with that
+// level's field and neighbour table, and scatters the results back. A point's result still
+// depends only on the point: the kernel's is independent of its block, and the level of a
+// point only on its position.
 constexpr int kLanes = 8;
 using V = float __attribute__((vector_size(kLanes * sizeof(float))));
 using VI = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t))));
@@ -642,11 +663,47 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
     static const std::vector<float> zeros(std::size_t(kMaxRuntimeCoefficients) * 9, 0.0f);
     static_assert(kMaxRuntimeLights <= kMaxRuntimeCoefficients * 9, "an unusable corner's visibility row reads zeros too");
     const bool layers = o.layer == Layer::Total && !mField.runtimeLights.empty();
-    KernelInput in{&mField, nullptr, mIrradianceScale.data(), zeros.data(), mBrickNeighbours.data(), mFallback.data(), o, o.gradients && mField.hasGradients,
-                   o.leakAware && mField.hasDistances, layers ? mField.runtimeLights.data() : nullptr, layers ? int(mField.runtimeLights.size()) : 0};
-    if (in.gradients) in.shAtLattice = mShAtLattice.data();
-    const Points pts{{px.data(), py.data(), pz.data(), nx.data(), ny.data(), nz.data()}, {r.data(), g.data(), b.data()}, count};
-    irradianceKernel(in, pts);
+    auto input = [&](std::size_t k) {
+        const lattice::ProbeField& f = mField.level(k);
+        KernelInput in{&f, nullptr, mIrradianceScale.data(), zeros.data(), mBrickNeighbours[k].data(), mFallback.data(), o, o.gradients && f.hasGradients,
+                       o.leakAware && f.hasDistances, layers ? f.runtimeLights.data() : nullptr, layers ? int(f.runtimeLights.size()) : 0};
+        if (in.gradients) in.shAtLattice = mShAtLattice.data();
+        return in;
+    };
+    if (mField.levels.empty()) {
+        const Points pts{{px.data(), py.data(), pz.data(), nx.data(), ny.data(), nz.data()}, {r.data(), g.data(), b.data()}, count};
+        irradianceKernel(input(0), pts);
+        return;
+    }
+    // Several levels (Note [Levels]): each chunk of points is sorted by level (stable, so a
+    // coherent batch stays coherent), and each level's points run the kernel on that level.
+    constexpr std::size_t kChunk = 256;
+    const float* const inputs[6] = {px.data(), py.data(), pz.data(), nx.data(), ny.data(), nz.data()};
+    float* const outputs[3] = {r.data(), g.data(), b.data()};
+    std::size_t level[kChunk], order[kChunk], starts[kMaxProbeLevels + 2];
+    float in[6][kChunk], out[3][kChunk];
+    for (std::size_t c0 = 0; c0 < count; c0 += kChunk) {
+        const std::size_t m = std::min(kChunk, count - c0);
+        std::fill(std::begin(starts), std::end(starts), 0);
+        for (std::size_t i = 0; i < m; ++i) {
+            level[i] = mField.levelAt(glm::vec3(px[c0 + i], py[c0 + i], pz[c0 + i]));
+            ++starts[level[i] + 1];
+        }
+        for (std::size_t k = 1; k < std::size(starts); ++k) starts[k] += starts[k - 1];
+        std::size_t fill[kMaxProbeLevels + 1];
+        std::copy(starts, starts + kMaxProbeLevels + 1, fill);
+        for (std::size_t i = 0; i < m; ++i) order[fill[level[i]]++] = i;
+        for (std::size_t j = 0; j < m; ++j)
+            for (int a = 0; a < 6; ++a) in[a][j] = inputs[a][c0 + order[j]];
+        for (std::size_t k = 0; k <= mField.levels.size(); ++k) {
+            const std::size_t s = starts[k], e = starts[k + 1];
+            if (s == e) continue;
+            const Points pts{{in[0] + s, in[1] + s, in[2] + s, in[3] + s, in[4] + s, in[5] + s}, {out[0] + s, out[1] + s, out[2] + s}, e - s};
+            irradianceKernel(input(k), pts);
+        }
+        for (std::size_t j = 0; j < m; ++j)
+            for (int a = 0; a < 3; ++a) outputs[a][c0 + order[j]] = out[a][j];
+    }
 }
 
 glm::vec3 ProbeVolume::irradiance(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {

@@ -11,7 +11,8 @@
 //   4. capturePass (passes ≥ 1)      capture_pass.h   bounces until the residual < tolerance
 //   5. composeProbes, dilate         dilate.h         the output SH; invalid probes filled
 //   6. latticeGradients / captureGradients  gradients.h   only when asked
-//   7. makeErrorPoints, estimateError error_estimate.h the error against the reference
+//   7. refineLevels                  refine.h         finer levels where the measured error is high
+//   8. makeErrorPoints, estimateError error_estimate.h the error against the reference
 //
 // Parallelism and determinism: probes are independent within a pass and run on TBB; every
 // per-probe result lands in its own slot and every reduction runs in probe order, so the same
@@ -27,6 +28,7 @@
 #include <nimbus/bake/lattice_plan.h>
 #include <nimbus/bake/light_layers.h>
 #include <nimbus/bake/options.h>
+#include <nimbus/bake/refine.h>
 #include <nimbus/bake/relocate.h>
 #include <nimbus/bake/sample.h>
 #include <nimbus/lattice/probe_field.h>

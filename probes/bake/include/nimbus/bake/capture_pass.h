@@ -104,6 +104,21 @@ std::uint64_t lightCacheBytes(std::size_t probes, const BakeOptions& resolved);
 /// gather field for the next. `residual` is the previous pass's, for progress only.
 PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lattice::ProbeField& field, RadiosityState& state);
 
+/// One probe of a finer level (nimbus/bake/refine.h), captured as a further pass would: the
+/// surfaces lit by the lights and by `gather` (the last pass's probes, as RadiosityState::gather).
+struct ProbeCapture {
+    std::uint8_t flags = 0;             ///< kProbeValid, kProbeRelocated
+    glm::dvec3 position{0.0};           ///< where it was captured [m]
+    std::vector<glm::dvec3> sh;         ///< the full radiance SH with the delta lights (n² RGB)
+    std::vector<glm::dvec3> gatherable; ///< the capture without the delta lights and the area lights seen directly
+    std::vector<float> distances;       ///< leak statistics (kDistanceBins × 2)
+    std::vector<float> visibility;      ///< each runtime light's
+    std::uint64_t rays = 0;
+};
+/// Captures at lattice point `pos`, relocating within `spacing` (the level's) like pass 0,
+/// seeded by `key` (unique per probe of the bake).
+ProbeCapture captureProbe(const CaptureContext& ctx, const lattice::ProbeField& gather, const glm::dvec3& pos, double spacing, std::uint64_t key);
+
 /// The output SH of every valid probe: the last pass's full capture plus the delta lights.
 void composeProbes(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field);
 

@@ -19,6 +19,9 @@ namespace nimbus::bake {
 enum class GradientKind { None, Lattice, Capture };
 enum class Quality { Draft, Default, High };
 
+/// The cells' target error of a bake with levels and no BakeOptions::targetError.
+inline constexpr double kDefaultTargetError = 0.1;
+
 /// Largest probe count of one lattice (dims.x · dims.y · dims.z).
 inline constexpr std::uint64_t kMaxLatticeProbes = 1ull << 26;
 
@@ -37,6 +40,10 @@ struct BakeOptions {
     double backFaceThreshold = 0.25;
     std::uint64_t seed = 1;
     std::uint64_t maxMemory = 0; ///< bytes; 0 = no limit
+    /// Finer levels (nimbus/bake/refine.h), 0 to kMaxProbeLevels; −1 = 2 with a target error, else 0.
+    int levels = -1;
+    double targetError = 0.0;    ///< refine cells whose measured relative error exceeds this; 0 = none (kDefaultTargetError with levels)
+    std::uint64_t maxProbes = 0; ///< probes over every level at most (refinement stops there); 0 = no limit
     int errorPoints = 24;        ///< random points for the error estimate (0 = skip)
     std::uint64_t errorSamples = 2048; ///< reference samples per error point
 
@@ -52,9 +59,25 @@ struct PassReport {
     double residual = 0.0; ///< relative change of probe irradiance against the previous pass (1 for pass 0)
 };
 
+/// One finer level (nimbus/bake/refine.h).
+struct LevelReport {
+    int level = 0;
+    double spacing = 0.0;           ///< [m]
+    std::size_t candidates = 0;     ///< cells of the level above whose error was measured
+    std::size_t refined = 0;        ///< ... of them refined into this level
+    std::size_t probes = 0;         ///< probes of this level (lattice points its cells use)
+    std::size_t captures = 0;       ///< new captures (centres and the probes not reused)
+    double meanCellError = 0.0;     ///< mean measured error of the candidates
+    double worstCellError = 0.0;
+    double worstUnrefinedError = 0.0; ///< the largest error left unrefined (budget), 0 if none
+    bool budgetReached = false;     ///< BakeOptions::maxProbes stopped the refinement
+    std::uint64_t rays = 0;
+    double seconds = 0.0;
+};
+
 struct BakeReport {
     std::size_t latticeProbes = 0;   ///< dims.x · dims.y · dims.z
-    std::size_t probes = 0;          ///< allocated and in the lattice
+    std::size_t probes = 0;          ///< allocated and in the lattice (level 0)
     std::size_t skippedProbes = 0;   ///< not allocated (sparse)
     std::size_t invalidProbes = 0;
     std::size_t relocatedProbes = 0;
@@ -63,6 +86,9 @@ struct BakeReport {
     std::uint64_t memorySaved = 0;    ///< bytes the sparse lattice did not allocate
     std::uint64_t peakMemory = 0;     ///< bytes (process peak resident set)
     std::vector<PassReport> passes;
+    std::vector<LevelReport> levels; ///< finer levels, in order (empty for one level)
+    /// Passes over the finer levels once built (residual: their probes' relative change).
+    std::vector<PassReport> levelPasses;
     bool converged = false;
     std::uint64_t rays = 0;
     double seconds = 0.0;

@@ -25,9 +25,10 @@ struct Relocation {
     std::uint64_t extraRays = 0; ///< rays of the second capture, whether or not it was kept
 };
 
-/// Tests `capture` (taken at `positionWS` with `options`) and, if it is inside geometry,
-/// tries one move. `spacing` [m] bounds the step.
+/// Tests `capture` (taken at `positionWS` with `options`, and `surface` when not null) and, if
+/// it is inside geometry, tries one move, captured the same way. `spacing` [m] bounds the step.
 Relocation relocate(const scene::RayTracer& tracer, const glm::dvec3& positionWS, cubemap::Capture capture,
-                    const cubemap::CaptureOptions& options, double spacing, double backFaceThreshold);
+                    const cubemap::CaptureOptions& options, double spacing, double backFaceThreshold,
+                    const cubemap::SurfaceRadiance* surface = nullptr);
 
 } // namespace nimbus::bake

@@ -23,7 +23,8 @@ struct SampleOptions {
 };
 
 /// Radiance SH at `positionWS` by trilinear interpolation of the valid probes around it
-/// (weights renormalised over the valid ones; positions outside the lattice are clamped).
+/// (weights renormalised over the valid ones; positions outside the lattice are clamped), in
+/// the finest level refined there (ProbeField::levelAt).
 /// `normalWS` (may be zero) is used by the leak-aware weights. With Layer::Total each runtime
 /// light adds its direct light as a delta, (E·v) Y_k(ω) with E its unshadowed irradiance, ω
 /// the direction to it and v its interpolated visibility.

@@ -7,12 +7,16 @@
 // (i, j, k) is probe (i, j, k): the transform has voxel size = spacing and places voxel
 // centres at origin + spacing·(i, j, k). Grid metadata carries the order, the units and the
 // bake parameters. A field with runtime lights adds a FloatGrid "visibility_<light name>" per
-// light (the per-probe visibility in [0, 1]; nimbus/lattice/runtime_light.h).
+// light (the per-probe visibility in [0, 1]; nimbus/lattice/runtime_light.h). The grids hold
+// level 0 only: a VDB grid has one voxel size (the finer levels are in the .vtp).
 //
 // VTK (.vtp, XML poly data, opens in ParaView): one vertex per baked probe at its capture
-// position, with point arrays "valid", "relocated", "filled" (0/1), "capture_offset" (m),
+// position, every level's (level 0 first; a finer level's probes its refined cells use), with
+// point arrays "level" (0, 1, …), "refined" (0/1: the probe's cell belongs to its level),
+// "valid", "relocated", "filled" (0/1), "capture_offset" (m),
 // "sh_<i>" (RGB), "irradiance_+X" … "irradiance_-Z" (W/m², RGB) and, with gradients,
-// "sh_<i>_gradient" (9 components: d/dx, d/dy, d/dz of r, then g, then b); with runtime
+// "sh_<i>_gradient" (9 components: d/dx, d/dy, d/dz of r, then g, then b; zeros in finer
+// levels, which have none); with runtime
 // lights, "visibility_<light name>" per light. The SH and irradiance arrays are the baked
 // layer (without the runtime lights' direct light).
 //

@@ -15,6 +15,16 @@
 // With runtime lights (nimbus/lattice/runtime_light.h) the field also describes those lights
 // and stores each one's visibility per probe; their direct light is then not in the SH.
 //
+// Levels (multi-resolution). A field may hold finer levels where the bake measured that the
+// lattice interpolates badly. Level k (1 ≤ k ≤ levels.size()) is a sparse lattice with the
+// same origin, spacing / 2^k and dims (dims − 1)·2^k + 1, so every probe of level k − 1 is
+// also a point of level k. A level-k probe flagged kProbeRefined is the lowest corner of a
+// cell that belongs to level k; a point is sampled from the finest level whose cell around
+// it is so flagged (levelAt), else from level 0. Where a level's cells meet coarser ones, its
+// probes on the shared faces hold the coarser level's trilinear interpolation there, so the
+// trilinear field is continuous across every level boundary (docs/probe-format.md).
+// A finer level has the order, distances and runtime lights of level 0, and no gradients.
+//
 // The .nprobe file (docs/probe-format.md) is versioned, little-endian, checksummed, and
 // readable with the C++ standard library alone (this module needs only GLM and std).
 //
@@ -27,6 +37,7 @@
 
 #include <glm/vec3.hpp>
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -38,11 +49,15 @@ namespace nimbus::lattice {
 inline constexpr int kBrickSize = 4;
 inline constexpr int kProbesPerBrick = kBrickSize * kBrickSize * kBrickSize;
 inline constexpr int kDistanceBins = 24; ///< 6 cube faces × 2×2 quadrants
+/// How far beyond a level's outer faces a point still belongs to it [cells]: the rounding of
+/// (p − origin) / spacing for points on those faces, not a region of its own.
+inline constexpr double kLevelEdge = 1e-3;
 
 enum ProbeFlags : std::uint8_t {
     kProbeValid = 1u << 0,     ///< captured outside geometry (possibly after relocation)
     kProbeRelocated = 1u << 1, ///< captured at position + offset
     kProbeFilled = 1u << 2,    ///< invalid; its SH was filled from valid neighbours
+    kProbeRefined = 1u << 3,   ///< (levels ≥ 1) the cell whose lowest corner this is belongs to this level
 };
 
 struct LatticeLayout {
@@ -72,6 +87,10 @@ public:
     std::string bakeParameters; ///< JSON text describing how it was baked
     /// The lights a sampler evaluates exactly (at most kMaxRuntimeLights); set before allocate().
     std::vector<RuntimeLight> runtimeLights;
+
+    /// The finer levels, level k at levels[k − 1] (the file comment); empty for one level.
+    /// Each is a ProbeField whose own `levels` is empty.
+    std::vector<ProbeField> levels;
 
     /// Brick b (x + bx·(y + by·z) over brickDims) → slot in the data arrays, or −1.
     std::vector<std::int32_t> brickTable;
@@ -116,14 +135,43 @@ public:
     float* visibilityOf(std::size_t index) { return visibility.data() + index * runtimeLights.size(); }
     const float* visibilityOf(std::size_t index) const { return visibility.data() + index * runtimeLights.size(); }
 
-    std::size_t bytes() const; ///< memory held by the data arrays
+    std::size_t bytes() const; ///< memory held by the data arrays, every level's
+
+    /// Level k: 0 is this field, k ≥ 1 levels[k − 1].
+    const ProbeField& level(std::size_t k) const { return k == 0 ? *this : levels[k - 1]; }
+    ProbeField& level(std::size_t k) { return k == 0 ? *this : levels[k - 1]; }
+    /// The level a point is sampled from: the finest whose cell around `p` is refined (the
+    /// cell of the lattice coordinates' floor, clamped to the last cell as the samplers do);
+    /// 0 when none is, or outside the lattice. `Vec` is glm::vec3 (the runtime's float
+    /// arithmetic) or glm::dvec3 (the bake's).
+    template <class Vec> std::size_t levelAt(const Vec& p) const {
+        using T = typename Vec::value_type;
+        for (std::size_t k = levels.size(); k >= 1; --k) {
+            const ProbeField& f = levels[k - 1];
+            const LatticeLayout& L = f.layout;
+            glm::ivec3 base;
+            bool inside = true;
+            for (int a = 0; a < 3 && inside; ++a) {
+                const T g = (p[a] - T(L.origin[a])) * T(1.0 / L.spacing);
+                // A point on the lattice's outer faces is inside up to rounding (kLevelEdge cells).
+                inside = g >= -T(kLevelEdge) && g <= T(L.dims[a] - 1) + T(kLevelEdge); // false for NaN
+                if (inside) base[a] = std::min(int(std::max(g, T(0))), std::max(0, L.dims[a] - 2));
+            }
+            if (!inside) continue;
+            const std::int64_t i = f.probeIndex(base);
+            if (i >= 0 && (f.flags[std::size_t(i)] & kProbeRefined)) return k;
+        }
+        return 0;
+    }
+    /// Level `k`'s layout for this field's: spacing / 2^k, dims (dims − 1)·2^k + 1.
+    LatticeLayout levelLayout(int k) const;
 };
 
 /// Writes `field` as a .nprobe file, atomically (temporary file in the same folder, then
 /// rename). Throws nimbus::FileError.
 void writeProbeFile(const std::filesystem::path& path, const ProbeField& field);
-/// Version 1 files have no runtime lights; a field without them is still written as version 1,
-/// so that readers of version 1 read it. Reads versions 1 and 2.
+/// Version 1 files have no runtime lights and version 2 files no levels; a field is written as
+/// the oldest version that holds it, so that older readers read it. Reads versions 1 to 3.
 /// Reads and fully validates a .nprobe file (magic, version, sizes, bounds, checksum).
 /// Throws nimbus::FileError naming the file and the section that is wrong.
 ProbeField readProbeFile(const std::filesystem::path& path);

@@ -12,6 +12,8 @@
 // exactly at the query point, times its visibility interpolated with the SH's weights
 // (SampleOptions::layer selects all of it or the baked SH alone; lightVisibility() gives the
 // visibility itself, for shadowmask-style shading).
+// A multi-resolution field (ProbeField::levels) is sampled in the finest level refined at the
+// point, found through each level's brick table (a page table).
 // Interpolation is trilinear over the 8 surrounding probes, optionally extrapolating each
 // along its gradient and weighting it by visibility (the bake's distance statistics) and the
 // normal (leak-aware); outside the lattice positions clamp to it, or fade to a fallback
@@ -108,9 +110,9 @@ private:
     /// With gradients: per probe, SH − gradient · capture offset (n² × 3 floats), so that the
     /// kernel extrapolates from lattice positions (Note [Batch kernel]).
     std::vector<float> mShAtLattice;
-    /// Per allocated brick, the slots of the 8 bricks at +(0|1, 0|1, 0|1) (itself first; −1
-    /// when unallocated or outside), so that a cell finds its corners with one table lookup.
-    std::vector<std::int32_t> mBrickNeighbours;
+    /// Per level, per allocated brick, the slots of the 8 bricks at +(0|1, 0|1, 0|1) (itself
+    /// first; −1 when unallocated or outside), so that a cell finds its corners with one lookup.
+    std::vector<std::vector<std::int32_t>> mBrickNeighbours;
 };
 
 } // namespace nimbus::runtime

@@ -43,6 +43,8 @@ inline constexpr int kMaxLatticeDim = 1 << 14;
 /// per-probe visibility costs 4 bytes per light per probe, and the runtime's per-query stack
 /// buffers are sized by it.
 inline constexpr int kMaxRuntimeLights = 32;
+/// Most finer levels of a multi-resolution .nprobe file (level k has spacing / 2^k).
+inline constexpr int kMaxProbeLevels = 3;
 /// Longest light name a .nprobe file stores [bytes].
 inline constexpr int kMaxLightNameBytes = 256;
 

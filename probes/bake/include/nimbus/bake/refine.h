@@ -1,0 +1,38 @@
+// nimbus/bake/refine.h — stage: finer levels where the lattice interpolates badly, decided by
+// measured error (docs/bake.md, "Levels").
+//
+// After the radiosity passes have converged on level 0, each level k = 1, 2, … of
+// BakeOptions::levels is built from level k − 1:
+//   1. Every candidate cell of level k − 1 (level 0: every cell with its 8 corners allocated;
+//      later: the cells level k − 1 refined) is captured at its centre, as one more radiosity
+//      pass would capture a probe there (captureProbe: lights and the last pass's probes).
+//   2. Its error is the relative irradiance error, along ±X, ±Y, ±Z, of what the field so far
+//      interpolates there (the runtime's default sampling: leak-aware, with the runtime
+//      lights) against that capture (with each runtime light's visibility at the centre),
+//      floored at 10% of the candidates' mean irradiance — the bake report's measure.
+//   3. Cells whose error exceeds BakeOptions::targetError are refined, worst first, while the
+//      probes stay within BakeOptions::maxProbes. A refined cell becomes 8 cells of level k
+//      (spacing / 2^k): its 27 probes are its 8 corners (copied from level k − 1), its centre
+//      (the capture of step 1) and 18 new captures shared with refined neighbours.
+//   4. Invalid probes are dilated within the level (else filled from level k − 1), and the
+//      probes on faces shared with unrefined cells take level k − 1's trilinear value there,
+//      so that the trilinear field is continuous across the boundary (no seams).
+// Refinement stops early at a level where no cell needs it.
+//
+// Determinism: captures are seeded per probe (its level and lattice index) and land in their
+// own slots; cells are ordered by (error, index); results do not depend on the thread count.
+//
+// Thread-safety: reentrant; captures run on the caller's task arena.
+#pragma once
+
+#include <nimbus/bake/capture_pass.h>
+#include <nimbus/bake/options.h>
+#include <nimbus/lattice/probe_field.h>
+
+namespace nimbus::bake {
+
+/// Adds up to `ctx.options.levels` finer levels to `field` (level 0 baked, dilated and with
+/// its gradients), one LevelReport each into `report.levels`; adds their rays to report.rays.
+void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field, BakeReport& report);
+
+} // namespace nimbus::bake

@@ -1,0 +1,391 @@
+// Stage: finer levels decided by measured error (nimbus/bake/refine.h).
+#include <nimbus/bake/refine.h>
+
+#include <nimbus/bake/dilate.h>
+#include <nimbus/bake/sample.h>
+#include <nimbus/lattice/runtime_light.h>
+#include <nimbus/sh/convolution.h>
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <unordered_map>
+#include <unordered_set>
+
+namespace nimbus::bake {
+
+namespace {
+
+constexpr std::array<glm::dvec3, 6> kAxes = {glm::dvec3(1, 0, 0), glm::dvec3(-1, 0, 0), glm::dvec3(0, 1, 0),
+                                             glm::dvec3(0, -1, 0), glm::dvec3(0, 0, 1), glm::dvec3(0, 0, -1)};
+// Most passes over the finer levels (step 5): they start from probes that gathered from the
+// converged level 0, so the change falls fast; two passes reach the default tolerance on the
+// bundled scenes (docs/benchmarks.md).
+constexpr int kLevelPasses = 3;
+// Largest brick table of a finer level (entries): refinement stops at a level above it.
+constexpr std::uint64_t kMaxLevelBrickTable = 1ull << 24;
+
+std::uint64_t linear(const glm::ivec3& q, const glm::ivec3& dims) {
+    return std::uint64_t(q.x) + std::uint64_t(dims.x) * (std::uint64_t(q.y) + std::uint64_t(dims.y) * std::uint64_t(q.z));
+}
+
+// The capture's irradiance along the six axes with its runtime lights' direct light, and what
+// `field` interpolates there (the runtime's default: leak-aware, total).
+struct AxisIrradiance {
+    std::array<glm::dvec3, 6> truth, interpolated;
+};
+
+AxisIrradiance axisIrradiance(const lattice::ProbeField& field, const ProbeCapture& c) {
+    AxisIrradiance out;
+    sh::RadianceSH s(field.order);
+    for (std::size_t k = 0; k < s.size(); ++k) s[k] = c.sh[k];
+    const SampleOptions so{field.hasGradients, true, Layer::Total};
+    for (std::size_t a = 0; a < 6; ++a) {
+        glm::dvec3 e = sh::irradiance(s, kAxes[a]);
+        for (std::size_t l = 0; l < field.runtimeLights.size(); ++l)
+            e += double(c.visibility[l]) * glm::dvec3(lattice::directIrradiance(field.runtimeLights[l], glm::vec3(c.position), glm::vec3(kAxes[a])));
+        out.truth[a] = e;
+        out.interpolated[a] = sampleIrradiance(field, c.position, kAxes[a], so);
+    }
+    return out;
+}
+
+double meanRGB(const glm::dvec3& e) { return (e.x + e.y + e.z) / 3.0; }
+
+// The bake report's relative error (error_estimate.cpp), averaged over the axes.
+double cellError(const AxisIrradiance& e, double floor) {
+    double sum = 0.0;
+    for (std::size_t a = 0; a < 6; ++a)
+        sum += glm::length(e.interpolated[a] - e.truth[a]) / std::sqrt(3.0) / std::max({meanRGB(e.truth[a]), floor, 1e-12});
+    return sum / 6.0;
+}
+
+// What refineLevels keeps for one finer level besides the level itself.
+struct LevelState {
+    std::vector<glm::ivec3> nodes;      ///< the probes its refined cells use, in lattice order
+    std::vector<std::size_t> slots;     ///< ... their slots
+    std::vector<std::uint8_t> free;     ///< 1 where a probe holds its own capture (valid, not on a boundary)
+    std::vector<glm::dvec3> gatherable; ///< per slot, n² RGB: what surfaces gather (RadiosityState::gatherable)
+};
+
+void store(lattice::ProbeField& level, LevelState& ls, std::size_t slot, const glm::dvec3& latticePos, const ProbeCapture& c) {
+    level.flags[slot] = std::uint8_t(c.flags | (level.flags[slot] & lattice::kProbeRefined));
+    for (int a = 0; a < 3; ++a) level.offsets[3 * slot + std::size_t(a)] = float(c.position[a] - latticePos[a]);
+    std::copy(c.distances.begin(), c.distances.end(), level.distances.begin() + std::ptrdiff_t(slot * lattice::kDistanceBins * 2));
+    const std::size_t n = c.sh.size();
+    for (std::size_t k = 0; k < n; ++k) {
+        for (int ch = 0; ch < 3; ++ch) level.shOf(slot)[3 * k + std::size_t(ch)] = float(c.sh[k][ch]);
+        ls.gatherable[slot * n + k] = c.gatherable[k];
+    }
+    std::copy(c.visibility.begin(), c.visibility.end(), level.visibilityOf(slot));
+}
+
+void copyProbe(const lattice::ProbeField& from, const glm::dvec3* fromGatherable, std::size_t i, lattice::ProbeField& to, LevelState& ls, std::size_t j) {
+    to.flags[j] = std::uint8_t((from.flags[i] & ~lattice::kProbeRefined) | (to.flags[j] & lattice::kProbeRefined));
+    std::copy_n(&from.offsets[3 * i], 3, &to.offsets[3 * j]);
+    if (from.hasDistances)
+        std::copy_n(&from.distances[i * lattice::kDistanceBins * 2], lattice::kDistanceBins * 2, &to.distances[j * lattice::kDistanceBins * 2]);
+    std::copy_n(from.shOf(i), from.coefficientCount() * 3, to.shOf(j));
+    std::copy_n(from.visibilityOf(i), from.runtimeLights.size(), to.visibilityOf(j));
+    const std::size_t n = std::size_t(from.coefficientCount());
+    std::copy_n(fromGatherable + i * n, n, ls.gatherable.begin() + std::ptrdiff_t(j * n));
+}
+
+// The coarser field's trilinear SH and visibility at a point: what a probe on a level
+// boundary must hold for the field to be continuous there.
+void setToCoarser(const lattice::ProbeField& coarser, lattice::ProbeField& level, std::size_t slot, const glm::dvec3& pos) {
+    const SampleOptions trilinear{false, false, Layer::Baked};
+    const sh::RadianceSH s = sampleRadiance(coarser, pos, glm::dvec3(0.0), trilinear);
+    for (std::size_t k = 0; k < s.size(); ++k)
+        for (int ch = 0; ch < 3; ++ch) level.shOf(slot)[3 * k + std::size_t(ch)] = float(s[k][ch]);
+    const std::vector<double> v = sampleVisibility(coarser, pos, glm::dvec3(0.0), trilinear);
+    for (std::size_t l = 0; l < v.size(); ++l) level.visibilityOf(slot)[l] = float(std::clamp(v[l], 0.0, 1.0));
+}
+
+// Step 4 of the file comment: invalid probes dilated within the level, then those still
+// unusable and those on the level's boundary set to `coarser` (the levels above it).
+void finishLevel(const lattice::ProbeField& coarser, lattice::ProbeField& level, LevelState& ls) {
+    dilate(level, ls.slots);
+    const lattice::LatticeLayout& L = level.layout;
+    ls.free.assign(ls.nodes.size(), 0);
+    for (std::size_t j = 0; j < ls.nodes.size(); ++j) {
+        const std::size_t s = ls.slots[j];
+        bool boundary = false;
+        for (int d = 0; d < 8 && !boundary; ++d) {
+            const glm::ivec3 cell = ls.nodes[j] - glm::ivec3(d & 1, (d >> 1) & 1, (d >> 2) & 1);
+            if (glm::any(glm::lessThan(cell, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(cell, L.dims - 1))) continue;
+            const std::int64_t c = level.probeIndex(cell);
+            boundary = c < 0 || !(level.flags[std::size_t(c)] & lattice::kProbeRefined);
+        }
+        const bool unusable = !(level.flags[s] & (lattice::kProbeValid | lattice::kProbeFilled));
+        if (boundary || unusable) {
+            setToCoarser(coarser, level, s, L.position(ls.nodes[j]));
+            if (!(level.flags[s] & lattice::kProbeValid)) level.flags[s] |= lattice::kProbeFilled;
+        }
+        ls.free[j] = !boundary && (level.flags[s] & lattice::kProbeValid) ? 1 : 0;
+    }
+}
+
+// `fn(coarser, k)` for each finer level k in order, `coarser` being `field` with the levels
+// above k only (the later ones moved aside meanwhile).
+template <class Fn> void forEachLevel(lattice::ProbeField& field, Fn&& fn) {
+    std::vector<lattice::ProbeField> levels = std::move(field.levels);
+    field.levels.clear();
+    for (std::size_t k = 1; k <= levels.size(); ++k) {
+        fn(static_cast<const lattice::ProbeField&>(field), levels[k - 1], k);
+        field.levels.push_back(std::move(levels[k - 1]));
+    }
+}
+
+// The field surfaces gather from in a pass over the finer levels: the radiosity state's
+// level 0 and each finer level's gatherable SH where it holds its own capture, else the
+// coarser gather field's trilinear value; no runtime lights' visibility (the passes add those
+// lights at the hits).
+lattice::ProbeField gatherHierarchy(const RadiosityState& state, const lattice::ProbeField& field, const std::vector<LevelState>& states) {
+    lattice::ProbeField g = state.gather;
+    g.levels.clear();
+    const std::size_t n = std::size_t(field.coefficientCount());
+    for (std::size_t k = 1; k <= field.levels.size(); ++k) {
+        lattice::ProbeField l = field.levels[k - 1];
+        std::fill(l.visibility.begin(), l.visibility.end(), 0.0f);
+        const LevelState& ls = states[k - 1];
+        for (std::size_t j = 0; j < ls.nodes.size(); ++j) {
+            const std::size_t s = ls.slots[j];
+            if (ls.free[j]) {
+                for (std::size_t c = 0; c < n; ++c)
+                    for (int ch = 0; ch < 3; ++ch) l.shOf(s)[3 * c + std::size_t(ch)] = float(ls.gatherable[s * n + c][ch]);
+            } else {
+                setToCoarser(g, l, s, l.layout.position(ls.nodes[j]));
+            }
+        }
+        g.levels.push_back(std::move(l));
+    }
+    return g;
+}
+
+} // namespace
+
+void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field, BakeReport& report) {
+    const BakeOptions& o = ctx.options;
+    std::uint64_t probes = report.probes;
+    double floor = -1.0; // 10% of the first level's candidates' mean irradiance
+    std::vector<LevelState> states;
+    for (int k = 1; k <= o.levels; ++k) {
+        const auto start = std::chrono::steady_clock::now();
+        const lattice::ProbeField& parent = field.level(std::size_t(k - 1));
+        const lattice::LatticeLayout L = field.levelLayout(k);
+        const glm::ivec3 bd = L.brickDims();
+        if (L.dims.x > kMaxLatticeDim || L.dims.y > kMaxLatticeDim || L.dims.z > kMaxLatticeDim ||
+            std::uint64_t(bd.x) * std::uint64_t(bd.y) * std::uint64_t(bd.z) > kMaxLevelBrickTable)
+            break;
+        LevelReport lr;
+        lr.level = k;
+        lr.spacing = L.spacing;
+
+        // 1. Candidate cells of the level above (their lowest corners, level k − 1 coordinates).
+        std::vector<glm::ivec3> cells;
+        for (std::size_t i = 0; i < parent.probeCapacity(); ++i) {
+            const glm::ivec3 b = parent.probeCoord(i);
+            if (!parent.inLattice(i) || b.x + 1 >= parent.layout.dims.x || b.y + 1 >= parent.layout.dims.y || b.z + 1 >= parent.layout.dims.z)
+                continue;
+            if (k > 1) {
+                if (parent.flags[i] & lattice::kProbeRefined) cells.push_back(b);
+                continue;
+            }
+            bool allocated = true, valid = false;
+            for (int c = 0; c < 8; ++c) {
+                const std::int64_t j = parent.probeIndex(b + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1));
+                allocated = allocated && j >= 0;
+                valid = valid || (j >= 0 && (parent.flags[std::size_t(j)] & lattice::kProbeValid));
+            }
+            if (allocated && valid) cells.push_back(b);
+        }
+        lr.candidates = cells.size();
+        if (cells.empty()) break;
+
+        // 2. Their centres captured, and the error of what the field interpolates there.
+        auto key = [&](const glm::ivec3& q) { return (std::uint64_t(k) << 56) ^ linear(q, L.dims); };
+        std::vector<ProbeCapture> centres(cells.size());
+        std::vector<double> error(cells.size(), 0.0);
+        std::vector<AxisIrradiance> irradiance(cells.size());
+        tbb::parallel_for(std::size_t(0), cells.size(), [&](std::size_t c) {
+            const glm::ivec3 q = 2 * cells[c] + 1;
+            centres[c] = captureProbe(ctx, state.gather, L.position(q), L.spacing, key(q));
+            if (centres[c].flags & lattice::kProbeValid) irradiance[c] = axisIrradiance(field, centres[c]);
+        });
+        if (floor < 0.0) {
+            double sum = 0.0;
+            std::size_t count = 0;
+            for (std::size_t c = 0; c < cells.size(); ++c)
+                if (centres[c].flags & lattice::kProbeValid)
+                    for (const glm::dvec3& e : irradiance[c].truth) sum += meanRGB(e), ++count;
+            floor = count > 0 ? 0.1 * sum / double(count) : 0.0;
+        }
+        std::size_t measured = 0;
+        for (std::size_t c = 0; c < cells.size(); ++c) {
+            lr.rays += centres[c].rays;
+            if (!(centres[c].flags & lattice::kProbeValid)) continue; // inside geometry: nothing to receive light there
+            error[c] = cellError(irradiance[c], floor);
+            lr.meanCellError += error[c];
+            lr.worstCellError = std::max(lr.worstCellError, error[c]);
+            ++measured;
+        }
+        if (measured > 0) lr.meanCellError /= double(measured);
+
+        // 3. The worst cells refined while the budget allows.
+        std::vector<std::size_t> rank(cells.size());
+        std::iota(rank.begin(), rank.end(), std::size_t(0));
+        std::stable_sort(rank.begin(), rank.end(), [&](std::size_t a, std::size_t b) { return error[a] > error[b]; });
+        // A cell is refined with its neighbours (a margin of one cell), so that its own probes
+        // are all captured and only the margin's outer faces carry the coarser field (step 4).
+        std::unordered_map<std::uint64_t, std::size_t> cellIndex;
+        const glm::ivec3 parentDims = parent.layout.dims;
+        for (std::size_t c = 0; c < cells.size(); ++c) cellIndex[linear(cells[c], parentDims)] = c;
+        std::vector<std::uint8_t> chosen(cells.size(), 0);
+        std::unordered_set<std::uint64_t> needed;
+        std::vector<glm::ivec3> nodes;
+        std::vector<std::size_t> refined;
+        for (std::size_t c : rank) {
+            if (!(error[c] > o.targetError)) break;
+            std::vector<std::size_t> add;
+            for (int z = -1; z <= 1; ++z)
+                for (int y = -1; y <= 1; ++y)
+                    for (int x = -1; x <= 1; ++x) {
+                        const glm::ivec3 b = cells[c] + glm::ivec3(x, y, z);
+                        if (glm::any(glm::lessThan(b, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(b, parentDims))) continue;
+                        const auto it = cellIndex.find(linear(b, parentDims));
+                        if (it != cellIndex.end() && !chosen[it->second]) add.push_back(it->second);
+                    }
+            std::vector<glm::ivec3> fresh;
+            std::unordered_set<std::uint64_t> freshSet;
+            for (std::size_t a : add)
+                for (int z = 0; z <= 2; ++z)
+                    for (int y = 0; y <= 2; ++y)
+                        for (int x = 0; x <= 2; ++x) {
+                            const glm::ivec3 q = 2 * cells[a] + glm::ivec3(x, y, z);
+                            const std::uint64_t id = linear(q, L.dims);
+                            if (!needed.count(id) && freshSet.insert(id).second) fresh.push_back(q);
+                        }
+            if (o.maxProbes > 0 && probes + fresh.size() > o.maxProbes) {
+                lr.budgetReached = true;
+                lr.worstUnrefinedError = error[c];
+                break;
+            }
+            for (const glm::ivec3& q : fresh) needed.insert(linear(q, L.dims)), nodes.push_back(q);
+            probes += fresh.size();
+            for (std::size_t a : add) chosen[a] = 1, refined.push_back(a);
+        }
+        std::sort(refined.begin(), refined.end());
+        lr.refined = refined.size();
+        if (refined.empty()) {
+            lr.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            report.levels.push_back(lr);
+            report.rays += lr.rays;
+            break;
+        }
+        std::sort(nodes.begin(), nodes.end(), [&](const glm::ivec3& a, const glm::ivec3& b) { return linear(a, L.dims) < linear(b, L.dims); });
+        lr.probes = nodes.size();
+
+        // The level's bricks, in brick-table order.
+        std::vector<glm::ivec3> bricks;
+        {
+            std::unordered_set<std::uint64_t> seen;
+            for (const glm::ivec3& q : nodes)
+                if (seen.insert(lattice::LatticeLayout::brickIndex(q / lattice::kBrickSize, bd)).second) bricks.push_back(q / lattice::kBrickSize);
+            std::sort(bricks.begin(), bricks.end(), [&](const glm::ivec3& a, const glm::ivec3& b) {
+                return lattice::LatticeLayout::brickIndex(a, bd) < lattice::LatticeLayout::brickIndex(b, bd);
+            });
+        }
+        lattice::ProbeField level;
+        level.order = field.order;
+        level.hasDistances = field.hasDistances;
+        level.runtimeLights = field.runtimeLights;
+        level.layout = L;
+        level.allocate(bricks);
+        LevelState ls;
+        const std::size_t n = std::size_t(field.coefficientCount());
+        ls.gatherable.assign(level.probeCapacity() * n, glm::dvec3(0.0));
+        ls.nodes = nodes;
+        for (const glm::ivec3& q : nodes) ls.slots.push_back(std::size_t(level.probeIndex(q)));
+        for (std::size_t c : refined)
+            for (int d = 0; d < 8; ++d)
+                level.flags[std::size_t(level.probeIndex(2 * cells[c] + glm::ivec3(d & 1, (d >> 1) & 1, (d >> 2) & 1)))] |= lattice::kProbeRefined;
+
+        // Probes: level k − 1's at even coordinates, the centres measured above, new captures.
+        const glm::dvec3* parentGatherable = k == 1 ? state.gatherable.data() : states[std::size_t(k - 2)].gatherable.data();
+        std::unordered_map<std::uint64_t, std::size_t> centreOf;
+        for (std::size_t c : refined) centreOf[linear(2 * cells[c] + 1, L.dims)] = c;
+        std::vector<glm::ivec3> toCapture;
+        for (std::size_t j = 0; j < nodes.size(); ++j) {
+            const glm::ivec3& q = nodes[j];
+            if (q.x % 2 == 0 && q.y % 2 == 0 && q.z % 2 == 0) {
+                copyProbe(parent, parentGatherable, std::size_t(parent.probeIndex(q / 2)), level, ls, ls.slots[j]);
+            } else if (auto it = centreOf.find(linear(q, L.dims)); it != centreOf.end()) {
+                store(level, ls, ls.slots[j], L.position(q), centres[it->second]);
+            } else {
+                toCapture.push_back(q);
+            }
+        }
+        std::vector<ProbeCapture> captured(toCapture.size());
+        tbb::parallel_for(std::size_t(0), toCapture.size(),
+                          [&](std::size_t j) { captured[j] = captureProbe(ctx, state.gather, L.position(toCapture[j]), L.spacing, key(toCapture[j])); });
+        for (std::size_t j = 0; j < toCapture.size(); ++j) {
+            store(level, ls, std::size_t(level.probeIndex(toCapture[j])), L.position(toCapture[j]), captured[j]);
+            lr.rays += captured[j].rays;
+        }
+        lr.captures = refined.size() + toCapture.size();
+
+        // 4. Invalid probes filled, the boundary set to the coarser field.
+        finishLevel(field, level, ls);
+        states.push_back(std::move(ls));
+        field.levels.push_back(std::move(level));
+        lr.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        report.levels.push_back(lr);
+        report.rays += lr.rays;
+    }
+    // 5. Passes over the finer levels: their probes captured again with surfaces gathering
+    // from every level (the level-0 gather alone leaks light through the walls the finer
+    // levels resolve), until their irradiance changes less than the bake's tolerance.
+    if (field.levels.empty()) return;
+    for (int pass = 1; pass <= kLevelPasses; ++pass) {
+        const auto start = std::chrono::steady_clock::now();
+        const lattice::ProbeField gather = gatherHierarchy(state, field, states);
+        std::vector<std::pair<std::size_t, std::size_t>> work; // (level, node)
+        for (std::size_t k = 1; k <= states.size(); ++k)
+            for (std::size_t j = 0; j < states[k - 1].nodes.size(); ++j)
+                if (states[k - 1].free[j]) work.emplace_back(k, j);
+        std::vector<ProbeCapture> captured(work.size());
+        tbb::parallel_for(std::size_t(0), work.size(), [&](std::size_t w) {
+            const auto [k, j] = work[w];
+            const lattice::ProbeField& l = field.levels[k - 1];
+            const glm::ivec3 q = states[k - 1].nodes[j];
+            captured[w] = captureProbe(ctx, gather, l.layout.position(q), l.layout.spacing, (std::uint64_t(k) << 56) ^ linear(q, l.layout.dims));
+        });
+        double num = 0.0, den = 0.0;
+        std::uint64_t rays = 0;
+        for (std::size_t w = 0; w < work.size(); ++w) {
+            const auto [k, j] = work[w];
+            lattice::ProbeField& l = field.levels[k - 1];
+            LevelState& ls = states[k - 1];
+            const std::size_t s = ls.slots[j];
+            const double before = double(l.shOf(s)[0] + l.shOf(s)[1] + l.shOf(s)[2]);
+            store(l, ls, s, l.layout.position(ls.nodes[j]), captured[w]);
+            const double after = double(l.shOf(s)[0] + l.shOf(s)[1] + l.shOf(s)[2]);
+            num += (after - before) * (after - before);
+            den += after * after;
+            rays += captured[w].rays;
+        }
+        forEachLevel(field, [&](const lattice::ProbeField& coarser, lattice::ProbeField& l, std::size_t k) { finishLevel(coarser, l, states[k - 1]); });
+        const double change = den > 0.0 ? std::sqrt(num / den) : 0.0;
+        report.levelPasses.push_back({pass, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), rays, change});
+        report.rays += rays;
+        if (change < o.tolerance) break;
+    }
+
+}
+
+} // namespace nimbus::bake

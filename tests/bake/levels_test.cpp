@@ -1,0 +1,244 @@
+// Finer levels (nimbus/bake/refine.h): continuity across level boundaries, the runtime against
+// the bake's sampler, the file, determinism, what refinement buys, and bad options.
+#include "bake_fixture.h"
+
+#include <nimbus/bake/error_estimate.h>
+#include <nimbus/core/error.h>
+#include <nimbus/runtime/probe_volume.h>
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <glm/geometric.hpp>
+
+#include <cmath>
+#include <limits>
+
+using namespace nimbus;
+
+namespace {
+
+// two_rooms at a coarse spacing with two finer levels: small enough for the sanitizer build,
+// coarse enough that refinement has cells to refine (doorway, lamp, walls).
+bake::BakeOptions levelOptions() {
+    bake::BakeOptions o = test::bakeOptions(0.9, 16, 8);
+    o.levels = 2;
+    o.targetError = 0.1;
+    return o;
+}
+
+const lattice::ProbeField& levelField() {
+    static const test::TracedScene traced("two_rooms");
+    static const lattice::ProbeField field = test::bakeField(traced.tracer, levelOptions());
+    return field;
+}
+
+double luminance(const glm::dvec3& e) { return (e.x + e.y + e.z) / 3.0; }
+
+} // namespace
+
+TEST(Levels, TheBakeRefinesWhereTheErrorIsHigh) {
+    const lattice::ProbeField& f = levelField();
+    ASSERT_GE(f.levels.size(), 1u) << "two_rooms at 0.9 m has cells above 10% error (the doorway, the lamp)";
+    for (std::size_t k = 1; k <= f.levels.size(); ++k) {
+        const lattice::ProbeField& l = f.level(k);
+        EXPECT_DOUBLE_EQ(l.layout.spacing, f.layout.spacing / double(1 << k));
+        EXPECT_EQ(l.layout.dims, f.levelLayout(int(k)).dims);
+        EXPECT_FALSE(l.hasGradients);
+        std::size_t refined = 0;
+        for (std::size_t i = 0; i < l.probeCapacity(); ++i) refined += (l.flags[i] & lattice::kProbeRefined) ? 1 : 0;
+        EXPECT_GT(refined, 0u);
+    }
+}
+
+// No seams: across every face between a refined cell and an unrefined neighbour, the
+// trilinear field jumps no more than it changes over the same distance inside a cell.
+TEST(Levels, TheFieldIsContinuousAcrossEveryLevelBoundary) {
+    const lattice::ProbeField& f = levelField();
+    const bake::SampleOptions trilinear{false, false, bake::Layer::Total};
+    // The two points of a pair are 2δ apart; inside a cell the field changes by about
+    // 2δ·|∇E|, so a seam (a jump of the order of the error refinement removes, ≥ 1%) stands
+    // far above. kSeamFactor allows for the boundary pair crossing a steeper cell than the
+    // interior pairs it is compared with; kSeamFloor is float rounding of the stored SH.
+    constexpr double kSeamFactor = 4.0, kSeamFloor = 1e-5;
+    std::size_t faces = 0;
+    for (std::size_t k = 1; k <= f.levels.size(); ++k) {
+        const lattice::ProbeField& l = f.level(k);
+        const double h = l.layout.spacing, delta = 1e-3 * h;
+        for (std::size_t i = 0; i < l.probeCapacity(); ++i) {
+            if (!(l.flags[i] & lattice::kProbeRefined)) continue;
+            const glm::ivec3 cell = l.probeCoord(i);
+            for (int axis = 0; axis < 3; ++axis)
+                for (int side = 0; side < 2; ++side) {
+                    glm::ivec3 next = cell;
+                    next[axis] += side ? 1 : -1;
+                    if (next[axis] < 0 || next[axis] + 1 >= l.layout.dims[axis]) continue;
+                    const std::int64_t j = l.probeIndex(next);
+                    if (j >= 0 && (l.flags[std::size_t(j)] & lattice::kProbeRefined)) continue;
+                    // The centre of the shared face, and a point a quarter across it.
+                    for (const double u : {0.5, 0.25}) {
+                        glm::dvec3 p = l.layout.position(cell) + glm::dvec3(u * h, 0.5 * h, (1 - u) * h);
+                        p[axis] = l.layout.position(cell)[axis] + (side ? h : 0.0);
+                        glm::dvec3 dn(0.0);
+                        dn[axis] = delta;
+                        const glm::dvec3 normal = glm::normalize(glm::dvec3(0.3, 1.0, 0.2));
+                        const double across = luminance(glm::abs(bake::sampleIrradiance(f, p + dn, normal, trilinear) -
+                                                                 bake::sampleIrradiance(f, p - dn, normal, trilinear)));
+                        // The same distance inside the refined cell and inside its neighbour.
+                        const glm::dvec3 in = p - (side ? 1.0 : -1.0) * 0.5 * h * glm::dvec3(axis == 0, axis == 1, axis == 2);
+                        const glm::dvec3 out = p + (side ? 1.0 : -1.0) * 0.5 * h * glm::dvec3(axis == 0, axis == 1, axis == 2);
+                        double inside = 0.0;
+                        for (const glm::dvec3& q : {in, out})
+                            inside = std::max(inside, luminance(glm::abs(bake::sampleIrradiance(f, q + dn, normal, trilinear) -
+                                                                         bake::sampleIrradiance(f, q - dn, normal, trilinear))));
+                        const double scale = luminance(bake::sampleIrradiance(f, p, normal, trilinear));
+                        EXPECT_LE(across, kSeamFactor * inside + kSeamFloor * std::max(scale, 1.0))
+                            << "levels " << f.levelAt(p + dn) << "/" << f.levelAt(p - dn) << " E " << luminance(bake::sampleIrradiance(f, p + dn, normal, trilinear)) << " vs " << luminance(bake::sampleIrradiance(f, p - dn, normal, trilinear)) << " level " << k << " cell " << cell.x << "," << cell.y << "," << cell.z << " axis " << axis << " side " << side;
+                        ++faces;
+                    }
+                }
+        }
+    }
+    EXPECT_GT(faces, 0u) << "the bake has level boundaries to test";
+}
+
+TEST(Levels, RuntimeAgreesWithTheBakesSampler) {
+    const lattice::ProbeField& f = levelField();
+    const runtime::ProbeVolume volume(f);
+    const lattice::LatticeLayout& L = f.layout;
+    // Points on a jittered grid through the lattice: in every level, and across boundaries.
+    std::vector<float> px, py, pz, nx, ny, nz;
+    for (int z = 0; z < 12; ++z)
+        for (int y = 0; y < 6; ++y)
+            for (int x = 0; x < 16; ++x) {
+                const glm::dvec3 t((x + 0.37) / 16.0, (y + 0.61) / 6.0, (z + 0.23) / 12.0);
+                const glm::dvec3 p = L.origin + t * (L.spacing * glm::dvec3(L.dims - 1));
+                const glm::dvec3 n = glm::normalize(glm::dvec3(std::sin(x + 0.5 * z), 0.7 + std::cos(y * 1.3), std::cos(3.0 * x - z)));
+                px.push_back(float(p.x)), py.push_back(float(p.y)), pz.push_back(float(p.z));
+                nx.push_back(float(n.x)), ny.push_back(float(n.y)), nz.push_back(float(n.z));
+            }
+    std::size_t fine = 0;
+    for (std::size_t i = 0; i < px.size(); ++i) fine += f.levelAt(glm::vec3(px[i], py[i], pz[i])) > 0 ? 1 : 0;
+    ASSERT_GT(fine, px.size() / 10) << "enough points fall in finer levels";
+    std::vector<float> r(px.size()), g(px.size()), b(px.size());
+    for (const bool leak : {false, true}) {
+        runtime::SampleOptions ro;
+        ro.leakAware = leak;
+        volume.irradianceBatch(px, py, pz, nx, ny, nz, r, g, b, ro);
+        double scale = 0.0;
+        for (std::size_t i = 0; i < px.size(); ++i) scale += double(r[i] + g[i] + b[i]) / 3.0 / double(px.size());
+        for (std::size_t i = 0; i < px.size(); ++i) {
+            const glm::vec3 p(px[i], py[i], pz[i]), n(nx[i], ny[i], nz[i]);
+            const glm::vec3 one = volume.irradiance(p, n, ro);
+            EXPECT_EQ(one, glm::vec3(r[i], g[i], b[i])) << "a point's result does not depend on its batch";
+            const glm::dvec3 ref = bake::sampleIrradiance(f, glm::dvec3(p), glm::dvec3(n), bake::SampleOptions{true, leak, bake::Layer::Total});
+            // Float against double over the same corners: kFloatAgreement of the scene's mean
+            // irradiance (SH sums of 9 coefficients × 8 corners in float).
+            constexpr double kFloatAgreement = 2e-4;
+            EXPECT_NEAR(double(r[i]), ref.x, kFloatAgreement * scale) << i;
+            EXPECT_NEAR(double(g[i]), ref.y, kFloatAgreement * scale) << i;
+            EXPECT_NEAR(double(b[i]), ref.z, kFloatAgreement * scale) << i;
+            const glm::vec3 scalar = volume.irradianceScalar(p, n, ro);
+            EXPECT_NEAR(double(scalar.x), ref.x, kFloatAgreement * scale) << i;
+        }
+    }
+}
+
+TEST(Levels, FileRoundTripsAndIsValidated) {
+    const lattice::ProbeField& f = levelField();
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);
+    const lattice::ProbeField back = lattice::parseProbeFile(bytes, "levels.nprobe");
+    EXPECT_EQ(lattice::serializeProbeFile(back), bytes);
+    ASSERT_EQ(back.levels.size(), f.levels.size());
+    EXPECT_EQ(back.levels.back().sh, f.levels.back().sh);
+    EXPECT_EQ(back.levels.back().flags, f.levels.back().flags);
+    // A refined flag on level 0 is not a file nimbus writes.
+    lattice::ProbeField bad = f;
+    bad.flags[0] |= lattice::kProbeRefined;
+    try {
+        (void)lattice::parseProbeFile(lattice::serializeProbeFile(bad), "bad.nprobe");
+        FAIL() << "a refined flag on level 0 was accepted";
+    } catch (const FileError& e) {
+        EXPECT_NE(std::string(e.what()).find("bad.nprobe: flags: probe 0: unknown bits"), std::string::npos) << e.what();
+    }
+    // A NaN in a finer level is named with its level.
+    bad = f;
+    bad.levels[0].sh[0] = std::numeric_limits<float>::quiet_NaN();
+    try {
+        (void)lattice::parseProbeFile(lattice::serializeProbeFile(bad), "bad.nprobe");
+        FAIL() << "a NaN in level 1 was accepted";
+    } catch (const FileError& e) {
+        EXPECT_NE(std::string(e.what()).find("level 1: sh coefficients: value 0: expected a finite number"), std::string::npos) << e.what();
+    }
+    // Truncated inside the level sections.
+    std::vector<std::uint8_t> cut(bytes.begin(), bytes.end() - 100);
+    EXPECT_THROW((void)lattice::parseProbeFile(cut, "cut.nprobe"), FileError);
+}
+
+TEST(Levels, OutputDoesNotDependOnTheThreadCount) {
+    const test::TracedScene traced("two_rooms");
+    std::vector<std::uint8_t> bytes[2];
+    for (int t = 0; t < 2; ++t) {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, std::size_t(t + 1));
+        bake::BakeOptions o = levelOptions();
+        o.levels = 1;
+        bytes[t] = lattice::serializeProbeFile(test::bakeField(traced.tracer, o));
+    }
+    EXPECT_EQ(bytes[0], bytes[1]);
+}
+
+// What refinement is for: where the coarse lattice interpolates across a change it cannot
+// resolve — the doorway between the lit and the dark room — the bake's own error estimate
+// falls, and overall it does not rise. (Under the area light the capture's aliasing of the
+// light, not the interpolation, dominates: refinement cannot remove it.) kDoorwayGain: at
+// a 10% target two levels must remove at least a third of the doorway's error (measured:
+// about half).
+TEST(Levels, RefinementReducesTheMeasuredError) {
+    constexpr double kDoorwayGain = 2.0 / 3.0;
+    const test::TracedScene traced("two_rooms");
+    bake::BakeOptions o = levelOptions();
+    o.levels = 0;
+    const lattice::ProbeField coarse = test::bakeField(traced.tracer, o);
+    const bake::ErrorPoints pts = bake::makeErrorPoints(traced.tracer, coarse, 48, 1024, 7);
+    const bake::SampleOptions runtimeDefault{false, true, bake::Layer::Total};
+    const bake::ErrorEstimate before = bake::estimateError(coarse, pts, runtimeDefault);
+    const bake::ErrorEstimate after = bake::estimateError(levelField(), pts, runtimeDefault);
+    EXPECT_LE(after.mean, before.mean) << "coarse " << before.mean << ", with levels " << after.mean;
+    auto group = [](const bake::ErrorEstimate& e, bake::ErrorGroup g) {
+        for (const bake::GroupError& x : e.groups)
+            if (x.group == g) return x.mean;
+        return -1.0;
+    };
+    const double doorBefore = group(before, bake::ErrorGroup::Doorway), doorAfter = group(after, bake::ErrorGroup::Doorway);
+    ASSERT_GT(doorBefore, 0.0) << "two_rooms has a doorway group";
+    EXPECT_LT(doorAfter, kDoorwayGain * doorBefore) << "doorway: coarse " << doorBefore << ", with levels " << doorAfter;
+}
+
+TEST(Levels, BadOptionsAreNamed) {
+    const test::TracedScene traced("two_rooms");
+    bake::BakeOptions o = levelOptions();
+    o.levels = 4;
+    try {
+        (void)test::bakeField(traced.tracer, o);
+        FAIL();
+    } catch (const InvalidArgument& e) {
+        EXPECT_NE(std::string(e.what()).find("BakeOptions::levels: expected 0 to 3"), std::string::npos) << e.what();
+    }
+    o = levelOptions();
+    o.targetError = std::numeric_limits<double>::quiet_NaN();
+    try {
+        (void)test::bakeField(traced.tracer, o);
+        FAIL();
+    } catch (const InvalidArgument& e) {
+        EXPECT_NE(std::string(e.what()).find("BakeOptions::targetError"), std::string::npos) << e.what();
+    }
+    // A budget below the coarse lattice refines nothing, and says so.
+    o = levelOptions();
+    o.maxProbes = 1;
+    bake::BakeReport report;
+    const lattice::ProbeField f = bake::bake(traced.tracer, o, report);
+    EXPECT_TRUE(f.levels.empty());
+    ASSERT_FALSE(report.levels.empty());
+    EXPECT_TRUE(report.levels[0].budgetReached);
+    EXPECT_GT(report.levels[0].worstUnrefinedError, 0.1);
+}
