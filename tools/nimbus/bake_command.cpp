@@ -93,9 +93,6 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
                                {"probes", l.probes}, {"captures", l.captures}, {"mean_cell_error", l.meanCellError},
                                {"worst_cell_error", l.worstCellError}, {"worst_unrefined_error", l.worstUnrefinedError},
                                {"budget_reached", l.budgetReached}, {"rays", l.rays}, {"seconds", l.seconds}});
-    j["level_passes"] = nlohmann::json::array();
-    for (const auto& p : r.levelPasses)
-        j["level_passes"].push_back({{"pass", p.pass}, {"seconds", p.seconds}, {"rays", p.rays}, {"change", p.residual}});
     if (r.options.targetError > 0.0)
         j["target"] = {{"error", r.options.targetError}, {"reached", r.errorPoints == 0 || r.meanRelativeErrorLeakAware <= r.options.targetError},
                        {"measure", "leak-aware mean relative error at the error points"}};
@@ -238,8 +235,6 @@ void runBake(const BakeArgs& a) {
                     l.level, l.spacing, l.refined, l.candidates, 100 * l.meanCellError, 100 * l.worstCellError,
                     l.budgetReached ? (", --max-probes reached with " + std::to_string(int(std::lround(100 * l.worstUnrefinedError))) + "% left").c_str() : "", l.probes,
                     l.captures, l.seconds);
-    for (const auto& p : r.levelPasses)
-        std::printf("    level pass %d  %8.3f s  %12llu rays  change %.3e\n", p.pass, p.seconds, static_cast<unsigned long long>(p.rays), p.residual);
     std::printf("  passes     %zu%s\n", r.passes.size(), r.converged ? " (converged)" : " (bounce limit)");
     for (const auto& p : r.passes)
         std::printf("    pass %2d  %8.3f s  %12llu rays  residual %.3e\n", p.pass, p.seconds, static_cast<unsigned long long>(p.rays), p.residual);

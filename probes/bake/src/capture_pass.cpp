@@ -257,16 +257,11 @@ ProbeCapture captureProbe(const CaptureContext& ctx, const lattice::ProbeField& 
     runtimeLightVisibility(ctx.tracer, r.position, out.visibility.data());
     const std::size_t n = std::size_t(o.order * o.order);
     out.sh.assign(n, glm::dvec3(0.0));
-    out.gatherable.assign(n, glm::dvec3(0.0));
     if (r.valid) {
-        sh::RadianceSH s(o.order), lights(o.order);
+        sh::RadianceSH s(o.order);
         ctx.table.projectPlanar(r.capture.red, r.capture.green, r.capture.blue, s);
-        ctx.table.projectPlanar(r.capture.lightRed, r.capture.lightGreen, r.capture.lightBlue, lights);
         const sh::RadianceSH d = cubemap::analyticLightsSH(ctx.tracer, r.position, o.order, false);
-        for (std::size_t k = 0; k < n; ++k) {
-            out.sh[k] = s[k] + d[k];
-            out.gatherable[k] = s[k] - lights[k];
-        }
+        for (std::size_t k = 0; k < n; ++k) out.sh[k] = s[k] + d[k];
     }
     return out;
 }

@@ -22,10 +22,6 @@ namespace {
 
 constexpr std::array<glm::dvec3, 6> kAxes = {glm::dvec3(1, 0, 0), glm::dvec3(-1, 0, 0), glm::dvec3(0, 1, 0),
                                              glm::dvec3(0, -1, 0), glm::dvec3(0, 0, 1), glm::dvec3(0, 0, -1)};
-// Most passes over the finer levels (step 5): they start from probes that gathered from the
-// converged level 0, so the change falls fast; two passes reach the default tolerance on the
-// bundled scenes (docs/benchmarks.md).
-constexpr int kLevelPasses = 3;
 // Largest brick table of a finer level (entries): refinement stops at a level above it.
 constexpr std::uint64_t kMaxLevelBrickTable = 1ull << 24;
 
@@ -68,31 +64,24 @@ double cellError(const AxisIrradiance& e, double floor) {
 struct LevelState {
     std::vector<glm::ivec3> nodes;      ///< the probes its refined cells use, in lattice order
     std::vector<std::size_t> slots;     ///< ... their slots
-    std::vector<std::uint8_t> free;     ///< 1 where a probe holds its own capture (valid, not on a boundary)
-    std::vector<glm::dvec3> gatherable; ///< per slot, n² RGB: what surfaces gather (RadiosityState::gatherable)
 };
 
-void store(lattice::ProbeField& level, LevelState& ls, std::size_t slot, const glm::dvec3& latticePos, const ProbeCapture& c) {
+void store(lattice::ProbeField& level, std::size_t slot, const glm::dvec3& latticePos, const ProbeCapture& c) {
     level.flags[slot] = std::uint8_t(c.flags | (level.flags[slot] & lattice::kProbeRefined));
     for (int a = 0; a < 3; ++a) level.offsets[3 * slot + std::size_t(a)] = float(c.position[a] - latticePos[a]);
     std::copy(c.distances.begin(), c.distances.end(), level.distances.begin() + std::ptrdiff_t(slot * lattice::kDistanceBins * 2));
-    const std::size_t n = c.sh.size();
-    for (std::size_t k = 0; k < n; ++k) {
+    for (std::size_t k = 0; k < c.sh.size(); ++k)
         for (int ch = 0; ch < 3; ++ch) level.shOf(slot)[3 * k + std::size_t(ch)] = float(c.sh[k][ch]);
-        ls.gatherable[slot * n + k] = c.gatherable[k];
-    }
     std::copy(c.visibility.begin(), c.visibility.end(), level.visibilityOf(slot));
 }
 
-void copyProbe(const lattice::ProbeField& from, const glm::dvec3* fromGatherable, std::size_t i, lattice::ProbeField& to, LevelState& ls, std::size_t j) {
+void copyProbe(const lattice::ProbeField& from, std::size_t i, lattice::ProbeField& to, std::size_t j) {
     to.flags[j] = std::uint8_t((from.flags[i] & ~lattice::kProbeRefined) | (to.flags[j] & lattice::kProbeRefined));
     std::copy_n(&from.offsets[3 * i], 3, &to.offsets[3 * j]);
     if (from.hasDistances)
         std::copy_n(&from.distances[i * lattice::kDistanceBins * 2], lattice::kDistanceBins * 2, &to.distances[j * lattice::kDistanceBins * 2]);
     std::copy_n(from.shOf(i), from.coefficientCount() * 3, to.shOf(j));
     std::copy_n(from.visibilityOf(i), from.runtimeLights.size(), to.visibilityOf(j));
-    const std::size_t n = std::size_t(from.coefficientCount());
-    std::copy_n(fromGatherable + i * n, n, ls.gatherable.begin() + std::ptrdiff_t(j * n));
 }
 
 // The coarser field's trilinear SH and visibility at a point: what a probe on a level
@@ -111,7 +100,6 @@ void setToCoarser(const lattice::ProbeField& coarser, lattice::ProbeField& level
 void finishLevel(const lattice::ProbeField& coarser, lattice::ProbeField& level, LevelState& ls) {
     dilate(level, ls.slots);
     const lattice::LatticeLayout& L = level.layout;
-    ls.free.assign(ls.nodes.size(), 0);
     for (std::size_t j = 0; j < ls.nodes.size(); ++j) {
         const std::size_t s = ls.slots[j];
         bool boundary = false;
@@ -126,45 +114,7 @@ void finishLevel(const lattice::ProbeField& coarser, lattice::ProbeField& level,
             setToCoarser(coarser, level, s, L.position(ls.nodes[j]));
             if (!(level.flags[s] & lattice::kProbeValid)) level.flags[s] |= lattice::kProbeFilled;
         }
-        ls.free[j] = !boundary && (level.flags[s] & lattice::kProbeValid) ? 1 : 0;
     }
-}
-
-// `fn(coarser, k)` for each finer level k in order, `coarser` being `field` with the levels
-// above k only (the later ones moved aside meanwhile).
-template <class Fn> void forEachLevel(lattice::ProbeField& field, Fn&& fn) {
-    std::vector<lattice::ProbeField> levels = std::move(field.levels);
-    field.levels.clear();
-    for (std::size_t k = 1; k <= levels.size(); ++k) {
-        fn(static_cast<const lattice::ProbeField&>(field), levels[k - 1], k);
-        field.levels.push_back(std::move(levels[k - 1]));
-    }
-}
-
-// The field surfaces gather from in a pass over the finer levels: the radiosity state's
-// level 0 and each finer level's gatherable SH where it holds its own capture, else the
-// coarser gather field's trilinear value; no runtime lights' visibility (the passes add those
-// lights at the hits).
-lattice::ProbeField gatherHierarchy(const RadiosityState& state, const lattice::ProbeField& field, const std::vector<LevelState>& states) {
-    lattice::ProbeField g = state.gather;
-    g.levels.clear();
-    const std::size_t n = std::size_t(field.coefficientCount());
-    for (std::size_t k = 1; k <= field.levels.size(); ++k) {
-        lattice::ProbeField l = field.levels[k - 1];
-        std::fill(l.visibility.begin(), l.visibility.end(), 0.0f);
-        const LevelState& ls = states[k - 1];
-        for (std::size_t j = 0; j < ls.nodes.size(); ++j) {
-            const std::size_t s = ls.slots[j];
-            if (ls.free[j]) {
-                for (std::size_t c = 0; c < n; ++c)
-                    for (int ch = 0; ch < 3; ++ch) l.shOf(s)[3 * c + std::size_t(ch)] = float(ls.gatherable[s * n + c][ch]);
-            } else {
-                setToCoarser(g, l, s, l.layout.position(ls.nodes[j]));
-            }
-        }
-        g.levels.push_back(std::move(l));
-    }
-    return g;
 }
 
 } // namespace
@@ -173,7 +123,6 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
     const BakeOptions& o = ctx.options;
     std::uint64_t probes = report.probes;
     double floor = -1.0; // 10% of the first level's candidates' mean irradiance
-    std::vector<LevelState> states;
     for (int k = 1; k <= o.levels; ++k) {
         const auto start = std::chrono::steady_clock::now();
         const lattice::ProbeField& parent = field.level(std::size_t(k - 1));
@@ -307,8 +256,6 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         level.layout = L;
         level.allocate(bricks);
         LevelState ls;
-        const std::size_t n = std::size_t(field.coefficientCount());
-        ls.gatherable.assign(level.probeCapacity() * n, glm::dvec3(0.0));
         ls.nodes = nodes;
         for (const glm::ivec3& q : nodes) ls.slots.push_back(std::size_t(level.probeIndex(q)));
         for (std::size_t c : refined)
@@ -316,16 +263,15 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
                 level.flags[std::size_t(level.probeIndex(2 * cells[c] + glm::ivec3(d & 1, (d >> 1) & 1, (d >> 2) & 1)))] |= lattice::kProbeRefined;
 
         // Probes: level k − 1's at even coordinates, the centres measured above, new captures.
-        const glm::dvec3* parentGatherable = k == 1 ? state.gatherable.data() : states[std::size_t(k - 2)].gatherable.data();
         std::unordered_map<std::uint64_t, std::size_t> centreOf;
         for (std::size_t c : refined) centreOf[linear(2 * cells[c] + 1, L.dims)] = c;
         std::vector<glm::ivec3> toCapture;
         for (std::size_t j = 0; j < nodes.size(); ++j) {
             const glm::ivec3& q = nodes[j];
             if (q.x % 2 == 0 && q.y % 2 == 0 && q.z % 2 == 0) {
-                copyProbe(parent, parentGatherable, std::size_t(parent.probeIndex(q / 2)), level, ls, ls.slots[j]);
+                copyProbe(parent, std::size_t(parent.probeIndex(q / 2)), level, ls.slots[j]);
             } else if (auto it = centreOf.find(linear(q, L.dims)); it != centreOf.end()) {
-                store(level, ls, ls.slots[j], L.position(q), centres[it->second]);
+                store(level, ls.slots[j], L.position(q), centres[it->second]);
             } else {
                 toCapture.push_back(q);
             }
@@ -334,58 +280,19 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         tbb::parallel_for(std::size_t(0), toCapture.size(),
                           [&](std::size_t j) { captured[j] = captureProbe(ctx, state.gather, L.position(toCapture[j]), L.spacing, key(toCapture[j])); });
         for (std::size_t j = 0; j < toCapture.size(); ++j) {
-            store(level, ls, std::size_t(level.probeIndex(toCapture[j])), L.position(toCapture[j]), captured[j]);
+            store(level, std::size_t(level.probeIndex(toCapture[j])), L.position(toCapture[j]), captured[j]);
             lr.rays += captured[j].rays;
         }
         lr.captures = refined.size() + toCapture.size();
 
         // 4. Invalid probes filled, the boundary set to the coarser field.
         finishLevel(field, level, ls);
-        states.push_back(std::move(ls));
         field.levels.push_back(std::move(level));
         lr.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         report.levels.push_back(lr);
         report.rays += lr.rays;
+        if (lr.budgetReached) break; // a finer level could add nothing: do not measure it
     }
-    // 5. Passes over the finer levels: their probes captured again with surfaces gathering
-    // from every level (the level-0 gather alone leaks light through the walls the finer
-    // levels resolve), until their irradiance changes less than the bake's tolerance.
-    if (field.levels.empty()) return;
-    for (int pass = 1; pass <= kLevelPasses; ++pass) {
-        const auto start = std::chrono::steady_clock::now();
-        const lattice::ProbeField gather = gatherHierarchy(state, field, states);
-        std::vector<std::pair<std::size_t, std::size_t>> work; // (level, node)
-        for (std::size_t k = 1; k <= states.size(); ++k)
-            for (std::size_t j = 0; j < states[k - 1].nodes.size(); ++j)
-                if (states[k - 1].free[j]) work.emplace_back(k, j);
-        std::vector<ProbeCapture> captured(work.size());
-        tbb::parallel_for(std::size_t(0), work.size(), [&](std::size_t w) {
-            const auto [k, j] = work[w];
-            const lattice::ProbeField& l = field.levels[k - 1];
-            const glm::ivec3 q = states[k - 1].nodes[j];
-            captured[w] = captureProbe(ctx, gather, l.layout.position(q), l.layout.spacing, (std::uint64_t(k) << 56) ^ linear(q, l.layout.dims));
-        });
-        double num = 0.0, den = 0.0;
-        std::uint64_t rays = 0;
-        for (std::size_t w = 0; w < work.size(); ++w) {
-            const auto [k, j] = work[w];
-            lattice::ProbeField& l = field.levels[k - 1];
-            LevelState& ls = states[k - 1];
-            const std::size_t s = ls.slots[j];
-            const double before = double(l.shOf(s)[0] + l.shOf(s)[1] + l.shOf(s)[2]);
-            store(l, ls, s, l.layout.position(ls.nodes[j]), captured[w]);
-            const double after = double(l.shOf(s)[0] + l.shOf(s)[1] + l.shOf(s)[2]);
-            num += (after - before) * (after - before);
-            den += after * after;
-            rays += captured[w].rays;
-        }
-        forEachLevel(field, [&](const lattice::ProbeField& coarser, lattice::ProbeField& l, std::size_t k) { finishLevel(coarser, l, states[k - 1]); });
-        const double change = den > 0.0 ? std::sqrt(num / den) : 0.0;
-        report.levelPasses.push_back({pass, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(), rays, change});
-        report.rays += rays;
-        if (change < o.tolerance) break;
-    }
-
 }
 
 } // namespace nimbus::bake

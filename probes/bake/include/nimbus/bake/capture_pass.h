@@ -110,7 +110,6 @@ struct ProbeCapture {
     std::uint8_t flags = 0;             ///< kProbeValid, kProbeRelocated
     glm::dvec3 position{0.0};           ///< where it was captured [m]
     std::vector<glm::dvec3> sh;         ///< the full radiance SH with the delta lights (n² RGB)
-    std::vector<glm::dvec3> gatherable; ///< the capture without the delta lights and the area lights seen directly
     std::vector<float> distances;       ///< leak statistics (kDistanceBins × 2)
     std::vector<float> visibility;      ///< each runtime light's
     std::uint64_t rays = 0;

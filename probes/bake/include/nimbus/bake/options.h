@@ -87,8 +87,6 @@ struct BakeReport {
     std::uint64_t peakMemory = 0;     ///< bytes (process peak resident set)
     std::vector<PassReport> passes;
     std::vector<LevelReport> levels; ///< finer levels, in order (empty for one level)
-    /// Passes over the finer levels once built (residual: their probes' relative change).
-    std::vector<PassReport> levelPasses;
     bool converged = false;
     std::uint64_t rays = 0;
     double seconds = 0.0;

@@ -17,7 +17,8 @@
 //   4. Invalid probes are dilated within the level (else filled from level k − 1), and the
 //      probes on faces shared with unrefined cells take level k − 1's trilinear value there,
 //      so that the trilinear field is continuous across the boundary (no seams).
-// Refinement stops early at a level where no cell needs it.
+// Refinement stops early at a level where no cell needs it, and after the level where the
+// budget ran out.
 //
 // Determinism: captures are seeded per probe (its level and lattice index) and land in their
 // own slots; cells are ordered by (error, index); results do not depend on the thread count.
