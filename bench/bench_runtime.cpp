@@ -8,7 +8,8 @@
 // for SH orders 2 (L1) and 3 (L2), with and without gradients, for coherent batches (a
 // 128×128 raster over a wall, row by row, as a shader would ask) and random ones (uniform
 // points and normals in the lattice), on one core; and the cost of light layers (runtime
-// lights) against the same field without them.
+// lights) against the same field without them, and of finer levels (the page-table lookup and
+// the per-level sort) against the single-level field.
 // Run: build/bin/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include "machine_limits.h"
 #include "probe_builders.h"
@@ -155,6 +156,74 @@ void BM_LightLayers(benchmark::State& state) {
 BENCHMARK(BM_LightLayers)
     ->ArgNames({"lights", "batch", "grad"})
     ->Args({0, 1, 0})->Args({3, 1, 0})->Args({0, 0, 0})->Args({3, 0, 0})->Args({0, 1, 1})->Args({3, 1, 1})
+    ->Unit(benchmark::kMicrosecond);
+
+// Finer levels: the order-3 field with `levels` finer levels refined over a slab that the
+// coherent rasters cross (x < 4 m and |z − the raster's plane| < 1 m: about half of the
+// screen-like raster, a third of the coarse one), against the same field without levels in
+// the same run (levels = 0). What the page-table lookup per level and the sort by level cost.
+const runtime::ProbeVolume& levelVolume(int levels) {
+    static const auto make = [](int count) {
+        lattice::ProbeField f = test::syntheticField(3, {40, 12, 40}, 3, {0.02, 0.03, 0.0});
+        const double zMid = 0.5 * f.layout.spacing * double(f.layout.dims.z - 1);
+        SplitMix64 rng(11);
+        for (int k = 1; k <= count; ++k) {
+            lattice::ProbeField l;
+            l.order = f.order;
+            l.hasDistances = true;
+            l.layout = f.levelLayout(k);
+            const double h = l.layout.spacing;
+            const glm::ivec3 lo(0, 0, int((zMid - 1.0) / h)), hi(int(4.0 / h), l.layout.dims.y - 1, int((zMid + 1.0) / h));
+            std::vector<glm::ivec3> bricks;
+            const glm::ivec3 bd = l.layout.brickDims();
+            for (int z = 0; z < bd.z; ++z)
+                for (int y = 0; y < bd.y; ++y)
+                    for (int x = 0; x < bd.x; ++x)
+                        if (x * lattice::kBrickSize <= hi.x && z * lattice::kBrickSize <= hi.z && (z + 1) * lattice::kBrickSize > lo.z)
+                            bricks.emplace_back(x, y, z);
+            l.allocate(bricks);
+            for (std::size_t i = 0; i < l.probeCapacity(); ++i) {
+                const glm::ivec3 q = l.probeCoord(i);
+                if (!l.inLattice(i) || glm::any(glm::lessThan(q, lo)) || glm::any(glm::greaterThan(q, hi))) continue;
+                l.flags[i] = lattice::kProbeValid;
+                if (glm::all(glm::lessThan(q, hi))) l.flags[i] |= lattice::kProbeRefined;
+                for (int c = 0; c < 27; ++c) l.shOf(i)[c] = float(2 * rng.uniform() - 1);
+                for (int b = 0; b < lattice::kDistanceBins; ++b) {
+                    const float mean = float(h * (0.5 + rng.uniform()));
+                    l.distances[(i * lattice::kDistanceBins + std::size_t(b)) * 2] = mean;
+                    l.distances[(i * lattice::kDistanceBins + std::size_t(b)) * 2 + 1] = 1.1f * mean * mean;
+                }
+            }
+            f.levels.push_back(std::move(l));
+        }
+        return runtime::ProbeVolume(std::move(f));
+    };
+    static const runtime::ProbeVolume one = make(1), two = make(2);
+    // levels = −1: one uniform lattice at level 1's spacing over the same box, the raster's
+    // cells as dense as in level 1 (the lookup's cost is the difference from levels = 1).
+    static const runtime::ProbeVolume fine = [] {
+        lattice::ProbeField f = test::syntheticField(3, {79, 23, 79}, 5, {0.0, 0.0, 0.0});
+        f.layout.spacing = 0.2;
+        return runtime::ProbeVolume(std::move(f));
+    }();
+    return levels == 0 ? volume(3) : levels == 1 ? one : levels == 2 ? two : fine;
+}
+
+// Args: levels (0, 1, 2; −1 the uniform fine lattice), batch kind, leak-aware.
+void BM_Levels(benchmark::State& state) {
+    const runtime::ProbeVolume& v = levelVolume(int(state.range(0)));
+    const runtime::SampleOptions o{false, state.range(2) != 0};
+    Batch b = makeBatch(v, int(state.range(1)));
+    for (auto _ : state) {
+        v.irradianceBatch(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], b.out[0], b.out[1], b.out[2], o);
+        benchmark::DoNotOptimize(b.out[0].data());
+    }
+    state.SetItemsProcessed(state.iterations() * std::int64_t(b.in[0].size()));
+}
+BENCHMARK(BM_Levels)
+    ->ArgNames({"levels", "batch", "leak"})
+    ->Args({0, 1, 0})->Args({-1, 1, 0})->Args({1, 1, 0})->Args({2, 1, 0})->Args({0, 2, 0})->Args({-1, 2, 0})->Args({1, 2, 0})->Args({2, 2, 0})
+    ->Args({0, 1, 1})->Args({1, 1, 1})->Args({0, 0, 0})->Args({1, 0, 0})
     ->Unit(benchmark::kMicrosecond);
 
 } // namespace

@@ -182,6 +182,8 @@ TEST(Levels, OutputDoesNotDependOnTheThreadCount) {
         tbb::global_control c(tbb::global_control::max_allowed_parallelism, std::size_t(t + 1));
         bake::BakeOptions o = levelOptions();
         o.levels = 1;
+        o.cubeRes = 8;
+        o.bounces = 2;
         bytes[t] = lattice::serializeProbeFile(test::bakeField(traced.tracer, o));
     }
     EXPECT_EQ(bytes[0], bytes[1]);

@@ -67,6 +67,43 @@ std::vector<std::int32_t> brickNeighbours(const lattice::ProbeField& f) {
 }
 } // namespace
 
+std::size_t ProbeVolume::levelAt(const glm::vec3& p) const {
+    // The page table first: the level-0 cell's level when all of it is one level.
+    if (!mCellLevel.empty()) {
+        const lattice::LatticeLayout& L0 = mField.layout;
+        const float invH = mLevelLookup[0].invSpacing * 0.5f; // level 1's is exactly twice level 0's
+        std::size_t index = 0, stride = 1;
+        bool inside = true;
+        for (int a = 0; a < 3 && inside; ++a) {
+            const float g = (p[a] - mLevelLookup[0].origin[a]) * invH;
+            inside = g >= 0.0f && g < float(L0.dims[a] - 1);
+            if (inside) index += stride * std::size_t(int(g));
+            stride *= std::size_t(L0.dims[a] - 1);
+        }
+        if (inside && mCellLevel[index] != kMixedCell) return mCellLevel[index];
+    }
+    // lattice::ProbeField::levelAt<glm::vec3> with its per-level constants precomputed: the
+    // same float operations, so the same level for every point.
+    for (std::size_t k = mLevelLookup.size(); k >= 1; --k) {
+        const LevelLookup& L = mLevelLookup[k - 1];
+        glm::ivec3 base;
+        bool inside = true;
+        for (int a = 0; a < 3 && inside; ++a) {
+            const float g = (p[a] - L.origin[a]) * L.invSpacing;
+            inside = g >= -L.edge && g <= L.last[a];
+            if (inside) base[a] = std::min(int(std::max(g, 0.0f)), L.maxBase[a]);
+        }
+        if (!inside) continue;
+        const glm::ivec3 b = base / lattice::kBrickSize, l = base % lattice::kBrickSize;
+        const lattice::ProbeField& f = mField.levels[k - 1];
+        const std::int32_t slot = f.brickTable[lattice::LatticeLayout::brickIndex(b, L.brickDims)];
+        if (slot >= 0 && (f.flags[std::size_t(slot) * lattice::kProbesPerBrick + std::size_t(l.x + lattice::kBrickSize * (l.y + lattice::kBrickSize * l.z))] &
+                          lattice::kProbeRefined))
+            return k;
+    }
+    return 0;
+}
+
 ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
     if (mField.order < 1 || mField.order > kMaxRuntimeOrder) // the kernels' stack buffers
         throw InvalidArgument("ProbeVolume: field.order: expected 1 to " + std::to_string(kMaxRuntimeOrder) + ", got " +
@@ -75,6 +112,41 @@ ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
     mFallback.assign(std::size_t(n), glm::vec3(0.0f));
     for (int i = 0; i < n; ++i) mIrradianceScale.push_back(float(sh::clampedCosineCoefficient(sh::bandOf(i))));
     for (std::size_t k = 0; k <= mField.levels.size(); ++k) mBrickNeighbours.push_back(brickNeighbours(mField.level(k)));
+    for (const lattice::ProbeField& l : mField.levels) {
+        LevelLookup L;
+        L.origin = glm::vec3(float(l.layout.origin.x), float(l.layout.origin.y), float(l.layout.origin.z));
+        L.invSpacing = float(1.0 / l.layout.spacing);
+        L.edge = float(lattice::kLevelEdge);
+        for (int a = 0; a < 3; ++a) {
+            L.last[a] = float(l.layout.dims[a] - 1) + float(lattice::kLevelEdge);
+            L.maxBase[a] = std::max(0, l.layout.dims[a] - 2);
+        }
+        L.brickDims = l.layout.brickDims();
+        mLevelLookup.push_back(L);
+    }
+    // The page table: per level-0 cell, the level every point of it samples, or kMixedCell.
+    // A cell is level k when all its 8^k cells of level k are refined and none of a finer
+    // level; counted from the refined flags. Built only for lattices up to kMaxPageTable cells.
+    const glm::ivec3 cells = glm::max(mField.layout.dims - 1, glm::ivec3(0));
+    const std::uint64_t cellCount = std::uint64_t(cells.x) * std::uint64_t(cells.y) * std::uint64_t(cells.z);
+    if (!mField.levels.empty() && cellCount > 0 && cellCount <= kMaxPageTable) {
+        std::vector<std::vector<std::uint16_t>> refined(mField.levels.size(), std::vector<std::uint16_t>(cellCount, 0));
+        for (std::size_t k = 1; k <= mField.levels.size(); ++k) {
+            const lattice::ProbeField& l = mField.levels[k - 1];
+            for (std::size_t i = 0; i < l.probeCapacity(); ++i) {
+                if (!(l.flags[i] & lattice::kProbeRefined) || !l.inLattice(i)) continue;
+                const glm::ivec3 c = glm::min(l.probeCoord(i) >> int(k), cells - 1);
+                ++refined[k - 1][std::size_t(c.x) + std::size_t(cells.x) * (std::size_t(c.y) + std::size_t(cells.y) * std::size_t(c.z))];
+            }
+        }
+        mCellLevel.assign(cellCount, 0);
+        for (std::size_t c = 0; c < cellCount; ++c) {
+            std::size_t deepest = 0;
+            for (std::size_t k = 1; k <= mField.levels.size(); ++k)
+                if (refined[k - 1][c] > 0) deepest = k;
+            if (deepest > 0) mCellLevel[c] = refined[deepest - 1][c] == std::uint16_t(1u << (3 * deepest)) ? std::uint8_t(deepest) : kMixedCell;
+        }
+    }
     if (mField.hasGradients) {
         mShAtLattice = mField.sh;
         for (std::size_t i = 0; i < mField.probeCapacity(); ++i) {
@@ -119,7 +191,7 @@ float ProbeVolume::visibilityAt(const Corners& cs, std::size_t light) const {
 }
 
 ProbeVolume::Corners ProbeVolume::corners(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {
-    const lattice::ProbeField& f = mField.level(mField.levelAt(pos));
+    const lattice::ProbeField& f = mField.level(levelAt(pos));
     const lattice::LatticeLayout& L = f.layout;
     // The same float arithmetic as the batch kernel, so that both pick the same cell.
     const float h = float(L.spacing), invH = float(1.0 / L.spacing);
@@ -686,8 +758,18 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
         const std::size_t m = std::min(kChunk, count - c0);
         std::fill(std::begin(starts), std::end(starts), 0);
         for (std::size_t i = 0; i < m; ++i) {
-            level[i] = mField.levelAt(glm::vec3(px[c0 + i], py[c0 + i], pz[c0 + i]));
+            level[i] = levelAt(glm::vec3(px[c0 + i], py[c0 + i], pz[c0 + i]));
             ++starts[level[i] + 1];
+        }
+        if (starts[1] == m || starts[1] == 0) { // one level for the whole chunk (common when coherent): no copies
+            std::size_t k = 0;
+            while (starts[k + 1] == 0) ++k;
+            const Points pts{{px.data() + c0, py.data() + c0, pz.data() + c0, nx.data() + c0, ny.data() + c0, nz.data() + c0},
+                             {r.data() + c0, g.data() + c0, b.data() + c0}, m};
+            if (starts[k + 1] == m) {
+                irradianceKernel(input(k), pts);
+                continue;
+            }
         }
         for (std::size_t k = 1; k < std::size(starts); ++k) starts[k] += starts[k - 1];
         std::size_t fill[kMaxProbeLevels + 1];

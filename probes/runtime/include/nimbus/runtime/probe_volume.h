@@ -104,7 +104,24 @@ private:
     /// Σ_l v_l · directIrradiance_l at a point (Layer::Total), scaled by (1 − fade).
     glm::vec3 runtimeDirect(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options) const;
 
+    /// The level a point is sampled from (lattice::ProbeField::levelAt, precomputed).
+    std::size_t levelAt(const glm::vec3& positionWS) const;
+
     lattice::ProbeField mField;
+    /// Per finer level, the constants levelAt needs.
+    struct LevelLookup {
+        glm::vec3 origin{0.0f};
+        float invSpacing = 1.0f, edge = 0.0f;
+        glm::vec3 last{0.0f};   ///< dims − 1 + edge
+        glm::ivec3 maxBase{0};  ///< dims − 2
+        glm::ivec3 brickDims{1};
+    };
+    std::vector<LevelLookup> mLevelLookup;
+    /// Per level-0 cell (x + cx·(y + cy·z)), the level all of it samples, or kMixedCell (look
+    /// the point up level by level); empty without levels or above kMaxPageTable cells.
+    static constexpr std::uint8_t kMixedCell = 0xff;
+    static constexpr std::uint64_t kMaxPageTable = 1ull << 22;
+    std::vector<std::uint8_t> mCellLevel;
     std::vector<glm::vec3> mFallback;
     std::vector<float> mIrradianceScale; ///< Â_l per coefficient (clamped cosine, band-wise)
     /// With gradients: per probe, SH − gradient · capture offset (n² × 3 floats), so that the
