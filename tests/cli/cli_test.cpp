@@ -457,7 +457,7 @@ TEST_F(Cli, VizRendersEveryMode) {
     const std::string probes = (dir / "cb.nprobe").string(), flat = (dir / "flat.nprobe").string();
     ASSERT_EQ(run("bake " + scene + " -o " + probes + " --quality draft --gradients capture --error-points 0").exitCode, 0);
     ASSERT_EQ(run("bake " + scene + " -o " + flat + " --quality draft --error-points 0").exitCode, 0);
-    for (const char* mode : {"spheres", "slice", "gradients", "validity"}) {
+    for (const char* mode : {"spheres", "slice", "gradients", "validity", "levels"}) {
         const std::string png = (dir / (std::string(mode) + ".png")).string();
         const Result r = runWithDisplay("viz " + probes + " -o " + png + " --mode " + mode + " --size 160x120 --json");
         ASSERT_EQ(r.exitCode, 0) << r.out;

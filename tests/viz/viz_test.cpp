@@ -177,6 +177,51 @@ TEST(Viz, InvalidProbesInTheirMarkerColour) {
     std::filesystem::remove_all(dir);
 }
 
+// Levels mode: a field with a finer level over part of it shows that level's colour where it
+// refined (at least kSphere pixels of it), and a field without levels none.
+TEST(Viz, LevelsShowWhereTheBakeRefined) {
+    constexpr int kSphere = 40;
+    if (!std::getenv("DISPLAY")) GTEST_SKIP() << "no X display (ctest runs this under xvfb-run)";
+    const auto dir = test::scratchDir("viz_levels");
+    auto levelPixels = [](const Pixels& p) {
+        int n = 0;
+        for (std::size_t k = 0; k + 2 < p.rgb.size(); k += 3)
+            if (p.rgb[k] == viz::kLevelColours[1][0] && p.rgb[k + 1] == viz::kLevelColours[1][1] && p.rgb[k + 2] == viz::kLevelColours[1][2]) ++n;
+        return n;
+    };
+    int count[2];
+    for (const bool withLevel : {true, false}) {
+        lattice::ProbeField f = makeField(false);
+        if (withLevel) {
+            lattice::ProbeField l;
+            l.order = f.order;
+            l.layout = f.levelLayout(1);
+            const glm::ivec3 bd = l.layout.brickDims();
+            std::vector<glm::ivec3> bricks;
+            for (int z = 0; z < bd.z; ++z)
+                for (int y = 0; y < bd.y; ++y)
+                    for (int x = 0; x < bd.x; ++x) bricks.emplace_back(x, y, z);
+            l.allocate(bricks);
+            for (std::size_t i = 0; i < l.probeCapacity(); ++i) {
+                const glm::ivec3 q = l.probeCoord(i);
+                if (!l.inLattice(i) || q.x > 2) continue; // the level refines the cells of x < 1 m
+                l.flags[i] = lattice::kProbeValid;
+                if (q.x < 2 && q.y < l.layout.dims.y - 1 && q.z < l.layout.dims.z - 1) l.flags[i] |= lattice::kProbeRefined;
+            }
+            f.levels.push_back(std::move(l));
+        }
+        viz::VizOptions o;
+        o.mode = viz::Mode::Levels;
+        o.width = 320;
+        o.height = 240;
+        viz::renderProbeField(f, o, dir / "l.png");
+        count[withLevel ? 0 : 1] = levelPixels(readPng(dir / "l.png"));
+    }
+    EXPECT_GT(count[0], kSphere);
+    EXPECT_EQ(count[1], 0);
+    std::filesystem::remove_all(dir);
+}
+
 TEST(Viz, RefusesBadRequests) {
     lattice::ProbeField f = makeField(true);
     f.hasGradients = false;

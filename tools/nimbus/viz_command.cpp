@@ -1,4 +1,4 @@
-// `nimbus viz FILE.nprobe -o IMAGE.png [--mode spheres|slice|gradients|validity] [--camera …]
+// `nimbus viz FILE.nprobe -o IMAGE.png [--mode spheres|slice|gradients|validity|levels] [--camera …]
 //      [--size WxH] [--scene SCENE] [--slice-axis x|y|z] [--slice-at M] [--exposure E] [--json]`
 // An offscreen VTK rendering of a baked probe field (nimbus::viz, docs/viz.md). Debian's VTK
 // draws through GLX, so without a display the command starts its own Xvfb (display.cpp).
@@ -43,7 +43,7 @@ void runViz(const VizArgs& a) {
     const auto [w, h] = parseImageSize(a.size);
     ensureDisplay("viz", w, h);
     static const std::map<std::string, viz::Mode> kModes{
-        {"spheres", viz::Mode::Spheres}, {"slice", viz::Mode::Slice}, {"gradients", viz::Mode::Gradients}, {"validity", viz::Mode::Validity}};
+        {"spheres", viz::Mode::Spheres}, {"slice", viz::Mode::Slice}, {"gradients", viz::Mode::Gradients}, {"validity", viz::Mode::Validity}, {"levels", viz::Mode::Levels}};
     const lattice::ProbeField field = lattice::readProbeFile(a.file);
     viz::VizOptions o;
     o.mode = kModes.at(a.mode);
@@ -106,9 +106,9 @@ void addVizCommand(CLI::App& app) {
     CLI::App* cmd = app.add_subcommand("viz", "Render a probe field with VTK (offscreen PNG)");
     cmd->add_option("file", va->file, "Probe field (.nprobe)")->required();
     cmd->add_option("-o,--output", va->output, "Output PNG")->required();
-    cmd->add_option("--mode", va->mode, "spheres (SH-shaded probes), slice, gradients or validity")
+    cmd->add_option("--mode", va->mode, "spheres (SH-shaded probes), slice, gradients, validity or levels")
         ->capture_default_str()
-        ->check(CLI::IsMember({"spheres", "slice", "gradients", "validity"}));
+        ->check(CLI::IsMember({"spheres", "slice", "gradients", "validity", "levels"}));
     cmd->add_option("--camera", va->camera, "eye_x,eye_y,eye_z,target_x,target_y,target_z[,fov_degrees]");
     cmd->add_option("--size", va->size, "Image size WxH")->capture_default_str();
     cmd->add_option("--scene", va->scene, "Scene JSON whose meshes are drawn faintly (default: the one the field was baked from)");

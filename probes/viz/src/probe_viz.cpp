@@ -316,6 +316,30 @@ VizReport renderProbeField(const lattice::ProbeField& f, const VizOptions& o, co
         ren->AddActor2D(bar);
         break;
     }
+    case Mode::Levels: {
+        modeName = "levels (" + std::to_string(f.levels.size() + 1) + ")";
+        for (std::size_t k = 0; k <= f.levels.size(); ++k) {
+            const lattice::ProbeField& l = f.level(k);
+            std::vector<Probe> used;
+            for (const Probe& p : latticeProbes(l))
+                if (k == 0 || p.flags != 0) used.push_back(p); // a finer level's: those its refined cells use
+            const double r = radius * l.layout.spacing / spacing;
+            addUnlit(ren, probeSpheres(used, r, [&](const Probe& p, const glm::dvec3&) {
+                return (p.flags & lattice::kProbeValid) ? kLevelColours[k] : kInvalidMarker;
+            }));
+        }
+        lut->IndexedLookupOn();
+        lut->SetNumberOfTableValues(vtkIdType(f.levels.size() + 1));
+        for (std::size_t k = 0; k <= f.levels.size(); ++k) {
+            const auto& c = kLevelColours[k];
+            lut->SetTableValue(vtkIdType(k), c[0] / 255.0, c[1] / 255.0, c[2] / 255.0, 1.0);
+            lut->SetAnnotation(vtkVariant(int(k)), (std::to_string(f.level(k).layout.spacing).substr(0, 6) + " m").c_str());
+        }
+        vtkNew<vtkScalarBarActor> bar = scalarBar(lut, "Level", o.height);
+        bar->SetHeight(0.3);
+        ren->AddActor2D(bar);
+        break;
+    }
     case Mode::Slice: {
         const char axisName[3] = {'x', 'y', 'z'};
         const int ax = o.sliceAxis;

@@ -13,6 +13,10 @@
 //   Validity  every probe coloured by its state: valid (green), relocated (yellow, with a
 //             line to its capture position), filled by dilation (orange), invalid (magenta,
 //             the marker colour kInvalidMarker); a categorical colour bar.
+//   Levels    every probe of every level (ProbeField::levels) coloured by its level
+//             (kLevelColours: level 0 slate, 1 green, 2 yellow, 3 red), its radius scaled with
+//             the level's spacing (invalid ones in kInvalidMarker), so where the bake refined
+//             shows; a categorical colour bar of the levels' spacings.
 // In every mode invalid probes are drawn in kInvalidMarker and relocated probes get a line to
 // where they were captured; the scene's meshes, when given, are drawn faintly for context.
 //
@@ -32,13 +36,15 @@
 
 namespace nimbus::viz {
 
-enum class Mode { Spheres, Slice, Gradients, Validity };
+enum class Mode { Spheres, Slice, Gradients, Validity, Levels };
 
 /// sRGB 8-bit colours of the probe states.
 inline constexpr std::array<unsigned char, 3> kInvalidMarker{255, 0, 255};
 inline constexpr std::array<unsigned char, 3> kValidColour{40, 200, 60};
 inline constexpr std::array<unsigned char, 3> kRelocatedColour{255, 220, 0};
 inline constexpr std::array<unsigned char, 3> kFilledColour{255, 130, 0};
+/// sRGB 8-bit colours of levels 0 to 3 (Mode::Levels).
+inline constexpr std::array<std::array<unsigned char, 3>, 4> kLevelColours{{{110, 120, 150}, {40, 200, 60}, {250, 210, 0}, {230, 40, 40}}};
 
 struct Camera {
     glm::dvec3 eye{0.0}, target{0.0};
