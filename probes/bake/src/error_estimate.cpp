@@ -172,6 +172,10 @@ double percentile95(std::vector<double> v) {
 }
 } // namespace
 
+double relativeError(const glm::dvec3& value, const glm::dvec3& reference, double floor) {
+    return glm::length(value - reference) / std::sqrt(3.0) / std::max({(reference.x + reference.y + reference.z) / 3.0, floor, 1e-12});
+}
+
 ErrorEstimate estimateError(const lattice::ProbeField& field, const ErrorPoints& pts, const SampleOptions& options) {
     ErrorEstimate est;
     if (pts.points.empty()) return est;
@@ -184,7 +188,7 @@ ErrorEstimate estimateError(const lattice::ProbeField& field, const ErrorPoints&
     for (std::size_t k = 0; k < pts.points.size(); ++k) {
         const glm::dvec3& r = pts.reference[k];
         const double denom = std::max({(r.x + r.y + r.z) / 3.0, 0.1 * meanE, 1e-12});
-        rel[k] = glm::length(sampleIrradiance(field, pts.points[k], pts.normals[k], options) - r) / std::sqrt(3.0) / denom;
+        rel[k] = relativeError(sampleIrradiance(field, pts.points[k], pts.normals[k], options), r, 0.1 * meanE);
         est.mean += rel[k] / double(rel.size());
         est.referenceNoise += glm::length(pts.referenceError[k]) / std::sqrt(3.0) / denom / double(rel.size());
         byGroup[std::size_t(k < pts.groups.size() ? int(pts.groups[k]) : 0)].push_back(rel[k]);

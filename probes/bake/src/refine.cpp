@@ -2,6 +2,7 @@
 #include <nimbus/bake/refine.h>
 
 #include <nimbus/bake/dilate.h>
+#include <nimbus/bake/error_estimate.h>
 #include <nimbus/bake/sample.h>
 #include <nimbus/lattice/runtime_light.h>
 #include <nimbus/sh/convolution.h>
@@ -52,11 +53,10 @@ AxisIrradiance axisIrradiance(const lattice::ProbeField& field, const ProbeCaptu
 
 double meanRGB(const glm::dvec3& e) { return (e.x + e.y + e.z) / 3.0; }
 
-// The bake report's relative error (error_estimate.cpp), averaged over the axes.
+// The bake report's relative error (error_estimate.h), averaged over the axes.
 double cellError(const AxisIrradiance& e, double floor) {
     double sum = 0.0;
-    for (std::size_t a = 0; a < 6; ++a)
-        sum += glm::length(e.interpolated[a] - e.truth[a]) / std::sqrt(3.0) / std::max({meanRGB(e.truth[a]), floor, 1e-12});
+    for (std::size_t a = 0; a < 6; ++a) sum += relativeError(e.interpolated[a], e.truth[a], floor);
     return sum / 6.0;
 }
 

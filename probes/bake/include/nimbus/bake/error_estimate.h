@@ -56,4 +56,9 @@ struct ErrorEstimate {
 };
 ErrorEstimate estimateError(const lattice::ProbeField& field, const ErrorPoints& points, const SampleOptions& options);
 
+/// The estimate's measure for one value: the RGB distance of `value` from `reference` over √3,
+/// relative to the reference's mean RGB floored at `floor` [W/m²] (estimateError uses 10% of
+/// the points' mean irradiance; the refinement of nimbus/bake/refine.h the same of its cells).
+double relativeError(const glm::dvec3& value, const glm::dvec3& reference, double floor);
+
 } // namespace nimbus::bake
