@@ -17,7 +17,9 @@ if(NIMBUS_SANITIZE)
   endforeach()
   set(NIMBUS_SANITIZE_FLAGS -fsanitize=${NIMBUS_SANITIZE} -fno-omit-frame-pointer
       -fno-sanitize-recover=all)
-  add_compile_options(${NIMBUS_SANITIZE_FLAGS} -g)
+  # Debug information comes from the build type (tools/test.sh asks for -O1 -g1: line tables
+  # are all a sanitizer report needs, and they compile in half the time of -O2 -g).
+  add_compile_options(${NIMBUS_SANITIZE_FLAGS})
   add_link_options(${NIMBUS_SANITIZE_FLAGS})
 endif()
 
