@@ -1,6 +1,7 @@
 // Cube-map capture and analytic lights against closed forms: a uniform sky, an occluding
 // sphere, directional and point lights, and back-face detection.
 #include "scene_fixture.h"
+#include "sh_test_util.h"
 #include "scene_builders.h"
 #include "test_data.h"
 
@@ -21,6 +22,8 @@
 #include <cstdio>
 
 using namespace nimbus;
+using test::capSH;
+using test::legendre;
 
 namespace {
 
@@ -32,27 +35,6 @@ sh::RadianceSH capture(const scene::RayTracer& t, const glm::dvec3& p, int order
     return cubemap::probeRadianceSH(t, p, o, sh::CubeProjection(order, res));
 }
 
-double legendre(int l, double x) {
-    double p0 = 1.0, p1 = x;
-    if (l == 0) return 1.0;
-    for (int k = 2; k <= l; ++k) {
-        const double p2 = ((2.0 * k - 1.0) * x * p1 - (k - 1.0) * p0) / k;
-        p0 = p1;
-        p1 = p2;
-    }
-    return p1;
-}
-
-// Closed-form SH of a cap of half-angle α about `axis` with radiance 1.
-std::vector<double> capSH(int order, const glm::dvec3& axis, double alpha) {
-    std::vector<double> z(static_cast<std::size_t>(order));
-    const double x = std::cos(alpha);
-    for (int l = 0; l < order; ++l) {
-        const double integral = l == 0 ? 1.0 - x : (legendre(l - 1, x) - legendre(l + 1, x)) / (2.0 * l + 1.0);
-        z[std::size_t(l)] = std::sqrt((2.0 * l + 1.0) / (4.0 * kPi)) * 2.0 * kPi * integral;
-    }
-    return sh::rotateZonal(z, axis);
-}
 } // namespace
 
 // No geometry under a uniform sky L: the SH is exactly the constant L√(4π) (to the float

@@ -75,8 +75,8 @@ double passResidual(const CaptureContext& ctx, const lattice::ProbeField& field,
     return den > 0.0 ? std::sqrt(num / den) : 0.0;
 }
 
-// The next pass gathers from this pass's gatherable SH, dilated so that surfaces next to
-// invalid probes still gather light.
+// The next pass gathers from this pass's SH without the lights seen directly, dilated so that
+// surfaces next to invalid probes still gather light.
 void updateGather(const CaptureContext& ctx, int pass, const lattice::ProbeField& field, RadiosityState& state) {
     const std::size_t n = std::size_t(field.coefficientCount());
     lattice::ProbeField& gather = state.gather;
@@ -85,7 +85,7 @@ void updateGather(const CaptureContext& ctx, int pass, const lattice::ProbeField
         gather.flags[i] = field.flags[i];
         for (int a = 0; a < 3; ++a) gather.offsets[3 * i + std::size_t(a)] = field.offsets[3 * i + std::size_t(a)];
         for (std::size_t k = 0; k < n; ++k)
-            for (int ch = 0; ch < 3; ++ch) gather.shOf(i)[3 * k + std::size_t(ch)] = float(state.gatherable[i * n + k][ch]);
+            for (int ch = 0; ch < 3; ++ch) gather.shOf(i)[3 * k + std::size_t(ch)] = float(state.current[i * n + k][ch]);
     }
     dilate(gather, ctx.probes);
 }
@@ -130,10 +130,15 @@ RadiosityState::RadiosityState(const lattice::ProbeField& field) : gather(field)
     delta.assign(cells, glm::dvec3(0.0));
     current.assign(cells, glm::dvec3(0.0));
     previous.assign(cells, glm::dvec3(0.0));
-    gatherable.assign(cells, glm::dvec3(0.0));
     rays.assign(field.probeCapacity(), 0);
     gather.hasGradients = false;
     gather.gradients.clear();
+}
+
+sh::RadianceSH probeAreaLights(const CaptureContext& ctx, const glm::dvec3& pos, std::uint64_t key) {
+    // A stream of its own: the capture's jitter uses streamSeed(seed, key).
+    SplitMix64 rng(streamSeed(streamSeed(ctx.options.seed, key), 0xa2ea11u));
+    return cubemap::areaLightsSH(ctx.tracer, pos, ctx.options.order, kAreaLightSamples, rng);
 }
 
 glm::dvec3 probePosition(const lattice::ProbeField& field, std::size_t i) {
@@ -216,7 +221,8 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
             c = std::move(r.capture);
             leakStatistics(ctx, c, maxDistance, &field.distances[i * lattice::kDistanceBins * 2]);
             const sh::RadianceSH d = cubemap::analyticLightsSH(ctx.tracer, pos, o.order, false);
-            for (std::size_t k = 0; k < n; ++k) state.delta[i * n + k] = d[k];
+            const sh::RadianceSH area = probeAreaLights(ctx, pos, i);
+            for (std::size_t k = 0; k < n; ++k) state.delta[i * n + k] = d[k] + area[k];
             runtimeLightVisibility(ctx.tracer, pos, field.visibilityOf(i));
         }
         sh::RadianceSH s(o.order), lights(o.order);
@@ -224,10 +230,7 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
             ctx.table.projectPlanar(c.red, c.green, c.blue, s);
             ctx.table.projectPlanar(c.lightRed, c.lightGreen, c.lightBlue, lights);
         }
-        for (std::size_t k = 0; k < n; ++k) {
-            state.current[i * n + k] = s[k];
-            state.gatherable[i * n + k] = s[k] - lights[k];
-        }
+        for (std::size_t k = 0; k < n; ++k) state.current[i * n + k] = s[k] - lights[k];
         state.rays[i] = rays;
     });
     PassReport pr;
@@ -258,10 +261,12 @@ ProbeCapture captureProbe(const CaptureContext& ctx, const lattice::ProbeField& 
     const std::size_t n = std::size_t(o.order * o.order);
     out.sh.assign(n, glm::dvec3(0.0));
     if (r.valid) {
-        sh::RadianceSH s(o.order);
+        sh::RadianceSH s(o.order), lights(o.order);
         ctx.table.projectPlanar(r.capture.red, r.capture.green, r.capture.blue, s);
+        ctx.table.projectPlanar(r.capture.lightRed, r.capture.lightGreen, r.capture.lightBlue, lights);
         const sh::RadianceSH d = cubemap::analyticLightsSH(ctx.tracer, r.position, o.order, false);
-        for (std::size_t k = 0; k < n; ++k) out.sh[k] = s[k] + d[k];
+        const sh::RadianceSH area = probeAreaLights(ctx, r.position, key);
+        for (std::size_t k = 0; k < n; ++k) out.sh[k] = s[k] - lights[k] + d[k] + area[k];
     }
     return out;
 }

@@ -1,9 +1,11 @@
 // nimbus/bake/capture_pass.h — stage: one capture pass of progressive radiosity over every
 // probe (Nijasure 2004; Greger's irradiance volume), and the state it carries between passes.
 //
-// Pass 0 captures what each probe sees directly (emission, area lights, the environment),
-// tests it for geometry (relocate.h), records its leak statistics and the closed-form SH of
-// the delta lights. Each later pass captures again with every surface shading to
+// Pass 0 captures what each probe sees directly (emission, the environment), tests it for
+// geometry (relocate.h), records its leak statistics, the closed-form SH of the delta lights
+// and the sampled SH of the area lights it sees (cubemap::areaLightsSH, kAreaLightSamples²
+// each: the capture's own light texels alias and are dropped). Each later pass captures again
+// with every surface shading to
 //     Le + albedo/π · (E_lights(x, n) + E_probes(x, n))
 // (bounceRadiance) where E_probes gathers the previous pass's probes without their delta
 // lights and the area lights they saw directly, dilated, a little above the surface
@@ -58,12 +60,13 @@ private:
 
 /// Per-probe radiance of the radiosity passes, indexed by data slot (n² RGB each).
 struct RadiosityState {
-    std::vector<glm::dvec3> delta;      ///< closed-form SH of the delta lights (pass 0)
-    std::vector<glm::dvec3> current;    ///< this pass's capture
-    std::vector<glm::dvec3> previous;   ///< the previous pass's capture
-    std::vector<glm::dvec3> gatherable; ///< `current` without the area lights seen directly
-    /// The previous pass's gatherable SH as a field (float, no gradients, dilated): what
-    /// surfaces gather from in the next pass.
+    /// The lights seen directly (pass 0): the delta lights' closed-form SH and the area
+    /// lights' sampled SH; never gathered.
+    std::vector<glm::dvec3> delta;
+    std::vector<glm::dvec3> current;    ///< this pass's capture without the area lights' texels
+    std::vector<glm::dvec3> previous;   ///< the previous pass's `current`
+    /// The previous pass's `current` as a field (float, no gradients, dilated): what surfaces
+    /// gather from in the next pass.
     lattice::ProbeField gather;
     std::vector<std::uint64_t> rays; ///< rays of the last pass, per slot
     /// With cacheLights, the lights' irradiance at each surface hit of each probe's bounce
@@ -86,6 +89,15 @@ glm::dvec3 probePosition(const lattice::ProbeField& field, std::size_t i);
 /// the bundled level at 96 error points (0.75 m): leak-aware mean error 51% → 28%, under the
 /// lamps 48% → 10%; the other bundled scenes change by under 1.1 points (docs/benchmarks.md).
 inline constexpr double kGatherNormalBias = 0.25;
+
+/// Samples per axis of each area light a probe sees (cubemap::areaLightsSH): 16² shadow rays
+/// a light, a sixth of a 6×16² capture's rays. Under the Cornell box's light its direct light
+/// is within 0.6% of a 6×256² capture on average, where the capture's own texels are 18.6%
+/// off at R = 16 and 4.3% at R = 64 (test AreaLights.UnderTheCornellLight…).
+inline constexpr int kAreaLightSamples = 16;
+
+/// The directly seen area lights' SH at probe `key`'s position `pos` (seeded by the key).
+sh::RadianceSH probeAreaLights(const CaptureContext& ctx, const glm::dvec3& pos, std::uint64_t key);
 
 /// The probes' irradiance a surface hit gathers in a bounce pass (leak-aware, lifted by
 /// kGatherNormalBias).

@@ -68,6 +68,16 @@ Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& pointWS,
 /// their visibility instead: nimbus/lattice/runtime_light.h).
 sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order, bool runtimeLights = true);
 
+/// The radiance SH at `pointWS` of the sphere and rect lights it sees directly: each light's
+/// radiance integrated over its solid angle by `samplesPerAxis`² stratified samples, uniform
+/// in solid angle (a sphere's cone; a rectangle's spherical rectangle, Ureña, Fajardo and King
+/// 2013; a parallelogram that is not a rectangle falls back to uniform in area), each tested
+/// with a shadow ray, jittered from `rng`. A small light covers a few texels of a 6×R² capture
+/// and aliases (a point under a 25 cm light at R = 16 reads up to twice its irradiance from
+/// one side); this converges as the samples grow, whatever R (docs/bake.md "Area lights").
+/// A one-sided rect emits towards edgeU × edgeV only; a point inside a sphere light sees none.
+sh::RadianceSH areaLightsSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order, int samplesPerAxis, SplitMix64& rng);
+
 /// Irradiance E(x, n) at a point from every light of the scene by next-event estimation,
 /// with shadow rays leaving along `geometricNormalWS`: delta lights exactly, a sun disc, sphere
 /// and rect lights with `areaSamples` random samples each (averaged), drawn from `rng`.
