@@ -475,6 +475,36 @@ TEST_F(Cli, VizRendersEveryMode) {
     EXPECT_NE(missing.out.find("none.nprobe"), std::string::npos) << missing.out;
 }
 
+// `nimbus viz --mode error` measures what the bake's report measures: at the same points,
+// samples and seed its mean is the report's leak-aware mean (both read the same file's values;
+// 1e-6 allows the JSON's decimal rounding), the slice has its cells measured in free space only,
+// and a missing scene or a bad count is a clear error.
+TEST_F(Cli, VizErrorMeasuresWhatTheBakeReports) {
+    const std::string scene = std::string(NIMBUS_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.json";
+    const std::string probes = (dir / "cb.nprobe").string(), report = (dir / "r.json").string(), png = (dir / "e.png").string();
+    ASSERT_EQ(run("bake " + scene + " -o " + probes + " --quality draft --error-points 24 --report " + report).exitCode, 0);
+    const nlohmann::json baked = nlohmann::json::parse(std::ifstream(report));
+    const Result r = runWithDisplay("viz " + probes + " -o " + png + " --mode error --reference-points 24 --reference-samples 2048 " +
+                                    "--slice-cells 6 --size 160x120 --json");
+    ASSERT_EQ(r.exitCode, 0) << r.out;
+    const nlohmann::json j = nlohmann::json::parse(r.out.substr(r.out.find('{')));
+    EXPECT_EQ(j["error"]["points"], baked["error_estimate"]["points"]);
+    EXPECT_NEAR(j["error"]["mean_relative_error"].get<double>(), baked["error_estimate"]["leak_aware_mean_relative_error"].get<double>(), 1e-6);
+    EXPECT_NEAR(j["error"]["p95_relative_error"].get<double>(), baked["error_estimate"]["leak_aware_p95_relative_error"].get<double>(), 1e-6);
+    EXPECT_EQ(j["error"]["slice_cells"], 36);
+    EXPECT_GT(j["error"]["slice_measured"].get<int>(), 18) << "the box's middle is mostly free space";
+    EXPECT_LT(j["error"]["slice_measured"].get<int>(), 36) << "the blocks and walls are not";
+    EXPECT_GT(std::filesystem::file_size(png), 1000u);
+    // A scene that is not there: a clear error naming it, no image.
+    const Result bad = runWithDisplay("viz " + probes + " -o " + (dir / "x.png").string() + " --mode error --scene " + (dir / "none.json").string());
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("none.json"), std::string::npos) << bad.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));
+    const Result range = runWithDisplay("viz " + probes + " -o " + (dir / "x.png").string() + " --mode error --reference-points 0");
+    EXPECT_NE(range.exitCode, 0);
+    EXPECT_NE(range.out.find("--reference-points"), std::string::npos) << range.out;
+}
+
 namespace {
 
 // A PNG as 8-bit sRGB levels (OpenImageIO reads it as linear floats).

@@ -222,6 +222,49 @@ TEST(Viz, LevelsShowWhereTheBakeRefined) {
     std::filesystem::remove_all(dir);
 }
 
+// Mode::Error colours each point by its error on the ramp (0 at its dark-blue foot, the top of
+// the colour bar and beyond in its near-white head) and slice cells with no measurement in the
+// NaN grey: a field of zero errors shows no head colour, one point at 500% shows a sphere of it.
+TEST(Viz, ErrorColoursPointsAndSliceByTheirError) {
+    constexpr int kSphere = 40;
+    if (!std::getenv("DISPLAY")) GTEST_SKIP() << "no X display (ctest runs this under xvfb-run)";
+    const auto dir = test::scratchDir("viz_error");
+    const lattice::ProbeField f = makeField(false);
+    auto count = [](const Pixels& p, std::array<int, 3> c, int tol) {
+        int n = 0;
+        for (std::size_t k = 0; k + 2 < p.rgb.size(); k += 3)
+            if (std::abs(p.rgb[k] - c[0]) <= tol && std::abs(p.rgb[k + 1] - c[1]) <= tol && std::abs(p.rgb[k + 2] - c[2]) <= tol) ++n;
+        return n;
+    };
+    const std::array<int, 3> head{255, 255, 242}, nanGrey{64, 64, 69};
+    int heads[2], greys[2];
+    for (const bool bad : {false, true}) {
+        viz::VizOptions o;
+        o.mode = viz::Mode::Error;
+        o.width = 320;
+        o.height = 240;
+        o.camera = viz::Camera{{1.0, 1.0, 6.0}, {1.0, 1.0, 1.0}, 35.0};
+        for (int k = 0; k < 8; ++k) o.errorPoints.push_back({{0.25 * k, 1.0, 1.0}, 0.0});
+        if (bad) o.errorPoints[3].error = 5.0;
+        o.errorSlice.nu = 4;
+        o.errorSlice.nv = 4;
+        o.errorSlice.origin = {0.0, 0.0, 0.5};
+        o.errorSlice.du = {0.5, 0.0, 0.0};
+        o.errorSlice.dv = {0.0, 0.5, 0.0};
+        o.errorSlice.error.assign(16, 0.0);
+        if (bad) o.errorSlice.error[5] = std::nan("");
+        const viz::VizReport rep = viz::renderProbeField(f, o, dir / "e.png");
+        EXPECT_EQ(rep.maxIrradiance, bad ? 500.0 : 10.0) << "the bar's top: the points' p95 (of 8: the worst) rounded up to 10%, at least 10%";
+        const Pixels px = readPng(dir / "e.png");
+        heads[bad] = count(px, head, 2);
+        greys[bad] = count(px, nanGrey, 2);
+    }
+    EXPECT_LT(heads[0], kSphere / 4) << "no point is bad";
+    EXPECT_GT(heads[1], kSphere) << "the 500% point in the ramp's head colour";
+    EXPECT_GT(greys[1], greys[0] + 100) << "the unmeasured slice cell in the NaN grey";
+    std::filesystem::remove_all(dir);
+}
+
 TEST(Viz, RefusesBadRequests) {
     lattice::ProbeField f = makeField(true);
     f.hasGradients = false;
@@ -233,6 +276,12 @@ TEST(Viz, RefusesBadRequests) {
     } catch (const InvalidArgument& e) {
         EXPECT_NE(std::string(e.what()).find("without gradients"), std::string::npos) << e.what();
     }
+    o.mode = viz::Mode::Error; // no points
+    EXPECT_THROW(viz::renderProbeField(f, o, "never.png"), InvalidArgument);
+    o.errorPoints.push_back({glm::dvec3(0.0), 0.1});
+    o.errorSlice.nu = 2; // 2 × 2 cells and no values
+    o.errorSlice.nv = 2;
+    EXPECT_THROW(viz::renderProbeField(f, o, "never.png"), InvalidArgument);
     o.mode = viz::Mode::Slice;
     o.sliceAt = 99.0;
     f.hasGradients = true;

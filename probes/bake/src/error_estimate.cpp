@@ -22,14 +22,42 @@ const char* errorGroupName(ErrorGroup g) {
 
 namespace {
 
+// The lattice's cells, not its probe centres: receivers between the floor and the first layer
+// of probes (half a cell up) are where the sampler clamps, and they count.
+glm::dvec3 cellsLo(const lattice::ProbeField& f) { return f.layout.origin - 0.5 * f.layout.spacing; }
+glm::dvec3 cellsHi(const lattice::ProbeField& f) { return f.layout.position(f.layout.dims - glm::ivec3(1)) + 0.5 * f.layout.spacing; }
+
+// Free space inside the allocated lattice's cells.
+bool freeInLattice(const scene::RayTracer& tracer, const lattice::ProbeField& field, const glm::dvec3& x) {
+    if (!std::isfinite(x.x) || !std::isfinite(x.y) || !std::isfinite(x.z)) return false;
+    if (glm::any(glm::lessThan(x, cellsLo(field))) || glm::any(glm::greaterThan(x, cellsHi(field)))) return false;
+    const glm::ivec3 cell = glm::clamp(glm::ivec3(glm::floor((x - field.layout.origin) / field.layout.spacing + 0.5)), glm::ivec3(0),
+                                       field.layout.dims - glm::ivec3(1));
+    if (field.probeIndex(cell) < 0) return false; // outside the allocated (sparse) lattice
+    cubemap::CaptureOptions test;
+    test.resolution = 4;
+    return cubemap::renderCubeMap(tracer, x, test).backFaceFraction() == 0.0; // not inside or touching geometry
+}
+
+// The reference irradiance at every point of `out`.
+void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::uint64_t seed, ErrorPoints& out) {
+    out.reference.resize(out.points.size());
+    out.referenceError.resize(out.points.size());
+    reference::ReferenceOptions ro;
+    ro.samples = samples;
+    ro.seed = seed;
+    tbb::parallel_for(std::size_t(0), out.points.size(), [&](std::size_t k) {
+        const reference::IrradianceEstimate ref = reference::irradiance(tracer, out.points[k], out.normals[k], ro);
+        out.reference[k] = ref.mean;
+        out.referenceError[k] = ref.standardError;
+    });
+}
+
 // Draws candidate points of each group; `accept` decides free space and the lattice.
 class Candidates {
 public:
     Candidates(const scene::RayTracer& tracer, const lattice::ProbeField& field, SplitMix64& rng)
-        // The lattice's cells, not its probe centres: receivers between the floor and the first
-        // layer of probes (half a cell up) are where the sampler clamps, and they count.
-        : mTracer(tracer), mField(field), mRng(rng), mLo(field.layout.origin - 0.5 * field.layout.spacing),
-          mHi(field.layout.position(field.layout.dims - glm::ivec3(1)) + 0.5 * field.layout.spacing) {
+        : mTracer(tracer), mField(field), mRng(rng), mLo(cellsLo(field)), mHi(cellsHi(field)) {
         // Triangles by area, for the near-surface group.
         double total = 0.0;
         for (std::size_t m = 0; m < tracer.scene().meshes.size(); ++m) {
@@ -94,17 +122,7 @@ public:
         return glm::dvec3(std::nan(""));
     }
 
-    // Free space inside the allocated lattice.
-    bool accept(const glm::dvec3& x) const {
-        if (!std::isfinite(x.x) || !std::isfinite(x.y) || !std::isfinite(x.z)) return false;
-        if (glm::any(glm::lessThan(x, mLo)) || glm::any(glm::greaterThan(x, mHi))) return false;
-        const glm::ivec3 cell = glm::clamp(glm::ivec3(glm::floor((x - mField.layout.origin) / mField.layout.spacing + 0.5)), glm::ivec3(0),
-                                           mField.layout.dims - glm::ivec3(1));
-        if (mField.probeIndex(cell) < 0) return false; // outside the allocated (sparse) lattice
-        cubemap::CaptureOptions test;
-        test.resolution = 4;
-        return cubemap::renderCubeMap(mTracer, x, test).backFaceFraction() == 0.0; // not inside or touching geometry
-    }
+    bool accept(const glm::dvec3& x) const { return freeInLattice(mTracer, mField, x); }
 
 private:
     double lerp(double a, double b) { return a + mRng.uniform() * (b - a); }
@@ -152,16 +170,24 @@ ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::Probe
         }
         if (!found) active.erase(active.begin() + std::ptrdiff_t(slot));
     }
-    out.reference.resize(out.points.size());
-    out.referenceError.resize(out.points.size());
-    reference::ReferenceOptions ro;
-    ro.samples = samples;
-    ro.seed = seed;
-    tbb::parallel_for(std::size_t(0), out.points.size(), [&](std::size_t k) {
-        const reference::IrradianceEstimate ref = reference::irradiance(tracer, out.points[k], out.normals[k], ro);
-        out.reference[k] = ref.mean;
-        out.referenceError[k] = ref.standardError;
-    });
+    addReference(tracer, samples, seed, out);
+    return out;
+}
+
+ErrorPoints referenceAt(const scene::RayTracer& tracer, const lattice::ProbeField& field, const std::vector<glm::dvec3>& points,
+                        const glm::dvec3& normal, std::uint64_t samples, std::uint64_t seed, std::vector<std::size_t>* kept) {
+    std::vector<char> free(points.size());
+    tbb::parallel_for(std::size_t(0), points.size(), [&](std::size_t k) { free[k] = freeInLattice(tracer, field, points[k]); });
+    ErrorPoints out;
+    if (kept) kept->clear();
+    for (std::size_t k = 0; k < points.size(); ++k) {
+        if (!free[k]) continue;
+        out.points.push_back(points[k]);
+        out.normals.push_back(normal);
+        out.groups.push_back(ErrorGroup::Open);
+        if (kept) kept->push_back(k);
+    }
+    addReference(tracer, samples, seed, out);
     return out;
 }
 
@@ -176,19 +202,29 @@ double relativeError(const glm::dvec3& value, const glm::dvec3& reference, doubl
     return glm::length(value - reference) / std::sqrt(3.0) / std::max({(reference.x + reference.y + reference.z) / 3.0, floor, 1e-12});
 }
 
+double errorFloor(const ErrorPoints& pts) {
+    // In shadow or facing away from the light E is near zero, where a ratio means nothing.
+    double meanE = 0.0;
+    for (const auto& e : pts.reference) meanE += (e.x + e.y + e.z) / 3.0 / double(pts.reference.size());
+    return 0.1 * meanE;
+}
+
+std::vector<double> pointErrors(const lattice::ProbeField& field, const ErrorPoints& pts, const SampleOptions& options, double floor) {
+    std::vector<double> rel(pts.points.size());
+    for (std::size_t k = 0; k < pts.points.size(); ++k)
+        rel[k] = relativeError(sampleIrradiance(field, pts.points[k], pts.normals[k], options), pts.reference[k], floor);
+    return rel;
+}
+
 ErrorEstimate estimateError(const lattice::ProbeField& field, const ErrorPoints& pts, const SampleOptions& options) {
     ErrorEstimate est;
     if (pts.points.empty()) return est;
-    // Relative to the reference, floored at 10% of the points' mean irradiance: in shadow or
-    // facing away from the light E is near zero, where a ratio means nothing.
-    double meanE = 0.0;
-    for (const auto& e : pts.reference) meanE += (e.x + e.y + e.z) / 3.0 / double(pts.reference.size());
-    std::vector<double> rel(pts.points.size());
+    const double floor = errorFloor(pts);
+    const std::vector<double> rel = pointErrors(field, pts, options, floor);
     std::array<std::vector<double>, kErrorGroups> byGroup;
     for (std::size_t k = 0; k < pts.points.size(); ++k) {
         const glm::dvec3& r = pts.reference[k];
-        const double denom = std::max({(r.x + r.y + r.z) / 3.0, 0.1 * meanE, 1e-12});
-        rel[k] = relativeError(sampleIrradiance(field, pts.points[k], pts.normals[k], options), r, 0.1 * meanE);
+        const double denom = std::max({(r.x + r.y + r.z) / 3.0, floor, 1e-12});
         est.mean += rel[k] / double(rel.size());
         est.referenceNoise += glm::length(pts.referenceError[k]) / std::sqrt(3.0) / denom / double(rel.size());
         byGroup[std::size_t(k < pts.groups.size() ? int(pts.groups[k]) : 0)].push_back(rel[k]);

@@ -23,6 +23,7 @@
 #include <vtkNew.h>
 #include <vtkOutlineSource.h>
 #include <vtkPNGWriter.h>
+#include <vtkCellData.h>
 #include <vtkPointData.h>
 #include <vtkPoints.h>
 #include <vtkPolyData.h>
@@ -181,6 +182,13 @@ VizReport renderProbeField(const lattice::ProbeField& f, const VizOptions& o, co
     if (o.mode == Mode::Gradients && !f.hasGradients)
         throw InvalidArgument("viz: gradients: the probe field was baked without gradients (expected one baked with BakeOptions::gradients)");
     if (!(o.exposure >= 0.0) || !(o.probeRadius >= 0.0)) throw InvalidArgument("viz: exposure and probe radius: expected >= 0");
+    if (o.mode == Mode::Error) {
+        if (o.errorPoints.empty()) throw InvalidArgument("viz: error: expected at least one error point (VizOptions::errorPoints)");
+        const ErrorSlice& sl = o.errorSlice;
+        if (sl.nu < 0 || sl.nv < 0 || sl.error.size() != std::size_t(sl.nu) * std::size_t(sl.nv))
+            throw InvalidArgument("viz: error slice: expected nu × nv = " + std::to_string(std::int64_t(sl.nu) * sl.nv) + " values, got " +
+                                  std::to_string(sl.error.size()));
+    }
     if (!std::getenv("DISPLAY"))
         throw FileError("viz: no X display to render with (DISPLAY is unset): run under xvfb-run, or let 'nimbus viz' start it");
 
@@ -338,6 +346,61 @@ VizReport renderProbeField(const lattice::ProbeField& f, const VizOptions& o, co
         vtkNew<vtkScalarBarActor> bar = scalarBar(lut, "Level", o.height);
         bar->SetHeight(0.3);
         ren->AddActor2D(bar);
+        break;
+    }
+    case Mode::Error: {
+        std::vector<double> errs;
+        for (const ErrorSample& e : o.errorPoints) errs.push_back(e.error);
+        std::sort(errs.begin(), errs.end());
+        const double p95 = errs[std::min(errs.size() - 1, std::size_t(std::ceil(0.95 * double(errs.size()))) - 1)];
+        rep.maxIrradiance = std::max(10.0, std::ceil(100.0 * p95 / 10.0) * 10.0); // a round top, in %
+        fillRamp(lut, 0.0, rep.maxIrradiance);
+        lut->SetNanColor(0.25, 0.25, 0.27, 1.0);
+        auto colourOf = [&](double rel) {
+            double c[3];
+            lut->GetColor(std::min(100.0 * rel, rep.maxIrradiance), c);
+            return std::array<unsigned char, 3>{static_cast<unsigned char>(255.0 * c[0] + 0.5), static_cast<unsigned char>(255.0 * c[1] + 0.5),
+                                                static_cast<unsigned char>(255.0 * c[2] + 0.5)};
+        };
+        std::vector<Probe> points;
+        for (std::size_t k = 0; k < o.errorPoints.size(); ++k) points.push_back({k, o.errorPoints[k].position, lattice::kProbeValid});
+        addUnlit(ren, probeSpheres(points, 0.7 * radius, [&](const Probe& p, const glm::dvec3&) { return colourOf(o.errorPoints[p.index].error); }));
+        const ErrorSlice& sl = o.errorSlice;
+        modeName = "error at " + std::to_string(points.size()) + " points" + (sl.nu > 0 ? " and a slice" : "");
+        if (sl.nu > 0 && sl.nv > 0) {
+            vtkNew<vtkPoints> pts;
+            vtkNew<vtkCellArray> quads;
+            vtkNew<vtkDoubleArray> val;
+            val->SetName("relative error (%)");
+            for (int j = 0; j <= sl.nv; ++j)
+                for (int i = 0; i <= sl.nu; ++i) {
+                    const glm::dvec3 p = sl.origin + double(i) * sl.du + double(j) * sl.dv;
+                    pts->InsertNextPoint(p.x, p.y, p.z);
+                }
+            for (int j = 0; j < sl.nv; ++j)
+                for (int i = 0; i < sl.nu; ++i) {
+                    const vtkIdType a = j * (sl.nu + 1) + i;
+                    const vtkIdType ids[4] = {a, a + 1, a + sl.nu + 2, a + sl.nu + 1};
+                    quads->InsertNextCell(4, ids);
+                    const double e = sl.error[std::size_t(j) * std::size_t(sl.nu) + std::size_t(i)];
+                    val->InsertNextValue(std::isfinite(e) ? std::min(100.0 * e, rep.maxIrradiance) : std::nan(""));
+                }
+            vtkNew<vtkPolyData> pd;
+            pd->SetPoints(pts);
+            pd->SetPolys(quads);
+            pd->GetCellData()->SetScalars(val);
+            vtkNew<vtkPolyDataMapper> m;
+            m->SetInputData(pd);
+            m->SetLookupTable(lut);
+            m->SetScalarRange(0.0, rep.maxIrradiance);
+            m->SetColorModeToMapScalars();
+            m->SetScalarModeToUseCellData();
+            vtkNew<vtkActor> a;
+            a->SetMapper(m);
+            a->GetProperty()->LightingOff();
+            ren->AddActor(a);
+        }
+        ren->AddActor2D(scalarBar(lut, "Relative\nerror (%)", o.height));
         break;
     }
     case Mode::Slice: {

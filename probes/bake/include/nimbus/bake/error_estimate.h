@@ -43,6 +43,18 @@ struct ErrorPoints {
 ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::ProbeField& field, int count, std::uint64_t samples,
                             std::uint64_t seed);
 
+/// The reference at given points, all with one normal (a slice through the scene): points
+/// not in free space inside the allocated lattice (as the groups above require) are dropped,
+/// and `kept` (when given) receives the indices of those kept. Groups are Open.
+ErrorPoints referenceAt(const scene::RayTracer& tracer, const lattice::ProbeField& field, const std::vector<glm::dvec3>& points,
+                        const glm::dvec3& normal, std::uint64_t samples, std::uint64_t seed, std::vector<std::size_t>* kept = nullptr);
+
+/// The estimate's floor for `points`: 10% of their mean reference irradiance [W/m²].
+double errorFloor(const ErrorPoints& points);
+/// Each point's relative error (relativeError below) of `field` sampled with `options`,
+/// floored at `floor` (errorFloor of the points the estimate is about).
+std::vector<double> pointErrors(const lattice::ProbeField& field, const ErrorPoints& points, const SampleOptions& options, double floor);
+
 /// Relative irradiance error of `field` sampled at the points, against the reference,
 /// floored at 10% of all the points' mean irradiance; over all points and per group.
 struct GroupError {

@@ -17,6 +17,12 @@
 //             (kLevelColours: level 0 slate, 1 green, 2 yellow, 3 red), its radius scaled with
 //             the level's spacing (invalid ones in kInvalidMarker), so where the bake refined
 //             shows; a categorical colour bar of the levels' spacings.
+//   Error     where the bake is wrong: sample points (VizOptions::errorPoints) as spheres and,
+//             when given, a slice of cells (VizOptions::errorSlice) coloured by their relative
+//             irradiance error against the reference path tracer, in %, on the ramp of the
+//             irradiance modes (colour bar 0 to the points' 95th percentile, at least 10%);
+//             slice cells in or touching geometry are dark grey. The caller measures the
+//             errors (nimbus viz --mode error: bake::makeErrorPoints, bake::pointErrors).
 // In every mode invalid probes are drawn in kInvalidMarker and relocated probes get a line to
 // where they were captured; the scene's meshes, when given, are drawn faintly for context.
 //
@@ -33,10 +39,24 @@
 #include <array>
 #include <filesystem>
 #include <optional>
+#include <vector>
 
 namespace nimbus::viz {
 
-enum class Mode { Spheres, Slice, Gradients, Validity, Levels };
+enum class Mode { Spheres, Slice, Gradients, Validity, Levels, Error };
+
+/// Mode::Error: a point and its relative error (0.1 = 10%).
+struct ErrorSample {
+    glm::dvec3 position{0.0};
+    double error = 0.0;
+};
+/// Mode::Error: a slice of nu × nv cells, cell (i, j) spanning origin + [i, i+1]·du +
+/// [j, j+1]·dv, with the relative error at its centre (row-major in i; NaN: not measured).
+struct ErrorSlice {
+    int nu = 0, nv = 0;
+    glm::dvec3 origin{0.0}, du{0.0}, dv{0.0};
+    std::vector<double> error;
+};
 
 /// sRGB 8-bit colours of the probe states.
 inline constexpr std::array<unsigned char, 3> kInvalidMarker{255, 0, 255};
@@ -60,12 +80,14 @@ struct VizOptions {
     std::optional<double> sliceAt;     ///< [m] along the axis; default the lattice's middle
     double exposure = 0.0;             ///< multiplies E/π before display; 0 = automatic
     const scene::Scene* context = nullptr; ///< meshes drawn faintly (may be null)
+    std::vector<ErrorSample> errorPoints;  ///< Mode::Error (at least one)
+    ErrorSlice errorSlice;                 ///< Mode::Error, optional (nu = 0: none)
 };
 
 struct VizReport {
     int probes = 0, invalid = 0, relocated = 0, filled = 0;
     double exposure = 0.0;       ///< the exposure used
-    double maxIrradiance = 0.0;  ///< the colour bar's top [W/m²] (slice, spheres) or [W/m²/m] (gradients)
+    double maxIrradiance = 0.0;  ///< the colour bar's top [W/m²] (slice, spheres), [W/m²/m] (gradients) or [%] (error)
 };
 
 /// Renders `field` to a PNG (atomically). Throws InvalidArgument for bad options (a
