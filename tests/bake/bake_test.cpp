@@ -180,29 +180,6 @@ TEST(Bake, CornellBoxAgainstReference) {
                 r.passes.size(), 100 * mean, 100 * rel[47]);
     EXPECT_LE(mean, 0.25);
     EXPECT_LE(rel[47], 0.75);
-    // What order and spacing buy (printed; docs/benchmarks.md).
-    struct Variant {
-        int order;
-        double spacing;
-        bake::GradientKind gradients;
-    };
-    for (const Variant v : {Variant{5, 0.07, bake::GradientKind::None}, Variant{3, 0.035, bake::GradientKind::None},
-                            Variant{3, 0.07, bake::GradientKind::Lattice}, Variant{3, 0.07, bake::GradientKind::Capture}}) {
-        const int order = v.order;
-        const double spacing = v.spacing;
-        bake::BakeOptions o2 = o;
-        o2.order = order;
-        o2.spacing = spacing;
-        o2.gradients = v.gradients;
-        bake::BakeReport r2;
-        const lattice::ProbeField f2 = bake::bake(t, o2, r2);
-        double m2 = 0.0;
-        for (std::size_t k = 0; k < refs.size(); ++k)
-            m2 += glm::length(bake::sampleIrradiance(f2, points[k], normals[k], {}) - refs[k]) / std::sqrt(3.0) /
-                  std::max((refs[k].x + refs[k].y + refs[k].z) / 3.0, 0.1 * meanE) / double(refs.size());
-        std::printf("[ measure  ] Cornell box, order %d, spacing %.3f m (%zu probes), gradients %s: mean rel. error %.2f%%\n", order,
-                    spacing, r2.probes, bake::gradientKindName(v.gradients), 100 * m2);
-    }
 }
 
 // The light-leak scene: only the west room is lit. In the dark east room the reference

@@ -783,10 +783,11 @@ TEST_F(Cli, DegenerateCamerasRenderOrAreRefused) {
         EXPECT_EQ(c.exitCode, 0) << cam << "\n" << c.out;
     }
     for (const std::string cam : {"0,3,0,0,0,0", "0,-3,0,0,0,0"}) {
-        const Result f = run("fields render " + fields + " -o " + (dir / "f.png").string() + " --size 24x16 --camera " + cam);
+        // Small fields: the cameras are under test, not the fields (full ones take 10 s a run).
+        const Result f = run("fields render " + fields + " -o " + (dir / "f.png").string() + " --size 24x16 --shells 4 --res 8 --rays 64 --camera " + cam);
         EXPECT_EQ(f.exitCode, 0) << cam << "\n" << f.out;
     }
-    for (const std::string& cmd : {"cloud render " + vdb, "fields render " + fields}) {
+    for (const std::string& cmd : {"cloud render " + vdb, "fields render " + fields + " --shells 4 --res 8 --rays 64"}) {
         const Result r = run(cmd + " -o " + (dir / "x.png").string() + " --size 32x32 --camera 1,1,1,1,1,1");
         EXPECT_EQ(r.exitCode, 1) << cmd << "\n" << r.out;
         EXPECT_NE(r.out.find("camera"), std::string::npos) << cmd << "\n" << r.out;
