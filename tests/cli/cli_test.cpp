@@ -475,6 +475,25 @@ TEST_F(Cli, VizRendersEveryMode) {
     EXPECT_NE(missing.out.find("none.nprobe"), std::string::npos) << missing.out;
 }
 
+// `--gradient-study` bakes the same scene without gradients, with each kind and at half the
+// spacing, and reports each one's error at the same points, trilinear and leak-aware (the
+// runtime's default): four entries, the half spacing with at least four times the probes, and
+// its "none" entry at the main bake's spacing equal to the main bake's own report there.
+TEST_F(Cli, GradientStudyReportsEachVariantTrilinearAndLeakAware) {
+    const std::string scene = std::string(NIMBUS_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.json";
+    const std::string out = (dir / "g.nprobe").string(), report = (dir / "g.json").string();
+    const Result r = run("bake " + scene + " -o " + out + " --quality draft --error-points 16 --gradient-study --report " + report);
+    ASSERT_EQ(r.exitCode, 0) << r.out;
+    EXPECT_NE(r.out.find("leak-aware mean"), std::string::npos) << r.out;
+    const nlohmann::json j = nlohmann::json::parse(std::ifstream(report));
+    const nlohmann::json& study = j["gradient_study"];
+    ASSERT_EQ(study.size(), 4u);
+    for (const auto& v : study) EXPECT_TRUE(v.contains("leak_aware_p95_relative_error")) << v.dump();
+    EXPECT_GE(study[3]["probes"].get<int>(), 4 * study[0]["probes"].get<int>());
+    EXPECT_NEAR(study[0]["leak_aware_mean_relative_error"].get<double>(), j["error_estimate"]["leak_aware_mean_relative_error"].get<double>(), 1e-9);
+    EXPECT_NEAR(study[0]["mean_relative_error"].get<double>(), j["error_estimate"]["mean_relative_error"].get<double>(), 1e-9);
+}
+
 // `nimbus viz --mode error` measures what the bake's report measures: at the same points,
 // samples and seed its mean is the report's leak-aware mean (both read the same file's values;
 // 1e-6 allows the JSON's decimal rounding), the slice has its cells measured in free space only,

@@ -212,10 +212,18 @@ void runBake(const BakeArgs& a) {
             const lattice::ProbeField vf = bake::bake(tracer, vo, vr);
             const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             const bake::ErrorEstimate e = bake::estimateError(vf, pts, {v.kind != bake::GradientKind::None, false});
-            std::snprintf(line, sizeof line, "    %-20s %6zu probes %8.2f s   mean %6.2f%%  p95 %6.2f%%\n", v.name, vr.probes, secs, 100 * e.mean, 100 * e.p95);
+            const bake::ErrorEstimate l = bake::estimateError(vf, pts, {v.kind != bake::GradientKind::None, true});
+            std::snprintf(line, sizeof line, "    %-20s %6zu probes %8.2f s   trilinear mean %6.2f%% p95 %6.2f%%; leak-aware mean %6.2f%% p95 %6.2f%%\n",
+                          v.name, vr.probes, secs, 100 * e.mean, 100 * e.p95, 100 * l.mean, 100 * l.p95);
             studyLines += line;
-            study.push_back({{"gradients", v.name}, {"spacing", vo.spacing}, {"probes", vr.probes}, {"seconds", secs},
-                             {"mean_relative_error", e.mean}, {"p95_relative_error", e.p95}});
+            study.push_back({{"gradients", v.name},
+                             {"spacing", vo.spacing},
+                             {"probes", vr.probes},
+                             {"seconds", secs},
+                             {"mean_relative_error", e.mean},
+                             {"p95_relative_error", e.p95},
+                             {"leak_aware_mean_relative_error", l.mean},
+                             {"leak_aware_p95_relative_error", l.p95}});
         }
         j["gradient_study"] = study;
     }
