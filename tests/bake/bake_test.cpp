@@ -241,8 +241,10 @@ TEST(Bake, SparseSkipsEmptySpace) {
 }
 
 // Lights where the bake's formulas divide by zero or see nothing: a point light exactly at a
-// probe, one inside a solid, a sun below the horizon, the sun alone. Every probe value stays
-// finite (the probe file's own loader accepts the bake) and so does sampling at the light.
+// probe, one inside a solid, a sun below the horizon, the sun alone, a sphere light around a
+// probe, a rect light whose plane passes through probes (their solid angle is zero) and a tiny
+// one a millimetre from a probe. Every probe value stays finite (the probe file's own loader
+// accepts the bake) and so does sampling at the light.
 TEST(Bake, ExtremeLightPlacementsStayFinite) {
     auto point = [](glm::dvec3 at) {
         scene::Light l;
@@ -259,6 +261,24 @@ TEST(Bake, ExtremeLightPlacementsStayFinite) {
         l.angularRadius = 0.01;
         return l;
     };
+    auto sphere = [](glm::dvec3 at, double radius) {
+        scene::Light l;
+        l.type = scene::LightType::Sphere;
+        l.center = at;
+        l.radius = radius;
+        l.radiance = glm::dvec3(4.0);
+        return l;
+    };
+    auto rect = [](glm::dvec3 corner, double size) {
+        scene::Light l;
+        l.type = scene::LightType::Rect;
+        l.corner = corner;
+        l.edgeU = {size, 0.0, 0.0};
+        l.edgeV = {0.0, 0.0, size};
+        l.radiance = glm::dvec3(4.0);
+        l.twoSided = true;
+        return l;
+    };
     struct Case {
         const char* name;
         scene::Light light;
@@ -269,6 +289,9 @@ TEST(Bake, ExtremeLightPlacementsStayFinite) {
         {"point light inside a solid", point({0.0, -0.5, 0.0}), true},
         {"sun below the horizon", sun({0.2, 1.0, 0.1}), false},
         {"sun from above", sun({0.2, -1.0, 0.1}), false},
+        {"sphere light around a probe", sphere({0.25, 0.25, 0.25}, 0.1), false},
+        {"rect light in the plane of probes", rect({-0.9, 0.25, -0.9}, 1.8), false},
+        {"tiny rect light a millimetre from a probe", rect({0.2499, 0.251, 0.2499}, 2e-4), false},
     };
     for (const Case& c : cases) {
         // Point lights in a closed grey box [−1, 1]³ (probes at ±0.25, ±0.75); suns over a slab.
