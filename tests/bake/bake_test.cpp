@@ -182,6 +182,41 @@ TEST(Bake, CornellBoxAgainstReference) {
     EXPECT_LE(rel[47], 0.75);
 }
 
+// Thin walls with the defaults (`nimbus bake two_rooms.json -o OUT`, the runtime's default
+// leak-aware sampling): on the dark side 5 and 10 cm from the 10 cm wall, facing it, away from
+// it and up, away from the doorway, every point within 2× the reference (the bar; with
+// 2×2 distance bins a face the worst was 8.2×), and leak-aware sampling closer than trilinear
+// on these points together (mean |log ratio|; docs/bake.md "Leak statistics").
+TEST(Bake, DarkSideOfAThinWallIsWithinTwiceTheReference) {
+    const test::TracedScene traced("two_rooms");
+    const scene::RayTracer& t = traced.tracer;
+    bake::BakeOptions o;
+    o.errorPoints = 0;
+    const lattice::ProbeField f = test::bakeField(t, o);
+    reference::ReferenceOptions ro;
+    ro.samples = 4096;
+    double worst = 1.0, logLeak = 0.0, logPlain = 0.0;
+    int count = 0;
+    for (double x : {4.15, 4.2})
+        for (double y : {0.5, 1.5, 2.5})
+            for (double z : {0.4, 1.0, 3.0, 3.6})
+                for (const glm::dvec3 n : {glm::dvec3(-1, 0, 0), glm::dvec3(1, 0, 0), glm::dvec3(0, 1, 0)}) {
+                    const glm::dvec3 p(x, y, z);
+                    const double ref = reference::irradiance(t, p, n, ro).mean.x;
+                    const double leak = std::max(bake::sampleIrradiance(f, p, n, {false, true}).x / ref, 1e-9);
+                    const double plain = std::max(bake::sampleIrradiance(f, p, n, {false, false}).x / ref, 1e-9);
+                    EXPECT_GT(leak, 0.5) << p.x << ", " << p.y << ", " << p.z << " facing " << n.x << ", " << n.y << ", " << n.z;
+                    EXPECT_LT(leak, 2.0) << p.x << ", " << p.y << ", " << p.z << " facing " << n.x << ", " << n.y << ", " << n.z;
+                    worst = std::max({worst, leak, 1.0 / leak});
+                    logLeak += std::abs(std::log(leak));
+                    logPlain += std::abs(std::log(plain));
+                    ++count;
+                }
+    std::printf("[ measure  ] dark side 5-10 cm from the wall, %d points: leak-aware worst %.2fx, mean |log ratio| %.3f; trilinear %.3f\n",
+                count, worst, logLeak / count, logPlain / count);
+    EXPECT_LT(logLeak, logPlain);
+}
+
 // The light-leak scene: only the west room is lit. In the dark east room the reference
 // irradiance is small (light arrives only through the doorway); trilinear interpolation
 // across the 10 cm wall leaks light from the lit side; the leak-aware weights (distance

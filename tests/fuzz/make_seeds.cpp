@@ -1,7 +1,7 @@
 // Writes the fuzzer's seed corpus: small valid .nprobe files covering the format's options
 // (orders 1–4, with and without gradients and distance statistics, sparse bricks, relocated
-// and filled probes, a one-probe-thick lattice, light layers, a finer level), plus truncations
-// of one of them.
+// and filled probes, a one-probe-thick lattice, light layers, a finer level, version 1 files
+// with the old 2×2 distance bins), plus truncations of one of them.
 // Usage: make_seeds DIR
 #include "probe_builders.h"
 
@@ -35,6 +35,11 @@ int main(int argc, char** argv) {
                 f.bakeParameters = "{\"seed\": " + std::to_string(variant) + "}";
                 last = nimbus::lattice::serializeProbeFile(f);
                 write(last);
+                if (f.hasDistances) { // the same as version 1 wrote it, with 2×2 bins a face
+                    std::vector<float> legacy(f.probeCapacity() * nimbus::lattice::kLegacyDistanceBins * 2);
+                    for (std::size_t k = 0; k < legacy.size(); ++k) legacy[k] = f.distances[k % f.distances.size()];
+                    write(nimbus::test::versionOneBytes(f, legacy));
+                }
                 if (variant == 0) { // version 2: the same field with light layers
                     nimbus::test::addRuntimeLights(f, std::uint64_t(order));
                     write(nimbus::lattice::serializeProbeFile(f));

@@ -3,12 +3,14 @@
 #include "probe_builders.h"
 #include "test_data.h"
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/lattice/probe_field.h>
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <string>
@@ -98,10 +100,10 @@ TEST(ProbeFile, CorruptedTruncatedAndWrongVersionAreRejected) {
         const std::string msg = error(bad);
         EXPECT_FALSE(msg.empty()) << "truncated to " << len;
     }
-    // A version this nimbus does not read (1 to 3 it does): named.
-    std::vector<std::uint8_t> v4 = good;
-    v4[8] = 4;
-    EXPECT_NE(error(v4).find("version: expected 1, 2 or 3"), std::string::npos) << error(v4);
+    // A version this nimbus does not read (1 to 4 it does): named.
+    std::vector<std::uint8_t> v5 = good;
+    v5[8] = 5;
+    EXPECT_NE(error(v5).find("version: expected 1 to 4"), std::string::npos) << error(v5);
     // Wrong magic.
     std::vector<std::uint8_t> notOurs = good;
     notOurs[0] = 'X';
@@ -111,15 +113,75 @@ TEST(ProbeFile, CorruptedTruncatedAndWrongVersionAreRejected) {
 }
 
 TEST(ProbeFile, DistanceBinsFollowTheCubeFaces) {
-    EXPECT_EQ(lattice::distanceBin({1, 0.1, 0.1}) / 4, 0);
-    EXPECT_EQ(lattice::distanceBin({-1, 0.1, 0.1}) / 4, 1);
-    EXPECT_EQ(lattice::distanceBin({0.1, 1, 0.1}) / 4, 2);
-    EXPECT_EQ(lattice::distanceBin({0.1, -1, 0.1}) / 4, 3);
-    EXPECT_EQ(lattice::distanceBin({0.1, 0.1, 1}) / 4, 4);
-    EXPECT_EQ(lattice::distanceBin({0.1, 0.1, -1}) / 4, 5);
-    // On +X, right is +Z and up is +Y: (+z, +y) is the top-right quadrant (index 1).
-    EXPECT_EQ(lattice::distanceBin({1, 0.3, 0.3}) % 4, 1);
-    EXPECT_EQ(lattice::distanceBin({1, -0.3, -0.3}) % 4, 2);
+    static_assert(lattice::kDistanceBins == 54);
+    const glm::dvec3 faces[6] = {{1, 0.1, 0.1}, {-1, 0.1, 0.1}, {0.1, 1, 0.1}, {0.1, -1, 0.1}, {0.1, 0.1, 1}, {0.1, 0.1, -1}};
+    for (int f = 0; f < 6; ++f) {
+        EXPECT_EQ(lattice::distanceBin(faces[f]) / 9, f);
+        EXPECT_EQ(lattice::distanceBin(faces[f]) % 9, 4) << "near the axis: the face's centre bin";
+        EXPECT_EQ(lattice::legacyDistanceBin(faces[f]) / 4, f);
+    }
+    // On +X, right is +Z and up is +Y: rows from the top, columns from the left, a third each.
+    EXPECT_EQ(lattice::distanceBin({1, 0.5, 0.5}) % 9, 2);   // top right
+    EXPECT_EQ(lattice::distanceBin({1, -0.5, -0.5}) % 9, 6); // bottom left
+    EXPECT_EQ(lattice::distanceBin({1, 0.0, -0.5}) % 9, 3);  // middle left
+    EXPECT_EQ(lattice::legacyDistanceBin({1, 0.3, 0.3}) % 4, 1);
+    EXPECT_EQ(lattice::legacyDistanceBin({1, -0.3, -0.3}) % 4, 2);
+    // Every bin is reached, each by its share of a fine cube map's texels (a ninth of a face,
+    // the middle bins' solid angle larger: within 0.5× to 2× of the mean).
+    // A texel at face coordinates (u, v) subtends du dv / (1 + u² + v²)^(3/2); the faces are
+    // the axis directions ± with the texel's offsets in the other two coordinates.
+    std::vector<double> omega(lattice::kDistanceBins, 0.0);
+    const int res = 48;
+    for (int axis = 0; axis < 3; ++axis)
+        for (const double sign : {1.0, -1.0})
+            for (int j = 0; j < res; ++j)
+                for (int i = 0; i < res; ++i) {
+                    const double u = -1.0 + 2.0 * (i + 0.5) / res, v = -1.0 + 2.0 * (j + 0.5) / res;
+                    glm::dvec3 d(0.0);
+                    d[axis] = sign;
+                    d[(axis + 1) % 3] = u;
+                    d[(axis + 2) % 3] = v;
+                    omega[std::size_t(lattice::distanceBin(d))] += (4.0 / (res * res)) / std::pow(1.0 + u * u + v * v, 1.5);
+                }
+    for (double w : omega) {
+        EXPECT_GT(w, 0.5 * 4 * kPi / lattice::kDistanceBins);
+        EXPECT_LT(w, 2.0 * 4 * kPi / lattice::kDistanceBins);
+    }
+    // No direction (zero, NaN) has a defined bin, face 0's centre, not undefined behaviour.
+    EXPECT_EQ(lattice::distanceBin({0, 0, 0}), 4);
+    EXPECT_EQ(lattice::distanceBin({std::nan(""), 0, 0}), 4);
+}
+
+// Versions 1–3 kept 2×2 distance bins a face; such a file still loads, each of today's 3×3
+// bins taking the mean moments of the quadrants it covers (a corner bin its quadrant's, the
+// centre all four's).
+TEST(ProbeFile, VersionOneDistancesAreSpreadOntoTodaysBins) {
+    lattice::ProbeField f = sampleField();
+    f.levels.clear();
+    f.runtimeLights.clear();
+    f.visibility.clear();
+    const std::size_t probes = f.probeCapacity();
+    std::vector<float> legacy(probes * lattice::kLegacyDistanceBins * 2);
+    for (std::size_t i = 0; i < probes; ++i)
+        for (int q = 0; q < lattice::kLegacyDistanceBins; ++q) {
+            legacy[(i * lattice::kLegacyDistanceBins + std::size_t(q)) * 2] = float(1 + q) + 0.001f * float(i);
+            legacy[(i * lattice::kLegacyDistanceBins + std::size_t(q)) * 2 + 1] = float((1 + q) * (1 + q)) + 0.5f;
+        }
+    ASSERT_EQ(lattice::serializeProbeFile(f)[8], 4);
+    const lattice::ProbeField g = lattice::parseProbeFile(test::versionOneBytes(f, legacy), "v1.nprobe");
+    ASSERT_EQ(g.distances.size(), probes * lattice::kDistanceBins * 2);
+    EXPECT_EQ(g.sh, f.sh);
+    for (std::size_t i = 0; i < probes; i += 7)
+        for (int face = 0; face < 6; ++face) {
+            auto mean = [&](int bin) { return g.distances[(i * lattice::kDistanceBins + std::size_t(face * 9 + bin)) * 2]; };
+            auto was = [&](int q) { return legacy[(i * lattice::kLegacyDistanceBins + std::size_t(face * 4 + q)) * 2]; };
+            EXPECT_FLOAT_EQ(mean(0), was(0));                    // top left: its quadrant
+            EXPECT_FLOAT_EQ(mean(8), was(3));                    // bottom right
+            EXPECT_FLOAT_EQ(mean(1), 0.5f * (was(0) + was(1))); // top middle: two quadrants
+            EXPECT_FLOAT_EQ(mean(4), 0.25f * (was(0) + was(1) + was(2) + was(3)));
+        }
+    // Written again, it is a version 4 file with today's bins.
+    EXPECT_EQ(lattice::serializeProbeFile(g)[8], 4);
 }
 
 // Every field is validated, not only the SH: a non-finite gradient, offset or distance, an
@@ -162,15 +224,23 @@ TEST(ProbeFile, EveryFieldIsValidated) {
     (void)lattice::parseProbeFile(lattice::serializeProbeFile(sampleField()), "good.nprobe"); // and the good one loads
 }
 
-// Light layers (version 2): a field with runtime lights round-trips byte for byte; one
-// without them is still written as version 1; and every value of the new section is
-// validated with a message naming it.
+// Light layers (version 2): a field with runtime lights round-trips byte for byte; without
+// distance statistics (which need version 4) one without lights is still written as version
+// 1 and one with them as version 2; and every value of the new section is validated with a
+// message naming it.
 TEST(ProbeFile, LightLayersRoundTripAndAreValidated) {
     lattice::ProbeField f = sampleField();
-    EXPECT_EQ(lattice::serializeProbeFile(f)[8], 1);
+    EXPECT_EQ(lattice::serializeProbeFile(f)[8], 4);
+    lattice::ProbeField plain = f;
+    plain.hasDistances = false;
+    plain.distances.clear();
+    EXPECT_EQ(lattice::serializeProbeFile(plain)[8], 1);
+    test::addRuntimeLights(plain, 5);
+    EXPECT_EQ(lattice::serializeProbeFile(plain)[8], 2);
+    EXPECT_EQ(lattice::serializeProbeFile(lattice::parseProbeFile(lattice::serializeProbeFile(plain), "v2.nprobe")), lattice::serializeProbeFile(plain));
     test::addRuntimeLights(f, 5);
     const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);
-    EXPECT_EQ(bytes[8], 2);
+    EXPECT_EQ(bytes[8], 4);
     const lattice::ProbeField back = lattice::parseProbeFile(bytes, "layers.nprobe");
     EXPECT_EQ(lattice::serializeProbeFile(back), bytes);
     ASSERT_EQ(back.runtimeLights.size(), 3u);
@@ -207,5 +277,8 @@ TEST(ProbeFile, LightLayersRoundTripAndAreValidated) {
     lattice::ProbeField many = f;
     many.runtimeLights.resize(std::size_t(kMaxRuntimeLights) + 1, f.runtimeLights[0]);
     many.visibility.assign(many.probeCapacity() * many.runtimeLights.size(), 1.0f);
-    EXPECT_NE(refused(many).find("header: runtime lights: expected 1 to 32"), std::string::npos) << refused(many);
+    EXPECT_NE(refused(many).find("header: runtime lights: expected 0 to 32"), std::string::npos) << refused(many);
+    plain.runtimeLights.resize(std::size_t(kMaxRuntimeLights) + 1, plain.runtimeLights[0]);
+    plain.visibility.assign(plain.probeCapacity() * plain.runtimeLights.size(), 1.0f);
+    EXPECT_NE(refused(plain).find("header: runtime lights: expected 1 to 32"), std::string::npos) << refused(plain) << " (version 2)";
 }

@@ -221,7 +221,9 @@ TEST(LightLayers, EachLayerMatchesTheReferencesComponent) {
 // points everywhere (inside the table's shadow and out, with gradients, leak-aware or not,
 // each layer), the batch kernel, the scalar path and the bake's double sampler agree to
 // float rounding (2e-4 relative: the SH sums in float, floored at 1% of the typical
-// irradiance). lightVisibility equals the bake's visibility to 1e-6.
+// irradiance). lightVisibility equals the bake's visibility to 1e-5: a fraction in [0, 1]
+// mixed by leak weights the runtime computes in float (a cubed Chebyshev ratio, normalised
+// over eight corners) — tens of float ulps; measured 1.3e-6 at worst.
 TEST(LightLayers, RuntimeAgreesWithTheBakesSampler) {
     const test::TracedScene traced(tableScene(0.6, true));
     bake::BakeOptions o = layerOptions(2);
@@ -246,7 +248,7 @@ TEST(LightLayers, RuntimeAgreesWithTheBakesSampler) {
                 const std::vector<double> vb = bake::sampleVisibility(f, glm::dvec3(glm::vec3(p)), glm::dvec3(glm::vec3(n)), bo);
                 float vr[3];
                 volume.lightVisibility(glm::vec3(p), glm::vec3(n), ro, vr);
-                for (int l = 0; l < 3; ++l) EXPECT_NEAR(vr[l], vb[std::size_t(l)], 1e-6);
+                for (int l = 0; l < 3; ++l) EXPECT_NEAR(vr[l], vb[std::size_t(l)], 1e-5);
             }
             std::vector<float> r(100), g(100), b(100);
             volume.irradianceBatch(px, py, pz, nx, ny, nz, r, g, b, ro);
@@ -287,7 +289,7 @@ TEST(LightLayers, DeterministicAndRoundTripped) {
         two = lattice::serializeProbeFile(test::bakeField(traced.tracer, o));
     }
     EXPECT_EQ(one, two);
-    EXPECT_EQ(one[8], 2); // version 2: the file has light layers
+    EXPECT_EQ(one[8], 4); // version 4: the file has distance statistics (and light layers)
     const lattice::ProbeField back = lattice::parseProbeFile(one, "layers.nprobe");
     EXPECT_EQ(lattice::serializeProbeFile(back), one);
     ASSERT_EQ(back.runtimeLights.size(), 3u);

@@ -5,6 +5,7 @@
 #include <nimbus/lattice/probe_field.h>
 
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 namespace nimbus::test {
@@ -63,6 +64,25 @@ inline void addRuntimeLights(lattice::ProbeField& f, std::uint64_t seed) {
         const double u = rng.uniform();
         v = u < 0.3 ? 0.0f : u < 0.6 ? 1.0f : float(rng.uniform());
     }
+}
+
+/// The bytes of `f` (distances, no runtime lights, no levels) as a version 1 file with the
+/// 2×2-bin distance statistics `legacy` (lattice::kLegacyDistanceBins × 2 per probe): what
+/// nimbus wrote before version 4. Made from today's file by rewriting its distances block,
+/// dropping version 4's level count and redoing the checksum.
+inline std::vector<std::uint8_t> versionOneBytes(const lattice::ProbeField& f, const std::vector<float>& legacy) {
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);
+    const std::size_t tail = 4 + 8, block = f.distances.size() * 4; // distances, u32 level count, checksum
+    std::vector<std::uint8_t> old(bytes.begin(), bytes.end() - std::ptrdiff_t(tail + block));
+    for (float v : legacy) {
+        std::uint8_t b[4];
+        std::memcpy(b, &v, 4);
+        old.insert(old.end(), b, b + 4);
+    }
+    old[8] = 1;
+    const std::uint64_t sum = fnv1a64(old.data(), old.size());
+    for (int k = 0; k < 8; ++k) old.push_back(std::uint8_t(sum >> (8 * k)));
+    return old;
 }
 
 } // namespace nimbus::test

@@ -6,6 +6,7 @@
 
 #include <glm/geometric.hpp>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -15,8 +16,9 @@ namespace nimbus::lattice {
 namespace {
 
 constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'R'};
-constexpr std::uint32_t kVersion = 3;        // newest: version 2 plus finer levels
-constexpr std::uint32_t kVersionNoLevels = 2; // version 1 plus the runtime lights
+constexpr std::uint32_t kVersion = 4;          // newest: version 3 with 3×3 distance bins a face, any levels
+constexpr std::uint32_t kVersionLegacyBins = 3; // version 2 plus finer levels (2×2 distance bins)
+constexpr std::uint32_t kVersionNoLevels = 2;   // version 1 plus the runtime lights
 constexpr std::uint32_t kVersionNoLayers = 1; // neither: what such a field is written as
 constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
@@ -73,35 +75,101 @@ LatticeLayout ProbeField::levelLayout(int k) const {
     return L;
 }
 
-int distanceBin(const glm::dvec3& d) {
+namespace {
+
+// A direction's cube face and its coordinates on the face, in [−1, 1] (right, up).
+int faceCoordinates(const glm::dvec3& d, double& a, double& b) {
     const double ax = std::abs(d.x), ay = std::abs(d.y), az = std::abs(d.z);
-    int face;
-    double ma, a, b; // face-plane coordinates as in nimbus/sh/cubemap.h (right, up)
-    if (ax >= ay && ax >= az) {
-        face = d.x >= 0 ? 0 : 1;
-        ma = ax;
-        a = d.x >= 0 ? d.z : -d.z;
-        b = d.y;
-    } else if (ay >= az) {
-        face = d.y >= 0 ? 2 : 3;
-        ma = ay;
-        a = d.x;
-        b = d.y >= 0 ? d.z : -d.z;
-    } else {
-        face = d.z >= 0 ? 4 : 5;
-        ma = az;
-        a = d.z >= 0 ? -d.x : d.x;
-        b = d.y;
+    if (!(std::max({ax, ay, az}) > 0.0)) { // zero or NaN: no direction, the centre of face 0
+        a = b = 0.0;
+        return 0;
     }
-    (void)ma;
-    const int qs = a >= 0 ? 1 : 0;  // right half
-    const int qt = b >= 0 ? 0 : 1;  // top half is row 0
-    return face * 4 + qt * 2 + qs;
+    if (ax >= ay && ax >= az) {
+        a = (d.x >= 0 ? d.z : -d.z) / ax;
+        b = d.y / ax;
+        return d.x >= 0 ? 0 : 1;
+    }
+    if (ay >= az) {
+        a = d.x / ay;
+        b = (d.y >= 0 ? d.z : -d.z) / ay;
+        return d.y >= 0 ? 2 : 3;
+    }
+    a = (d.z >= 0 ? -d.x : d.x) / az;
+    b = d.y / az;
+    return d.z >= 0 ? 4 : 5;
 }
+
+// The direction through face coordinates (a, b) of `face` (faceCoordinates' inverse, unnormalised).
+glm::dvec3 faceDirection(int face, double a, double b) {
+    switch (face) {
+    case 0: return {1.0, b, a};
+    case 1: return {-1.0, b, -a};
+    case 2: return {a, 1.0, b};
+    case 3: return {a, -1.0, -b};
+    case 4: return {-a, b, 1.0};
+    default: return {a, b, -1.0};
+    }
+}
+
+} // namespace
+
+int distanceBin(const glm::dvec3& d) {
+    double a, b;
+    const int face = faceCoordinates(d, a, b);
+    constexpr int k = kDistanceBinsPerEdge;
+    const int col = std::clamp(int((a + 1.0) * 0.5 * k), 0, k - 1);
+    const int row = std::clamp(int((1.0 - b) * 0.5 * k), 0, k - 1); // the top row first
+    return (face * k + row) * k + col;
+}
+
+int legacyDistanceBin(const glm::dvec3& d) {
+    double a, b;
+    const int face = faceCoordinates(d, a, b);
+    return face * 4 + (b >= 0 ? 0 : 2) + (a >= 0 ? 1 : 0);
+}
+
+namespace {
+
+// Versions 1–3 kept 2×2 quadrants a face: each of today's bins takes the mean of the moments
+// of the quadrants its area covers (4×4 directions through it), so a middle bin averages two
+// quadrants and the centre four.
+void spreadLegacyDistances(std::vector<float>& distances, std::size_t probes) {
+    static const std::vector<std::vector<int>> cover = [] {
+        std::vector<std::vector<int>> c(kDistanceBins);
+        constexpr int k = kDistanceBinsPerEdge, m = 4;
+        for (int face = 0; face < 6; ++face)
+            for (int row = 0; row < k; ++row)
+                for (int col = 0; col < k; ++col)
+                    for (int i = 0; i < m; ++i)
+                        for (int j = 0; j < m; ++j) {
+                            const double a = -1.0 + 2.0 * (col + (i + 0.5) / m) / k, b = 1.0 - 2.0 * (row + (j + 0.5) / m) / k;
+                            c[std::size_t((face * k + row) * k + col)].push_back(legacyDistanceBin(faceDirection(face, a, b)));
+                        }
+        return c;
+    }();
+    std::vector<float> out(probes * kDistanceBins * 2);
+    for (std::size_t i = 0; i < probes; ++i)
+        for (int bin = 0; bin < kDistanceBins; ++bin) {
+            double m1 = 0.0, m2 = 0.0;
+            for (int old : cover[std::size_t(bin)]) {
+                m1 += double(distances[(i * kLegacyDistanceBins + std::size_t(old)) * 2]);
+                m2 += double(distances[(i * kLegacyDistanceBins + std::size_t(old)) * 2 + 1]);
+            }
+            const double count = double(cover[std::size_t(bin)].size());
+            out[(i * kDistanceBins + std::size_t(bin)) * 2] = float(m1 / count);
+            out[(i * kDistanceBins + std::size_t(bin)) * 2 + 1] = float(m2 / count);
+        }
+    distances = std::move(out);
+}
+
+} // namespace
 
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     ByteWriter w(std::string_view(kMagic, 8));
-    w.put(!f.levels.empty() ? kVersion : f.runtimeLights.empty() ? kVersionNoLayers : kVersionNoLevels);
+    // The oldest version that holds the field: distances need version 4 (their bins changed).
+    const std::uint32_t version =
+        f.hasDistances ? kVersion : !f.levels.empty() ? kVersionLegacyBins : f.runtimeLights.empty() ? kVersionNoLayers : kVersionNoLevels;
+    w.put(version);
     w.put(kHeaderBytes);
     w.put(std::uint32_t(f.order));
     w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0)));
@@ -138,7 +206,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
         w.put(l.angularRadius);
     }
     for (float v : f.visibility) w.put(v);
-    if (!f.levels.empty()) {
+    if (version >= kVersionLegacyBins) {
         w.put(std::uint32_t(f.levels.size()));
         for (const ProbeField& l : f.levels) {
             w.put(std::uint32_t(l.bricks.size()));
@@ -234,8 +302,9 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     if (std::memcmp(bytes.data(), kMagic, 8) != 0) r.fail("header: not a nimbus probe file (expected magic NIMBUSPR)");
     r.seek(8);
     const std::uint32_t version = r.get<std::uint32_t>("header");
-    if (version != kVersion && version != kVersionNoLevels && version != kVersionNoLayers)
-        r.fail("header: version: expected 1, 2 or 3 (the versions this nimbus reads), got " + std::to_string(version));
+    if (version != kVersion && version != kVersionLegacyBins && version != kVersionNoLevels && version != kVersionNoLayers)
+        r.fail("header: version: expected 1 to 4 (the versions this nimbus reads), got " + std::to_string(version));
+    const std::size_t bins = version == kVersion ? std::size_t(kDistanceBins) : std::size_t(kLegacyDistanceBins);
     const std::uint32_t headerBytes = r.get<std::uint32_t>("header");
     if (headerBytes != kHeaderBytes) r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
     // The checksum first: everything else is then known to be what the writer wrote.
@@ -288,7 +357,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     f.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + probes));
     r.seek(r.position() + probes);
     r.floats(f.offsets, probes * 3, "offsets");
-    if (f.hasDistances) r.floats(f.distances, probes * kDistanceBins * 2, "distances");
+    if (f.hasDistances) r.floats(f.distances, probes * bins * 2, "distances");
     for (std::uint32_t li = 0; li < lightCount; ++li) {
         const std::string at = "runtime lights: light " + std::to_string(li);
         RuntimeLight l;
@@ -323,10 +392,12 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
         f.runtimeLights.push_back(std::move(l));
     }
     if (lightCount > 0) r.floats(f.visibility, probes * lightCount, "visibility");
-    if (version == kVersion) {
+    if (version >= kVersionLegacyBins) {
         const std::uint32_t levelCount = r.get<std::uint32_t>("levels");
-        if (levelCount < 1 || levelCount > std::uint32_t(kMaxProbeLevels))
-            r.fail("levels: count: expected 1 to " + std::to_string(kMaxProbeLevels) + " finer levels in a version 3 file, got " + std::to_string(levelCount));
+        const std::uint32_t minLevels = version == kVersionLegacyBins ? 1 : 0;
+        if (levelCount < minLevels || levelCount > std::uint32_t(kMaxProbeLevels))
+            r.fail("levels: count: expected " + std::to_string(minLevels) + " to " + std::to_string(kMaxProbeLevels) + " finer levels in a version " +
+                   std::to_string(version) + " file, got " + std::to_string(levelCount));
         for (std::uint32_t k = 1; k <= levelCount; ++k) {
             const std::string at = "level " + std::to_string(k) + ": ";
             ProbeField l;
@@ -344,7 +415,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
             l.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + lp));
             r.seek(r.position() + lp);
             r.floats(l.offsets, lp * 3, (at + "offsets").c_str());
-            if (l.hasDistances) r.floats(l.distances, lp * kDistanceBins * 2, (at + "distances").c_str());
+            if (l.hasDistances) r.floats(l.distances, lp * bins * 2, (at + "distances").c_str());
             if (lightCount > 0) r.floats(l.visibility, lp * lightCount, (at + "visibility").c_str());
             f.levels.push_back(std::move(l));
         }
@@ -354,6 +425,10 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     validateValues(r, f, "", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled);
     for (std::size_t k = 0; k < f.levels.size(); ++k)
         validateValues(r, f.levels[k], "level " + std::to_string(k + 1) + ": ", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled | kProbeRefined);
+    if (f.hasDistances && version != kVersion) {
+        spreadLegacyDistances(f.distances, f.probeCapacity());
+        for (ProbeField& l : f.levels) spreadLegacyDistances(l.distances, l.probeCapacity());
+    }
     return f;
 }
 

@@ -10,8 +10,8 @@
 // Per probe: the radiance SH of the chosen order (RGB, the convention of nimbus/sh/basis.h),
 // optionally its spatial gradient (∂/∂x, ∂/∂y, ∂/∂z of every RGB coefficient, per metre),
 // flags (valid, relocated, filled by dilation), the capture offset of a relocated probe, and
-// leak statistics: the mean and mean-squared hit distance in 24 direction bins (the 6 cube
-// faces × 2×2 quadrants, face order and orientation of nimbus/sh/cubemap.h), as DDGI keeps.
+// leak statistics: the mean and mean-squared hit distance in 54 direction bins (the 6 cube
+// faces × 3×3, face order and orientation of nimbus/sh/cubemap.h), as DDGI keeps.
 // With runtime lights (nimbus/lattice/runtime_light.h) the field also describes those lights
 // and stores each one's visibility per probe; their direct light is then not in the SH.
 //
@@ -48,7 +48,11 @@ namespace nimbus::lattice {
 
 inline constexpr int kBrickSize = 4;
 inline constexpr int kProbesPerBrick = kBrickSize * kBrickSize * kBrickSize;
-inline constexpr int kDistanceBins = 24; ///< 6 cube faces × 2×2 quadrants
+/// Distance bins per probe: 6 cube faces × 3×3 (version 4 files; versions 1–3 kept 2×2
+/// quadrants, kLegacyDistanceBins, and are spread onto these bins when read).
+inline constexpr int kDistanceBinsPerEdge = 3;
+inline constexpr int kDistanceBins = 6 * kDistanceBinsPerEdge * kDistanceBinsPerEdge;
+inline constexpr int kLegacyDistanceBins = 24;
 /// How far beyond a level's outer faces a point still belongs to it [cells]: the rounding of
 /// (p − origin) / spacing for points on those faces, not a region of its own.
 inline constexpr double kLevelEdge = 1e-3;
@@ -182,7 +186,12 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& field);
 /// FNV-1a 64-bit hash (the file checksum; nimbus/core/checksum.h).
 using nimbus::fnv1a64;
 
-/// The distance bin of a unit direction (cube face × quadrant).
+/// The distance bin of a direction (not zero): its cube face (the nimbus/sh/cubemap.h
+/// convention) × a 3×3 grid on the face, row-major from the face's top left. Three a side
+/// rather than the 2×2 quadrants of versions 1–3: a wall seen at a slant no longer shares a
+/// bin with grazing hits far beyond it (docs/bake.md "Leak statistics").
 int distanceBin(const glm::dvec3& dir);
+/// The 2×2-quadrant bin of versions 1–3 (cube face × quadrant).
+int legacyDistanceBin(const glm::dvec3& dir);
 
 } // namespace nimbus::lattice
