@@ -339,7 +339,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     const std::uint32_t brickCount = r.get<std::uint32_t>("header");
     const std::uint32_t paramBytes = r.get<std::uint32_t>("header");
     const std::uint32_t lightCount = r.get<std::uint32_t>("header"); // reserved in version 1
-    // Version 1 has none, version 2 at least one (else it is written as version 1), version 3 any.
+    // Version 1 has none, version 2 at least one (else it is written as version 1), versions 3 and 4 any.
     const std::uint32_t minLights = version == kVersionNoLevels ? 1 : 0;
     const std::uint32_t maxLights = version == kVersionNoLayers ? 0 : std::uint32_t(kMaxRuntimeLights);
     if (lightCount < minLights || lightCount > maxLights)
