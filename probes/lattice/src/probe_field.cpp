@@ -77,25 +77,30 @@ LatticeLayout ProbeField::levelLayout(int k) const {
 
 namespace {
 
-// A direction's cube face and its coordinates on the face, in [−1, 1] (right, up).
-int faceCoordinates(const glm::dvec3& d, double& a, double& b) {
+// A direction's cube face and its coordinates on the face before the division by the major
+// axis `m` (right u, up v; u/m and v/m lie in [−1, 1]): the bins compare, never divide.
+int faceCoordinates(const glm::dvec3& d, double& u, double& v, double& m) {
     const double ax = std::abs(d.x), ay = std::abs(d.y), az = std::abs(d.z);
     if (!(std::max({ax, ay, az}) > 0.0)) { // zero or NaN: no direction, the centre of face 0
-        a = b = 0.0;
+        u = v = 0.0;
+        m = 1.0;
         return 0;
     }
     if (ax >= ay && ax >= az) {
-        a = (d.x >= 0 ? d.z : -d.z) / ax;
-        b = d.y / ax;
+        u = d.x >= 0 ? d.z : -d.z;
+        v = d.y;
+        m = ax;
         return d.x >= 0 ? 0 : 1;
     }
     if (ay >= az) {
-        a = d.x / ay;
-        b = (d.y >= 0 ? d.z : -d.z) / ay;
+        u = d.x;
+        v = d.y >= 0 ? d.z : -d.z;
+        m = ay;
         return d.y >= 0 ? 2 : 3;
     }
-    a = (d.z >= 0 ? -d.x : d.x) / az;
-    b = d.y / az;
+    u = d.z >= 0 ? -d.x : d.x;
+    v = d.y;
+    m = az;
     return d.z >= 0 ? 4 : 5;
 }
 
@@ -114,18 +119,20 @@ glm::dvec3 faceDirection(int face, double a, double b) {
 } // namespace
 
 int distanceBin(const glm::dvec3& d) {
-    double a, b;
-    const int face = faceCoordinates(d, a, b);
-    constexpr int k = kDistanceBinsPerEdge;
-    const int col = std::clamp(int((a + 1.0) * 0.5 * k), 0, k - 1);
-    const int row = std::clamp(int((1.0 - b) * 0.5 * k), 0, k - 1); // the top row first
-    return (face * k + row) * k + col;
+    static_assert(kDistanceBinsPerEdge == 3, "distanceBin compares against the thirds of a face");
+    double u, v, m;
+    const int face = faceCoordinates(d, u, v, m);
+    // Thirds of the face: column 0 left of u/m = −1/3, 2 from +1/3; row 0 above v/m = +1/3
+    // (the top row first), 2 from −1/3 down.
+    const int col = int(3.0 * u >= -m) + int(3.0 * u >= m);
+    const int row = int(3.0 * v <= m) + int(3.0 * v <= -m);
+    return (face * 3 + row) * 3 + col;
 }
 
 int legacyDistanceBin(const glm::dvec3& d) {
-    double a, b;
-    const int face = faceCoordinates(d, a, b);
-    return face * 4 + (b >= 0 ? 0 : 2) + (a >= 0 ? 1 : 0);
+    double u, v, m;
+    const int face = faceCoordinates(d, u, v, m);
+    return face * 4 + (v >= 0 ? 0 : 2) + (u >= 0 ? 1 : 0);
 }
 
 namespace {
