@@ -54,17 +54,16 @@ ErrorView measureError(const VizArgs& a, const lattice::ProbeField& field, const
     const bake::ErrorPoints pts = bake::makeErrorPoints(tracer, field, a.referencePoints, a.referenceSamples, a.seed);
     if (pts.points.empty())
         throw InvalidArgument("viz: error: no free-space point inside the lattice of " + a.file + " (is --scene the scene it was baked from?)");
+    // The figures are the estimate's own (so they are the bake report's at its points); the
+    // per-point errors colour the spheres.
+    const bake::ErrorEstimate est = bake::estimateError(field, pts, so);
     const double floor = bake::errorFloor(pts);
     const std::vector<double> rel = bake::pointErrors(field, pts, so, floor);
     ErrorView v;
     v.points = rel.size();
-    for (std::size_t k = 0; k < rel.size(); ++k) {
-        o.errorPoints.push_back({pts.points[k], rel[k]});
-        v.mean += rel[k] / double(rel.size());
-    }
-    std::vector<double> sorted = rel;
-    std::sort(sorted.begin(), sorted.end());
-    v.p95 = sorted[std::min(sorted.size() - 1, std::size_t(std::ceil(0.95 * double(sorted.size()))) - 1)];
+    v.mean = est.mean;
+    v.p95 = est.p95;
+    for (std::size_t k = 0; k < rel.size(); ++k) o.errorPoints.push_back({pts.points[k], rel[k]});
     if (a.sliceCells == 0) return v;
     // The slice: square cells across the lattice's cells' box, a.sliceCells along its longer side.
     const int ax = o.sliceAxis, u = (ax + 1) % 3, w = (ax + 2) % 3;
