@@ -422,6 +422,50 @@ TEST_F(Cli, SamplePrintsTheLightLayers) {
     EXPECT_NE(area.out.find("only point, spot and directional"), std::string::npos) << area.out;
 }
 
+// The sky layer from the command line: the level's sky marked "bake": "layer" bakes into a
+// version 5 file; `sample --json` prints the layer's irradiance, and `--sky-scale` relights
+// it: at twice the sky the total gains exactly the layer's share (float rounding, 1e-5).
+// A file without the layer refuses --sky-scale; an unknown "bake" value is named.
+TEST_F(Cli, SampleRelightsTheSkyLayer) {
+    const std::string src = std::string(NIMBUS_SOURCE_DIR) + "/scenes/level/";
+    nlohmann::json sc = nlohmann::json::parse(std::ifstream(src + "level.json"));
+    for (auto& m : sc["meshes"])
+        if (!m["file"].get<std::string>().starts_with("/")) m["file"] = src + m["file"].get<std::string>();
+    sc["environment"]["bake"] = "layer";
+    const std::string scene = (dir / "sky.json").string(), probes = (dir / "sky.nprobe").string();
+    std::ofstream(scene) << sc.dump();
+    ASSERT_EQ(run("bake " + scene + " -o " + probes + " --spacing 2 --cube-res 8 --bounces 1 --error-points 0").exitCode, 0);
+    const std::string at = " --at 4,1.5,-3 --normal 0,1,0 --json";
+    const Result r1 = run("sample " + probes + at);
+    ASSERT_EQ(r1.exitCode, 0) << r1.out;
+    const nlohmann::json j1 = nlohmann::json::parse(r1.out);
+    ASSERT_TRUE(j1.contains("sky")) << r1.out;
+    const double sky = j1["sky"]["irradiance"][1].get<double>(), total = j1["irradiance"][1].get<double>();
+    EXPECT_GT(sky, 0.0);
+    EXPECT_LT(sky, total);
+    const Result r2 = run("sample " + probes + at + " --sky-scale 2,2,2");
+    ASSERT_EQ(r2.exitCode, 0) << r2.out;
+    const nlohmann::json j2 = nlohmann::json::parse(r2.out);
+    EXPECT_NEAR(j2["sky"]["irradiance"][1].get<double>(), 2.0 * sky, 1e-5 * sky);
+    EXPECT_NEAR(j2["irradiance"][1].get<double>(), total + sky, 1e-5 * total);
+    EXPECT_EQ(j2["sky"]["scale"][0], 2.0);
+
+    const Result neg = run("sample " + probes + at + " --sky-scale 1,-1,1");
+    EXPECT_EQ(neg.exitCode, 1);
+    EXPECT_NE(neg.out.find("--sky-scale: expected three numbers >= 0"), std::string::npos) << neg.out;
+    sc["environment"].erase("bake");
+    std::ofstream(scene) << sc.dump();
+    ASSERT_EQ(run("bake " + scene + " -o " + probes + " --spacing 2 --cube-res 8 --bounces 0 --error-points 0").exitCode, 0);
+    const Result none = run("sample " + probes + at + " --sky-scale 2,2,2");
+    EXPECT_EQ(none.exitCode, 1);
+    EXPECT_NE(none.out.find("has no sky layer"), std::string::npos) << none.out;
+    sc["environment"]["bake"] = "runtime";
+    std::ofstream(scene) << sc.dump();
+    const Result bad = run("bake " + scene + " -o " + probes + " --spacing 2 --error-points 0");
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("/environment/bake: expected \"baked\" or \"layer\""), std::string::npos) << bad.out;
+}
+
 // Finer levels from the command line: the summary and the report say what was refined and
 // whether the target was reached; a target the budget cannot reach still writes the bake
 // and exits 0, unless --require-target asks for a non-zero exit.

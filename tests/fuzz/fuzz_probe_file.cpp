@@ -19,7 +19,8 @@
 namespace {
 
 void sampleEverywhere(nimbus::lattice::ProbeField field) {
-    const nimbus::runtime::ProbeVolume volume(std::move(field));
+    nimbus::runtime::ProbeVolume volume(std::move(field));
+    if (volume.hasSky()) volume.relightSky(glm::vec3(0.5f, 1.0f, 2.0f)); // the sky layer relit
     const auto& L = volume.field().layout;
     const glm::vec3 lo(L.origin), hi = lo + float(L.spacing) * glm::vec3(L.dims - 1);
     const glm::vec3 points[] = {lo, hi, 0.5f * (lo + hi), lo - 1.0f, hi + 1.0f, glm::vec3(0.0f), 0.3f * lo + 0.7f * hi};
@@ -33,6 +34,7 @@ void sampleEverywhere(nimbus::lattice::ProbeField field) {
                     sum += volume.irradiance(p, {0.0f, 1.0f, 0.0f}, o).x;
                     sum += volume.irradianceScalar(p, {0.3f, -0.2f, 0.9f}, o).y;
                     volume.radianceSH(p, {1.0f, 0.0f, 0.0f}, o, sh);
+                    sum += volume.skyIrradiance(p, {0.0f, 0.0f, 1.0f}, o).x;
                     sum += sh[0].z;
                 }
     volatile float sink = sum; // keep the work

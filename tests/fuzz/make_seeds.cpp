@@ -54,6 +54,14 @@ int main(int argc, char** argv) {
                     for (std::size_t i = 0; i < fine.flags.size(); i += 3) fine.flags[i] |= nimbus::lattice::kProbeRefined;
                     f.levels.push_back(std::move(fine));
                     write(nimbus::lattice::serializeProbeFile(f));
+                    // version 5: the same with a sky layer on every level
+                    for (std::size_t k = 0; k <= f.levels.size(); ++k) {
+                        nimbus::lattice::ProbeField& l = f.level(k);
+                        l.hasSky = true;
+                        l.sky.resize(l.sh.size());
+                        for (std::size_t i = 0; i < l.sky.size(); ++i) l.sky[i] = 0.5f * l.sh[i];
+                    }
+                    write(nimbus::lattice::serializeProbeFile(f));
                 }
             }
     for (std::size_t cut : {std::size_t(0), std::size_t(7), std::size_t(64), last.size() / 2, last.size() - 1})

@@ -100,10 +100,10 @@ TEST(ProbeFile, CorruptedTruncatedAndWrongVersionAreRejected) {
         const std::string msg = error(bad);
         EXPECT_FALSE(msg.empty()) << "truncated to " << len;
     }
-    // A version this nimbus does not read (1 to 4 it does): named.
-    std::vector<std::uint8_t> v5 = good;
-    v5[8] = 5;
-    EXPECT_NE(error(v5).find("version: expected 1 to 4"), std::string::npos) << error(v5);
+    // A version this nimbus does not read (1 to 5 it does): named.
+    std::vector<std::uint8_t> v6 = good;
+    v6[8] = 6;
+    EXPECT_NE(error(v6).find("version: expected 1 to 5"), std::string::npos) << error(v6);
     // Wrong magic.
     std::vector<std::uint8_t> notOurs = good;
     notOurs[0] = 'X';
@@ -281,4 +281,76 @@ TEST(ProbeFile, LightLayersRoundTripAndAreValidated) {
     plain.runtimeLights.resize(std::size_t(kMaxRuntimeLights) + 1, plain.runtimeLights[0]);
     plain.visibility.assign(plain.probeCapacity() * plain.runtimeLights.size(), 1.0f);
     EXPECT_NE(refused(plain).find("header: runtime lights: expected 1 to 32"), std::string::npos) << refused(plain) << " (version 2)";
+}
+
+// The sky layer (version 5): written only when the field has one, round-trips with its
+// levels, and is validated like the SH; the sky flag is refused in older versions and
+// required in version 5.
+TEST(ProbeFile, SkyLayerRoundTripsAndIsValidated) {
+    lattice::ProbeField f = sampleField();
+    EXPECT_EQ(lattice::serializeProbeFile(f)[8], 4) << "a field without a sky layer keeps version 4";
+    f.hasSky = true;
+    f.sky.resize(f.sh.size());
+    for (std::size_t i = 0; i < f.sky.size(); ++i) f.sky[i] = 0.5f * f.sh[i];
+    lattice::ProbeField level;
+    level.order = f.order;
+    level.hasDistances = true;
+    level.hasSky = true;
+    level.layout = f.levelLayout(1);
+    level.allocate({{0, 0, 0}});
+    for (std::size_t i = 0; i < level.sh.size(); ++i) level.sh[i] = float(i % 11), level.sky[i] = float(i % 5);
+    level.flags[0] = lattice::kProbeValid | lattice::kProbeRefined;
+    f.levels.push_back(level);
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);
+    EXPECT_EQ(bytes[8], 5);
+    const lattice::ProbeField back = lattice::parseProbeFile(bytes, "sky.nprobe");
+    EXPECT_TRUE(back.hasSky);
+    EXPECT_EQ(back.sky, f.sky);
+    ASSERT_EQ(back.levels.size(), 1u);
+    EXPECT_EQ(back.levels[0].sky, level.sky);
+    EXPECT_EQ(lattice::serializeProbeFile(back), bytes);
+
+    lattice::ProbeField bad = f;
+    bad.levels[0].sky[7] = std::numeric_limits<float>::infinity();
+    EXPECT_NE(error(lattice::serializeProbeFile(bad)).find("level 1: sky layer: value 7: expected a finite number"), std::string::npos)
+        << error(lattice::serializeProbeFile(bad));
+    bad = f;
+    bad.sky[2] = std::nanf("");
+    EXPECT_NE(error(lattice::serializeProbeFile(bad)).find("bad.nprobe: sky layer: value 2"), std::string::npos);
+    // The version byte changed alone (the checksum covers it, so redo the checksum by hand
+    // through a field): a version 4 header with the sky flag, a version 5 one without.
+    lattice::ProbeField noSky = f;
+    noSky.hasSky = false;
+    noSky.sky.clear();
+    for (lattice::ProbeField& l : noSky.levels) l.hasSky = false, l.sky.clear();
+    auto rechecksum = [](std::vector<std::uint8_t>& b) {
+        const std::uint64_t sum = fnv1a64(b.data(), b.size() - 8);
+        for (int k = 0; k < 8; ++k) b[b.size() - 8 + std::size_t(k)] = std::uint8_t(sum >> (8 * k));
+    };
+    const std::vector<std::uint8_t> v4 = lattice::serializeProbeFile(noSky);
+    ASSERT_EQ(v4[8], 4);
+    std::vector<std::uint8_t> flagged = v4;
+    flagged[20] |= 4; // the header's flags (offset 20): bit 2, the sky layer
+    rechecksum(flagged);
+    EXPECT_NE(error(flagged).find("header: flags: unknown bits 7"), std::string::npos) << error(flagged);
+    std::vector<std::uint8_t> unflagged = v4;
+    unflagged[8] = 5;
+    rechecksum(unflagged);
+    EXPECT_NE(error(unflagged).find("header: flags: expected the sky layer (bit 2) in a version 5 file"), std::string::npos) << error(unflagged);
+
+    // Relighting: baked + (scale − 1) · sky on every level, from the SH as baked; refused
+    // without a sky layer or for a negative or non-finite scale.
+    lattice::ProbeField relit = back;
+    const std::vector<std::vector<float>> baked = lattice::levelSH(back);
+    lattice::relightSky(relit, baked, glm::vec3(2.0f, 0.5f, 1.0f));
+    lattice::relightSky(relit, baked, glm::vec3(3.0f, 0.0f, 1.0f)); // from the baked SH, not the last relight
+    for (std::size_t k = 0; k < 2; ++k)
+        for (std::size_t i = 0; i < relit.level(k).sh.size(); ++i) {
+            const float scale = i % 3 == 0 ? 3.0f : i % 3 == 1 ? 0.0f : 1.0f;
+            EXPECT_EQ(relit.level(k).sh[i], float(double(baked[k][i]) + (double(scale) - 1.0) * double(back.level(k).sky[i])))
+                << "level " << k << " value " << i;
+        }
+    EXPECT_THROW(lattice::relightSky(relit, baked, glm::vec3(-1.0f, 1.0f, 1.0f)), InvalidArgument);
+    EXPECT_THROW(lattice::relightSky(relit, baked, glm::vec3(std::nanf(""), 1.0f, 1.0f)), InvalidArgument);
+    EXPECT_THROW(lattice::relightSky(noSky, lattice::levelSH(noSky), glm::vec3(1.0f)), InvalidArgument);
 }

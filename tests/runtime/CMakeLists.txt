@@ -1,2 +1,2 @@
-nimbus_add_gtest(test_runtime SOURCES runtime_test.cpp light_layers_test.cpp
+nimbus_add_gtest(test_runtime SOURCES runtime_test.cpp light_layers_test.cpp sky_layer_test.cpp
   LIBS nimbus::runtime nimbus::bake nimbus::reference nimbus::scene TBB::tbb)

@@ -1,4 +1,4 @@
-// `nimbus sample FILE.nprobe --at x,y,z [--normal x,y,z] [--layer total|baked] [--json]` and
+// `nimbus sample FILE.nprobe --at x,y,z [--normal x,y,z] [--layer total|baked] [--sky-scale r,g,b] [--json]` and
 // `nimbus sample FILE.nprobe --points FILE.csv` (x,y,z,nx,ny,nz per line → CSV r,g,b on stdout).
 // Samples a baked probe field with the runtime library (nimbus::runtime).
 #include "commands.h"
@@ -20,12 +20,20 @@ namespace nimbus::tools {
 namespace {
 
 struct SampleArgs {
-    std::string file, at, normal = "0,1,0", points, layer = "total";
+    std::string file, at, normal = "0,1,0", points, layer = "total", skyScale;
     bool json = false, gradients = true, leakAware = true;
 };
 
 void runSample(const SampleArgs& a) {
-    const runtime::ProbeVolume v = runtime::ProbeVolume::load(a.file);
+    runtime::ProbeVolume v = runtime::ProbeVolume::load(a.file);
+    if (!a.skyScale.empty()) {
+        if (!v.hasSky())
+            throw InvalidArgument("nimbus sample: --sky-scale: " + a.file + " has no sky layer (bake it with the environment's \"bake\": \"layer\")");
+        const glm::dvec3 s = parsePoint(a.skyScale, "--sky-scale", 1e30);
+        if (!(s.x >= 0.0 && s.y >= 0.0 && s.z >= 0.0))
+            throw InvalidArgument("nimbus sample: --sky-scale: expected three numbers >= 0 (r,g,b), got '" + a.skyScale + "'");
+        v.relightSky(glm::vec3(s));
+    }
     runtime::SampleOptions o;
     o.gradients = a.gradients;
     o.leakAware = a.leakAware;
@@ -70,6 +78,11 @@ void runSample(const SampleArgs& a) {
         j["layer"] = a.layer;
         // The light layers: each runtime light's visibility and direct irradiance here, and
         // the baked SH's irradiance (the total without the runtime lights' direct light).
+        if (v.hasSky()) {
+            const glm::vec3 es = v.skyIrradiance(p, n, o);
+            const glm::vec3 s = v.skyScale();
+            j["sky"] = {{"irradiance", {es.x, es.y, es.z}}, {"scale", {s.x, s.y, s.z}}};
+        }
         if (!v.runtimeLights().empty()) {
             runtime::SampleOptions baked = o;
             baked.layer = runtime::Layer::Baked;
@@ -107,6 +120,7 @@ void addSampleCommand(CLI::App& app) {
     s->add_flag("--json", a->json, "Machine-readable output");
     s->add_flag("!--no-gradients", a->gradients, "Do not extrapolate along gradients");
     s->add_flag("--leak-aware,!--no-leak-aware", a->leakAware, "Weight probes by visibility and normal (the default; --no-leak-aware: plain trilinear)");
+    s->add_option("--sky-scale", a->skyScale, "r,g,b: relight a file with a sky layer under this multiple of the sky it was baked with");
     s->add_option("--layer", a->layer, "total (default) or baked: the probes' SH without the runtime lights' direct light")
         ->check(CLI::IsMember({"total", "baked"}));
     s->callback([a] { runSample(*a); });

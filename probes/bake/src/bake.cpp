@@ -54,6 +54,7 @@ std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& fi
         nlohmann::json& names = params["runtime_lights"] = nlohmann::json::array();
         for (const lattice::RuntimeLight& l : field.runtimeLights) names.push_back(l.name);
     }
+    if (field.hasSky) params["sky_layer"] = true;
     params["units"] = "radiance SH [W sr^-1 m^-2], positions [m], gradients [per m], distances [m]";
     return params.dump();
 }
@@ -129,6 +130,7 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
     field.hasGradients = o.gradients != GradientKind::None;
     field.hasDistances = true;
     field.runtimeLights = runtimeLights(sc);
+    field.hasSky = sc.environment.layer && sc.environment.type != scene::EnvironmentType::None;
     field.layout = planLattice(domain, o);
     // The most probes that fit in BakeOptions::maxMemory (the estimate is linear in probes).
     const int threads = tbb::this_task_arena::max_concurrency();

@@ -113,6 +113,7 @@ cubemap::CaptureOptions CaptureContext::captureOptions(std::size_t probe, bool n
     co.seed = streamSeed(options.seed, probe);
     co.recordNormals = normals;
     co.separateAreaLights = true;
+    co.separateEnvironment = tracer.scene().environment.layer; // the sky layer (ProbeField::sky)
     return co;
 }
 
@@ -229,6 +230,12 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
         if (field.flags[i] & lattice::kProbeValid) {
             ctx.table.projectPlanar(c.red, c.green, c.blue, s);
             ctx.table.projectPlanar(c.lightRed, c.lightGreen, c.lightBlue, lights);
+            if (pass == 0 && field.hasSky) { // what pass 0 sees of the environment is its direct light
+                sh::RadianceSH sky(o.order);
+                ctx.table.projectPlanar(c.skyRed, c.skyGreen, c.skyBlue, sky);
+                for (std::size_t k = 0; k < n; ++k)
+                    for (int ch = 0; ch < 3; ++ch) field.skyOf(i)[3 * k + std::size_t(ch)] = float(sky[k][ch]);
+            }
         }
         for (std::size_t k = 0; k < n; ++k) state.current[i * n + k] = s[k] - lights[k];
         state.rays[i] = rays;
@@ -267,6 +274,11 @@ ProbeCapture captureProbe(const CaptureContext& ctx, const lattice::ProbeField& 
         const sh::RadianceSH d = cubemap::analyticLightsSH(ctx.tracer, r.position, o.order, false);
         const sh::RadianceSH area = probeAreaLights(ctx, r.position, key);
         for (std::size_t k = 0; k < n; ++k) out.sh[k] = s[k] - lights[k] + d[k] + area[k];
+        if (gather.hasSky) {
+            sh::RadianceSH sky(o.order);
+            ctx.table.projectPlanar(r.capture.skyRed, r.capture.skyGreen, r.capture.skyBlue, sky);
+            out.sky = sky.coefficients();
+        }
     }
     return out;
 }

@@ -73,6 +73,8 @@ void store(lattice::ProbeField& level, std::size_t slot, const glm::dvec3& latti
     for (std::size_t k = 0; k < c.sh.size(); ++k)
         for (int ch = 0; ch < 3; ++ch) level.shOf(slot)[3 * k + std::size_t(ch)] = float(c.sh[k][ch]);
     std::copy(c.visibility.begin(), c.visibility.end(), level.visibilityOf(slot));
+    for (std::size_t k = 0; k < c.sky.size(); ++k)
+        for (int ch = 0; ch < 3; ++ch) level.skyOf(slot)[3 * k + std::size_t(ch)] = float(c.sky[k][ch]);
 }
 
 void copyProbe(const lattice::ProbeField& from, std::size_t i, lattice::ProbeField& to, std::size_t j) {
@@ -82,9 +84,10 @@ void copyProbe(const lattice::ProbeField& from, std::size_t i, lattice::ProbeFie
         std::copy_n(&from.distances[i * lattice::kDistanceBins * 2], lattice::kDistanceBins * 2, &to.distances[j * lattice::kDistanceBins * 2]);
     std::copy_n(from.shOf(i), from.coefficientCount() * 3, to.shOf(j));
     std::copy_n(from.visibilityOf(i), from.runtimeLights.size(), to.visibilityOf(j));
+    if (from.hasSky) std::copy_n(from.skyOf(i), from.coefficientCount() * 3, to.skyOf(j));
 }
 
-// The coarser field's trilinear SH and visibility at a point: what a probe on a level
+// The coarser field's trilinear SH, visibility and sky layer at a point: what a probe on a level
 // boundary must hold for the field to be continuous there.
 void setToCoarser(const lattice::ProbeField& coarser, lattice::ProbeField& level, std::size_t slot, const glm::dvec3& pos) {
     const SampleOptions trilinear{false, false, Layer::Baked};
@@ -93,6 +96,10 @@ void setToCoarser(const lattice::ProbeField& coarser, lattice::ProbeField& level
         for (int ch = 0; ch < 3; ++ch) level.shOf(slot)[3 * k + std::size_t(ch)] = float(s[k][ch]);
     const std::vector<double> v = sampleVisibility(coarser, pos, glm::dvec3(0.0), trilinear);
     for (std::size_t l = 0; l < v.size(); ++l) level.visibilityOf(slot)[l] = float(std::clamp(v[l], 0.0, 1.0));
+    if (!level.hasSky) return;
+    const sh::RadianceSH sky = sampleSky(coarser, pos, glm::dvec3(0.0), trilinear);
+    for (std::size_t k = 0; k < sky.size(); ++k)
+        for (int ch = 0; ch < 3; ++ch) level.skyOf(slot)[3 * k + std::size_t(ch)] = float(sky[k][ch]);
 }
 
 // Step 4 of the file comment: invalid probes dilated within the level, then those still
@@ -253,6 +260,7 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         level.order = field.order;
         level.hasDistances = field.hasDistances;
         level.runtimeLights = field.runtimeLights;
+        level.hasSky = field.hasSky;
         level.layout = L;
         level.allocate(bricks);
         LevelState ls;

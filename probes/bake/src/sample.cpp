@@ -88,14 +88,14 @@ Corners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::
     return out;
 }
 
-// The probes' own SH (the baked layer) at the corners' weights.
-sh::RadianceSH bakedSH(const lattice::ProbeField& f, const Corners& cs, bool useGradients) {
+// The probes' own SH (the baked layer), or with `sky` their sky layer, at the corners' weights.
+sh::RadianceSH bakedSH(const lattice::ProbeField& f, const Corners& cs, bool useGradients, bool sky = false) {
     const int n = f.coefficientCount();
     sh::RadianceSH out(f.order);
     for (int c = 0; c < cs.count; ++c) {
         const std::size_t i = cs.index[c];
         const double w = cs.weight[c];
-        const float* s = f.shOf(i);
+        const float* s = sky ? f.skyOf(i) : f.shOf(i);
         const float* g = useGradients ? f.gradientOf(i) : nullptr;
         const glm::dvec3 dx = cs.offset[c];
         for (int k = 0; k < n; ++k)
@@ -143,6 +143,12 @@ glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& 
             e += visibilityAt(f, cs, l) * glm::dvec3(lattice::directIrradiance(f.runtimeLights[l], glm::vec3(pos), n));
     }
     return e;
+}
+
+sh::RadianceSH sampleSky(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+    const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
+    if (!f.hasSky) return sh::RadianceSH(f.order);
+    return bakedSH(f, corners(f, pos, normal, o), false, true);
 }
 
 std::vector<double> sampleVisibility(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {

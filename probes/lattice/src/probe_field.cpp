@@ -16,12 +16,14 @@ namespace nimbus::lattice {
 namespace {
 
 constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'R'};
-constexpr std::uint32_t kVersion = 4;          // newest: version 3 with 3×3 distance bins a face, any levels
+constexpr std::uint32_t kVersion = 5;          // newest: version 4 plus the sky layer
+constexpr std::uint32_t kVersionNoSky = 4;      // version 3 with 3×3 distance bins a face, any levels
 constexpr std::uint32_t kVersionLegacyBins = 3; // version 2 plus finer levels (2×2 distance bins)
 constexpr std::uint32_t kVersionNoLevels = 2;   // version 1 plus the runtime lights
 constexpr std::uint32_t kVersionNoLayers = 1; // neither: what such a field is written as
 constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
+constexpr std::uint32_t kFlagSky = 1u << 2; // version 5 only
 constexpr int kMaxDim = kMaxLatticeDim; // nimbus/core/limits.h
 constexpr double kMaxLatticeExtent = 1e30; // [m], far inside float range (3.4e38)
 constexpr std::uint32_t kHeaderBytes = 8 + 4 * 4 + 8 * 4 + 4 * 3 + 4 * 3;
@@ -44,6 +46,7 @@ void ProbeField::allocate(const std::vector<glm::ivec3>& allocated) {
     offsets.assign(probes * 3, 0.0f);
     distances.assign(hasDistances ? probes * kDistanceBins * 2 : 0, 0.0f);
     visibility.assign(probes * runtimeLights.size(), 0.0f);
+    sky.assign(hasSky ? probes * n * 3 : 0, 0.0f);
 }
 
 std::int64_t ProbeField::probeIndex(const glm::ivec3& p) const {
@@ -63,7 +66,7 @@ glm::ivec3 ProbeField::probeCoord(std::size_t index) const {
 
 std::size_t ProbeField::bytes() const {
     std::size_t b = sh.size() * 4 + gradients.size() * 4 + flags.size() + offsets.size() * 4 + distances.size() * 4 +
-                    visibility.size() * 4 + brickTable.size() * 4 + bricks.size() * 12 + runtimeLights.size() * sizeof(RuntimeLight);
+                    visibility.size() * 4 + sky.size() * 4 + brickTable.size() * 4 + bricks.size() * 12 + runtimeLights.size() * sizeof(RuntimeLight);
     for (const ProbeField& l : levels) b += l.bytes();
     return b;
 }
@@ -173,13 +176,17 @@ void spreadLegacyDistances(std::vector<float>& distances, std::size_t probes) {
 
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     ByteWriter w(std::string_view(kMagic, 8));
-    // The oldest version that holds the field: distances need version 4 (their bins changed).
-    const std::uint32_t version =
-        f.hasDistances ? kVersion : !f.levels.empty() ? kVersionLegacyBins : f.runtimeLights.empty() ? kVersionNoLayers : kVersionNoLevels;
+    // The oldest version that holds the field: a sky layer needs version 5, distances version 4
+    // (their bins changed).
+    const std::uint32_t version = f.hasSky         ? kVersion
+                                  : f.hasDistances ? kVersionNoSky
+                                  : !f.levels.empty() ? kVersionLegacyBins
+                                  : f.runtimeLights.empty() ? kVersionNoLayers
+                                                            : kVersionNoLevels;
     w.put(version);
     w.put(kHeaderBytes);
     w.put(std::uint32_t(f.order));
-    w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0)));
+    w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0) | (f.hasSky ? kFlagSky : 0)));
     w.put(f.layout.origin.x);
     w.put(f.layout.origin.y);
     w.put(f.layout.origin.z);
@@ -213,6 +220,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
         w.put(l.angularRadius);
     }
     for (float v : f.visibility) w.put(v);
+    for (float v : f.sky) w.put(v);
     if (version >= kVersionLegacyBins) {
         w.put(std::uint32_t(f.levels.size()));
         for (const ProbeField& l : f.levels) {
@@ -228,6 +236,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
             for (float v : l.offsets) w.put(v);
             for (float v : l.distances) w.put(v);
             for (float v : l.visibility) w.put(v);
+            for (float v : l.sky) w.put(v);
         }
     }
     w.appendChecksum();
@@ -290,6 +299,7 @@ void validateValues(const ByteReader& r, const ProbeField& f, const std::string&
     requireFinite(f.gradients, "gradients");
     requireFinite(f.offsets, "offsets");
     requireFinite(f.distances, "distances");
+    requireFinite(f.sky, "sky layer");
     for (std::size_t i = 0; i < f.flags.size(); ++i)
         if (f.flags[i] & ~knownFlags) r.fail(at + "flags: probe " + std::to_string(i) + ": unknown bits " + std::to_string(int(f.flags[i])));
     for (std::size_t i = 0; i < f.offsets.size(); ++i)
@@ -309,9 +319,9 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     if (std::memcmp(bytes.data(), kMagic, 8) != 0) r.fail("header: not a nimbus probe file (expected magic NIMBUSPR)");
     r.seek(8);
     const std::uint32_t version = r.get<std::uint32_t>("header");
-    if (version != kVersion && version != kVersionLegacyBins && version != kVersionNoLevels && version != kVersionNoLayers)
-        r.fail("header: version: expected 1 to 4 (the versions this nimbus reads), got " + std::to_string(version));
-    const std::size_t bins = version == kVersion ? std::size_t(kDistanceBins) : std::size_t(kLegacyDistanceBins);
+    if (version < kVersionNoLayers || version > kVersion)
+        r.fail("header: version: expected 1 to 5 (the versions this nimbus reads), got " + std::to_string(version));
+    const std::size_t bins = version >= kVersionNoSky ? std::size_t(kDistanceBins) : std::size_t(kLegacyDistanceBins);
     const std::uint32_t headerBytes = r.get<std::uint32_t>("header");
     if (headerBytes != kHeaderBytes) r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
     // The checksum first: everything else is then known to be what the writer wrote.
@@ -323,9 +333,11 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     if (f.order < 1 || f.order > kMaxFileOrder)
         r.fail("header: order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(f.order));
     const std::uint32_t flags = r.get<std::uint32_t>("header");
-    if (flags & ~(kFlagGradients | kFlagDistances)) r.fail("header: flags: unknown bits " + std::to_string(flags));
+    if (flags & ~(kFlagGradients | kFlagDistances | (version == kVersion ? kFlagSky : 0u))) r.fail("header: flags: unknown bits " + std::to_string(flags));
     f.hasGradients = flags & kFlagGradients;
     f.hasDistances = flags & kFlagDistances;
+    f.hasSky = flags & kFlagSky;
+    if (version == kVersion && !f.hasSky) r.fail("header: flags: expected the sky layer (bit 2) in a version 5 file");
     f.layout.origin.x = r.get<double>("header");
     f.layout.origin.y = r.get<double>("header");
     f.layout.origin.z = r.get<double>("header");
@@ -399,6 +411,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
         f.runtimeLights.push_back(std::move(l));
     }
     if (lightCount > 0) r.floats(f.visibility, probes * lightCount, "visibility");
+    if (f.hasSky) r.floats(f.sky, probes * n * 3, "sky layer");
     if (version >= kVersionLegacyBins) {
         const std::uint32_t levelCount = r.get<std::uint32_t>("levels");
         const std::uint32_t minLevels = version == kVersionLegacyBins ? 1 : 0;
@@ -410,6 +423,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
             ProbeField l;
             l.order = f.order;
             l.hasDistances = f.hasDistances;
+            l.hasSky = f.hasSky;
             l.runtimeLights = f.runtimeLights;
             l.layout = f.levelLayout(int(k));
             for (int a = 0; a < 3; ++a)
@@ -424,6 +438,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
             r.floats(l.offsets, lp * 3, (at + "offsets").c_str());
             if (l.hasDistances) r.floats(l.distances, lp * bins * 2, (at + "distances").c_str());
             if (lightCount > 0) r.floats(l.visibility, lp * lightCount, (at + "visibility").c_str());
+            if (l.hasSky) r.floats(l.sky, lp * n * 3, (at + "sky layer").c_str());
             f.levels.push_back(std::move(l));
         }
     }
@@ -432,11 +447,31 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     validateValues(r, f, "", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled);
     for (std::size_t k = 0; k < f.levels.size(); ++k)
         validateValues(r, f.levels[k], "level " + std::to_string(k + 1) + ": ", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled | kProbeRefined);
-    if (f.hasDistances && version != kVersion) {
+    if (f.hasDistances && version < kVersionNoSky) {
         spreadLegacyDistances(f.distances, f.probeCapacity());
         for (ProbeField& l : f.levels) spreadLegacyDistances(l.distances, l.probeCapacity());
     }
     return f;
+}
+
+std::vector<std::vector<float>> levelSH(const ProbeField& field) {
+    std::vector<std::vector<float>> out;
+    for (std::size_t k = 0; k <= field.levels.size(); ++k) out.push_back(field.level(k).sh);
+    return out;
+}
+
+void relightSky(ProbeField& field, const std::vector<std::vector<float>>& baked, const glm::vec3& scale) {
+    if (!field.hasSky) throw InvalidArgument("relightSky: the field has no sky layer (bake it with the environment's \"bake\": \"layer\")");
+    for (int c = 0; c < 3; ++c)
+        if (!(scale[c] >= 0.0f) || !std::isfinite(scale[c]))
+            throw InvalidArgument("relightSky: scale: expected finite numbers >= 0, got " + formatNumber(double(scale[c])));
+    if (baked.size() != field.levels.size() + 1) throw InvalidArgument("relightSky: baked: expected the SH of every level");
+    for (std::size_t k = 0; k < baked.size(); ++k) {
+        ProbeField& f = field.level(k);
+        if (baked[k].size() != f.sh.size() || f.sky.size() != f.sh.size())
+            throw InvalidArgument("relightSky: baked: level " + std::to_string(k) + " differs in size from the field");
+        for (std::size_t i = 0; i < f.sh.size(); ++i) f.sh[i] = relitCoefficient(baked[k][i], f.sky[i], scale[int(i % 3)]);
+    }
 }
 
 ProbeField readProbeFile(const std::filesystem::path& path) {

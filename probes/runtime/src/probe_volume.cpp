@@ -147,22 +147,36 @@ ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
             if (deepest > 0) mCellLevel[c] = refined[deepest - 1][c] == std::uint16_t(1u << (3 * deepest)) ? std::uint8_t(deepest) : kMixedCell;
         }
     }
-    if (mField.hasGradients) {
-        mShAtLattice = mField.sh;
-        for (std::size_t i = 0; i < mField.probeCapacity(); ++i) {
-            const float* o = &mField.offsets[3 * i];
-            if (o[0] == 0.0f && o[1] == 0.0f && o[2] == 0.0f) continue;
-            const float* g = mField.gradientOf(i);
-            float* k = mShAtLattice.data() + i * std::size_t(n) * 3;
-            for (int j = 0; j < 3 * n; ++j) k[j] -= g[3 * j] * o[0] + g[3 * j + 1] * o[1] + g[3 * j + 2] * o[2];
-        }
+    if (mField.hasSky) mBakedSH = lattice::levelSH(mField);
+    shiftToLattice();
+}
+
+void ProbeVolume::shiftToLattice() {
+    if (!mField.hasGradients) return;
+    const int n = mField.coefficientCount();
+    mShAtLattice = mField.sh;
+    for (std::size_t i = 0; i < mField.probeCapacity(); ++i) {
+        const float* o = &mField.offsets[3 * i];
+        if (o[0] == 0.0f && o[1] == 0.0f && o[2] == 0.0f) continue;
+        const float* g = mField.gradientOf(i);
+        float* k = mShAtLattice.data() + i * std::size_t(n) * 3;
+        for (int j = 0; j < 3 * n; ++j) k[j] -= g[3 * j] * o[0] + g[3 * j + 1] * o[1] + g[3 * j + 2] * o[2];
     }
+}
+
+void ProbeVolume::relightSky(const glm::vec3& scale) {
+    if (!mField.hasSky) throw InvalidArgument("ProbeVolume::relightSky: the probe file has no sky layer (bake it with the environment's \"bake\": \"layer\")");
+    lattice::relightSky(mField, mBakedSH, scale);
+    mSkyScale = scale;
+    shiftToLattice();
 }
 
 std::size_t ProbeVolume::bytes() const {
     std::size_t neighbours = 0;
     for (const std::vector<std::int32_t>& t : mBrickNeighbours) neighbours += t.size();
-    return mField.bytes() + sizeof(float) * mShAtLattice.size() + sizeof(std::int32_t) * neighbours + sizeof(glm::vec3) * mFallback.size() +
+    std::size_t baked = 0;
+    for (const std::vector<float>& s : mBakedSH) baked += s.size();
+    return mField.bytes() + sizeof(float) * (mShAtLattice.size() + baked) + sizeof(std::int32_t) * neighbours + sizeof(glm::vec3) * mFallback.size() +
            sizeof(float) * mIrradianceScale.size();
 }
 
@@ -281,6 +295,21 @@ void ProbeVolume::lightVisibility(const glm::vec3& pos, const glm::vec3& normal,
         throw InvalidArgument("ProbeVolume::lightVisibility: out: expected room for " + std::to_string(lights) + " lights, got " + std::to_string(out.size()));
     const Corners cs = corners(pos, normal, o);
     for (std::size_t l = 0; l < lights; ++l) out[l] = (1.0f - cs.fade) * visibilityAt(cs, l) + cs.fade;
+}
+
+glm::vec3 ProbeVolume::skyIrradiance(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {
+    if (!mField.hasSky) return glm::vec3(0.0f);
+    const int n = mField.coefficientCount();
+    const Corners cs = corners(pos, normal, o);
+    double y[kMaxRuntimeCoefficients];
+    const float len = glm::length(normal);
+    sh::evalBasis(mField.order, len > 0.0f ? glm::dvec3(normal / len) : glm::dvec3(0, 1, 0), std::span<double>(y, std::size_t(n)));
+    glm::vec3 e(0.0f);
+    for (int c = 0; c < cs.count; ++c) {
+        const float* s = cs.field->skyOf(cs.index[c]);
+        for (int k = 0; k < n; ++k) e += cs.weight[c] * mIrradianceScale[std::size_t(k)] * float(y[k]) * glm::vec3(s[3 * k], s[3 * k + 1], s[3 * k + 2]);
+    }
+    return (1.0f - cs.fade) * mSkyScale * e;
 }
 
 glm::vec3 ProbeVolume::runtimeDirect(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {

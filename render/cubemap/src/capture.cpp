@@ -66,6 +66,11 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
         cap.lightGreen.assign(texels, 0.0f);
         cap.lightBlue.assign(texels, 0.0f);
     }
+    if (o.separateEnvironment) {
+        cap.skyRed.assign(texels, 0.0f);
+        cap.skyGreen.assign(texels, 0.0f);
+        cap.skyBlue.assign(texels, 0.0f);
+    }
 
     // Every ray of the cube map in one stream (Embree's rtcIntersect1M, coherent): measured
     // 2.3–3.5× the throughput of single rays on cube-map rays (docs/benchmarks.md).
@@ -111,6 +116,11 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
             glm::dvec3 v(0.0);
             if (!rec.hit()) {
                 if (hasEnvironment) v = sc.environment.eval(glm::dvec3(dirs[t]));
+                if (o.separateEnvironment) {
+                    cap.skyRed[t] = float(v.x);
+                    cap.skyGreen[t] = float(v.y);
+                    cap.skyBlue[t] = float(v.z);
+                }
             } else {
                 cap.distance[t] = rec.t;
                 const scene::HitClass c = tracer.classify(dirs[t], rec);
@@ -135,13 +145,17 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
         return cap;
     }
     for (std::size_t t = 0; t < texels; ++t) {
-        glm::dvec3 sum(0.0), lightSum(0.0);
+        glm::dvec3 sum(0.0), lightSum(0.0), skySum(0.0);
         double dist = 0.0;
         std::size_t hitsCount = 0, back = 0;
         for (std::size_t k = t * perTexel; k < (t + 1) * perTexel; ++k) {
             const scene::HitRecord& rec = hits[k];
             if (!rec.hit()) {
-                if (hasEnvironment) sum += sc.environment.eval(glm::dvec3(dirs[k]));
+                if (hasEnvironment) {
+                    const glm::dvec3 le = sc.environment.eval(glm::dvec3(dirs[k]));
+                    sum += le;
+                    skySum += le;
+                }
                 continue;
             }
             ++hitsCount;
@@ -168,6 +182,11 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
             cap.lightRed[t] = float(lightSum.x / double(perTexel));
             cap.lightGreen[t] = float(lightSum.y / double(perTexel));
             cap.lightBlue[t] = float(lightSum.z / double(perTexel));
+        }
+        if (o.separateEnvironment) {
+            cap.skyRed[t] = float(skySum.x / double(perTexel));
+            cap.skyGreen[t] = float(skySum.y / double(perTexel));
+            cap.skyBlue[t] = float(skySum.z / double(perTexel));
         }
         cap.red[t] = float(mean.x);
         cap.green[t] = float(mean.y);

@@ -308,11 +308,11 @@ Environment readEnvironment(const Reader& rd, const json& j, const std::string& 
     if (type == "none") {
         rd.keys(j, ptr, {"type"});
     } else if (type == "constant") {
-        rd.keys(j, ptr, {"type", "radiance"}, {"radiance"});
+        rd.keys(j, ptr, {"type", "radiance", "bake"}, {"radiance"});
         env.type = EnvironmentType::Constant;
         env.radiance = rd.vec3(j["radiance"], ptr + "/radiance", Range::Radiometric);
     } else if (type == "image") {
-        rd.keys(j, ptr, {"type", "file", "layout", "rotation_degrees", "flip", "scale"}, {"file"});
+        rd.keys(j, ptr, {"type", "file", "layout", "rotation_degrees", "flip", "scale", "bake"}, {"file"});
         env.type = EnvironmentType::Image;
         env.imagePath = rd.file(j["file"], ptr + "/file");
         auto img = rd.image(env.imagePath, ptr + "/file");
@@ -396,13 +396,18 @@ Environment readEnvironment(const Reader& rd, const json& j, const std::string& 
                     "expected the brightest pixel times the scale at most " + formatNumber(kMaxRadiometricValue) +
                         " (nimbus's largest radiometric value), got " + formatNumber(double(peak)) + " x " + formatNumber(env.scale));
     } else if (type == "sky") {
-        rd.keys(j, ptr, {"type", "sun_direction", "zenith_radiance", "ground_radiance"}, {"sun_direction", "zenith_radiance"});
+        rd.keys(j, ptr, {"type", "sun_direction", "zenith_radiance", "ground_radiance", "bake"}, {"sun_direction", "zenith_radiance"});
         env.type = EnvironmentType::Sky;
         env.sunDirection = rd.direction(j["sun_direction"], ptr + "/sun_direction");
         env.zenith = rd.vec3(j["zenith_radiance"], ptr + "/zenith_radiance", Range::Radiometric);
         if (j.contains("ground_radiance")) env.ground = rd.vec3(j["ground_radiance"], ptr + "/ground_radiance", Range::Radiometric);
     } else {
         rd.fail(ptr + "/type", "unknown environment type '" + type + "'; expected none, constant, image or sky");
+    }
+    if (j.contains("bake")) {
+        const std::string bake = rd.string(j["bake"], ptr + "/bake");
+        if (bake != "baked" && bake != "layer") rd.fail(ptr + "/bake", "expected \"baked\" or \"layer\", got " + shortDump(j["bake"]));
+        env.layer = bake == "layer";
     }
     return env;
 }

@@ -37,6 +37,10 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3
 /// SH order.)
 glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                             const SampleOptions& options);
+/// The sky layer's SH at the point (the environment's direct light, as baked: ProbeField::sky),
+/// with the SH's weights and without gradients; zero for a field without a sky layer.
+sh::RadianceSH sampleSky(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
+                         const SampleOptions& options);
 /// Each runtime light's visibility at the point (the same weights), in the field's order.
 std::vector<double> sampleVisibility(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                                      const SampleOptions& options);

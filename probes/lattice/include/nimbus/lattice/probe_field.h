@@ -14,6 +14,9 @@
 // faces × 3×3, face order and orientation of nimbus/sh/cubemap.h), as DDGI keeps.
 // With runtime lights (nimbus/lattice/runtime_light.h) the field also describes those lights
 // and stores each one's visibility per probe; their direct light is then not in the SH.
+// With a sky layer (the scene's environment `"bake": "layer"`) each probe also stores the
+// environment's direct light as its own SH (`sky`, already included in `sh`), so that the
+// sky's intensity and colour can change without a rebake (relightSky; docs/bake.md "Sky layer").
 //
 // Levels (multi-resolution). A field may hold finer levels where the bake measured that the
 // lattice interpolates badly. Level k (1 ≤ k ≤ levels.size()) is a sparse lattice with the
@@ -23,7 +26,8 @@
 // it is so flagged (levelAt), else from level 0. Where a level's cells meet coarser ones, its
 // probes on the shared faces hold the coarser level's trilinear interpolation there, so the
 // trilinear field is continuous across every level boundary (docs/probe-format.md).
-// A finer level has the order, distances and runtime lights of level 0, and no gradients.
+// A finer level has the order, distances, runtime lights and sky layer of level 0, and no
+// gradients.
 //
 // The .nprobe file (docs/probe-format.md) is versioned, little-endian, checksummed, and
 // readable with the C++ standard library alone (this module needs only GLM and std).
@@ -88,6 +92,7 @@ public:
     LatticeLayout layout;
     bool hasGradients = false;
     bool hasDistances = false;
+    bool hasSky = false;        ///< the sky layer (`sky`); set before allocate()
     std::string bakeParameters; ///< JSON text describing how it was baked
     /// The lights a sampler evaluates exactly (at most kMaxRuntimeLights); set before allocate().
     std::vector<RuntimeLight> runtimeLights;
@@ -108,6 +113,9 @@ public:
     std::vector<float> offsets;   ///< 3 per probe [m]
     std::vector<float> distances; ///< kDistanceBins × 2 (mean, mean of squares) per probe [m, m²]
     std::vector<float> visibility; ///< runtimeLights.size() per probe, each in [0, 1]
+    /// With hasSky, n² × 3 floats per probe as `sh`: the part of `sh` that is the environment's
+    /// direct light (its radiance over the directions the probe sees it in), as baked.
+    std::vector<float> sky;
 
     /// Allocates `allocated` bricks (brick coordinates), zero-filling every array.
     void allocate(const std::vector<glm::ivec3>& allocated);
@@ -138,6 +146,8 @@ public:
     const float* gradientOf(std::size_t index) const { return gradients.data() + index * std::size_t(coefficientCount()) * 9; }
     float* visibilityOf(std::size_t index) { return visibility.data() + index * runtimeLights.size(); }
     const float* visibilityOf(std::size_t index) const { return visibility.data() + index * runtimeLights.size(); }
+    float* skyOf(std::size_t index) { return sky.data() + index * std::size_t(coefficientCount()) * 3; }
+    const float* skyOf(std::size_t index) const { return sky.data() + index * std::size_t(coefficientCount()) * 3; }
 
     std::size_t bytes() const; ///< memory held by the data arrays, every level's
 
@@ -174,8 +184,9 @@ public:
 /// Writes `field` as a .nprobe file, atomically (temporary file in the same folder, then
 /// rename). Throws nimbus::FileError.
 void writeProbeFile(const std::filesystem::path& path, const ProbeField& field);
-/// Version 1 files have no runtime lights and version 2 files no levels; a field is written as
-/// the oldest version that holds it, so that older readers read it. Reads versions 1 to 4.
+/// Version 1 files have no runtime lights, version 2 files no levels, versions 1 to 4 no sky
+/// layer; a field is written as the oldest version that holds it, so that older readers read
+/// it. Reads versions 1 to 5.
 /// Reads and fully validates a .nprobe file (magic, version, sizes, bounds, checksum).
 /// Throws nimbus::FileError naming the file and the section that is wrong.
 ProbeField readProbeFile(const std::filesystem::path& path);
@@ -191,6 +202,22 @@ using nimbus::fnv1a64;
 /// rather than the 2×2 quadrants of versions 1–3: a wall seen at a slant no longer shares a
 /// bin with grazing hits far beyond it (docs/bake.md "Leak statistics").
 int distanceBin(const glm::dvec3& dir);
+
+/// One SH coefficient relit under a sky `scale` times the baked one: sh + (scale − 1) · sky,
+/// computed in double and rounded once, so that relighting from the baked values is exact to
+/// float rounding whatever scale came before.
+inline float relitCoefficient(float sh, float sky, float scale) {
+    return float(double(sh) + (double(scale) - 1.0) * double(sky));
+}
+/// Each level's SH (level k at [k]): what relightSky relights from, kept as baked.
+std::vector<std::vector<float>> levelSH(const ProbeField& field);
+/// Relights `field` (every level) in place under `scale` (RGB) times the sky it was baked
+/// with: each probe's SH becomes baked + (scale − 1) · sky, from `baked` = levelSH() of the
+/// field as baked. Exact where the bake had no bounce (the SH is linear in the sky); with
+/// bounces the sky's bounced light keeps its baked intensity (docs/bake.md "Sky layer").
+/// Throws InvalidArgument when the field has no sky layer, `baked` differs in shape, or a
+/// scale is negative or not finite.
+void relightSky(ProbeField& field, const std::vector<std::vector<float>>& baked, const glm::vec3& scale);
 /// The 2×2-quadrant bin of versions 1–3 (cube face × quadrant).
 int legacyDistanceBin(const glm::dvec3& dir);
 

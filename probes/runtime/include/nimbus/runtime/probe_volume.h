@@ -12,6 +12,8 @@
 // exactly at the query point, times its visibility interpolated with the SH's weights
 // (SampleOptions::layer selects all of it or the baked SH alone; lightVisibility() gives the
 // visibility itself, for shadowmask-style shading).
+// A field with a sky layer (ProbeField::sky) can be relit under a brighter, dimmer or tinted
+// sky without a rebake (relightSky).
 // A multi-resolution field (ProbeField::levels) is sampled in the finest level refined at the
 // point, found through each level's brick table (a page table).
 // Interpolation is trilinear over the 8 surrounding probes, optionally extrapolating each
@@ -19,8 +21,8 @@
 // normal (leak-aware); outside the lattice positions clamp to it, or fade to a fallback
 // ambient SH over a given distance.
 //
-// Thread-safety: a ProbeVolume is immutable after loading; every query is const and may run
-// on many threads at once.
+// Thread-safety: every query is const and may run on many threads at once; the only mutators,
+// setFallback() and relightSky(), must not run concurrently with queries.
 #pragma once
 
 #include <nimbus/lattice/probe_field.h>
@@ -93,6 +95,20 @@ public:
     /// faded towards 1 (unshadowed) as the SH fades to the fallback.
     void lightVisibility(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options, std::span<float> out) const;
 
+    /// True when the file has a sky layer (the environment's direct light stored on its own).
+    bool hasSky() const { return mField.hasSky; }
+    /// Relights the probes under `scale` (RGB, each ≥ 0) times the sky they were baked with:
+    /// each probe's SH becomes baked + (scale − 1) · sky, from the SH as loaded, so calls do
+    /// not accumulate rounding. Exact for the sky's direct light; its bounced light keeps the
+    /// baked intensity (docs/bake.md "Sky layer" measures what that costs). O(probes · n²).
+    /// Throws InvalidArgument without a sky layer or for a negative or non-finite scale.
+    void relightSky(const glm::vec3& scale);
+    glm::vec3 skyScale() const { return mSkyScale; }
+    /// The sky layer's irradiance at a point [W/m²]: the environment's direct light there at
+    /// the current skyScale(), interpolated with the SH's weights (no gradients); zero without
+    /// a sky layer. Part of irradiance(), not in addition to it.
+    glm::vec3 skyIrradiance(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options = {}) const;
+
     /// Memory held by the volume [bytes]: the probe field plus the kernel's tables.
     std::size_t bytes() const;
 
@@ -104,6 +120,8 @@ private:
     /// Σ_l v_l · directIrradiance_l at a point (Layer::Total), scaled by (1 − fade).
     glm::vec3 runtimeDirect(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options) const;
 
+    /// mShAtLattice from the field's SH, gradients and offsets (with gradients).
+    void shiftToLattice();
     /// The level a point is sampled from (lattice::ProbeField::levelAt, precomputed).
     std::size_t levelAt(const glm::vec3& positionWS) const;
 
@@ -127,6 +145,9 @@ private:
     /// With gradients: per probe, SH − gradient · capture offset (n² × 3 floats), so that the
     /// kernel extrapolates from lattice positions (Note [Batch kernel]).
     std::vector<float> mShAtLattice;
+    /// With a sky layer: every level's SH as loaded (lattice::levelSH), what relightSky starts from.
+    std::vector<std::vector<float>> mBakedSH;
+    glm::vec3 mSkyScale{1.0f};
     /// Per level, per allocated brick, the slots of the 8 bricks at +(0|1, 0|1, 0|1) (itself
     /// first; −1 when unallocated or outside), so that a cell finds its corners with one lookup.
     std::vector<std::vector<std::int32_t>> mBrickNeighbours;

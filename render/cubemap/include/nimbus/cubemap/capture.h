@@ -41,6 +41,7 @@ struct CaptureOptions {
     std::uint64_t seed = 0;   ///< jitter seed (unused when supersample = 1: rays go through texel centres)
     bool recordNormals = false; ///< fill Capture::normals (what capture gradients need)
     bool separateAreaLights = false; ///< fill Capture::lightRed/Green/Blue
+    bool separateEnvironment = false; ///< fill Capture::skyRed/Green/Blue
 };
 
 struct Capture {
@@ -50,6 +51,7 @@ struct Capture {
     std::vector<std::uint8_t> backFace;  ///< 1 where most of the texel's rays met a back face
     std::vector<float> normals;          ///< with recordNormals: 3 per texel, the first ray's front-face normal (0 on a miss)
     std::vector<float> lightRed, lightGreen, lightBlue; ///< with separateAreaLights: the part of each texel that area lights emit
+    std::vector<float> skyRed, skyGreen, skyBlue;       ///< with separateEnvironment: the part of each texel the environment gives
     std::uint64_t rays = 0;
 
     double backFaceFraction() const;

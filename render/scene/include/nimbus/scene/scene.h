@@ -102,6 +102,10 @@ struct Environment {
     glm::dvec3 sunDirection{0.0, 1.0, 0.0}; ///< towards the sun (unit)
     glm::dvec3 zenith{0.0};
     glm::dvec3 ground{0.0};
+    /// `"bake": "layer"`: the probes also store the environment's direct light as a layer of
+    /// its own (ProbeField::sky), so that a runtime can change the sky's intensity and colour
+    /// without a rebake (docs/bake.md "Sky layer"). Default false (`"baked"`).
+    bool layer = false;
 
     glm::dvec3 eval(const glm::dvec3& dir) const;
     bool isBlack() const;
