@@ -244,3 +244,43 @@ TEST(Levels, BadOptionsAreNamed) {
     EXPECT_TRUE(report.levels[0].budgetReached);
     EXPECT_GT(report.levels[0].worstUnrefinedError, 0.1);
 }
+
+// The other budgets: --max-memory stops refinement where the levels' arrays would not fit
+// beside the bake's own estimate, --time-budget where the bake has run out of time (a budget
+// already spent refines nothing; one far above the bake changes nothing, byte for byte).
+TEST(Levels, MemoryAndTimeBudgetsStopTheRefinement) {
+    static const test::TracedScene traced("two_rooms");
+    const lattice::ProbeField& full = levelField();
+    ASSERT_FALSE(full.levels.empty());
+    bake::BakeOptions o = levelOptions();
+    bake::BakeReport fullReport;
+    (void)bake::bake(traced.tracer, o, fullReport);
+    std::uint64_t levelBytes = 0;
+    for (const lattice::ProbeField& l : full.levels) levelBytes += l.bytes();
+
+    o.maxMemory = fullReport.memoryEstimate + fullReport.lightCacheBytes + levelBytes / 2;
+    bake::BakeReport memReport;
+    const lattice::ProbeField mem = bake::bake(traced.tracer, o, memReport);
+    bool stopped = false;
+    for (const bake::LevelReport& l : memReport.levels) stopped = stopped || (l.budgetReached && l.budget == "memory");
+    EXPECT_TRUE(stopped) << "half the levels' memory must stop the refinement";
+    std::uint64_t memBytes = 0;
+    for (const lattice::ProbeField& l : mem.levels) memBytes += l.bytes();
+    EXPECT_LE(memBytes, levelBytes / 2 + levelBytes / 20) << "within the budget (a brick table's entries are not counted: 5%)";
+    EXPECT_GT(memBytes, 0u) << "the worst cells still fit";
+
+    o = levelOptions();
+    o.timeBudget = 1e-9; // spent before refinement starts
+    bake::BakeReport late;
+    const lattice::ProbeField none = bake::bake(traced.tracer, o, late);
+    EXPECT_TRUE(none.levels.empty());
+    ASSERT_FALSE(late.levels.empty());
+    EXPECT_EQ(late.levels[0].budget, "time");
+    o.timeBudget = 1e6;
+    const lattice::ProbeField roomy = test::bakeField(traced.tracer, o);
+    ASSERT_EQ(roomy.levels.size(), full.levels.size());
+    for (std::size_t k = 0; k < full.levels.size(); ++k) {
+        EXPECT_EQ(roomy.levels[k].sh, full.levels[k].sh) << "level " << k + 1;
+        EXPECT_EQ(roomy.levels[k].flags, full.levels[k].flags) << "level " << k + 1;
+    }
+}

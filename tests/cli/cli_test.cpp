@@ -804,7 +804,8 @@ TEST_F(Cli, BakeOptionRangesAreErrors) {
         {"--error-points -1", "--error-points"}, {"--supersample 0", "--supersample"}, {"--order 0", "--order"},
         {"--target-error 0", "--target-error"}, {"--target-error -0.1", "--target-error"}, {"--target-error nan", "--target-error"},
         {"--levels 4", "--levels"}, {"--levels -1", "--levels"},
-        {"--require-target", "--require-target"},
+        {"--require-target", "--require-target"}, {"--time-budget 0", "--time-budget"}, {"--time-budget -3", "--time-budget"},
+        {"--time-budget nan", "--time-budget"},
     };
     for (const auto& [args, flag] : cases) {
         const Result r = run("bake " + furnace + " -o " + out + " " + args);

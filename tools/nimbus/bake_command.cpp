@@ -1,7 +1,7 @@
 // `nimbus bake SCENE -o OUT.nprobe [--spacing S] [--order N] [--cube-res R] [--bounces K]
 //  [--tolerance T] [--gradients none|lattice|capture] [--sparse] [--threads N] [--seed N]
 //  [--max-memory SIZE] [--quality draft|default|high] [--levels N] [--target-error E]
-//  [--max-probes N] [--require-target] [--vdb F] [--vtk F] [--report F.json]`
+//  [--max-probes N] [--time-budget S] [--require-target] [--vdb F] [--vtk F] [--report F.json]`
 #include "commands.h"
 
 #include <nimbus/bake/bake.h>
@@ -33,12 +33,18 @@ struct BakeArgs {
     std::optional<double> spacing, tolerance, targetError;
     std::optional<int> cubeRes, bounces, levels;
     std::uint64_t maxProbes = 0;
+    std::optional<double> timeBudget;
     bool requireTarget = false;
     int order = 3, threads = 0, supersample = 1, errorPoints = 24;
     std::uint64_t seed = 1;
     bool sparse = false;
     bool gradientStudy = false;
 };
+
+// The flag of the budget that stopped a level's refinement (LevelReport::budget).
+std::string budgetFlag(const std::string& budget) {
+    return budget == "memory" ? "--max-memory" : budget == "time" ? "--time-budget" : "--max-probes";
+}
 
 // The default --max-memory: three quarters of this machine's physical memory.
 std::uint64_t defaultMaxMemory() {
@@ -92,7 +98,7 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
         j["levels"].push_back({{"level", l.level}, {"spacing", l.spacing}, {"candidates", l.candidates}, {"refined", l.refined},
                                {"probes", l.probes}, {"captures", l.captures}, {"mean_cell_error", l.meanCellError},
                                {"worst_cell_error", l.worstCellError}, {"worst_unrefined_error", l.worstUnrefinedError},
-                               {"budget_reached", l.budgetReached}, {"rays", l.rays}, {"seconds", l.seconds}});
+                               {"budget_reached", l.budgetReached}, {"budget", l.budget}, {"rays", l.rays}, {"seconds", l.seconds}});
     if (r.options.targetError > 0.0)
         j["target"] = {{"error", r.options.targetError}, {"reached", r.errorPoints == 0 || r.meanRelativeErrorLeakAware <= r.options.targetError},
                        {"measure", "leak-aware mean relative error at the error points"}};
@@ -127,6 +133,8 @@ void runBake(const BakeArgs& a) {
     if (a.levels && (*a.levels < 0 || *a.levels > kMaxProbeLevels))
         throw InvalidArgument("--levels: expected 0 to " + std::to_string(kMaxProbeLevels) + ", got " + std::to_string(*a.levels));
     if (a.requireTarget && !a.targetError) throw InvalidArgument("--require-target: needs --target-error");
+    if (a.timeBudget && !(*a.timeBudget > 0.0 && *a.timeBudget <= 1e7))
+        throw InvalidArgument("--time-budget: expected seconds > 0 (at most 1e7), got " + formatNumber(*a.timeBudget));
     bake::BakeOptions o;
     o.spacing = a.spacing.value_or(0.0);
     o.order = a.order;
@@ -140,6 +148,7 @@ void runBake(const BakeArgs& a) {
     o.levels = a.levels.value_or(-1);
     o.targetError = a.targetError.value_or(0.0);
     o.maxProbes = a.maxProbes;
+    o.timeBudget = a.timeBudget.value_or(0.0);
     o.maxMemory = parseSize(a.maxMemory);
     o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
     o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
@@ -241,7 +250,7 @@ void runBake(const BakeArgs& a) {
     for (const auto& l : r.levels)
         std::printf("  level %d    %.4g m: %zu of %zu cells refined (cell error %.1f%% mean, %.1f%% worst%s), %zu probes, %zu captures, %.2f s\n",
                     l.level, l.spacing, l.refined, l.candidates, 100 * l.meanCellError, 100 * l.worstCellError,
-                    l.budgetReached ? (", --max-probes reached with " + std::to_string(int(std::lround(100 * l.worstUnrefinedError))) + "% left").c_str() : "", l.probes,
+                    l.budgetReached ? (", " + budgetFlag(l.budget) + " reached with " + std::to_string(int(std::lround(100 * l.worstUnrefinedError))) + "% left").c_str() : "", l.probes,
                     l.captures, l.seconds);
     std::printf("  passes     %zu%s\n", r.passes.size(), r.converged ? " (converged)" : " (bounce limit)");
     for (const auto& p : r.passes)
@@ -300,6 +309,7 @@ void addBakeCommand(CLI::App& app) {
     b->add_option("--levels", a->levels, "Finer levels (spacing / 2, / 4, / 8) where the measured error is above the target, 0 to 3 (default: 2 with --target-error, else 0)");
     b->add_option("--target-error", a->targetError, "Refine cells whose measured relative error is above this (0.1 = 10%; default 0.1 with --levels)");
     b->add_option("--max-probes", a->maxProbes, "Probes over every level at most: refinement stops there, worst cells first (default: no limit)");
+    b->add_option("--time-budget", a->timeBudget, "Seconds the bake may have taken when refinement adds probes: it stops there, worst cells first (default: no limit; the result then depends on the machine)");
     b->add_flag("--require-target", a->requireTarget, "Exit non-zero when the error estimate misses --target-error (the outputs are still written)");
     b->add_flag("--gradient-study", a->gradientStudy,
                 "Also bake without gradients, with each kind, and at half the spacing, and report the error of each");

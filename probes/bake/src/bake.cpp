@@ -50,6 +50,7 @@ std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& fi
     params["levels"] = o.levels;
     params["target_error"] = o.targetError;
     params["max_probes"] = o.maxProbes;
+    if (o.timeBudget > 0.0) params["time_budget"] = o.timeBudget;
     if (!field.runtimeLights.empty()) { // their names as the file stores them ("light N" when unnamed)
         nlohmann::json& names = params["runtime_lights"] = nlohmann::json::array();
         for (const lattice::RuntimeLight& l : field.runtimeLights) names.push_back(l.name);
@@ -193,7 +194,7 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
     }
 
     // 7. Finer levels where the lattice interpolates worse than the target.
-    if (o.levels > 0) refineLevels(ctx, state, field, report);
+    if (o.levels > 0) refineLevels(ctx, state, field, report, seconds(start));
 
     // 8. The error against the reference where receivers are (open, near surfaces, doorways, lights).
     if (o.errorPoints > 0) {

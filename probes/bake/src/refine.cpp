@@ -126,9 +126,18 @@ void finishLevel(const lattice::ProbeField& coarser, lattice::ProbeField& level,
 
 } // namespace
 
-void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field, BakeReport& report) {
+void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field, BakeReport& report,
+                  double elapsedSeconds) {
     const BakeOptions& o = ctx.options;
+    const auto refineStart = std::chrono::steady_clock::now();
+    auto elapsed = [&] { return elapsedSeconds + std::chrono::duration<double>(std::chrono::steady_clock::now() - refineStart).count(); };
     std::uint64_t probes = report.probes;
+    // Memory: what the bake estimated for itself, then every level's arrays (a brick's 64
+    // slots as allocated, whatever of them the level uses).
+    std::uint64_t memory = report.memoryEstimate + report.lightCacheBytes;
+    const std::uint64_t slotBytes = std::uint64_t(lattice::kProbesPerBrick) *
+                                    (4ull * (std::uint64_t(field.coefficientCount()) * 3 * (field.hasSky ? 2 : 1) + 3 +
+                                             (field.hasDistances ? lattice::kDistanceBins * 2 : 0) + field.runtimeLights.size()) + 1);
     double floor = -1.0; // 10% of the first level's candidates' mean irradiance
     for (int k = 1; k <= o.levels; ++k) {
         const auto start = std::chrono::steady_clock::now();
@@ -162,6 +171,13 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         }
         lr.candidates = cells.size();
         if (cells.empty()) break;
+        if (o.timeBudget > 0.0 && elapsed() >= o.timeBudget) { // no time left to measure this level
+            lr.budgetReached = true;
+            lr.budget = "time";
+            lr.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            report.levels.push_back(lr);
+            break;
+        }
 
         // 2. Their centres captured, and the error of what the field interpolates there.
         auto key = [&](const glm::ivec3& q) { return (std::uint64_t(k) << 56) ^ linear(q, L.dims); };
@@ -191,6 +207,11 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
             ++measured;
         }
         if (measured > 0) lr.meanCellError /= double(measured);
+        // The time budget in captures: this level's measured cost of one (threads included).
+        const double perCapture = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() / double(cells.size());
+        const double captureBudget = o.timeBudget > 0.0 ? std::max(0.0, o.timeBudget - elapsed()) / perCapture : 0.0;
+        std::uint64_t newCaptures = 0;
+        std::unordered_set<std::uint64_t> levelBricks;
 
         // 3. The worst cells refined while the budget allows.
         std::vector<std::size_t> rank(cells.size());
@@ -226,12 +247,27 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
                             const std::uint64_t id = linear(q, L.dims);
                             if (!needed.count(id) && freshSet.insert(id).second) fresh.push_back(q);
                         }
-            if (o.maxProbes > 0 && probes + fresh.size() > o.maxProbes) {
+            std::unordered_set<std::uint64_t> freshBricks;
+            std::uint64_t captures = 0; // the centre is already captured, even points are copied
+            for (const glm::ivec3& q : fresh) {
+                const std::uint64_t b = lattice::LatticeLayout::brickIndex(q / lattice::kBrickSize, bd);
+                if (!levelBricks.count(b)) freshBricks.insert(b);
+                if (q.x % 2 + q.y % 2 + q.z % 2 == 1 || q.x % 2 + q.y % 2 + q.z % 2 == 2) ++captures;
+            }
+            const char* over = o.maxProbes > 0 && probes + fresh.size() > o.maxProbes                                 ? "probes"
+                               : o.maxMemory > 0 && memory + freshBricks.size() * slotBytes > o.maxMemory             ? "memory"
+                               : o.timeBudget > 0.0 && double(newCaptures + captures) > captureBudget ? "time"
+                                                                                                       : nullptr;
+            if (over) {
                 lr.budgetReached = true;
+                lr.budget = over;
                 lr.worstUnrefinedError = error[c];
                 break;
             }
             for (const glm::ivec3& q : fresh) needed.insert(linear(q, L.dims)), nodes.push_back(q);
+            levelBricks.insert(freshBricks.begin(), freshBricks.end());
+            memory += freshBricks.size() * slotBytes;
+            newCaptures += captures;
             probes += fresh.size();
             for (std::size_t a : add) chosen[a] = 1, refined.push_back(a);
         }

@@ -44,6 +44,9 @@ struct BakeOptions {
     int levels = -1;
     double targetError = 0.0;    ///< refine cells whose measured relative error exceeds this; 0 = none (kDefaultTargetError with levels)
     std::uint64_t maxProbes = 0; ///< probes over every level at most (refinement stops there); 0 = no limit
+    /// Seconds the bake may have spent when refinement adds probes (it stops there, worst
+    /// cells refined first); 0 = no limit. The one option whose result depends on the machine.
+    double timeBudget = 0.0;
     int errorPoints = 24;        ///< random points for the error estimate (0 = skip)
     std::uint64_t errorSamples = 2048; ///< reference samples per error point
 
@@ -70,7 +73,9 @@ struct LevelReport {
     double meanCellError = 0.0;     ///< mean measured error of the candidates
     double worstCellError = 0.0;
     double worstUnrefinedError = 0.0; ///< the largest error left unrefined (budget), 0 if none
-    bool budgetReached = false;     ///< BakeOptions::maxProbes stopped the refinement
+    bool budgetReached = false;     ///< a budget stopped the refinement (`budget` says which)
+    /// "probes" (maxProbes), "memory" (maxMemory) or "time" (timeBudget); empty if none.
+    std::string budget;
     std::uint64_t rays = 0;
     double seconds = 0.0;
 };

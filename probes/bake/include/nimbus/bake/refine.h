@@ -11,7 +11,10 @@
 //      lights) against that capture (with each runtime light's visibility at the centre),
 //      floored at 10% of the candidates' mean irradiance — the bake report's measure.
 //   3. Cells whose error exceeds BakeOptions::targetError are refined, worst first, while the
-//      probes stay within BakeOptions::maxProbes. A refined cell becomes 8 cells of level k
+//      budgets allow: the probes within BakeOptions::maxProbes, the bake's memory estimate
+//      plus every level's arrays within BakeOptions::maxMemory, and the bake's time plus the
+//      new captures (at the level's measured seconds per capture) within
+//      BakeOptions::timeBudget. A refined cell becomes 8 cells of level k
 //      (spacing / 2^k): its 27 probes are its 8 corners (copied from level k − 1), its centre
 //      (the capture of step 1) and 18 new captures shared with refined neighbours.
 //   4. Invalid probes are dilated within the level (else filled from level k − 1), and the
@@ -34,6 +37,8 @@ namespace nimbus::bake {
 
 /// Adds up to `ctx.options.levels` finer levels to `field` (level 0 baked, dilated and with
 /// its gradients), one LevelReport each into `report.levels`; adds their rays to report.rays.
-void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field, BakeReport& report);
+/// `elapsedSeconds` is what the bake has spent before (for BakeOptions::timeBudget).
+void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field, BakeReport& report,
+                  double elapsedSeconds);
 
 } // namespace nimbus::bake
