@@ -8,8 +8,12 @@
 
 #include <glm/geometric.hpp>
 
+#include <nimbus/core/limits.h>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <span>
 
 namespace nimbus::bake {
 
@@ -36,6 +40,21 @@ Corners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::
     }
     const bool leak = o.leakAware && f.hasDistances;
     const double nlen = glm::length(normal);
+    // The 8 corners' data indices (ProbeField::cornerProbe, with the brick lookups of the cell
+    // done once: this runs for every surface hit of every bounce pass).
+    const std::uint8_t accepted = lattice::ProbeField::usableFlags(leak);
+    const glm::ivec3 bd = L.brickDims();
+    std::int64_t cornerIndex[8];
+    for (int c = 0; c < 8; ++c) {
+        const glm::ivec3 p = base + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+        cornerIndex[c] = -1;
+        if (!L.contains(p)) continue;
+        const std::int32_t slot = f.brickTable[lattice::LatticeLayout::brickIndex(p / lattice::kBrickSize, bd)];
+        if (slot < 0) continue;
+        const glm::ivec3 l = p % lattice::kBrickSize;
+        const std::int64_t idx = std::int64_t(slot) * lattice::kProbesPerBrick + l.x + lattice::kBrickSize * (l.y + lattice::kBrickSize * l.z);
+        if (f.flags[std::size_t(idx)] & accepted) cornerIndex[c] = idx;
+    }
     Corners out;
     double wsum = 0.0;
     // Two rounds at most: the trilinear weights, and — if every usable corner had zero weight
@@ -46,7 +65,7 @@ Corners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::
         for (int c = 0; c < 8; ++c) {
             const glm::ivec3 corner(c & 1, (c >> 1) & 1, (c >> 2) & 1);
             const glm::ivec3 p = base + corner;
-            const std::int64_t idx = f.cornerProbe(base, c, lattice::ProbeField::usableFlags(leak));
+            const std::int64_t idx = cornerIndex[c];
             if (idx < 0) continue;
             const std::size_t i = std::size_t(idx);
             double w = 1.0;
@@ -88,10 +107,10 @@ Corners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::
     return out;
 }
 
-// The probes' own SH (the baked layer), or with `sky` their sky layer, at the corners' weights.
-sh::RadianceSH bakedSH(const lattice::ProbeField& f, const Corners& cs, bool useGradients, bool sky = false) {
+// The probes' own SH (the baked layer), or with `sky` their sky layer, at the corners'
+// weights, added into `acc` (n² RGB, zeroed by the caller).
+void accumulateSH(const lattice::ProbeField& f, const Corners& cs, bool useGradients, bool sky, glm::dvec3* acc) {
     const int n = f.coefficientCount();
-    sh::RadianceSH out(f.order);
     for (int c = 0; c < cs.count; ++c) {
         const std::size_t i = cs.index[c];
         const double w = cs.weight[c];
@@ -102,9 +121,14 @@ sh::RadianceSH bakedSH(const lattice::ProbeField& f, const Corners& cs, bool use
             for (int ch = 0; ch < 3; ++ch) {
                 double v = double(s[3 * k + ch]);
                 if (g) v += double(g[9 * k + 3 * ch]) * dx.x + double(g[9 * k + 3 * ch + 1]) * dx.y + double(g[9 * k + 3 * ch + 2]) * dx.z;
-                out[std::size_t(k)][ch] += w * v;
+                acc[k][ch] += w * v;
             }
     }
+}
+
+sh::RadianceSH bakedSH(const lattice::ProbeField& f, const Corners& cs, bool useGradients, bool sky = false) {
+    sh::RadianceSH out(f.order);
+    accumulateSH(f, cs, useGradients, sky, out.coefficients().data());
     return out;
 }
 
@@ -135,7 +159,21 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3
 glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
     const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
     const Corners cs = corners(f, pos, normal, o);
-    glm::dvec3 e = sh::irradiance(bakedSH(f, cs, o.gradients && f.hasGradients), normal);
+    // sh::irradiance(bakedSH(…), normal) with the same operations in the same order (so the
+    // same bits) on the stack: the bounce passes call this for every surface hit.
+    const int count = f.coefficientCount();
+    glm::dvec3 acc[kMaxFileOrder * kMaxFileOrder];
+    for (int k = 0; k < count; ++k) acc[k] = glm::dvec3(0.0);
+    accumulateSH(f, cs, o.gradients && f.hasGradients, false, acc);
+    double y[kMaxFileOrder * kMaxFileOrder];
+    sh::evalBasis(f.order, normal, std::span<double>(y, std::size_t(count)));
+    static const std::array<double, kMaxFileOrder * kMaxFileOrder> cosine = [] {
+        std::array<double, kMaxFileOrder * kMaxFileOrder> a{};
+        for (std::size_t k = 0; k < a.size(); ++k) a[k] = sh::clampedCosineCoefficient(sh::bandOf(int(k)));
+        return a;
+    }();
+    glm::dvec3 e(0.0);
+    for (int k = 0; k < count; ++k) e += acc[k] * cosine[std::size_t(k)] * y[k];
     if (o.layer == Layer::Total) {
         const double len = glm::length(normal);
         const glm::vec3 n = len > 0.0 ? glm::vec3(normal / len) : glm::vec3(0.0f, 1.0f, 0.0f);
