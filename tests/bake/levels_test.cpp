@@ -284,3 +284,44 @@ TEST(Levels, MemoryAndTimeBudgetsStopTheRefinement) {
         EXPECT_EQ(roomy.levels[k].flags, full.levels[k].flags) << "level " << k + 1;
     }
 }
+
+// A target without a spacing: pilot bakes from the coarsest candidate spacing down, the first
+// whose pilot estimate meets the target is baked (the fewest probes that do); before it every
+// candidate missed. With a spacing given there is no search.
+TEST(Levels, TargetWithoutASpacingBakesTheCoarsestCandidateThatMeetsIt) {
+    static const test::TracedScene traced("two_rooms");
+    bake::BakeOptions o;
+    o.targetError = 0.15; // the coarsest candidate (1.0 m) misses it: 18.6% in its pilot
+    o.errorPoints = 8;
+    bake::BakeReport report;
+    const lattice::ProbeField f = bake::bakeToTarget(traced.tracer, o, report);
+    ASSERT_GE(report.candidates.size(), 2u) << "the coarsest candidate misses 15%, so the search goes on";
+    std::size_t chosen = report.candidates.size();
+    for (std::size_t k = 0; k < report.candidates.size(); ++k) {
+        const bake::BakeReport::Candidate& c = report.candidates[k];
+        if (k > 0) {
+            EXPECT_LT(c.spacing, report.candidates[k - 1].spacing) << "coarsest first";
+        }
+        if (c.chosen) {
+            EXPECT_EQ(chosen, report.candidates.size()) << "one candidate is chosen";
+            chosen = k;
+        }
+        std::printf("[ measure  ] candidate %.4g m: %zu probes, %.2f s, %.1f%% mean%s\n", c.spacing, c.probes, c.seconds, 100 * c.meanError,
+                    c.chosen ? " (chosen)" : "");
+    }
+    ASSERT_LT(chosen, report.candidates.size());
+    const bake::BakeReport::Candidate& c = report.candidates[chosen];
+    if (c.meanError <= o.targetError) {
+        EXPECT_EQ(chosen + 1, report.candidates.size()) << "the search stops at the first candidate that meets the target";
+        for (std::size_t k = 0; k < chosen; ++k) EXPECT_GT(report.candidates[k].meanError, o.targetError);
+    } else {
+        for (const auto& other : report.candidates) EXPECT_GE(other.meanError, c.meanError) << "none met it: the lowest error";
+    }
+    EXPECT_DOUBLE_EQ(f.layout.spacing, c.spacing);
+    EXPECT_DOUBLE_EQ(report.options.spacing, c.spacing);
+
+    o.spacing = 0.9;
+    bake::BakeReport given;
+    (void)bake::bakeToTarget(traced.tracer, o, given);
+    EXPECT_TRUE(given.candidates.empty());
+}

@@ -492,6 +492,23 @@ TEST_F(Cli, BakeWithLevelsReportsWhatItRefinedAndTheTarget) {
     EXPECT_EQ(required.exitCode, 1) << required.out;
     EXPECT_NE(required.out.find("--require-target: the target error 0.01 was not reached"), std::string::npos) << required.out;
     EXPECT_TRUE(std::filesystem::exists(out)) << "the outputs are written even when the target is missed";
+    // A time budget already spent: nothing refined, and the summary names the flag.
+    const Result late = run(base + " --target-error 0.01 --time-budget 1e-6");
+    EXPECT_EQ(late.exitCode, 0) << late.out;
+    EXPECT_NE(late.out.find("--time-budget reached"), std::string::npos) << late.out;
+    // A target without a spacing: the search table (summary and report), and the file at the
+    // chosen spacing.
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
+    const Result searched = run("bake " + furnace + " -o " + out + " --target-error 0.5 --error-points 4 --report " + report);
+    ASSERT_EQ(searched.exitCode, 0) << searched.out;
+    EXPECT_NE(searched.out.find("search     the coarsest spacing whose pilot bake"), std::string::npos) << searched.out;
+    EXPECT_NE(searched.out.find("<- chosen"), std::string::npos) << searched.out;
+    j = nlohmann::json::parse(std::ifstream(report));
+    ASSERT_FALSE(j["target_search"].empty()) << j.dump(2);
+    double chosenSpacing = 0.0;
+    for (const auto& c : j["target_search"])
+        if (c["chosen"].get<bool>()) chosenSpacing = c["spacing"].get<double>();
+    EXPECT_DOUBLE_EQ(nimbus::lattice::readProbeFile(out).layout.spacing, chosenSpacing);
 }
 
 // `nimbus viz` on a draft bake of the Cornell box: every mode writes its PNG (under Xvfb,

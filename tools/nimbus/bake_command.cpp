@@ -99,6 +99,13 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
                                {"probes", l.probes}, {"captures", l.captures}, {"mean_cell_error", l.meanCellError},
                                {"worst_cell_error", l.worstCellError}, {"worst_unrefined_error", l.worstUnrefinedError},
                                {"budget_reached", l.budgetReached}, {"budget", l.budget}, {"rays", l.rays}, {"seconds", l.seconds}});
+    if (!r.candidates.empty()) {
+        nlohmann::json& search = j["target_search"] = nlohmann::json::array();
+        for (const auto& c : r.candidates)
+            search.push_back({{"spacing", c.spacing}, {"levels", c.levels}, {"probes", c.probes}, {"seconds", c.seconds},
+                              {"mean_relative_error", c.meanError}, {"p95_relative_error", c.p95Error},
+                              {"reference_relative_standard_error", c.referenceNoise}, {"chosen", c.chosen}});
+    }
     if (r.options.targetError > 0.0)
         j["target"] = {{"error", r.options.targetError}, {"reached", r.errorPoints == 0 || r.meanRelativeErrorLeakAware <= r.options.targetError},
                        {"measure", "leak-aware mean relative error at the error points"}};
@@ -184,7 +191,8 @@ void runBake(const BakeArgs& a) {
     lattice::ProbeField field;
     withFlagNames(kFlags, [&] {
         try {
-            field = bake::bake(tracer, o, r, progress);
+            // A target without a spacing: pilot bakes choose the spacing (bake::bakeToTarget).
+            field = bake::bakeToTarget(tracer, o, r, progress);
         } catch (const std::bad_alloc&) {
             throw Error("bake " + a.scene + ": out of memory (the estimate was " + mib(r.memoryEstimate) + " for " + std::to_string(r.probes) +
                         " probes; the limit " + mib(o.maxMemory) + "): use a larger --spacing, --sparse or a lower --order");
@@ -243,6 +251,14 @@ void runBake(const BakeArgs& a) {
     outputs.commitAll();
 
     std::printf("nimbus bake %s\n", a.scene.c_str());
+    if (!r.candidates.empty()) {
+        std::printf("  search     the coarsest spacing whose pilot bake (%dx%d faces, %d error points) meets %.1f%% mean:\n",
+                    bake::kPilotCubeRes, bake::kPilotCubeRes, bake::kPilotErrorPoints, 100 * r.options.targetError);
+        for (const auto& c : r.candidates)
+            std::printf("             %7.4g m, %d levels: %7zu probes, %6.2f s, leak-aware %6.2f%% mean, %6.2f%% p95 (noise %.1f%%)%s\n", c.spacing,
+                        c.levels, c.probes, c.seconds, 100 * c.meanError, 100 * c.p95Error, 100 * c.referenceNoise,
+                        c.chosen ? "  <- chosen" : "");
+    }
     std::printf("  lattice    %d x %d x %d at %.4g m (%zu bricks)\n", field.layout.dims.x, field.layout.dims.y, field.layout.dims.z,
                 field.layout.spacing, field.bricks.size());
     std::printf("  probes     %zu baked, %zu skipped (sparse, %s saved), %zu invalid (%zu filled), %zu relocated\n", r.probes,
@@ -250,7 +266,8 @@ void runBake(const BakeArgs& a) {
     for (const auto& l : r.levels)
         std::printf("  level %d    %.4g m: %zu of %zu cells refined (cell error %.1f%% mean, %.1f%% worst%s), %zu probes, %zu captures, %.2f s\n",
                     l.level, l.spacing, l.refined, l.candidates, 100 * l.meanCellError, 100 * l.worstCellError,
-                    l.budgetReached ? (", " + budgetFlag(l.budget) + " reached with " + std::to_string(int(std::lround(100 * l.worstUnrefinedError))) + "% left").c_str() : "", l.probes,
+                    l.budgetReached ? (", " + budgetFlag(l.budget) + " reached" +
+                                        (l.worstUnrefinedError > 0.0 ? " with " + std::to_string(int(std::lround(100 * l.worstUnrefinedError))) + "% left" : std::string(" before the level was measured"))).c_str() : "", l.probes,
                     l.captures, l.seconds);
     std::printf("  passes     %zu%s\n", r.passes.size(), r.converged ? " (converged)" : " (bounce limit)");
     for (const auto& p : r.passes)
@@ -292,7 +309,7 @@ void addBakeCommand(CLI::App& app) {
     CLI::App* b = app.add_subcommand("bake", "Bake a lattice of SH irradiance probes for a scene");
     b->add_option("SCENE", a->scene, "Scene JSON file")->required();
     b->add_option("-o,--output", a->output, "Output probe file (.nprobe)")->required();
-    b->add_option("--spacing", a->spacing, "Probe spacing in metres, > 0 (default: from --quality)");
+    b->add_option("--spacing", a->spacing, "Probe spacing in metres, > 0 (default: from --quality; with --target-error, the coarsest whose pilot bake meets it)");
     b->add_option("--order", a->order, "SH order 1 to 8 (default 3 = L2)");
     b->add_option("--cube-res", a->cubeRes, "Cube-map face resolution, 2 to 256 (default: from --quality)");
     b->add_option("--supersample", a->supersample, "Jittered rays per texel per axis (default 1)");
