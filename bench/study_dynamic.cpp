@@ -12,8 +12,11 @@
 // The last two rows add the runtime lights shadowed exactly at each point to the baked layer,
 // as an engine that shades them with its own shadow maps would.
 // Usage: build/bin/study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N]
-//        [--levels N] [--target-error E] [--max-probes N] [--threads T]
-// (prints a Markdown table; defaults 16384 samples, 0.75 m, the bake's default capture and bounces)
+//        [--levels N] [--target-error E] [--max-probes N] [--baked-lights] [--error-points N] [--threads T]
+// (prints a Markdown table; defaults 16384 samples, 0.75 m, the bake's default capture and bounces;
+// --spacing 0 with --target-error lets the bake search the spacing, bake::bakeToTarget;
+// --baked-lights bakes the level's runtime lights into the SH, no light layers; --error-points
+// also reports the bake's own error estimate, leak-aware)
 #include <nimbus/bake/bake.h>
 #include <nimbus/core/random.h>
 #include <nimbus/cubemap/capture.h>
@@ -109,6 +112,8 @@ int main(int argc, char** argv) {
     int threads = 0, cubeRes = 0, bounces = -1, levels = 0;
     double targetError = 0.0;
     std::uint64_t maxProbes = 0;
+    bool bakedLights = false;
+    int errorPoints = 0;
     for (int i = 1; i < argc; ++i) {
         if (std::strcmp(argv[i], "--samples") == 0 && i + 1 < argc) samples = std::strtoull(argv[++i], nullptr, 10);
         else if (std::strcmp(argv[i], "--threads") == 0 && i + 1 < argc) threads = std::atoi(argv[++i]);
@@ -118,14 +123,18 @@ int main(int argc, char** argv) {
         else if (std::strcmp(argv[i], "--levels") == 0 && i + 1 < argc) levels = std::atoi(argv[++i]);
         else if (std::strcmp(argv[i], "--target-error") == 0 && i + 1 < argc) targetError = std::atof(argv[++i]);
         else if (std::strcmp(argv[i], "--max-probes") == 0 && i + 1 < argc) maxProbes = std::strtoull(argv[++i], nullptr, 10);
+        else if (std::strcmp(argv[i], "--baked-lights") == 0) bakedLights = true;
+        else if (std::strcmp(argv[i], "--error-points") == 0 && i + 1 < argc) errorPoints = std::atoi(argv[++i]);
         else {
-            std::fprintf(stderr, "usage: study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N] [--levels N] [--target-error E] [--max-probes N] [--threads T]\n");
+            std::fprintf(stderr, "usage: study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N] [--levels N] [--target-error E] [--max-probes N] [--baked-lights] [--error-points N] [--threads T]\n");
             return 2;
         }
     }
     tbb::global_control tc(tbb::global_control::max_allowed_parallelism, threads > 0 ? std::size_t(threads) : tbb::this_task_arena::max_concurrency());
     try {
-        const scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/level/level.json");
+        scene::Scene s = scene::loadScene(std::filesystem::path(NIMBUS_SOURCE_DIR) / "scenes/level/level.json");
+        if (bakedLights)
+            for (scene::Light& l : s.lights) l.runtime = false;
         const scene::RayTracer tracer(s);
         bake::BakeOptions o;
         o.spacing = spacing;
@@ -136,11 +145,15 @@ int main(int argc, char** argv) {
         o.maxProbes = maxProbes;
         o.sparse = true;
         o.gradients = bake::GradientKind::Lattice;
-        o.errorPoints = 0;
+        o.errorPoints = errorPoints;
         bake::BakeReport report;
         const auto t0 = std::chrono::steady_clock::now();
-        const runtime::ProbeVolume volume(bake::bake(tracer, o, report));
+        const runtime::ProbeVolume volume(bake::bakeToTarget(tracer, o, report));
         const double bakeSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const std::size_t fileBytes = lattice::serializeProbeFile(volume.field()).size();
+        for (const auto& c : report.candidates)
+            std::printf("search candidate %.3g m, %d levels: %zu probes, %.1f s, pilot %.1f%% mean, %.1f%% p95%s\n", c.spacing, c.levels, c.probes,
+                        c.seconds, 100 * c.meanError, 100 * c.p95Error, c.chosen ? " (chosen)" : "");
         const lattice::LatticeLayout& L = volume.field().layout;
         const glm::dvec3 lo = L.origin, hi = L.position(L.dims - 1);
 
@@ -212,10 +225,14 @@ int main(int argc, char** argv) {
         for (int g : group) ++counts[g];
         std::size_t levelProbes = 0;
         for (const bake::LevelReport& l : report.levels) levelProbes += l.probes;
-        std::printf("Level at %.2f m, sparse, lattice gradients, %zu finer levels (target %.0f%%): %zu + %zu probes, bake %.1f s; %zu sphere positions, %zu points "
+        std::printf("Level at %.3g m%s, sparse, lattice gradients, %s, %zu finer levels (target %.0f%%): %zu + %zu probes, %zu file bytes, bake %.1f s%s; %zu sphere positions, %zu points "
                     "(%d next to a wall, %d in a doorway, %d outside the lattice, %d in the open); reference %llu samples "
                     "per point (%.0f s)\n\n",
-                    spacing, report.levels.size(), 100 * report.options.targetError, report.probes, levelProbes, bakeSeconds, centres.size(), points.size(), counts[Wall], counts[Doorway], counts[Outside], counts[Open],
+                    report.options.spacing, report.candidates.empty() ? "" : " (searched)", bakedLights ? "every light baked" : "runtime lights as the scene marks them",
+                    report.levels.size(), 100 * report.options.targetError, report.probes, levelProbes, fileBytes, bakeSeconds,
+                    report.errorPoints ? (", the bake's own estimate " + std::to_string(report.meanRelativeErrorLeakAware * 100).substr(0, 5) + "% mean, " +
+                                          std::to_string(report.p95RelativeErrorLeakAware * 100).substr(0, 5) + "% p95 at " + std::to_string(report.errorPoints) + " points").c_str() : "",
+                    centres.size(), points.size(), counts[Wall], counts[Doorway], counts[Outside], counts[Open],
                     static_cast<unsigned long long>(samples), refSeconds);
         const auto shaded = std::count(sunlit.begin(), sunlit.end(), false);
         std::printf("| sampling | all: mean | all: p95 | out of direct sun (%td): mean | p95 | wall | doorway | outside | open |\n"

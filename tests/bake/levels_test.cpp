@@ -285,17 +285,17 @@ TEST(Levels, MemoryAndTimeBudgetsStopTheRefinement) {
     }
 }
 
-// A target without a spacing: pilot bakes from the coarsest candidate spacing down, the first
-// whose pilot estimate meets the target is baked (the fewest probes that do); before it every
+// A target without a spacing: bakes from the coarsest candidate spacing down, the first whose
+// estimate meets the target is kept (the fewest probes that do); before it every
 // candidate missed. With a spacing given there is no search.
 TEST(Levels, TargetWithoutASpacingBakesTheCoarsestCandidateThatMeetsIt) {
     static const test::TracedScene traced("two_rooms");
     bake::BakeOptions o;
-    o.targetError = 0.15; // the coarsest candidate (1.0 m) misses it: 18.6% in its pilot
+    o.targetError = 0.18; // the coarsest candidate (1.0 m) misses it: 19.4%; 0.675 m meets it: 16.0%
     o.errorPoints = 8;
     bake::BakeReport report;
     const lattice::ProbeField f = bake::bakeToTarget(traced.tracer, o, report);
-    ASSERT_GE(report.candidates.size(), 2u) << "the coarsest candidate misses 15%, so the search goes on";
+    ASSERT_GE(report.candidates.size(), 2u) << "the coarsest candidate misses 18%, so the search goes on";
     std::size_t chosen = report.candidates.size();
     for (std::size_t k = 0; k < report.candidates.size(); ++k) {
         const bake::BakeReport::Candidate& c = report.candidates[k];

@@ -501,7 +501,7 @@ TEST_F(Cli, BakeWithLevelsReportsWhatItRefinedAndTheTarget) {
     const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
     const Result searched = run("bake " + furnace + " -o " + out + " --target-error 0.5 --error-points 4 --report " + report);
     ASSERT_EQ(searched.exitCode, 0) << searched.out;
-    EXPECT_NE(searched.out.find("search     the coarsest spacing whose pilot bake"), std::string::npos) << searched.out;
+    EXPECT_NE(searched.out.find("search     the coarsest spacing whose bake meets"), std::string::npos) << searched.out;
     EXPECT_NE(searched.out.find("<- chosen"), std::string::npos) << searched.out;
     j = nlohmann::json::parse(std::ifstream(report));
     ASSERT_FALSE(j["target_search"].empty()) << j.dump(2);

@@ -191,7 +191,7 @@ void runBake(const BakeArgs& a) {
     lattice::ProbeField field;
     withFlagNames(kFlags, [&] {
         try {
-            // A target without a spacing: pilot bakes choose the spacing (bake::bakeToTarget).
+            // A target without a spacing: candidate bakes choose the spacing (bake::bakeToTarget).
             field = bake::bakeToTarget(tracer, o, r, progress);
         } catch (const std::bad_alloc&) {
             throw Error("bake " + a.scene + ": out of memory (the estimate was " + mib(r.memoryEstimate) + " for " + std::to_string(r.probes) +
@@ -252,8 +252,8 @@ void runBake(const BakeArgs& a) {
 
     std::printf("nimbus bake %s\n", a.scene.c_str());
     if (!r.candidates.empty()) {
-        std::printf("  search     the coarsest spacing whose pilot bake (%dx%d faces, %d error points) meets %.1f%% mean:\n",
-                    bake::kPilotCubeRes, bake::kPilotCubeRes, bake::kPilotErrorPoints, 100 * r.options.targetError);
+        std::printf("  search     the coarsest spacing whose bake meets %.1f%% mean (each measured at %d or more error points):\n",
+                    100 * r.options.targetError, bake::kSearchErrorPoints);
         for (const auto& c : r.candidates)
             std::printf("             %7.4g m, %d levels: %7zu probes, %6.2f s, leak-aware %6.2f%% mean, %6.2f%% p95 (noise %.1f%%)%s\n", c.spacing,
                         c.levels, c.probes, c.seconds, 100 * c.meanError, 100 * c.p95Error, 100 * c.referenceNoise,
@@ -309,7 +309,7 @@ void addBakeCommand(CLI::App& app) {
     CLI::App* b = app.add_subcommand("bake", "Bake a lattice of SH irradiance probes for a scene");
     b->add_option("SCENE", a->scene, "Scene JSON file")->required();
     b->add_option("-o,--output", a->output, "Output probe file (.nprobe)")->required();
-    b->add_option("--spacing", a->spacing, "Probe spacing in metres, > 0 (default: from --quality; with --target-error, the coarsest whose pilot bake meets it)");
+    b->add_option("--spacing", a->spacing, "Probe spacing in metres, > 0 (default: from --quality; with --target-error, the coarsest whose bake meets it)");
     b->add_option("--order", a->order, "SH order 1 to 8 (default 3 = L2)");
     b->add_option("--cube-res", a->cubeRes, "Cube-map face resolution, 2 to 256 (default: from --quality)");
     b->add_option("--supersample", a->supersample, "Jittered rays per texel per axis (default 1)");

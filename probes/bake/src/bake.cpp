@@ -223,46 +223,43 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
 
 lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptions& options, BakeReport& report, const Progress& progress) {
     if (!(options.targetError > 0.0) || options.spacing != 0.0) return bake(tracer, options, report, progress);
-    (void)options.resolved(bakeDomain(tracer.scene())); // every option checked before the first pilot
+    (void)options.resolved(bakeDomain(tracer.scene())); // every option checked before the first candidate
     const scene::Bounds domain = bakeDomain(tracer.scene());
     const glm::dvec3 extent = domain.hi - domain.lo;
     const double longest = std::max({extent.x, extent.y, extent.z, 1e-3});
     std::vector<BakeReport::Candidate> tried;
-    for (const double division : kPilotDivisions) {
-        BakeOptions pilot = options;
-        pilot.spacing = longest / division;
-        pilot.cubeRes = kPilotCubeRes;
-        pilot.errorPoints = kPilotErrorPoints;
-        pilot.errorSamples = kPilotErrorSamples;
-        if (pilot.levels < 0) pilot.levels = 2;
+    lattice::ProbeField best;
+    BakeReport bestReport;
+    for (const double division : kSearchDivisions) {
+        BakeOptions candidate = options;
+        candidate.spacing = longest / division;
+        candidate.errorPoints = std::max(options.errorPoints, kSearchErrorPoints);
+        if (candidate.levels < 0) candidate.levels = 2;
         const auto start = Clock::now();
         BakeReport r;
-        (void)bake(tracer, pilot, r);
+        lattice::ProbeField f = bake(tracer, candidate, r, progress);
         if (!tried.empty() && options.maxProbes > 0 && r.probes > options.maxProbes) break; // finer would not fit either
         BakeReport::Candidate c;
-        c.spacing = pilot.spacing;
-        c.levels = pilot.levels;
+        c.spacing = candidate.spacing;
+        c.levels = candidate.levels;
         c.probes = r.probes;
         for (const LevelReport& l : r.levels) c.probes += l.probes;
         c.seconds = seconds(start);
         c.meanError = r.meanRelativeErrorLeakAware;
         c.p95Error = r.p95RelativeErrorLeakAware;
         c.referenceNoise = r.referenceStandardError;
+        const bool better = tried.empty() || c.meanError < bestReport.meanRelativeErrorLeakAware;
         tried.push_back(c);
-        if (c.meanError <= options.targetError) break;
+        if (better) {
+            best = std::move(f);
+            bestReport = std::move(r);
+        }
+        if (c.meanError <= options.targetError) break; // the coarsest that meets it: the fewest probes
     }
-    std::size_t best = 0;
-    for (std::size_t k = 0; k < tried.size(); ++k) {
-        if (tried[k].meanError <= options.targetError) { best = k; break; }
-        if (tried[k].meanError < tried[best].meanError) best = k;
-    }
-    tried[best].chosen = true;
-    BakeOptions chosen = options;
-    chosen.spacing = tried[best].spacing;
-    chosen.levels = tried[best].levels;
-    lattice::ProbeField field = bake(tracer, chosen, report, progress);
+    for (BakeReport::Candidate& c : tried) c.chosen = c.spacing == bestReport.options.spacing;
+    report = std::move(bestReport);
     report.candidates = std::move(tried);
-    return field;
+    return best;
 }
 
 const char* gradientKindName(GradientKind k) {

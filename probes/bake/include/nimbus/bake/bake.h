@@ -36,23 +36,20 @@
 
 namespace nimbus::bake {
 
-/// The pilot bakes of bakeToTarget: kPilotCubeRes² faces (a quarter of the default's rays),
-/// the bake's own bounces, and kPilotErrorPoints points of kPilotErrorSamples reference
-/// samples each. The face resolution barely moves the error (two rooms at 0.675 m with
-/// levels: 9.2% at 8², 9.8% at 16²; the area lights are sampled, not taken from texels) where
-/// the bounces do (29% with 2 bounces), so the pilot keeps them.
-inline constexpr int kPilotCubeRes = 8;
-inline constexpr int kPilotErrorPoints = 32;
-inline constexpr std::uint64_t kPilotErrorSamples = 1024;
-/// The candidate spacings: the bake domain's longest side over these, coarsest first.
-inline constexpr double kPilotDivisions[] = {8.0, 12.0, 16.0, 24.0, 32.0};
+/// bakeToTarget's candidate spacings: the bake domain's longest side over these, coarsest
+/// first; and the error points each candidate is measured at, at least. Cheaper pilots (8²
+/// faces, 32 points) were tried and chose badly: on the level their estimate put 1.125 m at
+/// 14% and 0.75 m at 16–24%, where 1,000 points against the reference read 13.7% and 10.6%.
+inline constexpr double kSearchDivisions[] = {8.0, 12.0, 16.0, 24.0, 32.0};
+inline constexpr int kSearchErrorPoints = 64;
 
-/// With a target error and no spacing (options.targetError > 0, options.spacing 0): pilot
-/// bakes at the candidate spacings, coarsest first, each with finer levels (options.levels, 2
-/// when unset) where its measured error exceeds the target; the first whose pilot error
-/// estimate meets the target — the coarsest, so the fewest probes — is baked in full (the
-/// lowest-error candidate when none does, or when the next one's level 0 alone passes
-/// maxProbes). report.candidates lists what was tried. Otherwise the same as bake().
+/// With a target error and no spacing (options.targetError > 0, options.spacing 0): bakes at
+/// the candidate spacings, coarsest first, each with finer levels (options.levels, 2 when
+/// unset) where its measured error exceeds the target, and its error estimated at
+/// max(options.errorPoints, kSearchErrorPoints) points; returns the first that meets the
+/// target — the coarsest, so the fewest probes — or the lowest-error one when none does (the
+/// search also ends at a candidate whose level 0 alone passes maxProbes). report is the
+/// returned bake's, with report.candidates listing what was tried. Otherwise bake().
 lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptions& options, BakeReport& report,
                                  const Progress& progress = {});
 

@@ -110,15 +110,15 @@ struct BakeReport {
         double mean = 0.0, p95 = 0.0, meanLeakAware = 0.0, p95LeakAware = 0.0;
     };
     std::vector<GroupError> errorGroups;
-    /// bakeToTarget's pilot bakes, coarsest first (empty when the spacing was given).
+    /// bakeToTarget's candidate bakes, coarsest first (empty when the spacing was given).
     struct Candidate {
         double spacing = 0.0;      ///< level 0's [m]
         int levels = 0;            ///< finer levels allowed
         std::size_t probes = 0;    ///< over every level
-        double seconds = 0.0;      ///< the pilot bake, its error estimate included
-        double meanError = 0.0;    ///< leak-aware, at the pilot's own error points
+        double seconds = 0.0;      ///< the candidate's bake, its error estimate included
+        double meanError = 0.0;    ///< leak-aware, at the candidate's own error points
         double p95Error = 0.0;
-        double referenceNoise = 0.0; ///< the pilot's reference noise (mean relative standard error)
+        double referenceNoise = 0.0; ///< its reference noise (mean relative standard error)
         bool chosen = false;
     };
     std::vector<Candidate> candidates;
