@@ -252,12 +252,13 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
             for (const glm::ivec3& q : fresh) {
                 const std::uint64_t b = lattice::LatticeLayout::brickIndex(q / lattice::kBrickSize, bd);
                 if (!levelBricks.count(b)) freshBricks.insert(b);
-                if (q.x % 2 + q.y % 2 + q.z % 2 == 1 || q.x % 2 + q.y % 2 + q.z % 2 == 2) ++captures;
+                const int odd = q.x % 2 + q.y % 2 + q.z % 2; // 0: a coarser probe, 3: a cell centre
+                if (odd == 1 || odd == 2) ++captures;
             }
-            const char* over = o.maxProbes > 0 && probes + fresh.size() > o.maxProbes                                 ? "probes"
-                               : o.maxMemory > 0 && memory + freshBricks.size() * slotBytes > o.maxMemory             ? "memory"
-                               : o.timeBudget > 0.0 && double(newCaptures + captures) > captureBudget ? "time"
-                                                                                                       : nullptr;
+            const char* over = nullptr;
+            if (o.maxProbes > 0 && probes + fresh.size() > o.maxProbes) over = "probes";
+            else if (o.maxMemory > 0 && memory + freshBricks.size() * slotBytes > o.maxMemory) over = "memory";
+            else if (o.timeBudget > 0.0 && double(newCaptures + captures) > captureBudget) over = "time";
             if (over) {
                 lr.budgetReached = true;
                 lr.budget = over;
