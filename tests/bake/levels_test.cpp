@@ -320,6 +320,31 @@ TEST(Levels, TargetWithoutASpacingBakesTheCoarsestCandidateThatMeetsIt) {
     EXPECT_DOUBLE_EQ(f.layout.spacing, c.spacing);
     EXPECT_DOUBLE_EQ(report.options.spacing, c.spacing);
 
+    // A finer candidate above --max-memory ends the search with what fitted; the coarsest
+    // one above it is the bake's own memory error.
+    bake::BakeOptions tight;
+    tight.targetError = 0.01; // unreachable: only the budget stops the search
+    tight.errorPoints = 8;
+    tight.levels = 0;
+    bake::BakeOptions coarsest = tight;
+    coarsest.spacing = report.candidates[0].spacing;
+    bake::BakeReport cr, nr;
+    (void)bake::bake(traced.tracer, coarsest, cr);
+    bake::BakeOptions next = coarsest;
+    next.spacing = report.candidates[1].spacing;
+    next.bounces = 0;
+    next.errorPoints = 0;
+    (void)bake::bake(traced.tracer, next, nr);
+    ASSERT_GT(nr.memoryEstimate, cr.memoryEstimate);
+    tight.maxMemory = (cr.memoryEstimate + nr.memoryEstimate) / 2; // the coarsest fits, the next does not
+    bake::BakeReport fit;
+    const lattice::ProbeField coarse = bake::bakeToTarget(traced.tracer, tight, fit);
+    ASSERT_EQ(fit.candidates.size(), 1u) << "the memory budget ended the search";
+    EXPECT_DOUBLE_EQ(coarse.layout.spacing, coarsest.spacing);
+    tight.maxMemory = cr.memoryEstimate / 2;
+    bake::BakeReport none;
+    EXPECT_THROW((void)bake::bakeToTarget(traced.tracer, tight, none), Error);
+
     o.spacing = 0.9;
     bake::BakeReport given;
     (void)bake::bakeToTarget(traced.tracer, o, given);

@@ -237,7 +237,17 @@ lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptio
         if (candidate.levels < 0) candidate.levels = 2;
         const auto start = Clock::now();
         BakeReport r;
-        lattice::ProbeField f = bake(tracer, candidate, r, progress);
+        lattice::ProbeField f;
+        try {
+            f = bake(tracer, candidate, r, progress);
+        } catch (const InvalidArgument&) {
+            throw;
+        } catch (const InternalError&) {
+            throw;
+        } catch (const Error&) { // the only other: above maxMemory. Finer would not fit either.
+            if (tried.empty()) throw;
+            break;
+        }
         if (!tried.empty() && options.maxProbes > 0 && r.probes > options.maxProbes) break; // finer would not fit either
         BakeReport::Candidate c;
         c.spacing = candidate.spacing;

@@ -48,7 +48,8 @@ inline constexpr int kSearchErrorPoints = 64;
 /// unset) where its measured error exceeds the target, and its error estimated at
 /// max(options.errorPoints, kSearchErrorPoints) points; returns the first that meets the
 /// target — the coarsest, so the fewest probes — or the lowest-error one when none does (the
-/// search also ends at a candidate whose level 0 alone passes maxProbes). report is the
+/// search also ends at a candidate whose level 0 alone passes maxProbes or maxMemory; only the
+/// coarsest's refusal is an error). report is the
 /// returned bake's, with report.candidates listing what was tried. Otherwise bake().
 lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptions& options, BakeReport& report,
                                  const Progress& progress = {});
