@@ -60,6 +60,13 @@ std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& fi
     return params.dump();
 }
 
+// The longest side of the bake domain [m] (at least 1 mm): what the default and the searched
+// spacings divide.
+double longestSide(const scene::Bounds& domain) {
+    const glm::dvec3 extent = domain.hi - domain.lo;
+    return std::max({extent.x, extent.y, extent.z, 1e-3});
+}
+
 } // namespace
 
 BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
@@ -85,8 +92,7 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     if (!(o.backFaceThreshold >= 0.0 && o.backFaceThreshold <= 1.0))
         throw InvalidArgument("BakeOptions::backFaceThreshold: expected a fraction in [0, 1]");
     const int q = quality == Quality::Draft ? 0 : quality == Quality::Default ? 1 : 2;
-    const glm::dvec3 extent = domain.hi - domain.lo;
-    const double longest = std::max({extent.x, extent.y, extent.z, 1e-3});
+    const double longest = longestSide(domain);
     if (o.spacing <= 0.0) o.spacing = longest / (q == 0 ? 6.0 : q == 1 ? 12.0 : 24.0);
     if (o.cubeRes <= 0) o.cubeRes = q == 0 ? 8 : q == 1 ? 16 : 32;
     if (o.bounces < 0) o.bounces = q == 0 ? 4 : q == 1 ? 8 : 16;
@@ -223,10 +229,9 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
 
 lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptions& options, BakeReport& report, const Progress& progress) {
     if (!(options.targetError > 0.0) || options.spacing != 0.0) return bake(tracer, options, report, progress);
-    (void)options.resolved(bakeDomain(tracer.scene())); // every option checked before the first candidate
     const scene::Bounds domain = bakeDomain(tracer.scene());
-    const glm::dvec3 extent = domain.hi - domain.lo;
-    const double longest = std::max({extent.x, extent.y, extent.z, 1e-3});
+    (void)options.resolved(domain); // every option checked before the first candidate
+    const double longest = longestSide(domain);
     std::vector<BakeReport::Candidate> tried;
     lattice::ProbeField best;
     BakeReport bestReport;

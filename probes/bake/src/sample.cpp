@@ -40,21 +40,8 @@ Corners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::
     }
     const bool leak = o.leakAware && f.hasDistances;
     const double nlen = glm::length(normal);
-    // The 8 corners' data indices (ProbeField::cornerProbe, with the brick lookups of the cell
-    // done once: this runs for every surface hit of every bounce pass).
-    const std::uint8_t accepted = lattice::ProbeField::usableFlags(leak);
-    const glm::ivec3 bd = L.brickDims();
     std::int64_t cornerIndex[8];
-    for (int c = 0; c < 8; ++c) {
-        const glm::ivec3 p = base + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
-        cornerIndex[c] = -1;
-        if (!L.contains(p)) continue;
-        const std::int32_t slot = f.brickTable[lattice::LatticeLayout::brickIndex(p / lattice::kBrickSize, bd)];
-        if (slot < 0) continue;
-        const glm::ivec3 l = p % lattice::kBrickSize;
-        const std::int64_t idx = std::int64_t(slot) * lattice::kProbesPerBrick + l.x + lattice::kBrickSize * (l.y + lattice::kBrickSize * l.z);
-        if (f.flags[std::size_t(idx)] & accepted) cornerIndex[c] = idx;
-    }
+    f.cornerProbes(base, lattice::ProbeField::usableFlags(leak), cornerIndex);
     Corners out;
     double wsum = 0.0;
     // Two rounds at most: the trilinear weights, and — if every usable corner had zero weight

@@ -137,6 +137,21 @@ public:
         const std::int64_t idx = probeIndex(base + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1));
         return idx >= 0 && (flags[std::size_t(idx)] & accepted) ? idx : -1;
     }
+    /// cornerProbe for all 8 corners at once, into `out`, with the brick dims computed once
+    /// (the bake's gather runs this at every surface hit of every bounce pass).
+    void cornerProbes(const glm::ivec3& base, std::uint8_t accepted, std::int64_t out[8]) const {
+        const glm::ivec3 bd = layout.brickDims();
+        for (int c = 0; c < 8; ++c) {
+            const glm::ivec3 p = base + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+            out[c] = -1;
+            if (!layout.contains(p)) continue;
+            const std::int32_t slot = brickTable[LatticeLayout::brickIndex(p / kBrickSize, bd)];
+            if (slot < 0) continue;
+            const glm::ivec3 l = p % kBrickSize;
+            const std::int64_t idx = std::int64_t(slot) * kProbesPerBrick + l.x + kBrickSize * (l.y + kBrickSize * l.z);
+            if (flags[std::size_t(idx)] & accepted) out[c] = idx;
+        }
+    }
     /// True if `index` is a real lattice probe (bricks on the boundary have padding slots).
     bool inLattice(std::size_t index) const { return layout.contains(probeCoord(index)); }
 
