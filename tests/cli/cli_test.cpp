@@ -388,7 +388,8 @@ TEST_F(Cli, FieldsShadowBakeAndRender) {
 // A runtime light ("bake": "runtime") in the furnace: `sample --json` prints the layers — its
 // visibility (1: nothing in the box hides it), its exact direct irradiance I·cosθ/r², and the
 // baked SH's irradiance — and the total is their sum (float rounding, 1e-5 relative).
-// An area light cannot be a runtime light: a named error.
+// A sphere light as a runtime light: its direct light is the cap's π L sin²σ cos θ (float
+// rounding, 1e-5), the file is version 6, and an unknown "bake" value is a named error.
 TEST_F(Cli, SamplePrintsTheLightLayers) {
     const std::string src = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/";
     nlohmann::json sc = nlohmann::json::parse(std::ifstream(src + "furnace.json"));
@@ -414,12 +415,26 @@ TEST_F(Cli, SamplePrintsTheLightLayers) {
     ASSERT_EQ(onlyBaked.exitCode, 0) << onlyBaked.out;
     EXPECT_NEAR(nlohmann::json::parse(onlyBaked.out)["irradiance"][0].get<double>(), baked, 1e-6 * baked);
 
-    sc["lights"] = {{{"type", "sphere"}, {"center", {0.0, 0.0, 0.0}}, {"radius", 0.1}, {"radiance", {1.0, 1.0, 1.0}}, {"bake", "runtime"}}};
+    sc["lights"] = {{{"type", "sphere"}, {"name", "ball"}, {"center", {0.0, 0.0, 0.0}}, {"radius", 0.1}, {"radiance", {1.0, 1.0, 1.0}}, {"bake", "runtime"}}};
     std::ofstream(scene) << sc.dump();
-    const Result area = run("bake " + scene + " -o " + probes + " --spacing 0.5 --error-points 0");
-    EXPECT_EQ(area.exitCode, 1);
-    EXPECT_NE(area.out.find("/lights/0/bake"), std::string::npos) << area.out;
-    EXPECT_NE(area.out.find("only point, spot and directional"), std::string::npos) << area.out;
+    ASSERT_EQ(run("bake " + scene + " -o " + probes + " --spacing 0.5 --cube-res 8 --bounces 2 --error-points 0").exitCode, 0);
+    std::uint32_t version = 0;
+    std::ifstream(probes, std::ios::binary).seekg(8).read(reinterpret_cast<char*>(&version), 4);
+    EXPECT_EQ(version, 6u);
+    const Result ball = run("sample " + probes + " --at 0.3,0.1,0.0 --normal -1,0,0 --json");
+    ASSERT_EQ(ball.exitCode, 0) << ball.out;
+    const nlohmann::json ballJson = nlohmann::json::parse(ball.out);
+    const nlohmann::json& light = ballJson["layers"]["runtime_lights"][0];
+    EXPECT_EQ(light["type"], "sphere");
+    const double d2 = 0.3 * 0.3 + 0.1 * 0.1, cap = kPi * (0.01 / d2) * (0.3 / std::sqrt(d2));
+    EXPECT_NEAR(light["direct"][0].get<double>(), cap, 1e-5 * cap);
+
+    sc["lights"][0]["bake"] = "later";
+    std::ofstream(scene) << sc.dump();
+    const Result bad = run("bake " + scene + " -o " + probes + " --spacing 0.5 --error-points 0");
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("/lights/0/bake"), std::string::npos) << bad.out;
+    EXPECT_NE(bad.out.find("expected \"baked\" or \"runtime\""), std::string::npos) << bad.out;
 }
 
 // The sky layer from the command line: the level's sky marked "bake": "layer" bakes into a

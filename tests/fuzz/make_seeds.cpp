@@ -1,7 +1,8 @@
 // Writes the fuzzer's seed corpus: small valid .nprobe files covering the format's options
 // (orders 1–4, with and without gradients and distance statistics, sparse bricks, relocated
-// and filled probes, a one-probe-thick lattice, light layers, a finer level, version 1 files
-// with the old 2×2 distance bins), plus truncations of one of them.
+// and filled probes, a one-probe-thick lattice, light layers (sphere and rect ones too), a finer
+// level, a sky layer, version 1 files with the old 2×2 distance bins), plus truncations of one
+// of them.
 // Usage: make_seeds DIR
 #include "probe_builders.h"
 
@@ -42,6 +43,8 @@ int main(int argc, char** argv) {
                 }
                 if (variant == 0) { // version 2: the same field with light layers
                     nimbus::test::addRuntimeLights(f, std::uint64_t(order));
+                    write(nimbus::lattice::serializeProbeFile(f));
+                    nimbus::test::addAreaRuntimeLights(f); // version 6: sphere and rect lights beside them
                     write(nimbus::lattice::serializeProbeFile(f));
                 }
                 if (variant == 1) { // version 3: a finer level over the whole lattice

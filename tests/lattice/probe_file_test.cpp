@@ -43,6 +43,12 @@ std::string error(const std::vector<std::uint8_t>& bytes) {
     }
     return "";
 }
+
+// After changing header bytes by hand: the checksum over them redone (else it alone refuses).
+void rechecksum(std::vector<std::uint8_t>& b) {
+    const std::uint64_t sum = fnv1a64(b.data(), b.size() - 8);
+    for (int k = 0; k < 8; ++k) b[b.size() - 8 + std::size_t(k)] = std::uint8_t(sum >> (8 * k));
+}
 } // namespace
 
 TEST(ProbeFile, RoundTrip) {
@@ -100,10 +106,10 @@ TEST(ProbeFile, CorruptedTruncatedAndWrongVersionAreRejected) {
         const std::string msg = error(bad);
         EXPECT_FALSE(msg.empty()) << "truncated to " << len;
     }
-    // A version this nimbus does not read (1 to 5 it does): named.
-    std::vector<std::uint8_t> v6 = good;
-    v6[8] = 6;
-    EXPECT_NE(error(v6).find("version: expected 1 to 5"), std::string::npos) << error(v6);
+    // A version this nimbus does not read (1 to 6 it does): named.
+    std::vector<std::uint8_t> v7 = good;
+    v7[8] = 7;
+    EXPECT_NE(error(v7).find("version: expected 1 to 6"), std::string::npos) << error(v7);
     // Wrong magic.
     std::vector<std::uint8_t> notOurs = good;
     notOurs[0] = 'X';
@@ -323,10 +329,6 @@ TEST(ProbeFile, SkyLayerRoundTripsAndIsValidated) {
     noSky.hasSky = false;
     noSky.sky.clear();
     for (lattice::ProbeField& l : noSky.levels) l.hasSky = false, l.sky.clear();
-    auto rechecksum = [](std::vector<std::uint8_t>& b) {
-        const std::uint64_t sum = fnv1a64(b.data(), b.size() - 8);
-        for (int k = 0; k < 8; ++k) b[b.size() - 8 + std::size_t(k)] = std::uint8_t(sum >> (8 * k));
-    };
     const std::vector<std::uint8_t> v4 = lattice::serializeProbeFile(noSky);
     ASSERT_EQ(v4[8], 4);
     std::vector<std::uint8_t> flagged = v4;
@@ -353,4 +355,57 @@ TEST(ProbeFile, SkyLayerRoundTripsAndIsValidated) {
     EXPECT_THROW(lattice::relightSky(relit, baked, glm::vec3(-1.0f, 1.0f, 1.0f)), InvalidArgument);
     EXPECT_THROW(lattice::relightSky(relit, baked, glm::vec3(std::nanf(""), 1.0f, 1.0f)), InvalidArgument);
     EXPECT_THROW(lattice::relightSky(noSky, lattice::levelSH(noSky), glm::vec3(1.0f)), InvalidArgument);
+}
+
+// Sphere and rect runtime lights (version 6): written only when the field has one, round-trip
+// with their radius, edges and sidedness, and are validated; their types are refused in older
+// versions, and a version 6 file must hold one.
+TEST(ProbeFile, AreaRuntimeLightsNeedVersionSix) {
+    lattice::ProbeField f = sampleField();
+    test::addRuntimeLights(f, 5);
+    const std::vector<std::uint8_t> v4 = lattice::serializeProbeFile(f);
+    ASSERT_EQ(v4[8], 4) << "delta lights alone keep version 4";
+    test::addAreaRuntimeLights(f);
+    const lattice::RuntimeLight ball = f.runtimeLights[3], panel = f.runtimeLights[4], sheet = f.runtimeLights[5];
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);
+    EXPECT_EQ(bytes[8], 6);
+    const lattice::ProbeField back = lattice::parseProbeFile(bytes, "area.nprobe");
+    EXPECT_EQ(lattice::serializeProbeFile(back), bytes);
+    ASSERT_EQ(back.runtimeLights.size(), 6u);
+    EXPECT_EQ(back.runtimeLights[3].type, lattice::RuntimeLightType::Sphere);
+    EXPECT_EQ(back.runtimeLights[3].radius, 0.2f);
+    EXPECT_EQ(back.runtimeLights[3].position, ball.position);
+    EXPECT_EQ(back.runtimeLights[4].type, lattice::RuntimeLightType::Rect);
+    EXPECT_FALSE(back.runtimeLights[4].twoSided);
+    EXPECT_EQ(back.runtimeLights[4].edgeU, panel.edgeU);
+    EXPECT_EQ(back.runtimeLights[4].edgeV, panel.edgeV);
+    EXPECT_TRUE(back.runtimeLights[5].twoSided);
+    EXPECT_EQ(back.runtimeLights[5].intensity, sheet.intensity);
+    EXPECT_EQ(back.runtimeLights[1].cosOuter, f.runtimeLights[1].cosOuter) << "the delta lights beside them are unchanged";
+
+    struct Bad {
+        void (*mutate)(lattice::ProbeField&);
+        const char* message;
+    };
+    for (const Bad b : {Bad{[](lattice::ProbeField& g) { g.runtimeLights[3].radius = 0.0f; }, "light 3: radius: expected a radius > 0"},
+                        Bad{[](lattice::ProbeField& g) { g.runtimeLights[3].radius = -1.0f; }, "light 3: radius"},
+                        Bad{[](lattice::ProbeField& g) { g.runtimeLights[4].edgeV = 2.0f * g.runtimeLights[4].edgeU; }, "light 4: edges: expected edges spanning a non-zero area"},
+                        Bad{[](lattice::ProbeField& g) { g.runtimeLights[5].edgeU.x = 1e9f; }, "light 5: edges: expected components within"},
+                        Bad{[](lattice::ProbeField& g) { g.runtimeLights[4].intensity.z = -2.0f; }, "light 4: intensity"}}) {
+        lattice::ProbeField g = f;
+        b.mutate(g);
+        const std::string msg = error(lattice::serializeProbeFile(g));
+        EXPECT_NE(msg.find(b.message), std::string::npos) << msg;
+    }
+    // The version byte changed alone: a sphere in a version 4 file, a version 6 file of delta lights.
+    std::vector<std::uint8_t> older = bytes;
+    older[8] = 4;
+    rechecksum(older);
+    EXPECT_NE(error(older).find("light 3: type: expected 0 (point), 1 (spot), 2 (directional) (sphere and rect lights need version 6), got 3"),
+              std::string::npos)
+        << error(older);
+    std::vector<std::uint8_t> newer = v4;
+    newer[8] = 6;
+    rechecksum(newer);
+    EXPECT_NE(error(newer).find("expected a sphere or rect light in a version 6 file"), std::string::npos) << error(newer);
 }

@@ -322,3 +322,93 @@ TEST(LightLayers, ExtremeQueriesStayFinite) {
             }
         }
 }
+
+namespace {
+
+// The table scene's slab and table with two area lights instead: a 1 × 0.6 m ceiling panel
+// above the table (emitting down) and a 15 cm sphere lamp off to one side.
+scene::Scene panelScene(double albedo, bool runtime) {
+    scene::Scene s = tableScene(albedo, false);
+    s.lights.clear();
+    scene::Light panel;
+    panel.type = scene::LightType::Rect;
+    panel.name = "panel";
+    panel.corner = {1.5, 2.9, 1.7};
+    panel.edgeU = {1.0, 0.0, 0.0};
+    panel.edgeV = {0.0, 0.0, 0.6}; // edgeU × edgeV = −Y: down
+    panel.radiance = {8.0, 8.0, 7.0};
+    scene::Light ball;
+    ball.type = scene::LightType::Sphere;
+    ball.name = "ball";
+    ball.center = {3.4, 2.0, 0.8};
+    ball.radius = 0.15;
+    ball.radiance = {30.0, 25.0, 20.0};
+    for (scene::Light* l : {&panel, &ball}) {
+        l->runtime = runtime;
+        s.lights.push_back(*l);
+    }
+    return s;
+}
+
+} // namespace
+
+// Sphere and rect lights as layers. With black surfaces, where every probe around a point
+// sees all of both lights (above the table: visibility 1), the samplers give the closed
+// forms' direct irradiance (float rounding, kFloatTolerance as for the delta lights); under
+// the table's middle none sees the panel (visibility exactly 0). With albedo 0.6, the total
+// against the reference at 40 points: within 15% mean (the bounce's L2 and 8² faces, as the
+// delta lights' layer test) and clearly better than the same lights baked into the SH, whose
+// near field the lattice cannot follow (measured and printed; the layer must gain at least a
+// third of the baked error).
+TEST(LightLayers, AreaLightsAsLayersAreExactAndBeatBakingThem) {
+    constexpr double kFloatTolerance = 3e-5;
+    const test::TracedScene black(panelScene(0.0, true));
+    const lattice::ProbeField f = test::bakeField(black.tracer, layerOptions(0));
+    ASSERT_EQ(f.runtimeLights.size(), 2u);
+    EXPECT_EQ(f.runtimeLights[0].type, lattice::RuntimeLightType::Rect);
+    EXPECT_EQ(f.runtimeLights[1].type, lattice::RuntimeLightType::Sphere);
+    for (float v : f.sh) ASSERT_EQ(v, 0.0f); // nothing baked: the lights are the layers, the surfaces black
+    const runtime::ProbeVolume volume{lattice::ProbeField(f)};
+    SplitMix64 rng(13);
+    double worst = 0.0;
+    for (int k = 0; k < 100; ++k) {
+        const glm::dvec3 p(1.4 + 1.2 * rng.uniform(), 1.45 + 0.9 * rng.uniform(), 1.4 + 1.2 * rng.uniform());
+        const glm::dvec3 n = randomNormal(rng);
+        glm::dvec3 want(0.0);
+        for (const lattice::RuntimeLight& l : f.runtimeLights) want += glm::dvec3(lattice::directIrradiance(l, glm::vec3(p), glm::vec3(n)));
+        const std::vector<double> vis = bake::sampleVisibility(f, p, n, {});
+        for (double v : vis) ASSERT_NEAR(v, 1.0, 1e-6) << "above the table every probe sees both lights";
+        const double floor = 1e-3 * glm::length(glm::dvec3(lattice::directIrradiance(f.runtimeLights[0], glm::vec3(p), {0, 1, 0})));
+        worst = std::max({worst, relative(bake::sampleIrradiance(f, p, n, {}), want, floor),
+                          relative(glm::dvec3(volume.irradiance(glm::vec3(p), glm::vec3(n))), want, floor)});
+    }
+    EXPECT_LE(worst, kFloatTolerance);
+    for (const glm::dvec3 p : {glm::dvec3(2.0, 0.5, 2.0), glm::dvec3(1.9, 0.4, 2.1)}) EXPECT_EQ(bake::sampleVisibility(f, p, {0, 1, 0}, {})[0], 0.0);
+
+    const test::TracedScene layered(panelScene(0.6, true)), baked(panelScene(0.6, false));
+    const lattice::ProbeField g = test::bakeField(layered.tracer, layerOptions(6));
+    const lattice::ProbeField h = test::bakeField(baked.tracer, layerOptions(6));
+    reference::ReferenceOptions ro;
+    ro.samples = 1024;
+    std::vector<glm::dvec3> ps, ns, refs;
+    double meanRef = 0.0;
+    while (ps.size() < 40) {
+        const glm::dvec3 p(0.3 + 3.4 * rng.uniform(), 0.1 + 2.6 * rng.uniform(), 0.3 + 3.4 * rng.uniform());
+        const bool inTable = p.x > 1.15 && p.x < 2.85 && p.z > 1.15 && p.z < 2.85 && p.y > 0.95 && p.y < 1.25;
+        if (inTable || glm::length(p - glm::dvec3(3.4, 2.0, 0.8)) < 0.25) continue;
+        ps.push_back(p);
+        ns.push_back(randomNormal(rng));
+        refs.push_back(reference::irradiance(layered.tracer, p, ns.back(), ro).mean);
+        meanRef += glm::length(refs.back()) / 40.0;
+    }
+    double errLayer = 0.0, errBaked = 0.0;
+    for (std::size_t k = 0; k < ps.size(); ++k) {
+        errLayer += relative(bake::sampleIrradiance(g, ps[k], ns[k], {}), refs[k], 0.1 * meanRef) / 40.0;
+        errBaked += relative(bake::sampleIrradiance(h, ps[k], ns[k], {}), refs[k], 0.1 * meanRef) / 40.0;
+    }
+    std::printf("[ measure  ] panel and sphere lights over a table, albedo 0.6, 0.25 m probes: as layers %.1f%% mean, "
+                "baked into the SH %.1f%% (40 points, reference 1024 paths)\n",
+                100 * errLayer, 100 * errBaked);
+    EXPECT_LE(errLayer, 0.15);
+    EXPECT_LE(errLayer, errBaked * 2.0 / 3.0);
+}

@@ -66,6 +66,32 @@ inline void addRuntimeLights(lattice::ProbeField& f, std::uint64_t seed) {
     }
 }
 
+/// Sphere and rect light layers appended to `f`'s (a 20 cm ball, a one-sided 0.5 × 0.25 m
+/// panel and a two-sided copy of it: what version 6 adds), every visibility 0.75.
+inline void addAreaRuntimeLights(lattice::ProbeField& f) {
+    lattice::RuntimeLight ball, panel;
+    ball.type = lattice::RuntimeLightType::Sphere;
+    ball.name = "ball";
+    ball.position = {0.5f, 2.0f, 1.0f};
+    ball.radius = 0.2f;
+    ball.intensity = {5.0f, 4.0f, 3.0f};
+    panel.type = lattice::RuntimeLightType::Rect;
+    panel.name = "panel";
+    panel.position = {1.0f, 2.9f, 1.0f};
+    panel.edgeU = {0.5f, 0.0f, 0.0f};
+    panel.edgeV = {0.0f, 0.0f, 0.25f};
+    panel.intensity = {20.0f, 20.0f, 18.0f};
+    lattice::RuntimeLight sheet = panel;
+    sheet.name = "sheet";
+    sheet.twoSided = true;
+    f.runtimeLights.insert(f.runtimeLights.end(), {ball, panel, sheet});
+    f.visibility.assign(f.probeCapacity() * f.runtimeLights.size(), 0.75f);
+    for (lattice::ProbeField& l : f.levels) {
+        l.runtimeLights = f.runtimeLights;
+        l.visibility.assign(l.probeCapacity() * f.runtimeLights.size(), 0.75f);
+    }
+}
+
 /// The bytes of `f` (distances, no runtime lights, no levels) as a version 1 file with the
 /// 2×2-bin distance statistics `legacy` (lattice::kLegacyDistanceBins × 2 per probe): what
 /// nimbus wrote before version 4. Made from today's file by rewriting its distances block,

@@ -92,7 +92,7 @@ void runSample(const SampleArgs& a) {
             const float len = glm::length(n);
             const glm::vec3 dir = len > 0.0f ? n / len : glm::vec3(0, 1, 0);
             nlohmann::json lights = nlohmann::json::array();
-            static const char* kTypes[] = {"point", "spot", "directional"};
+            static const char* kTypes[] = {"point", "spot", "directional", "sphere", "rect"};
             for (std::size_t l = 0; l < vis.size(); ++l) {
                 const lattice::RuntimeLight& rl = v.runtimeLights()[l];
                 const glm::vec3 d = vis[l] * lattice::directIrradiance(rl, p, dir);

@@ -139,7 +139,7 @@ RadiosityState::RadiosityState(const lattice::ProbeField& field) : gather(field)
 sh::RadianceSH probeAreaLights(const CaptureContext& ctx, const glm::dvec3& pos, std::uint64_t key) {
     // A stream of its own: the capture's jitter uses streamSeed(seed, key).
     SplitMix64 rng(streamSeed(streamSeed(ctx.options.seed, key), 0xa2ea11u));
-    return cubemap::areaLightsSH(ctx.tracer, pos, ctx.options.order, kAreaLightSamples, rng);
+    return cubemap::areaLightsSH(ctx.tracer, pos, ctx.options.order, kAreaLightSamples, rng, false);
 }
 
 glm::dvec3 probePosition(const lattice::ProbeField& field, std::size_t i) {

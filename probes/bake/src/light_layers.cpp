@@ -2,6 +2,8 @@
 #include <nimbus/bake/light_layers.h>
 
 #include <nimbus/core/constants.h>
+#include <nimbus/core/random.h>
+#include <nimbus/cubemap/capture.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/frame.h>
 #include <nimbus/core/limits.h>
@@ -21,7 +23,7 @@ std::vector<lattice::RuntimeLight> runtimeLights(const scene::Scene& sc) {
         lattice::RuntimeLight r;
         r.name = l.name.empty() ? "light " + std::to_string(i) : l.name.substr(0, std::size_t(kMaxLightNameBytes));
         r.position = glm::vec3(l.position);
-        r.direction = glm::vec3(glm::normalize(l.direction));
+        if (l.isDelta()) r.direction = glm::vec3(glm::normalize(l.direction));
         switch (l.type) {
         case scene::LightType::Point:
             r.type = lattice::RuntimeLightType::Point;
@@ -38,7 +40,20 @@ std::vector<lattice::RuntimeLight> runtimeLights(const scene::Scene& sc) {
             r.intensity = glm::vec3(l.irradiance);
             r.angularRadius = float(l.angularRadius);
             break;
-        default: throw InternalError("runtimeLights: an area light marked runtime passed the scene loader");
+        case scene::LightType::Sphere:
+            r.type = lattice::RuntimeLightType::Sphere;
+            r.position = glm::vec3(l.center);
+            r.radius = float(l.radius);
+            r.intensity = glm::vec3(l.radiance);
+            break;
+        case scene::LightType::Rect:
+            r.type = lattice::RuntimeLightType::Rect;
+            r.position = glm::vec3(l.corner);
+            r.edgeU = glm::vec3(l.edgeU);
+            r.edgeV = glm::vec3(l.edgeV);
+            r.twoSided = l.twoSided;
+            r.intensity = glm::vec3(l.radiance);
+            break;
         }
         out.push_back(std::move(r));
     }
@@ -54,7 +69,10 @@ void runtimeLightVisibility(const scene::RayTracer& tracer, const glm::dvec3& p,
     for (const scene::Light& l : tracer.scene().lights) {
         if (!l.runtime) continue;
         double v = 0.0;
-        if (l.type == scene::LightType::Directional) {
+        if (l.type == scene::LightType::Sphere || l.type == scene::LightType::Rect) {
+            SplitMix64 pattern(0x5eed0f1a7e5ull); // one fixed jitter for every probe: no noise between them
+            v = cubemap::areaLightVisibility(tracer, l, p, kAreaVisibilitySamples, pattern);
+        } else if (l.type == scene::LightType::Directional) {
             const glm::dvec3 toSun = -glm::normalize(l.direction);
             if (l.angularRadius <= 0.0) {
                 v = tracer.occluded(scene::Ray{glm::vec3(p), glm::vec3(toSun), 0.0f, inf}) ? 0.0 : 1.0;

@@ -16,14 +16,21 @@ namespace nimbus::lattice {
 namespace {
 
 constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'R'};
-constexpr std::uint32_t kVersion = 5;          // newest: version 4 plus the sky layer
+constexpr std::uint32_t kVersion = 6;          // newest: version 5 plus sphere and rect runtime lights, the sky layer optional
+constexpr std::uint32_t kVersionSky = 5;        // version 4 plus the sky layer (required)
 constexpr std::uint32_t kVersionNoSky = 4;      // version 3 with 3×3 distance bins a face, any levels
 constexpr std::uint32_t kVersionLegacyBins = 3; // version 2 plus finer levels (2×2 distance bins)
 constexpr std::uint32_t kVersionNoLevels = 2;   // version 1 plus the runtime lights
 constexpr std::uint32_t kVersionNoLayers = 1; // neither: what such a field is written as
 constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
-constexpr std::uint32_t kFlagSky = 1u << 2; // version 5 only
+constexpr std::uint32_t kFlagSky = 1u << 2; // versions 5 and 6
+// A light's type in the file: RuntimeLightType, and 5 for a two-sided rect (version 6).
+constexpr std::uint32_t kFileRectTwoSided = 5;
+
+bool hasAreaRuntimeLight(const ProbeField& f) {
+    return std::any_of(f.runtimeLights.begin(), f.runtimeLights.end(), [](const RuntimeLight& l) { return isAreaLight(l.type); });
+}
 constexpr int kMaxDim = kMaxLatticeDim; // nimbus/core/limits.h
 constexpr double kMaxLatticeExtent = 1e30; // [m], far inside float range (3.4e38)
 constexpr std::uint32_t kHeaderBytes = 8 + 4 * 4 + 8 * 4 + 4 * 3 + 4 * 3;
@@ -176,9 +183,10 @@ void spreadLegacyDistances(std::vector<float>& distances, std::size_t probes) {
 
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     ByteWriter w(std::string_view(kMagic, 8));
-    // The oldest version that holds the field: a sky layer needs version 5, distances version 4
-    // (their bins changed).
-    const std::uint32_t version = f.hasSky         ? kVersion
+    // The oldest version that holds the field: a sphere or rect runtime light needs version 6,
+    // a sky layer version 5, distances version 4 (their bins changed).
+    const std::uint32_t version = hasAreaRuntimeLight(f) ? kVersion
+                                  : f.hasSky         ? kVersionSky
                                   : f.hasDistances ? kVersionNoSky
                                   : !f.levels.empty() ? kVersionLegacyBins
                                   : f.runtimeLights.empty() ? kVersionNoLayers
@@ -210,14 +218,18 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     for (float v : f.offsets) w.put(v);
     for (float v : f.distances) w.put(v);
     for (const RuntimeLight& l : f.runtimeLights) {
-        w.put(std::uint32_t(l.type));
+        w.put(l.type == RuntimeLightType::Rect && l.twoSided ? kFileRectTwoSided : std::uint32_t(l.type));
         w.put(std::uint32_t(l.name.size()));
         w.putBytes(l.name.data(), l.name.size());
-        for (const glm::vec3& v : {l.position, l.direction, l.intensity})
-            for (int a = 0; a < 3; ++a) w.put(v[a]);
-        w.put(l.cosInner);
-        w.put(l.cosOuter);
-        w.put(l.angularRadius);
+        // 12 floats: position, A, intensity, B (docs/probe-format.md): A the direction and B the
+        // cone and disc of a delta light; a sphere's radius in B.x; a rect's edges in A and B.
+        const bool area = isAreaLight(l.type);
+        const glm::vec3 a = l.type == RuntimeLightType::Rect ? l.edgeU : area ? glm::vec3(0.0f) : l.direction;
+        const glm::vec3 b = l.type == RuntimeLightType::Rect     ? l.edgeV
+                            : l.type == RuntimeLightType::Sphere ? glm::vec3(l.radius, 0.0f, 0.0f)
+                                                                 : glm::vec3(l.cosInner, l.cosOuter, l.angularRadius);
+        for (const glm::vec3& v : {l.position, a, l.intensity, b})
+            for (int k = 0; k < 3; ++k) w.put(v[k]);
     }
     for (float v : f.visibility) w.put(v);
     for (float v : f.sky) w.put(v);
@@ -320,7 +332,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     r.seek(8);
     const std::uint32_t version = r.get<std::uint32_t>("header");
     if (version < kVersionNoLayers || version > kVersion)
-        r.fail("header: version: expected 1 to 5 (the versions this nimbus reads), got " + std::to_string(version));
+        r.fail("header: version: expected 1 to 6 (the versions this nimbus reads), got " + std::to_string(version));
     const std::size_t bins = version >= kVersionNoSky ? std::size_t(kDistanceBins) : std::size_t(kLegacyDistanceBins);
     const std::uint32_t headerBytes = r.get<std::uint32_t>("header");
     if (headerBytes != kHeaderBytes) r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
@@ -333,11 +345,11 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     if (f.order < 1 || f.order > kMaxFileOrder)
         r.fail("header: order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(f.order));
     const std::uint32_t flags = r.get<std::uint32_t>("header");
-    if (flags & ~(kFlagGradients | kFlagDistances | (version == kVersion ? kFlagSky : 0u))) r.fail("header: flags: unknown bits " + std::to_string(flags));
+    if (flags & ~(kFlagGradients | kFlagDistances | (version >= kVersionSky ? kFlagSky : 0u))) r.fail("header: flags: unknown bits " + std::to_string(flags));
     f.hasGradients = flags & kFlagGradients;
     f.hasDistances = flags & kFlagDistances;
     f.hasSky = flags & kFlagSky;
-    if (version == kVersion && !f.hasSky) r.fail("header: flags: expected the sky layer (bit 2) in a version 5 file");
+    if (version == kVersionSky && !f.hasSky) r.fail("header: flags: expected the sky layer (bit 2) in a version 5 file");
     f.layout.origin.x = r.get<double>("header");
     f.layout.origin.y = r.get<double>("header");
     f.layout.origin.z = r.get<double>("header");
@@ -381,8 +393,13 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
         const std::string at = "runtime lights: light " + std::to_string(li);
         RuntimeLight l;
         const std::uint32_t type = r.get<std::uint32_t>(at.c_str());
-        if (type > std::uint32_t(RuntimeLightType::Directional)) r.fail(at + ": type: expected 0 (point), 1 (spot) or 2 (directional), got " + std::to_string(type));
-        l.type = RuntimeLightType(type);
+        const std::uint32_t maxType = version == kVersion ? kFileRectTwoSided : std::uint32_t(RuntimeLightType::Directional);
+        if (type > maxType)
+            r.fail(at + ": type: expected 0 (point), 1 (spot), 2 (directional)" +
+                   (version == kVersion ? std::string(", 3 (sphere), 4 (rect) or 5 (two-sided rect)") : std::string(" (sphere and rect lights need version 6)")) +
+                   ", got " + std::to_string(type));
+        l.type = type == kFileRectTwoSided ? RuntimeLightType::Rect : RuntimeLightType(type);
+        l.twoSided = type == kFileRectTwoSided;
         const std::uint32_t nameBytes = r.get<std::uint32_t>(at.c_str());
         if (nameBytes > std::uint32_t(kMaxLightNameBytes)) r.fail(at + ": name: expected at most " + std::to_string(kMaxLightNameBytes) + " bytes, got " + std::to_string(nameBytes));
         r.need(nameBytes, at.c_str());
@@ -393,23 +410,38 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
         for (std::size_t k = 0; k < v.size(); ++k)
             if (!std::isfinite(v[k])) r.fail(at + ": value " + std::to_string(k) + ": expected a finite number");
         l.position = {v[0], v[1], v[2]};
-        l.direction = {v[3], v[4], v[5]};
+        const glm::vec3 a{v[3], v[4], v[5]}, b{v[9], v[10], v[11]};
         l.intensity = {v[6], v[7], v[8]};
-        l.cosInner = v[9];
-        l.cosOuter = v[10];
-        l.angularRadius = v[11];
-        for (int a = 0; a < 3; ++a) {
-            if (!(std::abs(double(l.position[a])) <= kMaxSceneCoordinate)) r.fail(at + ": position: expected coordinates within ±1e7 m");
-            if (!(l.intensity[a] >= 0.0f && double(l.intensity[a]) <= kMaxRadiometricValue))
+        for (int k = 0; k < 3; ++k) {
+            if (!(std::abs(double(l.position[k])) <= kMaxSceneCoordinate)) r.fail(at + ": position: expected coordinates within ±1e7 m");
+            if (!(l.intensity[k] >= 0.0f && double(l.intensity[k]) <= kMaxRadiometricValue))
                 r.fail(at + ": intensity: expected values from 0 to " + formatNumber(kMaxRadiometricValue));
         }
-        if (!(std::abs(double(glm::length(l.direction)) - 1.0) <= 1e-4)) r.fail(at + ": direction: expected a unit vector");
-        if (!(l.cosOuter >= -1.0f && l.cosInner <= 1.0f && l.cosOuter <= l.cosInner))
-            r.fail(at + ": spot cone: expected -1 <= cos(outer) <= cos(inner) <= 1");
-        if (!(l.angularRadius >= 0.0f && l.angularRadius < 0.7854f))
-            r.fail(at + ": angular radius: expected 0 to pi/4 (an angular diameter below 90 degrees)");
+        if (l.type == RuntimeLightType::Sphere) {
+            l.radius = b.x;
+            if (!(l.radius > 0.0f && double(l.radius) <= kMaxSceneCoordinate)) r.fail(at + ": radius: expected a radius > 0 m and at most 1e7 m");
+            if (a != glm::vec3(0.0f) || b.y != 0.0f || b.z != 0.0f) r.fail(at + ": values 3 to 5, 10 and 11: expected 0 (unused by a sphere light)");
+        } else if (l.type == RuntimeLightType::Rect) {
+            l.edgeU = a;
+            l.edgeV = b;
+            for (int k = 0; k < 3; ++k)
+                if (!(std::abs(double(a[k])) <= kMaxSceneCoordinate && std::abs(double(b[k])) <= kMaxSceneCoordinate))
+                    r.fail(at + ": edges: expected components within ±1e7 m");
+            if (!(glm::length(glm::cross(l.edgeU, l.edgeV)) > 0.0f)) r.fail(at + ": edges: expected edges spanning a non-zero area");
+        } else {
+            l.direction = a;
+            l.cosInner = b.x;
+            l.cosOuter = b.y;
+            l.angularRadius = b.z;
+            if (!(std::abs(double(glm::length(l.direction)) - 1.0) <= 1e-4)) r.fail(at + ": direction: expected a unit vector");
+            if (!(l.cosOuter >= -1.0f && l.cosInner <= 1.0f && l.cosOuter <= l.cosInner))
+                r.fail(at + ": spot cone: expected -1 <= cos(outer) <= cos(inner) <= 1");
+            if (!(l.angularRadius >= 0.0f && l.angularRadius < 0.7854f))
+                r.fail(at + ": angular radius: expected 0 to pi/4 (an angular diameter below 90 degrees)");
+        }
         f.runtimeLights.push_back(std::move(l));
     }
+    if (version == kVersion && !hasAreaRuntimeLight(f)) r.fail("runtime lights: expected a sphere or rect light in a version 6 file (else it is written as version 5 or older)");
     if (lightCount > 0) r.floats(f.visibility, probes * lightCount, "visibility");
     if (f.hasSky) r.floats(f.sky, probes * n * 3, "sky layer");
     if (version >= kVersionLegacyBins) {

@@ -408,6 +408,15 @@ struct KernelInput {
 // value per lane), added to er/eg/eb: lattice::incidentLight and directIrradiance in lanes.
 [[gnu::always_inline]] inline void addRuntimeLight(const lattice::RuntimeLight& L, const V& vis, const V p[3], const V nrm[3], V& er, V& eg,
                                                    V& eb) {
+    if (lattice::isAreaLight(L.type)) { // the closed forms, lane by lane
+        for (int l = 0; l < kLanes; ++l) {
+            const glm::vec3 e = vis[l] * lattice::directIrradiance(L, {p[0][l], p[1][l], p[2][l]}, {nrm[0][l], nrm[1][l], nrm[2][l]});
+            er[l] += e.x;
+            eg[l] += e.y;
+            eb[l] += e.z;
+        }
+        return;
+    }
     V tx, ty, tz, scale;
     if (L.type == lattice::RuntimeLightType::Directional) {
         tx = V{} - L.direction.x;

@@ -79,70 +79,94 @@ private:
     double mZ0 = 0, mX0 = 0, mY0 = 0, mX1 = 0, mY1 = 0, mB0 = 0, mB1 = 0, mK = 0, mSolidAngle = 0;
 };
 
+// The m² stratified samples of a sphere or rect light seen from p, jittered from rng: calls
+// sample(w, tfar, weight) with the direction, the shadow ray's length (short of the light) and
+// the solid angle the sample stands for. Returns false (no samples) where p sees none of it.
+template <class Sample>
+bool forEachAreaSample(const scene::RayTracer& tracer, const Light& l, const glm::dvec3& p, int m, SplitMix64& rng, Sample&& sample) {
+    const double count = double(m) * double(m);
+    if (l.type == LightType::Sphere) {
+        const glm::dvec3 d = l.center - p;
+        const double dist2 = glm::dot(d, d);
+        if (dist2 <= l.radius * l.radius) return false;
+        const double dist = std::sqrt(dist2);
+        const glm::dvec3 axis = d / dist;
+        const double cosMax = std::sqrt(std::max(0.0, 1.0 - l.radius * l.radius / dist2));
+        const double omega = 2.0 * kPi * (1.0 - cosMax);
+        const Frame f = Frame::fromZ(axis);
+        for (int a = 0; a < m; ++a)
+            for (int b = 0; b < m; ++b) {
+                const double cosT = 1.0 - (a + rng.uniform()) / m * (1.0 - cosMax);
+                const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT));
+                const double phi = 2.0 * kPi * (b + rng.uniform()) / m;
+                const glm::dvec3 w = glm::normalize(sinT * std::cos(phi) * f.x + sinT * std::sin(phi) * f.y + cosT * axis);
+                const double bw = glm::dot(d, w);
+                const double t = bw - std::sqrt(std::max(0.0, bw * bw - (dist2 - l.radius * l.radius)));
+                sample(w, t - kShadowMargin * tracer.epsilon(), omega / count);
+            }
+        return true;
+    }
+    if (l.type != LightType::Rect) return false;
+    const glm::dvec3 cr = glm::cross(l.edgeU, l.edgeV);
+    const double area = glm::length(cr);
+    const glm::dvec3 nl = cr / area;
+    const double side = glm::dot(p - l.corner, nl);
+    if (side == 0.0 || (side < 0.0 && !l.twoSided)) return false;
+    const double lu = glm::length(l.edgeU), lv = glm::length(l.edgeV);
+    const bool rectangle = std::abs(glm::dot(l.edgeU, l.edgeV)) <= 1e-9 * lu * lv;
+    const SphericalRectangle sr(p, l.corner, l.edgeU / lu, l.edgeV / lv, lu, lv);
+    if (rectangle && !(sr.solidAngle() > 0.0)) return false;
+    for (int a = 0; a < m; ++a)
+        for (int b = 0; b < m; ++b) {
+            const double u = (a + rng.uniform()) / m, v = (b + rng.uniform()) / m;
+            const glm::dvec3 q = rectangle ? sr.sample(u, v) : l.corner + u * l.edgeU + v * l.edgeV;
+            const glm::dvec3 d = q - p;
+            const double t = glm::length(d);
+            if (!(t > 0.0)) continue;
+            const glm::dvec3 w = d / t;
+            const double cosL = std::abs(glm::dot(nl, w));
+            // Uniform in solid angle: Ω/N each; uniform in area: A cos θ_l / (r² N). The
+            // shadow ray stops short of the light's plane by the margin along the ray.
+            const double weight = rectangle ? sr.solidAngle() / count : area * cosL / (t * t * count);
+            sample(w, t - kShadowMargin * tracer.epsilon() / std::max(cosL, 1e-3), weight);
+        }
+    return true;
+}
+
+void checkSamples(const char* what, int samplesPerAxis) {
+    if (samplesPerAxis < 1 || samplesPerAxis > 4096)
+        throw InvalidArgument(std::string(what) + ": samplesPerAxis " + std::to_string(samplesPerAxis) + ": expected 1 to 4096");
+}
+
 } // namespace
 
-sh::RadianceSH areaLightsSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order, int samplesPerAxis, SplitMix64& rng) {
+sh::RadianceSH areaLightsSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order, int samplesPerAxis, SplitMix64& rng, bool runtimeLights) {
     sh::RadianceSH out(order);
-    if (samplesPerAxis < 1 || samplesPerAxis > 4096)
-        throw InvalidArgument("cubemap::areaLightsSH: samplesPerAxis " + std::to_string(samplesPerAxis) + ": expected 1 to 4096");
-    const int m = samplesPerAxis;
-    const double count = double(m) * double(m);
+    checkSamples("cubemap::areaLightsSH", samplesPerAxis);
     std::vector<double> y(out.size());
-    // One sample: the light's radiance from direction w, weighted by the solid angle it stands
-    // for, if nothing is in between up to `tfar` (short of the light itself).
-    auto add = [&](const glm::dvec3& radiance, const glm::dvec3& w, double tfar, double weight) {
-        if (!(weight > 0.0) || !std::isfinite(weight)) return;
-        if (!visible(tracer, p, w, tfar)) return;
-        sh::evalBasis(order, w, y);
-        for (std::size_t i = 0; i < out.size(); ++i) out[i] += radiance * (weight * y[i]);
-    };
     for (const Light& l : tracer.scene().lights) {
-        if (l.type == LightType::Sphere) {
-            const glm::dvec3 d = l.center - p;
-            const double dist2 = glm::dot(d, d);
-            if (dist2 <= l.radius * l.radius) continue;
-            const double dist = std::sqrt(dist2);
-            const glm::dvec3 axis = d / dist;
-            const double cosMax = std::sqrt(std::max(0.0, 1.0 - l.radius * l.radius / dist2));
-            const double omega = 2.0 * kPi * (1.0 - cosMax);
-            const Frame f = Frame::fromZ(axis);
-            for (int a = 0; a < m; ++a)
-                for (int b = 0; b < m; ++b) {
-                    const double cosT = 1.0 - (a + rng.uniform()) / m * (1.0 - cosMax);
-                    const double sinT = std::sqrt(std::max(0.0, 1.0 - cosT * cosT));
-                    const double phi = 2.0 * kPi * (b + rng.uniform()) / m;
-                    const glm::dvec3 w = glm::normalize(sinT * std::cos(phi) * f.x + sinT * std::sin(phi) * f.y + cosT * axis);
-                    const double bw = glm::dot(d, w);
-                    const double t = bw - std::sqrt(std::max(0.0, bw * bw - (dist2 - l.radius * l.radius)));
-                    add(l.radiance, w, t - kShadowMargin * tracer.epsilon(), omega / count);
-                }
-        } else if (l.type == LightType::Rect) {
-            const glm::dvec3 cr = glm::cross(l.edgeU, l.edgeV);
-            const double area = glm::length(cr);
-            const glm::dvec3 nl = cr / area;
-            const double side = glm::dot(p - l.corner, nl);
-            if (side == 0.0 || (side < 0.0 && !l.twoSided)) continue;
-            const double lu = glm::length(l.edgeU), lv = glm::length(l.edgeV);
-            const bool rectangle = std::abs(glm::dot(l.edgeU, l.edgeV)) <= 1e-9 * lu * lv;
-            const SphericalRectangle sr(p, l.corner, l.edgeU / lu, l.edgeV / lv, lu, lv);
-            if (rectangle && !(sr.solidAngle() > 0.0)) continue;
-            for (int a = 0; a < m; ++a)
-                for (int b = 0; b < m; ++b) {
-                    const double u = (a + rng.uniform()) / m, v = (b + rng.uniform()) / m;
-                    const glm::dvec3 q = rectangle ? sr.sample(u, v) : l.corner + u * l.edgeU + v * l.edgeV;
-                    const glm::dvec3 d = q - p;
-                    const double t = glm::length(d);
-                    if (!(t > 0.0)) continue;
-                    const glm::dvec3 w = d / t;
-                    const double cosL = std::abs(glm::dot(nl, w));
-                    // Uniform in solid angle: Ω/N each; uniform in area: A cos θ_l / (r² N). The
-                    // shadow ray stops short of the light's plane by the margin along the ray.
-                    const double weight = rectangle ? sr.solidAngle() / count : area * cosL / (t * t * count);
-                    add(l.radiance, w, t - kShadowMargin * tracer.epsilon() / std::max(cosL, 1e-3), weight);
-                }
-        }
+        if (l.runtime && !runtimeLights) continue;
+        // One sample: the light's radiance from direction w, weighted by the solid angle it
+        // stands for, if nothing is in between up to `tfar` (short of the light itself).
+        forEachAreaSample(tracer, l, p, samplesPerAxis, rng, [&](const glm::dvec3& w, double tfar, double weight) {
+            if (!(weight > 0.0) || !std::isfinite(weight)) return;
+            if (!visible(tracer, p, w, tfar)) return;
+            sh::evalBasis(order, w, y);
+            for (std::size_t i = 0; i < out.size(); ++i) out[i] += l.radiance * (weight * y[i]);
+        });
     }
     return out;
+}
+
+double areaLightVisibility(const scene::RayTracer& tracer, const scene::Light& light, const glm::dvec3& p, int samplesPerAxis, SplitMix64& rng) {
+    checkSamples("cubemap::areaLightVisibility", samplesPerAxis);
+    double seen = 0.0, total = 0.0;
+    const bool any = forEachAreaSample(tracer, light, p, samplesPerAxis, rng, [&](const glm::dvec3& w, double tfar, double weight) {
+        if (!(weight > 0.0) || !std::isfinite(weight)) return;
+        total += weight;
+        if (visible(tracer, p, w, tfar)) seen += weight;
+    });
+    return any && total > 0.0 ? seen / total : 1.0;
 }
 
 glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& ng,

@@ -292,8 +292,6 @@ Light readLight(const Reader& rd, const json& j, const std::string& ptr) {
     }
     if (j.contains("bake")) {
         const std::string bake = rd.string(j["bake"], ptr + "/bake");
-        if (bake == "runtime" && !l.isDelta())
-            rd.fail(ptr + "/bake", "expected \"baked\" for a " + type + " light (only point, spot and directional lights can be runtime lights: an area light's size is not modelled at runtime)");
         if (bake != "baked" && bake != "runtime") rd.fail(ptr + "/bake", "expected \"baked\" or \"runtime\", got " + shortDump(j["bake"]));
         l.runtime = bake == "runtime";
     }

@@ -200,8 +200,8 @@ public:
 /// rename). Throws nimbus::FileError.
 void writeProbeFile(const std::filesystem::path& path, const ProbeField& field);
 /// Version 1 files have no runtime lights, version 2 files no levels, versions 1 to 4 no sky
-/// layer; a field is written as the oldest version that holds it, so that older readers read
-/// it. Reads versions 1 to 5.
+/// layer, versions 1 to 5 no sphere or rect runtime lights; a field is written as the oldest
+/// version that holds it, so that older readers read it. Reads versions 1 to 6.
 /// Reads and fully validates a .nprobe file (magic, version, sizes, bounds, checksum).
 /// Throws nimbus::FileError naming the file and the section that is wrong.
 ProbeField readProbeFile(const std::filesystem::path& path);

@@ -1,15 +1,17 @@
 // nimbus/lattice/runtime_light.h — a light the runtime evaluates exactly (a light layer).
 //
-// A point, spot or directional light marked `"bake": "runtime"` in the scene is not baked
-// into the probes' SH. Instead each probe stores the light's visibility from the probe (1 lit,
-// 0 shadowed; the visible fraction of the disc of a sun with an angular diameter), and a
-// sampler adds the light's unshadowed direct irradiance at the query point, exactly
-// (intensity, cosine, 1/r², spot cone), times the visibility interpolated with the same
-// weights as the SH. Its bounced light stays in the SH. The descriptions travel in the
+// A light marked `"bake": "runtime"` in the scene is not baked into the probes' SH. Instead
+// each probe stores the light's visibility from the probe (1 lit, 0 shadowed; the visible
+// fraction of the disc of a sun with an angular diameter, of a sphere or rect light's solid
+// angle), and a sampler adds the light's unshadowed direct irradiance at the query point,
+// exactly (intensity, cosine, 1/r², spot cone; a sphere's cap and a rectangle's polygon in
+// closed form, clipped at the surface's horizon), times the visibility interpolated with the
+// same weights as the SH. Its bounced light stays in the SH. The descriptions travel in the
 // .nprobe file (docs/probe-format.md), so the runtime needs no scene.
 //
 // Units as the scene's (nimbus/scene/scene.h): metres, world space, +Y up; point and spot
-// intensity [W·sr⁻¹]; a directional light's irradiance on a surface facing it [W·m⁻²].
+// intensity [W·sr⁻¹]; a directional light's irradiance on a surface facing it [W·m⁻²]; sphere
+// and rect radiance [W·sr⁻¹·m⁻²].
 //
 // One definition of the direct term for every sampler: the runtime library, the bake's own
 // sampler (nimbus/bake/sample.h) and the error estimate all call incidentLight().
@@ -19,13 +21,14 @@
 #include <glm/vec3.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string>
 
 namespace nimbus::lattice {
 
-enum class RuntimeLightType : std::uint32_t { Point = 0, Spot = 1, Directional = 2 };
+enum class RuntimeLightType : std::uint32_t { Point = 0, Spot = 1, Directional = 2, Sphere = 3, Rect = 4 };
 
 /// Closer than this to a point or spot light, a sampler evaluates the light as if at this
 /// distance [m] (1 cm): the exact 1/r² is unbounded at the light, and nothing an engine
@@ -35,13 +38,21 @@ inline constexpr float kRuntimeLightMinDistance = 0.01f;
 struct RuntimeLight {
     RuntimeLightType type = RuntimeLightType::Point;
     std::string name;
-    glm::vec3 position{0.0f};              ///< point, spot [m]
+    glm::vec3 position{0.0f};              ///< point, spot [m]; sphere: centre; rect: corner
     glm::vec3 direction{0.0f, -1.0f, 0.0f}; ///< spot axis; directional: the way light travels (unit)
-    glm::vec3 intensity{0.0f};             ///< point, spot [W·sr⁻¹]; directional: irradiance [W·m⁻²]
+    /// Point, spot [W·sr⁻¹]; directional: irradiance [W·m⁻²]; sphere, rect: radiance [W·sr⁻¹·m⁻²].
+    glm::vec3 intensity{0.0f};
     float cosInner = 1.0f;                 ///< spot: full intensity where cos(angle to axis) ≥ this
     float cosOuter = 1.0f;                 ///< spot: dark where cos(angle to axis) ≤ this
     float angularRadius = 0.0f;            ///< directional: half the angular diameter [rad]; 0 = delta
+    float radius = 0.0f;                   ///< sphere [m]
+    glm::vec3 edgeU{0.0f}, edgeV{0.0f};    ///< rect: the sides from the corner [m]; emits towards edgeU × edgeV
+    bool twoSided = false;                 ///< rect: emits from both sides
 };
+
+/// True for the lights with a size (sphere, rect): their direct light is a closed-form
+/// integral over their solid angle.
+inline bool isAreaLight(RuntimeLightType t) { return t == RuntimeLightType::Sphere || t == RuntimeLightType::Rect; }
 
 /// Which part of the light a sampler returns (the bake's and the runtime's SampleOptions);
 /// for a field without runtime lights both are the same.
@@ -52,14 +63,72 @@ enum class Layer : std::uint8_t {
 };
 
 /// The light arriving at `position` from `light`, unshadowed: its irradiance on a surface
-/// facing it [W·m⁻²] and the unit direction towards it.
+/// facing it [W·m⁻²] and the unit direction towards it. For a sphere or rect light: the vector
+/// irradiance's length and direction (the whole light above the horizon of a surface facing it;
+/// radiance SH treat the light as a delta there).
 struct Incident {
     glm::vec3 irradiance{0.0f};
     glm::vec3 towards{0.0f, 1.0f, 0.0f};
 };
 
+namespace detail {
+
+// Irradiance over radiance of a uniform sphere seen under half-angle σ (sin²σ given), its
+// centre at angle θ from the normal (cos θ given), clipped at the horizon: π sin²σ cos θ where
+// the whole cap is above it, else Snyder's closed form ("Area light sources for real-time
+// graphics", 1996; as in Lagarde and de Rousiers 2014, "Moving Frostbite to PBR", eq. 23).
+inline float sphereIrradianceFactor(float cosTheta, float sin2) {
+    constexpr float kPi = 3.14159265358979f;
+    sin2 = std::min(sin2, 1.0f - 1e-6f); // at the surface: the limit, not a division by zero
+    if (cosTheta * cosTheta >= sin2) return cosTheta > 0.0f ? kPi * sin2 * cosTheta : 0.0f;
+    const float sinTheta = std::sqrt(std::max(0.0f, 1.0f - cosTheta * cosTheta));
+    const float x = std::sqrt(1.0f / sin2 - 1.0f);
+    const float y = std::clamp(-x * cosTheta / sinTheta, -1.0f, 1.0f);
+    const float sinThetaSqrtY = sinTheta * std::sqrt(1.0f - y * y);
+    return std::max(0.0f, (cosTheta * std::acos(y) - x * sinThetaSqrtY) * sin2 + std::atan(sinThetaSqrtY / x));
+}
+
+// Σ Θ_i Γ̂_i over a polygon's edges (vertices relative to the receiving point): the angle each
+// edge subtends times the unit normal of the plane through it and the point. Half of it, times
+// the radiance, is the vector irradiance (Lambert 1760; Arvo 1995): E(n) = n · F for a polygon
+// entirely above the horizon. atan2 keeps small, far lights' angles accurate in float.
+inline glm::vec3 polygonEdgeSum(const glm::vec3* v, int count) {
+    glm::vec3 sum(0.0f);
+    for (int i = 0; i < count; ++i) {
+        const glm::vec3& a = v[i];
+        const glm::vec3& b = v[(i + 1) % count];
+        const glm::vec3 c = glm::cross(a, b);
+        const float s = glm::length(c), d = glm::dot(a, b);
+        if (s > 0.0f) sum += c * (std::atan2(s, d) / s);
+    }
+    return sum;
+}
+
+// A rect's corners relative to `position`, and whether its emitting side faces the point.
+inline bool rectCorners(const RuntimeLight& light, const glm::vec3& position, glm::vec3 out[4]) {
+    const glm::vec3 o = light.position - position;
+    out[0] = o;
+    out[1] = o + light.edgeU;
+    out[2] = o + light.edgeU + light.edgeV;
+    out[3] = o + light.edgeV;
+    const float side = -glm::dot(o, glm::cross(light.edgeU, light.edgeV)); // > 0: the point is on the emitting side
+    return std::isfinite(side) && (light.twoSided ? side != 0.0f : side > 0.0f);
+}
+
+} // namespace detail
+
 inline Incident incidentLight(const RuntimeLight& light, const glm::vec3& position) {
+    constexpr float kPi = 3.14159265358979f;
     if (light.type == RuntimeLightType::Directional) return {light.intensity, -light.direction};
+    if (light.type == RuntimeLightType::Rect) { // the vector irradiance: its length and direction
+        glm::vec3 v[4];
+        if (!detail::rectCorners(light, position, v)) return {glm::vec3(0.0f), {0.0f, 1.0f, 0.0f}};
+        glm::vec3 f = detail::polygonEdgeSum(v, 4);
+        if (glm::dot(f, v[0] + v[2]) < 0.0f) f = -f; // towards the light, whatever the winding
+        const float len = glm::length(f);
+        if (!(len > 0.0f) || !std::isfinite(len)) return {glm::vec3(0.0f), {0.0f, 1.0f, 0.0f}};
+        return {light.intensity * (0.5f * len), f / len};
+    }
     const glm::vec3 d = light.position - position;
     const float len = glm::length(d);
     // At the light, or at a non-finite position: the minimum distance, straight down, so
@@ -68,6 +137,11 @@ inline Incident incidentLight(const RuntimeLight& light, const glm::vec3& positi
     const float dist = usable ? std::max(len, kRuntimeLightMinDistance) : kRuntimeLightMinDistance;
     Incident in;
     in.towards = usable ? d / len : glm::vec3(0.0f, -1.0f, 0.0f);
+    if (light.type == RuntimeLightType::Sphere) { // a point inside sees none of it (as the capture)
+        const float sin2 = light.radius * light.radius / (dist * dist);
+        in.irradiance = usable && sin2 < 1.0f ? light.intensity * (kPi * sin2) : glm::vec3(0.0f);
+        return in;
+    }
     float scale = 1.0f / (dist * dist);
     if (light.type == RuntimeLightType::Spot) { // smoothstep in cos, as scene::Light::spotFalloff
         const float c = glm::dot(-in.towards, light.direction);
@@ -82,9 +156,32 @@ inline Incident incidentLight(const RuntimeLight& light, const glm::vec3& positi
 }
 
 /// Unshadowed direct irradiance [W·m⁻²] from `light` on a surface at `position` with unit
-/// normal `normal`.
+/// normal `normal`. A sphere or rect light partly below the surface's horizon counts only
+/// the part above it.
 inline glm::vec3 directIrradiance(const RuntimeLight& light, const glm::vec3& position, const glm::vec3& normal) {
+    if (light.type == RuntimeLightType::Rect) { // the polygon clipped to n · x ≥ 0, then n · F
+        glm::vec3 v[4];
+        if (!detail::rectCorners(light, position, v)) return glm::vec3(0.0f);
+        glm::vec3 clipped[5];
+        int count = 0;
+        for (int i = 0; i < 4; ++i) { // Sutherland–Hodgman against one plane
+            const glm::vec3& a = v[i];
+            const glm::vec3& b = v[(i + 1) % 4];
+            const float da = glm::dot(normal, a), db = glm::dot(normal, b);
+            if (da >= 0.0f) clipped[count++] = a;
+            if ((da >= 0.0f) != (db >= 0.0f)) clipped[count++] = a + (b - a) * (da / (da - db));
+        }
+        if (count < 3) return glm::vec3(0.0f);
+        const float e = 0.5f * std::abs(glm::dot(normal, detail::polygonEdgeSum(clipped, count)));
+        return std::isfinite(e) ? light.intensity * e : glm::vec3(0.0f);
+    }
     const Incident in = incidentLight(light, position);
+    if (light.type == RuntimeLightType::Sphere) {
+        const glm::vec3 d = light.position - position;
+        const float dist2 = glm::dot(d, d);
+        if (!(dist2 > light.radius * light.radius) || !std::isfinite(dist2)) return glm::vec3(0.0f);
+        return light.intensity * detail::sphereIrradianceFactor(glm::dot(normal, in.towards), light.radius * light.radius / dist2);
+    }
     return in.irradiance * std::max(0.0f, glm::dot(normal, in.towards));
 }
 

@@ -78,7 +78,15 @@ sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3
 /// and aliases (a point under a 25 cm light at R = 16 reads up to twice its irradiance from
 /// one side); this converges as the samples grow, whatever R (docs/bake.md "Area lights").
 /// A one-sided rect emits towards edgeU × edgeV only; a point inside a sphere light sees none.
-sh::RadianceSH areaLightsSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order, int samplesPerAxis, SplitMix64& rng);
+/// Without `runtimeLights`, lights marked `"bake": "runtime"` are left out.
+sh::RadianceSH areaLightsSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order, int samplesPerAxis, SplitMix64& rng,
+                            bool runtimeLights = true);
+
+/// The fraction of a sphere or rect light's solid angle at `pointWS` that no geometry hides,
+/// from `samplesPerAxis`² stratified samples drawn as areaLightsSH draws them; 1 where the
+/// point sees none of the light (behind a one-sided rect, inside a sphere): nothing shadows it.
+double areaLightVisibility(const scene::RayTracer& tracer, const scene::Light& light, const glm::dvec3& pointWS, int samplesPerAxis,
+                           SplitMix64& rng);
 
 /// Irradiance E(x, n) at a point from every light of the scene by next-event estimation,
 /// with shadow rays leaving along `geometricNormalWS`: delta lights exactly, a sun disc, sphere
