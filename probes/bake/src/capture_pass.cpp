@@ -162,8 +162,10 @@ glm::dvec3 hitLightIrradiance(const scene::RayTracer& tracer, const scene::Hit& 
 } // namespace
 
 glm::dvec3 gatherIrradiance(const lattice::ProbeField& gather, const scene::Hit& h) {
+    // The SH alone: the hit's own light sampling (hitLightIrradiance) has every light's direct
+    // light, runtime lights included, so their layer must not be added again here.
     return sampleIrradiance(gather, h.position + kGatherNormalBias * gather.layout.spacing * h.shadingNormal, h.shadingNormal,
-                            SampleOptions{false, true});
+                            SampleOptions{false, true, Layer::Baked});
 }
 
 cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, std::uint64_t seed) {
