@@ -291,11 +291,12 @@ TEST(Levels, MemoryAndTimeBudgetsStopTheRefinement) {
 TEST(Levels, TargetWithoutASpacingBakesTheCoarsestCandidateThatMeetsIt) {
     static const test::TracedScene traced("two_rooms");
     bake::BakeOptions o;
-    o.targetError = 0.18; // the coarsest candidate (1.0 m) misses it: 19.4%; 0.675 m meets it: 16.0%
+    o.targetError = 0.05; // the coarsest candidate (1.0 m) misses it: 7.7%; 0.675 m meets it: 3.5%
+    o.levels = 0;         // the search's candidates alone (with levels the same rule applies; 4× the time)
     o.errorPoints = 8;
     bake::BakeReport report;
     const lattice::ProbeField f = bake::bakeToTarget(traced.tracer, o, report);
-    ASSERT_GE(report.candidates.size(), 2u) << "the coarsest candidate misses 18%, so the search goes on";
+    ASSERT_GE(report.candidates.size(), 2u) << "the coarsest candidate misses 5%, so the search goes on";
     std::size_t chosen = report.candidates.size();
     for (std::size_t k = 0; k < report.candidates.size(); ++k) {
         const bake::BakeReport::Candidate& c = report.candidates[k];
