@@ -245,6 +245,25 @@ TEST(Levels, BadOptionsAreNamed) {
     EXPECT_GT(report.levels[0].worstUnrefinedError, 0.1);
 }
 
+// The quality presets are targets: levels without a target error refine to the quality's
+// (draft 25%, default 10%, high 5%); a target given wins; no levels, no target.
+TEST(Levels, TheQualityIsTheTargetOfLevels) {
+    scene::Bounds domain;
+    domain.extend(glm::dvec3(0.0));
+    domain.extend(glm::dvec3(4.0, 3.0, 4.0));
+    bake::BakeOptions o;
+    o.levels = 1;
+    for (const auto& [q, target] : {std::pair{bake::Quality::Draft, 0.25}, std::pair{bake::Quality::Default, 0.1}, std::pair{bake::Quality::High, 0.05}}) {
+        o.quality = q;
+        EXPECT_EQ(o.resolved(domain).targetError, target) << bake::qualityName(q);
+    }
+    o.targetError = 0.3;
+    EXPECT_EQ(o.resolved(domain).targetError, 0.3);
+    bake::BakeOptions none;
+    EXPECT_EQ(none.resolved(domain).targetError, 0.0);
+    EXPECT_EQ(none.resolved(domain).levels, 0);
+}
+
 // The other budgets: --max-memory stops refinement where the levels' arrays would not fit
 // beside the bake's own estimate, --time-budget where the bake has run out of time (a budget
 // already spent refines nothing; one far above the bake changes nothing, byte for byte).

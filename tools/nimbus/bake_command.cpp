@@ -139,7 +139,7 @@ void runBake(const BakeArgs& a) {
         throw InvalidArgument("--target-error: expected a relative error > 0 and below 10 (0.1 = 10%), got " + formatNumber(*a.targetError));
     if (a.levels && (*a.levels < 0 || *a.levels > kMaxProbeLevels))
         throw InvalidArgument("--levels: expected 0 to " + std::to_string(kMaxProbeLevels) + ", got " + std::to_string(*a.levels));
-    if (a.requireTarget && !a.targetError) throw InvalidArgument("--require-target: needs --target-error");
+    if (a.requireTarget && !a.targetError && !(a.levels && *a.levels > 0)) throw InvalidArgument("--require-target: needs --target-error or --levels");
     if (a.timeBudget && !(*a.timeBudget > 0.0 && *a.timeBudget <= 1e7))
         throw InvalidArgument("--time-budget: expected seconds > 0 (at most 1e7), got " + formatNumber(*a.timeBudget));
     bake::BakeOptions o;
@@ -299,7 +299,7 @@ void runBake(const BakeArgs& a) {
     if (!a.vtk.empty()) std::printf(", %s", a.vtk.c_str());
     if (!a.report.empty()) std::printf(", %s", a.report.c_str());
     std::printf("\n");
-    if (targetMissed && a.requireTarget) throw Error("bake " + a.scene + ": --require-target: the target error " + formatNumber(a.targetError.value()) + " was not reached (the outputs were written)");
+    if (targetMissed && a.requireTarget) throw Error("bake " + a.scene + ": --require-target: the target error " + formatNumber(r.options.targetError) + " was not reached (the outputs were written)");
 }
 
 } // namespace
@@ -321,10 +321,10 @@ void addBakeCommand(CLI::App& app) {
     b->add_option("--threads", a->threads, "Worker threads (0 = all cores); results do not depend on it");
     b->add_option("--seed", a->seed, "Random seed (default 1)");
     b->add_option("--max-memory", a->maxMemory, "Refuse to bake above this memory estimate, 1M to 1073741824G (default: 3/4 of this machine's memory)");
-    b->add_option("--quality", a->quality, "draft, default or high")->check(CLI::IsMember({"draft", "default", "high"}));
+    b->add_option("--quality", a->quality, "draft, default or high: spacing, cube resolution, bounces, tolerance and the target error of --levels")->check(CLI::IsMember({"draft", "default", "high"}));
     b->add_option("--error-points", a->errorPoints, "Points for the error estimate against the reference (0 = skip)");
     b->add_option("--levels", a->levels, "Finer levels (spacing / 2, / 4, / 8) where the measured error is above the target, 0 to 3 (default: 2 with --target-error, else 0)");
-    b->add_option("--target-error", a->targetError, "Refine cells whose measured relative error is above this (0.1 = 10%; default 0.1 with --levels)");
+    b->add_option("--target-error", a->targetError, "Refine cells whose measured relative error is above this (0.1 = 10%; with --levels the default is --quality's: draft 0.25, default 0.1, high 0.05)");
     b->add_option("--max-probes", a->maxProbes, "Probes over every level at most: refinement stops there, worst cells first (default: no limit)");
     b->add_option("--time-budget", a->timeBudget, "Seconds the bake may have taken when refinement adds probes: it stops there, worst cells first (default: no limit; the result then depends on the machine)");
     b->add_flag("--require-target", a->requireTarget, "Exit non-zero when the error estimate misses --target-error (the outputs are still written)");

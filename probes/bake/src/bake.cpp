@@ -99,7 +99,7 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     if (o.tolerance < 0.0) o.tolerance = q == 0 ? 0.02 : q == 1 ? 0.01 : 0.005;
     if (o.sparseDistance <= 0.0) o.sparseDistance = 1.5 * o.spacing;
     if (o.levels < 0) o.levels = o.targetError > 0.0 ? 2 : 0;
-    if (o.levels > 0 && o.targetError == 0.0) o.targetError = kDefaultTargetError;
+    if (o.levels > 0 && o.targetError == 0.0) o.targetError = qualityTargetError(o.quality);
     if (!(o.spacing > 0.0) || !std::isfinite(o.spacing)) throw InvalidArgument("BakeOptions::spacing: expected a finite number > 0");
     sh::requireOrder(o.order, kMaxFileOrder, "BakeOptions::order");
     if (o.cubeRes < 2 || o.cubeRes > 256) throw InvalidArgument("BakeOptions::cubeRes: expected 2 to 256, got " + std::to_string(o.cubeRes));

@@ -19,8 +19,9 @@ namespace nimbus::bake {
 enum class GradientKind { None, Lattice, Capture };
 enum class Quality { Draft, Default, High };
 
-/// The cells' target error of a bake with levels and no BakeOptions::targetError.
-inline constexpr double kDefaultTargetError = 0.1;
+/// The target error a quality stands for: what a bake with levels and no
+/// BakeOptions::targetError refines its cells to (draft 25%, default 10%, high 5%).
+constexpr double qualityTargetError(Quality q) { return q == Quality::Draft ? 0.25 : q == Quality::Default ? 0.1 : 0.05; }
 
 /// Largest probe count of one lattice (dims.x · dims.y · dims.z).
 inline constexpr std::uint64_t kMaxLatticeProbes = 1ull << 26;
@@ -42,7 +43,7 @@ struct BakeOptions {
     std::uint64_t maxMemory = 0; ///< bytes; 0 = no limit
     /// Finer levels (nimbus/bake/refine.h), 0 to kMaxProbeLevels; −1 = 2 with a target error, else 0.
     int levels = -1;
-    double targetError = 0.0;    ///< refine cells whose measured relative error exceeds this; 0 = none (kDefaultTargetError with levels)
+    double targetError = 0.0;    ///< refine cells whose measured relative error exceeds this; 0 = none (with levels: qualityTargetError)
     std::uint64_t maxProbes = 0; ///< probes over every level at most (refinement stops there); 0 = no limit
     /// Seconds the bake may have spent when refinement adds probes (it stops there, worst
     /// cells refined first); 0 = no limit. The one option whose result depends on the machine.
