@@ -412,3 +412,51 @@ TEST(LightLayers, AreaLightsAsLayersAreExactAndBeatBakingThem) {
     EXPECT_LE(errLayer, 0.15);
     EXPECT_LE(errLayer, errBaked * 2.0 / 3.0);
 }
+
+// Area-light extremes: a sphere light whose centre is a probe (the probe inside it sees none
+// of it), a rect light inside the table top (hidden from everything: visibility 0), queries
+// at the sphere's centre, on the rect and far outside: every value finite, visibility in
+// [0, 1], and the rect inside the table lights nothing (hidden below it, facing away above).
+// The file is the same on one thread as on the default two.
+TEST(LightLayers, AreaLightExtremesStayFinite) {
+    scene::Scene s = panelScene(0.5, true);
+    s.lights[0].corner = {1.6, 1.1, 1.6}; // inside the table top (y 1.0 to 1.2)
+    s.lights[0].edgeU = {0.8, 0.0, 0.0};
+    s.lights[0].edgeV = {0.0, 0.0, 0.8};
+    s.lights[1].center = {0.125, 0.125, 0.125}; // the first probe's position (0.25 m cells from 0)
+    s.lights[1].radius = 0.05;
+    const test::TracedScene traced(std::move(s));
+    const lattice::ProbeField f = test::bakeField(traced.tracer, layerOptions(1));
+    {
+        tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+        EXPECT_EQ(lattice::serializeProbeFile(test::bakeField(traced.tracer, layerOptions(1))), lattice::serializeProbeFile(f))
+            << "the same bytes on one thread as on two";
+    }
+    for (std::size_t i = 0; i < f.probeCapacity(); ++i) {
+        if (!f.inLattice(i)) continue;
+        for (std::size_t l = 0; l < 2; ++l) {
+            const float v = f.visibilityOf(i)[l];
+            ASSERT_TRUE(v >= 0.0f && v <= 1.0f) << "probe " << i << " light " << l << ": " << v;
+        }
+        // Below the rect (its emitting side) the table hides it; above, it faces away (direct 0).
+        const glm::vec3 pos = glm::vec3(f.layout.position(f.probeCoord(i)));
+        if ((f.flags[i] & lattice::kProbeValid) && pos.y < 1.0f) {
+            EXPECT_EQ(f.visibilityOf(i)[0], 0.0f) << "the rect inside the table is hidden from probe " << i;
+        }
+        if (pos.y > 1.2f) {
+            EXPECT_EQ(lattice::directIrradiance(f.runtimeLights[0], pos, {0, -1, 0}), glm::vec3(0.0f));
+        }
+    }
+    const runtime::ProbeVolume volume{lattice::ProbeField(f)};
+    const float inf = std::numeric_limits<float>::infinity(), nan = std::numeric_limits<float>::quiet_NaN();
+    for (const glm::vec3 p : {glm::vec3(0.125f), glm::vec3(2.0f, 1.1f, 2.0f), glm::vec3(1e6f, -1e6f, 0.0f), glm::vec3(inf, 1.0f, 1.0f),
+                              glm::vec3(nan, nan, nan)})
+        for (const glm::vec3 n : {glm::vec3(0, 1, 0), glm::vec3(0, -1, 0), glm::vec3(0.0f)}) {
+            const glm::vec3 e = volume.irradiance(p, n);
+            for (int c = 0; c < 3; ++c) EXPECT_TRUE(std::isfinite(e[c])) << e[c]; // (L2 SH may ring slightly below 0)
+            if (std::isfinite(p.x)) {
+                const glm::dvec3 b = bake::sampleIrradiance(f, glm::dvec3(p), n == glm::vec3(0.0f) ? glm::dvec3(0, 1, 0) : glm::dvec3(n), {});
+                for (int c = 0; c < 3; ++c) EXPECT_TRUE(std::isfinite(b[c])) << b[c];
+            }
+        }
+}
