@@ -352,9 +352,10 @@ scene::Scene panelScene(double albedo, bool runtime) {
 
 } // namespace
 
-// Sphere and rect lights as layers. With black surfaces, where every probe around a point
-// sees all of both lights (above the table: visibility 1), the samplers give the closed
-// forms' direct irradiance (float rounding, kFloatTolerance as for the delta lights); under
+// Sphere and rect lights as layers. With black surfaces nothing is baked (the SH and the
+// capture gradients are zero: the lights' texels are not in them), and where every probe
+// around a point sees all of both lights (above the table: visibility 1), the samplers give
+// the closed forms' direct irradiance (float rounding, kFloatTolerance as for the delta lights); under
 // the table's middle none sees the panel (visibility exactly 0). With albedo 0.6, the total
 // against the reference at 40 points: within 15% mean (the bounce's L2 and 8² faces, as the
 // delta lights' layer test) and clearly better than the same lights baked into the SH, whose
@@ -368,6 +369,10 @@ TEST(LightLayers, AreaLightsAsLayersAreExactAndBeatBakingThem) {
     EXPECT_EQ(f.runtimeLights[0].type, lattice::RuntimeLightType::Rect);
     EXPECT_EQ(f.runtimeLights[1].type, lattice::RuntimeLightType::Sphere);
     for (float v : f.sh) ASSERT_EQ(v, 0.0f); // nothing baked: the lights are the layers, the surfaces black
+    bake::BakeOptions withGradients = layerOptions(0);
+    withGradients.gradients = bake::GradientKind::Capture;
+    const lattice::ProbeField fg = test::bakeField(black.tracer, withGradients);
+    for (float v : fg.gradients) ASSERT_EQ(v, 0.0f); // nor the lights' texels in the capture gradients
     const runtime::ProbeVolume volume{lattice::ProbeField(f)};
     SplitMix64 rng(13);
     double worst = 0.0;

@@ -7,6 +7,7 @@
 
 #include <glm/geometric.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -40,7 +41,7 @@ void latticeGradients(lattice::ProbeField& field, const std::vector<std::size_t>
 //   ∇c_i = Σ_t L_t Ω_t [ −(I − ωωᵀ)∇Y_i / r + Y_i (I − ωωᵀ) n / (r cosθ_p) + 2 Y_i ω / r ],
 // with cosθ_p clamped at 0.05. The tangential ∇Y_i is taken by central differences along two
 // tangents of ω. Misses (the environment at infinity) have no parallax.
-std::vector<glm::dvec3> captureTexelGradient(const cubemap::Capture& c, int order, int res) {
+std::vector<glm::dvec3> captureTexelGradient(const cubemap::Capture& c, int order, int res, bool areaLightTexels) {
     const std::size_t n = std::size_t(order) * std::size_t(order);
     std::vector<double> y(n), yp(n), ym(n);
     std::vector<glm::dvec3> grad(n * 3, glm::dvec3(0.0)); // [k][channel] → xyz
@@ -52,7 +53,8 @@ std::vector<glm::dvec3> captureTexelGradient(const cubemap::Capture& c, int orde
                 const std::size_t t = (std::size_t(f) * std::size_t(res) + std::size_t(j)) * std::size_t(res) + std::size_t(ii);
                 const double r = double(c.distance[t]);
                 if (!std::isfinite(r) || r <= 0.0 || c.backFace[t]) continue;
-                const glm::dvec3 L(c.red[t], c.green[t], c.blue[t]);
+                glm::dvec3 L(c.red[t], c.green[t], c.blue[t]);
+                if (!areaLightTexels) L -= glm::dvec3(c.lightRed[t], c.lightGreen[t], c.lightBlue[t]);
                 if (L == glm::dvec3(0.0)) continue;
                 const glm::dvec3 w = sh::cubeTexelDirection(sh::CubeFace(f), ii, j, res);
                 const glm::dvec3 nrm(c.normals[3 * t], c.normals[3 * t + 1], c.normals[3 * t + 2]);
@@ -93,12 +95,17 @@ PassReport captureGradients(const CaptureContext& ctx, const cubemap::SurfaceRad
     const BakeOptions& o = ctx.options;
     const std::size_t n = std::size_t(field.coefficientCount());
     std::vector<std::uint64_t> rays(field.probeCapacity(), 0);
+    const bool runtimeAreaLights = std::any_of(field.runtimeLights.begin(), field.runtimeLights.end(),
+                                               [](const lattice::RuntimeLight& l) { return lattice::isAreaLight(l.type); });
     ctx.forEachProbe(pass, residual, [&](std::size_t i) {
         if (!(field.flags[i] & lattice::kProbeValid)) return;
         const glm::dvec3 pos = probePosition(field, i);
         const cubemap::Capture c = cubemap::renderCubeMap(ctx.tracer, pos, bounce, ctx.captureOptions(i, true));
         rays[i] = c.rays;
-        std::vector<glm::dvec3> grad = captureTexelGradient(c, o.order, o.cubeRes);
+        // A runtime area light is not in the SH, so its texels' parallax must not be in the
+        // gradient (a baked one's stays: today's approximation of its sampled SH's gradient; in
+        // a scene with both, the baked ones' is then left out too).
+        std::vector<glm::dvec3> grad = captureTexelGradient(c, o.order, o.cubeRes, !runtimeAreaLights);
         addDeltaLightGradient(ctx.tracer, pos, o.order, 0.01 * o.spacing, grad);
         float* g = field.gradientOf(i);
         for (std::size_t k = 0; k < n; ++k)

@@ -2,11 +2,11 @@
 #include <nimbus/bake/light_layers.h>
 
 #include <nimbus/core/constants.h>
-#include <nimbus/core/random.h>
-#include <nimbus/cubemap/capture.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/frame.h>
 #include <nimbus/core/limits.h>
+#include <nimbus/core/random.h>
+#include <nimbus/cubemap/capture.h>
 
 #include <glm/geometric.hpp>
 

@@ -25,8 +25,10 @@ void latticeGradients(lattice::ProbeField& field, const std::vector<std::size_t>
 /// The gradient of the radiance SH projected from one capture, with respect to the capture
 /// point, from its texels alone (surfaces seen, not the environment, which has no parallax).
 /// The capture must record distances, back faces and normals (CaptureOptions::recordNormals).
-/// Returns n² × 3 vectors: [coefficient · 3 + channel] → (∂x, ∂y, ∂z).
-std::vector<glm::dvec3> captureTexelGradient(const cubemap::Capture& capture, int order, int resolution);
+/// Returns n² × 3 vectors: [coefficient · 3 + channel] → (∂x, ∂y, ∂z). Without
+/// `areaLightTexels`, texels' area-light radiance (Capture::lightRed…, which the capture must
+/// then separate) is left out: what a bake with runtime area lights does, whose SH has none.
+std::vector<glm::dvec3> captureTexelGradient(const cubemap::Capture& capture, int order, int resolution, bool areaLightTexels = true);
 
 /// Adds the gradient of cubemap::analyticLightsSH at `pointWS` by central differences of step
 /// `h` [m] to `gradient` (the layout of captureTexelGradient).
