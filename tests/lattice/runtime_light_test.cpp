@@ -3,6 +3,7 @@
 // the horizon, behind a one-sided rect, at and inside a sphere, far and tiny), and the
 // identities they must keep (Lambert's n · F above the horizon, continuity where a sphere
 // meets the horizon).
+#include <nimbus/core/constants.h>
 #include <nimbus/lattice/runtime_light.h>
 
 #include <gtest/gtest.h>
@@ -16,8 +17,6 @@
 using namespace nimbus;
 
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 lattice::RuntimeLight rect(const glm::vec3& corner, const glm::vec3& u, const glm::vec3& v, bool twoSided = false) {
     lattice::RuntimeLight l;

@@ -7,7 +7,6 @@
 
 #include <glm/geometric.hpp>
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -95,8 +94,7 @@ PassReport captureGradients(const CaptureContext& ctx, const cubemap::SurfaceRad
     const BakeOptions& o = ctx.options;
     const std::size_t n = std::size_t(field.coefficientCount());
     std::vector<std::uint64_t> rays(field.probeCapacity(), 0);
-    const bool runtimeAreaLights = std::any_of(field.runtimeLights.begin(), field.runtimeLights.end(),
-                                               [](const lattice::RuntimeLight& l) { return lattice::isAreaLight(l.type); });
+    const bool runtimeAreaLights = lattice::hasAreaLight(field.runtimeLights);
     ctx.forEachProbe(pass, residual, [&](std::size_t i) {
         if (!(field.flags[i] & lattice::kProbeValid)) return;
         const glm::dvec3 pos = probePosition(field, i);

@@ -28,9 +28,6 @@ constexpr std::uint32_t kFlagSky = 1u << 2; // versions 5 and 6
 // A light's type in the file: RuntimeLightType, and 5 for a two-sided rect (version 6).
 constexpr std::uint32_t kFileRectTwoSided = 5;
 
-bool hasAreaRuntimeLight(const ProbeField& f) {
-    return std::any_of(f.runtimeLights.begin(), f.runtimeLights.end(), [](const RuntimeLight& l) { return isAreaLight(l.type); });
-}
 constexpr int kMaxDim = kMaxLatticeDim; // nimbus/core/limits.h
 constexpr double kMaxLatticeExtent = 1e30; // [m], far inside float range (3.4e38)
 constexpr std::uint32_t kHeaderBytes = 8 + 4 * 4 + 8 * 4 + 4 * 3 + 4 * 3;
@@ -185,7 +182,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     ByteWriter w(std::string_view(kMagic, 8));
     // The oldest version that holds the field: a sphere or rect runtime light needs version 6,
     // a sky layer version 5, distances version 4 (their bins changed).
-    const std::uint32_t version = hasAreaRuntimeLight(f) ? kVersion
+    const std::uint32_t version = hasAreaLight(f.runtimeLights) ? kVersion
                                   : f.hasSky         ? kVersionSky
                                   : f.hasDistances ? kVersionNoSky
                                   : !f.levels.empty() ? kVersionLegacyBins
@@ -441,7 +438,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
         }
         f.runtimeLights.push_back(std::move(l));
     }
-    if (version == kVersion && !hasAreaRuntimeLight(f)) r.fail("runtime lights: expected a sphere or rect light in a version 6 file (else it is written as version 5 or older)");
+    if (version == kVersion && !hasAreaLight(f.runtimeLights)) r.fail("runtime lights: expected a sphere or rect light in a version 6 file (else it is written as version 5 or older)");
     if (lightCount > 0) r.floats(f.visibility, probes * lightCount, "visibility");
     if (f.hasSky) r.floats(f.sky, probes * n * 3, "sky layer");
     if (version >= kVersionLegacyBins) {

@@ -17,6 +17,8 @@
 // sampler (nimbus/bake/sample.h) and the error estimate all call incidentLight().
 #pragma once
 
+#include <nimbus/core/constants.h>
+
 #include <glm/geometric.hpp>
 #include <glm/vec3.hpp>
 
@@ -25,6 +27,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <vector>
 
 namespace nimbus::lattice {
 
@@ -53,6 +56,10 @@ struct RuntimeLight {
 /// True for the lights with a size (sphere, rect): their direct light is a closed-form
 /// integral over their solid angle.
 inline bool isAreaLight(RuntimeLightType t) { return t == RuntimeLightType::Sphere || t == RuntimeLightType::Rect; }
+/// True when any of `lights` is a sphere or rect (what version 6 of the file is for).
+inline bool hasAreaLight(const std::vector<RuntimeLight>& lights) {
+    return std::any_of(lights.begin(), lights.end(), [](const RuntimeLight& l) { return isAreaLight(l.type); });
+}
 
 /// Which part of the light a sampler returns (the bake's and the runtime's SampleOptions);
 /// for a field without runtime lights both are the same.
@@ -78,9 +85,8 @@ namespace detail {
 // the whole cap is above it, else Snyder's closed form ("Area light sources for real-time
 // graphics", 1996; as in Lagarde and de Rousiers 2014, "Moving Frostbite to PBR", eq. 23).
 inline float sphereIrradianceFactor(float cosTheta, float sin2) {
-    constexpr float kPi = 3.14159265358979f;
     sin2 = std::min(sin2, 1.0f - 1e-6f); // at the surface: the limit, not a division by zero
-    if (cosTheta * cosTheta >= sin2) return cosTheta > 0.0f ? kPi * sin2 * cosTheta : 0.0f;
+    if (cosTheta * cosTheta >= sin2) return cosTheta > 0.0f ? float(kPi) * sin2 * cosTheta : 0.0f;
     const float sinTheta = std::sqrt(std::max(0.0f, 1.0f - cosTheta * cosTheta));
     const float x = std::sqrt(1.0f / sin2 - 1.0f);
     const float y = std::clamp(-x * cosTheta / sinTheta, -1.0f, 1.0f);
@@ -118,7 +124,6 @@ inline bool rectCorners(const RuntimeLight& light, const glm::vec3& position, gl
 } // namespace detail
 
 inline Incident incidentLight(const RuntimeLight& light, const glm::vec3& position) {
-    constexpr float kPi = 3.14159265358979f;
     if (light.type == RuntimeLightType::Directional) return {light.intensity, -light.direction};
     if (light.type == RuntimeLightType::Rect) { // the vector irradiance: its length and direction
         glm::vec3 v[4];
@@ -139,7 +144,7 @@ inline Incident incidentLight(const RuntimeLight& light, const glm::vec3& positi
     in.towards = usable ? d / len : glm::vec3(0.0f, -1.0f, 0.0f);
     if (light.type == RuntimeLightType::Sphere) { // a point inside sees none of it (as the capture)
         const float sin2 = light.radius * light.radius / (dist * dist);
-        in.irradiance = usable && sin2 < 1.0f ? light.intensity * (kPi * sin2) : glm::vec3(0.0f);
+        in.irradiance = usable && sin2 < 1.0f ? light.intensity * (float(kPi) * sin2) : glm::vec3(0.0f);
         return in;
     }
     float scale = 1.0f / (dist * dist);
@@ -175,13 +180,14 @@ inline glm::vec3 directIrradiance(const RuntimeLight& light, const glm::vec3& po
         const float e = 0.5f * std::abs(glm::dot(normal, detail::polygonEdgeSum(clipped, count)));
         return std::isfinite(e) ? light.intensity * e : glm::vec3(0.0f);
     }
-    const Incident in = incidentLight(light, position);
-    if (light.type == RuntimeLightType::Sphere) {
+    if (light.type == RuntimeLightType::Sphere) { // outside it only (a point inside sees none, as the capture)
         const glm::vec3 d = light.position - position;
         const float dist2 = glm::dot(d, d);
         if (!(dist2 > light.radius * light.radius) || !std::isfinite(dist2)) return glm::vec3(0.0f);
-        return light.intensity * detail::sphereIrradianceFactor(glm::dot(normal, in.towards), light.radius * light.radius / dist2);
+        const float cosTheta = glm::dot(normal, d) / std::sqrt(dist2);
+        return light.intensity * detail::sphereIrradianceFactor(cosTheta, light.radius * light.radius / dist2);
     }
+    const Incident in = incidentLight(light, position);
     return in.irradiance * std::max(0.0f, glm::dot(normal, in.towards));
 }
 
