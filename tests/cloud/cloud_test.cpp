@@ -283,6 +283,17 @@ TEST(CloudMedium, BadInputsAreClearErrors) {
     stretched->tree().setValue(openvdb::Coord(0, 0, 0), 1.0f);
     openvdb::io::File(dir.string() + "/stretched.vdb").write({stretched});
     expectError(dir / "stretched.vdb", "density", "non-uniform voxels");
+    { // a transform OpenVDB holds but nimbus cannot place: a NaN translation (found by fuzz_medium)
+        openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
+        m.setToScale(openvdb::Vec3d(0.1));
+        m.setTranslation(openvdb::Vec3d(std::nan(""), 0.5, 0.0));
+        openvdb::FloatGrid::Ptr g = openvdb::FloatGrid::create(0.0f);
+        g->setName("density");
+        g->setTransform(openvdb::math::Transform::createLinearTransform(m));
+        g->tree().setValue(openvdb::Coord(0, 0, 0), 1.0f);
+        openvdb::io::File(dir.string() + "/nan_origin.vdb").write({g});
+        expectError(dir / "nan_origin.vdb", "density", "transform: voxel size");
+    }
     for (const float bad : {std::nanf(""), -1.0f}) {
         openvdb::FloatGrid::Ptr g = openvdb::FloatGrid::create(0.0f);
         g->setName("density");

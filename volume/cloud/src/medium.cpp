@@ -27,6 +27,8 @@ std::string coordText(const openvdb::Coord& c) {
     return "(" + std::to_string(c.x()) + ", " + std::to_string(c.y()) + ", " + std::to_string(c.z()) + ")";
 }
 
+bool isFinite(const glm::dvec3& p) { return std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z); }
+
 // Dense copy of a float grid's active values over their bounding box.
 Medium denseFromGrid(const openvdb::FloatGrid& grid, const std::string& where) {
     const openvdb::CoordBBox box = grid.evalActiveVoxelBoundingBox();
@@ -43,6 +45,14 @@ Medium denseFromGrid(const openvdb::FloatGrid& grid, const std::string& where) {
     m.voxelSize = grid.voxelSize()[0];
     const openvdb::Vec3d o = grid.indexToWorld(box.min());
     m.origin = glm::dvec3(o.x(), o.y(), o.z());
+    // A transform OpenVDB holds can still be degenerate: a NaN translation, or a scale that
+    // overflows to infinity or underflows to zero. Named here, before the voxels are copied.
+    if (!(m.voxelSize > 0.0) || !std::isfinite(m.voxelSize) || !isFinite(m.origin)) {
+        std::ostringstream s;
+        s << where << ": transform: voxel size " << m.voxelSize << ", first voxel at (" << m.origin.x << ", " << m.origin.y << ", "
+          << m.origin.z << "); expected a finite voxel size > 0 and a finite position";
+        throw FileError(s.str());
+    }
     m.density.assign(m.voxelCount(), 0.0f);
     auto put = [&](const openvdb::Coord& c, float v) {
         if (!std::isfinite(v) || v < 0.0f) {
@@ -145,6 +155,7 @@ void validate(const Medium& m, const std::string& what) {
     if (m.density.size() != m.voxelCount())
         throw InvalidArgument(what + ": density: expected " + std::to_string(m.voxelCount()) + " values, got " + std::to_string(m.density.size()));
     if (!(m.voxelSize > 0.0) || !std::isfinite(m.voxelSize)) throw InvalidArgument(what + ": voxel size: expected a finite value > 0");
+    if (!isFinite(m.origin)) throw InvalidArgument(what + ": origin: expected a finite position");
     if (!(m.densityScale >= 0.0) || !std::isfinite(m.densityScale))
         throw InvalidArgument(what + ": density scale: expected a finite value >= 0");
     if (!(m.albedo >= 0.0 && m.albedo <= 1.0)) throw InvalidArgument(what + ": albedo: expected a value in [0, 1]");
