@@ -13,6 +13,7 @@
 
 #include <cmath>
 #include <limits>
+#include <set>
 
 using namespace nimbus;
 
@@ -120,14 +121,47 @@ TEST(Levels, RuntimeAgreesWithTheBakesSampler) {
     std::size_t fine = 0;
     for (std::size_t i = 0; i < px.size(); ++i) fine += f.levelAt(glm::vec3(px[i], py[i], pz[i])) > 0 ? 1 : 0;
     ASSERT_GT(fine, px.size() / 10) << "enough points fall in finer levels";
+    // Then coherent tiles, as a screen raster gives: 256 points (one batch chunk) in a box
+    // a fifth of a cell wide around each cell corner and centre of a coarse walk, so that some
+    // chunks lie in one cell (the batch's whole-chunk page-table path), some straddle level
+    // boundaries, and one holds a NaN point (its neighbours' levels must not change).
+    const std::size_t jittered = px.size();
+    for (std::size_t i = 0; px.size() % 256 != 0; ++i) { // the tiles start a chunk: repeat jittered points up to one
+        px.push_back(px[i]), py.push_back(py[i]), pz.push_back(pz[i]);
+        nx.push_back(nx[i]), ny.push_back(ny[i]), nz.push_back(nz[i]);
+    }
+    const std::size_t tiles = px.size();
+    for (int t = 0; t < 40; ++t) {
+        const glm::dvec3 u((t % 5 + 0.5 * (t / 20)) / 5.0, ((t / 5) % 2 + 0.5) / 2.0, ((t / 10) % 2 + 0.25 + 0.5 * (t / 20)) / 2.0);
+        const glm::dvec3 c = L.origin + u * (L.spacing * glm::dvec3(L.dims - 1));
+        for (int k = 0; k < 256; ++k) {
+            // Steps of irrational fractions of the spacing: no point on a distance-bin edge,
+            // where the leak weights' bin (float at runtime, double in the bake) is a tie.
+            const glm::dvec3 p = c + 0.2 * L.spacing * (glm::dvec3(k % 16, (k / 16) % 4, k / 64) * glm::dvec3(1.0 / 15.0, 1.0 / 3.0, 1.0 / 3.0) * 0.9813 +
+                                                        glm::dvec3(std::sqrt(2.0), std::sqrt(3.0), std::sqrt(5.0)) * 0.01 - 0.5);
+            px.push_back(float(p.x)), py.push_back(float(p.y)), pz.push_back(float(p.z));
+            nx.push_back(0.0f), ny.push_back(1.0f), nz.push_back(0.0f);
+        }
+    }
+    std::size_t oneLevel = 0, severalLevels = 0;
+    for (std::size_t t = tiles; t < px.size(); t += 256) {
+        std::set<std::size_t> levels;
+        for (std::size_t i = t; i < t + 256; ++i) levels.insert(f.levelAt(glm::vec3(px[i], py[i], pz[i])));
+        ++(levels.size() == 1 ? oneLevel : severalLevels);
+    }
+    ASSERT_GT(oneLevel, 0u) << "some tiles lie in one level";
+    ASSERT_GT(severalLevels, 0u) << "some tiles straddle a level boundary";
+    const std::size_t nanPoint = tiles + 7 * 256 + 100;
+    px[nanPoint] = std::nanf("");
     std::vector<float> r(px.size()), g(px.size()), b(px.size());
     for (const bool leak : {false, true}) {
         runtime::SampleOptions ro;
         ro.leakAware = leak;
         volume.irradianceBatch(px, py, pz, nx, ny, nz, r, g, b, ro);
         double scale = 0.0;
-        for (std::size_t i = 0; i < px.size(); ++i) scale += double(r[i] + g[i] + b[i]) / 3.0 / double(px.size());
+        for (std::size_t i = 0; i < jittered; ++i) scale += double(r[i] + g[i] + b[i]) / 3.0 / double(jittered);
         for (std::size_t i = 0; i < px.size(); ++i) {
+            if (i == nanPoint) continue;
             const glm::vec3 p(px[i], py[i], pz[i]), n(nx[i], ny[i], nz[i]);
             const glm::vec3 one = volume.irradiance(p, n, ro);
             EXPECT_EQ(one, glm::vec3(r[i], g[i], b[i])) << "a point's result does not depend on its batch";

@@ -370,9 +370,11 @@ namespace {
 //
 // Note [Levels]
 // A multi-resolution field samples each point in the finest level refined there
-// (ProbeField::levelAt: one brick-table lookup per level, finest first). The batch entry sorts
-// each chunk of 256 points by level (a stable counting sort, so a coherent batch stays
-// coherent within each level), runs the kernel above on each level's points with that
+// (ProbeField::levelAt: one brick-table lookup per level, finest first). The batch entry takes
+// chunks of 256 points: when the page table decides the level of the whole chunk at once
+// (pageTableLevel: its bounding box lies in cells of one level) the kernel runs on the chunk
+// as it is; otherwise it sorts the chunk by level (a stable counting sort, so a coherent batch
+// stays coherent within each level), runs the kernel above on each level's points with that
 // level's field and neighbour table, and scatters the results back. A point's result still
 // depends only on the point: the kernel's is independent of its block, and the level of a
 // point only on its position.
@@ -762,6 +764,71 @@ void irradianceKernel(const KernelInput& in, const Points& pts) {
 
 } // namespace
 
+namespace {
+
+// ProbeVolume::levelAt's page-table step for n points, branch-free so that it vectorises: each
+// point's level from `cellLevel`, or `open` where the table does not decide it or the point is
+// outside the level-0 cells.
+void pageTableLevels(const glm::ivec3& dims, const glm::vec3& origin, float invH, const std::uint8_t* cellLevel, std::uint8_t open,
+                     const float* px, const float* py, const float* pz, std::size_t n, std::uint8_t* out) {
+    const float cx = float(dims.x - 1), cy = float(dims.y - 1), cz = float(dims.z - 1);
+    const std::uint32_t sx = std::uint32_t(dims.x - 1), sxy = sx * std::uint32_t(dims.y - 1); // ≤ kMaxPageTable cells
+    for (std::size_t i = 0; i < n; ++i) {
+        const float gx = (px[i] - origin.x) * invH, gy = (py[i] - origin.y) * invH, gz = (pz[i] - origin.z) * invH;
+        const bool inside = (gx >= 0.0f) & (gx < cx) & (gy >= 0.0f) & (gy < cy) & (gz >= 0.0f) & (gz < cz); // no branches
+        // Converted only once inside (a NaN or huge float does not convert to an int).
+        const std::uint32_t cell = std::uint32_t(inside ? gx : 0.0f) + sx * std::uint32_t(inside ? gy : 0.0f) + sxy * std::uint32_t(inside ? gz : 0.0f);
+        out[i] = inside ? cellLevel[cell] : open;
+    }
+}
+
+// The level every one of n points samples when the page table decides it for all of them at
+// once, else `open`: the points' bounding box (g = (p − origin)·invH is monotonic in p, so the
+// box's cells hold every point's cell) covers at most kMaxBoxCells cells, all of one level.
+// NaN coordinates leave it open (levelAt decides those).
+std::uint8_t pageTableLevel(const glm::ivec3& dims, const glm::vec3& origin, float invH, const std::uint8_t* cellLevel, std::uint8_t open,
+                            const float* const p[3], std::size_t n) {
+    constexpr int kMaxBoxCells = 64;
+    int lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) {
+        // Eight lanes of minima and maxima, so that the loop vectorises (a NaN is caught by
+        // `finite`, whatever it does to the lanes).
+        float mnl[kLanes], mxl[kLanes];
+        int finite = 1;
+        std::fill(mnl, mnl + kLanes, p[a][0]);
+        std::fill(mxl, mxl + kLanes, p[a][0]);
+        std::size_t i = 0;
+        for (; i + std::size_t(kLanes) <= n; i += std::size_t(kLanes))
+            for (int j = 0; j < kLanes; ++j) {
+                const float v = p[a][i + j];
+                mnl[j] = v < mnl[j] ? v : mnl[j];
+                mxl[j] = v > mxl[j] ? v : mxl[j];
+                finite &= int(v == v);
+            }
+        for (; i < n; ++i) {
+            const float v = p[a][i];
+            mnl[0] = v < mnl[0] ? v : mnl[0];
+            mxl[0] = v > mxl[0] ? v : mxl[0];
+            finite &= int(v == v);
+        }
+        const float mn = *std::min_element(mnl, mnl + kLanes), mx = *std::max_element(mxl, mxl + kLanes);
+        const float gmin = (mn - origin[a]) * invH, gmax = (mx - origin[a]) * invH;
+        if (!finite || !(gmin >= 0.0f) || !(gmax < float(dims[a] - 1))) return open;
+        lo[a] = int(gmin);
+        hi[a] = int(gmax);
+    }
+    if ((hi[0] - lo[0] + 1) * (hi[1] - lo[1] + 1) * (hi[2] - lo[2] + 1) > kMaxBoxCells) return open;
+    const std::size_t sx = std::size_t(dims.x - 1), sxy = sx * std::size_t(dims.y - 1);
+    const std::uint8_t level = cellLevel[std::size_t(lo[0]) + sx * std::size_t(lo[1]) + sxy * std::size_t(lo[2])];
+    for (int z = lo[2]; z <= hi[2]; ++z)
+        for (int y = lo[1]; y <= hi[1]; ++y)
+            for (int x = lo[0]; x <= hi[0]; ++x)
+                if (cellLevel[std::size_t(x) + sx * std::size_t(y) + sxy * std::size_t(z)] != level) return open;
+    return level;
+}
+
+} // namespace
+
 void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz,
                                   std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
                                   std::span<float> r, std::span<float> g, std::span<float> b, const SampleOptions& o) const {
@@ -790,25 +857,41 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
     constexpr std::size_t kChunk = 256;
     const float* const inputs[6] = {px.data(), py.data(), pz.data(), nx.data(), ny.data(), nz.data()};
     float* const outputs[3] = {r.data(), g.data(), b.data()};
-    std::size_t level[kChunk], order[kChunk], starts[kMaxProbeLevels + 2];
+    std::uint8_t level[kChunk];
+    std::size_t order[kChunk], starts[kMaxProbeLevels + 2];
     float in[6][kChunk], out[3][kChunk];
     for (std::size_t c0 = 0; c0 < count; c0 += kChunk) {
         const std::size_t m = std::min(kChunk, count - c0);
-        std::fill(std::begin(starts), std::end(starts), 0);
-        for (std::size_t i = 0; i < m; ++i) {
-            level[i] = levelAt(glm::vec3(px[c0 + i], py[c0 + i], pz[c0 + i]));
-            ++starts[level[i] + 1];
-        }
-        if (starts[1] == m || starts[1] == 0) { // one level for the whole chunk (common when coherent): no copies
-            std::size_t k = 0;
-            while (starts[k + 1] == 0) ++k;
-            const Points pts{{px.data() + c0, py.data() + c0, pz.data() + c0, nx.data() + c0, ny.data() + c0, nz.data() + c0},
-                             {r.data() + c0, g.data() + c0, b.data() + c0}, m};
-            if (starts[k + 1] == m) {
+        // The page table for the whole chunk at once, else point by point, then levelAt where
+        // it leaves the level open: the same operations as levelAt, so the same level for
+        // every point.
+        if (!mCellLevel.empty()) {
+            const float* const p[3] = {px.data() + c0, py.data() + c0, pz.data() + c0};
+            const std::uint8_t k = pageTableLevel(mField.layout.dims, mLevelLookup[0].origin, mLevelLookup[0].invSpacing * 0.5f, mCellLevel.data(),
+                                                  kMixedCell, p, m);
+            if (k != kMixedCell) {
+                const Points pts{{px.data() + c0, py.data() + c0, pz.data() + c0, nx.data() + c0, ny.data() + c0, nz.data() + c0},
+                                 {r.data() + c0, g.data() + c0, b.data() + c0}, m};
                 irradianceKernel(input(k), pts);
                 continue;
             }
         }
+        if (mCellLevel.empty()) std::fill(level, level + m, kMixedCell);
+        else pageTableLevels(mField.layout.dims, mLevelLookup[0].origin, mLevelLookup[0].invSpacing * 0.5f, mCellLevel.data(), kMixedCell,
+                             px.data() + c0, py.data() + c0, pz.data() + c0, m, level);
+        bool same = true;
+        for (std::size_t i = 0; i < m; ++i) {
+            if (level[i] == kMixedCell) level[i] = std::uint8_t(levelAt(glm::vec3(px[c0 + i], py[c0 + i], pz[c0 + i])));
+            same &= level[i] == level[0];
+        }
+        if (same) { // one level for the whole chunk (common when coherent): no copies
+            const Points pts{{px.data() + c0, py.data() + c0, pz.data() + c0, nx.data() + c0, ny.data() + c0, nz.data() + c0},
+                             {r.data() + c0, g.data() + c0, b.data() + c0}, m};
+            irradianceKernel(input(level[0]), pts);
+            continue;
+        }
+        std::fill(std::begin(starts), std::end(starts), 0);
+        for (std::size_t i = 0; i < m; ++i) ++starts[level[i] + 1];
         for (std::size_t k = 1; k < std::size(starts); ++k) starts[k] += starts[k - 1];
         std::size_t fill[kMaxProbeLevels + 1];
         std::copy(starts, starts + kMaxProbeLevels + 1, fill);
