@@ -2,7 +2,8 @@
 // radiosity pass, and (with --table) the speed-versus-error table of docs/benchmarks.md.
 //   BM_RawEmbree/R/scene   rtcIntersect1M over the cube-map rays of the bake's probes
 //   BM_Pass0/R/scene       a bake with no bounce: capture + validity + projection per probe
-//   BM_Bake/R/scene        a bake with 3 bounces: counters give seconds per pass
+//   BM_Bake/R/scene        a bake with 3 bounces: counters give seconds per pass (pass 0, the first
+//                          bounce, the later ones) and later / pass 0
 // Scenes: 0 the Cornell box, 1 the bundled level (needs Debian's assimp-testmodels).
 // Run:   build/bin/bench_bake --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 // Table: build/bin/bench_bake --table
@@ -23,6 +24,7 @@
 #include <filesystem>
 #include <limits>
 #include <memory>
+#include <stdexcept>
 
 using namespace nimbus;
 
@@ -107,18 +109,24 @@ BENCHMARK(BM_Pass0)->ArgsProduct({{8, 16, 32}, {0, 1}})->ArgNames({"R", "scene"}
 void BM_Bake(benchmark::State& state) {
     NIMBUS_FIXTURE(state);
     const bake::BakeOptions o = options(which, int(state.range(0)), 3);
-    double pass0 = 0.0, later = 0.0;
+    double pass0 = 0.0, radiosity = 0.0, first = 0.0, later = 0.0;
     int n = 0;
     for (auto _ : state) {
         bake::BakeReport rep;
         const lattice::ProbeField f = bake::bake(*fx.tracer, o, rep);
         benchmark::DoNotOptimize(f.sh.data());
         pass0 += rep.passes[0].seconds;
-        for (std::size_t p = 1; p < rep.passes.size(); ++p) later += rep.passes[p].seconds / double(rep.passes.size() - 1);
+        for (std::size_t p = 1; p < rep.passes.size(); ++p) radiosity += rep.passes[p].seconds / double(rep.passes.size() - 1);
+        first += rep.passes[1].seconds;
+        if (rep.passes.size() < 3) throw std::runtime_error("BM_Bake: expected 3 bounces, the bake converged earlier");
+        for (std::size_t p = 2; p < rep.passes.size(); ++p) later += rep.passes[p].seconds / double(rep.passes.size() - 2);
         ++n;
     }
     state.counters["pass0_ms"] = 1e3 * pass0 / n;
-    state.counters["radiosity_pass_ms"] = 1e3 * later / n;
+    state.counters["radiosity_pass_ms"] = 1e3 * radiosity / n; // every bounce pass
+    state.counters["first_bounce_ms"] = 1e3 * first / n;       // pass 1: records the hit replay
+    state.counters["later_pass_ms"] = 1e3 * later / n;         // passes 2, 3: replay it
+    state.counters["later_over_pass0"] = later / pass0;
 }
 BENCHMARK(BM_Bake)->ArgsProduct({{8, 16}, {0, 1}})->ArgNames({"R", "scene"})->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -5,6 +5,7 @@
 #include "test_data.h"
 
 #include <nimbus/bake/bake.h>
+#include <nimbus/bake/capture_pass.h>
 #include <nimbus/core/constants.h>
 #include <nimbus/cubemap/capture.h>
 #include <nimbus/core/random.h>
@@ -80,24 +81,53 @@ TEST(Bake, DeterministicWhateverTheThreadCount) {
     EXPECT_EQ(one, two);
 }
 
-// The bounce passes' light cache changes the cost, not the result: with it and without it
-// (and with it under a budget it does not fit) the Cornell box bakes to the same bytes.
-TEST(Bake, BounceLightCacheGivesTheSameBytes) {
+// The bounce passes' caches change the cost, not the result. The light cache gives the same
+// bytes as shading every hit (with it, without it, and under a budget it does not fit); the
+// hit replay (Note [Hit replay], capture_pass.cpp), the default when it fits, the same SH to
+// the float rounding of its gather, and its later passes cast no rays.
+TEST(Bake, HitReplayAgreesWithTheShadedCapture) {
     const test::TracedScene traced("cornell_box");
     bake::BakeOptions o = test::bakeOptions(0.12, 8, 3);
     o.supersample = 2;
-    bake::BakeReport cached, uncached, tight;
-    const auto a = lattice::serializeProbeFile(bake::bake(traced.tracer, o, cached));
-    EXPECT_GT(cached.lightCacheBytes, 0u);
+    bake::BakeReport replayed, shaded, cached, tight;
+    const lattice::ProbeField a = bake::bake(traced.tracer, o, replayed);
+    EXPECT_GT(replayed.hitReplayBytes, 0u);
+    EXPECT_EQ(replayed.lightCacheBytes, 0u);
+    ASSERT_GE(replayed.passes.size(), 3u);
+    EXPECT_GT(replayed.passes[1].rays, 0u) << "the first bounce pass records its hits";
+    for (std::size_t p = 2; p < replayed.passes.size(); ++p) EXPECT_EQ(replayed.passes[p].rays, 0u) << "pass " << p << " replays";
+
     o.cacheBounceLights = false;
-    const auto b = lattice::serializeProbeFile(bake::bake(traced.tracer, o, uncached));
-    EXPECT_EQ(uncached.lightCacheBytes, 0u);
-    EXPECT_EQ(a, b);
+    const lattice::ProbeField b = bake::bake(traced.tracer, o, shaded);
+    EXPECT_EQ(shaded.hitReplayBytes, 0u);
+    EXPECT_EQ(shaded.lightCacheBytes, 0u);
     o.cacheBounceLights = true;
-    o.maxMemory = cached.memoryEstimate + cached.lightCacheBytes / 2; // the bake fits, its cache does not
-    const auto c = lattice::serializeProbeFile(bake::bake(traced.tracer, o, tight));
-    EXPECT_EQ(tight.lightCacheBytes, 0u);
-    EXPECT_EQ(a, c);
+    // Room for the light cache beside the bake, not for the replay (which is larger).
+    o.maxMemory = replayed.memoryEstimate + bake::lightCacheBytes(replayed.probes, replayed.options);
+    ASSERT_LT(bake::lightCacheBytes(replayed.probes, replayed.options), replayed.hitReplayBytes);
+    const lattice::ProbeField c = bake::bake(traced.tracer, o, cached);
+    EXPECT_EQ(cached.hitReplayBytes, 0u);
+    EXPECT_GT(cached.lightCacheBytes, 0u);
+    o.maxMemory = replayed.memoryEstimate + bake::lightCacheBytes(replayed.probes, replayed.options) / 2; // the bake fits, no cache does
+    const lattice::ProbeField d = bake::bake(traced.tracer, o, tight);
+    EXPECT_EQ(tight.hitReplayBytes + tight.lightCacheBytes, 0u);
+    EXPECT_EQ(lattice::serializeProbeFile(b), lattice::serializeProbeFile(c));
+    EXPECT_EQ(lattice::serializeProbeFile(b), lattice::serializeProbeFile(d));
+
+    // The replay sums the gather in float where the shading sums it in double: a coefficient
+    // differs by a few float roundings of itself (6e-8 each), or of the mean coefficient where
+    // it is near zero: measured 5.4e-6 at worst. kReplayAgreement = 5e-5, about 10× that, is
+    // still far below any error the bake reports.
+    constexpr double kReplayAgreement = 5e-5;
+    ASSERT_EQ(a.sh.size(), b.sh.size());
+    ASSERT_EQ(a.flags, b.flags);
+    double scale = 0.0, worst = 0.0;
+    for (std::size_t k = 0; k < b.sh.size(); ++k) scale += std::abs(double(b.sh[k])) / double(b.sh.size());
+    for (std::size_t k = 0; k < b.sh.size(); ++k)
+        worst = std::max(worst, std::abs(double(a.sh[k]) - double(b.sh[k])) / std::max(std::abs(double(b.sh[k])), scale));
+    std::printf("[ measure  ] hit replay against shading: worst coefficient difference %.3g (relative)\n", worst);
+    EXPECT_LE(worst, kReplayAgreement);
+    EXPECT_GT(worst, 0.0) << "the replay is a different sum (if this fails, the replay was not used)";
 }
 
 // Probes inside a solid box see back faces: those near its surface move out (relocated),

@@ -311,7 +311,7 @@ TEST(Levels, MemoryAndTimeBudgetsStopTheRefinement) {
     std::uint64_t levelBytes = 0;
     for (const lattice::ProbeField& l : full.levels) levelBytes += l.bytes();
 
-    o.maxMemory = fullReport.memoryEstimate + fullReport.lightCacheBytes + levelBytes / 2;
+    o.maxMemory = fullReport.memoryEstimate + levelBytes / 2; // the bounce passes' caches are freed before refinement
     bake::BakeReport memReport;
     const lattice::ProbeField mem = bake::bake(traced.tracer, o, memReport);
     bool stopped = false;

@@ -188,9 +188,12 @@ TEST_F(Cli, BakeFurnaceWritesEveryOutputDeterministically) {
     const auto j = nlohmann::json::parse(in);
     ASSERT_TRUE(j["passes"].is_array());
     ASSERT_GE(j["passes"].size(), 2u);
+    // Passes 0 and 1 cast rays; the later ones replay pass 1's hits (hit_replay_bytes) and cast none.
+    EXPECT_GT(j["hit_replay_bytes"].get<double>(), 0.0);
     for (const auto& p : j["passes"]) {
         EXPECT_TRUE(p.contains("seconds"));
-        EXPECT_GT(p["rays"].get<double>(), 0.0);
+        if (p["pass"].get<int>() <= 1) EXPECT_GT(p["rays"].get<double>(), 0.0);
+        else EXPECT_EQ(p["rays"].get<double>(), 0.0);
         EXPECT_TRUE(p.contains("residual"));
     }
     EXPECT_EQ(j["probes"]["baked"], 64);

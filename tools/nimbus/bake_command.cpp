@@ -110,6 +110,7 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
         j["target"] = {{"error", r.options.targetError}, {"reached", r.errorPoints == 0 || r.meanRelativeErrorLeakAware <= r.options.targetError},
                        {"measure", "leak-aware mean relative error at the error points"}};
     j["converged"] = r.converged;
+    j["hit_replay_bytes"] = r.hitReplayBytes;
     j["light_cache_bytes"] = r.lightCacheBytes;
     j["rays"] = r.rays;
     j["seconds"] = r.seconds;
@@ -274,7 +275,9 @@ void runBake(const BakeArgs& a) {
         std::printf("    pass %2d  %8.3f s  %12llu rays  residual %.3e\n", p.pass, p.seconds, static_cast<unsigned long long>(p.rays), p.residual);
     std::printf("  rays       %llu in %.2f s (%.1f M rays/s)\n", static_cast<unsigned long long>(r.rays), r.seconds, double(r.rays) / r.seconds * 1e-6);
     std::printf("  memory     estimate %s, peak %s%s\n", mib(r.memoryEstimate).c_str(), mib(r.peakMemory).c_str(),
-                r.lightCacheBytes ? (", light cache at most " + mib(r.lightCacheBytes)).c_str() : "");
+                r.hitReplayBytes    ? (", hit replay at most " + mib(r.hitReplayBytes)).c_str()
+                : r.lightCacheBytes ? (", light cache at most " + mib(r.lightCacheBytes)).c_str()
+                                    : "");
     if (r.errorPoints > 0)
     {
         std::printf("  error      irradiance at %zu points where receivers are, against the reference (its noise %.2f%%):\n",

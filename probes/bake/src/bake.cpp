@@ -165,10 +165,14 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
     // 3–4. Capture passes: direct light, then bounces until converged.
     const CaptureContext ctx(tracer, o, field, progress);
     RadiosityState state(field);
-    // The lights' irradiance at the bounce passes' hits is kept for the passes after the
-    // first bounce when it fits beside the bake in BakeOptions::maxMemory.
-    const std::uint64_t cacheBytes = lightCacheBytes(report.probes, o);
-    state.cacheLights = o.cacheBounceLights && o.bounces >= 2 && (o.maxMemory == 0 || report.memoryEstimate + cacheBytes <= o.maxMemory);
+    // The bounce passes' hits are replayed (Note [Hit replay], capture_pass.cpp) when the
+    // record fits beside the bake in BakeOptions::maxMemory (without one, in
+    // kDefaultHitReplayBytes); else the lights' irradiance at the hits is kept when that fits.
+    const std::uint64_t replayBytes = hitReplayBytes(report.probes, o), cacheBytes = lightCacheBytes(report.probes, o);
+    const std::uint64_t room = o.maxMemory == 0 ? kDefaultHitReplayBytes : o.maxMemory - std::min(o.maxMemory, report.memoryEstimate);
+    state.replayHits = o.cacheBounceLights && o.bounces >= 2 && replayBytes <= room;
+    state.cacheLights = !state.replayHits && o.cacheBounceLights && o.bounces >= 2 && (o.maxMemory == 0 || cacheBytes <= room);
+    report.hitReplayBytes = state.replayHits ? replayBytes : 0;
     report.lightCacheBytes = state.cacheLights ? cacheBytes : 0;
     double residual = 1.0;
     for (int pass = 0; pass <= o.bounces; ++pass) {
@@ -181,6 +185,9 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
             break;
         }
     }
+
+    state.replay = {}; // what follows gathers from state.gather alone
+    state.lightCache = {};
 
     // 5. The output SH, then invalid probes filled from their neighbours.
     composeProbes(ctx, state, field);

@@ -7,7 +7,9 @@
 #include <nimbus/bake/sample.h>
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/limits.h>
 #include <nimbus/core/random.h>
+#include <nimbus/sh/basis.h>
 #include <nimbus/sh/convolution.h>
 
 #include <tbb/parallel_for.h>
@@ -175,6 +177,139 @@ cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const la
     };
 }
 
+// Note [Hit replay]
+// A bounce pass shades every surface hit of every probe's capture as
+//     Le + albedo/π · (E_lights + Σ_c w_c Σ_k Â_k Y_k(n) L_c,k)
+// where the sum is the gather (sampleIrradiance of RadiosityState::gather: no gradients, the
+// baked layer, leak-aware). The probe, its rays, its hits, the lights at each hit (seeded by
+// the hit) and the gather's corners and weights (fixed by pass 0's flags, offsets and
+// distances) are the same in every pass; only the gather probes' SH L_c change. The first
+// bounce pass therefore records per hit its texel, albedo/π, corners, weights and Â_k Y_k(n)
+// (HitReplay) and per texel everything else; each pass, the first included, then adds every
+// hit's gather to its texel and projects, in float, with no ray cast. The result differs from
+// the shaded capture only by float rounding of the gather (tested:
+// Bake.HitReplayAgreesWithTheShadedCapture) and does not depend on the thread count.
+
+namespace {
+
+// The first bounce pass's capture of probe `slot` at `pos`, shading without the gather and
+// recording what replayHits() needs; returns the rays cast.
+std::uint64_t recordHits(const CaptureContext& ctx, const lattice::ProbeField& gather, const glm::dvec3& pos, std::size_t slot, HitReplay& rp) {
+    const BakeOptions& o = ctx.options;
+    if (!gather.levels.empty()) throw InternalError("bake: the hit replay gathers from a single-level field");
+    const std::size_t n = std::size_t(gather.coefficientCount());
+    const double perTexel = double(o.supersample) * double(o.supersample);
+    const SampleOptions gatherOptions{false, true, Layer::Baked}; // as gatherIrradiance
+    // Recorded into per-thread scratch as large as every ray hitting, then copied at their
+    // size: no reallocation while recording, no slack kept.
+    thread_local std::vector<std::uint32_t> corner;
+    thread_local std::vector<float> weight, cosine, albedo;
+    thread_local std::vector<double> y;
+    const std::size_t rays = ctx.texelBin.size() * std::size_t(o.supersample) * std::size_t(o.supersample);
+    corner.resize(8 * rays), weight.resize(8 * rays), cosine.resize(n * rays), albedo.resize(3 * rays), y.resize(n);
+    std::size_t hits = 0;
+    const cubemap::SurfaceRadiance surface = [&](const scene::Hit& h, const glm::dvec3&) {
+        if (hits >= rays) throw InternalError("bake: the hit replay recorded more hits than rays");
+        const glm::dvec3 el = hitLightIrradiance(ctx.tracer, h, o.seed);
+        const glm::dvec3 rho = ctx.tracer.albedo(h) / kPi;
+        const SampleCorners cs =
+            sampleCorners(gather, h.position + kGatherNormalBias * gather.layout.spacing * h.shadingNormal, h.shadingNormal, gatherOptions);
+        for (int c = 0; c < 8; ++c) {
+            corner[8 * hits + std::size_t(c)] = c < cs.count ? std::uint32_t(cs.index[c]) : 0u;
+            weight[8 * hits + std::size_t(c)] = c < cs.count ? float(cs.weight[c]) : 0.0f;
+        }
+        sh::evalBasis(gather.order, h.shadingNormal, y);
+        for (std::size_t k = 0; k < n; ++k) cosine[n * hits + k] = float(sh::clampedCosineCoefficient(sh::bandOf(int(k))) * y[k]);
+        for (int ch = 0; ch < 3; ++ch) albedo[3 * hits + std::size_t(ch)] = float(rho[ch] / perTexel);
+        ++hits;
+        return ctx.tracer.scene().materials[h.material].emission + rho * el;
+    };
+    cubemap::CaptureOptions co = ctx.captureOptions(slot, false);
+    co.recordSurfaceTexels = true;
+    cubemap::Capture c = cubemap::renderCubeMap(ctx.tracer, pos, surface, co);
+    if (c.surfaceTexel.size() != hits) throw InternalError("bake: the hit replay recorded a hit without its texel");
+    rp.texel = std::move(c.surfaceTexel);
+    rp.texel.shrink_to_fit();
+    rp.corner.assign(corner.begin(), corner.begin() + std::ptrdiff_t(8 * hits));
+    rp.weight.assign(weight.begin(), weight.begin() + std::ptrdiff_t(8 * hits));
+    rp.cosine.assign(cosine.begin(), cosine.begin() + std::ptrdiff_t(n * hits));
+    rp.albedo.assign(albedo.begin(), albedo.begin() + std::ptrdiff_t(3 * hits));
+    sh::RadianceSH lights(o.order);
+    ctx.table.projectPlanar(c.lightRed, c.lightGreen, c.lightBlue, lights);
+    rp.lights.assign(lights.coefficients().begin(), lights.coefficients().end());
+    rp.baseRed = std::move(c.red);
+    rp.baseGreen = std::move(c.green);
+    rp.baseBlue = std::move(c.blue);
+    return c.rays;
+}
+
+// The gather probes' SH as replayHits() reads it: per slot, each channel's n coefficients
+// padded to `stride` (a multiple of 4, zeros after them), channel after channel, so that the
+// sums over a probe are whole vectors.
+struct PaddedGather {
+    std::size_t n = 0, stride = 0;
+    std::vector<float> sh;
+    PaddedGather() = default;
+    explicit PaddedGather(const lattice::ProbeField& gather)
+        : n(std::size_t(gather.coefficientCount())), stride((n + 3) / 4 * 4), sh(gather.probeCapacity() * 3 * stride, 0.0f) {
+        for (std::size_t i = 0; i < gather.probeCapacity(); ++i) {
+            if (!gather.inLattice(i)) continue;
+            const float* src = gather.shOf(i);
+            for (std::size_t k = 0; k < n; ++k)
+                for (std::size_t ch = 0; ch < 3; ++ch) sh[(3 * i + ch) * stride + k] = src[3 * k + ch];
+        }
+    }
+};
+
+// Adds every recorded hit's gather to its texel. kN > 0 fixes the coefficient count at
+// compile time (the sums then stay in registers); kN = 0 reads it from `gather`.
+template <std::size_t kN>
+void addGather(const PaddedGather& gather, const HitReplay& rp, float* r, float* g, float* b) {
+    const std::size_t n = kN > 0 ? kN : gather.n, stride = kN > 0 ? (kN + 3) / 4 * 4 : gather.stride, q = 3 * stride;
+    for (std::size_t j = 0; j < rp.texel.size(); ++j) {
+        float acc[3 * (kMaxFileOrder * kMaxFileOrder + 3)] = {};
+        for (std::size_t c = 0; c < 8; ++c) { // unused corners weigh 0
+            const float w = rp.weight[8 * j + c];
+            const float* src = gather.sh.data() + std::size_t(rp.corner[8 * j + c]) * q;
+            for (std::size_t m = 0; m < q; ++m) acc[m] += w * src[m];
+        }
+        const float* cy = &rp.cosine[n * j];
+        float e[3] = {0.0f, 0.0f, 0.0f};
+        for (std::size_t ch = 0; ch < 3; ++ch)
+            for (std::size_t k = 0; k < n; ++k) e[ch] += cy[k] * acc[ch * stride + k];
+        const std::uint32_t t = rp.texel[j];
+        r[t] += rp.albedo[3 * j] * e[0];
+        g[t] += rp.albedo[3 * j + 1] * e[1];
+        b[t] += rp.albedo[3 * j + 2] * e[2];
+    }
+}
+
+// The capture of a recorded probe under the gather, projected into `out` (without subtracting
+// the area lights' texels).
+void replayHits(const CaptureContext& ctx, const PaddedGather& gather, const HitReplay& rp, sh::RadianceSH& out) {
+    thread_local std::vector<float> r, g, b;
+    r = rp.baseRed;
+    g = rp.baseGreen;
+    b = rp.baseBlue;
+    switch (gather.n) { // the bake's common orders with their sums unrolled
+    case 4: addGather<4>(gather, rp, r.data(), g.data(), b.data()); break;
+    case 9: addGather<9>(gather, rp, r.data(), g.data(), b.data()); break;
+    case 16: addGather<16>(gather, rp, r.data(), g.data(), b.data()); break;
+    default: addGather<0>(gather, rp, r.data(), g.data(), b.data());
+    }
+    ctx.table.projectPlanar(r, g, b, out);
+}
+
+} // namespace
+
+std::uint64_t hitReplayBytes(std::size_t probes, const BakeOptions& resolved) {
+    const std::uint64_t texels = 6ull * std::uint64_t(resolved.cubeRes) * std::uint64_t(resolved.cubeRes);
+    const std::uint64_t rays = texels * std::uint64_t(resolved.supersample) * std::uint64_t(resolved.supersample);
+    const std::uint64_t n = std::uint64_t(resolved.order) * std::uint64_t(resolved.order);
+    const std::uint64_t perHit = sizeof(std::uint32_t) * 9 + sizeof(float) * (3 + 8 + n);
+    return std::uint64_t(probes) * (texels * 3 * sizeof(float) + n * sizeof(glm::dvec3) + rays * perHit);
+}
+
 std::uint64_t lightCacheBytes(std::size_t probes, const BakeOptions& resolved) {
     const std::uint64_t rays = 6ull * std::uint64_t(resolved.cubeRes) * std::uint64_t(resolved.cubeRes) *
                                std::uint64_t(resolved.supersample) * std::uint64_t(resolved.supersample);
@@ -188,7 +323,21 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
     const double maxDistance = 2.0 * o.spacing;
     std::fill(state.rays.begin(), state.rays.end(), 0);
     if (state.cacheLights && state.lightCache.size() != field.probeCapacity()) state.lightCache.assign(field.probeCapacity(), {});
+    if (state.replayHits && state.replay.size() != field.probeCapacity()) state.replay.assign(field.probeCapacity(), {});
+    const PaddedGather padded = pass >= 1 && state.replayHits ? PaddedGather(state.gather) : PaddedGather();
     ctx.forEachProbe(pass, residual, [&](std::size_t i) {
+        if (pass >= 1 && state.replayHits) { // Note [Hit replay]; an invalid probe's capture is not used
+            HitReplay& rp = state.replay[i];
+            state.rays[i] = 0;
+            sh::RadianceSH s(o.order);
+            if (field.flags[i] & lattice::kProbeValid) {
+                if (!rp.recorded()) state.rays[i] = recordHits(ctx, state.gather, probePosition(field, i), i, rp);
+                replayHits(ctx, padded, rp, s);
+                for (std::size_t k = 0; k < n; ++k) s[k] -= rp.lights[k];
+            }
+            for (std::size_t k = 0; k < n; ++k) state.current[i * n + k] = s[k];
+            return;
+        }
         glm::dvec3 pos = probePosition(field, i);
         // Passes ≥ 1: the probe, its rays and so its hits are the same in every pass, and so is
         // the lights' irradiance at each hit (seeded by the hit): the first bounce pass keeps it

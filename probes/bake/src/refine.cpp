@@ -132,9 +132,10 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
     const auto refineStart = std::chrono::steady_clock::now();
     auto elapsed = [&] { return elapsedSeconds + std::chrono::duration<double>(std::chrono::steady_clock::now() - refineStart).count(); };
     std::uint64_t probes = report.probes;
-    // Memory: what the bake estimated for itself, then every level's arrays (a brick's 64
-    // slots as allocated, whatever of them the level uses).
-    std::uint64_t memory = report.memoryEstimate + report.lightCacheBytes;
+    // Memory: what the bake estimated for itself (the bounce passes' hit replay or light cache
+    // is freed by now), then every level's arrays (a brick's 64 slots as allocated, whatever
+    // of them the level uses).
+    std::uint64_t memory = report.memoryEstimate;
     const std::uint64_t slotBytes = std::uint64_t(lattice::kProbesPerBrick) *
                                     (4ull * (std::uint64_t(field.coefficientCount()) * 3 * (field.hasSky ? 2 : 1) + 3 +
                                              (field.hasDistances ? lattice::kDistanceBins * 2 : 0) + field.runtimeLights.size()) + 1);

@@ -19,16 +19,8 @@ namespace nimbus::bake {
 
 namespace {
 
-// The usable corners of the cell around a point, their normalised weights and each one's
-// offset from its capture point to the (clamped) point: what every layer interpolates with.
-struct Corners {
-    int count = 0;
-    std::size_t index[8];
-    double weight[8];
-    glm::dvec3 offset[8];
-};
-
-Corners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+// The usable corners of the cell of level field `f` around a point (sampleCorners).
+SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
     const lattice::LatticeLayout& L = f.layout;
     glm::ivec3 base;
     glm::dvec3 frac, clamped; // outside the lattice everything (gradients, leak weights) uses
@@ -42,7 +34,8 @@ Corners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::
     const double nlen = glm::length(normal);
     std::int64_t cornerIndex[8];
     f.cornerProbes(base, lattice::ProbeField::usableFlags(leak), cornerIndex);
-    Corners out;
+    SampleCorners out;
+    out.field = &f;
     double wsum = 0.0;
     // Two rounds at most: the trilinear weights, and — if every usable corner had zero weight
     // (a point exactly on the far face of a cell whose near corners are invalid) — equal
@@ -96,7 +89,7 @@ Corners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const glm::
 
 // The probes' own SH (the baked layer), or with `sky` their sky layer, at the corners'
 // weights, added into `acc` (n² RGB, zeroed by the caller).
-void accumulateSH(const lattice::ProbeField& f, const Corners& cs, bool useGradients, bool sky, glm::dvec3* acc) {
+void accumulateSH(const lattice::ProbeField& f, const SampleCorners& cs, bool useGradients, bool sky, glm::dvec3* acc) {
     const int n = f.coefficientCount();
     for (int c = 0; c < cs.count; ++c) {
         const std::size_t i = cs.index[c];
@@ -113,13 +106,13 @@ void accumulateSH(const lattice::ProbeField& f, const Corners& cs, bool useGradi
     }
 }
 
-sh::RadianceSH bakedSH(const lattice::ProbeField& f, const Corners& cs, bool useGradients, bool sky = false) {
+sh::RadianceSH bakedSH(const lattice::ProbeField& f, const SampleCorners& cs, bool useGradients, bool sky = false) {
     sh::RadianceSH out(f.order);
     accumulateSH(f, cs, useGradients, sky, out.coefficients().data());
     return out;
 }
 
-double visibilityAt(const lattice::ProbeField& f, const Corners& cs, std::size_t light) {
+double visibilityAt(const lattice::ProbeField& f, const SampleCorners& cs, std::size_t light) {
     double v = 0.0;
     for (int c = 0; c < cs.count; ++c) v += cs.weight[c] * double(f.visibilityOf(cs.index[c])[light]);
     return v;
@@ -127,9 +120,13 @@ double visibilityAt(const lattice::ProbeField& f, const Corners& cs, std::size_t
 
 } // namespace
 
+SampleCorners sampleCorners(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+    return corners(field.level(field.levelAt(pos)), pos, normal, o); // the finest level refined at the point
+}
+
 sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
     const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
-    const Corners cs = corners(f, pos, normal, o);
+    const SampleCorners cs = corners(f, pos, normal, o);
     sh::RadianceSH out = bakedSH(f, cs, o.gradients && f.hasGradients);
     if (o.layer == Layer::Total && !f.runtimeLights.empty()) {
         std::vector<double> y(out.size());
@@ -145,7 +142,7 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3
 
 glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
     const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
-    const Corners cs = corners(f, pos, normal, o);
+    const SampleCorners cs = corners(f, pos, normal, o);
     // sh::irradiance(bakedSH(…), normal) with the same operations in the same order (so the
     // same bits) on the stack: the bounce passes call this for every surface hit.
     const int count = f.coefficientCount();
@@ -178,7 +175,7 @@ sh::RadianceSH sampleSky(const lattice::ProbeField& field, const glm::dvec3& pos
 
 std::vector<double> sampleVisibility(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
     const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
-    const Corners cs = corners(f, pos, normal, o);
+    const SampleCorners cs = corners(f, pos, normal, o);
     std::vector<double> out(f.runtimeLights.size());
     for (std::size_t l = 0; l < out.size(); ++l) out[l] = visibilityAt(f, cs, l);
     return out;

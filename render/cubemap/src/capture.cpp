@@ -171,6 +171,7 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
                 const scene::Ray ray{glm::vec3(p), dirs[k], 0.0f, std::numeric_limits<float>::infinity()};
                 const Hit h = tracer.resolve(ray, rec);
                 sum += surface ? (*surface)(h, -glm::dvec3(dirs[k])) : sc.materials[c.material].emission;
+                if (surface && o.recordSurfaceTexels) cap.surfaceTexel.push_back(std::uint32_t(t));
                 if (o.recordNormals && k == t * perTexel)
                     for (int a = 0; a < 3; ++a) cap.normals[3 * t + std::size_t(a)] = float(h.geometricNormal[a]);
             } else {

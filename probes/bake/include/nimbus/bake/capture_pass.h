@@ -9,7 +9,8 @@
 //     Le + albedo/π · (E_lights(x, n) + E_probes(x, n))
 // (bounceRadiance) where E_probes gathers the previous pass's probes without their delta
 // lights and the area lights they saw directly, dilated, a little above the surface
-// (kGatherNormalBias); no light is counted twice.
+// (kGatherNormalBias); no light is counted twice. When it fits in memory, the first bounce
+// pass records its hits and every bounce pass replays them with no ray cast (HitReplay).
 //
 // Determinism: every probe writes its own slots; reductions run in probe order, so the result
 // does not depend on the thread count. A pass takes the list of probes it captures, so a
@@ -58,6 +59,26 @@ private:
     Progress mProgress;
 };
 
+/// What one probe's bounce captures repeat from pass to pass, recorded by the first bounce
+/// pass (Note [Hit replay] in capture_pass.cpp). The probe, its rays and so its hits are the
+/// same in every pass, and so is everything about a hit but the probes it gathers from: a
+/// later pass is this record applied to the new gather SH, with no ray cast.
+struct HitReplay {
+    /// Per texel (planar RGB, 6R² each): the capture without the gather, as the texel's mean
+    /// (environment, lights seen, emission, and albedo/π times the lights at each hit).
+    std::vector<float> baseRed, baseGreen, baseBlue;
+    std::vector<glm::dvec3> lights;  ///< the SH of the area-light texels (n² RGB), subtracted as every pass does
+    /// Per surface hit, in capture order: its texel, albedo/π over the texel's ray count, the
+    /// 8 gather probes (slot) and weights (0 for unused corners), and the clamped cosine's SH
+    /// at its shading normal (Â_k·Y_k(n), n² each).
+    std::vector<std::uint32_t> texel;
+    std::vector<float> albedo;
+    std::vector<std::uint32_t> corner;
+    std::vector<float> weight;
+    std::vector<float> cosine;
+    bool recorded() const { return !baseRed.empty(); }
+};
+
 /// Per-probe radiance of the radiosity passes, indexed by data slot (n² RGB each).
 struct RadiosityState {
     /// The lights seen directly (pass 0): the delta lights' closed-form SH and the area
@@ -73,6 +94,10 @@ struct RadiosityState {
     /// capture, filled by the first bounce pass and read by the later ones (capturePass).
     bool cacheLights = false;
     std::vector<std::vector<glm::dvec3>> lightCache;
+    /// With replayHits (which supersedes cacheLights), every probe's HitReplay, filled by the
+    /// first bounce pass: the later passes cast no rays.
+    bool replayHits = false;
+    std::vector<HitReplay> replay;
 
     /// Zeroed state for the allocated `field`.
     explicit RadiosityState(const lattice::ProbeField& field);
@@ -108,6 +133,12 @@ glm::dvec3 gatherIrradiance(const lattice::ProbeField& gather, const scene::Hit&
 /// which thread shades it; everything else from `gather`, which must outlive the callback.
 cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, std::uint64_t seed);
 
+/// The most memory RadiosityState::replay takes for `probes` probes (every ray a hit).
+std::uint64_t hitReplayBytes(std::size_t probes, const BakeOptions& resolved);
+/// Without a memory budget (BakeOptions::maxMemory = 0), the hit replay is kept up to this
+/// size, else the bake falls back to the light cache: a default a lighting artist's machine
+/// holds beside the bake (the Cornell box's default bake needs about 0.3 GiB).
+inline constexpr std::uint64_t kDefaultHitReplayBytes = std::uint64_t(2) << 30;
 /// The most memory RadiosityState::lightCache takes for `probes` probes (every ray a hit).
 std::uint64_t lightCacheBytes(std::size_t probes, const BakeOptions& resolved);
 

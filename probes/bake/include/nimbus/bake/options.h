@@ -36,7 +36,7 @@ struct BakeOptions {
     double tolerance = -1.0;    ///< relative change to stop at; −1 = from quality (0.02, 0.01, 0.005)
     GradientKind gradients = GradientKind::None;
     bool sparse = false;
-    bool cacheBounceLights = true; ///< keep the lights' irradiance at bounce hits between passes (if it fits maxMemory)
+    bool cacheBounceLights = true; ///< replay the bounce passes' hits, or keep the lights' irradiance at them, between passes (if it fits maxMemory)
     double sparseDistance = 0.0; ///< [m]; 0 = 1.5 × spacing
     double backFaceThreshold = 0.25;
     std::uint64_t seed = 1;
@@ -98,6 +98,7 @@ struct BakeReport {
     double seconds = 0.0;
     // Error estimate: irradiance where receivers are (nimbus/bake/error_estimate.h) against the reference.
     std::size_t errorPoints = 0;
+    std::uint64_t hitReplayBytes = 0;   ///< the bounce passes' hit replay (at most; 0: not kept)
     std::uint64_t lightCacheBytes = 0;  ///< kept for the bounce passes (at most; 0: not kept)
     double meanRelativeError = 0.0;
     double p95RelativeError = 0.0;

@@ -10,6 +10,7 @@
 
 #include <glm/vec3.hpp>
 
+#include <cstddef>
 #include <vector>
 
 namespace nimbus::bake {
@@ -36,6 +37,20 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3
 /// weights. (Evaluating sampleRadiance() instead would blur the runtime lights through the
 /// SH order.)
 glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
+                            const SampleOptions& options);
+/// The probes a sample at the point interpolates and their weights (normalised; leak-aware
+/// and fallback rules applied), in the finest level refined there: what the samplers above
+/// weight the probes' SH and visibility with, for callers that repeat one sample over
+/// changing SH (the bake's hit replay, nimbus/bake/capture_pass.h). `offset` is each probe's
+/// offset from its capture point to the (clamped) point, what gradients extrapolate along.
+struct SampleCorners {
+    const lattice::ProbeField* field = nullptr; ///< the level sampled
+    int count = 0;
+    std::size_t index[8];
+    double weight[8];
+    glm::dvec3 offset[8];
+};
+SampleCorners sampleCorners(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                             const SampleOptions& options);
 /// The sky layer's SH at the point (the environment's direct light, as baked: ProbeField::sky),
 /// with the SH's weights and without gradients; zero for a field without a sky layer.

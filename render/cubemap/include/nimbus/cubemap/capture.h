@@ -42,6 +42,7 @@ struct CaptureOptions {
     bool recordNormals = false; ///< fill Capture::normals (what capture gradients need)
     bool separateAreaLights = false; ///< fill Capture::lightRed/Green/Blue
     bool separateEnvironment = false; ///< fill Capture::skyRed/Green/Blue
+    bool recordSurfaceTexels = false; ///< fill Capture::surfaceTexel
 };
 
 struct Capture {
@@ -52,6 +53,9 @@ struct Capture {
     std::vector<float> normals;          ///< with recordNormals: 3 per texel, the first ray's front-face normal (0 on a miss)
     std::vector<float> lightRed, lightGreen, lightBlue; ///< with separateAreaLights: the part of each texel that area lights emit
     std::vector<float> skyRed, skyGreen, skyBlue;       ///< with separateEnvironment: the part of each texel the environment gives
+    /// With recordSurfaceTexels: the texel of each call of the SurfaceRadiance callback, in
+    /// the order of the calls (what a bake needs to replay its hits: nimbus/bake/capture_pass.h).
+    std::vector<std::uint32_t> surfaceTexel;
     std::uint64_t rays = 0;
 
     double backFaceFraction() const;
