@@ -4,9 +4,11 @@
 #include "scene_builders.h"
 
 #include <nimbus/bake/bake.h>
+#include <nimbus/bake/error_estimate.h>
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/cubemap/capture.h>
+#include <nimbus/reference/path_tracer.h>
 
 #include <gtest/gtest.h>
 
@@ -263,4 +265,46 @@ TEST(ErrorPoints, EveryGroupWhereItsReceiversAre) {
         weighted += e.groups[g].mean * double(e.groups[g].points) / 32.0;
     }
     EXPECT_NEAR(weighted, e.mean, 1e-12 * std::max(1.0, e.mean));
+}
+
+// The reference is sampled further where it is noisy: with 64 paths a point whose noise is
+// above kReferenceNoiseTarget (relative to its floored irradiance) gets more paths, doubling
+// up to kReferenceSampleGrowth times, and ends quieter; one below it keeps its first estimate
+// bit for bit. Noise here is the estimate's own standard error, itself an estimate: at the
+// cap (16× the paths) it is a quarter of the first, within kNoiseOfNoise.
+TEST(ErrorPoints, NoisyReferencesAreSampledFurther) {
+    const test::TracedScene s("cornell_box");
+    bake::BakeOptions o = test::bakeOptions(0.12, 8, 1);
+    o.errorPoints = 0;
+    const lattice::ProbeField field = test::bakeField(s.tracer, o);
+    constexpr std::uint64_t kSamples = 64, kSeed = 9;
+    const bake::ErrorPoints pts = bake::makeErrorPoints(s.tracer, field, 16, kSamples, kSeed);
+    bake::ErrorPoints first = pts;
+    reference::ReferenceOptions ro;
+    ro.samples = kSamples;
+    ro.seed = kSeed;
+    for (std::size_t k = 0; k < pts.points.size(); ++k) {
+        const reference::IrradianceEstimate e = reference::irradiance(s.tracer, pts.points[k], pts.normals[k], ro);
+        first.reference[k] = e.mean;
+        first.referenceError[k] = e.standardError;
+    }
+    const double floor = bake::errorFloor(first);
+    auto noise = [&](const bake::ErrorPoints& p, std::size_t k) {
+        const glm::dvec3& r = p.reference[k];
+        return glm::length(p.referenceError[k]) / std::sqrt(3.0) / std::max((r.x + r.y + r.z) / 3.0, floor);
+    };
+    constexpr double kNoiseOfNoise = 2.0; // a standard error from 64 paths of a bright, small light varies by tens of percent
+    int resampled = 0;
+    for (std::size_t k = 0; k < pts.points.size(); ++k) {
+        const double before = noise(first, k), after = noise(pts, k);
+        if (before <= bake::kReferenceNoiseTarget) {
+            EXPECT_EQ(pts.reference[k], first.reference[k]) << "point " << k << " was quiet enough";
+            continue;
+        }
+        ++resampled;
+        EXPECT_NE(pts.reference[k], first.reference[k]) << "point " << k;
+        EXPECT_LE(after, std::max(bake::kReferenceNoiseTarget * kNoiseOfNoise, kNoiseOfNoise * before / std::sqrt(double(bake::kReferenceSampleGrowth))))
+            << "point " << k << ": noise " << before << " -> " << after;
+    }
+    EXPECT_GT(resampled, 8) << "64 paths are too few for most points";
 }

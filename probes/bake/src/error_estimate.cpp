@@ -39,17 +39,40 @@ bool freeInLattice(const scene::RayTracer& tracer, const lattice::ProbeField& fi
     return cubemap::renderCubeMap(tracer, x, test).backFaceFraction() == 0.0; // not inside or touching geometry
 }
 
-// The reference irradiance at every point of `out`.
+// The reference irradiance at every point of `out`: `samples` paths each, then more where the
+// estimate is noisier than kReferenceNoiseTarget of the point's floored irradiance (the
+// denominator of relativeError), doubling up to kReferenceSampleGrowth × samples. Each round
+// is an independent estimate (its own seed) merged by sample count, and depends only on the
+// point, so the result does not depend on the thread count.
 void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::uint64_t seed, ErrorPoints& out) {
     out.reference.resize(out.points.size());
     out.referenceError.resize(out.points.size());
-    reference::ReferenceOptions ro;
-    ro.samples = samples;
-    ro.seed = seed;
+    std::vector<std::uint64_t> taken(out.points.size(), samples);
+    auto estimate = [&](std::size_t k, std::uint64_t n, std::uint64_t round) {
+        reference::ReferenceOptions ro;
+        ro.samples = n;
+        ro.seed = round == 0 ? seed : streamSeed(streamSeed(seed, k), round);
+        return reference::irradiance(tracer, out.points[k], out.normals[k], ro);
+    };
     tbb::parallel_for(std::size_t(0), out.points.size(), [&](std::size_t k) {
-        const reference::IrradianceEstimate ref = reference::irradiance(tracer, out.points[k], out.normals[k], ro);
+        const reference::IrradianceEstimate ref = estimate(k, samples, 0);
         out.reference[k] = ref.mean;
         out.referenceError[k] = ref.standardError;
+    });
+    const double floor = errorFloor(out); // from the first round: the same for every point
+    auto noise = [&](std::size_t k) {
+        const glm::dvec3& r = out.reference[k];
+        return glm::length(out.referenceError[k]) / std::sqrt(3.0) / std::max({(r.x + r.y + r.z) / 3.0, floor, 1e-12});
+    };
+    tbb::parallel_for(std::size_t(0), out.points.size(), [&](std::size_t k) {
+        for (std::uint64_t round = 1; noise(k) > kReferenceNoiseTarget && taken[k] * 2 <= samples * kReferenceSampleGrowth; ++round) {
+            const std::uint64_t n = taken[k];
+            const reference::IrradianceEstimate more = estimate(k, n, round);
+            // Two estimates of n paths each: their mean, and the standard error of a mean of 2n.
+            out.reference[k] = 0.5 * (out.reference[k] + more.mean);
+            out.referenceError[k] = 0.5 * glm::sqrt(out.referenceError[k] * out.referenceError[k] + more.standardError * more.standardError);
+            taken[k] = 2 * n;
+        }
     });
 }
 

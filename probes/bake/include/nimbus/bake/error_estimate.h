@@ -39,7 +39,14 @@ struct ErrorPoints {
     std::vector<glm::dvec3> points, normals, reference, referenceError;
     std::vector<ErrorGroup> groups;
 };
-/// `count` points drawn from `seed` as above, each with a `samples`-path reference.
+/// The reference's noise the estimate aims for at each point: its standard error over the
+/// point's floored irradiance (relativeError's denominator). 2.5% keeps the noise a quarter
+/// of a 10% target, where 2,048 paths left 9.5% in the courtyard's sunlit points.
+inline constexpr double kReferenceNoiseTarget = 0.025;
+/// Points noisier than that are sampled further, doubling, up to this many times `samples`.
+inline constexpr std::uint64_t kReferenceSampleGrowth = 16;
+/// `count` points drawn from `seed` as above, each with a reference of `samples` paths, or
+/// more (up to kReferenceSampleGrowth times) where its noise is above kReferenceNoiseTarget.
 ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::ProbeField& field, int count, std::uint64_t samples,
                             std::uint64_t seed);
 
