@@ -391,6 +391,76 @@ using VI = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t)
     return unsigned(t[0]);
 }
 
+// lattice::distanceBin of every lane's direction `dir`, branch-free: the same major axis and
+// the same comparisons against the thirds of the face (3u in double, as there, so that a
+// direction on a third's edge falls in the same bin). A zero or NaN direction gets some bin
+// in range (leakFactors does not use it: such a lane's weight is 1).
+[[gnu::always_inline]] inline void distanceBins(const V dir[3], VI& out) {
+    static_assert(lattice::kDistanceBinsPerEdge == 3, "the thirds of a face");
+    using VD = double __attribute__((vector_size(kLanes * sizeof(double))));
+    const V x = dir[0], y = dir[1], z = dir[2];
+    const V ax = x < 0.0f ? -x : x, ay = y < 0.0f ? -y : y, az = z < 0.0f ? -z : z;
+    const VI xMajor = (ax >= ay) & (ax >= az), yMajor = ~xMajor & (ay >= az); // else z
+    const V u = xMajor ? (x >= 0.0f ? z : -z) : yMajor ? x : (z >= 0.0f ? -x : x);
+    const V v = yMajor ? (y >= 0.0f ? z : -z) : y;
+    const V m = xMajor ? ax : yMajor ? ay : az;
+    const VI face = xMajor ? (x >= 0.0f ? VI{} : VI{} + 1) : yMajor ? (y >= 0.0f ? VI{} + 2 : VI{} + 3) : (z >= 0.0f ? VI{} + 4 : VI{} + 5);
+    const VD u3 = 3.0 * __builtin_convertvector(u, VD), v3 = 3.0 * __builtin_convertvector(v, VD), md = __builtin_convertvector(m, VD);
+    // A true comparison is −1 per lane: the counts are negated sums.
+    const VI col = -(__builtin_convertvector(u3 >= -md, VI) + __builtin_convertvector(u3 >= md, VI));
+    const VI row = -(__builtin_convertvector(v3 <= md, VI) + __builtin_convertvector(v3 <= -md, VI));
+    out = (face * 3 + row) * 3 + col;
+}
+
+// The unit normals leakFactors() weighs with: `normal` / |normal| per lane (as leakFactor()
+// divides), and which lanes have a normal at all.
+struct LeakNormals {
+    V unit[3];
+    VI has;
+};
+[[gnu::always_inline]] inline void leakNormals(const V normal[3], LeakNormals& out) {
+    const V n2 = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
+    V nlen;
+    for (int l = 0; l < kLanes; ++l) nlen[l] = std::sqrt(n2[l]); // (vectorised: square roots without errno)
+    out.has = nlen > 0.0f;
+    const V safeLen = out.has ? nlen : (V{} + 1.0f);
+    for (int a = 0; a < 3; ++a) out.unit[a] = normal[a] / safeLen;
+}
+
+// leakFactor() for every lane at once, with its operations per lane but for 1/dist, which
+// multiplies: offsets `d` from probe slot `i` to the points, their normals `n`, into `out` (an
+// out-parameter: a vector returned by value would change the ABI between the clones).
+[[gnu::always_inline]] inline void leakFactors(const lattice::ProbeField& f, std::size_t i, const V d[3], const LeakNormals& n, V& out) {
+    const V d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
+    V dist;
+    for (int l = 0; l < kLanes; ++l) dist[l] = std::sqrt(d2[l]);
+    const VI far = dist > kCoincident * float(f.layout.spacing); // not: the probe is at the point (weight 1)
+    const V inv = 1.0f / (far ? dist : (V{} + 1.0f));
+    const V dir[3] = {d[0] * inv, d[1] * inv, d[2] * inv};
+    const V cosine = -dir[0] * n.unit[0] + -dir[1] * n.unit[1] + -dir[2] * n.unit[2];
+    const V wrap = 0.5f * (cosine + 1.0f);
+    V w = n.has ? wrap * wrap + kWrapBias : (V{} + 1.0f);
+    VI bin;
+    distanceBins(dir, bin);
+    V mean, mean2;
+    const float* stats = f.distances.data() + i * lattice::kDistanceBins * 2;
+    for (int l = 0; l < kLanes; ++l) {
+        mean[l] = stats[std::size_t(bin[l]) * 2];
+        mean2[l] = stats[std::size_t(bin[l]) * 2 + 1];
+    }
+    const double spacing = f.layout.spacing;
+    const V floorVar = V{} + kVarianceFloor * float(spacing * spacing);
+    V var = mean2 - mean * mean;
+    var = var < floorVar ? floorVar : var; // std::max(var, floor)
+    const V gap = dist - mean;
+    const V cheb = var / (var + gap * gap);
+    static_assert(lattice::kLeakChebyshevPower == 3, "the power as lattice::leakChebyshevPower multiplies it out");
+    V power = cheb * cheb * cheb;
+    power = power < kChebyshevFloor ? (V{} + kChebyshevFloor) : power;
+    w = dist > mean ? w * power : w;
+    out = far ? w : (V{} + 1.0f);
+}
+
 struct KernelInput {
     const lattice::ProbeField* field;
     const float* shAtLattice; // K_c table, or null without gradients
@@ -620,16 +690,18 @@ template <int N>
             float leakF[8][kLanes];
             const V wx[2] = {1.0f - frac[0], frac[0]}, wy[2] = {1.0f - frac[1], frac[1]}, wz[2] = {1.0f - frac[2], frac[2]};
             const V wxy[4] = {wx[0] * wy[0], wx[1] * wy[0], wx[0] * wy[1], wx[1] * wy[1]};
+            LeakNormals leakN;
+            if (in.leak) leakNormals(v + 3, leakN);
             for (int c = 0; c < 8; ++c) {
                 V tri = wxy[c & 3] * wz[c >> 2] * usableF[c];
                 if (in.leak && usableF[c] > 0.0f) {
                     const std::size_t i = cache.index[c];
                     const glm::vec3 cb(float(c & 1), float((c >> 1) & 1), float(c >> 2));
                     const glm::vec3 probePos = cellPos + h * cb + glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]);
-                    V lf = (V{} + 1.0f);
-                    for (int l = 0; l < kLanes; ++l)
-                        if (inCellBits & (1u << l))
-                            lf[l] = leakFactor(f, i, cellPos + glm::vec3(q[0][l], q[1][l], q[2][l]) - probePos, glm::vec3(v[3][l], v[4][l], v[5][l]));
+                    const V d[3] = {(cellPos.x + q[0]) - probePos.x, (cellPos.y + q[1]) - probePos.y, (cellPos.z + q[2]) - probePos.z};
+                    V lf;
+                    leakFactors(f, i, d, leakN, lf);
+                    lf = inCell ? lf : (V{} + 1.0f);
                     for (int l = 0; l < kLanes; ++l) leakF[c][l] = lf[l];
                     const V lw = tri * lf;
                     tri = tri > 0.0f ? (lw > kWeightFloor ? lw : (V{} + kWeightFloor)) : V{};
