@@ -6,6 +6,7 @@
 #include <nimbus/core/library_error.h>
 #include <nimbus/core/random.h>
 
+#include <openvdb/io/Stream.h>
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Composite.h>
 #include <openvdb/tools/LevelSetSphere.h>
@@ -17,6 +18,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <sstream>
 
 namespace nimbus::cloud {
@@ -102,25 +104,22 @@ std::size_t Medium::activeCount() const {
 namespace {
 
 Medium readMedium(const std::string& name, const std::string& gridName) {
-    openvdb::io::File file(name);
-    file.open();
-    std::vector<std::string> listing;
-    bool found = false;
-    for (auto it = file.beginName(); it != file.endName(); ++it) {
-        found |= it.gridName() == gridName;
-        listing.push_back(it.gridName());
+    // Through a stream that throws where a read fails: OpenVDB's own file reader, given a cut
+    // file, leaves a length read past the end uninitialised and then allocates and clears that
+    // many bytes (a cut 100-byte file took 0.1 s or, at random, 40-110 s and gigabytes).
+    std::ifstream is(name, std::ios::binary);
+    is.exceptions(std::ios::failbit | std::ios::badbit);
+    openvdb::io::Stream stream(is, /*delayLoad=*/false);
+    const openvdb::GridPtrVecPtr grids = stream.getGrids();
+    openvdb::GridBase::Ptr base;
+    std::string have;
+    for (const openvdb::GridBase::Ptr& g : grids ? *grids : openvdb::GridPtrVec{}) {
+        if (!base && g->getName() == gridName) base = g;
+        have += (have.empty() ? "" : ", ") + ("'" + g->getName() + "' (" + g->valueType() + ")");
     }
-    if (!found) {
-        std::string have;
-        for (const std::string& g : listing) {
-            const openvdb::GridBase::Ptr meta = file.readGridMetadata(g);
-            have += (have.empty() ? "" : ", ") + ("'" + g + "' (" + meta->valueType() + ")");
-        }
+    if (!base)
         throw FileError(name + ": no grid named '" + gridName + "'; the file has " + (have.empty() ? "no grids" : have) +
                         " (choose one by its name: loadMedium's gridName)");
-    }
-    const openvdb::GridBase::Ptr base = file.readGrid(gridName);
-    file.close();
     const std::string where = name + ": grid '" + gridName + "'";
     const openvdb::FloatGrid::Ptr grid = openvdb::gridPtrCast<openvdb::FloatGrid>(base);
     if (!grid) throw FileError(where + ": values are " + base->valueType() + "; expected a float density grid");
