@@ -289,10 +289,7 @@ TEST(ErrorPoints, NoisyReferencesAreSampledFurther) {
         first.referenceError[k] = e.standardError;
     }
     const double floor = bake::errorFloor(first);
-    auto noise = [&](const bake::ErrorPoints& p, std::size_t k) {
-        const glm::dvec3& r = p.reference[k];
-        return glm::length(p.referenceError[k]) / std::sqrt(3.0) / std::max((r.x + r.y + r.z) / 3.0, floor);
-    };
+    auto noise = [&](const bake::ErrorPoints& p, std::size_t k) { return bake::referenceNoise(p.referenceError[k], p.reference[k], floor); };
     constexpr double kNoiseOfNoise = 2.0; // a standard error from 64 paths of a bright, small light varies by tens of percent
     int resampled = 0;
     for (std::size_t k = 0; k < pts.points.size(); ++k) {

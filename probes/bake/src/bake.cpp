@@ -170,8 +170,9 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
     // kDefaultHitReplayBytes); else the lights' irradiance at the hits is kept when that fits.
     const std::uint64_t replayBytes = hitReplayBytes(report.probes, o), cacheBytes = lightCacheBytes(report.probes, o);
     const std::uint64_t room = o.maxMemory == 0 ? kDefaultHitReplayBytes : o.maxMemory - std::min(o.maxMemory, report.memoryEstimate);
-    state.replayHits = o.cacheBounceLights && o.bounces >= 2 && replayBytes <= room;
-    state.cacheLights = !state.replayHits && o.cacheBounceLights && o.bounces >= 2 && (o.maxMemory == 0 || cacheBytes <= room);
+    const bool cacheable = o.cacheBounceLights && o.bounces >= 2; // a pass after the first bounce reads it
+    state.replayHits = cacheable && replayBytes <= room;
+    state.cacheLights = cacheable && !state.replayHits && (o.maxMemory == 0 || cacheBytes <= room);
     report.hitReplayBytes = state.replayHits ? replayBytes : 0;
     report.lightCacheBytes = state.cacheLights ? cacheBytes : 0;
     double residual = 1.0;

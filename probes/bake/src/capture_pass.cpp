@@ -163,11 +163,20 @@ glm::dvec3 hitLightIrradiance(const scene::RayTracer& tracer, const scene::Hit& 
 
 } // namespace
 
+namespace {
+
+// Where and how a hit gathers (gatherIrradiance, and the hit replay's record of it): the SH
+// alone, leak-aware, without gradients. The hit's own light sampling (hitLightIrradiance) has
+// every light's direct light, runtime lights included, so their layer is not added again.
+constexpr SampleOptions kGatherOptions{false, true, Layer::Baked};
+glm::dvec3 gatherPosition(const lattice::ProbeField& gather, const scene::Hit& h) {
+    return h.position + kGatherNormalBias * gather.layout.spacing * h.shadingNormal;
+}
+
+} // namespace
+
 glm::dvec3 gatherIrradiance(const lattice::ProbeField& gather, const scene::Hit& h) {
-    // The SH alone: the hit's own light sampling (hitLightIrradiance) has every light's direct
-    // light, runtime lights included, so their layer must not be added again here.
-    return sampleIrradiance(gather, h.position + kGatherNormalBias * gather.layout.spacing * h.shadingNormal, h.shadingNormal,
-                            SampleOptions{false, true, Layer::Baked});
+    return sampleIrradiance(gather, gatherPosition(gather, h), h.shadingNormal, kGatherOptions);
 }
 
 cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, std::uint64_t seed) {
@@ -199,27 +208,27 @@ std::uint64_t recordHits(const CaptureContext& ctx, const lattice::ProbeField& g
     if (!gather.levels.empty()) throw InternalError("bake: the hit replay gathers from a single-level field");
     const std::size_t n = std::size_t(gather.coefficientCount());
     const double perTexel = double(o.supersample) * double(o.supersample);
-    const SampleOptions gatherOptions{false, true, Layer::Baked}; // as gatherIrradiance
     // Recorded into per-thread scratch as large as every ray hitting, then copied at their
     // size: no reallocation while recording, no slack kept.
     thread_local std::vector<std::uint32_t> corner;
     thread_local std::vector<float> weight, cosine, albedo;
-    thread_local std::vector<double> y;
+    thread_local std::vector<double> y, lobe;
     const std::size_t rays = ctx.texelBin.size() * std::size_t(o.supersample) * std::size_t(o.supersample);
     corner.resize(8 * rays), weight.resize(8 * rays), cosine.resize(n * rays), albedo.resize(3 * rays), y.resize(n);
+    lobe.resize(n); // Â_k, the clamped cosine's band factors
+    for (std::size_t k = 0; k < n; ++k) lobe[k] = sh::clampedCosineCoefficient(sh::bandOf(int(k)));
     std::size_t hits = 0;
     const cubemap::SurfaceRadiance surface = [&](const scene::Hit& h, const glm::dvec3&) {
         if (hits >= rays) throw InternalError("bake: the hit replay recorded more hits than rays");
         const glm::dvec3 el = hitLightIrradiance(ctx.tracer, h, o.seed);
         const glm::dvec3 rho = ctx.tracer.albedo(h) / kPi;
-        const SampleCorners cs =
-            sampleCorners(gather, h.position + kGatherNormalBias * gather.layout.spacing * h.shadingNormal, h.shadingNormal, gatherOptions);
+        const SampleCorners cs = sampleCorners(gather, gatherPosition(gather, h), h.shadingNormal, kGatherOptions);
         for (int c = 0; c < 8; ++c) {
             corner[8 * hits + std::size_t(c)] = c < cs.count ? std::uint32_t(cs.index[c]) : 0u;
             weight[8 * hits + std::size_t(c)] = c < cs.count ? float(cs.weight[c]) : 0.0f;
         }
         sh::evalBasis(gather.order, h.shadingNormal, y);
-        for (std::size_t k = 0; k < n; ++k) cosine[n * hits + k] = float(sh::clampedCosineCoefficient(sh::bandOf(int(k))) * y[k]);
+        for (std::size_t k = 0; k < n; ++k) cosine[n * hits + k] = float(lobe[k] * y[k]);
         for (int ch = 0; ch < 3; ++ch) albedo[3 * hits + std::size_t(ch)] = float(rho[ch] / perTexel);
         ++hits;
         return ctx.tracer.scene().materials[h.material].emission + rho * el;

@@ -60,10 +60,7 @@ void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::ui
         out.referenceError[k] = ref.standardError;
     });
     const double floor = errorFloor(out); // from the first round: the same for every point
-    auto noise = [&](std::size_t k) {
-        const glm::dvec3& r = out.reference[k];
-        return glm::length(out.referenceError[k]) / std::sqrt(3.0) / std::max({(r.x + r.y + r.z) / 3.0, floor, 1e-12});
-    };
+    auto noise = [&](std::size_t k) { return referenceNoise(out.referenceError[k], out.reference[k], floor); };
     tbb::parallel_for(std::size_t(0), out.points.size(), [&](std::size_t k) {
         for (std::uint64_t round = 1; noise(k) > kReferenceNoiseTarget && taken[k] * 2 <= samples * kReferenceSampleGrowth; ++round) {
             const std::uint64_t n = taken[k];
@@ -222,7 +219,11 @@ double percentile95(std::vector<double> v) {
 } // namespace
 
 double relativeError(const glm::dvec3& value, const glm::dvec3& reference, double floor) {
-    return glm::length(value - reference) / std::sqrt(3.0) / std::max({(reference.x + reference.y + reference.z) / 3.0, floor, 1e-12});
+    return referenceNoise(value - reference, reference, floor);
+}
+
+double referenceNoise(const glm::dvec3& standardError, const glm::dvec3& reference, double floor) {
+    return glm::length(standardError) / std::sqrt(3.0) / std::max({(reference.x + reference.y + reference.z) / 3.0, floor, 1e-12});
 }
 
 double errorFloor(const ErrorPoints& pts) {
@@ -246,10 +247,8 @@ ErrorEstimate estimateError(const lattice::ProbeField& field, const ErrorPoints&
     const std::vector<double> rel = pointErrors(field, pts, options, floor);
     std::array<std::vector<double>, kErrorGroups> byGroup;
     for (std::size_t k = 0; k < pts.points.size(); ++k) {
-        const glm::dvec3& r = pts.reference[k];
-        const double denom = std::max({(r.x + r.y + r.z) / 3.0, floor, 1e-12});
         est.mean += rel[k] / double(rel.size());
-        est.referenceNoise += glm::length(pts.referenceError[k]) / std::sqrt(3.0) / denom / double(rel.size());
+        est.referenceNoise += referenceNoise(pts.referenceError[k], pts.reference[k], floor) / double(rel.size());
         byGroup[std::size_t(k < pts.groups.size() ? int(pts.groups[k]) : 0)].push_back(rel[k]);
     }
     est.p95 = percentile95(rel);

@@ -79,5 +79,8 @@ ErrorEstimate estimateError(const lattice::ProbeField& field, const ErrorPoints&
 /// relative to the reference's mean RGB floored at `floor` [W/m²] (estimateError uses 10% of
 /// the points' mean irradiance; the refinement of nimbus/bake/refine.h the same of its cells).
 double relativeError(const glm::dvec3& value, const glm::dvec3& reference, double floor);
+/// A reference's relative noise on the same measure: its standard error (RGB) over √3,
+/// relative to its mean RGB floored at `floor` (what kReferenceNoiseTarget is compared with).
+double referenceNoise(const glm::dvec3& standardError, const glm::dvec3& reference, double floor);
 
 } // namespace nimbus::bake
