@@ -13,7 +13,10 @@
 // as an engine that shades them with its own shadow maps would.
 // Usage: build/bin/study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N]
 //        [--levels N] [--target-error E] [--max-probes N] [--baked-lights] [--error-points N] [--threads T]
-// (prints a Markdown table; defaults 16384 samples, 0.75 m, the bake's default capture and bounces;
+//        [--tolerance T] [--path-seed N] [--dump FILE.csv]
+// (prints a Markdown table; defaults 16384 samples, 0.75 m, the bake's default capture, bounces
+// and tolerance; --path-seed draws other random walks (default 2026), to check a change on
+// points it was not measured on; --dump writes one CSV row per point;
 // --spacing 0 with --target-error lets the bake search the spacing, bake::bakeToTarget;
 // --baked-lights bakes the level's runtime lights into the SH, no light layers; --error-points
 // also reports the bake's own error estimate, leak-aware)
@@ -37,6 +40,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <numbers>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -110,10 +114,12 @@ int main(int argc, char** argv) {
     std::uint64_t samples = 16384;
     double spacing = 0.75;
     int threads = 0, cubeRes = 0, bounces = -1, levels = 0;
-    double targetError = 0.0;
+    double targetError = 0.0, tolerance = -1.0;
     std::uint64_t maxProbes = 0;
     bool bakedLights = false;
     int errorPoints = 0;
+    const char* dumpPath = nullptr;
+    std::uint64_t pathSeed = 2026;
     for (int i = 1; i < argc; ++i) {
         if (std::strcmp(argv[i], "--samples") == 0 && i + 1 < argc) samples = std::strtoull(argv[++i], nullptr, 10);
         else if (std::strcmp(argv[i], "--threads") == 0 && i + 1 < argc) threads = std::atoi(argv[++i]);
@@ -125,8 +131,11 @@ int main(int argc, char** argv) {
         else if (std::strcmp(argv[i], "--max-probes") == 0 && i + 1 < argc) maxProbes = std::strtoull(argv[++i], nullptr, 10);
         else if (std::strcmp(argv[i], "--baked-lights") == 0) bakedLights = true;
         else if (std::strcmp(argv[i], "--error-points") == 0 && i + 1 < argc) errorPoints = std::atoi(argv[++i]);
+        else if (std::strcmp(argv[i], "--tolerance") == 0 && i + 1 < argc) tolerance = std::atof(argv[++i]);
+        else if (std::strcmp(argv[i], "--path-seed") == 0 && i + 1 < argc) pathSeed = std::strtoull(argv[++i], nullptr, 10);
+        else if (std::strcmp(argv[i], "--dump") == 0 && i + 1 < argc) dumpPath = argv[++i];
         else {
-            std::fprintf(stderr, "usage: study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N] [--levels N] [--target-error E] [--max-probes N] [--baked-lights] [--error-points N] [--threads T]\n");
+            std::fprintf(stderr, "usage: study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N] [--levels N] [--target-error E] [--max-probes N] [--baked-lights] [--error-points N] [--threads T] [--tolerance T] [--path-seed N] [--dump FILE.csv]\n");
             return 2;
         }
     }
@@ -140,6 +149,7 @@ int main(int argc, char** argv) {
         o.spacing = spacing;
         o.cubeRes = cubeRes;
         o.bounces = bounces;
+        o.tolerance = tolerance;
         o.levels = levels;
         o.targetError = targetError;
         o.maxProbes = maxProbes;
@@ -158,7 +168,7 @@ int main(int argc, char** argv) {
         const glm::dvec3 lo = L.origin, hi = L.position(L.dims - 1);
 
         // The path: ground floor, upper floor, doorways, out of the house across two lattice faces.
-        SplitMix64 rng(2026);
+        SplitMix64 rng(pathSeed);
         std::vector<glm::dvec3> centres;
         scene::Bounds house; // the FZK-Haus mesh, not the ground slab
         for (const scene::Mesh& m : s.meshes)
@@ -284,6 +294,27 @@ int main(int argc, char** argv) {
                         100 * mean(rel), 100 * p95(rel), 100 * mean(shade), 100 * p95(shade));
             for (int g = 0; g < kGroups; ++g) std::printf(" %.1f%% |", 100 * mean(byGroup[g]));
             std::printf("\n");
+        }
+        if (dumpPath) {
+            // One row per point, for finding where the error is: the reference, the runtime's
+            // default (trilinear + leak-aware) total and its baked layer, and the runtime
+            // lights' direct light shadowed exactly at the point (luminance-free RGB means).
+            std::FILE* f = std::fopen(dumpPath, "w");
+            if (!f) throw std::runtime_error(std::string(dumpPath) + ": cannot open for writing");
+            std::fprintf(f, "group,x,y,z,nx,ny,nz,reference,total,baked,exact_lights,trilinear_total,floor\n");
+            runtime::SampleOptions total, baked, trilinear;
+            total.gradients = baked.gradients = trilinear.gradients = false; // the rows above' default bake has none
+            baked.layer = runtime::Layer::Baked;
+            trilinear.leakAware = false;
+            auto avg = [](const glm::dvec3& v) { return (v.x + v.y + v.z) / 3.0; };
+            for (std::size_t k = 0; k < points.size(); ++k) {
+                const glm::vec3 p(points[k]), n(normals[k]);
+                std::fprintf(f, "%d,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", group[k], points[k].x, points[k].y, points[k].z,
+                             normals[k].x, normals[k].y, normals[k].z, avg(ref[k]), avg(glm::dvec3(volume.irradiance(p, n, total))),
+                             avg(glm::dvec3(volume.irradiance(p, n, baked))), avg(shadowed[k]), avg(glm::dvec3(volume.irradiance(p, n, trilinear))),
+                             0.1 * meanE);
+            }
+            std::fclose(f);
         }
         std::printf("\n(reference noise: %.1f%% mean relative standard error; per-group columns are means)\n", 100 * noise);
     } catch (const std::exception& e) {
