@@ -11,6 +11,7 @@
 #include <nimbus/core/random.h>
 #include <nimbus/reference/path_tracer.h>
 #include <nimbus/scene/ray_tracer.h>
+#include <nimbus/sh/basis.h>
 #include <nimbus/sh/convolution.h>
 
 #include <gtest/gtest.h>
@@ -58,6 +59,40 @@ TEST(Bake, FurnaceConvergesToClosedForm) {
                     r.passes.size(), bake::sampleIrradiance(f, glm::dvec3(0.0), {0, 1, 0}, {}).x, expected, ratio);
         EXPECT_NEAR(ratio, rho, 0.05) << rho;
     }
+}
+
+// Note [Near-field gather]: the cosine-weighted fraction of a hit's hemisphere that meets a
+// surface within one gather spacing, in closed form. An open floor: 0. The floor of a closed
+// box smaller than the range: 1, every ray. A floor point at the foot of a wall much larger
+// than the range: the wall's half-space holds exactly half of the cosine-weighted hemisphere.
+// Per hit the estimate is one of 0, ¼, ½, ¾, 1 (2×2 stratified rays); over kHits hits along
+// the wall its mean has a standard error of at most ¼/√kHits = 0.0125, and kHalfTolerance =
+// 0.05 is 4 of those (the sliver of directions whose ray leaves the floor just below the
+// wall's foot and passes under it is ~1e-3 of the hemisphere).
+TEST(Bake, NearFieldOcclusionInClosedForm) {
+    scene::Scene s;
+    s.materials.push_back(test::material("plaster", glm::dvec3(0.7)));
+    s.meshes.push_back(test::boxMesh({-20, -1, -20}, {20, 0, 20}, false, 0)); // the floor, y = 0 up
+    s.meshes.push_back(test::boxMesh({-20, 0, 0}, {20, 10, 1}, false, 0));    // a wall, its face at z = 0
+    s.meshes.push_back(test::boxMesh({-10, 0, -10}, {-9.5, 0.5, -9.5}, true, 0)); // a closed box, faces inwards
+    const scene::RayTracer t(s);
+    auto floorHit = [](const glm::dvec3& p) {
+        scene::Hit h;
+        h.kind = scene::HitKind::Surface;
+        h.position = p;
+        h.geometricNormal = h.shadingNormal = glm::dvec3(0, 1, 0);
+        h.frontFace = true;
+        return h;
+    };
+    constexpr double kSpacing = 1.0;
+    EXPECT_EQ(bake::nearFieldOcclusion(t, floorHit({5.0, 0.0, -5.0}), kSpacing, 1), 0.0) << "open floor";
+    EXPECT_EQ(bake::nearFieldOcclusion(t, floorHit({-9.75, 0.0, -9.75}), kSpacing, 1), 1.0) << "inside the box";
+    constexpr int kHits = 400;
+    constexpr double kHalfTolerance = 0.05;
+    double mean = 0.0;
+    for (int i = 0; i < kHits; ++i) mean += bake::nearFieldOcclusion(t, floorHit({-5.0 + 0.025 * i, 0.0, -1e-3}), kSpacing, 1) / kHits;
+    std::printf("[ measure  ] near-field occlusion at the foot of a wall: %.4f (closed form 0.5)\n", mean);
+    EXPECT_NEAR(mean, 0.5, kHalfTolerance);
 }
 
 // Bit-identical output whatever the thread count.

@@ -26,7 +26,7 @@ using namespace nimbus;
 TEST(Export, ReadsBackWithTheSameValues) {
     const scene::Scene s = test::furnace(0.5, 1.0);
     const scene::RayTracer t(s);
-    bake::BakeOptions o = test::bakeOptions(0.5, 8, 2);
+    bake::BakeOptions o = test::bakeOptions(0.5, 8, 80); // run to the tolerance: E = π/(1 − ρ)
     o.tolerance = 2e-4;
     o.gradients = bake::GradientKind::Lattice;
     const lattice::ProbeField f = test::bakeField(t, o);
@@ -65,8 +65,9 @@ TEST(Export, ReadsBackWithTheSameValues) {
         poly->GetPoint(id, pos);
         EXPECT_NEAR(pos[0], f.layout.position(p).x, 1e-6);
         EXPECT_EQ(vvalid->GetValue(id), 1);
-        // Irradiance along +Y of a furnace probe: π × (1 + ρ + ρ²) after two bounces.
-        EXPECT_NEAR(virr->GetComponent(id, 0), kPi * 1.75, 0.01);
+        // Irradiance along +Y of a converged furnace probe: π / (1 − ρ) (the bake lands within
+        // 0.02% of it, Bake.FurnaceConvergesToClosedForm; 0.01 is 0.16%).
+        EXPECT_NEAR(virr->GetComponent(id, 0), kPi / (1.0 - 0.5), 0.01);
         ++id;
     }
     EXPECT_EQ(id, poly->GetNumberOfPoints());

@@ -9,6 +9,7 @@
 #include <nimbus/core/error.h>
 #include <nimbus/core/limits.h>
 #include <nimbus/core/random.h>
+#include <nimbus/core/sampling.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/convolution.h>
 
@@ -150,15 +151,30 @@ glm::dvec3 probePosition(const lattice::ProbeField& field, std::size_t i) {
 
 namespace {
 
+// A hit's key for the random streams of what it computes once (the same hit, the same
+// stream, in every pass and on every thread).
+std::uint64_t hitKey(const scene::Hit& h) {
+    std::uint64_t key = 0;
+    for (int a = 0; a < 3; ++a) key = key * 0x100000001b3ull ^ std::uint64_t(std::bit_cast<std::uint64_t>(h.position[a]));
+    return key;
+}
+
 // The lights' irradiance at a surface hit: sphere and rect lights with kAreaSamples shadow
 // rays each, delta lights exactly; seeded by the hit position, so the same hit gives the same
 // value in every pass and on every thread.
 glm::dvec3 hitLightIrradiance(const scene::RayTracer& tracer, const scene::Hit& h, std::uint64_t seed) {
     constexpr int kAreaSamples = 4;
-    std::uint64_t key = 0;
-    for (int a = 0; a < 3; ++a) key = key * 0x100000001b3ull ^ std::uint64_t(std::bit_cast<std::uint64_t>(h.position[a]));
-    SplitMix64 rng(streamSeed(seed, key));
+    SplitMix64 rng(streamSeed(seed, hitKey(h)));
     return cubemap::lightIrradiance(tracer, h.position, h.shadingNormal, h.geometricNormal, rng, kAreaSamples);
+}
+
+HitConstants hitConstants(const scene::RayTracer& tracer, const scene::Hit& h, double gatherSpacing, std::uint64_t seed) {
+    // Note [Near-field gather]: the occluded fraction a of the gather is replaced by the hit's
+    // own exitant radiance, Le + ρ/π (E_lights + E_gather).
+    const double a = nearFieldOcclusion(tracer, h, gatherSpacing, seed);
+    const glm::dvec3 rho = tracer.albedo(h), el = hitLightIrradiance(tracer, h, seed);
+    const glm::dvec3 le = tracer.scene().materials[h.material].emission;
+    return {el + a * (kPi * le + rho * el), glm::dvec3(1.0) - a * (glm::dvec3(1.0) - rho)};
 }
 
 } // namespace
@@ -179,9 +195,25 @@ glm::dvec3 gatherIrradiance(const lattice::ProbeField& gather, const scene::Hit&
     return sampleIrradiance(gather, gatherPosition(gather, h), h.shadingNormal, kGatherOptions);
 }
 
+double nearFieldOcclusion(const scene::RayTracer& tracer, const scene::Hit& h, double spacing, std::uint64_t seed) {
+    SplitMix64 rng(streamSeed(streamSeed(seed, hitKey(h)), 0x4ea2f1e1du));
+    const Frame frame = Frame::fromZ(h.shadingNormal);
+    const glm::dvec3 ng = glm::dot(h.geometricNormal, h.shadingNormal) < 0.0 ? -h.geometricNormal : h.geometricNormal;
+    int occluded = 0;
+    for (int j = 0; j < kNearFieldRaysPerAxis; ++j)
+        for (int i = 0; i < kNearFieldRaysPerAxis; ++i) {
+            const double u = (i + rng.uniform()) / kNearFieldRaysPerAxis, v = (j + rng.uniform()) / kNearFieldRaysPerAxis;
+            const glm::dvec3 d = cosineHemisphereDirection(frame, u, v);
+            const scene::Ray r{glm::vec3(tracer.offsetFrom(h.position, ng, d)), glm::vec3(d), 0.0f, float(kNearFieldRange * spacing)};
+            occluded += tracer.occluded(r) ? 1 : 0;
+        }
+    return double(occluded) / double(kNearFieldRays);
+}
+
 cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, std::uint64_t seed) {
     return [&tracer, &gather, seed](const scene::Hit& h, const glm::dvec3&) {
-        const glm::dvec3 e = hitLightIrradiance(tracer, h, seed) + gatherIrradiance(gather, h);
+        const HitConstants k = hitConstants(tracer, h, gather.layout.spacing, seed);
+        const glm::dvec3 e = k.lights + k.nearField * gatherIrradiance(gather, h);
         return tracer.scene().materials[h.material].emission + tracer.albedo(h) / kPi * e;
     };
 }
@@ -220,7 +252,7 @@ std::uint64_t recordHits(const CaptureContext& ctx, const lattice::ProbeField& g
     std::size_t hits = 0;
     const cubemap::SurfaceRadiance surface = [&](const scene::Hit& h, const glm::dvec3&) {
         if (hits >= rays) throw InternalError("bake: the hit replay recorded more hits than rays");
-        const glm::dvec3 el = hitLightIrradiance(ctx.tracer, h, o.seed);
+        const HitConstants hc = hitConstants(ctx.tracer, h, gather.layout.spacing, o.seed);
         const glm::dvec3 rho = ctx.tracer.albedo(h) / kPi;
         const SampleCorners cs = sampleCorners(gather, gatherPosition(gather, h), h.shadingNormal, kGatherOptions);
         for (int c = 0; c < 8; ++c) {
@@ -229,9 +261,9 @@ std::uint64_t recordHits(const CaptureContext& ctx, const lattice::ProbeField& g
         }
         sh::evalBasis(gather.order, h.shadingNormal, y);
         for (std::size_t k = 0; k < n; ++k) cosine[n * hits + k] = float(lobe[k] * y[k]);
-        for (int ch = 0; ch < 3; ++ch) albedo[3 * hits + std::size_t(ch)] = float(rho[ch] / perTexel);
+        for (int ch = 0; ch < 3; ++ch) albedo[3 * hits + std::size_t(ch)] = float(rho[ch] * hc.nearField[ch] / perTexel);
         ++hits;
-        return ctx.tracer.scene().materials[h.material].emission + rho * el;
+        return ctx.tracer.scene().materials[h.material].emission + rho * hc.lights;
     };
     cubemap::CaptureOptions co = ctx.captureOptions(slot, false);
     co.recordSurfaceTexels = true;
@@ -322,7 +354,7 @@ std::uint64_t hitReplayBytes(std::size_t probes, const BakeOptions& resolved) {
 std::uint64_t lightCacheBytes(std::size_t probes, const BakeOptions& resolved) {
     const std::uint64_t rays = 6ull * std::uint64_t(resolved.cubeRes) * std::uint64_t(resolved.cubeRes) *
                                std::uint64_t(resolved.supersample) * std::uint64_t(resolved.supersample);
-    return std::uint64_t(probes) * rays * sizeof(glm::dvec3);
+    return std::uint64_t(probes) * rays * sizeof(HitConstants);
 }
 
 PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lattice::ProbeField& field, RadiosityState& state) {
@@ -352,19 +384,19 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
         // the lights' irradiance at each hit (seeded by the hit): the first bounce pass keeps it
         // per hit, in the order the capture shades them, and the later ones read it back, so
         // they cost the primary rays and the gather alone, with bit-identical results.
-        std::vector<glm::dvec3>* cache = state.cacheLights ? &state.lightCache[i] : nullptr;
+        std::vector<HitConstants>* cache = state.cacheLights ? &state.lightCache[i] : nullptr;
         const bool fill = cache && cache->empty();
         std::size_t cursor = 0;
         const cubemap::SurfaceRadiance bounce = [&](const scene::Hit& h, const glm::dvec3&) {
-            glm::dvec3 el;
+            HitConstants k;
             if (cache && !fill) {
                 if (cursor >= cache->size()) throw InternalError("bake: a bounce pass shaded more hits than the one before it");
-                el = (*cache)[cursor++];
+                k = (*cache)[cursor++];
             } else {
-                el = hitLightIrradiance(ctx.tracer, h, o.seed);
-                if (fill) cache->push_back(el);
+                k = hitConstants(ctx.tracer, h, state.gather.layout.spacing, o.seed);
+                if (fill) cache->push_back(k);
             }
-            const glm::dvec3 e = el + gatherIrradiance(state.gather, h);
+            const glm::dvec3 e = k.lights + k.nearField * gatherIrradiance(state.gather, h);
             return ctx.tracer.scene().materials[h.material].emission + ctx.tracer.albedo(h) / kPi * e;
         };
         cubemap::Capture c = pass == 0 ? cubemap::renderCubeMap(ctx.tracer, pos, ctx.captureOptions(i, false))

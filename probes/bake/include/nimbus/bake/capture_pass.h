@@ -9,7 +9,8 @@
 //     Le + albedo/π · (E_lights(x, n) + E_probes(x, n))
 // (bounceRadiance) where E_probes gathers the previous pass's probes without their delta
 // lights and the area lights they saw directly, dilated, a little above the surface
-// (kGatherNormalBias); no light is counted twice. When it fits in memory, the first bounce
+// (kGatherNormalBias), scaled by the hit's near field (nearFieldFactor); no light is counted
+// twice. When it fits in memory, the first bounce
 // pass records its hits and every bounce pass replays them with no ray cast (HitReplay).
 //
 // Determinism: every probe writes its own slots; reductions run in probe order, so the result
@@ -79,6 +80,13 @@ struct HitReplay {
     bool recorded() const { return !baseRed.empty(); }
 };
 
+/// What a bounce pass computes at a surface hit that is the same in every pass: the lights'
+/// irradiance (next-event estimation, seeded by the hit) and its gather's near-field factor.
+struct HitConstants {
+    glm::dvec3 lights{0.0};
+    glm::dvec3 nearField{1.0};
+};
+
 /// Per-probe radiance of the radiosity passes, indexed by data slot (n² RGB each).
 struct RadiosityState {
     /// The lights seen directly (pass 0): the delta lights' closed-form SH and the area
@@ -90,10 +98,10 @@ struct RadiosityState {
     /// gather from in the next pass.
     lattice::ProbeField gather;
     std::vector<std::uint64_t> rays; ///< rays of the last pass, per slot
-    /// With cacheLights, the lights' irradiance at each surface hit of each probe's bounce
-    /// capture, filled by the first bounce pass and read by the later ones (capturePass).
+    /// With cacheLights, each surface hit's HitConstants, per probe in the order its bounce
+    /// capture shades them, filled by the first bounce pass and read by the later ones.
     bool cacheLights = false;
-    std::vector<std::vector<glm::dvec3>> lightCache;
+    std::vector<std::vector<HitConstants>> lightCache;
     /// With replayHits (which supersedes cacheLights), every probe's HitReplay, filled by the
     /// first bounce pass: the later passes cast no rays.
     bool replayHits = false;
@@ -125,8 +133,33 @@ inline constexpr int kAreaLightSamples = 16;
 sh::RadianceSH probeAreaLights(const CaptureContext& ctx, const glm::dvec3& pos, std::uint64_t key);
 
 /// The probes' irradiance a surface hit gathers in a bounce pass (leak-aware, lifted by
-/// kGatherNormalBias).
+/// kGatherNormalBias), before its near-field factor.
 glm::dvec3 gatherIrradiance(const lattice::ProbeField& gather, const scene::Hit& h);
+
+/// Note [Near-field gather]
+/// The gather interpolates probes up to a spacing away. Their captures see past what stands
+/// next to the hit — the other wall of a corner, a window's reveal, the stair above a step —
+/// so a hit in a concave place gathers the light of the room where its own hemisphere meets
+/// a nearby surface. In those directions it sees that surface instead, whose exitant radiance
+/// is taken as the hit's own, L = Le + ρ/π (E_lights + E_gather) (the neighbours of a hit are
+/// mostly of its material and lit alike). With a the cosine-weighted fraction of the hit's
+/// hemisphere that meets a surface within kNearFieldRange gather spacings, the hit's
+/// irradiance is E_lights + (1 − a) E_gather + a π L, that is
+///     E_lights (1 + a ρ) + a π Le + E_gather (1 − a (1 − ρ))     (per channel)
+/// which leaves a uniform field (a furnace) unchanged. a comes from kNearFieldRays stratified
+/// cosine-distributed occlusion rays seeded by the hit, so it is the same in every pass
+/// (HitConstants). Without it the gather adds light at every bounce. The probes' indirect
+/// light (summed over the six axis normals of every valid probe, against the reference),
+/// converged, without → with: the level's house 1.07–1.10 → 1.03, two_rooms 1.045 → 1.017,
+/// the Cornell box 1.012 → 1.014, the courtyard 0.985 → 0.975 (docs/bake.md "Near-field
+/// gather").
+inline constexpr int kNearFieldRaysPerAxis = 2;
+inline constexpr int kNearFieldRays = kNearFieldRaysPerAxis * kNearFieldRaysPerAxis;
+/// How far a near-field ray looks [gather spacings]: what the probes interpolated across one
+/// cell cannot resolve. Measured 0.5 and 1: at 0.5 the level's house stays 3–4% high.
+inline constexpr double kNearFieldRange = 1.0;
+/// The cosine-weighted fraction a above for hit `h` of a gather field of spacing `spacing` [m].
+double nearFieldOcclusion(const scene::RayTracer& tracer, const scene::Hit& h, double spacing, std::uint64_t seed);
 
 /// Exitant radiance of a surface in passes ≥ 1 (the file comment): lights by next-event
 /// estimation at the hit, seeded by the hit position so that the result does not depend on
