@@ -95,6 +95,63 @@ TEST(Bake, NearFieldOcclusionInClosedForm) {
     EXPECT_NEAR(mean, 0.5, kHalfTolerance);
 }
 
+// The bake stops when its per-probe change and the change still to come are below the
+// tolerance (remainingChange), not when the brightest probes stop changing: in two_rooms the
+// default tolerance (0.01) must leave every probe's axis irradiance within kConverged of a
+// bake run to 1e-6 (RMS over the valid probes, floored as the residual is). The interior of a
+// room of albedo 0.7 falls by q ≈ 0.6–0.7 a pass, so a 1% tolerance on the remaining change
+// leaves about 1%: kConverged = 0.02 is twice that. The global ratio the bake used before
+// (Σ change² / Σ irradiance²) ran into the then 8-bounce cap there.
+TEST(Bake, DefaultToleranceConvergesEveryRoom) {
+    const test::TracedScene traced("two_rooms");
+    bake::BakeOptions o;
+    o.spacing = 0.675;
+    bake::BakeReport dflt, tight;
+    const lattice::ProbeField a = bake::bake(traced.tracer, o, dflt);
+    o.tolerance = 1e-6;
+    o.bounces = 200;
+    const lattice::ProbeField b = bake::bake(traced.tracer, o, tight);
+    EXPECT_TRUE(dflt.converged);
+    EXPECT_TRUE(tight.converged);
+    EXPECT_LT(dflt.passes.size(), tight.passes.size());
+    ASSERT_EQ(a.flags, b.flags);
+    const int n = a.coefficientCount();
+    const glm::dvec3 axes[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    std::vector<double> diff, size;
+    std::vector<double> y(std::size_t(n), 0.0);
+    for (std::size_t i = 0; i < a.probeCapacity(); ++i) {
+        if (!a.inLattice(i) || !(a.flags[i] & lattice::kProbeValid)) continue;
+        double d2 = 0.0, s2 = 0.0;
+        for (const glm::dvec3& ax : axes) {
+            sh::evalBasis(a.order, ax, y);
+            for (int ch = 0; ch < 3; ++ch) {
+                double ea = 0.0, eb = 0.0;
+                for (int k = 0; k < n; ++k) {
+                    const double c = sh::clampedCosineCoefficient(sh::bandOf(k)) * y[std::size_t(k)];
+                    ea += c * double(a.shOf(i)[3 * k + ch]);
+                    eb += c * double(b.shOf(i)[3 * k + ch]);
+                }
+                d2 += (ea - eb) * (ea - eb);
+                s2 += eb * eb;
+            }
+        }
+        diff.push_back(std::sqrt(d2));
+        size.push_back(std::sqrt(s2));
+    }
+    ASSERT_FALSE(diff.empty());
+    double mean = 0.0, rms = 0.0;
+    for (double x : size) mean += x / double(size.size());
+    for (std::size_t j = 0; j < diff.size(); ++j) {
+        const double r = diff[j] / std::max(size[j], bake::kResidualFloor * mean);
+        rms += r * r / double(diff.size());
+    }
+    rms = std::sqrt(rms);
+    constexpr double kConverged = 0.02;
+    std::printf("[ measure  ] two_rooms: %zu passes at the default tolerance, %zu at 1e-6; per-probe change still to come %.4f (RMS)\n",
+                dflt.passes.size(), tight.passes.size(), rms);
+    EXPECT_LT(rms, kConverged);
+}
+
 // Bit-identical output whatever the thread count.
 TEST(Bake, DeterministicWhateverTheThreadCount) {
     const test::TracedScene traced("cornell_box");

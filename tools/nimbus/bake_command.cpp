@@ -316,7 +316,7 @@ void addBakeCommand(CLI::App& app) {
     b->add_option("--order", a->order, "SH order 1 to 8 (default 3 = L2)");
     b->add_option("--cube-res", a->cubeRes, "Cube-map face resolution, 2 to 256 (default: from --quality)");
     b->add_option("--supersample", a->supersample, "Jittered rays per texel per axis (default 1)");
-    b->add_option("--bounces", a->bounces, "Radiosity passes after the direct pass, 0 to 1000 (default: from --quality)");
+    b->add_option("--bounces", a->bounces, "Most radiosity passes after the direct pass, 0 to 1000; they stop at --tolerance (default: from --quality)");
     b->add_option("--tolerance", a->tolerance, "Stop when probe irradiance changes less than this, in [0, 1) (default: from --quality)");
     b->add_option("--gradients", a->gradients, "Per-probe gradients: none, lattice or capture")
         ->check(CLI::IsMember({"none", "lattice", "capture"}));

@@ -95,7 +95,7 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     const double longest = longestSide(domain);
     if (o.spacing <= 0.0) o.spacing = longest / (q == 0 ? 6.0 : q == 1 ? 12.0 : 24.0);
     if (o.cubeRes <= 0) o.cubeRes = q == 0 ? 8 : q == 1 ? 16 : 32;
-    if (o.bounces < 0) o.bounces = q == 0 ? 4 : q == 1 ? 8 : 16;
+    if (o.bounces < 0) o.bounces = q == 0 ? 16 : q == 1 ? 32 : 64;
     if (o.tolerance < 0.0) o.tolerance = q == 0 ? 0.02 : q == 1 ? 0.01 : 0.005;
     if (o.sparseDistance <= 0.0) o.sparseDistance = 1.5 * o.spacing;
     if (o.levels < 0) o.levels = o.targetError > 0.0 ? 2 : 0;
@@ -180,8 +180,9 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
         const PassReport pr = capturePass(ctx, pass, residual, field, state);
         report.passes.push_back(pr);
         report.rays += pr.rays;
+        const double previous = residual;
         residual = pr.residual;
-        if (pass >= 1 && residual < o.tolerance) {
+        if (pass >= 1 && residual < o.tolerance && (pass == 1 || remainingChange(residual, previous) < o.tolerance)) {
             report.converged = true;
             break;
         }

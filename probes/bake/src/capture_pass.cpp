@@ -56,26 +56,42 @@ void leakStatistics(const CaptureContext& ctx, const cubemap::Capture& c, double
     }
 }
 
-// Relative change of the probes' irradiance along the six axes, in probe order.
+// The pass's change of the probes' irradiance along the six axes: per probe relative to its
+// own irradiance, floored at kResidualFloor of the probes' mean, and the RMS of that over the
+// probes, in probe order. A global ratio (Σ change² over Σ irradiance²) is the outdoor probes'
+// change: it stopped the bundled level's bake with the probes inside the house 7–17% short of
+// their converged light (docs/bake.md "Convergence").
 double passResidual(const CaptureContext& ctx, const lattice::ProbeField& field, const RadiosityState& state) {
     const std::size_t n = std::size_t(field.coefficientCount());
-    double num = 0.0, den = 0.0;
+    std::vector<double> change, size;
+    std::vector<glm::dvec3> tot(n), prev(n);
     for (std::size_t i : ctx.probes) {
         if (!(field.flags[i] & lattice::kProbeValid)) continue;
-        std::vector<glm::dvec3> tot(n), prev(n);
         for (std::size_t k = 0; k < n; ++k) {
             tot[k] = state.current[i * n + k] + state.delta[i * n + k];
             prev[k] = state.previous[i * n + k] + state.delta[i * n + k];
         }
-        double a[18], b[18];
+        double a[18], b[18], num = 0.0, den = 0.0;
         axisIrradiance(field.order, tot, a);
         axisIrradiance(field.order, prev, b);
         for (int k = 0; k < 18; ++k) {
             num += (a[k] - b[k]) * (a[k] - b[k]);
             den += a[k] * a[k];
         }
+        change.push_back(std::sqrt(num));
+        size.push_back(std::sqrt(den));
     }
-    return den > 0.0 ? std::sqrt(num / den) : 0.0;
+    if (change.empty()) return 0.0;
+    double mean = 0.0;
+    for (double x : size) mean += x / double(size.size());
+    const double floor = kResidualFloor * mean;
+    if (!(floor > 0.0)) return 0.0;
+    double sum = 0.0;
+    for (std::size_t j = 0; j < change.size(); ++j) {
+        const double r = change[j] / std::max(size[j], floor);
+        sum += r * r;
+    }
+    return std::sqrt(sum / double(change.size()));
 }
 
 // The next pass gathers from this pass's SH without the lights seen directly, dilated so that

@@ -29,6 +29,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <functional>
 #include <vector>
 
@@ -110,6 +111,21 @@ struct RadiosityState {
     /// Zeroed state for the allocated `field`.
     explicit RadiosityState(const lattice::ProbeField& field);
 };
+
+/// The convergence measure (PassReport::residual) relates each probe's change to its own
+/// irradiance, but no less than this fraction of the probes' mean: a probe in a dark corner
+/// does not hold the bake (the error estimate floors its relative error the same way).
+inline constexpr double kResidualFloor = 0.1;
+
+/// The change the passes after one with residual `residual` would still make, if it keeps
+/// falling by the ratio q to the `previous` pass's (a geometric series: r·q/(1 − q)); infinite
+/// while it does not fall. The bake stops when both this and the residual are below the
+/// tolerance: the interior of a house of albedo 0.7 falls by only q ≈ 0.62 a pass, so a
+/// residual of 1% there leaves 1.6% to come.
+inline double remainingChange(double residual, double previous) {
+    const double q = previous > 0.0 ? residual / previous : 1.0;
+    return q < 1.0 ? residual * q / (1.0 - q) : std::numeric_limits<double>::infinity();
+}
 
 /// Where probe slot `i` is captured: its lattice point plus its relocation offset.
 glm::dvec3 probePosition(const lattice::ProbeField& field, std::size_t i);

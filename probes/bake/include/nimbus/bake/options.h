@@ -32,8 +32,8 @@ struct BakeOptions {
     int order = 3;              ///< SH order, 1 to kMaxFileOrder
     int cubeRes = 0;            ///< 0 = from quality (8, 16, 32); 2 to 256
     int supersample = 1;        ///< 1 to 8
-    int bounces = -1;           ///< radiosity passes after pass 0; −1 = from quality (4, 8, 16)
-    double tolerance = -1.0;    ///< relative change to stop at; −1 = from quality (0.02, 0.01, 0.005)
+    int bounces = -1;           ///< most radiosity passes after pass 0 (they stop at `tolerance`); −1 = from quality (16, 32, 64)
+    double tolerance = -1.0;    ///< per-probe change (and change still to come) to stop at, capture_pass.h; −1 = from quality (0.02, 0.01, 0.005)
     GradientKind gradients = GradientKind::None;
     bool sparse = false;
     bool cacheBounceLights = true; ///< replay the bounce passes' hits, or keep the lights' irradiance at them, between passes (if it fits maxMemory)
