@@ -9,9 +9,10 @@
 //     Le + albedo/π · (E_lights(x, n) + E_probes(x, n))
 // (bounceRadiance) where E_probes gathers the previous pass's probes without their delta
 // lights and the area lights they saw directly, dilated, a little above the surface
-// (kGatherNormalBias), scaled by the hit's near field (nearFieldFactor); no light is counted
-// twice. When it fits in memory, the first bounce
-// pass records its hits and every bounce pass replays them with no ray cast (HitReplay).
+// (kGatherNormalBias), and corrected for what stands next to the hit (Note [Near-field
+// gather]); no light is counted twice. When it fits in memory, the first bounce pass records
+// its hits and every bounce pass replays them with no ray cast (HitReplay). Passes stop when
+// every probe has converged (kResidualFloor, remainingChange).
 //
 // Determinism: every probe writes its own slots; reductions run in probe order, so the result
 // does not depend on the thread count. A pass takes the list of probes it captures, so a
@@ -29,8 +30,8 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <limits>
 #include <functional>
+#include <limits>
 #include <vector>
 
 namespace nimbus::bake {
