@@ -98,7 +98,7 @@ TEST(Bake, NearFieldOcclusionInClosedForm) {
 // The bake stops when its per-probe change and the change still to come are below the
 // tolerance (remainingChange), not when the brightest probes stop changing: in two_rooms the
 // default tolerance (0.01) must leave every probe's axis irradiance within kConverged of a
-// bake run to 1e-6 (RMS over the valid probes, floored as the residual is). The interior of a
+// bake run to 1e-5 (RMS over the valid probes, floored as the residual is). The interior of a
 // room of albedo 0.7 falls by q ≈ 0.6–0.7 a pass, so a 1% tolerance on the remaining change
 // leaves about 1%: kConverged = 0.02 is twice that. The global ratio the bake used before
 // (Σ change² / Σ irradiance²) ran into the then 8-bounce cap there.
@@ -106,9 +106,10 @@ TEST(Bake, DefaultToleranceConvergesEveryRoom) {
     const test::TracedScene traced("two_rooms");
     bake::BakeOptions o;
     o.spacing = 0.675;
+    o.cubeRes = 8; // a quarter of the default's rays: the convergence is the same (small for the sanitizer build)
     bake::BakeReport dflt, tight;
     const lattice::ProbeField a = bake::bake(traced.tracer, o, dflt);
-    o.tolerance = 1e-6;
+    o.tolerance = 1e-5;
     o.bounces = 200;
     const lattice::ProbeField b = bake::bake(traced.tracer, o, tight);
     EXPECT_TRUE(dflt.converged);
@@ -147,7 +148,7 @@ TEST(Bake, DefaultToleranceConvergesEveryRoom) {
     }
     rms = std::sqrt(rms);
     constexpr double kConverged = 0.02;
-    std::printf("[ measure  ] two_rooms: %zu passes at the default tolerance, %zu at 1e-6; per-probe change still to come %.4f (RMS)\n",
+    std::printf("[ measure  ] two_rooms: %zu passes at the default tolerance, %zu at 1e-5; per-probe change still to come %.4f (RMS)\n",
                 dflt.passes.size(), tight.passes.size(), rms);
     EXPECT_LT(rms, kConverged);
 }

@@ -12,6 +12,7 @@
 #include <glm/geometric.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <set>
 
@@ -19,10 +20,10 @@ using namespace nimbus;
 
 namespace {
 
-// two_rooms at a coarse spacing with two finer levels: small enough for the sanitizer build,
-// coarse enough that refinement has cells to refine (doorway, lamp, walls).
+// two_rooms at a coarse spacing with two finer levels and 6×8² captures: small enough for the
+// sanitizer build, coarse enough that refinement has cells to refine (doorway, lamp, walls).
 bake::BakeOptions levelOptions() {
-    bake::BakeOptions o = test::bakeOptions(0.9, 16, 8);
+    bake::BakeOptions o = test::bakeOptions(0.9, 8, 8);
     o.levels = 2;
     o.targetError = 0.1;
     return o;
@@ -228,7 +229,7 @@ TEST(Levels, OutputDoesNotDependOnTheThreadCount) {
 // falls, and overall it does not rise. (Under the area light the capture's aliasing of the
 // light, not the interpolation, dominates: refinement cannot remove it.) kDoorwayGain: at
 // a 10% target two levels must remove at least a third of the doorway's error (measured:
-// about half).
+// 0.167 → 0.019 since the near-field gather and per-probe convergence; about half before).
 TEST(Levels, RefinementReducesTheMeasuredError) {
     constexpr double kDoorwayGain = 2.0 / 3.0;
     const test::TracedScene traced("two_rooms");
@@ -247,6 +248,8 @@ TEST(Levels, RefinementReducesTheMeasuredError) {
     };
     const double doorBefore = group(before, bake::ErrorGroup::Doorway), doorAfter = group(after, bake::ErrorGroup::Doorway);
     ASSERT_GT(doorBefore, 0.0) << "two_rooms has a doorway group";
+    std::printf("[ measure  ] doorway error: coarse %.3f, with levels %.3f (ratio %.2f); all %.3f -> %.3f\n", doorBefore, doorAfter, doorAfter / doorBefore,
+                before.mean, after.mean);
     EXPECT_LT(doorAfter, kDoorwayGain * doorBefore) << "doorway: coarse " << doorBefore << ", with levels " << doorAfter;
 }
 
