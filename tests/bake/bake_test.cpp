@@ -116,37 +116,20 @@ TEST(Bake, DefaultToleranceConvergesEveryRoom) {
     EXPECT_TRUE(tight.converged);
     EXPECT_LT(dflt.passes.size(), tight.passes.size());
     ASSERT_EQ(a.flags, b.flags);
-    const int n = a.coefficientCount();
-    const glm::dvec3 axes[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-    std::vector<double> diff, size;
-    std::vector<double> y(std::size_t(n), 0.0);
+    const std::size_t n = std::size_t(a.coefficientCount());
+    std::vector<bake::ProbeChange> changes;
+    std::vector<glm::dvec3> sa(n), sb(n);
     for (std::size_t i = 0; i < a.probeCapacity(); ++i) {
         if (!a.inLattice(i) || !(a.flags[i] & lattice::kProbeValid)) continue;
-        double d2 = 0.0, s2 = 0.0;
-        for (const glm::dvec3& ax : axes) {
-            sh::evalBasis(a.order, ax, y);
+        for (std::size_t k = 0; k < n; ++k)
             for (int ch = 0; ch < 3; ++ch) {
-                double ea = 0.0, eb = 0.0;
-                for (int k = 0; k < n; ++k) {
-                    const double c = sh::clampedCosineCoefficient(sh::bandOf(k)) * y[std::size_t(k)];
-                    ea += c * double(a.shOf(i)[3 * k + ch]);
-                    eb += c * double(b.shOf(i)[3 * k + ch]);
-                }
-                d2 += (ea - eb) * (ea - eb);
-                s2 += eb * eb;
+                sa[k][ch] = double(a.shOf(i)[3 * k + std::size_t(ch)]);
+                sb[k][ch] = double(b.shOf(i)[3 * k + std::size_t(ch)]);
             }
-        }
-        diff.push_back(std::sqrt(d2));
-        size.push_back(std::sqrt(s2));
+        changes.push_back(bake::probeChange(a.order, sb, sa)); // relative to the converged bake
     }
-    ASSERT_FALSE(diff.empty());
-    double mean = 0.0, rms = 0.0;
-    for (double x : size) mean += x / double(size.size());
-    for (std::size_t j = 0; j < diff.size(); ++j) {
-        const double r = diff[j] / std::max(size[j], bake::kResidualFloor * mean);
-        rms += r * r / double(diff.size());
-    }
-    rms = std::sqrt(rms);
+    ASSERT_FALSE(changes.empty());
+    const double rms = bake::relativeChangeRms(changes);
     constexpr double kConverged = 0.02;
     std::printf("[ measure  ] two_rooms: %zu passes at the default tolerance, %zu at 1e-5; per-probe change still to come %.4f (RMS)\n",
                 dflt.passes.size(), tight.passes.size(), rms);

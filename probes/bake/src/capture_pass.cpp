@@ -19,13 +19,14 @@
 #include <bit>
 #include <chrono>
 #include <cmath>
+#include <span>
 
 namespace nimbus::bake {
 
 namespace {
 
 // Irradiance at 6 axis normals from an SH (the residual's measure of a probe).
-void axisIrradiance(int order, const std::vector<glm::dvec3>& sh, double out[18]) {
+void axisIrradiance(int order, std::span<const glm::dvec3> sh, double out[18]) {
     static const glm::dvec3 axes[6] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
     const std::size_t n = std::size_t(order * order);
     thread_local std::vector<double> y;
@@ -56,14 +57,13 @@ void leakStatistics(const CaptureContext& ctx, const cubemap::Capture& c, double
     }
 }
 
-// The pass's change of the probes' irradiance along the six axes: per probe relative to its
-// own irradiance, floored at kResidualFloor of the probes' mean, and the RMS of that over the
-// probes, in probe order. A global ratio (Σ change² over Σ irradiance²) is the outdoor probes'
+// The pass's change of the probes' irradiance along the six axes, per probe, in probe order
+// (relativeChangeRms). A global ratio (Σ change² over Σ irradiance²) is the outdoor probes'
 // change: it stopped the bundled level's bake with the probes inside the house 7–17% short of
 // their converged light (docs/bake.md "Convergence").
 double passResidual(const CaptureContext& ctx, const lattice::ProbeField& field, const RadiosityState& state) {
     const std::size_t n = std::size_t(field.coefficientCount());
-    std::vector<double> change, size;
+    std::vector<ProbeChange> changes;
     std::vector<glm::dvec3> tot(n), prev(n);
     for (std::size_t i : ctx.probes) {
         if (!(field.flags[i] & lattice::kProbeValid)) continue;
@@ -71,27 +71,9 @@ double passResidual(const CaptureContext& ctx, const lattice::ProbeField& field,
             tot[k] = state.current[i * n + k] + state.delta[i * n + k];
             prev[k] = state.previous[i * n + k] + state.delta[i * n + k];
         }
-        double a[18], b[18], num = 0.0, den = 0.0;
-        axisIrradiance(field.order, tot, a);
-        axisIrradiance(field.order, prev, b);
-        for (int k = 0; k < 18; ++k) {
-            num += (a[k] - b[k]) * (a[k] - b[k]);
-            den += a[k] * a[k];
-        }
-        change.push_back(std::sqrt(num));
-        size.push_back(std::sqrt(den));
+        changes.push_back(probeChange(field.order, tot, prev));
     }
-    if (change.empty()) return 0.0;
-    double mean = 0.0;
-    for (double x : size) mean += x / double(size.size());
-    const double floor = kResidualFloor * mean;
-    if (!(floor > 0.0)) return 0.0;
-    double sum = 0.0;
-    for (std::size_t j = 0; j < change.size(); ++j) {
-        const double r = change[j] / std::max(size[j], floor);
-        sum += r * r;
-    }
-    return std::sqrt(sum / double(change.size()));
+    return relativeChangeRms(changes);
 }
 
 // The next pass gathers from this pass's SH without the lights seen directly, dilated so that
@@ -161,6 +143,32 @@ sh::RadianceSH probeAreaLights(const CaptureContext& ctx, const glm::dvec3& pos,
     return cubemap::areaLightsSH(ctx.tracer, pos, ctx.options.order, kAreaLightSamples, rng, false);
 }
 
+ProbeChange probeChange(int order, std::span<const glm::dvec3> now, std::span<const glm::dvec3> before) {
+    double a[18], b[18];
+    axisIrradiance(order, now, a);
+    axisIrradiance(order, before, b);
+    double num = 0.0, den = 0.0;
+    for (int k = 0; k < 18; ++k) {
+        num += (a[k] - b[k]) * (a[k] - b[k]);
+        den += a[k] * a[k];
+    }
+    return {std::sqrt(num), std::sqrt(den)};
+}
+
+double relativeChangeRms(const std::vector<ProbeChange>& probes) {
+    if (probes.empty()) return 0.0;
+    double mean = 0.0;
+    for (const ProbeChange& p : probes) mean += p.size / double(probes.size());
+    const double floor = kResidualFloor * mean;
+    if (!(floor > 0.0)) return 0.0;
+    double sum = 0.0;
+    for (const ProbeChange& p : probes) {
+        const double r = p.change / std::max(p.size, floor);
+        sum += r * r;
+    }
+    return std::sqrt(sum / double(probes.size()));
+}
+
 glm::dvec3 probePosition(const lattice::ProbeField& field, std::size_t i) {
     return field.layout.position(field.probeCoord(i)) + glm::dvec3(glm::vec3(field.offsets[3 * i], field.offsets[3 * i + 1], field.offsets[3 * i + 2]));
 }
@@ -192,10 +200,6 @@ HitConstants hitConstants(const scene::RayTracer& tracer, const scene::Hit& h, d
     const glm::dvec3 le = tracer.scene().materials[h.material].emission;
     return {el + a * (kPi * le + rho * el), glm::dvec3(1.0) - a * (glm::dvec3(1.0) - rho)};
 }
-
-} // namespace
-
-namespace {
 
 // Where and how a hit gathers (gatherIrradiance, and the hit replay's record of it): the SH
 // alone, leak-aware, without gradients. The hit's own light sampling (hitLightIrradiance) has

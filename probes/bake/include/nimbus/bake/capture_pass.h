@@ -32,6 +32,7 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <span>
 #include <vector>
 
 namespace nimbus::bake {
@@ -117,6 +118,14 @@ struct RadiosityState {
 /// irradiance, but no less than this fraction of the probes' mean: a probe in a dark corner
 /// does not hold the bake (the error estimate floors its relative error the same way).
 inline constexpr double kResidualFloor = 0.1;
+/// One probe's part of that measure, from its SH `now` and `before` (n² RGB each): the norms
+/// of the change and of `now` over the irradiance along ±X, ±Y, ±Z (18 values).
+struct ProbeChange {
+    double change = 0.0, size = 0.0;
+};
+ProbeChange probeChange(int order, std::span<const glm::dvec3> now, std::span<const glm::dvec3> before);
+/// The measure over probes: the RMS of change / max(size, kResidualFloor × the mean size).
+double relativeChangeRms(const std::vector<ProbeChange>& probes);
 
 /// The change the passes after one with residual `residual` would still make, if it keeps
 /// falling by the ratio q to the `previous` pass's (a geometric series: r·q/(1 − q)); infinite
