@@ -283,7 +283,9 @@ TEST(Levels, BadOptionsAreNamed) {
 }
 
 // The quality presets are targets: levels without a target error refine to the quality's
-// (draft 25%, default 10%, high 5%); a target given wins; no levels, no target.
+// (draft 25%, default 10%, high 5%); a target given wins. With nothing given the quality's
+// spacing is refined by kQualityLevels to its target; a spacing given without levels or a
+// target is a uniform lattice of that spacing.
 TEST(Levels, TheQualityIsTheTargetOfLevels) {
     scene::Bounds domain;
     domain.extend(glm::dvec3(0.0));
@@ -296,9 +298,16 @@ TEST(Levels, TheQualityIsTheTargetOfLevels) {
     }
     o.targetError = 0.3;
     EXPECT_EQ(o.resolved(domain).targetError, 0.3);
-    bake::BakeOptions none;
-    EXPECT_EQ(none.resolved(domain).targetError, 0.0);
-    EXPECT_EQ(none.resolved(domain).levels, 0);
+    bake::BakeOptions defaults;
+    EXPECT_EQ(defaults.resolved(domain).targetError, 0.1);
+    EXPECT_EQ(defaults.resolved(domain).levels, bake::kQualityLevels);
+    bake::BakeOptions uniform;
+    uniform.spacing = 0.5;
+    EXPECT_EQ(uniform.resolved(domain).targetError, 0.0);
+    EXPECT_EQ(uniform.resolved(domain).levels, 0);
+    uniform.levels = 0;
+    uniform.spacing = 0.0;
+    EXPECT_EQ(uniform.resolved(domain).levels, 0) << "--levels 0 keeps the quality's spacing uniform";
 }
 
 // The other budgets: --max-memory stops refinement where the levels' arrays would not fit

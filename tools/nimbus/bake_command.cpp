@@ -224,6 +224,7 @@ void runBake(const BakeArgs& a) {
             bake::BakeOptions vo = o;
             vo.gradients = v.kind;
             vo.spacing = field.layout.spacing * v.spacingScale;
+            vo.levels = r.options.levels; // as the bake refined, though its spacing is now given
             vo.errorPoints = 0;
             const auto t0 = std::chrono::steady_clock::now();
             bake::BakeReport vr;
@@ -326,8 +327,8 @@ void addBakeCommand(CLI::App& app) {
     b->add_option("--max-memory", a->maxMemory, "Refuse to bake above this memory estimate, 1M to 1073741824G (default: 3/4 of this machine's memory)");
     b->add_option("--quality", a->quality, "draft, default or high: spacing, cube resolution, bounces, tolerance and the target error of --levels")->check(CLI::IsMember({"draft", "default", "high"}));
     b->add_option("--error-points", a->errorPoints, "Points for the error estimate against the reference (0 = skip)");
-    b->add_option("--levels", a->levels, "Finer levels (spacing / 2, / 4, / 8) where the measured error is above the target, 0 to 3 (default: 2 with --target-error, else 0)");
-    b->add_option("--target-error", a->targetError, "Refine cells whose measured relative error is above this (0.1 = 10%; with --levels the default is --quality's: draft 0.25, default 0.1, high 0.05)");
+    b->add_option("--levels", a->levels, "Finer levels (spacing / 2, / 4, / 8) where the measured error is above the target, 0 to 3 (default: 2 with --target-error or without --spacing, else 0)");
+    b->add_option("--target-error", a->targetError, "Refine cells whose measured relative error is above this (0.1 = 10%; with levels the default is --quality's: draft 0.25, default 0.1, high 0.05)");
     b->add_option("--max-probes", a->maxProbes, "Probes over every level at most: refinement stops there, worst cells first (default: no limit)");
     b->add_option("--time-budget", a->timeBudget, "Seconds the bake may have taken when refinement adds probes: it stops there, worst cells first (default: no limit; the result then depends on the machine)");
     b->add_flag("--require-target", a->requireTarget, "Exit non-zero when the error estimate misses --target-error (the outputs are still written)");

@@ -80,7 +80,7 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     if (!(o.tolerance >= 0.0 || o.tolerance == -1.0))
         throw InvalidArgument("BakeOptions::tolerance: expected a number >= 0 (or -1: from the quality), got " + formatNumber(o.tolerance));
     if (o.levels < -1 || o.levels > kMaxProbeLevels)
-        throw InvalidArgument("BakeOptions::levels: expected 0 to " + std::to_string(kMaxProbeLevels) + " (or -1: 2 with a target error), got " + std::to_string(o.levels));
+        throw InvalidArgument("BakeOptions::levels: expected 0 to " + std::to_string(kMaxProbeLevels) + " (or -1: from the quality), got " + std::to_string(o.levels));
     if (!(o.targetError >= 0.0) || !std::isfinite(o.targetError))
         throw InvalidArgument("BakeOptions::targetError: expected a finite relative error > 0 (or 0: no target), got " + formatNumber(o.targetError));
     if (o.errorPoints < 0 || o.errorPoints > 100000)
@@ -93,12 +93,13 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
         throw InvalidArgument("BakeOptions::backFaceThreshold: expected a fraction in [0, 1]");
     const int q = quality == Quality::Draft ? 0 : quality == Quality::Default ? 1 : 2;
     const double longest = longestSide(domain);
+    const bool spacingFromQuality = o.spacing <= 0.0;
     if (o.spacing <= 0.0) o.spacing = longest / (q == 0 ? 6.0 : q == 1 ? 12.0 : 24.0);
     if (o.cubeRes <= 0) o.cubeRes = q == 0 ? 8 : q == 1 ? 16 : 32;
     if (o.bounces < 0) o.bounces = q == 0 ? 16 : q == 1 ? 32 : 64;
     if (o.tolerance < 0.0) o.tolerance = q == 0 ? 0.02 : q == 1 ? 0.01 : 0.005;
     if (o.sparseDistance <= 0.0) o.sparseDistance = 1.5 * o.spacing;
-    if (o.levels < 0) o.levels = o.targetError > 0.0 ? 2 : 0;
+    if (o.levels < 0) o.levels = o.targetError > 0.0 || spacingFromQuality ? kQualityLevels : 0;
     if (o.levels > 0 && o.targetError == 0.0) o.targetError = qualityTargetError(o.quality);
     if (!(o.spacing > 0.0) || !std::isfinite(o.spacing)) throw InvalidArgument("BakeOptions::spacing: expected a finite number > 0");
     sh::requireOrder(o.order, kMaxFileOrder, "BakeOptions::order");

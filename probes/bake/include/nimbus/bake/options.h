@@ -23,6 +23,10 @@ enum class Quality { Draft, Default, High };
 /// BakeOptions::targetError refines its cells to (draft 25%, default 10%, high 5%).
 constexpr double qualityTargetError(Quality q) { return q == Quality::Draft ? 0.25 : q == Quality::Default ? 0.1 : 0.05; }
 
+/// The finer levels a quality's bake refines to its target error when neither the spacing nor
+/// BakeOptions::levels is given: the presets are targets (docs/bake.md, "Levels").
+inline constexpr int kQualityLevels = 2;
+
 /// Largest probe count of one lattice (dims.x · dims.y · dims.z).
 inline constexpr std::uint64_t kMaxLatticeProbes = 1ull << 26;
 
@@ -41,7 +45,9 @@ struct BakeOptions {
     double backFaceThreshold = 0.25;
     std::uint64_t seed = 1;
     std::uint64_t maxMemory = 0; ///< bytes; 0 = no limit
-    /// Finer levels (nimbus/bake/refine.h), 0 to kMaxProbeLevels; −1 = 2 with a target error, else 0.
+    /// Finer levels (nimbus/bake/refine.h), 0 to kMaxProbeLevels; −1 = kQualityLevels when the
+    /// spacing comes from the quality or a target error is given, else 0 (a spacing given
+    /// without a target is a uniform lattice of that spacing).
     int levels = -1;
     double targetError = 0.0;    ///< refine cells whose measured relative error exceeds this; 0 = none (with levels: qualityTargetError)
     std::uint64_t maxProbes = 0; ///< probes over every level at most (refinement stops there); 0 = no limit
