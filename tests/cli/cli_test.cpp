@@ -529,6 +529,33 @@ TEST_F(Cli, BakeWithLevelsReportsWhatItRefinedAndTheTarget) {
     EXPECT_DOUBLE_EQ(nimbus::lattice::readProbeFile(out).layout.spacing, chosenSpacing);
 }
 
+// The presets are targets: with no --spacing a bake refines the quality's spacing by two levels
+// to the quality's target (draft: 25%; two_rooms' draft lattice has cells above it) and says
+// whether it got there; --levels 0, or a spacing given without a target, is one uniform level.
+TEST_F(Cli, DefaultBakeRefinesToTheQualitysTarget) {
+    const std::string scene = std::string(NIMBUS_SOURCE_DIR) + "/scenes/two_rooms/two_rooms.json";
+    const std::string out = (dir / "d.nprobe").string(), report = (dir / "d.json").string();
+    const std::string base = "bake " + scene + " -o " + out + " --quality draft --error-points 8 --report " + report;
+    const Result r = run(base);
+    ASSERT_EQ(r.exitCode, 0) << r.out;
+    EXPECT_NE(r.out.find("target     25.0% mean error"), std::string::npos) << r.out;
+    nlohmann::json j = nlohmann::json::parse(std::ifstream(report));
+    EXPECT_EQ(j["options"]["levels"], 2);
+    EXPECT_DOUBLE_EQ(j["target"]["error"].get<double>(), 0.25);
+    ASSERT_GE(j["levels"].size(), 1u) << j.dump(2);
+    EXPECT_GT(j["levels"][0]["refined"].get<int>(), 0) << j.dump(2);
+    EXPECT_GE(nimbus::lattice::readProbeFile(out).levels.size(), 1u);
+    for (const std::string uniform : {" --levels 0", " --spacing 1.35"}) {
+        const Result u = run(base + uniform);
+        ASSERT_EQ(u.exitCode, 0) << uniform << u.out;
+        EXPECT_EQ(u.out.find("target "), std::string::npos) << uniform << u.out;
+        j = nlohmann::json::parse(std::ifstream(report));
+        EXPECT_EQ(j["options"]["levels"], 0) << uniform;
+        EXPECT_TRUE(j["levels"].empty()) << uniform;
+        EXPECT_TRUE(nimbus::lattice::readProbeFile(out).levels.empty()) << uniform;
+    }
+}
+
 // `nimbus viz` on a draft bake of the Cornell box: every mode writes its PNG (under Xvfb,
 // which the command starts itself when there is no display), and bad requests are refused.
 TEST_F(Cli, VizRendersEveryMode) {
