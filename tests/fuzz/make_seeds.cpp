@@ -1,8 +1,8 @@
 // Writes the fuzzer's seed corpus: small valid .nprobe files covering the format's options
 // (orders 1–4, with and without gradients and distance statistics, sparse bricks, relocated
 // and filled probes, a one-probe-thick lattice, light layers (sphere and rect ones too), a finer
-// level, a sky layer, version 1 files with the old 2×2 distance bins), plus truncations of one
-// of them.
+// level, a sky layer, shadow-edge distances, version 1 files with the old 2×2 distance bins),
+// plus truncations of one of them.
 // Usage: make_seeds DIR
 #include "probe_builders.h"
 
@@ -64,6 +64,14 @@ int main(int argc, char** argv) {
                         l.sky.resize(l.sh.size());
                         for (std::size_t i = 0; i < l.sky.size(); ++i) l.sky[i] = 0.5f * l.sh[i];
                     }
+                    write(nimbus::lattice::serializeProbeFile(f));
+                    // version 7: runtime lights with their shadow-edge distances on every level
+                    nimbus::test::addRuntimeLights(f, std::uint64_t(order + 1));
+                    for (nimbus::lattice::ProbeField& l : f.levels) {
+                        l.runtimeLights = f.runtimeLights;
+                        l.visibility.assign(l.probeCapacity() * f.runtimeLights.size(), 0.5f);
+                    }
+                    nimbus::test::addEdgeDistances(f, std::uint64_t(order + 2));
                     write(nimbus::lattice::serializeProbeFile(f));
                 }
             }

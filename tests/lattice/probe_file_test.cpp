@@ -106,10 +106,10 @@ TEST(ProbeFile, CorruptedTruncatedAndWrongVersionAreRejected) {
         const std::string msg = error(bad);
         EXPECT_FALSE(msg.empty()) << "truncated to " << len;
     }
-    // A version this nimbus does not read (1 to 6 it does): named.
-    std::vector<std::uint8_t> v7 = good;
-    v7[8] = 7;
-    EXPECT_NE(error(v7).find("version: expected 1 to 6"), std::string::npos) << error(v7);
+    // A version this nimbus does not read (1 to 7 it does): named.
+    std::vector<std::uint8_t> v8 = good;
+    v8[8] = 8;
+    EXPECT_NE(error(v8).find("version: expected 1 to 7"), std::string::npos) << error(v8);
     // Wrong magic.
     std::vector<std::uint8_t> notOurs = good;
     notOurs[0] = 'X';
@@ -355,6 +355,45 @@ TEST(ProbeFile, SkyLayerRoundTripsAndIsValidated) {
     EXPECT_THROW(lattice::relightSky(relit, baked, glm::vec3(-1.0f, 1.0f, 1.0f)), InvalidArgument);
     EXPECT_THROW(lattice::relightSky(relit, baked, glm::vec3(std::nanf(""), 1.0f, 1.0f)), InvalidArgument);
     EXPECT_THROW(lattice::relightSky(noSky, lattice::levelSH(noSky), glm::vec3(1.0f)), InvalidArgument);
+}
+
+// Shadow-edge distances (version 7, lattice/runtime_light.h Note [Shadow edges]): written only
+// when the field has them, round-trip, are validated (within one spacing, finite), are refused
+// by older versions and required by version 7, and need runtime lights.
+TEST(ProbeFile, ShadowEdgeDistancesNeedVersionSeven) {
+    lattice::ProbeField f = sampleField();
+    const std::vector<std::uint8_t> unlit = lattice::serializeProbeFile(f);
+    test::addRuntimeLights(f, 5);
+    const std::vector<std::uint8_t> v4 = lattice::serializeProbeFile(f);
+    ASSERT_EQ(v4[8], 4) << "without the distances, version 4 as before";
+    test::addEdgeDistances(f, 6);
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);
+    EXPECT_EQ(bytes[8], 7);
+    const lattice::ProbeField back = lattice::parseProbeFile(bytes, "edges.nprobe");
+    EXPECT_TRUE(back.hasEdgeDistances);
+    EXPECT_EQ(back.edgeDistance, f.edgeDistance);
+    EXPECT_EQ(lattice::serializeProbeFile(back), bytes);
+    for (const float bad : {1.01f * float(f.layout.spacing), -2.0f, std::nanf("")}) {
+        lattice::ProbeField g = f;
+        g.edgeDistance[3] = bad;
+        const std::string msg = error(lattice::serializeProbeFile(g));
+        EXPECT_NE(msg.find("shadow-edge distances: value 3: expected a distance within one spacing"), std::string::npos) << bad << ": " << msg;
+    }
+    // The version byte changed alone: the flag in a version 6 file, a version 7 file without it.
+    std::vector<std::uint8_t> older = bytes;
+    older[8] = 6;
+    rechecksum(older);
+    EXPECT_NE(error(older).find("header: flags: unknown bits"), std::string::npos) << error(older);
+    std::vector<std::uint8_t> newer = v4;
+    newer[8] = 7;
+    rechecksum(newer);
+    EXPECT_NE(error(newer).find("expected the shadow-edge distances (bit 3) in a version 7 file"), std::string::npos) << error(newer);
+    // The flag without runtime lights.
+    std::vector<std::uint8_t> lightless = unlit;
+    lightless[8] = 7;
+    lightless[20] |= 8;
+    rechecksum(lightless);
+    EXPECT_NE(error(lightless).find("shadow-edge distances (bit 3) without runtime lights"), std::string::npos) << error(lightless);
 }
 
 // Sphere and rect runtime lights (version 6): written only when the field has one, round-trip

@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <span>
 
 using namespace nimbus;
 
@@ -65,8 +66,8 @@ scene::Scene tableScene(double albedo, bool runtime) {
     return s;
 }
 
-bake::BakeOptions layerOptions(int bounces) {
-    bake::BakeOptions o = test::bakeOptions(0.25, 8, bounces);
+bake::BakeOptions layerOptions(int bounces, double spacing = 0.25) {
+    bake::BakeOptions o = test::bakeOptions(spacing, 8, bounces);
     o.gradients = bake::GradientKind::None;
     return o;
 }
@@ -276,6 +277,79 @@ TEST(LightLayers, RuntimeAgreesWithTheBakesSampler) {
 }
 
 // Bit-identical bytes at 1 and 2 threads with light layers, and the file round-trips them.
+// Note [Shadow edges] on a straight edge: a roof over x < 0 under a sun straight overhead
+// shadows x < 0 and lights x > 0 (the edge the plane x = 0). Each probe's edge distance is its
+// x (clamped to ± a spacing) up to the search's error: the nearest of its 16 directions is
+// 11.25° off +x (÷ cos 11.25°: 2%) and the bisection's 1/512 spacing. So the sampled
+// visibility is exact (0 or 1) from one ramp's half-width (plus that error) of the edge on,
+// where the blended fractions the file held before version 7 are wrong across the whole cell;
+// the bake's sampler, the runtime's scalar path and its batch kernel give the same values.
+TEST(LightLayers, ShadowEdgeDistancesPutTheEdgeWhereItIs) {
+    scene::Scene s;
+    s.materials.push_back(test::material("black", glm::dvec3(0.0)));
+    s.meshes.push_back(test::boxMesh({-3.0, 2.0, -3.0}, {0.0, 2.1, 3.0}, false, 0));
+    scene::Light sun;
+    sun.type = scene::LightType::Directional;
+    sun.name = "sun";
+    sun.direction = {0.0, -1.0, 0.0};
+    sun.irradiance = {1.0, 1.0, 1.0};
+    sun.runtime = true;
+    s.lights.push_back(sun);
+    scene::Bounds box;
+    box.extend({-0.9, 0.5, -0.5});
+    box.extend({1.1, 1.5, 0.5});
+    s.probeVolumes.push_back(box);
+    const test::TracedScene traced(std::move(s));
+    const double spacing = 0.4;
+    const lattice::ProbeField f = test::bakeField(traced.tracer, layerOptions(0, spacing));
+    ASSERT_TRUE(f.hasEdgeDistances);
+    ASSERT_TRUE(f.levels.empty());
+    constexpr double kDirectionError = 0.02;        // 1 / cos(11.25°) − 1, rounded up
+    const double searchError = spacing / 256.0;     // twice the bisection's last step
+    int probes = 0;
+    for (std::size_t i = 0; i < f.probeCapacity(); ++i) {
+        if (!f.inLattice(i) || !(f.flags[i] & lattice::kProbeValid)) continue;
+        const double x = f.layout.position(f.probeCoord(i)).x;
+        const double want = std::clamp(x, -spacing, spacing);
+        EXPECT_NEAR(f.edgeDistanceOf(i)[0], want, kDirectionError * std::abs(want) + searchError) << "probe at x = " << x;
+        ++probes;
+    }
+    EXPECT_EQ(probes, 5 * 3 * 3);
+
+    lattice::ProbeField blended = f; // what a file without the distances samples
+    blended.hasEdgeDistances = false;
+    blended.edgeDistance.clear();
+    const runtime::ProbeVolume volume{lattice::ProbeField(f)};
+    runtime::SampleOptions ro;
+    ro.leakAware = false;
+    const bake::SampleOptions bo{false, false};
+    const double halfRamp = 0.5 * double(lattice::kShadowEdgeRamp) * spacing;
+    double errorEdges = 0.0, errorBlended = 0.0;
+    int points = 0;
+    for (double x = -0.65; x <= 0.85; x += 0.01, ++points) {
+        const glm::dvec3 p(x, 1.1, 0.13), up(0.0, 1.0, 0.0);
+        const double exact = x > 0.0 ? 1.0 : 0.0;
+        const double v = bake::sampleVisibility(f, p, up, bo)[0];
+        float rv = 0.0f;
+        volume.lightVisibility(glm::vec3(p), glm::vec3(up), ro, std::span<float>(&rv, 1));
+        EXPECT_NEAR(rv, v, 1e-5) << "runtime against the bake's sampler at x = " << x;
+        const float px = float(x), py = 1.1f, pz = 0.13f, nx = 0.0f, ny = 1.0f, nz = 0.0f;
+        float r = 0.0f, g = 0.0f, b = 0.0f;
+        volume.irradianceBatch({&px, 1}, {&py, 1}, {&pz, 1}, {&nx, 1}, {&ny, 1}, {&nz, 1}, {&r, 1}, {&g, 1}, {&b, 1}, ro);
+        EXPECT_NEAR(r, v, 1e-5) << "the batch kernel at x = " << x << " (black surfaces: the sun's direct light alone)";
+        if (std::abs(x) > halfRamp * (1.0 + kDirectionError) + searchError) {
+            EXPECT_EQ(v, exact) << "x = " << x;
+        }
+        errorEdges += std::abs(v - exact);
+        errorBlended += std::abs(bake::sampleVisibility(blended, p, up, bo)[0] - exact);
+    }
+    std::printf("[ measure  ] straight shadow edge, %.1f m probes: mean |visibility error| %.4f with edge distances, %.4f blending fractions\n",
+                spacing, errorEdges / points, errorBlended / points);
+    // The ramp alone errs by a quarter of its width integrated over the edge (1 cm here), the
+    // blend over most of a cell: at least 3× less error, whatever the points' extent.
+    EXPECT_LT(errorEdges, errorBlended / 3.0);
+}
+
 TEST(LightLayers, DeterministicAndRoundTripped) {
     const test::TracedScene traced(tableScene(0.6, true));
     const bake::BakeOptions o = layerOptions(1);
@@ -289,13 +363,15 @@ TEST(LightLayers, DeterministicAndRoundTripped) {
         two = lattice::serializeProbeFile(test::bakeField(traced.tracer, o));
     }
     EXPECT_EQ(one, two);
-    EXPECT_EQ(one[8], 4); // version 4: the file has distance statistics (and light layers)
+    EXPECT_EQ(one[8], 7); // version 7: the file has shadow-edge distances (point, spot and sun lights)
     const lattice::ProbeField back = lattice::parseProbeFile(one, "layers.nprobe");
     EXPECT_EQ(lattice::serializeProbeFile(back), one);
     ASSERT_EQ(back.runtimeLights.size(), 3u);
     EXPECT_EQ(back.runtimeLights[1].type, lattice::RuntimeLightType::Spot);
     EXPECT_FLOAT_EQ(back.runtimeLights[1].cosOuter, float(std::cos(35.0 * kDegrees)));
     EXPECT_EQ(back.visibility.size(), back.probeCapacity() * 3);
+    EXPECT_TRUE(back.hasEdgeDistances);
+    EXPECT_EQ(back.edgeDistance.size(), back.probeCapacity() * 3);
 }
 
 // Extremes: a query exactly at a point light, a sun from below the horizon, and positions

@@ -66,6 +66,22 @@ inline void addRuntimeLights(lattice::ProbeField& f, std::uint64_t seed) {
     }
 }
 
+/// Shadow-edge distances for `f`'s runtime lights (what version 7 adds) on every level: random
+/// within ± the level's spacing, the bounds themselves and 0 included.
+inline void addEdgeDistances(lattice::ProbeField& f, std::uint64_t seed) {
+    SplitMix64 rng(seed);
+    for (std::size_t k = 0; k <= f.levels.size(); ++k) {
+        lattice::ProbeField& l = f.level(k);
+        l.hasEdgeDistances = true;
+        l.edgeDistance.resize(l.probeCapacity() * f.runtimeLights.size());
+        const float s = float(l.layout.spacing);
+        for (float& d : l.edgeDistance) {
+            const double u = rng.uniform();
+            d = u < 0.1 ? s : u < 0.2 ? -s : u < 0.3 ? 0.0f : float(2 * rng.uniform() - 1) * s;
+        }
+    }
+}
+
 /// Sphere and rect light layers appended to `f`'s (a 20 cm ball, a one-sided 0.5 × 0.25 m
 /// panel and a two-sided copy of it: what version 6 adds), every visibility 0.75.
 inline void addAreaRuntimeLights(lattice::ProbeField& f) {

@@ -138,6 +138,9 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
     field.hasGradients = o.gradients != GradientKind::None;
     field.hasDistances = true;
     field.runtimeLights = runtimeLights(sc);
+    // Note [Shadow edges] (lattice/runtime_light.h): for the lights with a hard shadow.
+    field.hasEdgeDistances = std::any_of(field.runtimeLights.begin(), field.runtimeLights.end(),
+                                         [](const lattice::RuntimeLight& l) { return lattice::hasShadowEdge(l.type); });
     field.hasSky = sc.environment.layer && sc.environment.type != scene::EnvironmentType::None;
     field.layout = planLattice(domain, o);
     // The most probes that fit in BakeOptions::maxMemory (the estimate is linear in probes).

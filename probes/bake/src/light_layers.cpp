@@ -101,4 +101,56 @@ void runtimeLightVisibility(const scene::RayTracer& tracer, const glm::dvec3& p,
     }
 }
 
+std::uint64_t runtimeLightEdgeDistance(const scene::RayTracer& tracer, const glm::dvec3& p, double spacing, float* out) {
+    const float inf = std::numeric_limits<float>::infinity();
+    std::uint64_t rays = 0;
+    std::size_t j = 0;
+    for (const scene::Light& l : tracer.scene().lights) {
+        if (!l.runtime) continue;
+        float& d = out[j++];
+        d = 0.0f;
+        if (l.type == scene::LightType::Sphere || l.type == scene::LightType::Rect) continue;
+        const bool directional = l.type == scene::LightType::Directional;
+        // The shadow ray of the light's centre (a sun's disc is 0.5° across: its edge is hard
+        // at a probe's scale).
+        auto lit = [&](const glm::dvec3& q) {
+            ++rays;
+            if (directional) return !tracer.occluded(scene::Ray{glm::vec3(q), glm::vec3(-glm::normalize(l.direction)), 0.0f, inf});
+            const glm::dvec3 v = l.position - q;
+            const double dist = glm::length(v);
+            return !(dist > 4.0 * tracer.epsilon()) ||
+                   !tracer.occluded(scene::Ray{glm::vec3(q), glm::vec3(v / dist), 0.0f, float(dist - 4.0 * tracer.epsilon())});
+        };
+        const glm::dvec3 towards = directional ? -glm::normalize(l.direction) : l.position - p;
+        if (!(glm::length(towards) > 4.0 * tracer.epsilon())) { // at the light itself: lit, no edge near
+            d = 1.0f;
+            continue;
+        }
+        const Frame frame = Frame::fromZ(glm::normalize(towards));
+        const bool here = lit(p);
+        double nearest = 1.0;
+        for (int k = 0; k < kEdgeDirections; ++k) {
+            const double phi = 2.0 * kPi * (k + 0.5) / kEdgeDirections;
+            const glm::dvec3 dir = frame.toWorld(glm::dvec3(std::cos(phi), std::sin(phi), 0.0));
+            // The first step where the shadow ray changes, among those that start nearer than
+            // the nearest change found so far (the step that straddles it may hold a nearer one).
+            double lo = 0.0, hi = -1.0;
+            for (int s = 1; s <= kEdgeSteps && double(s - 1) / kEdgeSteps < nearest; ++s)
+                if (lit(p + spacing * (double(s) / kEdgeSteps) * dir) != here) {
+                    lo = double(s - 1) / kEdgeSteps;
+                    hi = double(s) / kEdgeSteps;
+                    break;
+                }
+            if (hi < 0.0) continue;
+            for (int b = 0; b < kEdgeBisections; ++b) {
+                const double m = 0.5 * (lo + hi);
+                (lit(p + spacing * m * dir) != here ? hi : lo) = m;
+            }
+            nearest = std::min(nearest, 0.5 * (lo + hi));
+        }
+        d = float((here ? nearest : -nearest) * spacing);
+    }
+    return rays;
+}
+
 } // namespace nimbus::bake

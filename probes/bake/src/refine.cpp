@@ -73,6 +73,7 @@ void store(lattice::ProbeField& level, std::size_t slot, const glm::dvec3& latti
     for (std::size_t k = 0; k < c.sh.size(); ++k)
         for (int ch = 0; ch < 3; ++ch) level.shOf(slot)[3 * k + std::size_t(ch)] = float(c.sh[k][ch]);
     std::copy(c.visibility.begin(), c.visibility.end(), level.visibilityOf(slot));
+    std::copy(c.edgeDistance.begin(), c.edgeDistance.end(), level.edgeDistanceOf(slot));
     for (std::size_t k = 0; k < c.sky.size(); ++k)
         for (int ch = 0; ch < 3; ++ch) level.skyOf(slot)[3 * k + std::size_t(ch)] = float(c.sky[k][ch]);
 }
@@ -84,6 +85,9 @@ void copyProbe(const lattice::ProbeField& from, std::size_t i, lattice::ProbeFie
         std::copy_n(&from.distances[i * lattice::kDistanceBins * 2], lattice::kDistanceBins * 2, &to.distances[j * lattice::kDistanceBins * 2]);
     std::copy_n(from.shOf(i), from.coefficientCount() * 3, to.shOf(j));
     std::copy_n(from.visibilityOf(i), from.runtimeLights.size(), to.visibilityOf(j));
+    if (to.hasEdgeDistances) // clamped to the finer level's spacing, as its own captures are
+        for (std::size_t l = 0; l < from.runtimeLights.size(); ++l)
+            to.edgeDistanceOf(j)[l] = std::clamp(from.edgeDistanceOf(i)[l], -float(to.layout.spacing), float(to.layout.spacing));
     if (from.hasSky) std::copy_n(from.skyOf(i), from.coefficientCount() * 3, to.skyOf(j));
 }
 
@@ -96,6 +100,10 @@ void setToCoarser(const lattice::ProbeField& coarser, lattice::ProbeField& level
         for (int ch = 0; ch < 3; ++ch) level.shOf(slot)[3 * k + std::size_t(ch)] = float(s[k][ch]);
     const std::vector<double> v = sampleVisibility(coarser, pos, glm::dvec3(0.0), trilinear);
     for (std::size_t l = 0; l < v.size(); ++l) level.visibilityOf(slot)[l] = float(std::clamp(v[l], 0.0, 1.0));
+    if (level.hasEdgeDistances) {
+        const std::vector<double> d = sampleEdgeDistance(coarser, pos, glm::dvec3(0.0), trilinear);
+        for (std::size_t l = 0; l < d.size(); ++l) level.edgeDistanceOf(slot)[l] = float(std::clamp(d[l], -level.layout.spacing, level.layout.spacing));
+    }
     if (!level.hasSky) return;
     const sh::RadianceSH sky = sampleSky(coarser, pos, glm::dvec3(0.0), trilinear);
     for (std::size_t k = 0; k < sky.size(); ++k)
@@ -299,6 +307,7 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         level.hasDistances = field.hasDistances;
         level.runtimeLights = field.runtimeLights;
         level.hasSky = field.hasSky;
+        level.hasEdgeDistances = field.hasEdgeDistances;
         level.layout = L;
         level.allocate(bricks);
         LevelState ls;

@@ -112,11 +112,24 @@ sh::RadianceSH bakedSH(const lattice::ProbeField& f, const SampleCorners& cs, bo
     return out;
 }
 
-double visibilityAt(const lattice::ProbeField& f, const SampleCorners& cs, std::size_t light) {
+double edgeDistanceAt(const lattice::ProbeField& f, const SampleCorners& cs, std::size_t light) {
+    double d = 0.0;
+    for (int c = 0; c < cs.count; ++c) d += cs.weight[c] * double(f.edgeDistanceOf(cs.index[c])[light]);
+    return d;
+}
+
+// A light's visibility at the corners' weights: through the blended shadow-edge distance where
+// the file has them (lattice/runtime_light.h, Note [Shadow edges]; `ramp` from the whole
+// field's finest spacing), else the blended fraction.
+double visibilityAt(const lattice::ProbeField& f, const SampleCorners& cs, std::size_t light, double ramp) {
+    if (f.hasEdgeDistances && lattice::hasShadowEdge(f.runtimeLights[light].type))
+        return double(lattice::edgeVisibility(float(edgeDistanceAt(f, cs, light)), float(ramp)));
     double v = 0.0;
     for (int c = 0; c < cs.count; ++c) v += cs.weight[c] * double(f.visibilityOf(cs.index[c])[light]);
     return v;
 }
+
+double edgeRamp(const lattice::ProbeField& field) { return double(lattice::kShadowEdgeRamp) * field.finestSpacing(); }
 
 } // namespace
 
@@ -133,7 +146,7 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3
         for (std::size_t l = 0; l < f.runtimeLights.size(); ++l) {
             const lattice::Incident in = lattice::incidentLight(f.runtimeLights[l], glm::vec3(pos));
             sh::evalBasis(f.order, glm::dvec3(in.towards), y);
-            const glm::dvec3 e = visibilityAt(f, cs, l) * glm::dvec3(in.irradiance);
+            const glm::dvec3 e = visibilityAt(f, cs, l, edgeRamp(field)) * glm::dvec3(in.irradiance);
             for (std::size_t k = 0; k < out.size(); ++k) out[k] += y[k] * e;
         }
     }
@@ -162,7 +175,7 @@ glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& 
         const double len = glm::length(normal);
         const glm::vec3 n = len > 0.0 ? glm::vec3(normal / len) : glm::vec3(0.0f, 1.0f, 0.0f);
         for (std::size_t l = 0; l < f.runtimeLights.size(); ++l)
-            e += visibilityAt(f, cs, l) * glm::dvec3(lattice::directIrradiance(f.runtimeLights[l], glm::vec3(pos), n));
+            e += visibilityAt(f, cs, l, edgeRamp(field)) * glm::dvec3(lattice::directIrradiance(f.runtimeLights[l], glm::vec3(pos), n));
     }
     return e;
 }
@@ -177,7 +190,16 @@ std::vector<double> sampleVisibility(const lattice::ProbeField& field, const glm
     const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
     const SampleCorners cs = corners(f, pos, normal, o);
     std::vector<double> out(f.runtimeLights.size());
-    for (std::size_t l = 0; l < out.size(); ++l) out[l] = visibilityAt(f, cs, l);
+    for (std::size_t l = 0; l < out.size(); ++l) out[l] = visibilityAt(f, cs, l, edgeRamp(field));
+    return out;
+}
+
+std::vector<double> sampleEdgeDistance(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
+    const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
+    std::vector<double> out(f.runtimeLights.size(), 0.0);
+    if (!f.hasEdgeDistances) return out;
+    const SampleCorners cs = corners(f, pos, normal, o);
+    for (std::size_t l = 0; l < out.size(); ++l) out[l] = edgeDistanceAt(f, cs, l);
     return out;
 }
 

@@ -16,7 +16,8 @@ namespace nimbus::lattice {
 namespace {
 
 constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'R'};
-constexpr std::uint32_t kVersion = 6;          // newest: version 5 plus sphere and rect runtime lights, the sky layer optional
+constexpr std::uint32_t kVersion = 7;          // newest: version 6 plus shadow-edge distances, area lights optional
+constexpr std::uint32_t kVersionAreaLights = 6; // version 5 plus sphere and rect runtime lights, the sky layer optional
 constexpr std::uint32_t kVersionSky = 5;        // version 4 plus the sky layer (required)
 constexpr std::uint32_t kVersionNoSky = 4;      // version 3 with 3×3 distance bins a face, any levels
 constexpr std::uint32_t kVersionLegacyBins = 3; // version 2 plus finer levels (2×2 distance bins)
@@ -24,7 +25,8 @@ constexpr std::uint32_t kVersionNoLevels = 2;   // version 1 plus the runtime li
 constexpr std::uint32_t kVersionNoLayers = 1; // neither: what such a field is written as
 constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
-constexpr std::uint32_t kFlagSky = 1u << 2; // versions 5 and 6
+constexpr std::uint32_t kFlagSky = 1u << 2; // versions 5 to 7
+constexpr std::uint32_t kFlagEdges = 1u << 3; // version 7, where it is required
 // A light's type in the file: RuntimeLightType, and 5 for a two-sided rect (version 6).
 constexpr std::uint32_t kFileRectTwoSided = 5;
 
@@ -50,6 +52,7 @@ void ProbeField::allocate(const std::vector<glm::ivec3>& allocated) {
     offsets.assign(probes * 3, 0.0f);
     distances.assign(hasDistances ? probes * kDistanceBins * 2 : 0, 0.0f);
     visibility.assign(probes * runtimeLights.size(), 0.0f);
+    edgeDistance.assign(hasEdgeDistances ? probes * runtimeLights.size() : 0, 0.0f);
     sky.assign(hasSky ? probes * n * 3 : 0, 0.0f);
 }
 
@@ -70,7 +73,7 @@ glm::ivec3 ProbeField::probeCoord(std::size_t index) const {
 
 std::size_t ProbeField::bytes() const {
     std::size_t b = sh.size() * 4 + gradients.size() * 4 + flags.size() + offsets.size() * 4 + distances.size() * 4 +
-                    visibility.size() * 4 + sky.size() * 4 + brickTable.size() * 4 + bricks.size() * 12 + runtimeLights.size() * sizeof(RuntimeLight);
+                    visibility.size() * 4 + edgeDistance.size() * 4 + sky.size() * 4 + brickTable.size() * 4 + bricks.size() * 12 + runtimeLights.size() * sizeof(RuntimeLight);
     for (const ProbeField& l : levels) b += l.bytes();
     return b;
 }
@@ -182,7 +185,9 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     ByteWriter w(std::string_view(kMagic, 8));
     // The oldest version that holds the field: a sphere or rect runtime light needs version 6,
     // a sky layer version 5, distances version 4 (their bins changed).
-    const std::uint32_t version = hasAreaLight(f.runtimeLights) ? kVersion
+    const bool edges = f.hasEdgeDistances && !f.runtimeLights.empty();
+    const std::uint32_t version = edges                          ? kVersion
+                                  : hasAreaLight(f.runtimeLights) ? kVersionAreaLights
                                   : f.hasSky         ? kVersionSky
                                   : f.hasDistances ? kVersionNoSky
                                   : !f.levels.empty() ? kVersionLegacyBins
@@ -191,7 +196,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     w.put(version);
     w.put(kHeaderBytes);
     w.put(std::uint32_t(f.order));
-    w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0) | (f.hasSky ? kFlagSky : 0)));
+    w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0) | (f.hasSky ? kFlagSky : 0) | (edges ? kFlagEdges : 0)));
     w.put(f.layout.origin.x);
     w.put(f.layout.origin.y);
     w.put(f.layout.origin.z);
@@ -229,6 +234,8 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
             for (int k = 0; k < 3; ++k) w.put(v[k]);
     }
     for (float v : f.visibility) w.put(v);
+    if (edges)
+        for (float v : f.edgeDistance) w.put(v);
     for (float v : f.sky) w.put(v);
     if (version >= kVersionLegacyBins) {
         w.put(std::uint32_t(f.levels.size()));
@@ -245,6 +252,8 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
             for (float v : l.offsets) w.put(v);
             for (float v : l.distances) w.put(v);
             for (float v : l.visibility) w.put(v);
+            if (edges)
+                for (float v : l.edgeDistance) w.put(v);
             for (float v : l.sky) w.put(v);
         }
     }
@@ -318,6 +327,10 @@ void validateValues(const ByteReader& r, const ProbeField& f, const std::string&
         if (f.distances[i] < 0.0f) r.fail(at + "distances: value " + std::to_string(i) + ": expected a distance >= 0");
     for (std::size_t i = 0; i < f.visibility.size(); ++i)
         if (!(f.visibility[i] >= 0.0f && f.visibility[i] <= 1.0f)) r.fail(at + "visibility: value " + std::to_string(i) + ": expected a fraction from 0 to 1");
+    const float maxEdge = float(f.layout.spacing);
+    for (std::size_t i = 0; i < f.edgeDistance.size(); ++i)
+        if (!(f.edgeDistance[i] >= -maxEdge && f.edgeDistance[i] <= maxEdge))
+            r.fail(at + "shadow-edge distances: value " + std::to_string(i) + ": expected a distance within one spacing (" + std::to_string(maxEdge) + " m)");
 }
 
 } // namespace
@@ -329,7 +342,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     r.seek(8);
     const std::uint32_t version = r.get<std::uint32_t>("header");
     if (version < kVersionNoLayers || version > kVersion)
-        r.fail("header: version: expected 1 to 6 (the versions this nimbus reads), got " + std::to_string(version));
+        r.fail("header: version: expected 1 to 7 (the versions this nimbus reads), got " + std::to_string(version));
     const std::size_t bins = version >= kVersionNoSky ? std::size_t(kDistanceBins) : std::size_t(kLegacyDistanceBins);
     const std::uint32_t headerBytes = r.get<std::uint32_t>("header");
     if (headerBytes != kHeaderBytes) r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
@@ -342,11 +355,15 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     if (f.order < 1 || f.order > kMaxFileOrder)
         r.fail("header: order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(f.order));
     const std::uint32_t flags = r.get<std::uint32_t>("header");
-    if (flags & ~(kFlagGradients | kFlagDistances | (version >= kVersionSky ? kFlagSky : 0u))) r.fail("header: flags: unknown bits " + std::to_string(flags));
+    if (flags & ~(kFlagGradients | kFlagDistances | (version >= kVersionSky ? kFlagSky : 0u) | (version >= kVersion ? kFlagEdges : 0u)))
+        r.fail("header: flags: unknown bits " + std::to_string(flags));
     f.hasGradients = flags & kFlagGradients;
     f.hasDistances = flags & kFlagDistances;
     f.hasSky = flags & kFlagSky;
     if (version == kVersionSky && !f.hasSky) r.fail("header: flags: expected the sky layer (bit 2) in a version 5 file");
+    f.hasEdgeDistances = flags & kFlagEdges;
+    if (version == kVersion && !f.hasEdgeDistances)
+        r.fail("header: flags: expected the shadow-edge distances (bit 3) in a version 7 file (else it is written as version 6 or older)");
     f.layout.origin.x = r.get<double>("header");
     f.layout.origin.y = r.get<double>("header");
     f.layout.origin.z = r.get<double>("header");
@@ -390,10 +407,10 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
         const std::string at = "runtime lights: light " + std::to_string(li);
         RuntimeLight l;
         const std::uint32_t type = r.get<std::uint32_t>(at.c_str());
-        const std::uint32_t maxType = version == kVersion ? kFileRectTwoSided : std::uint32_t(RuntimeLightType::Directional);
+        const std::uint32_t maxType = version >= kVersionAreaLights ? kFileRectTwoSided : std::uint32_t(RuntimeLightType::Directional);
         if (type > maxType)
             r.fail(at + ": type: expected 0 (point), 1 (spot), 2 (directional)" +
-                   (version == kVersion ? std::string(", 3 (sphere), 4 (rect) or 5 (two-sided rect)") : std::string(" (sphere and rect lights need version 6)")) +
+                   (version >= kVersionAreaLights ? std::string(", 3 (sphere), 4 (rect) or 5 (two-sided rect)") : std::string(" (sphere and rect lights need version 6)")) +
                    ", got " + std::to_string(type));
         l.type = type == kFileRectTwoSided ? RuntimeLightType::Rect : RuntimeLightType(type);
         l.twoSided = type == kFileRectTwoSided;
@@ -438,8 +455,10 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
         }
         f.runtimeLights.push_back(std::move(l));
     }
-    if (version == kVersion && !hasAreaLight(f.runtimeLights)) r.fail("runtime lights: expected a sphere or rect light in a version 6 file (else it is written as version 5 or older)");
+    if (version == kVersionAreaLights && !hasAreaLight(f.runtimeLights)) r.fail("runtime lights: expected a sphere or rect light in a version 6 file (else it is written as version 5 or older)");
+    if (f.hasEdgeDistances && lightCount == 0) r.fail("header: flags: shadow-edge distances (bit 3) without runtime lights");
     if (lightCount > 0) r.floats(f.visibility, probes * lightCount, "visibility");
+    if (f.hasEdgeDistances) r.floats(f.edgeDistance, probes * lightCount, "shadow-edge distances");
     if (f.hasSky) r.floats(f.sky, probes * n * 3, "sky layer");
     if (version >= kVersionLegacyBins) {
         const std::uint32_t levelCount = r.get<std::uint32_t>("levels");
@@ -453,6 +472,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
             l.order = f.order;
             l.hasDistances = f.hasDistances;
             l.hasSky = f.hasSky;
+            l.hasEdgeDistances = f.hasEdgeDistances;
             l.runtimeLights = f.runtimeLights;
             l.layout = f.levelLayout(int(k));
             for (int a = 0; a < 3; ++a)
@@ -467,6 +487,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
             r.floats(l.offsets, lp * 3, (at + "offsets").c_str());
             if (l.hasDistances) r.floats(l.distances, lp * bins * 2, (at + "distances").c_str());
             if (lightCount > 0) r.floats(l.visibility, lp * lightCount, (at + "visibility").c_str());
+            if (l.hasEdgeDistances) r.floats(l.edgeDistance, lp * lightCount, (at + "shadow-edge distances").c_str());
             if (l.hasSky) r.floats(l.sky, lp * n * 3, (at + "sky layer").c_str());
             f.levels.push_back(std::move(l));
         }

@@ -199,8 +199,14 @@ struct ProbeVolume::Corners {
 };
 
 float ProbeVolume::visibilityAt(const Corners& cs, std::size_t light) const {
+    const lattice::ProbeField& f = *cs.field;
+    if (f.hasEdgeDistances && lattice::hasShadowEdge(f.runtimeLights[light].type)) { // Note [Shadow edges]
+        float d = 0.0f;
+        for (int c = 0; c < cs.count; ++c) d += cs.weight[c] * f.edgeDistanceOf(cs.index[c])[light];
+        return lattice::edgeVisibility(d, lattice::kShadowEdgeRamp * float(mField.finestSpacing()));
+    }
     float v = 0.0f;
-    for (int c = 0; c < cs.count; ++c) v += cs.weight[c] * cs.field->visibilityOf(cs.index[c])[light];
+    for (int c = 0; c < cs.count; ++c) v += cs.weight[c] * f.visibilityOf(cs.index[c])[light];
     return v;
 }
 
@@ -474,6 +480,9 @@ struct KernelInput {
     // Light layers (Layer::Total with runtime lights), else lightCount 0.
     const lattice::RuntimeLight* lights;
     int lightCount;
+    // Note [Shadow edges]: the field's shadow-edge distances, and the ramp across an edge [m].
+    bool edges = false;
+    float edgeRamp = 1.0f;
 };
 
 // Each runtime light's direct irradiance at the block's points times its visibility (one
@@ -561,6 +570,7 @@ template <int N>
         const float* corner[8];
         const float* grad[8];
         const float* vis[8]; // the corner's visibility row (runtime lights), or zeros
+        const float* edge[8]; // its shadow-edge distances, or zeros
         float usable[8];
         bool any;
     } cache;
@@ -675,6 +685,7 @@ template <int N>
                     cache.corner[c] = usable ? shBase + i * std::size_t(n) * 3 : in.zeros;
                     cache.grad[c] = usable && in.gradients ? gradBase + i * std::size_t(n) * 9 : in.zeros;
                     cache.vis[c] = usable && in.lightCount > 0 ? f.visibilityOf(i) : in.zeros;
+                    cache.edge[c] = usable && in.lightCount > 0 && in.edges ? f.edgeDistanceOf(i) : in.zeros;
                     cache.usable[c] = usable ? 1.0f : 0.0f;
                     cache.any |= usable;
                 }
@@ -780,8 +791,17 @@ template <int N>
                 V er{}, eg{}, eb{};
                 for (int l = 0; l < in.lightCount; ++l) {
                     V vis{};
-                    for (int c = 0; c < 8; ++c) vis += w[c] * cache.vis[c][l];
-                    addRuntimeLight(in.lights[l], vis * invSum, p, unitNormal, er, eg, eb);
+                    if (in.edges && lattice::hasShadowEdge(in.lights[l].type)) { // lattice::edgeVisibility in lanes
+                        V d{};
+                        for (int c = 0; c < 8; ++c) d += w[c] * cache.edge[c][l];
+                        vis = 0.5f + (d * invSum) * (1.0f / in.edgeRamp);
+                        vis = vis < 0.0f ? V{} : vis;
+                        vis = vis > 1.0f ? (V{} + 1.0f) : vis;
+                    } else {
+                        for (int c = 0; c < 8; ++c) vis += w[c] * cache.vis[c][l];
+                        vis *= invSum;
+                    }
+                    addRuntimeLight(in.lights[l], vis, p, unitNormal, er, eg, eb);
                 }
                 dirR = inCell ? er : dirR;
                 dirG = inCell ? eg : dirG;
@@ -917,6 +937,8 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
         KernelInput in{&f, nullptr, mIrradianceScale.data(), zeros.data(), mBrickNeighbours[k].data(), mFallback.data(), o, o.gradients && f.hasGradients,
                        o.leakAware && f.hasDistances, layers ? f.runtimeLights.data() : nullptr, layers ? int(f.runtimeLights.size()) : 0};
         if (in.gradients) in.shAtLattice = mShAtLattice.data();
+        in.edges = f.hasEdgeDistances;
+        in.edgeRamp = lattice::kShadowEdgeRamp * float(mField.finestSpacing());
         return in;
     };
     if (mField.levels.empty()) {

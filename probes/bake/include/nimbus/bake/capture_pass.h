@@ -214,6 +214,7 @@ struct ProbeCapture {
     std::vector<glm::dvec3> sh;         ///< the full radiance SH with the delta lights (n² RGB)
     std::vector<float> distances;       ///< leak statistics (kDistanceBins × 2)
     std::vector<float> visibility;      ///< each runtime light's
+    std::vector<float> edgeDistance;    ///< each runtime light's shadow-edge distance (with ProbeField::hasEdgeDistances)
     std::vector<glm::dvec3> sky;        ///< with a sky layer: the environment's direct light (n² RGB), part of `sh`
     std::uint64_t rays = 0;
 };

@@ -19,6 +19,7 @@
 #include <nimbus/lattice/runtime_light.h>
 #include <nimbus/scene/ray_tracer.h>
 
+#include <cstdint>
 #include <vector>
 
 namespace nimbus::bake {
@@ -37,5 +38,15 @@ std::vector<lattice::RuntimeLight> runtimeLights(const scene::Scene& scene);
 
 /// Visibility from `position` of each runtime light, in the order of runtimeLights(), into `out`.
 void runtimeLightVisibility(const scene::RayTracer& tracer, const glm::dvec3& position, float* out);
+
+/// Directions across a light's direction that the shadow-edge search tries, and the steps
+/// along each (of 1/8 spacing, then bisected kEdgeBisections times: to 1/512 spacing).
+inline constexpr int kEdgeDirections = 16;
+inline constexpr int kEdgeSteps = 8;
+inline constexpr int kEdgeBisections = 6;
+/// Each runtime light's signed shadow-edge distance from `position` (lattice/runtime_light.h,
+/// Note [Shadow edges]) [m], clamped to ± `spacing`, into `out`; 0 for sphere and rect lights.
+/// Returns the shadow rays it cast.
+std::uint64_t runtimeLightEdgeDistance(const scene::RayTracer& tracer, const glm::dvec3& position, double spacing, float* out);
 
 } // namespace nimbus::bake

@@ -56,8 +56,14 @@ SampleCorners sampleCorners(const lattice::ProbeField& field, const glm::dvec3& 
 /// with the SH's weights and without gradients; zero for a field without a sky layer.
 sh::RadianceSH sampleSky(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                          const SampleOptions& options);
-/// Each runtime light's visibility at the point (the same weights), in the field's order.
+/// Each runtime light's visibility at the point (the same weights), in the field's order:
+/// through the blended shadow-edge distance for point, spot and directional lights of a field
+/// that has them (lattice/runtime_light.h, Note [Shadow edges]), else the blended fraction.
 std::vector<double> sampleVisibility(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                                      const SampleOptions& options);
+/// Each runtime light's shadow-edge distance at the point [m], blended with the same weights;
+/// zeros for a field without them.
+std::vector<double> sampleEdgeDistance(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
+                                       const SampleOptions& options);
 
 } // namespace nimbus::bake

@@ -93,6 +93,9 @@ public:
     bool hasGradients = false;
     bool hasDistances = false;
     bool hasSky = false;        ///< the sky layer (`sky`); set before allocate()
+    /// Each runtime light's signed shadow-edge distance per probe (`edgeDistance`); set before
+    /// allocate(). Files before version 7 have none: the samplers then blend the visibility.
+    bool hasEdgeDistances = false;
     std::string bakeParameters; ///< JSON text describing how it was baked
     /// The lights a sampler evaluates exactly (at most kMaxRuntimeLights); set before allocate().
     std::vector<RuntimeLight> runtimeLights;
@@ -113,6 +116,11 @@ public:
     std::vector<float> offsets;   ///< 3 per probe [m]
     std::vector<float> distances; ///< kDistanceBins × 2 (mean, mean of squares) per probe [m, m²]
     std::vector<float> visibility; ///< runtimeLights.size() per probe, each in [0, 1]
+    /// With hasEdgeDistances, runtimeLights.size() per probe: the signed distance from the
+    /// probe to the edge of the light's shadow, across the light's direction [m], clamped to ±
+    /// this level's spacing (positive lit, negative shadowed; 0 for sphere and rect lights,
+    /// which blend their visibility). lattice/runtime_light.h, Note [Shadow edges].
+    std::vector<float> edgeDistance;
     /// With hasSky, n² × 3 floats per probe as `sh`: the part of `sh` that is the environment's
     /// direct light (its radiance over the directions the probe sees it in), as baked.
     std::vector<float> sky;
@@ -161,11 +169,15 @@ public:
     const float* gradientOf(std::size_t index) const { return gradients.data() + index * std::size_t(coefficientCount()) * 9; }
     float* visibilityOf(std::size_t index) { return visibility.data() + index * runtimeLights.size(); }
     const float* visibilityOf(std::size_t index) const { return visibility.data() + index * runtimeLights.size(); }
+    float* edgeDistanceOf(std::size_t index) { return edgeDistance.data() + index * runtimeLights.size(); }
+    const float* edgeDistanceOf(std::size_t index) const { return edgeDistance.data() + index * runtimeLights.size(); }
     float* skyOf(std::size_t index) { return sky.data() + index * std::size_t(coefficientCount()) * 3; }
     const float* skyOf(std::size_t index) const { return sky.data() + index * std::size_t(coefficientCount()) * 3; }
 
     std::size_t bytes() const; ///< memory held by the data arrays, every level's
 
+    /// The spacing of the finest level [m] (this one's without levels).
+    double finestSpacing() const { return levels.empty() ? layout.spacing : levels.back().layout.spacing; }
     /// Level k: 0 is this field, k ≥ 1 levels[k − 1].
     const ProbeField& level(std::size_t k) const { return k == 0 ? *this : levels[k - 1]; }
     ProbeField& level(std::size_t k) { return k == 0 ? *this : levels[k - 1]; }

@@ -61,6 +61,31 @@ inline bool hasAreaLight(const std::vector<RuntimeLight>& lights) {
     return std::any_of(lights.begin(), lights.end(), [](const RuntimeLight& l) { return isAreaLight(l.type); });
 }
 
+// Note [Shadow edges]
+// A blend of the corners' visibility fractions spreads a hard shadow's edge over a whole cell:
+// a point in shadow between a lit and a shadowed probe gets part of the sun. So each probe
+// also stores, for a point, spot or directional light, its signed distance to the edge of the
+// light's shadow (ProbeField::edgeDistance): the nearest point across the light's direction
+// (16 directions in the plane normal to it, stepped by 1/8 spacing and bisected to 1/512)
+// whose shadow ray to the light differs [m], clamped to ± the probe's level's spacing,
+// positive where the probe is lit. A distance is linear across a straight edge, so it
+// interpolates where a fraction blurs: the samplers blend the corners' distances with the SH's
+// weights, d, and take edgeVisibility(d, ramp) with one ramp for every level of the file
+// (kShadowEdgeRamp of its finest spacing), so the visibility is continuous where levels meet.
+// A light with a size (sphere, rect) keeps its blended fraction, as does every light of a file
+// without the distances (before version 7). Measured on the level (docs/benchmarks.md,
+// "Shadow edges"): study_dynamic's p95 37.6% → 32.9% and 40.7% → 32.9% on walks it was not
+// tuned on.
+
+/// Width of the ramp edgeVisibility() puts across an edge, in the file's finest spacings: a
+/// quarter of a cell, about what the blended distance is off by where an edge is curved.
+inline constexpr float kShadowEdgeRamp = 0.25f;
+/// The visibility a sampler gives a point whose blended edge distance is `d` [m], across a
+/// ramp `ramp` metres wide.
+inline float edgeVisibility(float d, float ramp) { return std::clamp(0.5f + d / ramp, 0.0f, 1.0f); }
+/// True for the lights whose visibility is sampled through their shadow-edge distance.
+inline bool hasShadowEdge(RuntimeLightType t) { return !isAreaLight(t); }
+
 /// Which part of the light a sampler returns (the bake's and the runtime's SampleOptions);
 /// for a field without runtime lights both are the same.
 enum class Layer : std::uint8_t {
