@@ -138,8 +138,9 @@ BENCHMARK(BM_Scalar)
 // field without them in the same run (lights = 0): what evaluating runtime lights at every
 // point costs the batch. lights = 1: the delta lights of test::addRuntimeLights (a lamp, a
 // spot, a sun); lights = 2: the area lights of test::addAreaRuntimeLights (a sphere, a rect,
-// a two-sided rect), whose closed forms run lane by lane.
-// Args: lights (0, 1, 2), batch kind, gradients.
+// a two-sided rect), whose closed forms run lane by lane; lights = 3: the delta lights with
+// shadow-edge distances (version 7 files: the visibility from the blended distance).
+// Args: lights (0 to 3), batch kind, gradients.
 void BM_LightLayers(benchmark::State& state) {
     static const runtime::ProbeVolume withLights = [] {
         lattice::ProbeField f = test::syntheticField(3, {40, 12, 40}, 3, {0.02, 0.03, 0.0});
@@ -151,7 +152,13 @@ void BM_LightLayers(benchmark::State& state) {
         test::addAreaRuntimeLights(f);
         return runtime::ProbeVolume(std::move(f));
     }();
-    const runtime::ProbeVolume& v = state.range(0) == 0 ? volume(3) : state.range(0) == 1 ? withLights : withAreaLights;
+    static const runtime::ProbeVolume withEdges = [] {
+        lattice::ProbeField f = test::syntheticField(3, {40, 12, 40}, 3, {0.02, 0.03, 0.0});
+        test::addRuntimeLights(f, 3);
+        test::addEdgeDistances(f, 4);
+        return runtime::ProbeVolume(std::move(f));
+    }();
+    const runtime::ProbeVolume& v = state.range(0) == 0 ? volume(3) : state.range(0) == 1 ? withLights : state.range(0) == 2 ? withAreaLights : withEdges;
     const runtime::SampleOptions o{state.range(2) != 0, false};
     Batch b = makeBatch(v, int(state.range(1)));
     for (auto _ : state) {
@@ -162,7 +169,8 @@ void BM_LightLayers(benchmark::State& state) {
 }
 BENCHMARK(BM_LightLayers)
     ->ArgNames({"lights", "batch", "grad"})
-    ->Args({0, 1, 0})->Args({1, 1, 0})->Args({2, 1, 0})->Args({0, 0, 0})->Args({1, 0, 0})->Args({2, 0, 0})->Args({0, 1, 1})->Args({1, 1, 1})
+    ->Args({0, 1, 0})->Args({1, 1, 0})->Args({3, 1, 0})->Args({2, 1, 0})->Args({0, 0, 0})->Args({1, 0, 0})->Args({3, 0, 0})->Args({2, 0, 0})
+    ->Args({0, 1, 1})->Args({1, 1, 1})
     ->Unit(benchmark::kMicrosecond);
 
 // Finer levels: the order-3 field with `levels` finer levels refined over a slab that the
