@@ -437,7 +437,8 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
             const sh::RadianceSH area = probeAreaLights(ctx, pos, i);
             for (std::size_t k = 0; k < n; ++k) state.delta[i * n + k] = d[k] + area[k];
             runtimeLightVisibility(ctx.tracer, pos, field.visibilityOf(i));
-            if (field.hasEdgeDistances) rays += runtimeLightEdgeDistance(ctx.tracer, pos, o.spacing, field.edgeDistanceOf(i));
+            // An invalid probe's layers are its neighbours' (dilate.h): no search for it.
+            if (field.hasEdgeDistances && r.valid) rays += runtimeLightEdgeDistance(ctx.tracer, pos, o.spacing, field.edgeDistanceOf(i));
         }
         sh::RadianceSH s(o.order), lights(o.order);
         if (field.flags[i] & lattice::kProbeValid) {
@@ -478,9 +479,9 @@ ProbeCapture captureProbe(const CaptureContext& ctx, const lattice::ProbeField& 
     leakStatistics(ctx, r.capture, 2.0 * spacing, out.distances.data());
     out.visibility.resize(gather.runtimeLights.size());
     runtimeLightVisibility(ctx.tracer, r.position, out.visibility.data());
-    if (gather.hasEdgeDistances) {
-        out.edgeDistance.resize(gather.runtimeLights.size());
-        out.rays += runtimeLightEdgeDistance(ctx.tracer, r.position, spacing, out.edgeDistance.data());
+    if (gather.hasEdgeDistances) { // an invalid probe's are its neighbours' (dilate.h)
+        out.edgeDistance.assign(gather.runtimeLights.size(), 0.0f);
+        if (r.valid) out.rays += runtimeLightEdgeDistance(ctx.tracer, r.position, spacing, out.edgeDistance.data());
     }
     const std::size_t n = std::size_t(o.order * o.order);
     out.sh.assign(n, glm::dvec3(0.0));
