@@ -75,11 +75,13 @@ TEST(Export, ReadsBackWithTheSameValues) {
 }
 
 
-// A field with light layers exports each runtime light's visibility: a FloatGrid and a point
-// array named "visibility_<light>", value for value.
+// A field with light layers exports each runtime light's visibility, and with them its
+// shadow-edge distance: FloatGrids and point arrays named "visibility_<light>" and
+// "edge_distance_<light>", value for value.
 TEST(Export, LightLayersAreExported) {
     lattice::ProbeField f = test::syntheticField(2, {6, 5, 4}, 9);
     test::addRuntimeLights(f, 4);
+    test::addEdgeDistances(f, 5);
     const auto dir = test::scratchDir("export-layers");
     exporter::writeVdb(dir / "f.vdb", f);
     exporter::writeVtk(dir / "f.vtp", f);
@@ -88,13 +90,16 @@ TEST(Export, LightLayersAreExported) {
     file.open();
     auto lamp = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("visibility_lamp"));
     auto sun = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("visibility_sun"));
+    auto sunEdge = openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid("edge_distance_sun"));
     file.close();
-    ASSERT_TRUE(lamp && sun);
+    ASSERT_TRUE(lamp && sun && sunEdge);
     vtkNew<vtkXMLPolyDataReader> reader;
     reader->SetFileName((dir / "f.vtp").string().c_str());
     reader->Update();
     auto* spot = vtkFloatArray::SafeDownCast(reader->GetOutput()->GetPointData()->GetArray("visibility_spot"));
+    auto* spotEdge = vtkFloatArray::SafeDownCast(reader->GetOutput()->GetPointData()->GetArray("edge_distance_spot"));
     ASSERT_NE(spot, nullptr);
+    ASSERT_NE(spotEdge, nullptr);
     vtkIdType id = 0;
     for (std::size_t i = 0; i < f.probeCapacity(); ++i) {
         if (!f.inLattice(i)) continue;
@@ -102,6 +107,8 @@ TEST(Export, LightLayersAreExported) {
         EXPECT_EQ(lamp->tree().getValue(openvdb::Coord(p.x, p.y, p.z)), f.visibilityOf(i)[0]);
         EXPECT_EQ(sun->tree().getValue(openvdb::Coord(p.x, p.y, p.z)), f.visibilityOf(i)[2]);
         EXPECT_EQ(float(spot->GetValue(id)), f.visibilityOf(i)[1]);
+        EXPECT_EQ(sunEdge->tree().getValue(openvdb::Coord(p.x, p.y, p.z)), f.edgeDistanceOf(i)[2]);
+        EXPECT_EQ(float(spotEdge->GetValue(id)), f.edgeDistanceOf(i)[1]);
         ++id;
     }
     EXPECT_EQ(id, reader->GetOutput()->GetNumberOfPoints());

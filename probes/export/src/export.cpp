@@ -50,6 +50,7 @@ void requireVtkFileComplete(const std::filesystem::path& written, const std::str
 
 // The grid or array of a runtime light's per-probe visibility.
 std::string visibilityName(const lattice::RuntimeLight& l) { return "visibility_" + l.name; }
+std::string edgeDistanceName(const lattice::RuntimeLight& l) { return "edge_distance_" + l.name; }
 
 } // namespace
 
@@ -80,6 +81,12 @@ void writeVdb(const std::filesystem::path& path, const lattice::ProbeField& f) {
         visibility.push_back(openvdb::FloatGrid::create(0.0f));
         visibility.back()->setName(visibilityName(l));
     }
+    std::vector<openvdb::FloatGrid::Ptr> edges; // with shadow-edge distances: "edge_distance_<name>" [m]
+    if (f.hasEdgeDistances)
+        for (const lattice::RuntimeLight& l : f.runtimeLights) {
+            edges.push_back(openvdb::FloatGrid::create(0.0f));
+            edges.back()->setName(edgeDistanceName(l));
+        }
     for (std::size_t i : bakedProbes(f)) {
         const glm::ivec3 p = f.probeCoord(i);
         const openvdb::Coord c(p.x, p.y, p.z);
@@ -95,6 +102,7 @@ void writeVdb(const std::filesystem::path& path, const lattice::ProbeField& f) {
         valid->tree().setValue(c, (fl & lattice::kProbeValid) ? 1.0f : (fl & lattice::kProbeFilled) ? 0.5f : 0.0f);
         flags->tree().setValue(c, int(fl));
         for (std::size_t l = 0; l < visibility.size(); ++l) visibility[l]->tree().setValue(c, f.visibilityOf(i)[l]);
+        for (std::size_t l = 0; l < edges.size(); ++l) edges[l]->tree().setValue(c, f.edgeDistanceOf(i)[l]);
     }
     auto add = [&](openvdb::GridBase::Ptr g) {
         g->setTransform(xf);
@@ -109,6 +117,7 @@ void writeVdb(const std::filesystem::path& path, const lattice::ProbeField& f) {
     add(valid);
     add(flags);
     for (auto& g : visibility) add(g);
+    for (auto& g : edges) add(g);
     vdb::writeVdbFile(path, openvdb::GridCPtrVec(grids.begin(), grids.end()));
 }
 
@@ -154,6 +163,9 @@ void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
     for (const auto& a : kAxes) irr.push_back(fl(a.name, 3));
     std::vector<vtkSmartPointer<vtkFloatArray>> visibility;
     for (const lattice::RuntimeLight& l : f.runtimeLights) visibility.push_back(fl(visibilityName(l), 1));
+    std::vector<vtkSmartPointer<vtkFloatArray>> edges;
+    if (f.hasEdgeDistances)
+        for (const lattice::RuntimeLight& l : f.runtimeLights) edges.push_back(fl(edgeDistanceName(l), 1));
     sh::RadianceSH s(f.order);
     for (vtkIdType id = 0; id < vtkIdType(probes.size()); ++id) {
         const auto [k, i] = probes[std::size_t(id)];
@@ -169,6 +181,7 @@ void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
         filled->SetValue(id, (lf.flags[i] & lattice::kProbeFilled) ? 1 : 0);
         offset->SetTuple3(id, off.x, off.y, off.z);
         for (std::size_t l = 0; l < visibility.size(); ++l) visibility[l]->SetValue(id, lf.visibilityOf(i)[l]);
+        for (std::size_t l = 0; l < edges.size(); ++l) edges[l]->SetValue(id, lf.edgeDistanceOf(i)[l]);
         const float* c = lf.shOf(i);
         for (int j = 0; j < n; ++j) {
             shArrays[std::size_t(j)]->SetTuple3(id, double(c[3 * j]), double(c[3 * j + 1]), double(c[3 * j + 2]));
@@ -200,6 +213,7 @@ void writeVtk(const std::filesystem::path& path, const lattice::ProbeField& f) {
     for (auto& a : gradArrays) pd->AddArray(a);
     for (auto& a : irr) pd->AddArray(a);
     for (auto& a : visibility) pd->AddArray(a);
+    for (auto& a : edges) pd->AddArray(a);
     pd->SetActiveScalars("irradiance_+Y");
     AtomicOutput out(path);
     vtkNew<vtkXMLPolyDataWriter> writer;

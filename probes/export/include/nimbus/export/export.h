@@ -7,7 +7,8 @@
 // (i, j, k) is probe (i, j, k): the transform has voxel size = spacing and places voxel
 // centres at origin + spacing·(i, j, k). Grid metadata carries the order, the units and the
 // bake parameters. A field with runtime lights adds a FloatGrid "visibility_<light name>" per
-// light (the per-probe visibility in [0, 1]; nimbus/lattice/runtime_light.h). The grids hold
+// light (the per-probe visibility in [0, 1]; nimbus/lattice/runtime_light.h), and with
+// shadow-edge distances (version 7 files) "edge_distance_<light name>" [m]. The grids hold
 // level 0 only: a VDB grid has one voxel size (the finer levels are in the .vtp).
 //
 // VTK (.vtp, XML poly data, opens in ParaView): one vertex per baked probe at its capture
@@ -17,7 +18,8 @@
 // "sh_<i>" (RGB), "irradiance_+X" … "irradiance_-Z" (W/m², RGB) and, with gradients,
 // "sh_<i>_gradient" (9 components: d/dx, d/dy, d/dz of r, then g, then b; zeros in finer
 // levels, which have none); with runtime
-// lights, "visibility_<light name>" per light. The SH and irradiance arrays are the baked
+// lights, "visibility_<light name>" per light (and "edge_distance_<light name>" [m] with the
+// shadow-edge distances). The SH and irradiance arrays are the baked
 // layer (without the runtime lights' direct light).
 //
 // Both writes are atomic. Thread-safety: call from one thread per file.
