@@ -15,6 +15,21 @@
 
 namespace nimbus::bake {
 
+namespace {
+
+// Whether the centre of delta light `l` (a point or spot light's position, a sun's direction)
+// is unoccluded from `q`: one shadow ray. At a point or spot light itself nothing is between.
+bool centreVisible(const scene::RayTracer& tracer, const scene::Light& l, const glm::dvec3& q) {
+    if (l.type == scene::LightType::Directional)
+        return !tracer.occluded(scene::Ray{glm::vec3(q), glm::vec3(-glm::normalize(l.direction)), 0.0f, std::numeric_limits<float>::infinity()});
+    const glm::dvec3 d = l.position - q;
+    const double dist = glm::length(d);
+    return !(dist > 4.0 * tracer.epsilon()) ||
+           !tracer.occluded(scene::Ray{glm::vec3(q), glm::vec3(d / dist), 0.0f, float(dist - 4.0 * tracer.epsilon())});
+}
+
+} // namespace
+
 std::vector<lattice::RuntimeLight> runtimeLights(const scene::Scene& sc) {
     std::vector<lattice::RuntimeLight> out;
     for (std::size_t i = 0; i < sc.lights.size(); ++i) {
@@ -75,7 +90,7 @@ void runtimeLightVisibility(const scene::RayTracer& tracer, const glm::dvec3& p,
         } else if (l.type == scene::LightType::Directional) {
             const glm::dvec3 toSun = -glm::normalize(l.direction);
             if (l.angularRadius <= 0.0) {
-                v = tracer.occluded(scene::Ray{glm::vec3(p), glm::vec3(toSun), 0.0f, inf}) ? 0.0 : 1.0;
+                v = centreVisible(tracer, l, p) ? 1.0 : 0.0;
             } else {
                 // A Vogel spiral over the disc: equal areas of the disc's tangent plane.
                 const Frame frame = Frame::fromZ(toSun);
@@ -89,39 +104,27 @@ void runtimeLightVisibility(const scene::RayTracer& tracer, const glm::dvec3& p,
                 v = double(lit) / kSunDiscRays;
             }
         } else {
-            const glm::dvec3 d = l.position - p;
-            const double dist = glm::length(d);
-            // At the light itself there is nothing between: lit.
-            v = !(dist > 4.0 * tracer.epsilon()) ||
-                        !tracer.occluded(scene::Ray{glm::vec3(p), glm::vec3(d / dist), 0.0f, float(dist - 4.0 * tracer.epsilon())})
-                    ? 1.0
-                    : 0.0;
+            v = centreVisible(tracer, l, p) ? 1.0 : 0.0;
         }
         out[j++] = float(v);
     }
 }
 
 std::uint64_t runtimeLightEdgeDistance(const scene::RayTracer& tracer, const glm::dvec3& p, double spacing, float* out) {
-    const float inf = std::numeric_limits<float>::infinity();
     std::uint64_t rays = 0;
     std::size_t j = 0;
     for (const scene::Light& l : tracer.scene().lights) {
         if (!l.runtime) continue;
         float& d = out[j++];
         d = 0.0f;
-        if (l.type == scene::LightType::Sphere || l.type == scene::LightType::Rect) continue;
-        const bool directional = l.type == scene::LightType::Directional;
+        if (!l.isDelta()) continue; // sphere and rect lights blend their fraction
         // The shadow ray of the light's centre (a sun's disc is 0.5° across: its edge is hard
         // at a probe's scale).
         auto lit = [&](const glm::dvec3& q) {
             ++rays;
-            if (directional) return !tracer.occluded(scene::Ray{glm::vec3(q), glm::vec3(-glm::normalize(l.direction)), 0.0f, inf});
-            const glm::dvec3 v = l.position - q;
-            const double dist = glm::length(v);
-            return !(dist > 4.0 * tracer.epsilon()) ||
-                   !tracer.occluded(scene::Ray{glm::vec3(q), glm::vec3(v / dist), 0.0f, float(dist - 4.0 * tracer.epsilon())});
+            return centreVisible(tracer, l, q);
         };
-        const glm::dvec3 towards = directional ? -glm::normalize(l.direction) : l.position - p;
+        const glm::dvec3 towards = l.type == scene::LightType::Directional ? -glm::normalize(l.direction) : l.position - p;
         if (!(glm::length(towards) > 4.0 * tracer.epsilon())) { // at the light itself: lit, no edge near
             d = 1.0f;
             continue;
