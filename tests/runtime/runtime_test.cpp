@@ -187,6 +187,72 @@ TEST(Runtime, BatchKernelMatchesTheScalarPathOnSyntheticFields) {
         }
 }
 
+// Note [Bounded gradients], in closed form: two probes a metre apart on x, L0 = 0 at x = 0
+// (no gradient) and L0 = 1 at x = 1 with a slope of 10 per metre (a lamp's 1/r² seen from
+// its near probe). At x = t the far corner extrapolates to 1 − 10 (1 − t), clamped to the
+// cell's [0, 1]: L0(t) = t · max(0, 1 − 10 (1 − t)); unbounded it would be t (1 − 10 (1 − t)),
+// −2 at the cell's middle. And a constant field with large random gradients samples as the
+// constant everywhere. The bake's sampler, the scalar path and the batch kernel all agree.
+// kRounding: float against the closed form, values O(1).
+TEST(Runtime, GradientsAreBoundedByTheCellsCorners) {
+    constexpr double kRounding = 1e-5;
+    lattice::ProbeField f;
+    f.order = 1;
+    f.layout.origin = glm::dvec3(0.0);
+    f.layout.spacing = 1.0;
+    f.layout.dims = glm::ivec3(2, 1, 1);
+    f.hasGradients = true;
+    f.allocate({glm::ivec3(0)});
+    const std::size_t near = std::size_t(f.probeIndex({0, 0, 0})), far = std::size_t(f.probeIndex({1, 0, 0}));
+    f.flags[near] = f.flags[far] = lattice::kProbeValid;
+    for (int ch = 0; ch < 3; ++ch) {
+        f.shOf(far)[ch] = 1.0f;
+        f.gradientOf(far)[3 * ch] = 10.0f; // ∂/∂x
+    }
+    const runtime::ProbeVolume v(f);
+    const double y0E = kPi * 0.28209479177387814; // Â_0 Y_0: irradiance per unit L0
+    for (const double t : {0.0, 0.3, 0.5, 0.9, 0.95, 1.0}) {
+        const double expected = t * std::max(0.0, 1.0 - 10.0 * (1.0 - t));
+        const glm::vec3 p(float(t), 0.0f, 0.0f), n(0.0f, 1.0f, 0.0f);
+        const runtime::SampleOptions o{true, false};
+        std::vector<glm::vec3> sh(1);
+        v.radianceSH(p, n, o, sh);
+        EXPECT_NEAR(double(sh[0].x), expected, kRounding) << "t " << t;
+        EXPECT_NEAR(bake::sampleRadiance(f, glm::dvec3(p), glm::dvec3(n), {true, false})[0].x, expected, kRounding) << "t " << t;
+        float px = p.x, py = 0, pz = 0, nx = 0, ny = 1, nz = 0, r = 0, g = 0, b = 0;
+        v.irradianceBatch({&px, 1}, {&py, 1}, {&pz, 1}, {&nx, 1}, {&ny, 1}, {&nz, 1}, {&r, 1}, {&g, 1}, {&b, 1}, o);
+        EXPECT_NEAR(double(r), y0E * expected, kRounding) << "t " << t;
+    }
+
+    lattice::ProbeField c = syntheticField(3, glm::ivec3(9, 6, 7), 41, {0.0, 0.0, 0.2});
+    for (std::size_t i = 0; i < c.probeCapacity(); ++i)
+        for (int j = 0; j < 27; ++j) c.shOf(i)[j] = 0.1f * float(j % 7) - 0.2f;
+    for (float& g : c.gradients) g *= 25.0f;
+    const runtime::ProbeVolume cv(c);
+    SplitMix64 rng(42);
+    std::vector<float> in[6], out[3];
+    for (int k = 0; k < 64; ++k) {
+        const glm::vec3 p = glm::vec3(c.layout.origin) + 0.4f * glm::vec3(8, 5, 6) * glm::vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+        const glm::vec3 n = randomDirection(rng);
+        for (int a = 0; a < 3; ++a) in[a].push_back(p[a]), in[3 + a].push_back(n[a]);
+    }
+    for (auto& o : out) o.resize(in[0].size());
+    for (bool leak : {false, true}) {
+        cv.irradianceBatch(in[0], in[1], in[2], in[3], in[4], in[5], out[0], out[1], out[2], {true, leak});
+        for (std::size_t k = 0; k < in[0].size(); ++k) {
+            const glm::vec3 p(in[0][k], in[1][k], in[2][k]), n(in[3][k], in[4][k], in[5][k]);
+            const glm::vec3 constant = cv.irradiance(p, n, {false, leak});
+            const glm::vec3 scalar = cv.irradianceScalar(p, n, {true, leak});
+            const glm::dvec3 baked = bake::sampleIrradiance(c, glm::dvec3(p), glm::dvec3(n), {true, leak});
+            for (int ch = 0; ch < 3; ++ch) {
+                ASSERT_NEAR(double(scalar[ch]), double(constant[ch]), kRounding) << "point " << k << " leak " << leak;
+                ASSERT_NEAR(baked[ch], double(constant[ch]), kRounding) << "point " << k << " leak " << leak;
+                ASSERT_NEAR(double(out[ch][k]), double(constant[ch]), kRounding) << "point " << k << " leak " << leak;
+            }
+        }
+    }
+}
+
 // A point's result must not depend on the other points of its SIMD block (which decide how
 // many passes the block takes): the same point among coherent and among random neighbours.
 TEST(Runtime, BatchResultDoesNotDependOnTheNeighbours) {

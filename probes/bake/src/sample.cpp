@@ -36,6 +36,8 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
     f.cornerProbes(base, lattice::ProbeField::usableFlags(leak), cornerIndex);
     SampleCorners out;
     out.field = &f;
+    for (int c = 0; c < 8; ++c)
+        if (cornerIndex[c] >= 0) out.cell[out.cellCount++] = std::size_t(cornerIndex[c]);
     double wsum = 0.0;
     // Two rounds at most: the trilinear weights, and — if every usable corner had zero weight
     // (a point exactly on the far face of a cell whose near corners are invalid) — equal
@@ -100,7 +102,18 @@ void accumulateSH(const lattice::ProbeField& f, const SampleCorners& cs, bool us
         for (int k = 0; k < n; ++k)
             for (int ch = 0; ch < 3; ++ch) {
                 double v = double(s[3 * k + ch]);
-                if (g) v += double(g[9 * k + 3 * ch]) * dx.x + double(g[9 * k + 3 * ch + 1]) * dx.y + double(g[9 * k + 3 * ch + 2]) * dx.z;
+                if (g) { // Note [Bounded gradients]
+                    v += double(g[9 * k + 3 * ch]) * dx.x + double(g[9 * k + 3 * ch + 1]) * dx.y + double(g[9 * k + 3 * ch + 2]) * dx.z;
+                    if (cs.cellCount > 0) {
+                        double lo = double(f.shOf(cs.cell[0])[3 * k + ch]), hi = lo;
+                        for (int e = 1; e < cs.cellCount; ++e) {
+                            const double b = double(f.shOf(cs.cell[e])[3 * k + ch]);
+                            lo = std::min(lo, b);
+                            hi = std::max(hi, b);
+                        }
+                        v = std::clamp(v, lo, hi);
+                    }
+                }
                 acc[k][ch] += w * v;
             }
     }

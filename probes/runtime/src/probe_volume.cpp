@@ -195,6 +195,8 @@ struct ProbeVolume::Corners {
     std::size_t index[8];
     float weight[8];    // normalised
     glm::vec3 offset[8]; // from the corner's capture point to the clamped position [m]
+    int cellCount = 0;   // every usable corner of the cell, weighted or not: the gradient
+    std::size_t cell[8]; // limiter's range (Note [Bounded gradients] in lattice/probe_field.h)
     float fade = 0.0f;  // with Outside::Fade: how far towards the fallback, in [0, 1]
 };
 
@@ -233,6 +235,8 @@ ProbeVolume::Corners ProbeVolume::corners(const glm::vec3& pos, const glm::vec3&
     const std::uint8_t usable = lattice::ProbeField::usableFlags(leak);
     Corners cs;
     cs.field = &f;
+    for (int c = 0; c < 8; ++c)
+        if (const std::int64_t idx = f.cornerProbe(base, c, usable); idx >= 0) cs.cell[cs.cellCount++] = std::size_t(idx);
     float wsum = 0.0f;
     for (int round = 0; round < 2 && wsum <= 0.0f; ++round) {
         cs.count = 0;
@@ -278,7 +282,16 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
         for (int k = 0; k < n; ++k) {
             glm::vec3 v(s[3 * k], s[3 * k + 1], s[3 * k + 2]);
             if (g)
-                for (int ch = 0; ch < 3; ++ch) v[ch] += g[9 * k + 3 * ch] * dx.x + g[9 * k + 3 * ch + 1] * dx.y + g[9 * k + 3 * ch + 2] * dx.z;
+                for (int ch = 0; ch < 3; ++ch) {
+                    v[ch] += g[9 * k + 3 * ch] * dx.x + g[9 * k + 3 * ch + 1] * dx.y + g[9 * k + 3 * ch + 2] * dx.z;
+                    float lo = cs.field->shOf(cs.cell[0])[3 * k + ch], hi = lo; // cellCount ≥ count > 0
+                    for (int e = 1; e < cs.cellCount; ++e) {
+                        const float b = cs.field->shOf(cs.cell[e])[3 * k + ch];
+                        lo = std::min(lo, b);
+                        hi = std::max(hi, b);
+                    }
+                    v[ch] = std::clamp(v[ch], lo, hi);
+                }
             out[std::size_t(k)] += w * v;
         }
     }
@@ -363,7 +376,9 @@ namespace {
 // Lanes outside the pass's cell compute unused values and are masked, so a point's result
 // never depends on which points share its block.
 // With gradients each corner extrapolates from its capture point, L_c + G_c · (p − P_c)
-// with P_c = lattice position + relocation offset o_c. The constructor stores
+// with P_c = lattice position + relocation offset o_c, clamped per coefficient to the range
+// of the cell's usable corners (Note [Bounded gradients] in lattice/probe_field.h; the range
+// is cached with the cell's corners). The constructor stores
 // K_c = L_c − G_c · o_c, so that the kernel needs only p − (lattice position), which for the
 // eight corners takes six lane vectors (q and q − spacing per axis).
 // What a pass costs besides the FMAs is finding the corners' data; it is cached for the last
@@ -573,6 +588,8 @@ template <int N>
         const float* edge[8]; // its shadow-edge distances, or zeros
         float usable[8];
         bool any;
+        // With gradients: each coefficient's range over the usable corners (Note [Bounded gradients]).
+        float lo[3 * kMaxRuntimeCoefficients], hi[3 * kMaxRuntimeCoefficients];
     } cache;
     for (std::size_t i0 = 0; i0 < pts.count; i0 += kLanes) {
         const std::size_t m = std::min<std::size_t>(kLanes, pts.count - i0);
@@ -689,6 +706,36 @@ template <int N>
                     cache.usable[c] = usable ? 1.0f : 0.0f;
                     cache.any |= usable;
                 }
+                if (in.gradients && cache.any) {
+                    // The corners' own SH L_c: their K_c row (already in cache) unless relocated,
+                    // as the constructor shifted only those.
+                    // In lane vectors: whole chunks of 8 coefficients, then the rest one by one.
+                    const int rowLength = 3 * n, chunks = rowLength / kLanes;
+                    V lo[3 * kMaxRuntimeCoefficients / kLanes]{}, hi[3 * kMaxRuntimeCoefficients / kLanes]{};
+                    bool first = true;
+                    for (int c = 0; c < 8; ++c) {
+                        if (cache.usable[c] == 0.0f) continue;
+                        const float* o = &f.offsets[3 * cache.index[c]];
+                        const float* s = o[0] == 0.0f && o[1] == 0.0f && o[2] == 0.0f ? cache.corner[c] : f.shOf(cache.index[c]);
+                        for (int chunk = 0; chunk < chunks; ++chunk) {
+                            V x;
+                            std::memcpy(&x, s + chunk * kLanes, sizeof(V));
+                            if (first) {
+                                lo[chunk] = hi[chunk] = x;
+                            } else {
+                                lo[chunk] = x < lo[chunk] ? x : lo[chunk];
+                                hi[chunk] = x > hi[chunk] ? x : hi[chunk];
+                            }
+                        }
+                        for (int j = chunks * kLanes; j < rowLength; ++j) {
+                            cache.lo[j] = first ? s[j] : std::min(cache.lo[j], s[j]);
+                            cache.hi[j] = first ? s[j] : std::max(cache.hi[j], s[j]);
+                        }
+                        first = false;
+                    }
+                    std::memcpy(cache.lo, lo, sizeof(V) * std::size_t(chunks));
+                    std::memcpy(cache.hi, hi, sizeof(V) * std::size_t(chunks));
+                }
             }
             const float* const* corner = cache.corner;
             const float* const* grad = cache.grad;
@@ -772,10 +819,14 @@ template <int N>
                 for (int k = 0; k < n; ++k) {
                     V t[3];
                     for (int ch = 0; ch < 3; ++ch) {
+                        const V lo = V{} + cache.lo[3 * k + ch], hi = V{} + cache.hi[3 * k + ch];
                         V term[8];
                         for (int c = 0; c < 8; ++c) {
                             const float* g = grad[c] + 9 * k + 3 * ch;
-                            term[c] = w[c] * (corner[c][3 * k + ch] + g[0] * qa[0][c & 1] + g[1] * qa[1][(c >> 1) & 1] + g[2] * qa[2][(c >> 2) & 1]);
+                            V x = corner[c][3 * k + ch] + g[0] * qa[0][c & 1] + g[1] * qa[1][(c >> 1) & 1] + g[2] * qa[2][(c >> 2) & 1];
+                            x = x < lo ? lo : x; // Note [Bounded gradients]: within the cell's range
+                            x = x > hi ? hi : x;
+                            term[c] = w[c] * x;
                         }
                         t[ch] = ((term[0] + term[1]) + (term[2] + term[3])) + ((term[4] + term[5]) + (term[6] + term[7]));
                     }

@@ -49,6 +49,10 @@ struct SampleCorners {
     std::size_t index[8];
     double weight[8];
     glm::dvec3 offset[8];
+    /// Every usable corner of the cell, weighted or not: the range the gradient limiter
+    /// clamps each corner's extrapolation to (Note [Bounded gradients] in lattice/probe_field.h).
+    int cellCount = 0;
+    std::size_t cell[8];
 };
 SampleCorners sampleCorners(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                             const SampleOptions& options);

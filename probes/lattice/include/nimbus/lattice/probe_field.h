@@ -29,6 +29,17 @@
 // A finer level has the order, distances, runtime lights and sky layer of level 0, and no
 // gradients.
 //
+// Note [Bounded gradients]
+// A sampler with gradients extrapolates each corner c of the point's cell from its capture
+// point, L_c + G_c · (p − P_c), and then clamps every RGB coefficient to the range of that
+// coefficient over the cell's usable corners (weighted or not) before blending: a min–max
+// limiter, as MUSCL-type schemes bound reconstructed slopes. Unbounded, a gradient taken
+// where the field falls off steeply (1/r² near a lamp, a shadow's edge) overshoots across
+// the whole cell; bounded, a corner can pull the blend only as far as its neighbours already
+// go. A zero gradient leaves the corner as it is (L_c is in the range), so the bake can drop
+// gradients brick by brick (docs/bake.md "Gradients") without a seam in the sampling rule.
+// The bake's sampler, the runtime's scalar path and its batch kernel apply the same rule.
+//
 // The .nprobe file (docs/probe-format.md) is versioned, little-endian, checksummed, and
 // readable with the C++ standard library alone (this module needs only GLM and std).
 //
