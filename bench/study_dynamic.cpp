@@ -1,7 +1,8 @@
 // study_dynamic: how well the runtime lights a dynamic object moving through the bundled level.
 //
-// Bakes scenes/level/level.json as the main command does (0.75 m, sparse) plus lattice
-// gradients, then moves a sphere (radius 0.3 m) along a path — a walk through the ground floor,
+// Bakes scenes/level/level.json as the main command does (0.75 m, sparse; with --gradients,
+// also per-probe gradients, kept per brick as the bake measures unless --gradient-bricks all),
+// then moves a sphere (radius 0.3 m) along a path — a walk through the ground floor,
 // one through the upper floor, through the doorways found on both floors, and two walks out
 // of the house across the lattice's faces — and
 // compares the runtime's irradiance at points on the sphere (centre + r·n, normal n; 8 per
@@ -13,13 +14,14 @@
 // as an engine that shades them with its own shadow maps would.
 // Usage: build/bin/study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N]
 //        [--levels N] [--target-error E] [--max-probes N] [--baked-lights] [--error-points N] [--threads T]
-//        [--tolerance T] [--path-seed N] [--dump FILE.csv]
+//        [--tolerance T] [--path-seed N] [--gradients none|lattice|capture] [--gradient-bricks measured|all] [--dump FILE.csv]
 // (prints a Markdown table; defaults 16384 samples, 0.75 m, the bake's default capture, bounces
 // and tolerance; --path-seed draws other random walks (default 2026), to check a change on
 // points it was not measured on; --dump writes one CSV row per point;
 // --spacing 0 with --target-error lets the bake search the spacing, bake::bakeToTarget;
 // --baked-lights bakes the level's runtime lights into the SH, no light layers; --error-points
-// also reports the bake's own error estimate, leak-aware)
+// also reports the bake's own error estimate, leak-aware; the rows with gradients are printed
+// only for a bake with --gradients)
 #include <nimbus/bake/bake.h>
 #include <nimbus/core/random.h>
 #include <nimbus/cubemap/capture.h>
@@ -120,6 +122,8 @@ int main(int argc, char** argv) {
     int errorPoints = 0;
     const char* dumpPath = nullptr;
     std::uint64_t pathSeed = 2026;
+    bake::GradientKind gradients = bake::GradientKind::Lattice; // the bake's default, kept where measured
+    bool measuredGradients = true;
     for (int i = 1; i < argc; ++i) {
         if (std::strcmp(argv[i], "--samples") == 0 && i + 1 < argc) samples = std::strtoull(argv[++i], nullptr, 10);
         else if (std::strcmp(argv[i], "--threads") == 0 && i + 1 < argc) threads = std::atoi(argv[++i]);
@@ -134,8 +138,13 @@ int main(int argc, char** argv) {
         else if (std::strcmp(argv[i], "--tolerance") == 0 && i + 1 < argc) tolerance = std::atof(argv[++i]);
         else if (std::strcmp(argv[i], "--path-seed") == 0 && i + 1 < argc) pathSeed = std::strtoull(argv[++i], nullptr, 10);
         else if (std::strcmp(argv[i], "--dump") == 0 && i + 1 < argc) dumpPath = argv[++i];
+        else if (std::strcmp(argv[i], "--gradients") == 0 && i + 1 < argc && std::strcmp(argv[i + 1], "lattice") == 0) gradients = bake::GradientKind::Lattice, ++i;
+        else if (std::strcmp(argv[i], "--gradients") == 0 && i + 1 < argc && std::strcmp(argv[i + 1], "capture") == 0) gradients = bake::GradientKind::Capture, ++i;
+        else if (std::strcmp(argv[i], "--gradients") == 0 && i + 1 < argc && std::strcmp(argv[i + 1], "none") == 0) gradients = bake::GradientKind::None, ++i;
+        else if (std::strcmp(argv[i], "--gradient-bricks") == 0 && i + 1 < argc && std::strcmp(argv[i + 1], "all") == 0) measuredGradients = false, ++i;
+        else if (std::strcmp(argv[i], "--gradient-bricks") == 0 && i + 1 < argc && std::strcmp(argv[i + 1], "measured") == 0) measuredGradients = true, ++i;
         else {
-            std::fprintf(stderr, "usage: study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N] [--levels N] [--target-error E] [--max-probes N] [--baked-lights] [--error-points N] [--threads T] [--tolerance T] [--path-seed N] [--dump FILE.csv]\n");
+            std::fprintf(stderr, "usage: study_dynamic [--samples N] [--spacing METRES] [--cube-res N] [--bounces N] [--levels N] [--target-error E] [--max-probes N] [--baked-lights] [--error-points N] [--threads T] [--tolerance T] [--path-seed N] [--gradients none|lattice|capture] [--gradient-bricks measured|all] [--dump FILE.csv]\n");
             return 2;
         }
     }
@@ -154,7 +163,8 @@ int main(int argc, char** argv) {
         o.targetError = targetError;
         o.maxProbes = maxProbes;
         o.sparse = true;
-        o.gradients = bake::GradientKind::Lattice;
+        o.gradients = gradients;
+        o.measuredGradients = measuredGradients;
         o.errorPoints = errorPoints;
         bake::BakeReport report;
         const auto t0 = std::chrono::steady_clock::now();
@@ -235,10 +245,17 @@ int main(int argc, char** argv) {
         for (int g : group) ++counts[g];
         std::size_t levelProbes = 0;
         for (const bake::LevelReport& l : report.levels) levelProbes += l.probes;
-        std::printf("Level at %.3g m%s, sparse, lattice gradients, %s, %zu finer levels (target %.0f%%): %zu + %zu probes, %zu file bytes, bake %.1f s%s; %zu sphere positions, %zu points "
+        const bake::BakeReport::GradientKeep& keep = report.gradientKeep;
+        const std::string gradientText = gradients == bake::GradientKind::None ? "no gradients"
+                                         : std::string(bake::gradientKindName(gradients)) + " gradients" +
+                                               (keep.measured ? " (kept in " + std::to_string(keep.kept) + " of " + std::to_string(keep.bricks) + " bricks; error " +
+                                                                    std::to_string(100 * keep.errorWith).substr(0, 4) + "% with all, " +
+                                                                    std::to_string(100 * keep.errorWithout).substr(0, 4) + "% with none)"
+                                                              : " (every brick)");
+        std::printf("Level at %.3g m%s, sparse, %s, %s, %zu finer levels (target %.0f%%): %zu + %zu probes, %zu file bytes, bake %.1f s%s; %zu sphere positions, %zu points "
                     "(%d next to a wall, %d in a doorway, %d outside the lattice, %d in the open); reference %llu samples "
                     "per point (%.0f s)\n\n",
-                    report.options.spacing, report.candidates.empty() ? "" : " (searched)", bakedLights ? "every light baked" : "runtime lights as the scene marks them",
+                    report.options.spacing, report.candidates.empty() ? "" : " (searched)", gradientText.c_str(), bakedLights ? "every light baked" : "runtime lights as the scene marks them",
                     report.levels.size(), 100 * report.options.targetError, report.probes, levelProbes, fileBytes, bakeSeconds,
                     report.errorPoints ? (", the bake's own estimate " + std::to_string(report.meanRelativeErrorLeakAware * 100).substr(0, 5) + "% mean, " +
                                           std::to_string(report.p95RelativeErrorLeakAware * 100).substr(0, 5) + "% p95 at " + std::to_string(report.errorPoints) + " points").c_str() : "",
@@ -265,6 +282,7 @@ int main(int argc, char** argv) {
         };
         for (const Row row : {Row{false, false, false}, Row{true, false, false}, Row{false, true, false}, Row{true, true, false},
                               Row{false, false, true}, Row{false, true, true}}) {
+            if (row.gradients && !volume.field().hasGradients) continue;
             runtime::SampleOptions so;
             so.gradients = row.gradients;
             so.leakAware = row.leakAware;
@@ -297,13 +315,12 @@ int main(int argc, char** argv) {
         }
         if (dumpPath) {
             // One row per point, for finding where the error is: the reference, the runtime's
-            // default (trilinear + leak-aware) total and its baked layer, and the runtime
+            // default (leak-aware, the bake's gradients if any) total and its baked layer, and the runtime
             // lights' direct light shadowed exactly at the point (luminance-free RGB means).
             std::FILE* f = std::fopen(dumpPath, "w");
             if (!f) throw std::runtime_error(std::string(dumpPath) + ": cannot open for writing");
             std::fprintf(f, "group,x,y,z,nx,ny,nz,reference,total,baked,exact_lights,trilinear_total,floor\n");
             runtime::SampleOptions total, baked, trilinear;
-            total.gradients = baked.gradients = trilinear.gradients = false; // the rows above' default bake has none
             baked.layer = runtime::Layer::Baked;
             trilinear.leakAware = false;
             auto avg = [](const glm::dvec3& v) { return (v.x + v.y + v.z) / 3.0; };

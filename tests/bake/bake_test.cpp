@@ -157,6 +157,62 @@ TEST(Bake, DeterministicWhateverTheThreadCount) {
     EXPECT_EQ(one, two);
 }
 
+// Note [Gradient keep] (gradients.cpp): gradients stay only in the bricks where captures in
+// their cells show them lowering the error, and in the file only if that pays over the field.
+// On the Cornell box at 0.1 m (lattice gradients) the bake measures every brick, keeps some
+// and drops some (measured: 5 of 8); a dropped brick's gradients are all zero and a kept
+// one's are not; the error at the points as kept is at most the lower of "every brick" and
+// "none" plus kCoupling (a brick's gradients also reach the cells below its lower faces,
+// which its decision does not see, and a brick gaining less than 5% drops them: measured
+// 14.0% against 13.9% with all and 15.9% with none; 0.5 points leaves room); with
+// measuredGradients off nothing is measured and every probe keeps its gradient. In a closed
+// furnace the radiance is uniform, so no brick's gradients help and the field has none.
+TEST(Bake, GradientsStayOnlyWhereTheyHelp) {
+    constexpr double kCoupling = 0.005;
+    const test::TracedScene traced("cornell_box");
+    bake::BakeOptions o = test::bakeOptions(0.1, 8, 2);
+    o.gradients = bake::GradientKind::Lattice;
+    bake::BakeReport r;
+    const lattice::ProbeField f = bake::bake(traced.tracer, o, r);
+    const bake::BakeReport::GradientKeep& k = r.gradientKeep;
+    std::printf("[ measure  ] cornell_box 0.1 m: gradients kept in %zu of %zu bricks; error %.4f with all, %.4f with none, %.4f as kept\n",
+                k.kept, k.bricks, k.errorWith, k.errorWithout, k.errorKept);
+    ASSERT_TRUE(k.measured);
+    EXPECT_GT(k.bricks, 0u);
+    EXPECT_LE(k.bricks, f.bricks.size());
+    EXPECT_GT(k.kept, 0u);
+    EXPECT_LT(k.kept, k.bricks);
+    EXPECT_LE(k.errorKept, std::min(k.errorWith, k.errorWithout) + kCoupling);
+    ASSERT_TRUE(f.hasGradients);
+    std::size_t nonZero = 0;
+    const std::size_t perBrick = lattice::kProbesPerBrick * std::size_t(f.coefficientCount()) * 9;
+    for (std::size_t b = 0; b < f.bricks.size(); ++b)
+        nonZero += std::any_of(f.gradients.begin() + std::ptrdiff_t(b * perBrick), f.gradients.begin() + std::ptrdiff_t((b + 1) * perBrick),
+                               [](float g) { return g != 0.0f; });
+    EXPECT_EQ(nonZero, k.kept);
+
+    o.measuredGradients = false;
+    bake::BakeReport all;
+    const lattice::ProbeField fa = bake::bake(traced.tracer, o, all);
+    EXPECT_FALSE(all.gradientKeep.measured);
+    EXPECT_TRUE(all.levels.empty());
+    std::size_t zero = 0;
+    for (std::size_t i = 0; i < fa.probeCapacity(); ++i)
+        if (fa.inLattice(i) && (fa.flags[i] & lattice::kProbeValid))
+            zero += std::all_of(fa.gradientOf(i), fa.gradientOf(i) + fa.coefficientCount() * 9, [](float g) { return g == 0.0f; });
+    EXPECT_EQ(zero, 0u);
+
+    const test::TracedScene furnace(test::furnace(0.5, 1.0));
+    bake::BakeOptions fo = test::bakeOptions(0.5, 8, 2);
+    fo.gradients = bake::GradientKind::Capture;
+    bake::BakeReport fr;
+    const lattice::ProbeField ff = bake::bake(furnace.tracer, fo, fr);
+    EXPECT_TRUE(fr.gradientKeep.measured);
+    EXPECT_EQ(fr.gradientKeep.kept, 0u);
+    EXPECT_FALSE(ff.hasGradients);
+    EXPECT_TRUE(ff.gradients.empty());
+}
+
 // The bounce passes' caches change the cost, not the result. The light cache gives the same
 // bytes as shading every hit (with it, without it, and under a budget it does not fit); the
 // hit replay (Note [Hit replay], capture_pass.cpp), the default when it fits, the same SH to

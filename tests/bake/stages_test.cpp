@@ -172,6 +172,7 @@ TEST(CaptureGradient, PointLightMatchesTheAnalyticDerivative) {
     bake::BakeOptions o = test::bakeOptions(0.5, 8, 0);
     o.order = 2;
     o.gradients = bake::GradientKind::Capture;
+    o.measuredGradients = false; // every probe's gradient is checked
     bake::BakeReport report;
     const lattice::ProbeField f = bake::bake(ts.tracer, o, report);
     ASSERT_TRUE(f.hasGradients);

@@ -561,8 +561,8 @@ TEST_F(Cli, DefaultBakeRefinesToTheQualitysTarget) {
 TEST_F(Cli, VizRendersEveryMode) {
     const std::string scene = std::string(NIMBUS_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.json";
     const std::string probes = (dir / "cb.nprobe").string(), flat = (dir / "flat.nprobe").string();
-    ASSERT_EQ(run("bake " + scene + " -o " + probes + " --quality draft --gradients capture --error-points 0").exitCode, 0);
-    ASSERT_EQ(run("bake " + scene + " -o " + flat + " --quality draft --error-points 0").exitCode, 0);
+    ASSERT_EQ(run("bake " + scene + " -o " + probes + " --quality draft --gradients capture --gradient-bricks all --error-points 0").exitCode, 0);
+    ASSERT_EQ(run("bake " + scene + " -o " + flat + " --quality draft --gradients none --error-points 0").exitCode, 0);
     for (const char* mode : {"spheres", "slice", "gradients", "validity", "levels"}) {
         const std::string png = (dir / (std::string(mode) + ".png")).string();
         const Result r = runWithDisplay("viz " + probes + " -o " + png + " --mode " + mode + " --size 160x120 --json");
@@ -581,21 +581,23 @@ TEST_F(Cli, VizRendersEveryMode) {
     EXPECT_NE(missing.out.find("none.nprobe"), std::string::npos) << missing.out;
 }
 
-// `--gradient-study` bakes the same scene without gradients, with each kind and at half the
-// spacing, and reports each one's error at the same points, trilinear and leak-aware (the
-// runtime's default): four entries, the half spacing with at least four times the probes, and
-// its "none" entry at the main bake's spacing equal to the main bake's own report there.
+// `--gradient-study` bakes the same scene without gradients, with each kind (kept where
+// measured), with capture gradients on every brick and at half the spacing, and reports each
+// one's error at the same points, trilinear and leak-aware (the runtime's default): five
+// entries, the half spacing with at least four times the probes, and its "none" entry at the
+// main bake's spacing equal to the main bake's own report there (baked without gradients).
 TEST_F(Cli, GradientStudyReportsEachVariantTrilinearAndLeakAware) {
     const std::string scene = std::string(NIMBUS_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.json";
     const std::string out = (dir / "g.nprobe").string(), report = (dir / "g.json").string();
-    const Result r = run("bake " + scene + " -o " + out + " --quality draft --error-points 16 --gradient-study --report " + report);
+    const Result r = run("bake " + scene + " -o " + out + " --quality draft --gradients none --error-points 16 --gradient-study --report " + report);
     ASSERT_EQ(r.exitCode, 0) << r.out;
     EXPECT_NE(r.out.find("leak-aware mean"), std::string::npos) << r.out;
     const nlohmann::json j = nlohmann::json::parse(std::ifstream(report));
     const nlohmann::json& study = j["gradient_study"];
-    ASSERT_EQ(study.size(), 4u);
+    ASSERT_EQ(study.size(), 5u);
     for (const auto& v : study) EXPECT_TRUE(v.contains("leak_aware_p95_relative_error")) << v.dump();
-    EXPECT_GE(study[3]["probes"].get<int>(), 4 * study[0]["probes"].get<int>());
+    EXPECT_EQ(study[3]["gradients"], "capture, every brick");
+    EXPECT_GE(study[4]["probes"].get<int>(), 4 * study[0]["probes"].get<int>());
     EXPECT_NEAR(study[0]["leak_aware_mean_relative_error"].get<double>(), j["error_estimate"]["leak_aware_mean_relative_error"].get<double>(), 1e-9);
     EXPECT_NEAR(study[0]["mean_relative_error"].get<double>(), j["error_estimate"]["mean_relative_error"].get<double>(), 1e-9);
 }
@@ -660,7 +662,7 @@ TEST_F(Cli, ViewScreenshotsAndTheObjectsShading) {
     constexpr double kRmse = 4.0;
     const std::string scene = std::string(NIMBUS_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.json";
     const std::string probes = (dir / "cb.nprobe").string();
-    ASSERT_EQ(run("bake " + scene + " -o " + probes + " --quality draft --gradients capture --error-points 0").exitCode, 0);
+    ASSERT_EQ(run("bake " + scene + " -o " + probes + " --quality draft --gradients capture --gradient-bricks all --error-points 0").exitCode, 0);
     const std::string common = "view " + scene + " --probes " + probes + " --frames 2 --size 160x120 --json --camera 0.28,0.3,1.5,0.28,0.25,0.28,40";
     const std::string a = (dir / "a.png").string(), b = (dir / "b.png").string();
     const Result ra = runWithDisplay(common + " --object-at 0.12,0.08,0.4 --screenshot " + a);

@@ -29,6 +29,7 @@ TEST(Export, ReadsBackWithTheSameValues) {
     bake::BakeOptions o = test::bakeOptions(0.5, 8, 80); // run to the tolerance: E = π/(1 − ρ)
     o.tolerance = 2e-4;
     o.gradients = bake::GradientKind::Lattice;
+    o.measuredGradients = false; // every probe's gradient is exported
     const lattice::ProbeField f = test::bakeField(t, o);
     const auto dir = test::scratchDir("bake-export");
     exporter::writeVdb(dir / "f.vdb", f);

@@ -229,6 +229,7 @@ TEST(LightLayers, RuntimeAgreesWithTheBakesSampler) {
     const test::TracedScene traced(tableScene(0.6, true));
     bake::BakeOptions o = layerOptions(2);
     o.gradients = bake::GradientKind::Lattice;
+    o.measuredGradients = false; // on every probe: the samplers' agreement is the subject
     const lattice::ProbeField f = test::bakeField(traced.tracer, o);
     const runtime::ProbeVolume volume{lattice::ProbeField(f)};
     SplitMix64 rng(3);
@@ -447,6 +448,7 @@ TEST(LightLayers, AreaLightsAsLayersAreExactAndBeatBakingThem) {
     for (float v : f.sh) ASSERT_EQ(v, 0.0f); // nothing baked: the lights are the layers, the surfaces black
     bake::BakeOptions withGradients = layerOptions(0);
     withGradients.gradients = bake::GradientKind::Capture;
+    withGradients.measuredGradients = false; // every probe's gradient is checked
     const lattice::ProbeField fg = test::bakeField(black.tracer, withGradients);
     for (float v : fg.gradients) ASSERT_EQ(v, 0.0f); // nor the lights' texels in the capture gradients
     const runtime::ProbeVolume volume{lattice::ProbeField(f)};

@@ -30,6 +30,7 @@ const lattice::ProbeField& cornellField() {
         const scene::RayTracer& t = traced.tracer;
         bake::BakeOptions o = test::bakeOptions(0.1, 8, 2);
         o.gradients = bake::GradientKind::Lattice;
+        o.measuredGradients = false; // on every probe: the samplers' agreement is the subject
         return test::bakeField(t, o);
     }();
     return f;

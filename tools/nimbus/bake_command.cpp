@@ -1,5 +1,5 @@
 // `nimbus bake SCENE -o OUT.nprobe [--spacing S] [--order N] [--cube-res R] [--bounces K]
-//  [--tolerance T] [--gradients none|lattice|capture] [--sparse] [--threads N] [--seed N]
+//  [--tolerance T] [--gradients none|lattice|capture] [--gradient-bricks measured|all] [--sparse] [--threads N] [--seed N]
 //  [--max-memory SIZE] [--quality draft|default|high] [--levels N] [--target-error E]
 //  [--max-probes N] [--time-budget S] [--require-target] [--vdb F] [--vtk F] [--report F.json]`
 #include "commands.h"
@@ -28,7 +28,7 @@ namespace nimbus::tools {
 namespace {
 
 struct BakeArgs {
-    std::string scene, output, vdb, vtk, report, gradients = "none", quality = "default", maxMemory;
+    std::string scene, output, vdb, vtk, report, gradients = "lattice", gradientBricks = "measured", quality = "default", maxMemory;
     // Unset means "from --quality"; a value given must be in its documented range.
     std::optional<double> spacing, tolerance, targetError;
     std::optional<int> cubeRes, bounces, levels;
@@ -99,6 +99,10 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
                                {"probes", l.probes}, {"captures", l.captures}, {"mean_cell_error", l.meanCellError},
                                {"worst_cell_error", l.worstCellError}, {"worst_unrefined_error", l.worstUnrefinedError},
                                {"budget_reached", l.budgetReached}, {"budget", l.budget}, {"rays", l.rays}, {"seconds", l.seconds}});
+    if (r.gradientKeep.measured)
+        j["gradient_bricks"] = {{"measured", r.gradientKeep.bricks}, {"kept", r.gradientKeep.kept}, {"points", r.gradientKeep.points},
+                                {"error_with", r.gradientKeep.errorWith}, {"error_without", r.gradientKeep.errorWithout},
+                                {"error_kept", r.gradientKeep.errorKept}, {"rays", r.gradientKeep.rays}, {"seconds", r.gradientKeep.seconds}};
     if (!r.candidates.empty()) {
         nlohmann::json& search = j["target_search"] = nlohmann::json::array();
         for (const auto& c : r.candidates)
@@ -159,6 +163,7 @@ void runBake(const BakeArgs& a) {
     o.timeBudget = a.timeBudget.value_or(0.0);
     o.maxMemory = parseSize(a.maxMemory);
     o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
+    o.measuredGradients = a.gradientBricks == "measured";
     o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
     if (a.threads < 0) throw InvalidArgument("--threads: expected 0 (all cores) or more, got " + std::to_string(a.threads));
     // Every output checked before any work (folders, collisions, the scene itself), and
@@ -218,11 +223,14 @@ void runBake(const BakeArgs& a) {
             const char* name;
             bake::GradientKind kind;
             double spacingScale;
+            bool measured = true; // BakeOptions::measuredGradients
         };
         for (const Variant v : {Variant{"none", bake::GradientKind::None, 1.0}, Variant{"lattice", bake::GradientKind::Lattice, 1.0},
-                                Variant{"capture", bake::GradientKind::Capture, 1.0}, Variant{"none, half spacing", bake::GradientKind::None, 0.5}}) {
+                                Variant{"capture", bake::GradientKind::Capture, 1.0}, Variant{"capture, every brick", bake::GradientKind::Capture, 1.0, false},
+                                Variant{"none, half spacing", bake::GradientKind::None, 0.5}}) {
             bake::BakeOptions vo = o;
             vo.gradients = v.kind;
+            vo.measuredGradients = v.measured;
             vo.spacing = field.layout.spacing * v.spacingScale;
             vo.levels = r.options.levels; // as the bake refined, though its spacing is now given
             vo.errorPoints = 0;
@@ -265,6 +273,10 @@ void runBake(const BakeArgs& a) {
                 field.layout.spacing, field.bricks.size());
     std::printf("  probes     %zu baked, %zu skipped (sparse, %s saved), %zu invalid (%zu filled), %zu relocated\n", r.probes,
                 r.skippedProbes, mib(r.memorySaved).c_str(), r.invalidProbes, r.filledProbes, r.relocatedProbes);
+    if (r.gradientKeep.measured)
+        std::printf("  gradients  kept in %zu of %zu bricks (error at %zu points in their cells: %.1f%% with every brick's, %.1f%% with none, %.1f%% as kept; %.2f s)\n",
+                    r.gradientKeep.kept, r.gradientKeep.bricks, r.gradientKeep.points, 100 * r.gradientKeep.errorWith,
+                    100 * r.gradientKeep.errorWithout, 100 * r.gradientKeep.errorKept, r.gradientKeep.seconds);
     for (const auto& l : r.levels)
         std::printf("  level %d    %.4g m: %zu of %zu cells refined (cell error %.1f%% mean, %.1f%% worst%s), %zu probes, %zu captures, %.2f s\n",
                     l.level, l.spacing, l.refined, l.candidates, 100 * l.meanCellError, 100 * l.worstCellError,
@@ -319,8 +331,11 @@ void addBakeCommand(CLI::App& app) {
     b->add_option("--supersample", a->supersample, "Jittered rays per texel per axis (default 1)");
     b->add_option("--bounces", a->bounces, "Most radiosity passes after the direct pass, 0 to 1000; they stop at --tolerance (default: from --quality)");
     b->add_option("--tolerance", a->tolerance, "Stop when probe irradiance changes less than this, in [0, 1) (default: from --quality)");
-    b->add_option("--gradients", a->gradients, "Per-probe gradients: none, lattice or capture")
+    b->add_option("--gradients", a->gradients, "Per-probe gradients: none, lattice (default) or capture; kept only where they measurably help unless --gradient-bricks all")
         ->check(CLI::IsMember({"none", "lattice", "capture"}));
+    b->add_option("--gradient-bricks", a->gradientBricks,
+                  "With --gradients: measured (keep them only in the bricks where they lower the error measured at captures in the brick's cells) or all")
+        ->check(CLI::IsMember({"measured", "all"}));
     b->add_flag("--sparse", a->sparse, "Allocate only bricks near geometry or in probe volumes");
     b->add_option("--threads", a->threads, "Worker threads (0 = all cores); results do not depend on it");
     b->add_option("--seed", a->seed, "Random seed (default 1)");

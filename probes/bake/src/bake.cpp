@@ -43,6 +43,7 @@ std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& fi
     params["bounces"] = o.bounces;
     params["tolerance"] = o.tolerance;
     params["gradients"] = gradientKindName(o.gradients);
+    if (o.gradients != GradientKind::None) params["gradient_bricks"] = o.measuredGradients ? "measured" : "all";
     params["sparse"] = o.sparse;
     params["seed"] = o.seed;
     params["quality"] = qualityName(o.quality);
@@ -203,13 +204,19 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
     }
     report.filledProbes = dilate(field, ctx.probes);
 
-    // 6. Gradients, only when asked.
+    // 6. Gradients, only when asked, and kept only where they help (Note [Gradient keep]).
     if (o.gradients == GradientKind::Lattice) {
         latticeGradients(field, ctx.probes);
     } else if (o.gradients == GradientKind::Capture) {
         const PassReport pr = captureGradients(ctx, bounceRadiance(tracer, state.gather, o.seed), int(report.passes.size()), residual, field);
         report.passes.push_back(pr);
         report.rays += pr.rays;
+    }
+    if (field.hasGradients && o.measuredGradients) { // only in the bricks where they help
+        const auto keepStart = Clock::now();
+        report.gradientKeep = keepGradientsWhereTheyHelp(ctx, state.gather, field);
+        report.gradientKeep.seconds = seconds(keepStart);
+        report.rays += report.gradientKeep.rays;
     }
 
     // 7. Finer levels where the lattice interpolates worse than the target.

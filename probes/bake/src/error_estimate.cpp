@@ -5,6 +5,8 @@
 #include <nimbus/core/sampling.h>
 #include <nimbus/cubemap/capture.h>
 #include <nimbus/reference/path_tracer.h>
+#include <nimbus/lattice/runtime_light.h>
+#include <nimbus/sh/convolution.h>
 #include <nimbus/sh/projection.h>
 
 #include <glm/geometric.hpp>
@@ -220,6 +222,28 @@ double percentile95(std::vector<double> v) {
 
 double relativeError(const glm::dvec3& value, const glm::dvec3& reference, double floor) {
     return referenceNoise(value - reference, reference, floor);
+}
+
+AxisIrradiance axisIrradiance(const lattice::ProbeField& field, const ProbeCapture& c, const SampleOptions& options) {
+    static constexpr std::array<glm::dvec3, 6> kAxes = {glm::dvec3(1, 0, 0), glm::dvec3(-1, 0, 0), glm::dvec3(0, 1, 0),
+                                                        glm::dvec3(0, -1, 0), glm::dvec3(0, 0, 1), glm::dvec3(0, 0, -1)};
+    AxisIrradiance out;
+    sh::RadianceSH s(field.order);
+    for (std::size_t k = 0; k < s.size(); ++k) s[k] = c.sh[k];
+    for (std::size_t a = 0; a < 6; ++a) {
+        glm::dvec3 e = sh::irradiance(s, kAxes[a]);
+        for (std::size_t l = 0; l < field.runtimeLights.size(); ++l)
+            e += double(c.visibility[l]) * glm::dvec3(lattice::directIrradiance(field.runtimeLights[l], glm::vec3(c.position), glm::vec3(kAxes[a])));
+        out.truth[a] = e;
+        out.interpolated[a] = sampleIrradiance(field, c.position, kAxes[a], options);
+    }
+    return out;
+}
+
+double axisError(const AxisIrradiance& e, double floor) {
+    double sum = 0.0;
+    for (std::size_t a = 0; a < 6; ++a) sum += relativeError(e.interpolated[a], e.truth[a], floor);
+    return sum / 6.0;
 }
 
 double referenceNoise(const glm::dvec3& standardError, const glm::dvec3& reference, double floor) {

@@ -1,12 +1,17 @@
 // Stage: per-probe gradients (nimbus/bake/gradients.h).
 #include <nimbus/bake/gradients.h>
 
+#include <nimbus/bake/error_estimate.h>
 #include <nimbus/core/frame.h>
+#include <nimbus/core/random.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/cubemap.h>
 
 #include <glm/geometric.hpp>
 
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -116,6 +121,111 @@ PassReport captureGradients(const CaptureContext& ctx, const cubemap::SurfaceRad
     for (std::size_t i : ctx.probes) pr.rays += rays[i];
     pr.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return pr;
+}
+
+// Note [Gradient keep]
+// Whether a brick of level 0 keeps its gradients is measured where receivers could be: at
+// kKeepPoints points drawn uniformly in the brick's cells (seeded per brick), each captured as
+// a probe would be there (captureProbe: relocated out of geometry, or dropped). At each, the
+// bake report's relative irradiance error along ±X, ±Y, ±Z (runtime lights included, with the
+// runtime's default leak-aware sampling) of the field with every brick's gradients and with
+// none, against the capture, floored at 10% of the points' mean irradiance. A brick keeps its
+// gradients if they lower its points' summed error by kGradientGain of it and by
+// kGradientMinGain per point; otherwise (or without a valid point) they are zeroed, which
+// samples exactly as none (Note [Bounded gradients], lattice/probe_field.h). The field is left
+// without gradients if, as kept, they do not lower the mean error over all the points by
+// kFieldGain (their bytes and the batch kernel's speed are paid by the whole file). A brick's gradients also reach the cells just
+// below its lower faces; every brick is measured with all the others' gradients and the
+// decisions are applied together, so the result depends on no order.
+namespace {
+constexpr int kKeepPoints = 16;
+// A brick's gradients must buy 5% of its points' error: less is within what 16 points resolve.
+constexpr double kGradientGain = 0.05;
+// ... and 0.1 points of relative error per point, so that a field interpolated exactly (a
+// closed furnace: errors of float rounding) keeps none.
+constexpr double kGradientMinGain = 1e-3;
+// The field keeps any only if, as kept, they lower the mean error at all the points by 5%:
+// a file with gradients holds 36 bytes per coefficient more a probe (×4 the SH) and samples
+// at half the batch kernel's speed (docs/benchmarks.md), which a smaller gain does not pay for.
+constexpr double kFieldGain = 0.05;
+constexpr std::uint64_t kKeepKeySpace = 0xFFull << 56; // captureProbe keys apart from every level's probes
+} // namespace
+
+BakeReport::GradientKeep keepGradientsWhereTheyHelp(const CaptureContext& ctx, const lattice::ProbeField& gather, lattice::ProbeField& field) {
+    BakeReport::GradientKeep out;
+    out.measured = true;
+    const lattice::LatticeLayout& L = field.layout;
+    const std::size_t bricks = field.bricks.size();
+    const std::size_t points = bricks * kKeepPoints;
+    std::vector<ProbeCapture> captures(points);
+    std::vector<std::uint8_t> drawn(points, 0);
+    tbb::parallel_for(std::size_t(0), points, [&](std::size_t j) {
+        const std::size_t b = j / kKeepPoints;
+        SplitMix64 rng(streamSeed(ctx.options.seed ^ kKeepKeySpace, j));
+        glm::dvec3 u;
+        for (int a = 0; a < 3; ++a) {
+            const int lo = field.bricks[b][a] * lattice::kBrickSize, hi = std::min(lo + lattice::kBrickSize, L.dims[a] - 1);
+            if (hi <= lo && L.dims[a] > 1) return; // the brick holds only the lattice's last probes on this axis: no cell
+            u[a] = double(lo) + rng.uniform() * double(std::max(0, hi - lo));
+        }
+        const glm::dvec3 pos = L.origin + u * L.spacing;
+        captures[j] = captureProbe(ctx, gather, pos, L.spacing, kKeepKeySpace ^ std::uint64_t(j));
+        drawn[j] = 1;
+    });
+    std::vector<AxisIrradiance> with(points);
+    std::vector<double> without(points, 0.0);
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (std::size_t j = 0; j < points; ++j) {
+        if (!drawn[j] || !(captures[j].flags & lattice::kProbeValid)) continue;
+        const AxisIrradiance e = axisIrradiance(field, captures[j], {true, true, Layer::Total});
+        with[j] = e;
+        for (const glm::dvec3& t : e.truth) sum += (t.x + t.y + t.z) / 3.0, ++count;
+    }
+    const double floor = count > 0 ? 0.1 * sum / double(count) : 0.0;
+    const std::size_t perBrick = lattice::kProbesPerBrick * std::size_t(field.coefficientCount()) * 9;
+    std::vector<std::uint8_t> keep(bricks, 0);
+    std::size_t valid = 0;
+    for (std::size_t b = 0; b < bricks; ++b) {
+        double sumWith = 0.0, sumWithout = 0.0;
+        std::size_t n = 0;
+        for (std::size_t j = b * kKeepPoints; j < (b + 1) * kKeepPoints; ++j) {
+            if (!drawn[j] || !(captures[j].flags & lattice::kProbeValid)) continue;
+            const double ew = axisError(with[j], floor);
+            const double en = axisError(axisIrradiance(field, captures[j], {false, true, Layer::Total}), floor);
+            sumWith += ew;
+            sumWithout += en;
+            ++n;
+        }
+        if (n == 0) continue;
+        ++out.bricks;
+        valid += n;
+        out.errorWith += sumWith;
+        out.errorWithout += sumWithout;
+        keep[b] = sumWithout - sumWith > std::max(kGradientGain * sumWithout, kGradientMinGain * double(n));
+        out.kept += keep[b];
+    }
+    for (std::size_t b = 0; b < bricks; ++b)
+        if (!keep[b]) std::fill_n(field.gradients.begin() + std::ptrdiff_t(b * perBrick), perBrick, 0.0f);
+    for (std::size_t j = 0; j < points; ++j) {
+        out.rays += captures[j].rays;
+        if (drawn[j] && (captures[j].flags & lattice::kProbeValid))
+            out.errorKept += axisError(axisIrradiance(field, captures[j], {true, true, Layer::Total}), floor);
+    }
+    if (valid > 0) {
+        out.errorWith /= double(valid);
+        out.errorWithout /= double(valid);
+        out.errorKept /= double(valid);
+    }
+    out.points = valid;
+    // The field keeps them only if they pay for themselves over it (kFieldGain).
+    if (out.kept == 0 || !(out.errorKept < (1.0 - kFieldGain) * out.errorWithout)) {
+        field.hasGradients = false;
+        field.gradients.clear();
+        out.kept = 0;
+        out.errorKept = out.errorWithout;
+    }
+    return out;
 }
 
 } // namespace nimbus::bake

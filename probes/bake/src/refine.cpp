@@ -4,13 +4,10 @@
 #include <nimbus/bake/dilate.h>
 #include <nimbus/bake/error_estimate.h>
 #include <nimbus/bake/sample.h>
-#include <nimbus/lattice/runtime_light.h>
-#include <nimbus/sh/convolution.h>
 
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <array>
 #include <chrono>
 #include <cmath>
 #include <numeric>
@@ -21,8 +18,6 @@ namespace nimbus::bake {
 
 namespace {
 
-constexpr std::array<glm::dvec3, 6> kAxes = {glm::dvec3(1, 0, 0), glm::dvec3(-1, 0, 0), glm::dvec3(0, 1, 0),
-                                             glm::dvec3(0, -1, 0), glm::dvec3(0, 0, 1), glm::dvec3(0, 0, -1)};
 // Largest brick table of a finer level (entries): refinement stops at a level above it.
 constexpr std::uint64_t kMaxLevelBrickTable = 1ull << 24;
 
@@ -30,35 +25,7 @@ std::uint64_t linear(const glm::ivec3& q, const glm::ivec3& dims) {
     return std::uint64_t(q.x) + std::uint64_t(dims.x) * (std::uint64_t(q.y) + std::uint64_t(dims.y) * std::uint64_t(q.z));
 }
 
-// The capture's irradiance along the six axes with its runtime lights' direct light, and what
-// `field` interpolates there (the runtime's default: leak-aware, total).
-struct AxisIrradiance {
-    std::array<glm::dvec3, 6> truth, interpolated;
-};
-
-AxisIrradiance axisIrradiance(const lattice::ProbeField& field, const ProbeCapture& c) {
-    AxisIrradiance out;
-    sh::RadianceSH s(field.order);
-    for (std::size_t k = 0; k < s.size(); ++k) s[k] = c.sh[k];
-    const SampleOptions so{field.hasGradients, true, Layer::Total};
-    for (std::size_t a = 0; a < 6; ++a) {
-        glm::dvec3 e = sh::irradiance(s, kAxes[a]);
-        for (std::size_t l = 0; l < field.runtimeLights.size(); ++l)
-            e += double(c.visibility[l]) * glm::dvec3(lattice::directIrradiance(field.runtimeLights[l], glm::vec3(c.position), glm::vec3(kAxes[a])));
-        out.truth[a] = e;
-        out.interpolated[a] = sampleIrradiance(field, c.position, kAxes[a], so);
-    }
-    return out;
-}
-
 double meanRGB(const glm::dvec3& e) { return (e.x + e.y + e.z) / 3.0; }
-
-// The bake report's relative error (error_estimate.h), averaged over the axes.
-double cellError(const AxisIrradiance& e, double floor) {
-    double sum = 0.0;
-    for (std::size_t a = 0; a < 6; ++a) sum += relativeError(e.interpolated[a], e.truth[a], floor);
-    return sum / 6.0;
-}
 
 // What refineLevels keeps for one finer level besides the level itself.
 struct LevelState {
@@ -196,7 +163,7 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         tbb::parallel_for(std::size_t(0), cells.size(), [&](std::size_t c) {
             const glm::ivec3 q = 2 * cells[c] + 1;
             centres[c] = captureProbe(ctx, state.gather, L.position(q), L.spacing, key(q));
-            if (centres[c].flags & lattice::kProbeValid) irradiance[c] = axisIrradiance(field, centres[c]);
+            if (centres[c].flags & lattice::kProbeValid) irradiance[c] = axisIrradiance(field, centres[c], {field.hasGradients, true, Layer::Total});
         });
         if (floor < 0.0) {
             double sum = 0.0;
@@ -210,7 +177,7 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         for (std::size_t c = 0; c < cells.size(); ++c) {
             lr.rays += centres[c].rays;
             if (!(centres[c].flags & lattice::kProbeValid)) continue; // inside geometry: nothing to receive light there
-            error[c] = cellError(irradiance[c], floor);
+            error[c] = axisError(irradiance[c], floor);
             lr.meanCellError += error[c];
             lr.worstCellError = std::max(lr.worstCellError, error[c]);
             ++measured;

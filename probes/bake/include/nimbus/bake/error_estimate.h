@@ -18,6 +18,7 @@
 // Thread-safety: reentrant; makeErrorPoints runs the reference on the caller's task arena.
 #pragma once
 
+#include <nimbus/bake/capture_pass.h>
 #include <nimbus/bake/sample.h>
 #include <nimbus/lattice/probe_field.h>
 #include <nimbus/scene/ray_tracer.h>
@@ -79,6 +80,16 @@ ErrorEstimate estimateError(const lattice::ProbeField& field, const ErrorPoints&
 /// relative to the reference's mean RGB floored at `floor` [W/m²] (estimateError uses 10% of
 /// the points' mean irradiance; the refinement of nimbus/bake/refine.h the same of its cells).
 double relativeError(const glm::dvec3& value, const glm::dvec3& reference, double floor);
+/// A capture's irradiance along ±X, ±Y, ±Z with its runtime lights' direct light (`truth`),
+/// and what `field` interpolates there with `options` (`interpolated`): how the bake measures
+/// its own field against captures between probes (refine.h, Note [Gradient keep]).
+struct AxisIrradiance {
+    std::array<glm::dvec3, 6> truth, interpolated;
+};
+AxisIrradiance axisIrradiance(const lattice::ProbeField& field, const ProbeCapture& capture, const SampleOptions& options);
+/// relativeError averaged over the six axes.
+double axisError(const AxisIrradiance& e, double floor);
+
 /// A reference's relative noise on the same measure: its standard error (RGB) over √3,
 /// relative to its mean RGB floored at `floor` (what kReferenceNoiseTarget is compared with).
 double referenceNoise(const glm::dvec3& standardError, const glm::dvec3& reference, double floor);

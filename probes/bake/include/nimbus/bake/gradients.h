@@ -7,7 +7,11 @@
 //            (Annen et al. 2004; Note [Capture gradient] in docs/bake.md), plus central
 //            differences of the delta lights' closed-form SH
 //
-// Thread-safety: latticeGradients is serial; captureGradients runs on the caller's arena.
+// Either kind is then kept only in the bricks where it measurably lowers the error
+// (keepGradientsWhereTheyHelp, Note [Gradient keep]; BakeOptions::measuredGradients).
+//
+// Thread-safety: latticeGradients is serial; captureGradients and keepGradientsWhereTheyHelp
+// run on the caller's arena.
 #pragma once
 
 #include <nimbus/bake/capture_pass.h>
@@ -39,5 +43,11 @@ void addDeltaLightGradient(const scene::RayTracer& tracer, const glm::dvec3& poi
 /// reported as one more pass numbered `pass`.
 PassReport captureGradients(const CaptureContext& ctx, const cubemap::SurfaceRadiance& bounce, int pass, double residual,
                             lattice::ProbeField& field);
+
+/// Note [Gradient keep] (gradients.cpp): zeroes the gradients of every brick of `field` (level
+/// 0, gradients computed) where captures at random points in its cells, gathering from
+/// `gather`, do not show them lowering the error; drops them from a field where no brick
+/// keeps them. Deterministic: the points are seeded per brick.
+BakeReport::GradientKeep keepGradientsWhereTheyHelp(const CaptureContext& ctx, const lattice::ProbeField& gather, lattice::ProbeField& field);
 
 } // namespace nimbus::bake

@@ -38,7 +38,12 @@ struct BakeOptions {
     int supersample = 1;        ///< 1 to 8
     int bounces = -1;           ///< most radiosity passes after pass 0 (they stop at `tolerance`); −1 = from quality (16, 32, 64)
     double tolerance = -1.0;    ///< per-probe change (and change still to come) to stop at, capture_pass.h; −1 = from quality (0.02, 0.01, 0.005)
-    GradientKind gradients = GradientKind::None;
+    /// Lattice by default, kept only where measured to help (measuredGradients; docs/bake.md
+    /// "Gradients"): a bake where they do not is written without them.
+    GradientKind gradients = GradientKind::Lattice;
+    /// With gradients: keep them only in the bricks where they measurably reduce the error
+    /// (Note [Gradient keep], refine.h), or (false) on every probe.
+    bool measuredGradients = true;
     bool sparse = false;
     bool cacheBounceLights = true; ///< replay the bounce passes' hits, or keep the lights' irradiance at them, between passes (if it fits maxMemory)
     double sparseDistance = 0.0; ///< [m]; 0 = 1.5 × spacing
@@ -99,6 +104,16 @@ struct BakeReport {
     std::uint64_t peakMemory = 0;     ///< bytes (process peak resident set)
     std::vector<PassReport> passes;
     std::vector<LevelReport> levels; ///< finer levels, in order (empty for one level)
+    /// With gradients and BakeOptions::measuredGradients (Note [Gradient keep], gradients.cpp):
+    /// level 0's bricks measured (with a valid point), those that kept their gradients, the
+    /// valid points, and their mean error with every brick's gradients, with none and as kept.
+    struct GradientKeep {
+        bool measured = false;
+        std::size_t bricks = 0, kept = 0, points = 0;
+        double errorWith = 0.0, errorWithout = 0.0, errorKept = 0.0;
+        std::uint64_t rays = 0;
+        double seconds = 0.0;
+    } gradientKeep;
     bool converged = false;
     std::uint64_t rays = 0;
     double seconds = 0.0;
