@@ -3,6 +3,7 @@
 
 #include <nimbus/bake/dilate.h>
 #include <nimbus/bake/error_estimate.h>
+#include <nimbus/bake/gradients.h>
 #include <nimbus/bake/sample.h>
 
 #include <tbb/parallel_for.h>
@@ -26,6 +27,28 @@ std::uint64_t linear(const glm::ivec3& q, const glm::ivec3& dims) {
 }
 
 double meanRGB(const glm::dvec3& e) { return (e.x + e.y + e.z) / 3.0; }
+
+// Note [Refinement indicator]
+// What ranks a candidate cell is the larger of two errors at its centre capture: the field as
+// the runtime samples it, and the first-order prediction of its corners — each corner
+// extrapolated along its central-difference gradient in its level, L_c + ∇L_c · (x − P_c),
+// unbounded, with the same leak-aware weights. One point can flatter the trilinear blend:
+// where a cell straddles a wall, a doorway's jamb, a shadow's edge or a lamp's falloff, the
+// corners' errors cancel at the centre by chance as often as not. Their first-order
+// predictions do not cancel there — they disagree with the capture wherever the field bends
+// or breaks across the cell, and agree where it is linear, where trilinear is good too (an
+// a-posteriori indicator in the spirit of gradient-recovery error estimators).
+lattice::ProbeField indicatorField(const lattice::ProbeField& field, int parentLevel) {
+    lattice::ProbeField out = field;
+    lattice::ProbeField& p = out.level(std::size_t(parentLevel));
+    std::vector<std::size_t> slots;
+    for (std::size_t i = 0; i < p.probeCapacity(); ++i)
+        if (p.inLattice(i)) slots.push_back(i);
+    p.hasGradients = true;
+    p.gradients.assign(p.probeCapacity() * std::size_t(p.coefficientCount()) * 9, 0.0f);
+    latticeGradients(p, slots);
+    return out;
+}
 
 // What refineLevels keeps for one finer level besides the level itself.
 struct LevelState {
@@ -159,11 +182,16 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         auto key = [&](const glm::ivec3& q) { return (std::uint64_t(k) << 56) ^ linear(q, L.dims); };
         std::vector<ProbeCapture> centres(cells.size());
         std::vector<double> error(cells.size(), 0.0);
-        std::vector<AxisIrradiance> irradiance(cells.size());
+        std::vector<AxisIrradiance> irradiance(cells.size()), firstOrder(cells.size());
+        const lattice::ProbeField indicator = indicatorField(field, k - 1);
         tbb::parallel_for(std::size_t(0), cells.size(), [&](std::size_t c) {
             const glm::ivec3 q = 2 * cells[c] + 1;
             centres[c] = captureProbe(ctx, state.gather, L.position(q), L.spacing, key(q));
-            if (centres[c].flags & lattice::kProbeValid) irradiance[c] = axisIrradiance(field, centres[c], {field.hasGradients, true, Layer::Total});
+            if (!(centres[c].flags & lattice::kProbeValid)) return;
+            irradiance[c] = axisIrradiance(field, centres[c], {field.hasGradients, true, Layer::Total});
+            SampleOptions unbounded{true, true, Layer::Total};
+            unbounded.boundedGradients = false;
+            firstOrder[c] = axisIrradiance(indicator, centres[c], unbounded);
         });
         if (floor < 0.0) {
             double sum = 0.0;
@@ -177,7 +205,7 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         for (std::size_t c = 0; c < cells.size(); ++c) {
             lr.rays += centres[c].rays;
             if (!(centres[c].flags & lattice::kProbeValid)) continue; // inside geometry: nothing to receive light there
-            error[c] = axisError(irradiance[c], floor);
+            error[c] = std::max(axisError(irradiance[c], floor), axisError(firstOrder[c], floor)); // Note [Refinement indicator]
             lr.meanCellError += error[c];
             lr.worstCellError = std::max(lr.worstCellError, error[c]);
             ++measured;

@@ -91,7 +91,7 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
 
 // The probes' own SH (the baked layer), or with `sky` their sky layer, at the corners'
 // weights, added into `acc` (n² RGB, zeroed by the caller).
-void accumulateSH(const lattice::ProbeField& f, const SampleCorners& cs, bool useGradients, bool sky, glm::dvec3* acc) {
+void accumulateSH(const lattice::ProbeField& f, const SampleCorners& cs, bool useGradients, bool sky, glm::dvec3* acc, bool bounded = true) {
     const int n = f.coefficientCount();
     for (int c = 0; c < cs.count; ++c) {
         const std::size_t i = cs.index[c];
@@ -104,7 +104,7 @@ void accumulateSH(const lattice::ProbeField& f, const SampleCorners& cs, bool us
                 double v = double(s[3 * k + ch]);
                 if (g) { // Note [Bounded gradients]
                     v += double(g[9 * k + 3 * ch]) * dx.x + double(g[9 * k + 3 * ch + 1]) * dx.y + double(g[9 * k + 3 * ch + 2]) * dx.z;
-                    if (cs.cellCount > 0) {
+                    if (bounded && cs.cellCount > 0) {
                         double lo = double(f.shOf(cs.cell[0])[3 * k + ch]), hi = lo;
                         for (int e = 1; e < cs.cellCount; ++e) {
                             const double b = double(f.shOf(cs.cell[e])[3 * k + ch]);
@@ -119,9 +119,9 @@ void accumulateSH(const lattice::ProbeField& f, const SampleCorners& cs, bool us
     }
 }
 
-sh::RadianceSH bakedSH(const lattice::ProbeField& f, const SampleCorners& cs, bool useGradients, bool sky = false) {
+sh::RadianceSH bakedSH(const lattice::ProbeField& f, const SampleCorners& cs, bool useGradients, bool sky = false, bool bounded = true) {
     sh::RadianceSH out(f.order);
-    accumulateSH(f, cs, useGradients, sky, out.coefficients().data());
+    accumulateSH(f, cs, useGradients, sky, out.coefficients().data(), bounded);
     return out;
 }
 
@@ -153,7 +153,7 @@ SampleCorners sampleCorners(const lattice::ProbeField& field, const glm::dvec3& 
 sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
     const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
     const SampleCorners cs = corners(f, pos, normal, o);
-    sh::RadianceSH out = bakedSH(f, cs, o.gradients && f.hasGradients);
+    sh::RadianceSH out = bakedSH(f, cs, o.gradients && f.hasGradients, false, o.boundedGradients);
     if (o.layer == Layer::Total && !f.runtimeLights.empty()) {
         std::vector<double> y(out.size());
         for (std::size_t l = 0; l < f.runtimeLights.size(); ++l) {
@@ -174,7 +174,7 @@ glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& 
     const int count = f.coefficientCount();
     glm::dvec3 acc[kMaxFileOrder * kMaxFileOrder];
     for (int k = 0; k < count; ++k) acc[k] = glm::dvec3(0.0);
-    accumulateSH(f, cs, o.gradients && f.hasGradients, false, acc);
+    accumulateSH(f, cs, o.gradients && f.hasGradients, false, acc, o.boundedGradients);
     double y[kMaxFileOrder * kMaxFileOrder];
     sh::evalBasis(f.order, normal, std::span<double>(y, std::size_t(count)));
     static const std::array<double, kMaxFileOrder * kMaxFileOrder> cosine = [] {

@@ -9,7 +9,9 @@
 //   2. Its error is the relative irradiance error, along ±X, ±Y, ±Z, of what the field so far
 //      interpolates there (the runtime's default sampling: leak-aware, with the runtime
 //      lights) against that capture (with each runtime light's visibility at the centre),
-//      floored at 10% of the candidates' mean irradiance — the bake report's measure.
+//      floored at 10% of the candidates' mean irradiance — the bake report's measure — or,
+//      if larger, the same error of the corners' first-order (central-difference)
+//      extrapolation to the centre (Note [Refinement indicator], refine.cpp).
 //   3. Cells whose error exceeds BakeOptions::targetError are refined, worst first, while the
 //      budgets allow: the probes within BakeOptions::maxProbes, the bake's memory estimate
 //      plus every level's arrays within BakeOptions::maxMemory, and the bake's time plus the

@@ -21,6 +21,9 @@ struct SampleOptions {
     bool gradients = true;  ///< extrapolate each probe along its gradient
     bool leakAware = false; ///< weight probes by visibility and normal (lattice/leak_weights.h)
     Layer layer = Layer::Total;
+    /// Clamp each corner's extrapolation to the cell's range (Note [Bounded gradients]), as
+    /// the runtime does; false only for the refinement's indicator (Note [Refinement indicator]).
+    bool boundedGradients = true;
 };
 
 /// Radiance SH at `positionWS` by trilinear interpolation of the valid probes around it
