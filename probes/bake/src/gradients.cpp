@@ -134,9 +134,10 @@ PassReport captureGradients(const CaptureContext& ctx, const cubemap::SurfaceRad
 // kGradientMinGain per point; otherwise (or without a valid point) they are zeroed, which
 // samples exactly as none (Note [Bounded gradients], lattice/probe_field.h). The field is left
 // without gradients if, as kept, they do not lower the mean error over all the points by
-// kFieldGain (their bytes and the batch kernel's speed are paid by the whole file). A brick's gradients also reach the cells just
-// below its lower faces; every brick is measured with all the others' gradients and the
-// decisions are applied together, so the result depends on no order.
+// kFieldGain (their bytes and the batch kernel's speed are paid by the whole file). A brick's
+// gradients also reach the cells just below its lower faces; every brick is measured with all
+// the others' gradients and the decisions are applied together, so the result depends on no
+// order.
 namespace {
 constexpr int kKeepPoints = 16;
 // A brick's gradients must buy 5% of its points' error: less is within what 16 points resolve.
@@ -173,7 +174,6 @@ BakeReport::GradientKeep keepGradientsWhereTheyHelp(const CaptureContext& ctx, c
         drawn[j] = 1;
     });
     std::vector<AxisIrradiance> with(points);
-    std::vector<double> without(points, 0.0);
     double sum = 0.0;
     std::size_t count = 0;
     for (std::size_t j = 0; j < points; ++j) {

@@ -42,7 +42,7 @@ struct BakeOptions {
     /// "Gradients"): a bake where they do not is written without them.
     GradientKind gradients = GradientKind::Lattice;
     /// With gradients: keep them only in the bricks where they measurably reduce the error
-    /// (Note [Gradient keep], refine.h), or (false) on every probe.
+    /// (Note [Gradient keep], gradients.cpp), or (false) on every probe.
     bool measuredGradients = true;
     bool sparse = false;
     bool cacheBounceLights = true; ///< replay the bounce passes' hits, or keep the lights' irradiance at them, between passes (if it fits maxMemory)
@@ -82,7 +82,7 @@ struct LevelReport {
     std::size_t refined = 0;        ///< ... of them refined into this level
     std::size_t probes = 0;         ///< probes of this level (lattice points its cells use)
     std::size_t captures = 0;       ///< new captures (centres and the probes not reused)
-    double meanCellError = 0.0;     ///< mean measured error of the candidates
+    double meanCellError = 0.0;     ///< mean measured error of the candidates (Note [Refinement indicator], refine.cpp)
     double worstCellError = 0.0;
     double worstUnrefinedError = 0.0; ///< the largest error left unrefined (budget), 0 if none
     bool budgetReached = false;     ///< a budget stopped the refinement (`budget` says which)
