@@ -158,8 +158,8 @@ BakeReport::GradientKeep keepGradientsWhereTheyHelp(const CaptureContext& ctx, c
     const lattice::LatticeLayout& L = field.layout;
     const std::size_t bricks = field.bricks.size();
     const std::size_t points = bricks * kKeepPoints;
-    std::vector<ProbeCapture> captures(points);
-    std::vector<std::uint8_t> drawn(points, 0);
+    std::vector<ProbeCapture> captures(points); // an undrawn point stays invalid (flags 0)
+    std::vector<AxisIrradiance> with(points), without(points);
     tbb::parallel_for(std::size_t(0), points, [&](std::size_t j) {
         const std::size_t b = j / kKeepPoints;
         SplitMix64 rng(streamSeed(ctx.options.seed ^ kKeepKeySpace, j));
@@ -171,35 +171,31 @@ BakeReport::GradientKeep keepGradientsWhereTheyHelp(const CaptureContext& ctx, c
         }
         const glm::dvec3 pos = L.origin + u * L.spacing;
         captures[j] = captureProbe(ctx, gather, pos, L.spacing, kKeepKeySpace ^ std::uint64_t(j));
-        drawn[j] = 1;
+        if (!(captures[j].flags & lattice::kProbeValid)) return;
+        with[j] = axisIrradiance(field, captures[j], {true, true, Layer::Total});
+        without[j] = axisIrradiance(field, captures[j], {false, true, Layer::Total});
     });
-    std::vector<AxisIrradiance> with(points);
+    auto valid = [&](std::size_t j) { return (captures[j].flags & lattice::kProbeValid) != 0; };
     double sum = 0.0;
     std::size_t count = 0;
-    for (std::size_t j = 0; j < points; ++j) {
-        if (!drawn[j] || !(captures[j].flags & lattice::kProbeValid)) continue;
-        const AxisIrradiance e = axisIrradiance(field, captures[j], {true, true, Layer::Total});
-        with[j] = e;
-        for (const glm::dvec3& t : e.truth) sum += (t.x + t.y + t.z) / 3.0, ++count;
-    }
+    for (std::size_t j = 0; j < points; ++j)
+        if (valid(j))
+            for (const glm::dvec3& t : with[j].truth) sum += (t.x + t.y + t.z) / 3.0, ++count;
     const double floor = count > 0 ? 0.1 * sum / double(count) : 0.0;
     const std::size_t perBrick = lattice::kProbesPerBrick * std::size_t(field.coefficientCount()) * 9;
     std::vector<std::uint8_t> keep(bricks, 0);
-    std::size_t valid = 0;
     for (std::size_t b = 0; b < bricks; ++b) {
         double sumWith = 0.0, sumWithout = 0.0;
         std::size_t n = 0;
         for (std::size_t j = b * kKeepPoints; j < (b + 1) * kKeepPoints; ++j) {
-            if (!drawn[j] || !(captures[j].flags & lattice::kProbeValid)) continue;
-            const double ew = axisError(with[j], floor);
-            const double en = axisError(axisIrradiance(field, captures[j], {false, true, Layer::Total}), floor);
-            sumWith += ew;
-            sumWithout += en;
+            if (!valid(j)) continue;
+            sumWith += axisError(with[j], floor);
+            sumWithout += axisError(without[j], floor);
             ++n;
         }
         if (n == 0) continue;
         ++out.bricks;
-        valid += n;
+        out.points += n;
         out.errorWith += sumWith;
         out.errorWithout += sumWithout;
         keep[b] = sumWithout - sumWith > std::max(kGradientGain * sumWithout, kGradientMinGain * double(n));
@@ -209,15 +205,13 @@ BakeReport::GradientKeep keepGradientsWhereTheyHelp(const CaptureContext& ctx, c
         if (!keep[b]) std::fill_n(field.gradients.begin() + std::ptrdiff_t(b * perBrick), perBrick, 0.0f);
     for (std::size_t j = 0; j < points; ++j) {
         out.rays += captures[j].rays;
-        if (drawn[j] && (captures[j].flags & lattice::kProbeValid))
-            out.errorKept += axisError(axisIrradiance(field, captures[j], {true, true, Layer::Total}), floor);
+        if (valid(j)) out.errorKept += axisError(axisIrradiance(field, captures[j], {true, true, Layer::Total}), floor);
     }
-    if (valid > 0) {
-        out.errorWith /= double(valid);
-        out.errorWithout /= double(valid);
-        out.errorKept /= double(valid);
+    if (out.points > 0) {
+        out.errorWith /= double(out.points);
+        out.errorWithout /= double(out.points);
+        out.errorKept /= double(out.points);
     }
-    out.points = valid;
     // The field keeps them only if they pay for themselves over it (kFieldGain).
     if (out.kept == 0 || !(out.errorKept < (1.0 - kFieldGain) * out.errorWithout)) {
         field.hasGradients = false;

@@ -38,16 +38,17 @@ double meanRGB(const glm::dvec3& e) { return (e.x + e.y + e.z) / 3.0; }
 // predictions do not cancel there — they disagree with the capture wherever the field bends
 // or breaks across the cell, and agree where it is linear, where trilinear is good too (an
 // a-posteriori indicator in the spirit of gradient-recovery error estimators).
-lattice::ProbeField indicatorField(const lattice::ProbeField& field, int parentLevel) {
-    lattice::ProbeField out = field;
-    lattice::ProbeField& p = out.level(std::size_t(parentLevel));
+// The candidates' centres all lie in cells of the finest level so far, `parent`, so sampling a
+// copy of it alone (no levels; its own spacing is the finest) gives what the whole field would.
+lattice::ProbeField indicatorField(const lattice::ProbeField& parent) {
+    lattice::ProbeField p = parent; // level 0 before its first finer level, or a finer level: no levels
     std::vector<std::size_t> slots;
     for (std::size_t i = 0; i < p.probeCapacity(); ++i)
         if (p.inLattice(i)) slots.push_back(i);
     p.hasGradients = true;
     p.gradients.assign(p.probeCapacity() * std::size_t(p.coefficientCount()) * 9, 0.0f);
     latticeGradients(p, slots);
-    return out;
+    return p;
 }
 
 // What refineLevels keeps for one finer level besides the level itself.
@@ -183,14 +184,14 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         std::vector<ProbeCapture> centres(cells.size());
         std::vector<double> error(cells.size(), 0.0);
         std::vector<AxisIrradiance> irradiance(cells.size()), firstOrder(cells.size());
-        const lattice::ProbeField indicator = indicatorField(field, k - 1);
+        const lattice::ProbeField indicator = indicatorField(parent);
+        SampleOptions unbounded{true, true, Layer::Total};
+        unbounded.boundedGradients = false;
         tbb::parallel_for(std::size_t(0), cells.size(), [&](std::size_t c) {
             const glm::ivec3 q = 2 * cells[c] + 1;
             centres[c] = captureProbe(ctx, state.gather, L.position(q), L.spacing, key(q));
             if (!(centres[c].flags & lattice::kProbeValid)) return;
             irradiance[c] = axisIrradiance(field, centres[c], {field.hasGradients, true, Layer::Total});
-            SampleOptions unbounded{true, true, Layer::Total};
-            unbounded.boundedGradients = false;
             firstOrder[c] = axisIrradiance(indicator, centres[c], unbounded);
         });
         if (floor < 0.0) {

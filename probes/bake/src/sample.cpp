@@ -93,6 +93,18 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
 // weights, added into `acc` (n² RGB, zeroed by the caller).
 void accumulateSH(const lattice::ProbeField& f, const SampleCorners& cs, bool useGradients, bool sky, glm::dvec3* acc, bool bounded = true) {
     const int n = f.coefficientCount();
+    // Note [Bounded gradients]: each coefficient's range over the cell's usable corners.
+    double lo[3 * kMaxFileOrder * kMaxFileOrder], hi[3 * kMaxFileOrder * kMaxFileOrder];
+    const bool clamp = useGradients && bounded && cs.cellCount > 0;
+    if (clamp)
+        for (int j = 0; j < 3 * n; ++j) {
+            lo[j] = hi[j] = double(f.shOf(cs.cell[0])[j]);
+            for (int e = 1; e < cs.cellCount; ++e) {
+                const double b = double(f.shOf(cs.cell[e])[j]);
+                lo[j] = std::min(lo[j], b);
+                hi[j] = std::max(hi[j], b);
+            }
+        }
     for (int c = 0; c < cs.count; ++c) {
         const std::size_t i = cs.index[c];
         const double w = cs.weight[c];
@@ -102,17 +114,9 @@ void accumulateSH(const lattice::ProbeField& f, const SampleCorners& cs, bool us
         for (int k = 0; k < n; ++k)
             for (int ch = 0; ch < 3; ++ch) {
                 double v = double(s[3 * k + ch]);
-                if (g) { // Note [Bounded gradients]
+                if (g) {
                     v += double(g[9 * k + 3 * ch]) * dx.x + double(g[9 * k + 3 * ch + 1]) * dx.y + double(g[9 * k + 3 * ch + 2]) * dx.z;
-                    if (bounded && cs.cellCount > 0) {
-                        double lo = double(f.shOf(cs.cell[0])[3 * k + ch]), hi = lo;
-                        for (int e = 1; e < cs.cellCount; ++e) {
-                            const double b = double(f.shOf(cs.cell[e])[3 * k + ch]);
-                            lo = std::min(lo, b);
-                            hi = std::max(hi, b);
-                        }
-                        v = std::clamp(v, lo, hi);
-                    }
+                    if (clamp) v = std::clamp(v, lo[3 * k + ch], hi[3 * k + ch]);
                 }
                 acc[k][ch] += w * v;
             }

@@ -274,6 +274,17 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
     for (int k = 0; k < n; ++k) out[std::size_t(k)] = glm::vec3(0.0f);
     const Corners cs = corners(pos, normal, o);
     const bool useGradients = o.gradients && cs.field->hasGradients;
+    // Note [Bounded gradients]: each coefficient's range over the cell's usable corners.
+    float lo[3 * kMaxRuntimeCoefficients], hi[3 * kMaxRuntimeCoefficients];
+    if (useGradients && cs.cellCount > 0)
+        for (int j = 0; j < 3 * n; ++j) {
+            lo[j] = hi[j] = cs.field->shOf(cs.cell[0])[j];
+            for (int e = 1; e < cs.cellCount; ++e) {
+                const float b = cs.field->shOf(cs.cell[e])[j];
+                lo[j] = std::min(lo[j], b);
+                hi[j] = std::max(hi[j], b);
+            }
+        }
     for (int c = 0; c < cs.count; ++c) {
         const float w = cs.weight[c];
         const glm::vec3 dx = cs.offset[c];
@@ -282,15 +293,9 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
         for (int k = 0; k < n; ++k) {
             glm::vec3 v(s[3 * k], s[3 * k + 1], s[3 * k + 2]);
             if (g)
-                for (int ch = 0; ch < 3; ++ch) {
+                for (int ch = 0; ch < 3; ++ch) { // cellCount ≥ count > 0: the range is set
                     v[ch] += g[9 * k + 3 * ch] * dx.x + g[9 * k + 3 * ch + 1] * dx.y + g[9 * k + 3 * ch + 2] * dx.z;
-                    float lo = cs.field->shOf(cs.cell[0])[3 * k + ch], hi = lo; // cellCount ≥ count > 0
-                    for (int e = 1; e < cs.cellCount; ++e) {
-                        const float b = cs.field->shOf(cs.cell[e])[3 * k + ch];
-                        lo = std::min(lo, b);
-                        hi = std::max(hi, b);
-                    }
-                    v[ch] = std::clamp(v[ch], lo, hi);
+                    v[ch] = std::clamp(v[ch], lo[3 * k + ch], hi[3 * k + ch]);
                 }
             out[std::size_t(k)] += w * v;
         }
