@@ -6,6 +6,8 @@
 #include "test_data.h"
 
 #include <nimbus/core/constants.h>
+#include <nimbus/core/error.h>
+#include <nimbus/image/image.h>
 #include <nimbus/cubemap/capture.h>
 #include <nimbus/scene/ray_tracer.h>
 #include <nimbus/sh/convolution.h>
@@ -20,6 +22,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <memory>
 
 using namespace nimbus;
 using test::capSH;
@@ -218,4 +221,94 @@ TEST(Capture, ConcurrentCapturesMatchSerialOnes) {
         EXPECT_EQ(serial[i].distance, parallel[i].distance) << i;
         EXPECT_EQ(serial[i].backFace, parallel[i].backFace) << i;
     }
+}
+
+// Note [Prefiltered environment]: a ring of sky 4° high at 20° elevation, narrower than the
+// texels of small captures. Point-sampled through texel centres, the ring's power lands in
+// whichever texels happen to straddle it: the DC coefficient (the power) is off by more than
+// kAliased at R = 8, 16 and 32 (measured −5.1%, +21%, −6.8%). Prefiltered, each texel shows its
+// mean, so the DC is the map's own projection (projectLatLong, every pixel) within kPower at
+// every R (measured ≤ 0.03%: the prefilter's two samples a pixel cut its edges), and what
+// remains is the cube quadrature of a box-filtered signal, Σ_t ∫_t (L − L̄_t)(Y_i − Ȳ_t): the
+// irradiance's worst error over 64 normals falls as R grows and is within kAtSixteen at the
+// bake's default R = 16 (measured 2.5%; point-sampled 52%). At R = 8 the 11° texels cannot
+// place the ring (32% either way), which no per-texel value can fix.
+TEST(Capture, PrefilteredEnvironmentIsTheMapsOwnProjection) {
+    constexpr double kPower = 1e-3, kAliased = 0.02, kAtSixteen = 0.05, kEqualWeights = 0.03;
+    auto ring = std::make_shared<image::Image>(512, 256);
+    for (int y = 0; y < ring->height; ++y) {
+        const double elevation = 90.0 - (y + 0.5) * 180.0 / ring->height;
+        for (int x = 0; x < ring->width; ++x) {
+            float* p = ring->pixel(x, y);
+            const float v = elevation > 20.0 && elevation < 24.0 ? 100.0f : 0.5f;
+            p[0] = v, p[1] = 0.8f * v, p[2] = 0.6f * v;
+        }
+    }
+    scene::Scene s;
+    s.environment.type = scene::EnvironmentType::Image;
+    s.environment.image = ring;
+    const scene::RayTracer t(s);
+    const sh::RadianceSH exact = sh::projectLatLong(3, sh::RgbImageView{ring->width, ring->height, ring->rgb});
+    const auto normals = sh::fibonacciSphere(64);
+    auto worstError = [&](const sh::RadianceSH& c) {
+        double worst = 0.0;
+        for (const auto& n : normals) {
+            const double e = sh::irradiance(exact, n).x;
+            worst = std::max(worst, std::abs(sh::irradiance(c, n).x - e) / e);
+        }
+        return worst;
+    };
+    double previous = 0.0;
+    for (int res : {8, 16, 32, 64}) {
+        const sh::CubeProjection table(3, res);
+        cubemap::CaptureOptions o;
+        o.resolution = res;
+        const sh::RadianceSH pointSampled = cubemap::probeRadianceSH(t, {0.0, 0.0, 0.0}, o, table);
+        const auto texels = cubemap::prefilterEnvironment(s.environment, res);
+        ASSERT_TRUE(texels) << res;
+        o.environment = texels.get();
+        const sh::RadianceSH prefiltered = cubemap::probeRadianceSH(t, {0.0, 0.0, 0.0}, o, table);
+        const double worst = worstError(prefiltered);
+        std::printf("ring at R = %d: DC point-sampled %+.3f%%, prefiltered %+.5f%%; irradiance worst %.2f%% point-sampled, %.2f%% prefiltered\n", res,
+                    100 * (pointSampled[0].x / exact[0].x - 1), 100 * (prefiltered[0].x / exact[0].x - 1), 100 * worstError(pointSampled), 100 * worst);
+        for (int ch = 0; ch < 3; ++ch) EXPECT_NEAR(prefiltered[0][ch], exact[0][ch], kPower * exact[0][ch]) << res;
+        if (res <= 32) {
+            EXPECT_GT(std::abs(pointSampled[0].x / exact[0].x - 1), kAliased) << res;
+        }
+        if (res == 16) {
+            EXPECT_LT(worst, kAtSixteen);
+        }
+        if (res > 16) {
+            EXPECT_LT(worst, previous) << res;
+        }
+        previous = worst;
+    }
+    // Supersampled, each ray sees its stratum's mean (the table at R × s): the DC is then off
+    // only by the supersampling's own equal weighting of a texel's strata, whose solid angles
+    // differ by up to 30% in a texel at R = 8 (measured +2.6% and +2.1% at 2² and 4² rays; the
+    // hit replay shares that weighting), within kEqualWeights; point-sampled rays alias on top.
+    cubemap::CaptureOptions o;
+    o.resolution = 8;
+    o.seed = 3;
+    for (int super : {2, 4}) {
+        o.supersample = super;
+        o.environment = nullptr;
+        const double pointDC = cubemap::probeRadianceSH(t, {0.0, 0.0, 0.0}, o, sh::CubeProjection(3, 8))[0].x;
+        const auto fine = cubemap::prefilterEnvironment(s.environment, 8 * super);
+        o.environment = fine.get();
+        const double filteredDC = cubemap::probeRadianceSH(t, {0.0, 0.0, 0.0}, o, sh::CubeProjection(3, 8))[0].x;
+        std::printf("ring at R = 8, %d² rays a texel: DC point-sampled %+.3f%%, prefiltered %+.3f%%\n", super, 100 * (pointDC / exact[0].x - 1),
+                    100 * (filteredDC / exact[0].x - 1));
+        EXPECT_LT(std::abs(filteredDC / exact[0].x - 1), kEqualWeights) << super;
+    }
+    // A table of another resolution is refused.
+    const auto coarse = cubemap::prefilterEnvironment(s.environment, 8);
+    o.environment = coarse.get();
+    EXPECT_THROW(cubemap::probeRadianceSH(t, {0.0, 0.0, 0.0}, o, sh::CubeProjection(3, 8)), InvalidArgument);
+    // Nothing to prefilter: no environment, a constant one.
+    scene::Environment constant;
+    constant.type = scene::EnvironmentType::Constant;
+    constant.radiance = {1.0, 1.0, 1.0};
+    EXPECT_FALSE(cubemap::prefilterEnvironment(constant, 8));
+    EXPECT_FALSE(cubemap::prefilterEnvironment(scene::Environment{}, 8));
 }

@@ -130,6 +130,8 @@ sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
         const scene::RayTracer tracer(s);
         cubemap::CaptureOptions co;
         co.resolution = 16;
+        const auto environment = cubemap::prefilterEnvironment(s.environment, co.resolution);
+        co.environment = environment.get();
         glm::dvec3 at = f.medium.centre();
         if (!a.lightAt.empty()) {
             at = parsePoint(a.lightAt, "--light-at", kMaxSceneCoordinate);

@@ -90,6 +90,8 @@ void runProbe(const ProbeOptions& o) {
     co.resolution = o.cubeRes;
     co.supersample = o.supersample;
     co.seed = o.seed;
+    const auto environment = cubemap::prefilterEnvironment(s.environment, o.cubeRes * o.supersample); // as the bake sees it
+    co.environment = environment.get();
     const sh::RadianceSH sh = cubemap::probeRadianceSH(tracer, at, co, table);
     const double captureMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 

@@ -95,7 +95,8 @@ void updateGather(const CaptureContext& ctx, int pass, const lattice::ProbeField
 
 CaptureContext::CaptureContext(const scene::RayTracer& t, const BakeOptions& resolved, const lattice::ProbeField& field,
                                Progress progress)
-    : tracer(t), options(resolved), table(resolved.order, resolved.cubeRes), mProgress(std::move(progress)) {
+    : tracer(t), options(resolved), table(resolved.order, resolved.cubeRes),
+      environment(cubemap::prefilterEnvironment(t.scene().environment, resolved.cubeRes * resolved.supersample)), mProgress(std::move(progress)) {
     for (std::size_t i = 0; i < field.probeCapacity(); ++i)
         if (field.inLattice(i)) probes.push_back(i);
     const int res = options.cubeRes;
@@ -115,6 +116,7 @@ cubemap::CaptureOptions CaptureContext::captureOptions(std::size_t probe, bool n
     co.recordNormals = normals;
     co.separateAreaLights = true;
     co.separateEnvironment = tracer.scene().environment.layer; // the sky layer (ProbeField::sky)
+    co.environment = environment.get();
     return co;
 }
 

@@ -6,7 +6,9 @@
 
 #include <glm/geometric.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <string>
 #include <limits>
 #include <numbers>
 
@@ -42,7 +44,29 @@ sh::CubeMapImage Capture::interleaved() const {
     return img;
 }
 
+std::shared_ptr<const sh::CubeMapImage> prefilterEnvironment(const scene::Environment& env, int resolution) {
+    if (resolution < 1) throw InvalidArgument("cubemap::prefilterEnvironment: resolution " + std::to_string(resolution) + ", expected at least 1");
+    if (env.type == scene::EnvironmentType::None || env.type == scene::EnvironmentType::Constant) return nullptr;
+    // Samples per texel edge: two in every map pixel a texel at the face's centre spans (2/R
+    // radians against π/H), at most kMaxPrefilterSamples; an analytic sky varies over degrees.
+    // Texels already finer than that point-sample as well as a mean would: no table.
+    int n = kSkyPrefilterSamples;
+    if (env.type == scene::EnvironmentType::Image) {
+        const double need = std::ceil(4.0 * double(env.image->height) / (std::numbers::pi * double(resolution)));
+        if (need < 2.0) return nullptr;
+        n = int(std::min(need, double(kMaxPrefilterSamples)));
+    } else if (resolution > kMaxSkyPrefilterResolution) {
+        return nullptr;
+    }
+    return std::make_shared<const sh::CubeMapImage>(sh::cubeFromFunction(resolution, n, [&](const glm::dvec3& d) { return env.eval(d); }));
+}
+
 namespace {
+
+glm::dvec3 environmentTexel(const sh::CubeMapImage& table, std::size_t t) {
+    const float* v = table.rgb.data() + 3 * t;
+    return {v[0], v[1], v[2]};
+}
 
 // Shared by both renderCubeMap overloads; `surface` null means emission only.
 Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const SurfaceRadiance* surface, const CaptureOptions& o) {
@@ -108,6 +132,15 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
     }
     tracer.intersectFrom(glm::vec3(p), dirs, hits);
     const scene::Scene& sc = tracer.scene();
+    if (o.environment && o.environment->resolution != r * s)
+        throw InvalidArgument("CaptureOptions::environment: prefiltered at " + std::to_string(o.environment->resolution) + ", expected the resolution times the supersampling, " + std::to_string(r * s));
+    // Ray k of texel t (face f, texel (i, j)) lies in stratum (k mod s, k div s) of it: texel
+    // (i·s + k mod s, j·s + k div s) of the face at resolution r·s, as the jitter above draws it.
+    const auto stratum = [r, s](std::size_t t, std::size_t k) {
+        const std::size_t rr = std::size_t(r) * std::size_t(r), rs = std::size_t(r) * std::size_t(s);
+        const std::size_t f = t / rr, j = (t % rr) / std::size_t(r), i = t % std::size_t(r);
+        return (f * rs + j * std::size_t(s) + k / std::size_t(s)) * rs + i * std::size_t(s) + k % std::size_t(s);
+    };
     const bool hasEnvironment = sc.environment.type != scene::EnvironmentType::None;
     if (perTexel == 1 && !surface && !o.recordNormals) {
         // The hot path of a bake's first pass: one ray per texel, emission only.
@@ -115,7 +148,8 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
             const scene::HitRecord& rec = hits[t];
             glm::dvec3 v(0.0);
             if (!rec.hit()) {
-                if (hasEnvironment) v = sc.environment.eval(glm::dvec3(dirs[t]));
+                if (o.environment) v = environmentTexel(*o.environment, t);
+                else if (hasEnvironment) v = sc.environment.eval(glm::dvec3(dirs[t]));
                 if (o.separateEnvironment) {
                     cap.skyRed[t] = float(v.x);
                     cap.skyGreen[t] = float(v.y);
@@ -151,8 +185,8 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
         for (std::size_t k = t * perTexel; k < (t + 1) * perTexel; ++k) {
             const scene::HitRecord& rec = hits[k];
             if (!rec.hit()) {
-                if (hasEnvironment) {
-                    const glm::dvec3 le = sc.environment.eval(glm::dvec3(dirs[k]));
+                if (o.environment || hasEnvironment) {
+                    const glm::dvec3 le = o.environment ? environmentTexel(*o.environment, stratum(t, k - t * perTexel)) : sc.environment.eval(glm::dvec3(dirs[k]));
                     sum += le;
                     skySum += le;
                 }

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <numbers>
 #include <string>
 
@@ -192,12 +193,10 @@ std::vector<float> crossFromCube(const CubeMapView& cube, CrossLayout layout, in
     return out;
 }
 
-CubeMapImage cubeFromLatLong(const RgbImageView& latLong, int resolution, int superSamples) {
-    requireValidImage(latLong, "sh::cubeFromLatLong");
-    requireResolution(resolution, "sh::cubeFromLatLong");
+CubeMapImage cubeFromFunction(int resolution, int superSamples, const std::function<glm::dvec3(const glm::dvec3&)>& radiance) {
+    requireResolution(resolution, "sh::cubeFromFunction");
     if (superSamples < 1)
-        throw InvalidArgument("sh::cubeFromLatLong: superSamples: expected >= 1, got " +
-                              std::to_string(superSamples));
+        throw InvalidArgument("sh::cubeFromFunction: superSamples: expected >= 1, got " + std::to_string(superSamples));
     const int r = resolution;
     const int fine = r * superSamples;
     CubeMapImage cube{r, std::vector<float>(std::size_t(6) * r * r * 3)};
@@ -210,7 +209,7 @@ CubeMapImage cubeFromLatLong(const RgbImageView& latLong, int resolution, int su
                     for (int si = 0; si < superSamples; ++si) {
                         const int fi = i * superSamples + si, fj = j * superSamples + sj;
                         const double w = cubeTexelSolidAngle(fi, fj, fine);
-                        sum += w * latLongLookup(latLong, cubeTexelDirection(CubeFace(f), fi, fj, fine));
+                        sum += w * radiance(cubeTexelDirection(CubeFace(f), fi, fj, fine));
                         wsum += w;
                     }
                 const glm::dvec3 v = sum / wsum;
@@ -220,6 +219,15 @@ CubeMapImage cubeFromLatLong(const RgbImageView& latLong, int resolution, int su
                 t[2] = float(v.z);
             }
     return cube;
+}
+
+CubeMapImage cubeFromLatLong(const RgbImageView& latLong, int resolution, int superSamples) {
+    requireValidImage(latLong, "sh::cubeFromLatLong");
+    requireResolution(resolution, "sh::cubeFromLatLong");
+    if (superSamples < 1)
+        throw InvalidArgument("sh::cubeFromLatLong: superSamples: expected >= 1, got " +
+                              std::to_string(superSamples));
+    return cubeFromFunction(resolution, superSamples, [&](const glm::dvec3& d) { return latLongLookup(latLong, d); });
 }
 
 RadianceSH projectCubeMapReference(int order, const CubeMapView& cube) {

@@ -32,6 +32,7 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -53,6 +54,9 @@ public:
     /// Per texel of a capture (the same for every probe): its distance bin and solid angle.
     std::vector<int> texelBin;
     std::vector<double> texelSolidAngle;
+    /// The scene's environment over each texel of a capture (Note [Prefiltered environment] in
+    /// nimbus/cubemap/capture.h); null when a point sample is as good.
+    std::shared_ptr<const sh::CubeMapImage> environment;
 
     /// The capture options of probe slot `probe` (seeded by it); `normals` records hit normals.
     cubemap::CaptureOptions captureOptions(std::size_t probe, bool normals) const;

@@ -10,6 +10,19 @@
 // them in closed form, each with one shadow ray — the SH of a delta direction, or of a
 // uniform disc for a sun with an angular size.
 //
+// Note [Prefiltered environment]
+// A texel's ray through its centre point-samples the environment, and a map with detail
+// smaller than a texel aliases: the courtyard's sky (Blender's courtyard.exr) has a bright
+// band 7° high beside the sun's clouds, and a 16² face's texels are 5.6° across, so a probe
+// in the open read the band's power in whichever texels their centres happened to hit — 7.9%
+// mean error at the bake's open points with the probe captured at the point itself, 6.0% at
+// R = 32. A capture given CaptureOptions::environment (prefilterEnvironment) shows each missed
+// ray the environment's solid-angle-weighted mean over its texel (or, supersampled, over its
+// stratum) instead: the radiance the texel stands for in the cube map's quadrature, so that
+// where nothing blocks the sky the capture's SH is the map's own projection up to the cube
+// quadrature. Visibility stays per ray: a texel half behind a wall's top is still decided by
+// its centre, which is what the capture resolves anyway.
+//
 // Determinism: supersampling jitter is seeded per texel from (seed, texel index), so a
 // capture is the same whatever thread renders it.
 //
@@ -23,6 +36,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <vector>
 
 namespace nimbus::cubemap {
@@ -35,6 +49,22 @@ using SurfaceRadiance = std::function<glm::dvec3(const scene::Hit& hit, const gl
 using IrradianceAt = std::function<glm::dvec3(const glm::dvec3& positionWS, const glm::dvec3& normalWS)>;
 SurfaceRadiance emissionPlusDiffuse(const scene::RayTracer& tracer, IrradianceAt irradiance);
 
+/// Most samples per texel edge prefilterEnvironment takes (a 1024×512 map at R = 16 needs 41).
+inline constexpr int kMaxPrefilterSamples = 64;
+/// Per texel edge for the analytic sky, whose detail (the circumsolar glow) spans degrees.
+inline constexpr int kSkyPrefilterSamples = 8;
+/// Above this face resolution (texels of 0.2°) the analytic sky is point-sampled.
+inline constexpr int kMaxSkyPrefilterResolution = 512;
+
+/// `environment` prefiltered for captures of face resolution `resolution` (R × the capture's
+/// supersampling): each texel its mean over N×N sub-texels weighted by their solid angles
+/// (sh::cubeFromFunction), N enough to place two samples in every map pixel the texel covers
+/// (an analytic sky: 8). A cube map of radiance [W·sr⁻¹·m⁻²], texels as Capture's.
+/// Null for no environment or a constant one, where a point sample is already the mean, and
+/// for texels finer than half the map's pixels.
+/// Deterministic; costs about 6·(R·N)² environment lookups (50 ms for a 1024×512 map).
+std::shared_ptr<const sh::CubeMapImage> prefilterEnvironment(const scene::Environment& environment, int resolution);
+
 struct CaptureOptions {
     int resolution = 16;      ///< R: each face is R×R texels
     int supersample = 1;      ///< s: s×s jittered rays per texel, box-filtered
@@ -43,6 +73,10 @@ struct CaptureOptions {
     bool separateAreaLights = false; ///< fill Capture::lightRed/Green/Blue
     bool separateEnvironment = false; ///< fill Capture::skyRed/Green/Blue
     bool recordSurfaceTexels = false; ///< fill Capture::surfaceTexel
+    /// When set (at resolution R × supersample), a missed ray sees its texel's (its stratum's)
+    /// mean of the environment instead of a point sample: Note [Prefiltered environment].
+    /// Not owned; must outlive the capture.
+    const sh::CubeMapImage* environment = nullptr;
 };
 
 struct Capture {

@@ -43,6 +43,7 @@
 
 #include <array>
 #include <cstddef>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -105,8 +106,10 @@ CubeMapImage cubeFromCross(const RgbImageView& cross, CrossLayout layout);
 std::vector<float> crossFromCube(const CubeMapView& cube, CrossLayout layout, int& width,
                                  int& height);
 
-/// Resamples a lat-long image into an R×R cube map; each texel is the solid-angle-weighted
-/// mean of `superSamples`² bilinear lookups spread over it (a box filter over the texel).
+/// An R×R cube map of `radiance(direction)` (unit directions): each texel the solid-angle-
+/// weighted mean of `superSamples`² samples at its sub-texels' centres (a box filter over it).
+CubeMapImage cubeFromFunction(int resolution, int superSamples, const std::function<glm::dvec3(const glm::dvec3&)>& radiance);
+/// Resamples a lat-long image into an R×R cube map: cubeFromFunction of its bilinear lookups.
 CubeMapImage cubeFromLatLong(const RgbImageView& latLong, int resolution, int superSamples);
 
 /// Slow reference projection in double, every weight recomputed per call: the midpoint rule
