@@ -205,14 +205,20 @@ TEST(CaptureGradient, PointLightMatchesTheAnalyticDerivative) {
 
 // The error points are where receivers are: on two_rooms (a doorway between two rooms, a
 // lamp) every group gets its share, each point satisfies its group's definition and lies in
-// free space, and the same seed gives the same points.
+// free space at least kErrorPointClearance from every surface, and the same seed gives the
+// same points (320 of them: enough that, without the clearance, some lie within it — measured
+// 18). The clearance is tested along the 96 directions of a 6×4² capture, one of which is
+// within 26° of any plane's normal (the worst is a cube corner's direction), so a wall is at
+// least cos 26° ≈ 0.90 of it away; kClearanceQuadrature leaves room below that. (Beside a
+// convex edge the rays can pass by; the seed's points are not there.)
 TEST(ErrorPoints, EveryGroupWhereItsReceiversAre) {
+    constexpr double kClearanceQuadrature = 0.85;
     const test::TracedScene s("two_rooms");
     bake::BakeOptions o = test::bakeOptions(0.3, 8, 1);
     o.errorPoints = 0;
     const lattice::ProbeField field = test::bakeField(s.tracer, o);
-    const bake::ErrorPoints pts = bake::makeErrorPoints(s.tracer, field, 32, 16, 5);
-    ASSERT_EQ(pts.points.size(), 32u);
+    const bake::ErrorPoints pts = bake::makeErrorPoints(s.tracer, field, 320, 16, 5);
+    ASSERT_EQ(pts.points.size(), 320u);
     int counts[bake::kErrorGroups] = {};
     auto freeDistance = [&](const glm::dvec3& p, const glm::dvec3& d) { return s.tracer.freeDistance(p, d); };
     for (std::size_t k = 0; k < pts.points.size(); ++k) {
@@ -222,16 +228,13 @@ TEST(ErrorPoints, EveryGroupWhereItsReceiversAre) {
         cubemap::CaptureOptions test;
         test.resolution = 4;
         EXPECT_EQ(cubemap::renderCubeMap(s.tracer, p, test).backFaceFraction(), 0.0) << "point " << k << " is not in free space";
+        double clearance = 1e9; // the nearest point of any triangle, by brute force
+        for (const scene::Mesh& m : s.scene.meshes)
+            for (const glm::uvec3& t : m.triangles)
+                clearance = std::min(clearance, distanceToTriangle(p, glm::dvec3(m.positions[t.x]), glm::dvec3(m.positions[t.y]), glm::dvec3(m.positions[t.z])));
+        EXPECT_GE(clearance, kClearanceQuadrature * bake::kErrorPointClearance) << "point " << k;
         switch (pts.groups[k]) {
-        case bake::ErrorGroup::NearSurface: {
-            // Within 30 cm of a surface: the nearest point of any triangle, by brute force.
-            double nearest = 1e9;
-            for (const scene::Mesh& m : s.scene.meshes)
-                for (const glm::uvec3& t : m.triangles)
-                    nearest = std::min(nearest, distanceToTriangle(p, glm::dvec3(m.positions[t.x]), glm::dvec3(m.positions[t.y]), glm::dvec3(m.positions[t.z])));
-            EXPECT_LE(nearest, 0.30 + 1e-6) << "point " << k;
-            break;
-        }
+        case bake::ErrorGroup::NearSurface: EXPECT_LE(clearance, 0.30 + 1e-6) << "point " << k; break; // within 30 cm of a surface
         case bake::ErrorGroup::Doorway: {
             const double wx = freeDistance(p, {1, 0, 0}) + freeDistance(p, {-1, 0, 0});
             const double wz = freeDistance(p, {0, 0, 1}) + freeDistance(p, {0, 0, -1});
@@ -252,8 +255,8 @@ TEST(ErrorPoints, EveryGroupWhereItsReceiversAre) {
         }
     }
     // Round robin: the groups the scene has share the points evenly.
-    for (int g = 0; g < bake::kErrorGroups; ++g) EXPECT_EQ(counts[g], 8) << bake::errorGroupName(bake::ErrorGroup(g));
-    const bake::ErrorPoints again = bake::makeErrorPoints(s.tracer, field, 32, 16, 5);
+    for (int g = 0; g < bake::kErrorGroups; ++g) EXPECT_EQ(counts[g], 80) << bake::errorGroupName(bake::ErrorGroup(g));
+    const bake::ErrorPoints again = bake::makeErrorPoints(s.tracer, field, 320, 16, 5);
     EXPECT_EQ(again.points, pts.points);
     // The estimate reports every group, worst first, and the overall mean is theirs weighted.
     const bake::ErrorEstimate e = bake::estimateError(field, pts, {false, false});
@@ -263,7 +266,7 @@ TEST(ErrorPoints, EveryGroupWhereItsReceiversAre) {
         if (g > 0) {
             EXPECT_GE(e.groups[g - 1].mean, e.groups[g].mean);
         }
-        weighted += e.groups[g].mean * double(e.groups[g].points) / 32.0;
+        weighted += e.groups[g].mean * double(e.groups[g].points) / double(pts.points.size());
     }
     EXPECT_NEAR(weighted, e.mean, 1e-12 * std::max(1.0, e.mean));
 }

@@ -29,8 +29,9 @@ namespace {
 glm::dvec3 cellsLo(const lattice::ProbeField& f) { return f.layout.origin - 0.5 * f.layout.spacing; }
 glm::dvec3 cellsHi(const lattice::ProbeField& f) { return f.layout.position(f.layout.dims - glm::ivec3(1)) + 0.5 * f.layout.spacing; }
 
-// Free space inside the allocated lattice's cells.
-bool freeInLattice(const scene::RayTracer& tracer, const lattice::ProbeField& field, const glm::dvec3& x) {
+// Free space inside the allocated lattice's cells, at least `clearance` [m] from every surface
+// along the 96 directions of a 6×4² capture.
+bool freeInLattice(const scene::RayTracer& tracer, const lattice::ProbeField& field, const glm::dvec3& x, double clearance = 0.0) {
     if (!std::isfinite(x.x) || !std::isfinite(x.y) || !std::isfinite(x.z)) return false;
     if (glm::any(glm::lessThan(x, cellsLo(field))) || glm::any(glm::greaterThan(x, cellsHi(field)))) return false;
     const glm::ivec3 cell = glm::clamp(glm::ivec3(glm::floor((x - field.layout.origin) / field.layout.spacing + 0.5)), glm::ivec3(0),
@@ -38,7 +39,9 @@ bool freeInLattice(const scene::RayTracer& tracer, const lattice::ProbeField& fi
     if (field.probeIndex(cell) < 0) return false; // outside the allocated (sparse) lattice
     cubemap::CaptureOptions test;
     test.resolution = 4;
-    return cubemap::renderCubeMap(tracer, x, test).backFaceFraction() == 0.0; // not inside or touching geometry
+    const cubemap::Capture c = cubemap::renderCubeMap(tracer, x, test);
+    if (c.backFaceFraction() != 0.0) return false; // inside or touching geometry
+    return std::all_of(c.distance.begin(), c.distance.end(), [&](float d) { return double(d) >= clearance; });
 }
 
 // The reference irradiance at every point of `out`: `samples` paths each, then more where the
@@ -144,7 +147,7 @@ public:
         return glm::dvec3(std::nan(""));
     }
 
-    bool accept(const glm::dvec3& x) const { return freeInLattice(mTracer, mField, x); }
+    bool accept(const glm::dvec3& x) const { return freeInLattice(mTracer, mField, x, kErrorPointClearance); }
 
 private:
     double lerp(double a, double b) { return a + mRng.uniform() * (b - a); }

@@ -46,7 +46,14 @@ struct ErrorPoints {
 inline constexpr double kReferenceNoiseTarget = 0.025;
 /// Points noisier than that are sampled further, doubling, up to this many times `samples`.
 inline constexpr std::uint64_t kReferenceSampleGrowth = 16;
-/// `count` points drawn from `seed` as above, each with a reference of `samples` paths, or
+/// The least distance from a drawn point to any surface [m], the near-surface group's own
+/// lower bound. Closer, a point measures the ray tracer's self-intersection margin rather
+/// than light: one drawn 2 cm from a courtyard wall's foot lay 0.3 mm above the ground, where
+/// the reference (its paths offset along the point's normal, into the ground) read 0 and the
+/// probes 0.65 W/m² — 600% at one point, 2.4 points of the scene's mean on its own.
+inline constexpr double kErrorPointClearance = 0.02;
+/// `count` points drawn from `seed` as above, at least kErrorPointClearance from every
+/// surface, each with a reference of `samples` paths, or
 /// more (up to kReferenceSampleGrowth times) where its noise is above kReferenceNoiseTarget.
 ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::ProbeField& field, int count, std::uint64_t samples,
                             std::uint64_t seed);
