@@ -53,6 +53,35 @@ TEST(Levels, TheBakeRefinesWhereTheErrorIsHigh) {
     }
 }
 
+// The rooms' walls, floor and ceiling stand on the faces of the bake domain, half a spacing
+// beyond level 0's outer probes (Note [Levels to the domain's faces]): the finer levels reach
+// there, their outer probes on those faces, and the bake refines half cells by measured error
+// as it does level 0's own cells. A point 5 cm from a wall in a refined half cell samples its
+// level, not level 0 clamped to the outer probes.
+TEST(Levels, TheHalfCellsBeyondTheOuterProbesAreRefined) {
+    const lattice::ProbeField& f = levelField();
+    ASSERT_TRUE(f.levelsSpanCells);
+    ASSERT_GE(f.levels.size(), 1u);
+    const lattice::ProbeField& l = f.level(1);
+    EXPECT_EQ(l.layout.origin, f.layout.origin - 0.5 * f.layout.spacing);
+    std::size_t half = 0, sampled = 0;
+    for (std::size_t i = 0; i < l.probeCapacity(); ++i) {
+        if (!(l.flags[i] & lattice::kProbeRefined) || !l.inLattice(i)) continue;
+        const glm::ivec3 c = l.probeCoord(i);
+        for (int a = 0; a < 3; ++a) {
+            if (c[a] != 0 && c[a] != l.layout.dims[a] - 2) continue;
+            ++half;
+            // 5 cm inside the domain face of this half cell, at the middle of its other axes.
+            glm::dvec3 p = l.layout.position(c) + 0.5 * l.layout.spacing;
+            p[a] = c[a] == 0 ? l.layout.origin[a] + 0.05 : l.layout.position(l.layout.dims - 1)[a] - 0.05;
+            if (f.levelAt(p) >= 1) ++sampled;
+            break;
+        }
+    }
+    EXPECT_GT(half, 0u) << "two_rooms at 0.9 m refines cells next to its walls";
+    EXPECT_EQ(sampled, half) << "every refined half cell is sampled from a finer level";
+}
+
 // No seams: across every face between a refined cell and an unrefined neighbour, the
 // trilinear field jumps no more than it changes over the same distance inside a cell.
 TEST(Levels, TheFieldIsContinuousAcrossEveryLevelBoundary) {
@@ -108,13 +137,14 @@ TEST(Levels, RuntimeAgreesWithTheBakesSampler) {
     const lattice::ProbeField& f = levelField();
     const runtime::ProbeVolume volume(f);
     const lattice::LatticeLayout& L = f.layout;
-    // Points on a jittered grid through the lattice: in every level, and across boundaries.
+    // Points on a jittered grid through the lattice's cells (to the half cells beyond the outer
+    // probes, which the finer levels reach): in every level, and across boundaries.
     std::vector<float> px, py, pz, nx, ny, nz;
     for (int z = 0; z < 12; ++z)
         for (int y = 0; y < 6; ++y)
             for (int x = 0; x < 16; ++x) {
                 const glm::dvec3 t((x + 0.37) / 16.0, (y + 0.61) / 6.0, (z + 0.23) / 12.0);
-                const glm::dvec3 p = L.origin + t * (L.spacing * glm::dvec3(L.dims - 1));
+                const glm::dvec3 p = L.origin - 0.5 * L.spacing + t * (L.spacing * glm::dvec3(L.dims));
                 const glm::dvec3 n = glm::normalize(glm::dvec3(std::sin(x + 0.5 * z), 0.7 + std::cos(y * 1.3), std::cos(3.0 * x - z)));
                 px.push_back(float(p.x)), py.push_back(float(p.y)), pz.push_back(float(p.z));
                 nx.push_back(float(n.x)), ny.push_back(float(n.y)), nz.push_back(float(n.z));

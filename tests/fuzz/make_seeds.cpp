@@ -73,6 +73,24 @@ int main(int argc, char** argv) {
                     }
                     nimbus::test::addEdgeDistances(f, std::uint64_t(order + 2));
                     write(nimbus::lattice::serializeProbeFile(f));
+                    // version 8: the finer level spanning level 0's cells, to the domain's faces
+                    nimbus::lattice::ProbeField spanning = f;
+                    spanning.levelsSpanCells = true;
+                    nimbus::lattice::ProbeField& l1 = spanning.levels[0];
+                    nimbus::lattice::ProbeField grown = nimbus::test::syntheticField(order, spanning.levelLayout(1).dims, std::uint64_t(order * 10 + 8));
+                    l1.layout = spanning.levelLayout(1);
+                    l1.allocate(grown.bricks);
+                    l1.sh = grown.sh;
+                    l1.offsets = grown.offsets;
+                    if (l1.hasDistances) l1.distances = grown.distances;
+                    l1.flags = grown.flags;
+                    for (std::size_t i = 0; i < l1.flags.size(); i += 3) l1.flags[i] |= nimbus::lattice::kProbeRefined;
+                    l1.visibility.assign(l1.probeCapacity() * f.runtimeLights.size(), 0.5f);
+                    l1.edgeDistance.assign(l1.probeCapacity() * f.runtimeLights.size(), 0.0f);
+                    if (l1.hasSky)
+                        for (std::size_t i = 0; i < l1.sky.size(); ++i) l1.sky[i] = 0.5f * l1.sh[i];
+                    write(nimbus::lattice::serializeProbeFile(spanning));
+                    (void)nimbus::lattice::parseProbeFile(nimbus::lattice::serializeProbeFile(spanning), "version 8 seed"); // it is valid
                 }
             }
     for (std::size_t cut : {std::size_t(0), std::size_t(7), std::size_t(64), last.size() / 2, last.size() - 1})

@@ -106,10 +106,10 @@ TEST(ProbeFile, CorruptedTruncatedAndWrongVersionAreRejected) {
         const std::string msg = error(bad);
         EXPECT_FALSE(msg.empty()) << "truncated to " << len;
     }
-    // A version this nimbus does not read (1 to 7 it does): named.
-    std::vector<std::uint8_t> v8 = good;
-    v8[8] = 8;
-    EXPECT_NE(error(v8).find("version: expected 1 to 7"), std::string::npos) << error(v8);
+    // A version this nimbus does not read (1 to 8 it does): named.
+    std::vector<std::uint8_t> v9 = good;
+    v9[8] = 9;
+    EXPECT_NE(error(v9).find("version: expected 1 to 8"), std::string::npos) << error(v9);
     // Wrong magic.
     std::vector<std::uint8_t> notOurs = good;
     notOurs[0] = 'X';
@@ -287,6 +287,59 @@ TEST(ProbeFile, LightLayersRoundTripAndAreValidated) {
     plain.runtimeLights.resize(std::size_t(kMaxRuntimeLights) + 1, plain.runtimeLights[0]);
     plain.visibility.assign(plain.probeCapacity() * plain.runtimeLights.size(), 1.0f);
     EXPECT_NE(refused(plain).find("header: runtime lights: expected 1 to 32"), std::string::npos) << refused(plain) << " (version 2)";
+}
+
+// Finer levels spanning level 0's cells (version 8): the layout reaches half a spacing beyond
+// level 0's outer probes, round-trips, and the flag is refused before version 8 and required in
+// it. Older files keep the levels that span level 0's probes.
+TEST(ProbeFile, LevelsSpanningTheCellsAreVersionEight) {
+    lattice::ProbeField f = sampleField();
+    const lattice::LatticeLayout old = f.levelLayout(2);
+    EXPECT_EQ(old.origin, f.layout.origin);
+    EXPECT_EQ(old.dims, (f.layout.dims - 1) * 4 + 1);
+    f.levelsSpanCells = true;
+    for (int k = 1; k <= 3; ++k) {
+        const lattice::LatticeLayout L = f.levelLayout(k);
+        // Level k's first and last probes on the faces of level 0's cells, exactly.
+        EXPECT_EQ(L.origin, f.layout.origin - 0.5 * f.layout.spacing) << k;
+        EXPECT_EQ(L.position(L.dims - 1), f.layout.position(f.layout.dims - 1) + 0.5 * f.layout.spacing) << k;
+        // Level 0's probe q is level k's q·2^k + levelShift(k).
+        EXPECT_EQ(L.position(glm::ivec3(3 * (1 << k) + f.levelShift(k))), f.layout.position(glm::ivec3(3))) << k;
+    }
+    lattice::ProbeField level;
+    level.order = f.order;
+    level.hasDistances = true;
+    level.layout = f.levelLayout(1);
+    level.allocate({{0, 0, 0}});
+    for (std::size_t i = 0; i < level.sh.size(); ++i) level.sh[i] = float(i % 7);
+    level.flags[0] = lattice::kProbeValid | lattice::kProbeRefined;
+    f.levels.push_back(level);
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);
+    EXPECT_EQ(bytes[8], 8);
+    const lattice::ProbeField back = lattice::parseProbeFile(bytes, "span.nprobe");
+    EXPECT_TRUE(back.levelsSpanCells);
+    ASSERT_EQ(back.levels.size(), 1u);
+    EXPECT_EQ(back.levels[0].layout.origin, level.layout.origin);
+    EXPECT_EQ(back.levels[0].layout.dims, level.layout.dims);
+    EXPECT_EQ(back.levels[0].sh, level.sh);
+    EXPECT_EQ(lattice::serializeProbeFile(back), bytes);
+
+    lattice::ProbeField older = f; // the same levels spanning the probes: version 4, no flag
+    older.levelsSpanCells = false;
+    older.levels[0].layout = older.levelLayout(1);
+    older.levels[0].allocate({{0, 0, 0}});
+    const std::vector<std::uint8_t> v4 = lattice::serializeProbeFile(older);
+    ASSERT_EQ(v4[8], 4);
+    EXPECT_FALSE(lattice::parseProbeFile(v4, "v4.nprobe").levelsSpanCells);
+    std::vector<std::uint8_t> flagged = v4;
+    flagged[20] |= 16; // the header's flags (offset 20): bit 4
+    rechecksum(flagged);
+    EXPECT_NE(error(flagged).find("header: flags: unknown bits"), std::string::npos) << error(flagged);
+    std::vector<std::uint8_t> unflagged = bytes;
+    unflagged[20] &= std::uint8_t(~16u);
+    rechecksum(unflagged);
+    EXPECT_NE(error(unflagged).find("header: flags: expected finer levels spanning level 0's cells (bit 4) in a version 8 file"), std::string::npos)
+        << error(unflagged);
 }
 
 // The sky layer (version 5): written only when the field has one, round-trips with its

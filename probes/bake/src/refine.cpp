@@ -26,6 +26,24 @@ std::uint64_t linear(const glm::ivec3& q, const glm::ivec3& dims) {
     return std::uint64_t(q.x) + std::uint64_t(dims.x) * (std::uint64_t(q.y) + std::uint64_t(dims.y) * std::uint64_t(q.z));
 }
 
+// A candidate of level k: a cell of level k − 1 (its lowest corner `b`, level k − 1
+// coordinates), or, for level 1 of a field whose levels span level 0's cells, one of the half
+// cells beyond level 0's outer probes (a component of b of −1 or dims − 1: Note [Levels to the
+// domain's faces] in nimbus/lattice/probe_field.h). Level k − 1's probe q is level k's 2q +
+// shift; the candidate's cells of level k have their lowest corners in [lo, hi] (2 per axis
+// inside, 1 across a half cell), its probes in [lo, hi + 1].
+struct Unit {
+    glm::ivec3 lo, hi;
+    glm::ivec3 twiceCentre() const { return lo + hi + 1; }
+    bool centreIsProbe() const { glm::ivec3 c = twiceCentre(); return c.x % 2 == 0 && c.y % 2 == 0 && c.z % 2 == 0; }
+};
+Unit unitOf(const glm::ivec3& b, int shift, const glm::ivec3& levelDims) {
+    Unit u;
+    u.lo = glm::max(2 * b + shift, glm::ivec3(0));
+    u.hi = glm::min(2 * b + shift + 1, levelDims - 2);
+    return u;
+}
+
 double meanRGB(const glm::dvec3& e) { return (e.x + e.y + e.z) / 3.0; }
 
 // Note [Refinement indicator]
@@ -138,11 +156,14 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
     const std::uint64_t slotBytes = std::uint64_t(lattice::kProbesPerBrick) *
                                     (4ull * (std::uint64_t(field.coefficientCount()) * 3 * (field.hasSky ? 2 : 1) + 3 +
                                              (field.hasDistances ? lattice::kDistanceBins * 2 : 0) + field.runtimeLights.size()) + 1);
+    if (field.levels.empty()) field.levelsSpanCells = true; // Note [Levels to the domain's faces]
     double floor = -1.0; // 10% of the first level's candidates' mean irradiance
     for (int k = 1; k <= o.levels; ++k) {
         const auto start = std::chrono::steady_clock::now();
         const lattice::ProbeField& parent = field.level(std::size_t(k - 1));
         const lattice::LatticeLayout L = field.levelLayout(k);
+        const int shift = field.levelShift(k) - 2 * field.levelShift(k - 1); // parent probe q is this level's 2q + shift
+        const bool halfCells = k == 1 && field.levelsSpanCells;
         const glm::ivec3 bd = L.brickDims();
         if (L.dims.x > kMaxLatticeDim || L.dims.y > kMaxLatticeDim || L.dims.z > kMaxLatticeDim ||
             std::uint64_t(bd.x) * std::uint64_t(bd.y) * std::uint64_t(bd.z) > kMaxLevelBrickTable)
@@ -153,21 +174,29 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
 
         // 1. Candidate cells of the level above (their lowest corners, level k − 1 coordinates).
         std::vector<glm::ivec3> cells;
-        for (std::size_t i = 0; i < parent.probeCapacity(); ++i) {
-            const glm::ivec3 b = parent.probeCoord(i);
-            if (!parent.inLattice(i) || b.x + 1 >= parent.layout.dims.x || b.y + 1 >= parent.layout.dims.y || b.z + 1 >= parent.layout.dims.z)
-                continue;
-            if (k > 1) {
-                if (parent.flags[i] & lattice::kProbeRefined) cells.push_back(b);
-                continue;
+        const glm::ivec3 pd = parent.layout.dims;
+        if (k > 1) {
+            for (std::size_t i = 0; i < parent.probeCapacity(); ++i) {
+                const glm::ivec3 b = parent.probeCoord(i);
+                if (parent.inLattice(i) && b.x + 1 < pd.x && b.y + 1 < pd.y && b.z + 1 < pd.z && (parent.flags[i] & lattice::kProbeRefined)) cells.push_back(b);
             }
-            bool allocated = true, valid = false;
-            for (int c = 0; c < 8; ++c) {
-                const std::int64_t j = parent.probeIndex(b + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1));
-                allocated = allocated && j >= 0;
-                valid = valid || (j >= 0 && (parent.flags[std::size_t(j)] & lattice::kProbeValid));
-            }
-            if (allocated && valid) cells.push_back(b);
+        } else {
+            // Level 0's cells whose corners are allocated and one valid, in lattice order; with
+            // half cells, also those beyond its outer probes (their corners clamped into it).
+            const glm::ivec3 first(halfCells ? -1 : 0), last = halfCells ? pd - 1 : pd - 2;
+            for (int z = first.z; z <= last.z; ++z)
+                for (int y = first.y; y <= last.y; ++y)
+                    for (int x = first.x; x <= last.x; ++x) {
+                        const glm::ivec3 b(x, y, z);
+                        bool allocated = true, valid = false;
+                        for (int c = 0; c < 8; ++c) {
+                            const glm::ivec3 q = glm::clamp(b + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1), glm::ivec3(0), pd - 1);
+                            const std::int64_t j = parent.probeIndex(q);
+                            allocated = allocated && j >= 0;
+                            valid = valid || (j >= 0 && (parent.flags[std::size_t(j)] & lattice::kProbeValid));
+                        }
+                        if (allocated && valid) cells.push_back(b);
+                    }
         }
         lr.candidates = cells.size();
         if (cells.empty()) break;
@@ -181,6 +210,10 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
 
         // 2. Their centres captured, and the error of what the field interpolates there.
         auto key = [&](const glm::ivec3& q) { return (std::uint64_t(k) << 56) ^ linear(q, L.dims); };
+        // A half cell's centre lies between this level's probes: measured, never stored.
+        auto centreKey = [&](const Unit& u) {
+            return u.centreIsProbe() ? key(u.twiceCentre() / 2) : (std::uint64_t(k) << 56) ^ (1ull << 55) ^ linear(u.twiceCentre(), 2 * L.dims);
+        };
         std::vector<ProbeCapture> centres(cells.size());
         std::vector<double> error(cells.size(), 0.0);
         std::vector<AxisIrradiance> irradiance(cells.size()), firstOrder(cells.size());
@@ -188,8 +221,9 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         SampleOptions unbounded{true, true, Layer::Total};
         unbounded.boundedGradients = false;
         tbb::parallel_for(std::size_t(0), cells.size(), [&](std::size_t c) {
-            const glm::ivec3 q = 2 * cells[c] + 1;
-            centres[c] = captureProbe(ctx, state.gather, L.position(q), L.spacing, key(q));
+            const Unit u = unitOf(cells[c], shift, L.dims);
+            const glm::dvec3 centre = L.origin + 0.5 * L.spacing * glm::dvec3(u.twiceCentre());
+            centres[c] = captureProbe(ctx, state.gather, centre, L.spacing, centreKey(u));
             if (!(centres[c].flags & lattice::kProbeValid)) return;
             irradiance[c] = axisIrradiance(field, centres[c], {field.hasGradients, true, Layer::Total});
             firstOrder[c] = axisIrradiance(indicator, centres[c], unbounded);
@@ -219,14 +253,20 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         std::unordered_set<std::uint64_t> levelBricks;
 
         // 3. The worst cells refined while the budget allows.
+        // Level k's probe q coincides with the parent's (q − shift) / 2 when that is a whole point.
+        auto parentProbe = [&](const glm::ivec3& q) {
+            const glm::ivec3 p = q - shift;
+            return p.x % 2 == 0 && p.y % 2 == 0 && p.z % 2 == 0 && glm::all(glm::greaterThanEqual(p, glm::ivec3(0))) &&
+                   glm::all(glm::lessThan(p / 2, pd));
+        };
         std::vector<std::size_t> rank(cells.size());
         std::iota(rank.begin(), rank.end(), std::size_t(0));
         std::stable_sort(rank.begin(), rank.end(), [&](std::size_t a, std::size_t b) { return error[a] > error[b]; });
         // A cell is refined with its neighbours (a margin of one cell), so that its own probes
         // are all captured and only the margin's outer faces carry the coarser field (step 4).
-        std::unordered_map<std::uint64_t, std::size_t> cellIndex;
+        std::unordered_map<std::uint64_t, std::size_t> cellIndex; // by b + 1: half cells have components of −1
         const glm::ivec3 parentDims = parent.layout.dims;
-        for (std::size_t c = 0; c < cells.size(); ++c) cellIndex[linear(cells[c], parentDims)] = c;
+        for (std::size_t c = 0; c < cells.size(); ++c) cellIndex[linear(cells[c] + 1, parentDims + 1)] = c;
         std::vector<std::uint8_t> chosen(cells.size(), 0);
         std::unordered_set<std::uint64_t> needed;
         std::vector<glm::ivec3> nodes;
@@ -238,27 +278,28 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
                 for (int y = -1; y <= 1; ++y)
                     for (int x = -1; x <= 1; ++x) {
                         const glm::ivec3 b = cells[c] + glm::ivec3(x, y, z);
-                        if (glm::any(glm::lessThan(b, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(b, parentDims))) continue;
-                        const auto it = cellIndex.find(linear(b, parentDims));
+                        if (glm::any(glm::lessThan(b, glm::ivec3(-1))) || glm::any(glm::greaterThanEqual(b, parentDims))) continue;
+                        const auto it = cellIndex.find(linear(b + 1, parentDims + 1));
                         if (it != cellIndex.end() && !chosen[it->second]) add.push_back(it->second);
                     }
             std::vector<glm::ivec3> fresh;
             std::unordered_set<std::uint64_t> freshSet;
-            for (std::size_t a : add)
-                for (int z = 0; z <= 2; ++z)
-                    for (int y = 0; y <= 2; ++y)
-                        for (int x = 0; x <= 2; ++x) {
-                            const glm::ivec3 q = 2 * cells[a] + glm::ivec3(x, y, z);
+            for (std::size_t a : add) {
+                const Unit u = unitOf(cells[a], shift, L.dims);
+                for (int z = u.lo.z; z <= u.hi.z + 1; ++z)
+                    for (int y = u.lo.y; y <= u.hi.y + 1; ++y)
+                        for (int x = u.lo.x; x <= u.hi.x + 1; ++x) {
+                            const glm::ivec3 q(x, y, z);
                             const std::uint64_t id = linear(q, L.dims);
                             if (!needed.count(id) && freshSet.insert(id).second) fresh.push_back(q);
                         }
+            }
             std::unordered_set<std::uint64_t> freshBricks;
-            std::uint64_t captures = 0; // the centre is already captured, even points are copied
+            std::uint64_t captures = 0; // the parent's probes are copied (and a centre is captured already)
             for (const glm::ivec3& q : fresh) {
                 const std::uint64_t b = lattice::LatticeLayout::brickIndex(q / lattice::kBrickSize, bd);
                 if (!levelBricks.count(b)) freshBricks.insert(b);
-                const int odd = q.x % 2 + q.y % 2 + q.z % 2; // 0: a coarser probe, 3: a cell centre
-                if (odd == 1 || odd == 2) ++captures;
+                if (!parentProbe(q)) ++captures;
             }
             const char* over = nullptr;
             if (o.maxProbes > 0 && probes + fresh.size() > o.maxProbes) over = "probes";
@@ -309,18 +350,22 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         LevelState ls;
         ls.nodes = nodes;
         for (const glm::ivec3& q : nodes) ls.slots.push_back(std::size_t(level.probeIndex(q)));
-        for (std::size_t c : refined)
-            for (int d = 0; d < 8; ++d)
-                level.flags[std::size_t(level.probeIndex(2 * cells[c] + glm::ivec3(d & 1, (d >> 1) & 1, (d >> 2) & 1)))] |= lattice::kProbeRefined;
+        for (std::size_t c : refined) {
+            const Unit u = unitOf(cells[c], shift, L.dims);
+            for (int z = u.lo.z; z <= u.hi.z; ++z)
+                for (int y = u.lo.y; y <= u.hi.y; ++y)
+                    for (int x = u.lo.x; x <= u.hi.x; ++x) level.flags[std::size_t(level.probeIndex(glm::ivec3(x, y, z)))] |= lattice::kProbeRefined;
+        }
 
-        // Probes: level k − 1's at even coordinates, the centres measured above, new captures.
+        // Probes: level k − 1's where they coincide, the centres measured above, new captures.
         std::unordered_map<std::uint64_t, std::size_t> centreOf;
-        for (std::size_t c : refined) centreOf[linear(2 * cells[c] + 1, L.dims)] = c;
+        for (std::size_t c : refined)
+            if (const Unit u = unitOf(cells[c], shift, L.dims); u.centreIsProbe()) centreOf[linear(u.twiceCentre() / 2, L.dims)] = c;
         std::vector<glm::ivec3> toCapture;
         for (std::size_t j = 0; j < nodes.size(); ++j) {
             const glm::ivec3& q = nodes[j];
-            if (q.x % 2 == 0 && q.y % 2 == 0 && q.z % 2 == 0) {
-                copyProbe(parent, std::size_t(parent.probeIndex(q / 2)), level, ls.slots[j]);
+            if (parentProbe(q)) {
+                copyProbe(parent, std::size_t(parent.probeIndex((q - shift) / 2)), level, ls.slots[j]);
             } else if (auto it = centreOf.find(linear(q, L.dims)); it != centreOf.end()) {
                 store(level, ls.slots[j], L.position(q), centres[it->second]);
             } else {

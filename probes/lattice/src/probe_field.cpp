@@ -16,7 +16,8 @@ namespace nimbus::lattice {
 namespace {
 
 constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'R'};
-constexpr std::uint32_t kVersion = 7;          // newest: version 6 plus shadow-edge distances, area lights optional
+constexpr std::uint32_t kVersion = 8;          // newest: version 7 with finer levels spanning level 0's cells, edges optional
+constexpr std::uint32_t kVersionEdges = 7;     // version 6 plus shadow-edge distances, area lights optional
 constexpr std::uint32_t kVersionAreaLights = 6; // version 5 plus sphere and rect runtime lights, the sky layer optional
 constexpr std::uint32_t kVersionSky = 5;        // version 4 plus the sky layer (required)
 constexpr std::uint32_t kVersionNoSky = 4;      // version 3 with 3×3 distance bins a face, any levels
@@ -26,7 +27,8 @@ constexpr std::uint32_t kVersionNoLayers = 1; // neither: what such a field is w
 constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
 constexpr std::uint32_t kFlagSky = 1u << 2; // versions 5 to 7
-constexpr std::uint32_t kFlagEdges = 1u << 3; // version 7, where it is required
+constexpr std::uint32_t kFlagEdges = 1u << 3; // version 7, where it is required, and 8
+constexpr std::uint32_t kFlagLevelsSpanCells = 1u << 4; // version 8, where it is required
 // A light's type in the file: RuntimeLightType, and 5 for a two-sided rect (version 6).
 constexpr std::uint32_t kFileRectTwoSided = 5;
 
@@ -81,7 +83,12 @@ std::size_t ProbeField::bytes() const {
 LatticeLayout ProbeField::levelLayout(int k) const {
     LatticeLayout L = layout;
     L.spacing = layout.spacing / double(1 << k);
-    L.dims = (layout.dims - 1) * (1 << k) + 1;
+    if (levelsSpanCells && k >= 1) {
+        L.origin = layout.origin - 0.5 * layout.spacing;
+        L.dims = layout.dims * (1 << k) + 1;
+    } else {
+        L.dims = (layout.dims - 1) * (1 << k) + 1;
+    }
     return L;
 }
 
@@ -186,7 +193,9 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     // The oldest version that holds the field: a sphere or rect runtime light needs version 6,
     // a sky layer version 5, distances version 4 (their bins changed).
     const bool edges = f.hasEdgeDistances && !f.runtimeLights.empty();
-    const std::uint32_t version = edges                          ? kVersion
+    const bool spanCells = f.levelsSpanCells && !f.levels.empty();
+    const std::uint32_t version = spanCells                      ? kVersion
+                                  : edges                        ? kVersionEdges
                                   : hasAreaLight(f.runtimeLights) ? kVersionAreaLights
                                   : f.hasSky         ? kVersionSky
                                   : f.hasDistances ? kVersionNoSky
@@ -196,7 +205,8 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     w.put(version);
     w.put(kHeaderBytes);
     w.put(std::uint32_t(f.order));
-    w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0) | (f.hasSky ? kFlagSky : 0) | (edges ? kFlagEdges : 0)));
+    w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0) | (f.hasSky ? kFlagSky : 0) | (edges ? kFlagEdges : 0) |
+                          (spanCells ? kFlagLevelsSpanCells : 0)));
     w.put(f.layout.origin.x);
     w.put(f.layout.origin.y);
     w.put(f.layout.origin.z);
@@ -342,7 +352,7 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     r.seek(8);
     const std::uint32_t version = r.get<std::uint32_t>("header");
     if (version < kVersionNoLayers || version > kVersion)
-        r.fail("header: version: expected 1 to 7 (the versions this nimbus reads), got " + std::to_string(version));
+        r.fail("header: version: expected 1 to 8 (the versions this nimbus reads), got " + std::to_string(version));
     const std::size_t bins = version >= kVersionNoSky ? std::size_t(kDistanceBins) : std::size_t(kLegacyDistanceBins);
     const std::uint32_t headerBytes = r.get<std::uint32_t>("header");
     if (headerBytes != kHeaderBytes) r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
@@ -355,15 +365,19 @@ ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::str
     if (f.order < 1 || f.order > kMaxFileOrder)
         r.fail("header: order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(f.order));
     const std::uint32_t flags = r.get<std::uint32_t>("header");
-    if (flags & ~(kFlagGradients | kFlagDistances | (version >= kVersionSky ? kFlagSky : 0u) | (version >= kVersion ? kFlagEdges : 0u)))
+    if (flags & ~(kFlagGradients | kFlagDistances | (version >= kVersionSky ? kFlagSky : 0u) | (version >= kVersionEdges ? kFlagEdges : 0u) |
+                  (version >= kVersion ? kFlagLevelsSpanCells : 0u)))
         r.fail("header: flags: unknown bits " + std::to_string(flags));
     f.hasGradients = flags & kFlagGradients;
     f.hasDistances = flags & kFlagDistances;
     f.hasSky = flags & kFlagSky;
     if (version == kVersionSky && !f.hasSky) r.fail("header: flags: expected the sky layer (bit 2) in a version 5 file");
     f.hasEdgeDistances = flags & kFlagEdges;
-    if (version == kVersion && !f.hasEdgeDistances)
+    if (version == kVersionEdges && !f.hasEdgeDistances)
         r.fail("header: flags: expected the shadow-edge distances (bit 3) in a version 7 file (else it is written as version 6 or older)");
+    f.levelsSpanCells = flags & kFlagLevelsSpanCells;
+    if (version == kVersion && !f.levelsSpanCells)
+        r.fail("header: flags: expected finer levels spanning level 0's cells (bit 4) in a version 8 file (else it is written as version 7 or older)");
     f.layout.origin.x = r.get<double>("header");
     f.layout.origin.y = r.get<double>("header");
     f.layout.origin.z = r.get<double>("header");

@@ -71,11 +71,11 @@ std::size_t ProbeVolume::levelAt(const glm::vec3& p) const {
     // The page table first: the level-0 cell's level when all of it is one level.
     if (!mCellLevel.empty()) {
         const lattice::LatticeLayout& L0 = mField.layout;
-        const float invH = mLevelLookup[0].invSpacing * 0.5f; // level 1's is exactly twice level 0's
+        const float invH = mPageInvSpacing;
         std::size_t index = 0, stride = 1;
         bool inside = true;
         for (int a = 0; a < 3 && inside; ++a) {
-            const float g = (p[a] - mLevelLookup[0].origin[a]) * invH;
+            const float g = (p[a] - mPageOrigin[a]) * invH;
             inside = g >= 0.0f && g < float(L0.dims[a] - 1);
             if (inside) index += stride * std::size_t(int(g));
             stride *= std::size_t(L0.dims[a] - 1);
@@ -124,6 +124,10 @@ ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
         L.brickDims = l.layout.brickDims();
         mLevelLookup.push_back(L);
     }
+    if (!mLevelLookup.empty()) {
+        mPageOrigin = glm::vec3(float(mField.layout.origin.x), float(mField.layout.origin.y), float(mField.layout.origin.z));
+        mPageInvSpacing = mLevelLookup[0].invSpacing * 0.5f; // level 1's is exactly twice level 0's
+    }
     // The page table: per level-0 cell, the level every point of it samples, or kMixedCell.
     // A cell is level k when all its 8^k cells of level k are refined and none of a finer
     // level; counted from the refined flags. Built only for lattices up to kMaxPageTable cells.
@@ -135,7 +139,12 @@ ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
             const lattice::ProbeField& l = mField.levels[k - 1];
             for (std::size_t i = 0; i < l.probeCapacity(); ++i) {
                 if (!(l.flags[i] & lattice::kProbeRefined) || !l.inLattice(i)) continue;
-                const glm::ivec3 c = glm::min(l.probeCoord(i) >> int(k), cells - 1);
+                // The level-0 cell of level k's cell: (j − shift) / 2^k, rounded down. Cells of
+                // the half cells beyond level 0's outer probes (levelsSpanCells) have none.
+                const glm::ivec3 j = l.probeCoord(i) - glm::ivec3(mField.levelShift(int(k)));
+                if (glm::any(glm::lessThan(j, glm::ivec3(0)))) continue;
+                const glm::ivec3 c = j >> int(k);
+                if (glm::any(glm::greaterThanEqual(c, cells))) continue;
                 ++refined[k - 1][std::size_t(c.x) + std::size_t(cells.x) * (std::size_t(c.y) + std::size_t(cells.y) * std::size_t(c.z))];
             }
         }
@@ -1017,7 +1026,7 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
         // every point.
         if (!mCellLevel.empty()) {
             const float* const p[3] = {px.data() + c0, py.data() + c0, pz.data() + c0};
-            const std::uint8_t k = pageTableLevel(mField.layout.dims, mLevelLookup[0].origin, mLevelLookup[0].invSpacing * 0.5f, mCellLevel.data(),
+            const std::uint8_t k = pageTableLevel(mField.layout.dims, mPageOrigin, mPageInvSpacing, mCellLevel.data(),
                                                   kMixedCell, p, m);
             if (k != kMixedCell) {
                 const Points pts{{px.data() + c0, py.data() + c0, pz.data() + c0, nx.data() + c0, ny.data() + c0, nz.data() + c0},
@@ -1027,7 +1036,7 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
             }
         }
         if (mCellLevel.empty()) std::fill(level, level + m, kMixedCell);
-        else pageTableLevels(mField.layout.dims, mLevelLookup[0].origin, mLevelLookup[0].invSpacing * 0.5f, mCellLevel.data(), kMixedCell,
+        else pageTableLevels(mField.layout.dims, mPageOrigin, mPageInvSpacing, mCellLevel.data(), kMixedCell,
                              px.data() + c0, py.data() + c0, pz.data() + c0, m, level);
         bool same = true;
         for (std::size_t i = 0; i < m; ++i) {

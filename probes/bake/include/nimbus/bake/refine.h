@@ -3,7 +3,9 @@
 //
 // After the radiosity passes have converged on level 0, each level k = 1, 2, … of
 // BakeOptions::levels is built from level k − 1:
-//   1. Every candidate cell of level k − 1 (level 0: every cell with its 8 corners allocated;
+//   1. Every candidate cell of level k − 1 (level 0: every cell with its 8 corners allocated,
+//      and the half cells between its outermost probes and the faces of its cells, which the
+//      finer levels span: Note [Levels to the domain's faces] in nimbus/lattice/probe_field.h;
 //      later: the cells level k − 1 refined) is captured at its centre, as one more radiosity
 //      pass would capture a probe there (captureProbe: lights and the last pass's probes).
 //   2. Its error is the relative irradiance error, along ±X, ±Y, ±Z, of what the field so far
@@ -18,7 +20,9 @@
 //      new captures (at the level's measured seconds per capture) within
 //      BakeOptions::timeBudget. A refined cell becomes 8 cells of level k
 //      (spacing / 2^k): its 27 probes are its 8 corners (copied from level k − 1), its centre
-//      (the capture of step 1) and 18 new captures shared with refined neighbours.
+//      (the capture of step 1) and 18 new captures shared with refined neighbours. A half cell
+//      becomes 4 (one across its half), all its probes on the domain's face captured, its
+//      centre (between level 1's probes) measured only.
 //   4. Invalid probes are dilated within the level (else filled from level k − 1), and the
 //      probes on faces shared with unrefined cells take level k − 1's trilinear value there,
 //      so that the trilinear field is continuous across the boundary (no seams).

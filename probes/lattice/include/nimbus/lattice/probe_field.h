@@ -19,15 +19,30 @@
 // sky's intensity and colour can change without a rebake (relightSky; docs/bake.md "Sky layer").
 //
 // Levels (multi-resolution). A field may hold finer levels where the bake measured that the
-// lattice interpolates badly. Level k (1 ≤ k ≤ levels.size()) is a sparse lattice with the
-// same origin, spacing / 2^k and dims (dims − 1)·2^k + 1, so every probe of level k − 1 is
-// also a point of level k. A level-k probe flagged kProbeRefined is the lowest corner of a
+// lattice interpolates badly. Level k (1 ≤ k ≤ levels.size()) is a sparse lattice of spacing
+// / 2^k that spans level 0's cells (levelsSpanCells, version 8 files): origin − spacing / 2
+// and dims dims·2^k + 1, reaching the half cell between level 0's outermost probes and the
+// faces of its cells, where the walls of a room that fills the bake domain stand (Note [Levels
+// to the domain's faces]). Files of versions 3–7 span level 0's probes instead: the same
+// origin and dims (dims − 1)·2^k + 1. Either way every probe of level k − 1 is also a point of
+// level k. A level-k probe flagged kProbeRefined is the lowest corner of a
 // cell that belongs to level k; a point is sampled from the finest level whose cell around
 // it is so flagged (levelAt), else from level 0. Where a level's cells meet coarser ones, its
 // probes on the shared faces hold the coarser level's trilinear interpolation there, so the
 // trilinear field is continuous across every level boundary (docs/probe-format.md).
 // A finer level has the order, distances, runtime lights and sky layer of level 0, and no
 // gradients.
+//
+// Note [Levels to the domain's faces]
+// Level 0's probes sit at its cells' centres, half a spacing inside the bake domain's faces, and
+// a point between the outermost probes and a face is sampled clamped to them. A room that fills
+// the domain (the courtyard, the Cornell box) has its walls, floor and ceiling on those faces,
+// so every point 2–30 cm from them lies in that half cell: there the courtyard read 23% mean
+// error where the probes' own captures at the same points read 10%, and inside the probes'
+// hull the sampled field is within 0.3 points of the captures. Levels that subdivide only the
+// cells between level 0's probes cannot reach it. Finer levels therefore span level 0's cells:
+// level 1's outer probes lie on the cells' faces, and the bake refines the half cells there by
+// the same measured error as any other (bake/refine.h).
 //
 // Note [Bounded gradients]
 // A sampler with gradients extrapolates each corner c of the point's cell from its capture
@@ -107,6 +122,10 @@ public:
     /// Each runtime light's signed shadow-edge distance per probe (`edgeDistance`); set before
     /// allocate(). Files before version 7 have none: the samplers then blend the visibility.
     bool hasEdgeDistances = false;
+    /// The finer levels span level 0's cells (half a spacing beyond its outermost probes), as
+    /// bakes since version 8 files make them; false for levels of older files, which span its
+    /// probes (the file comment). levelLayout depends on it; set before adding levels.
+    bool levelsSpanCells = false;
     std::string bakeParameters; ///< JSON text describing how it was baked
     /// The lights a sampler evaluates exactly (at most kMaxRuntimeLights); set before allocate().
     std::vector<RuntimeLight> runtimeLights;
@@ -215,8 +234,12 @@ public:
         }
         return 0;
     }
-    /// Level `k`'s layout for this field's: spacing / 2^k, dims (dims − 1)·2^k + 1.
+    /// Level `k`'s layout for this field's: spacing / 2^k, and with levelsSpanCells origin −
+    /// spacing / 2 and dims dims·2^k + 1, else this origin and dims (dims − 1)·2^k + 1.
     LatticeLayout levelLayout(int k) const;
+    /// Where level 0's origin lies in level k's coordinates (k ≥ 1): 2^(k−1) with
+    /// levelsSpanCells, else 0. Level k's probe j is at level 0's (j − levelShift(k)) / 2^k.
+    int levelShift(int k) const { return levelsSpanCells && k >= 1 ? 1 << (k - 1) : 0; }
 };
 
 /// Writes `field` as a .nprobe file, atomically (temporary file in the same folder, then

@@ -140,6 +140,9 @@ private:
     static constexpr std::uint8_t kMixedCell = 0xff;
     static constexpr std::uint64_t kMaxPageTable = 1ull << 22;
     std::vector<std::uint8_t> mCellLevel;
+    /// Level 0's origin and inverse spacing in float, for the page table.
+    glm::vec3 mPageOrigin{0.0f};
+    float mPageInvSpacing = 1.0f;
     std::vector<glm::vec3> mFallback;
     std::vector<float> mIrradianceScale; ///< Â_l per coefficient (clamped cosine, band-wise)
     /// With gradients: per probe, SH − gradient · capture offset (n² × 3 floats), so that the
