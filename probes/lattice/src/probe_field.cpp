@@ -26,7 +26,7 @@ constexpr std::uint32_t kVersionNoLevels = 2;   // version 1 plus the runtime li
 constexpr std::uint32_t kVersionNoLayers = 1; // neither: what such a field is written as
 constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
-constexpr std::uint32_t kFlagSky = 1u << 2; // versions 5 to 7
+constexpr std::uint32_t kFlagSky = 1u << 2; // versions 5 to 8
 constexpr std::uint32_t kFlagEdges = 1u << 3; // version 7, where it is required, and 8
 constexpr std::uint32_t kFlagLevelsSpanCells = 1u << 4; // version 8, where it is required
 // A light's type in the file: RuntimeLightType, and 5 for a two-sided rect (version 6).
