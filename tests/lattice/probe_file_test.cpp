@@ -49,6 +49,19 @@ void rechecksum(std::vector<std::uint8_t>& b) {
     const std::uint64_t sum = fnv1a64(b.data(), b.size() - 8);
     for (int k = 0; k < 8; ++k) b[b.size() - 8 + std::size_t(k)] = std::uint8_t(sum >> (8 * k));
 }
+
+// Level 1 of `f` (its layout as `f` derives it) with one brick, its first probe valid and the
+// lowest corner of a refined cell; the caller fills the values.
+lattice::ProbeField oneBrickLevel(const lattice::ProbeField& f) {
+    lattice::ProbeField level;
+    level.order = f.order;
+    level.hasDistances = true;
+    level.hasSky = f.hasSky;
+    level.layout = f.levelLayout(1);
+    level.allocate({{0, 0, 0}});
+    level.flags[0] = lattice::kProbeValid | lattice::kProbeRefined;
+    return level;
+}
 } // namespace
 
 TEST(ProbeFile, RoundTrip) {
@@ -306,13 +319,8 @@ TEST(ProbeFile, LevelsSpanningTheCellsAreVersionEight) {
         // Level 0's probe q is level k's q·2^k + levelShift(k).
         EXPECT_EQ(L.position(glm::ivec3(3 * (1 << k) + f.levelShift(k))), f.layout.position(glm::ivec3(3))) << k;
     }
-    lattice::ProbeField level;
-    level.order = f.order;
-    level.hasDistances = true;
-    level.layout = f.levelLayout(1);
-    level.allocate({{0, 0, 0}});
+    lattice::ProbeField level = oneBrickLevel(f);
     for (std::size_t i = 0; i < level.sh.size(); ++i) level.sh[i] = float(i % 7);
-    level.flags[0] = lattice::kProbeValid | lattice::kProbeRefined;
     f.levels.push_back(level);
     const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);
     EXPECT_EQ(bytes[8], 8);
@@ -326,8 +334,7 @@ TEST(ProbeFile, LevelsSpanningTheCellsAreVersionEight) {
 
     lattice::ProbeField older = f; // the same levels spanning the probes: version 4, no flag
     older.levelsSpanCells = false;
-    older.levels[0].layout = older.levelLayout(1);
-    older.levels[0].allocate({{0, 0, 0}});
+    older.levels[0] = oneBrickLevel(older);
     const std::vector<std::uint8_t> v4 = lattice::serializeProbeFile(older);
     ASSERT_EQ(v4[8], 4);
     EXPECT_FALSE(lattice::parseProbeFile(v4, "v4.nprobe").levelsSpanCells);
@@ -351,14 +358,8 @@ TEST(ProbeFile, SkyLayerRoundTripsAndIsValidated) {
     f.hasSky = true;
     f.sky.resize(f.sh.size());
     for (std::size_t i = 0; i < f.sky.size(); ++i) f.sky[i] = 0.5f * f.sh[i];
-    lattice::ProbeField level;
-    level.order = f.order;
-    level.hasDistances = true;
-    level.hasSky = true;
-    level.layout = f.levelLayout(1);
-    level.allocate({{0, 0, 0}});
+    lattice::ProbeField level = oneBrickLevel(f);
     for (std::size_t i = 0; i < level.sh.size(); ++i) level.sh[i] = float(i % 11), level.sky[i] = float(i % 5);
-    level.flags[0] = lattice::kProbeValid | lattice::kProbeRefined;
     f.levels.push_back(level);
     const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);
     EXPECT_EQ(bytes[8], 5);

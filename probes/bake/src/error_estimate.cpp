@@ -249,6 +249,15 @@ double axisError(const AxisIrradiance& e, double floor) {
     return sum / 6.0;
 }
 
+double axisErrorFloor(const std::vector<ProbeCapture>& captures, const std::vector<AxisIrradiance>& irradiance) {
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < captures.size(); ++i)
+        if (captures[i].flags & lattice::kProbeValid)
+            for (const glm::dvec3& e : irradiance[i].truth) sum += (e.x + e.y + e.z) / 3.0, ++count;
+    return count > 0 ? 0.1 * sum / double(count) : 0.0;
+}
+
 double referenceNoise(const glm::dvec3& standardError, const glm::dvec3& reference, double floor) {
     return glm::length(standardError) / std::sqrt(3.0) / std::max({(reference.x + reference.y + reference.z) / 3.0, floor, 1e-12});
 }

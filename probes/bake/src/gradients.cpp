@@ -176,12 +176,7 @@ BakeReport::GradientKeep keepGradientsWhereTheyHelp(const CaptureContext& ctx, c
         without[j] = axisIrradiance(field, captures[j], {false, true, Layer::Total});
     });
     auto valid = [&](std::size_t j) { return (captures[j].flags & lattice::kProbeValid) != 0; };
-    double sum = 0.0;
-    std::size_t count = 0;
-    for (std::size_t j = 0; j < points; ++j)
-        if (valid(j))
-            for (const glm::dvec3& t : with[j].truth) sum += (t.x + t.y + t.z) / 3.0, ++count;
-    const double floor = count > 0 ? 0.1 * sum / double(count) : 0.0;
+    const double floor = axisErrorFloor(captures, with);
     const std::size_t perBrick = lattice::kProbesPerBrick * std::size_t(field.coefficientCount()) * 9;
     std::vector<std::uint8_t> keep(bricks, 0);
     for (std::size_t b = 0; b < bricks; ++b) {

@@ -44,8 +44,6 @@ Unit unitOf(const glm::ivec3& b, int shift, const glm::ivec3& levelDims) {
     return u;
 }
 
-double meanRGB(const glm::dvec3& e) { return (e.x + e.y + e.z) / 3.0; }
-
 // Note [Refinement indicator]
 // What ranks a candidate cell is the larger of two errors at its centre capture: the field as
 // the runtime samples it, and the first-order prediction of its corners — each corner
@@ -228,14 +226,7 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
             irradiance[c] = axisIrradiance(field, centres[c], {field.hasGradients, true, Layer::Total});
             firstOrder[c] = axisIrradiance(indicator, centres[c], unbounded);
         });
-        if (floor < 0.0) {
-            double sum = 0.0;
-            std::size_t count = 0;
-            for (std::size_t c = 0; c < cells.size(); ++c)
-                if (centres[c].flags & lattice::kProbeValid)
-                    for (const glm::dvec3& e : irradiance[c].truth) sum += meanRGB(e), ++count;
-            floor = count > 0 ? 0.1 * sum / double(count) : 0.0;
-        }
+        if (floor < 0.0) floor = axisErrorFloor(centres, irradiance);
         std::size_t measured = 0;
         for (std::size_t c = 0; c < cells.size(); ++c) {
             lr.rays += centres[c].rays;

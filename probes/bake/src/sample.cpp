@@ -96,15 +96,7 @@ void accumulateSH(const lattice::ProbeField& f, const SampleCorners& cs, bool us
     // Note [Bounded gradients]: each coefficient's range over the cell's usable corners.
     double lo[3 * kMaxFileOrder * kMaxFileOrder], hi[3 * kMaxFileOrder * kMaxFileOrder];
     const bool clamp = useGradients && bounded && cs.cellCount > 0;
-    if (clamp)
-        for (int j = 0; j < 3 * n; ++j) {
-            lo[j] = hi[j] = double(f.shOf(cs.cell[0])[j]);
-            for (int e = 1; e < cs.cellCount; ++e) {
-                const double b = double(f.shOf(cs.cell[e])[j]);
-                lo[j] = std::min(lo[j], b);
-                hi[j] = std::max(hi[j], b);
-            }
-        }
+    if (clamp) lattice::coefficientRange(f, cs.cell, cs.cellCount, lo, hi);
     for (int c = 0; c < cs.count; ++c) {
         const std::size_t i = cs.index[c];
         const double w = cs.weight[c];

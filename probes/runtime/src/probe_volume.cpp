@@ -285,15 +285,7 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
     const bool useGradients = o.gradients && cs.field->hasGradients;
     // Note [Bounded gradients]: each coefficient's range over the cell's usable corners.
     float lo[3 * kMaxRuntimeCoefficients], hi[3 * kMaxRuntimeCoefficients];
-    if (useGradients && cs.cellCount > 0)
-        for (int j = 0; j < 3 * n; ++j) {
-            lo[j] = hi[j] = cs.field->shOf(cs.cell[0])[j];
-            for (int e = 1; e < cs.cellCount; ++e) {
-                const float b = cs.field->shOf(cs.cell[e])[j];
-                lo[j] = std::min(lo[j], b);
-                hi[j] = std::max(hi[j], b);
-            }
-        }
+    if (useGradients && cs.cellCount > 0) lattice::coefficientRange(*cs.field, cs.cell, cs.cellCount, lo, hi);
     for (int c = 0; c < cs.count; ++c) {
         const float w = cs.weight[c];
         const glm::vec3 dx = cs.offset[c];

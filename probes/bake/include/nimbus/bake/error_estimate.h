@@ -96,6 +96,9 @@ struct AxisIrradiance {
 AxisIrradiance axisIrradiance(const lattice::ProbeField& field, const ProbeCapture& capture, const SampleOptions& options);
 /// relativeError averaged over the six axes.
 double axisError(const AxisIrradiance& e, double floor);
+/// The floor of axisError for a set of captures, as errorFloor is for points: 10% of the mean
+/// irradiance of `irradiance[i].truth` over the captures that are valid (kProbeValid).
+double axisErrorFloor(const std::vector<ProbeCapture>& captures, const std::vector<AxisIrradiance>& irradiance);
 
 /// A reference's relative noise on the same measure: its standard error (RGB) over √3,
 /// relative to its mean RGB floored at `floor` (what kReferenceNoiseTarget is compared with).

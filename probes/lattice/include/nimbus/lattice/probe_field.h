@@ -242,6 +242,21 @@ public:
     int levelShift(int k) const { return levelsSpanCells && k >= 1 ? 1 << (k - 1) : 0; }
 };
 
+/// Note [Bounded gradients]: the range of each of a probe's n² × 3 SH values over the probes
+/// `cell[0 … count)` (count ≥ 1, data indices of `field`), into `lo` and `hi`. `T` is float
+/// (the runtime) or double (the bake's sampler); either gives the same range.
+template <class T>
+void coefficientRange(const ProbeField& field, const std::size_t* cell, int count, T* lo, T* hi) {
+    for (int j = 0; j < 3 * field.coefficientCount(); ++j) {
+        lo[j] = hi[j] = T(field.shOf(cell[0])[j]);
+        for (int e = 1; e < count; ++e) {
+            const T b = T(field.shOf(cell[e])[j]);
+            lo[j] = std::min(lo[j], b);
+            hi[j] = std::max(hi[j], b);
+        }
+    }
+}
+
 /// Writes `field` as a .nprobe file, atomically (temporary file in the same folder, then
 /// rename). Throws nimbus::FileError.
 void writeProbeFile(const std::filesystem::path& path, const ProbeField& field);
