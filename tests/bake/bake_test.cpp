@@ -380,10 +380,14 @@ TEST(Bake, DarkSideOfAThinWallIsWithinTwiceTheReference) {
 }
 
 // The light-leak scene: only the west room is lit. In the dark east room the reference
-// irradiance is small (light arrives only through the doorway); trilinear interpolation
-// across the 10 cm wall leaks light from the lit side; the leak-aware weights (distance
-// statistics, normals) must remove most of that excess.
-TEST(Bake, LeakAwareSamplingReducesLightLeaks) {
+// irradiance is small (light arrives only through the doorway). The probes in the 10 cm wall
+// are relocated through its nearest face (bake/relocate.h), so neither sampler interpolates
+// across the wall from the lit side: both read the dark side within kLeakBound of the
+// reference (the bound for the dark side of two_rooms). Before that relocation the
+// in-wall probes were filled from the lit side and trilinear read 3.4× the reference (0.378
+// against 0.112), which this bound fails.
+TEST(Bake, NeitherSamplerLeaksLightThroughAWall) {
+    constexpr double kLeakBound = 2.0;
     const test::TracedScene traced("two_rooms");
     const scene::RayTracer& t = traced.tracer;
     bake::BakeOptions o = test::bakeOptions(0.5, 16, 4);
@@ -403,8 +407,10 @@ TEST(Bake, LeakAwareSamplingReducesLightLeaks) {
             }
     const double ref = refSum / count, plain = plainSum / count, leak = leakSum / count;
     std::printf("[ measure  ] dark room next to the wall: reference E %.3f, trilinear %.3f, leak-aware %.3f\n", ref, plain, leak);
-    EXPECT_GT(plain, ref) << "trilinear interpolation should leak light through the wall";
-    EXPECT_LT(std::abs(leak - ref), 0.5 * std::abs(plain - ref)) << "leak handling must remove at least half the leak";
+    EXPECT_LT(plain, kLeakBound * ref) << "trilinear interpolation leaks light through the wall";
+    EXPECT_GT(plain, ref / kLeakBound) << "trilinear interpolation darkens the wall's dark side";
+    EXPECT_LT(leak, kLeakBound * ref) << "leak-aware sampling leaks light through the wall";
+    EXPECT_GT(leak, ref / kLeakBound) << "leak-aware sampling darkens the wall's dark side";
 }
 
 // --sparse allocates only the bricks near geometry: two small boxes 10 m apart leave the

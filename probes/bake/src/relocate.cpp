@@ -18,39 +18,36 @@ Relocation relocate(const scene::RayTracer& tracer, const glm::dvec3& pos, cubem
         return out;
     }
     out.valid = false;
-    // Inside geometry: step along the freest direction (the longest front-face or missed ray).
-    std::size_t best = 0;
-    double bestD = -1.0;
-    for (std::size_t t = 0; t < c.distance.size(); ++t)
-        if (!c.backFace[t] && double(c.distance[t]) > bestD) bestD = double(c.distance[t]), best = t;
-    bool pushThrough = false;
-    if (bestD <= 0.0) {
-        // Entirely inside a solid: the nearest back face is the way out.
-        double nearest = std::numeric_limits<double>::infinity();
-        for (std::size_t t = 0; t < c.distance.size(); ++t)
-            if (double(c.distance[t]) < nearest) nearest = double(c.distance[t]), best = t;
-        if (nearest < 0.5 * spacing) {
-            bestD = nearest;
-            pushThrough = true;
-        }
-    }
-    if (bestD > 0.0) {
-        const int res = co.resolution;
-        const int face = int(best / std::size_t(res * res));
-        const int j = int((best / std::size_t(res)) % std::size_t(res)), ii = int(best % std::size_t(res));
-        const glm::dvec3 dir = sh::cubeTexelDirection(sh::CubeFace(face), ii, j, res);
-        const double step = pushThrough ? bestD + 0.05 * spacing : std::min(0.45 * spacing, std::isinf(bestD) ? 0.45 * spacing : 0.5 * bestD);
-        const glm::dvec3 moved = pos + step * dir;
+    const int res = co.resolution;
+    const auto texelDirection = [res](std::size_t t) {
+        const int face = int(t / std::size_t(res * res));
+        const int j = int((t / std::size_t(res)) % std::size_t(res)), ii = int(t % std::size_t(res));
+        return sh::cubeTexelDirection(sh::CubeFace(face), ii, j, res);
+    };
+    const auto tryAt = [&](const glm::dvec3& moved) {
         cubemap::Capture c2 = surface ? cubemap::renderCubeMap(tracer, moved, *surface, co) : cubemap::renderCubeMap(tracer, moved, co);
-        out.extraRays = c2.rays;
-        if (c2.backFaceFraction() <= backFaceThreshold) {
-            out.valid = true;
-            out.relocated = true;
-            out.position = moved;
-            out.capture = std::move(c2);
-            return out;
-        }
-    }
+        out.extraRays += c2.rays;
+        if (c2.backFaceFraction() > backFaceThreshold) return false;
+        out.valid = true;
+        out.relocated = true;
+        out.position = moved;
+        out.capture = std::move(c2);
+        return true;
+    };
+    // 1. Along the freest direction (the longest front-face or missed ray).
+    std::size_t freest = 0;
+    double freeD = -1.0;
+    for (std::size_t t = 0; t < c.distance.size(); ++t)
+        if (!c.backFace[t] && double(c.distance[t]) > freeD) freeD = double(c.distance[t]), freest = t;
+    if (freeD > 0.0 && tryAt(pos + std::min(0.45 * spacing, std::isinf(freeD) ? 0.45 * spacing : 0.5 * freeD) * texelDirection(freest)))
+        return out;
+    // 2. Through the nearest back face, when it is within half a spacing: the probe is in a
+    // wall, a slab or a piece of furniture, and that face is the nearest way out of it.
+    std::size_t nearest = 0;
+    double nearD = std::numeric_limits<double>::infinity();
+    for (std::size_t t = 0; t < c.distance.size(); ++t)
+        if (c.backFace[t] && double(c.distance[t]) < nearD) nearD = double(c.distance[t]), nearest = t;
+    if (nearD < 0.5 * spacing && tryAt(pos + (nearD + 0.05 * spacing) * texelDirection(nearest))) return out;
     out.capture = std::move(c);
     return out;
 }
