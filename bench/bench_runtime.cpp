@@ -140,7 +140,8 @@ BENCHMARK(BM_Scalar)
 // spot, a sun); lights = 2: the area lights of test::addAreaRuntimeLights (a sphere, a rect,
 // a two-sided rect), whose closed forms run lane by lane; lights = 3: the delta lights with
 // shadow-edge distances (version 7 files: the visibility from the blended distance).
-// Args: lights (0 to 3), batch kind, gradients.
+// Args: lights (0 to 3), batch kind, gradients, leak-aware (the runtime's default sampling,
+// whose runtime lights blend with weights of their own: Note [Light weights]).
 void BM_LightLayers(benchmark::State& state) {
     static const runtime::ProbeVolume withLights = [] {
         lattice::ProbeField f = test::syntheticField(3, {40, 12, 40}, 3, {0.02, 0.03, 0.0});
@@ -159,7 +160,7 @@ void BM_LightLayers(benchmark::State& state) {
         return runtime::ProbeVolume(std::move(f));
     }();
     const runtime::ProbeVolume& v = state.range(0) == 0 ? volume(3) : state.range(0) == 1 ? withLights : state.range(0) == 2 ? withAreaLights : withEdges;
-    const runtime::SampleOptions o{state.range(2) != 0, false};
+    const runtime::SampleOptions o{state.range(2) != 0, state.range(3) != 0};
     Batch b = makeBatch(v, int(state.range(1)));
     for (auto _ : state) {
         v.irradianceBatch(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], b.out[0], b.out[1], b.out[2], o);
@@ -168,9 +169,10 @@ void BM_LightLayers(benchmark::State& state) {
     state.SetItemsProcessed(state.iterations() * std::int64_t(b.in[0].size()));
 }
 BENCHMARK(BM_LightLayers)
-    ->ArgNames({"lights", "batch", "grad"})
-    ->Args({0, 1, 0})->Args({1, 1, 0})->Args({3, 1, 0})->Args({2, 1, 0})->Args({0, 0, 0})->Args({1, 0, 0})->Args({3, 0, 0})->Args({2, 0, 0})
-    ->Args({0, 1, 1})->Args({1, 1, 1})
+    ->ArgNames({"lights", "batch", "grad", "leak"})
+    ->Args({0, 1, 0, 0})->Args({1, 1, 0, 0})->Args({3, 1, 0, 0})->Args({2, 1, 0, 0})->Args({0, 0, 0, 0})->Args({1, 0, 0, 0})->Args({3, 0, 0, 0})->Args({2, 0, 0, 0})
+    ->Args({0, 1, 1, 0})->Args({1, 1, 1, 0})
+    ->Args({0, 1, 0, 1})->Args({1, 1, 0, 1})->Args({3, 1, 0, 1})
     ->Unit(benchmark::kMicrosecond);
 
 // Finer levels: the order-3 field with `levels` finer levels refined over a slab that the

@@ -341,6 +341,19 @@ TEST(LightLayers, ShadowEdgeDistancesPutTheEdgeWhereItIs) {
         if (std::abs(x) > halfRamp * (1.0 + kDirectionError) + searchError) {
             EXPECT_EQ(v, exact) << "x = " << x;
         }
+        // Note [Light weights]: leak-aware sampling blends a light's edge distances without
+        // the normal term, so a normal tilted towards the lit side does not move the edge
+        // (nothing hides these points from the probes: the weights are the trilinear ones).
+        const glm::dvec3 tilted(0.8, 0.6, 0.0);
+        EXPECT_NEAR(bake::sampleVisibility(f, p, tilted, bake::SampleOptions{false, true})[0], v, 1e-9) << "leak-aware at x = " << x;
+        runtime::SampleOptions lo;
+        lo.leakAware = true;
+        float rl = 0.0f;
+        volume.lightVisibility(glm::vec3(p), glm::vec3(tilted), lo, std::span<float>(&rl, 1));
+        EXPECT_NEAR(rl, v, 1e-5) << "the runtime, leak-aware, at x = " << x;
+        const float tx = 0.8f, ty = 0.6f;
+        volume.irradianceBatch({&px, 1}, {&py, 1}, {&pz, 1}, {&tx, 1}, {&ty, 1}, {&nz, 1}, {&r, 1}, {&g, 1}, {&b, 1}, lo);
+        EXPECT_NEAR(r, 0.6 * v, 1e-5) << "the batch kernel, leak-aware, at x = " << x << " (the sun at cos 0.6)";
         errorEdges += std::abs(v - exact);
         errorBlended += std::abs(bake::sampleVisibility(blended, p, up, bo)[0] - exact);
     }

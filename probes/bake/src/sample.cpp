@@ -38,12 +38,13 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
     out.field = &f;
     for (int c = 0; c < 8; ++c)
         if (cornerIndex[c] >= 0) out.cell[out.cellCount++] = std::size_t(cornerIndex[c]);
-    double wsum = 0.0;
+    double wsum = 0.0, lsum = 0.0;
     // Two rounds at most: the trilinear weights, and — if every usable corner had zero weight
     // (a point exactly on the far face of a cell whose near corners are invalid) — equal
     // weights over the usable corners.
     for (int round = 0; round < 2 && wsum <= 0.0; ++round) {
         out.count = 0;
+        lsum = 0.0;
         for (int c = 0; c < 8; ++c) {
             const glm::ivec3 corner(c & 1, (c >> 1) & 1, (c >> 2) & 1);
             const glm::ivec3 p = base + corner;
@@ -54,6 +55,7 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
             if (round == 0)
                 for (int a = 0; a < 3; ++a) w *= corner[a] ? frac[a] : 1.0 - frac[a];
             if (w <= 0.0) continue;
+            double wl = w; // without the normal term (Note [Light weights])
             const glm::dvec3 probePos = L.position(p) + glm::dvec3(glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]));
             if (leak) {
                 // DDGI-style weights (Majercik et al. 2019): a wrapped normal term and Chebyshev's
@@ -73,19 +75,24 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
                     if (dist > mean) {
                         const double var = std::max(mean2 - mean * mean, lattice::kLeakVarianceFloor * L.spacing * L.spacing);
                         const double cheb = var / (var + (dist - mean) * (dist - mean));
-                        w *= std::max(lattice::leakChebyshevPower(cheb), lattice::kLeakChebyshevFloor);
+                        const double visible = std::max(lattice::leakChebyshevPower(cheb), lattice::kLeakChebyshevFloor);
+                        w *= visible;
+                        wl *= visible;
                     }
                 }
                 w = std::max(w, lattice::kLeakWeightFloor);
+                wl = std::max(wl, lattice::kLeakWeightFloor);
             }
             out.index[out.count] = i;
             out.weight[out.count] = w;
+            out.lightWeight[out.count] = wl;
+            lsum += wl;
             out.offset[out.count] = clamped - probePos;
             ++out.count;
             wsum += w;
         }
     }
-    for (int c = 0; c < out.count; ++c) out.weight[c] /= wsum;
+    for (int c = 0; c < out.count; ++c) out.weight[c] /= wsum, out.lightWeight[c] /= lsum;
     return out;
 }
 
@@ -123,7 +130,7 @@ sh::RadianceSH bakedSH(const lattice::ProbeField& f, const SampleCorners& cs, bo
 
 double edgeDistanceAt(const lattice::ProbeField& f, const SampleCorners& cs, std::size_t light) {
     double d = 0.0;
-    for (int c = 0; c < cs.count; ++c) d += cs.weight[c] * double(f.edgeDistanceOf(cs.index[c])[light]);
+    for (int c = 0; c < cs.count; ++c) d += cs.lightWeight[c] * double(f.edgeDistanceOf(cs.index[c])[light]);
     return d;
 }
 
@@ -134,7 +141,7 @@ double visibilityAt(const lattice::ProbeField& f, const SampleCorners& cs, std::
     if (f.hasEdgeDistances && lattice::hasShadowEdge(f.runtimeLights[light].type))
         return double(lattice::edgeVisibility(float(edgeDistanceAt(f, cs, light)), float(ramp)));
     double v = 0.0;
-    for (int c = 0; c < cs.count; ++c) v += cs.weight[c] * double(f.visibilityOf(cs.index[c])[light]);
+    for (int c = 0; c < cs.count; ++c) v += cs.lightWeight[c] * double(f.visibilityOf(cs.index[c])[light]);
     return v;
 }
 

@@ -27,8 +27,11 @@ static_assert(kCoincident == 1e-3f && kWrapBias == 0.2f && kVarianceFloor == 1e-
               kWeightFloor == 1e-8f);
 
 // Visibility and normal factor of one probe for one point (the DDGI-style weight of
-// radianceSH(), before the trilinear weight).
-inline float leakFactor(const lattice::ProbeField& f, std::size_t i, const glm::vec3& dx, const glm::vec3& normal) {
+// radianceSH(), before the trilinear weight); `visible` receives the visibility factor alone,
+// what the runtime lights' visibility is weighted with (Note [Light weights] in
+// lattice/leak_weights.h).
+inline float leakFactor(const lattice::ProbeField& f, std::size_t i, const glm::vec3& dx, const glm::vec3& normal, float& visible) {
+    visible = 1.0f;
     const float dist = glm::length(dx);
     if (!(dist > kCoincident * float(f.layout.spacing))) return 1.0f;
     const glm::vec3 dir = dx / dist;
@@ -45,7 +48,8 @@ inline float leakFactor(const lattice::ProbeField& f, std::size_t i, const glm::
         const double spacing = f.layout.spacing;
         const float var = std::max(mean2 - mean * mean, kVarianceFloor * float(spacing * spacing));
         const float cheb = var / (var + (dist - mean) * (dist - mean));
-        w *= std::max(lattice::leakChebyshevPower(cheb), kChebyshevFloor);
+        visible = std::max(lattice::leakChebyshevPower(cheb), kChebyshevFloor);
+        w *= visible;
     }
     return w;
 }
@@ -203,6 +207,7 @@ struct ProbeVolume::Corners {
     int count = 0;
     std::size_t index[8];
     float weight[8];    // normalised
+    float lightWeight[8]; // normalised, without the normal term: the runtime lights' (Note [Light weights])
     glm::vec3 offset[8]; // from the corner's capture point to the clamped position [m]
     int cellCount = 0;   // every usable corner of the cell, weighted or not: the gradient
     std::size_t cell[8]; // limiter's range (Note [Bounded gradients] in lattice/probe_field.h)
@@ -213,11 +218,11 @@ float ProbeVolume::visibilityAt(const Corners& cs, std::size_t light) const {
     const lattice::ProbeField& f = *cs.field;
     if (f.hasEdgeDistances && lattice::hasShadowEdge(f.runtimeLights[light].type)) { // Note [Shadow edges]
         float d = 0.0f;
-        for (int c = 0; c < cs.count; ++c) d += cs.weight[c] * f.edgeDistanceOf(cs.index[c])[light];
+        for (int c = 0; c < cs.count; ++c) d += cs.lightWeight[c] * f.edgeDistanceOf(cs.index[c])[light];
         return lattice::edgeVisibility(d, lattice::kShadowEdgeRamp * float(mField.finestSpacing()));
     }
     float v = 0.0f;
-    for (int c = 0; c < cs.count; ++c) v += cs.weight[c] * f.visibilityOf(cs.index[c])[light];
+    for (int c = 0; c < cs.count; ++c) v += cs.lightWeight[c] * f.visibilityOf(cs.index[c])[light];
     return v;
 }
 
@@ -246,9 +251,10 @@ ProbeVolume::Corners ProbeVolume::corners(const glm::vec3& pos, const glm::vec3&
     cs.field = &f;
     for (int c = 0; c < 8; ++c)
         if (const std::int64_t idx = f.cornerProbe(base, c, usable); idx >= 0) cs.cell[cs.cellCount++] = std::size_t(idx);
-    float wsum = 0.0f;
+    float wsum = 0.0f, lsum = 0.0f;
     for (int round = 0; round < 2 && wsum <= 0.0f; ++round) {
         cs.count = 0;
+        lsum = 0.0f;
         for (int c = 0; c < 8; ++c) {
             const glm::ivec3 corner(c & 1, (c >> 1) & 1, (c >> 2) & 1);
             const std::int64_t idx = f.cornerProbe(base, c, usable);
@@ -258,20 +264,26 @@ ProbeVolume::Corners ProbeVolume::corners(const glm::vec3& pos, const glm::vec3&
             if (round == 0)
                 for (int a = 0; a < 3; ++a) w *= corner[a] ? frac[a] : 1.0f - frac[a];
             if (w <= 0.0f) continue;
+            float wl = w;
             const glm::vec3 probePos = cellPos + h * glm::vec3(corner) + glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]);
             const glm::vec3 dx = clamped - probePos;
             if (leak) {
-                w *= leakFactor(f, i, dx, normal);
+                float visible;
+                w *= leakFactor(f, i, dx, normal, visible);
+                wl *= visible;
                 w = std::max(w, kWeightFloor);
+                wl = std::max(wl, kWeightFloor);
             }
             cs.index[cs.count] = i;
             cs.weight[cs.count] = w;
+            cs.lightWeight[cs.count] = wl;
+            lsum += wl;
             cs.offset[cs.count] = dx;
             ++cs.count;
             wsum += w;
         }
     }
-    for (int c = 0; c < cs.count; ++c) cs.weight[c] /= wsum;
+    for (int c = 0; c < cs.count; ++c) cs.weight[c] /= wsum, cs.lightWeight[c] /= lsum;
     if (o.outside == Outside::Fade && outsideDistance > 0.0f)
         cs.fade = o.fadeDistance > 0.0f ? std::min(1.0f, outsideDistance / o.fadeDistance) : 1.0f;
     return cs;
@@ -455,9 +467,10 @@ struct LeakNormals {
 }
 
 // leakFactor() for every lane at once, with its operations per lane but for 1/dist, which
-// multiplies: offsets `d` from probe slot `i` to the points, their normals `n`, into `out` (an
-// out-parameter: a vector returned by value would change the ABI between the clones).
-[[gnu::always_inline]] inline void leakFactors(const lattice::ProbeField& f, std::size_t i, const V d[3], const LeakNormals& n, V& out) {
+// multiplies: offsets `d` from probe slot `i` to the points, their normals `n`, into `out`, and
+// the visibility factor alone into `visible` (out-parameters: a vector returned by value would
+// change the ABI between the clones).
+[[gnu::always_inline]] inline void leakFactors(const lattice::ProbeField& f, std::size_t i, const V d[3], const LeakNormals& n, V& out, V& visible) {
     const V d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
     V dist;
     for (int l = 0; l < kLanes; ++l) dist[l] = std::sqrt(d2[l]);
@@ -486,6 +499,7 @@ struct LeakNormals {
     power = power < kChebyshevFloor ? (V{} + kChebyshevFloor) : power;
     w = dist > mean ? w * power : w;
     out = far ? w : (V{} + 1.0f);
+    visible = far && dist > mean ? power : (V{} + 1.0f);
 }
 
 struct KernelInput {
@@ -752,21 +766,34 @@ template <int N>
             V w[8];
             V wsum{};
             float leakF[8][kLanes];
+            // The runtime lights' weights: without the normal term (Note [Light weights]).
+            const bool lightWeights = in.leak && in.lightCount > 0;
+            V wl[8];
+            V lsum{};
+            float visF[8][kLanes];
             const V wx[2] = {1.0f - frac[0], frac[0]}, wy[2] = {1.0f - frac[1], frac[1]}, wz[2] = {1.0f - frac[2], frac[2]};
             const V wxy[4] = {wx[0] * wy[0], wx[1] * wy[0], wx[0] * wy[1], wx[1] * wy[1]};
             LeakNormals leakN;
             if (in.leak) leakNormals(v + 3, leakN);
             for (int c = 0; c < 8; ++c) {
                 V tri = wxy[c & 3] * wz[c >> 2] * usableF[c];
+                wl[c] = V{};
                 if (in.leak && usableF[c] > 0.0f) {
                     const std::size_t i = cache.index[c];
                     const glm::vec3 cb(float(c & 1), float((c >> 1) & 1), float(c >> 2));
                     const glm::vec3 probePos = cellPos + h * cb + glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]);
                     const V d[3] = {(cellPos.x + q[0]) - probePos.x, (cellPos.y + q[1]) - probePos.y, (cellPos.z + q[2]) - probePos.z};
-                    V lf;
-                    leakFactors(f, i, d, leakN, lf);
+                    V lf, vf;
+                    leakFactors(f, i, d, leakN, lf, vf);
                     lf = inCell ? lf : (V{} + 1.0f);
                     for (int l = 0; l < kLanes; ++l) leakF[c][l] = lf[l];
+                    if (lightWeights) {
+                        vf = inCell ? vf : (V{} + 1.0f);
+                        for (int l = 0; l < kLanes; ++l) visF[c][l] = vf[l];
+                        const V vw = tri * vf;
+                        wl[c] = tri > 0.0f ? (vw > kWeightFloor ? vw : (V{} + kWeightFloor)) : V{};
+                        lsum += wl[c];
+                    }
                     const V lw = tri * lf;
                     tri = tri > 0.0f ? (lw > kWeightFloor ? lw : (V{} + kWeightFloor)) : V{};
                 }
@@ -784,12 +811,17 @@ template <int N>
             const VI none = wsum <= 0.0f;
             if (laneBits(none) & inCellBits) {
                 wsum = V{};
+                lsum = V{};
                 for (int c = 0; c < 8; ++c) {
-                    V alt = V{} + usableF[c];
+                    V alt = V{} + usableF[c], altL = alt;
                     if (in.leak && usableF[c] > 0.0f)
                         for (int l = 0; l < kLanes; ++l) alt[l] = std::max(leakF[c][l], kWeightFloor);
+                    if (lightWeights && usableF[c] > 0.0f)
+                        for (int l = 0; l < kLanes; ++l) altL[l] = std::max(visF[c][l], kWeightFloor);
                     w[c] = none ? alt : w[c];
                     wsum += w[c];
+                    wl[c] = none ? altL : wl[c];
+                    lsum += wl[c];
                 }
             }
             const V invSum = 1.0f / (wsum > 0.0f ? wsum : (V{} + 1.0f));
@@ -846,17 +878,19 @@ template <int N>
             outB = inCell ? accB * invSum : outB;
             if (in.lightCount > 0) {
                 V er{}, eg{}, eb{};
+                const V* lw = lightWeights ? wl : w;
+                const V invLSum = lightWeights ? 1.0f / (lsum > 0.0f ? lsum : (V{} + 1.0f)) : invSum;
                 for (int l = 0; l < in.lightCount; ++l) {
                     V vis{};
                     if (in.edges && lattice::hasShadowEdge(in.lights[l].type)) { // lattice::edgeVisibility in lanes
                         V d{};
-                        for (int c = 0; c < 8; ++c) d += w[c] * cache.edge[c][l];
-                        vis = 0.5f + (d * invSum) * (1.0f / in.edgeRamp);
+                        for (int c = 0; c < 8; ++c) d += lw[c] * cache.edge[c][l];
+                        vis = 0.5f + (d * invLSum) * (1.0f / in.edgeRamp);
                         vis = vis < 0.0f ? V{} : vis;
                         vis = vis > 1.0f ? (V{} + 1.0f) : vis;
                     } else {
-                        for (int c = 0; c < 8; ++c) vis += w[c] * cache.vis[c][l];
-                        vis *= invSum;
+                        for (int c = 0; c < 8; ++c) vis += lw[c] * cache.vis[c][l];
+                        vis *= invLSum;
                     }
                     addRuntimeLight(in.lights[l], vis, p, unitNormal, er, eg, eb);
                 }

@@ -37,7 +37,7 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3
 /// Irradiance E(positionWS, normalWS) [W/m²]: the probes' SH convolved with the clamped
 /// cosine, plus (Layer::Total) each runtime light's exact direct irradiance (cosine, 1/r²,
 /// spot cone: lattice::directIrradiance) times its visibility, interpolated with the SH's
-/// weights. (Evaluating sampleRadiance() instead would blur the runtime lights through the
+/// weights without their normal term (SampleCorners::lightWeight). (Evaluating sampleRadiance() instead would blur the runtime lights through the
 /// SH order.)
 glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                             const SampleOptions& options);
@@ -51,6 +51,10 @@ struct SampleCorners {
     int count = 0;
     std::size_t index[8];
     double weight[8];
+    /// The weights a runtime light's visibility and shadow-edge distance are blended with:
+    /// `weight` without the leak-aware normal term (Note [Light weights] in
+    /// lattice/leak_weights.h), normalised; equal to `weight` when not leak-aware.
+    double lightWeight[8];
     glm::dvec3 offset[8];
     /// Every usable corner of the cell, weighted or not: the range the gradient limiter
     /// clamps each corner's extrapolation to (Note [Bounded gradients] in lattice/probe_field.h).
@@ -63,7 +67,7 @@ SampleCorners sampleCorners(const lattice::ProbeField& field, const glm::dvec3& 
 /// with the SH's weights and without gradients; zero for a field without a sky layer.
 sh::RadianceSH sampleSky(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                          const SampleOptions& options);
-/// Each runtime light's visibility at the point (the same weights), in the field's order:
+/// Each runtime light's visibility at the point (SampleCorners::lightWeight), in the field's order:
 /// through the blended shadow-edge distance for point, spot and directional lights of a field
 /// that has them (lattice/runtime_light.h, Note [Shadow edges]), else the blended fraction.
 std::vector<double> sampleVisibility(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,

@@ -12,10 +12,24 @@
 //                      w_v = max((σ² / (σ² + (r − μ)²))^kLeakChebyshevPower,
 //                                kLeakChebyshevFloor)                      (when r > μ)
 //     total            w = max(w_trilinear · w_n · w_v, kLeakWeightFloor)
+//     runtime lights   w = max(w_trilinear · w_v, kLeakWeightFloor)     (Note [Light weights])
 //
 // A probe nearer the point than kLeakCoincident · spacing sits at it: ω is rounding noise,
 // so neither term applies. Both samplers apply the terms in this order, so that the float
 // kernel and the double sampler agree to rounding.
+//
+// Note [Light weights]
+// The runtime lights' visibility and shadow-edge distances (lattice/runtime_light.h) are
+// blended with max(w_trilinear · w_v, kLeakWeightFloor), normalised: the weights above
+// without the normal term. The normal term is about radiance: a probe behind the surface
+// sees the other hemisphere. A shadow-edge distance is geometry, the signed distance from a
+// probe to the edge of the light's shadow, and a point's own distance is the trilinear blend
+// of its corners'; weighting it towards the corners in front of the normal moves the edge.
+// A point 20 cm below a sun shadow's edge on the level (its corners 6 cm lit above, 15 cm
+// shadowed below) read 0.67 lit with the normal term, for 404 W/m² against the reference's
+// 101, and 0 without it. Visibility w_v stays: a probe across a wall has another shadow.
+// On the level's default bake this takes the error at its 256 points from 10.1% to 9.0%
+// (docs/benchmarks.md, "Probes in walls, boundary probes and light weights").
 #pragma once
 
 namespace nimbus::lattice {
