@@ -29,10 +29,31 @@ bake::BakeOptions levelOptions() {
     return o;
 }
 
-const lattice::ProbeField& levelField() {
+const test::TracedScene& levelScene() {
     static const test::TracedScene traced("two_rooms");
-    static const lattice::ProbeField field = test::bakeField(traced.tracer, levelOptions());
+    return traced;
+}
+
+const lattice::ProbeField& levelField() {
+    static const lattice::ProbeField field = test::bakeField(levelScene().tracer, levelOptions());
     return field;
+}
+
+// `f` without its levels finer than k − 1: the coarser field level k's boundary probes were set from.
+lattice::ProbeField coarserThan(const lattice::ProbeField& f, std::size_t k) {
+    lattice::ProbeField c = f;
+    c.levels.resize(k - 1);
+    return c;
+}
+
+// True if the coarser probes around `pos` all see it (Note [Boundary probes]: its value is then
+// the coarser field's trilinear interpolation).
+bool seesAllCoarser(const lattice::ProbeField& coarser, const glm::dvec3& pos) {
+    const bake::SampleCorners all = bake::sampleCorners(coarser, pos, glm::dvec3(0.0), bake::SampleOptions{false, false});
+    const bake::SampleCorners seen = bake::seenCorners(levelScene().tracer, coarser, pos);
+    for (int c = 0; c < all.count; ++c)
+        if (seen.weight[c] != all.weight[c]) return false;
+    return true;
 }
 
 double luminance(const glm::dvec3& e) { return (e.x + e.y + e.z) / 3.0; }
@@ -83,9 +104,13 @@ TEST(Levels, TheHalfCellsBeyondTheOuterProbesAreRefined) {
 }
 
 // No seams: across every face between a refined cell and an unrefined neighbour, the
-// trilinear field jumps no more than it changes over the same distance inside a cell.
+// trilinear field jumps no more than it changes over the same distance inside a cell — on
+// every face whose probes see all the coarser probes around them. Where a wall hides some
+// (Note [Boundary probes]), the boundary probes hold the side they are on, and the field
+// steps at the wall, where the coarser trilinear field leaked.
 TEST(Levels, TheFieldIsContinuousAcrossEveryLevelBoundary) {
     const lattice::ProbeField& f = levelField();
+    std::size_t walled = 0;
     const bake::SampleOptions trilinear{false, false, bake::Layer::Total};
     // The two points of a pair are 2δ apart; inside a cell the field changes by about
     // 2δ·|∇E|, so a seam (a jump of the order of the error refinement removes, ≥ 1%) stands
@@ -106,6 +131,19 @@ TEST(Levels, TheFieldIsContinuousAcrossEveryLevelBoundary) {
                     if (next[axis] < 0 || next[axis] + 1 >= l.layout.dims[axis]) continue;
                     const std::int64_t j = l.probeIndex(next);
                     if (j >= 0 && (l.flags[std::size_t(j)] & lattice::kProbeRefined)) continue;
+                    const lattice::ProbeField coarser = coarserThan(f, k);
+                    bool open = true;
+                    for (int e = 0; e < 4 && open; ++e) { // the face's four probes
+                        glm::ivec3 q = cell;
+                        q[axis] += side;
+                        q[(axis + 1) % 3] += e & 1;
+                        q[(axis + 2) % 3] += e >> 1;
+                        open = seesAllCoarser(coarser, l.layout.position(q));
+                    }
+                    if (!open) {
+                        ++walled;
+                        continue;
+                    }
                     // The centre of the shared face, and a point a quarter across it.
                     for (const double u : {0.5, 0.25}) {
                         glm::dvec3 p = l.layout.position(cell) + glm::dvec3(u * h, 0.5 * h, (1 - u) * h);
@@ -130,7 +168,8 @@ TEST(Levels, TheFieldIsContinuousAcrossEveryLevelBoundary) {
                 }
         }
     }
-    EXPECT_GT(faces, 0u) << "the bake has level boundaries to test";
+    std::printf("[ measure  ] %zu boundary face samples continuous, %zu faces behind walls skipped\n", faces, walled);
+    EXPECT_GT(faces, 2 * walled) << "most boundary faces are in the open (each face gives two samples)";
 }
 
 TEST(Levels, RuntimeAgreesWithTheBakesSampler) {

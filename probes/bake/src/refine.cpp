@@ -98,28 +98,26 @@ void copyProbe(const lattice::ProbeField& from, std::size_t i, lattice::ProbeFie
     if (from.hasSky) std::copy_n(from.skyOf(i), from.coefficientCount() * 3, to.skyOf(j));
 }
 
-// The coarser field's trilinear SH, visibility and sky layer at a point: what a probe on a level
-// boundary must hold for the field to be continuous there.
-void setToCoarser(const lattice::ProbeField& coarser, lattice::ProbeField& level, std::size_t slot, const glm::dvec3& pos) {
-    const SampleOptions trilinear{false, false, Layer::Baked};
-    const sh::RadianceSH s = sampleRadiance(coarser, pos, glm::dvec3(0.0), trilinear);
-    for (std::size_t k = 0; k < s.size(); ++k)
-        for (int ch = 0; ch < 3; ++ch) level.shOf(slot)[3 * k + std::size_t(ch)] = float(s[k][ch]);
-    const std::vector<double> v = sampleVisibility(coarser, pos, glm::dvec3(0.0), trilinear);
-    for (std::size_t l = 0; l < v.size(); ++l) level.visibilityOf(slot)[l] = float(std::clamp(v[l], 0.0, 1.0));
-    if (level.hasEdgeDistances) {
-        const std::vector<double> d = sampleEdgeDistance(coarser, pos, glm::dvec3(0.0), trilinear);
-        for (std::size_t l = 0; l < d.size(); ++l) level.edgeDistanceOf(slot)[l] = float(std::clamp(d[l], -level.layout.spacing, level.layout.spacing));
-    }
+// What a probe on a level boundary holds (Note [Boundary probes]): the coarser field's trilinear
+// SH, visibility, shadow-edge distances and sky layer at its lattice point, from the coarser
+// probes that point sees.
+void setToCoarser(const scene::RayTracer& tracer, const lattice::ProbeField& coarser, lattice::ProbeField& level, std::size_t slot,
+                  const glm::dvec3& pos) {
+    const CornerValues v = cornerValues(coarser, seenCorners(tracer, coarser, pos));
+    for (std::size_t k = 0; k < v.sh.size(); ++k)
+        for (int ch = 0; ch < 3; ++ch) level.shOf(slot)[3 * k + std::size_t(ch)] = float(v.sh[k][ch]);
+    for (std::size_t l = 0; l < v.visibility.size(); ++l) level.visibilityOf(slot)[l] = float(std::clamp(v.visibility[l], 0.0, 1.0));
+    if (level.hasEdgeDistances)
+        for (std::size_t l = 0; l < v.edgeDistance.size(); ++l)
+            level.edgeDistanceOf(slot)[l] = float(std::clamp(v.edgeDistance[l], -level.layout.spacing, level.layout.spacing));
     if (!level.hasSky) return;
-    const sh::RadianceSH sky = sampleSky(coarser, pos, glm::dvec3(0.0), trilinear);
-    for (std::size_t k = 0; k < sky.size(); ++k)
-        for (int ch = 0; ch < 3; ++ch) level.skyOf(slot)[3 * k + std::size_t(ch)] = float(sky[k][ch]);
+    for (std::size_t k = 0; k < v.sky.size(); ++k)
+        for (int ch = 0; ch < 3; ++ch) level.skyOf(slot)[3 * k + std::size_t(ch)] = float(v.sky[k][ch]);
 }
 
 // Step 4 of the file comment: invalid probes dilated within the level, then those still
 // unusable and those on the level's boundary set to `coarser` (the levels above it).
-void finishLevel(const lattice::ProbeField& coarser, lattice::ProbeField& level, LevelState& ls) {
+void finishLevel(const scene::RayTracer& tracer, const lattice::ProbeField& coarser, lattice::ProbeField& level, LevelState& ls) {
     dilate(level, ls.slots);
     const lattice::LatticeLayout& L = level.layout;
     for (std::size_t j = 0; j < ls.nodes.size(); ++j) {
@@ -133,7 +131,7 @@ void finishLevel(const lattice::ProbeField& coarser, lattice::ProbeField& level,
         }
         const bool unusable = !(level.flags[s] & (lattice::kProbeValid | lattice::kProbeFilled));
         if (boundary || unusable) {
-            setToCoarser(coarser, level, s, L.position(ls.nodes[j]));
+            setToCoarser(tracer, coarser, level, s, L.position(ls.nodes[j]));
             if (!(level.flags[s] & lattice::kProbeValid)) level.flags[s] |= lattice::kProbeFilled;
         }
     }
@@ -373,7 +371,7 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         lr.captures = refined.size() + toCapture.size();
 
         // 4. Invalid probes filled, the boundary set to the coarser field.
-        finishLevel(field, level, ls);
+        finishLevel(ctx.tracer, field, level, ls);
         field.levels.push_back(std::move(level));
         lr.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         report.levels.push_back(lr);

@@ -219,4 +219,36 @@ std::vector<double> sampleEdgeDistance(const lattice::ProbeField& field, const g
     return out;
 }
 
+SampleCorners seenCorners(const scene::RayTracer& tracer, const lattice::ProbeField& field, const glm::dvec3& pos) {
+    SampleCorners cs = sampleCorners(field, pos, glm::dvec3(0.0), SampleOptions{false, false});
+    // A hit within this fraction of either end is the point's or the probe's own surface.
+    constexpr float kEnds = 1e-4f;
+    double seen[8], sum = 0.0;
+    for (int c = 0; c < cs.count; ++c) {
+        const glm::dvec3 probe = pos - cs.offset[c]; // its capture point
+        scene::Ray ray;
+        ray.origin = glm::vec3(pos);
+        ray.direction = glm::vec3(probe - pos);
+        ray.tnear = kEnds;
+        ray.tfar = 1.0f - kEnds;
+        seen[c] = glm::length(probe - pos) > 0.0 && tracer.occluded(ray) ? 0.0 : cs.weight[c];
+        sum += seen[c];
+    }
+    if (sum > 0.0)
+        for (int c = 0; c < cs.count; ++c) cs.weight[c] = cs.lightWeight[c] = seen[c] / sum;
+    return cs;
+}
+
+CornerValues cornerValues(const lattice::ProbeField& field, const SampleCorners& cs) {
+    const lattice::ProbeField& f = *cs.field;
+    CornerValues out;
+    out.sh = bakedSH(f, cs, false);
+    out.sky = f.hasSky ? bakedSH(f, cs, false, true) : sh::RadianceSH(f.order);
+    for (std::size_t l = 0; l < f.runtimeLights.size(); ++l) {
+        out.visibility.push_back(visibilityAt(f, cs, l, edgeRamp(field)));
+        out.edgeDistance.push_back(f.hasEdgeDistances ? edgeDistanceAt(f, cs, l) : 0.0);
+    }
+    return out;
+}
+
 } // namespace nimbus::bake

@@ -24,8 +24,10 @@
 //      becomes 4 (one across its half), all its probes on the domain's face captured, its
 //      centre (between level 1's probes) measured only.
 //   4. Invalid probes are dilated within the level (else filled from level k − 1), and the
-//      probes on faces shared with unrefined cells take level k − 1's trilinear value there,
-//      so that the trilinear field is continuous across the boundary (no seams).
+//      probes on faces shared with unrefined cells take level k − 1's trilinear value there
+//      from the probes of level k − 1 they see (Note [Boundary probes] in
+//      nimbus/lattice/probe_field.h), so that the trilinear field is continuous across the
+//      boundary (no seams) wherever no wall crosses it.
 // Refinement stops early at a level where no cell needs it, and after the level where the
 // budget ran out.
 //

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <nimbus/lattice/probe_field.h>
+#include <nimbus/scene/ray_tracer.h>
 #include <nimbus/sh/coeffs.h>
 
 #include <glm/vec3.hpp>
@@ -76,5 +77,21 @@ std::vector<double> sampleVisibility(const lattice::ProbeField& field, const glm
 /// zeros for a field without them.
 std::vector<double> sampleEdgeDistance(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                                        const SampleOptions& options);
+
+/// The trilinear corners at a point (sampleCorners with trilinear options: measured and
+/// filled probes, no leak-aware weights) less those that `tracer` finds hidden from it (a
+/// surface on the segment from the point to the probe's capture point), the weights
+/// renormalised over the rest; all of them when every one is hidden (a point inside a wall).
+/// What a finer level's boundary probes are set from (refine.h, Note [Boundary probes]).
+SampleCorners seenCorners(const scene::RayTracer& tracer, const lattice::ProbeField& field, const glm::dvec3& positionWS);
+/// The values of the probes at `corners` (from sampleCorners or seenCorners on `field`, weights
+/// normalised): their SH without gradients, each runtime light's visibility (through the
+/// blended shadow-edge distance where the field has them, as sampleVisibility), each one's
+/// blended shadow-edge distance (zeros without), and their sky layer (zero without).
+struct CornerValues {
+    sh::RadianceSH sh, sky;
+    std::vector<double> visibility, edgeDistance;
+};
+CornerValues cornerValues(const lattice::ProbeField& field, const SampleCorners& corners);
 
 } // namespace nimbus::bake

@@ -28,8 +28,9 @@
 // level k. A level-k probe flagged kProbeRefined is the lowest corner of a
 // cell that belongs to level k; a point is sampled from the finest level whose cell around
 // it is so flagged (levelAt), else from level 0. Where a level's cells meet coarser ones, its
-// probes on the shared faces hold the coarser level's trilinear interpolation there, so the
-// trilinear field is continuous across every level boundary (docs/probe-format.md).
+// probes on the shared faces hold the coarser level's trilinear interpolation there from the
+// coarser probes they see (Note [Boundary probes]), so the trilinear field is continuous
+// across every level boundary that no wall crosses (docs/probe-format.md).
 // A finer level has the order, distances, runtime lights and sky layer of level 0, and no
 // gradients.
 //
@@ -43,6 +44,22 @@
 // cells between level 0's probes cannot reach it. Finer levels therefore span level 0's cells:
 // level 1's outer probes lie on the cells' faces, and the bake refines the half cells there by
 // the same measured error as any other (bake/refine.h).
+//
+// Note [Boundary probes]
+// A probe on a face between a level's refined cells and unrefined ones holds the coarser
+// field there, not its own capture, or the field would jump across the face. Which coarser
+// field: the trilinear interpolation of the corners of the coarser cell around it that it
+// sees (no surface on the segment to their capture points), renormalised; all of them when it
+// sees none. Where it sees all of them that is the coarser trilinear field itself, and the
+// bilinear blend of such probes on the face reproduces it exactly: no seam. Where a wall
+// crosses the coarser cell, the plain interpolation mixes both sides of the wall into a
+// probe that is on one of them, and the finer cell then leaks it to every point near it
+// (its own leak-aware weights see nothing wrong with the probe itself). Measured: a doorway
+// point 2.7 cm under the level's roof read 38 W/m² against the reference's 3.8 through two
+// boundary probes holding 70 across the roof where their own captures read 4.7, and points
+// beside a ground-floor wall read 20% dark through boundary probes mixing in a probe behind
+// it. Seen corners only, the main job's own 24-point error went 22.5% → 11.2%. The price is
+// a step at the wall in the trilinear field, where the coarser field leaked anyway.
 //
 // Note [Bounded gradients]
 // A sampler with gradients extrapolates each corner c of the point's cell from its capture
