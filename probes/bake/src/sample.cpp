@@ -225,7 +225,9 @@ SampleCorners seenCorners(const scene::RayTracer& tracer, const lattice::ProbeFi
     constexpr float kEnds = 1e-4f;
     double seen[8], sum = 0.0;
     for (int c = 0; c < cs.count; ++c) {
-        const glm::dvec3 probe = pos - cs.offset[c]; // its capture point
+        const std::size_t i = cs.index[c];
+        const glm::dvec3 probe = cs.field->layout.position(cs.field->probeCoord(i)) + // its capture point
+                                 glm::dvec3(glm::vec3(cs.field->offsets[3 * i], cs.field->offsets[3 * i + 1], cs.field->offsets[3 * i + 2]));
         scene::Ray ray;
         ray.origin = glm::vec3(pos);
         ray.direction = glm::vec3(probe - pos);
