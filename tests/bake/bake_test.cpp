@@ -248,7 +248,7 @@ TEST(Bake, HitReplayAgreesWithTheShadedCapture) {
 
     // The replay sums the gather in float where the shading sums it in double: a coefficient
     // differs by a few float roundings of itself (6e-8 each), or of the mean coefficient where
-    // it is near zero: measured 5.4e-6 at worst. kReplayAgreement = 5e-5, about 10× that, is
+    // it is near zero: measured 6.8e-6 at worst. kReplayAgreement = 5e-5, about 7× that, is
     // still far below any error the bake reports.
     constexpr double kReplayAgreement = 5e-5;
     ASSERT_EQ(a.sh.size(), b.sh.size());

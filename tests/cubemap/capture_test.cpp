@@ -234,7 +234,7 @@ TEST(Capture, ConcurrentCapturesMatchSerialOnes) {
 // bake's default R = 16 (measured 2.5%; point-sampled 52%). At R = 8 the 11° texels cannot
 // place the ring (32% either way), which no per-texel value can fix.
 TEST(Capture, PrefilteredEnvironmentIsTheMapsOwnProjection) {
-    constexpr double kPower = 1e-3, kAliased = 0.02, kAtSixteen = 0.05, kEqualWeights = 0.03;
+    constexpr double kPower = 1e-3, kAliased = 0.02, kAtSixteen = 0.05;
     auto ring = std::make_shared<image::Image>(512, 256);
     for (int y = 0; y < ring->height; ++y) {
         const double elevation = 90.0 - (y + 0.5) * 180.0 / ring->height;
@@ -283,10 +283,11 @@ TEST(Capture, PrefilteredEnvironmentIsTheMapsOwnProjection) {
         }
         previous = worst;
     }
-    // Supersampled, each ray sees its stratum's mean (the table at R × s): the DC is then off
-    // only by the supersampling's own equal weighting of a texel's strata, whose solid angles
-    // differ by up to 30% in a texel at R = 8 (measured +2.6% and +2.1% at 2² and 4² rays; the
-    // hit replay shares that weighting), within kEqualWeights; point-sampled rays alias on top.
+    // Supersampled, each ray sees its stratum's mean (the table at R × s) and counts by its
+    // stratum's solid angle (cubemap::stratumWeights): the DC is the map's projection at R × s,
+    // within kPower as at one ray a texel. Equal weights, whose strata differ by up to 30% in
+    // solid angle at R = 8, read +2.6% and +2.1% at 2² and 4² rays; point-sampled rays alias
+    // on top.
     cubemap::CaptureOptions o;
     o.resolution = 8;
     o.seed = 3;
@@ -299,7 +300,7 @@ TEST(Capture, PrefilteredEnvironmentIsTheMapsOwnProjection) {
         const double filteredDC = cubemap::probeRadianceSH(t, {0.0, 0.0, 0.0}, o, sh::CubeProjection(3, 8))[0].x;
         std::printf("ring at R = 8, %d² rays a texel: DC point-sampled %+.3f%%, prefiltered %+.3f%%\n", super, 100 * (pointDC / exact[0].x - 1),
                     100 * (filteredDC / exact[0].x - 1));
-        EXPECT_LT(std::abs(filteredDC / exact[0].x - 1), kEqualWeights) << super;
+        EXPECT_LT(std::abs(filteredDC / exact[0].x - 1), kPower) << super;
     }
     // A table of another resolution is refused.
     const auto coarse = cubemap::prefilterEnvironment(s.environment, 8);

@@ -247,7 +247,8 @@ cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const la
 // baked layer, leak-aware). The probe, its rays, its hits, the lights at each hit (seeded by
 // the hit) and the gather's corners and weights (fixed by pass 0's flags, offsets and
 // distances) are the same in every pass; only the gather probes' SH L_c change. The first
-// bounce pass therefore records per hit its texel, albedo/π, corners, weights and Â_k Y_k(n)
+// bounce pass therefore records per hit its texel, albedo/π (times its stratum's weight in the
+// texel, cubemap::stratumWeights), corners, weights and Â_k Y_k(n)
 // (HitReplay) and per texel everything else; each pass, the first included, then adds every
 // hit's gather to its texel and projects, in float, with no ray cast. The result differs from
 // the shaded capture only by float rounding of the gather (tested:
@@ -261,14 +262,13 @@ std::uint64_t recordHits(const CaptureContext& ctx, const lattice::ProbeField& g
     const BakeOptions& o = ctx.options;
     if (!gather.levels.empty()) throw InternalError("bake: the hit replay gathers from a single-level field");
     const std::size_t n = std::size_t(gather.coefficientCount());
-    const double perTexel = double(o.supersample) * double(o.supersample);
     // Recorded into per-thread scratch as large as every ray hitting, then copied at their
     // size: no reallocation while recording, no slack kept.
     thread_local std::vector<std::uint32_t> corner;
     thread_local std::vector<float> weight, cosine, albedo;
-    thread_local std::vector<double> y, lobe;
+    thread_local std::vector<double> y, lobe, nearAlbedo;
     const std::size_t rays = ctx.texelBin.size() * std::size_t(o.supersample) * std::size_t(o.supersample);
-    corner.resize(8 * rays), weight.resize(8 * rays), cosine.resize(n * rays), albedo.resize(3 * rays), y.resize(n);
+    corner.resize(8 * rays), weight.resize(8 * rays), cosine.resize(n * rays), albedo.resize(3 * rays), nearAlbedo.resize(3 * rays), y.resize(n);
     lobe.resize(n); // Â_k, the clamped cosine's band factors
     for (std::size_t k = 0; k < n; ++k) lobe[k] = sh::clampedCosineCoefficient(sh::bandOf(int(k)));
     std::size_t hits = 0;
@@ -283,14 +283,15 @@ std::uint64_t recordHits(const CaptureContext& ctx, const lattice::ProbeField& g
         }
         sh::evalBasis(gather.order, h.shadingNormal, y);
         for (std::size_t k = 0; k < n; ++k) cosine[n * hits + k] = float(lobe[k] * y[k]);
-        for (int ch = 0; ch < 3; ++ch) albedo[3 * hits + std::size_t(ch)] = float(rho[ch] * hc.nearField[ch] / perTexel);
+        for (int ch = 0; ch < 3; ++ch) nearAlbedo[3 * hits + std::size_t(ch)] = rho[ch] * hc.nearField[ch]; // times the stratum's weight below
         ++hits;
         return ctx.tracer.scene().materials[h.material].emission + rho * hc.lights;
     };
     cubemap::CaptureOptions co = ctx.captureOptions(slot, false);
     co.recordSurfaceTexels = true;
     cubemap::Capture c = cubemap::renderCubeMap(ctx.tracer, pos, surface, co);
-    if (c.surfaceTexel.size() != hits) throw InternalError("bake: the hit replay recorded a hit without its texel");
+    if (c.surfaceTexel.size() != hits || c.surfaceWeight.size() != hits) throw InternalError("bake: the hit replay recorded a hit without its texel");
+    for (std::size_t h = 0; h < 3 * hits; ++h) albedo[h] = float(nearAlbedo[h] * double(c.surfaceWeight[h / 3]));
     rp.texel = std::move(c.surfaceTexel);
     rp.texel.shrink_to_fit();
     rp.corner.assign(corner.begin(), corner.begin() + std::ptrdiff_t(8 * hits));

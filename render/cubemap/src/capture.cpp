@@ -61,6 +61,24 @@ std::shared_ptr<const sh::CubeMapImage> prefilterEnvironment(const scene::Enviro
     return std::make_shared<const sh::CubeMapImage>(sh::cubeFromFunction(resolution, n, [&](const glm::dvec3& d) { return env.eval(d); }));
 }
 
+const std::vector<double>& stratumWeights(int r, int s) {
+    thread_local int cachedR = 0, cachedS = 0;
+    thread_local std::vector<double> weights;
+    if (cachedR != r || cachedS != s) {
+        weights.assign(std::size_t(r) * std::size_t(r) * std::size_t(s) * std::size_t(s), 0.0);
+        for (int j = 0; j < r; ++j)
+            for (int i = 0; i < r; ++i) {
+                double* w = weights.data() + (std::size_t(j) * std::size_t(r) + std::size_t(i)) * std::size_t(s) * std::size_t(s);
+                double sum = 0.0;
+                for (int a = 0; a < s; ++a)
+                    for (int b = 0; b < s; ++b) sum += w[a * s + b] = sh::cubeTexelSolidAngle(i * s + b, j * s + a, r * s);
+                for (int k = 0; k < s * s; ++k) w[k] /= sum;
+            }
+        cachedR = r, cachedS = s;
+    }
+    return weights;
+}
+
 namespace {
 
 glm::dvec3 environmentTexel(const sh::CubeMapImage& table, std::size_t t) {
@@ -178,17 +196,20 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
         cap.rays = rayCount;
         return cap;
     }
+    const std::vector<double>& strata = stratumWeights(r, s);
     for (std::size_t t = 0; t < texels; ++t) {
         glm::dvec3 sum(0.0), lightSum(0.0), skySum(0.0);
         double dist = 0.0;
         std::size_t hitsCount = 0, back = 0;
+        const double* weight = strata.data() + (t % (std::size_t(r) * std::size_t(r))) * perTexel; // the same on every face
         for (std::size_t k = t * perTexel; k < (t + 1) * perTexel; ++k) {
             const scene::HitRecord& rec = hits[k];
+            const double w = weight[k - t * perTexel];
             if (!rec.hit()) {
                 if (o.environment || hasEnvironment) {
                     const glm::dvec3 le = o.environment ? environmentTexel(*o.environment, stratum(t, k - t * perTexel)) : sc.environment.eval(glm::dvec3(dirs[k]));
-                    sum += le;
-                    skySum += le;
+                    sum += w * le;
+                    skySum += w * le;
                 }
                 continue;
             }
@@ -197,31 +218,34 @@ Capture render(const scene::RayTracer& tracer, const glm::dvec3& p, const Surfac
             const scene::HitClass c = tracer.classify(dirs[k], rec);
             if (c.kind == HitKind::AreaLight) {
                 const glm::dvec3 le = tracer.areaLightRadiance(c.light, c.frontFace);
-                sum += le;
-                lightSum += le;
+                sum += w * le;
+                lightSum += w * le;
             } else if (!c.frontFace) {
                 ++back;
             } else if (surface || o.recordNormals) {
                 const scene::Ray ray{glm::vec3(p), dirs[k], 0.0f, std::numeric_limits<float>::infinity()};
                 const Hit h = tracer.resolve(ray, rec);
-                sum += surface ? (*surface)(h, -glm::dvec3(dirs[k])) : sc.materials[c.material].emission;
-                if (surface && o.recordSurfaceTexels) cap.surfaceTexel.push_back(std::uint32_t(t));
+                sum += w * (surface ? (*surface)(h, -glm::dvec3(dirs[k])) : sc.materials[c.material].emission);
+                if (surface && o.recordSurfaceTexels) {
+                    cap.surfaceTexel.push_back(std::uint32_t(t));
+                    cap.surfaceWeight.push_back(float(w));
+                }
                 if (o.recordNormals && k == t * perTexel)
                     for (int a = 0; a < 3; ++a) cap.normals[3 * t + std::size_t(a)] = float(h.geometricNormal[a]);
             } else {
-                sum += sc.materials[c.material].emission;
+                sum += w * sc.materials[c.material].emission;
             }
         }
-        const glm::dvec3 mean = sum / double(perTexel);
+        const glm::dvec3 mean = sum;
         if (o.separateAreaLights) {
-            cap.lightRed[t] = float(lightSum.x / double(perTexel));
-            cap.lightGreen[t] = float(lightSum.y / double(perTexel));
-            cap.lightBlue[t] = float(lightSum.z / double(perTexel));
+            cap.lightRed[t] = float(lightSum.x);
+            cap.lightGreen[t] = float(lightSum.y);
+            cap.lightBlue[t] = float(lightSum.z);
         }
         if (o.separateEnvironment) {
-            cap.skyRed[t] = float(skySum.x / double(perTexel));
-            cap.skyGreen[t] = float(skySum.y / double(perTexel));
-            cap.skyBlue[t] = float(skySum.z / double(perTexel));
+            cap.skyRed[t] = float(skySum.x);
+            cap.skyGreen[t] = float(skySum.y);
+            cap.skyBlue[t] = float(skySum.z);
         }
         cap.red[t] = float(mean.x);
         cap.green[t] = float(mean.y);

@@ -76,7 +76,7 @@ struct HitReplay {
     /// (environment, lights seen, emission, and albedo/π times the lights at each hit).
     std::vector<float> baseRed, baseGreen, baseBlue;
     std::vector<glm::dvec3> lights;  ///< the SH of the area-light texels (n² RGB), subtracted as every pass does
-    /// Per surface hit, in capture order: its texel, albedo/π over the texel's ray count, the
+    /// Per surface hit, in capture order: its texel, albedo/π times its stratum's weight (cubemap::stratumWeights), the
     /// 8 gather probes (slot) and weights (0 for unused corners), and the clamped cosine's SH
     /// at its shading normal (Â_k·Y_k(n), n² each).
     std::vector<std::uint32_t> texel;

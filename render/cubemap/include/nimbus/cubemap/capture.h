@@ -67,7 +67,7 @@ std::shared_ptr<const sh::CubeMapImage> prefilterEnvironment(const scene::Enviro
 
 struct CaptureOptions {
     int resolution = 16;      ///< R: each face is R×R texels
-    int supersample = 1;      ///< s: s×s jittered rays per texel, box-filtered
+    int supersample = 1;      ///< s: s×s jittered rays per texel, one per stratum, each weighted by its solid angle (stratumWeights)
     std::uint64_t seed = 0;   ///< jitter seed (unused when supersample = 1: rays go through texel centres)
     bool recordNormals = false; ///< fill Capture::normals (what capture gradients need)
     bool separateAreaLights = false; ///< fill Capture::lightRed/Green/Blue
@@ -88,13 +88,23 @@ struct Capture {
     std::vector<float> lightRed, lightGreen, lightBlue; ///< with separateAreaLights: the part of each texel that area lights emit
     std::vector<float> skyRed, skyGreen, skyBlue;       ///< with separateEnvironment: the part of each texel the environment gives
     /// With recordSurfaceTexels: the texel of each call of the SurfaceRadiance callback, in
-    /// the order of the calls (what a bake needs to replay its hits: nimbus/bake/capture_pass.h).
+    /// the order of the calls (what a bake needs to replay its hits: nimbus/bake/capture_pass.h),
+    /// and the weight its value had in that texel (its stratum's: stratumWeights).
     std::vector<std::uint32_t> surfaceTexel;
+    std::vector<float> surfaceWeight;
     std::uint64_t rays = 0;
 
     double backFaceFraction() const;
     sh::CubeMapImage interleaved() const;
 };
+
+/// The weight of each of a texel's s × s strata in its value at resolution R: the stratum's
+/// solid angle over the texel's (they sum to 1), the same on every face. Texel (i, j)'s
+/// stratum (a, b) — ray a·s + b of the texel, texel (i·s + b, j·s + a) of the face at R·s — is
+/// entry (j·R + i)·s² + a·s + b. Equal weights would bias a capture towards the strata nearest
+/// the face's corners, whose solid angles are the smallest: +2.6% on the DC of a ring sky at
+/// R = 8, 2² rays a texel (Capture.PrefilteredEnvironmentIsTheMapsOwnProjection).
+const std::vector<double>& stratumWeights(int resolution, int supersample);
 
 Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const SurfaceRadiance& surface,
                       const CaptureOptions& options);
