@@ -2,6 +2,7 @@
 // light layers (nimbus/bake/sample.h).
 #include <nimbus/bake/sample.h>
 
+#include <nimbus/bake/capture_pass.h>
 #include <nimbus/lattice/leak_weights.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/convolution.h>
@@ -225,9 +226,7 @@ SampleCorners seenCorners(const scene::RayTracer& tracer, const lattice::ProbeFi
     constexpr float kEnds = 1e-4f;
     double seen[8], sum = 0.0;
     for (int c = 0; c < cs.count; ++c) {
-        const std::size_t i = cs.index[c];
-        const glm::dvec3 probe = cs.field->layout.position(cs.field->probeCoord(i)) + // its capture point
-                                 glm::dvec3(glm::vec3(cs.field->offsets[3 * i], cs.field->offsets[3 * i + 1], cs.field->offsets[3 * i + 2]));
+        const glm::dvec3 probe = probePosition(*cs.field, cs.index[c]); // its capture point
         scene::Ray ray;
         ray.origin = glm::vec3(pos);
         ray.direction = glm::vec3(probe - pos);
