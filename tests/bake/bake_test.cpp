@@ -27,6 +27,16 @@ using namespace nimbus;
 
 namespace {
 
+// A surface hit at `p` on a floor facing +y.
+scene::Hit upwardHit(const glm::dvec3& p) {
+    scene::Hit h;
+    h.kind = scene::HitKind::Surface;
+    h.position = p;
+    h.geometricNormal = h.shadingNormal = glm::dvec3(0, 1, 0);
+    h.frontFace = true;
+    return h;
+}
+
 bake::BakeOptions furnaceOptions() {
     bake::BakeOptions o = test::bakeOptions(0.5, 8, 80);
     o.tolerance = 2e-4;
@@ -76,23 +86,43 @@ TEST(Bake, NearFieldOcclusionInClosedForm) {
     s.meshes.push_back(test::boxMesh({-20, 0, 0}, {20, 10, 1}, false, 0));    // a wall, its face at z = 0
     s.meshes.push_back(test::boxMesh({-10, 0, -10}, {-9.5, 0.5, -9.5}, true, 0)); // a closed box, faces inwards
     const scene::RayTracer t(s);
-    auto floorHit = [](const glm::dvec3& p) {
-        scene::Hit h;
-        h.kind = scene::HitKind::Surface;
-        h.position = p;
-        h.geometricNormal = h.shadingNormal = glm::dvec3(0, 1, 0);
-        h.frontFace = true;
-        return h;
-    };
     constexpr double kSpacing = 1.0;
-    EXPECT_EQ(bake::nearFieldOcclusion(t, floorHit({5.0, 0.0, -5.0}), kSpacing, 1), 0.0) << "open floor";
-    EXPECT_EQ(bake::nearFieldOcclusion(t, floorHit({-9.75, 0.0, -9.75}), kSpacing, 1), 1.0) << "inside the box";
+    EXPECT_EQ(bake::nearFieldOcclusion(t, upwardHit({5.0, 0.0, -5.0}), kSpacing, 1), 0.0) << "open floor";
+    EXPECT_EQ(bake::nearFieldOcclusion(t, upwardHit({-9.75, 0.0, -9.75}), kSpacing, 1), 1.0) << "inside the box";
     constexpr int kHits = 400;
     constexpr double kHalfTolerance = 0.05;
     double mean = 0.0;
-    for (int i = 0; i < kHits; ++i) mean += bake::nearFieldOcclusion(t, floorHit({-5.0 + 0.025 * i, 0.0, -1e-3}), kSpacing, 1) / kHits;
+    for (int i = 0; i < kHits; ++i) mean += bake::nearFieldOcclusion(t, upwardHit({-5.0 + 0.025 * i, 0.0, -1e-3}), kSpacing, 1) / kHits;
     std::printf("[ measure  ] near-field occlusion at the foot of a wall: %.4f (closed form 0.5)\n", mean);
     EXPECT_NEAR(mean, 0.5, kHalfTolerance);
+}
+
+// Note [Unseen gather]: a hollow box on a floor under a uniform sky, its cavity (0.6 × 0.35 ×
+// 0.6 m) far smaller than the gather's 1.5 m cells, so no probe is inside it. A hit on the
+// cavity's floor must gather nothing from the probes outside: its gather point stays inside
+// the cavity (lifted at most kGatherFreeFraction of the way to the lid, not the full quarter
+// spacing that put it through the lid) and no corner sees it. A hit on the open floor keeps
+// the full lift, its corners and the sky's light (a half of π·L at least: the box and the
+// pole shade a little of its sky). Before the note the cavity's floor gathered the sky.
+TEST(Bake, AClosedCavityGathersNothingFromProbesOutside) {
+    scene::Scene s;
+    s.materials.push_back(test::material("grey", glm::dvec3(0.5)));
+    s.meshes.push_back(test::boxMesh({-3, -0.1, -3}, {3, 0, 3}, false, 0));
+    s.meshes.push_back(test::boxMesh({-0.4, 0, -0.4}, {0.4, 0.5, 0.4}, false, 0));     // the shell, faces out
+    s.meshes.push_back(test::boxMesh({-0.3, 0.05, -0.3}, {0.3, 0.4, 0.3}, true, 0));   // the cavity, faces in
+    s.meshes.push_back(test::boxMesh({2.8, 0, 2.8}, {3, 3, 3}, false, 0));             // a pole: the domain 3 m high
+    s.environment.type = scene::EnvironmentType::Constant;
+    s.environment.radiance = glm::dvec3(1.0);
+    const scene::RayTracer t(s);
+    const lattice::ProbeField f = test::bakeField(t, test::bakeOptions(1.5, 8, 2));
+    const scene::Hit inside = upwardHit({0.1, 0.05, 0.1}), open = upwardHit({-2.0, 0.0, 1.9});
+    const bake::GatherCorners gi = bake::gatherCorners(t, f, inside), go = bake::gatherCorners(t, f, open);
+    EXPECT_LE(gi.position.y, 0.05 + bake::kGatherFreeFraction * 0.35 + 1e-4) << "the lift stops short of the lid";
+    EXPECT_EQ(gi.corners.count, 0) << "no probe outside sees into the cavity";
+    EXPECT_EQ(bake::gatherIrradiance(t, f, inside), glm::dvec3(0.0));
+    EXPECT_DOUBLE_EQ(go.position.y, bake::kGatherNormalBias * f.layout.spacing) << "nothing above the open floor: the full lift";
+    EXPECT_GT(go.corners.count, 0);
+    EXPECT_GT(bake::gatherIrradiance(t, f, open).x, 0.5 * kPi);
 }
 
 // The bake stops when its per-probe change and the change still to come are below the

@@ -207,14 +207,34 @@ HitConstants hitConstants(const scene::RayTracer& tracer, const scene::Hit& h, d
 // alone, leak-aware, without gradients. The hit's own light sampling (hitLightIrradiance) has
 // every light's direct light, runtime lights included, so their layer is not added again.
 constexpr SampleOptions kGatherOptions{false, true, Layer::Baked};
-glm::dvec3 gatherPosition(const lattice::ProbeField& gather, const scene::Hit& h) {
-    return h.position + kGatherNormalBias * gather.layout.spacing * h.shadingNormal;
-}
 
 } // namespace
 
-glm::dvec3 gatherIrradiance(const lattice::ProbeField& gather, const scene::Hit& h) {
-    return sampleIrradiance(gather, gatherPosition(gather, h), h.shadingNormal, kGatherOptions);
+GatherCorners gatherCorners(const scene::RayTracer& tracer, const lattice::ProbeField& gather, const scene::Hit& h) {
+    // Note [Unseen gather]: lifted at most part way to the surface the normal meets, ...
+    const glm::dvec3 ng = glm::dot(h.geometricNormal, h.shadingNormal) < 0.0 ? -h.geometricNormal : h.geometricNormal;
+    const double lift = kGatherNormalBias * gather.layout.spacing;
+    const scene::Ray up{glm::vec3(tracer.offsetFrom(h.position, ng, h.shadingNormal)), glm::vec3(h.shadingNormal), 0.0f,
+                        float(lift / kGatherFreeFraction)};
+    const scene::Hit above = tracer.intersect(up);
+    GatherCorners g;
+    g.position = h.position + std::min(lift, above.hit() ? kGatherFreeFraction * double(above.t) : lift) * h.shadingNormal;
+    g.corners = sampleCorners(gather, g.position, h.shadingNormal, kGatherOptions);
+    // ... and trusted only if one of its corners sees it.
+    if (g.corners.seen >= kGatherUnseen) return g;
+    constexpr float kEnds = 1e-4f; // a hit within this fraction of either end is the point's or the probe's own surface
+    for (int c = 0; c < g.corners.count; ++c) {
+        const glm::dvec3 probe = probePosition(*g.corners.field, g.corners.index[c]);
+        const scene::Ray ray{glm::vec3(g.position), glm::vec3(probe - g.position), kEnds, 1.0f - kEnds};
+        if (!tracer.occluded(ray)) return g;
+    }
+    g.corners.count = 0; // no corner sees the point: the field knows nothing of the light there
+    return g;
+}
+
+glm::dvec3 gatherIrradiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, const scene::Hit& h) {
+    const GatherCorners g = gatherCorners(tracer, gather, h);
+    return g.corners.count == 0 ? glm::dvec3(0.0) : cornerIrradiance(gather, g.corners, g.position, h.shadingNormal, kGatherOptions);
 }
 
 double nearFieldOcclusion(const scene::RayTracer& tracer, const scene::Hit& h, double spacing, std::uint64_t seed) {
@@ -235,7 +255,7 @@ double nearFieldOcclusion(const scene::RayTracer& tracer, const scene::Hit& h, d
 cubemap::SurfaceRadiance bounceRadiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, std::uint64_t seed) {
     return [&tracer, &gather, seed](const scene::Hit& h, const glm::dvec3&) {
         const HitConstants k = hitConstants(tracer, h, gather.layout.spacing, seed);
-        const glm::dvec3 e = k.lights + k.nearField * gatherIrradiance(gather, h);
+        const glm::dvec3 e = k.lights + k.nearField * gatherIrradiance(tracer, gather, h);
         return tracer.scene().materials[h.material].emission + tracer.albedo(h) / kPi * e;
     };
 }
@@ -276,7 +296,7 @@ std::uint64_t recordHits(const CaptureContext& ctx, const lattice::ProbeField& g
         if (hits >= rays) throw InternalError("bake: the hit replay recorded more hits than rays");
         const HitConstants hc = hitConstants(ctx.tracer, h, gather.layout.spacing, o.seed);
         const glm::dvec3 rho = ctx.tracer.albedo(h) / kPi;
-        const SampleCorners cs = sampleCorners(gather, gatherPosition(gather, h), h.shadingNormal, kGatherOptions);
+        const SampleCorners cs = gatherCorners(ctx.tracer, gather, h).corners;
         for (int c = 0; c < 8; ++c) {
             corner[8 * hits + std::size_t(c)] = c < cs.count ? std::uint32_t(cs.index[c]) : 0u;
             weight[8 * hits + std::size_t(c)] = c < cs.count ? float(cs.weight[c]) : 0.0f;
@@ -419,7 +439,7 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
                 k = hitConstants(ctx.tracer, h, state.gather.layout.spacing, o.seed);
                 if (fill) cache->push_back(k);
             }
-            const glm::dvec3 e = k.lights + k.nearField * gatherIrradiance(state.gather, h);
+            const glm::dvec3 e = k.lights + k.nearField * gatherIrradiance(ctx.tracer, state.gather, h);
             return ctx.tracer.scene().materials[h.material].emission + ctx.tracer.albedo(h) / kPi * e;
         };
         cubemap::Capture c = pass == 0 ? cubemap::renderCubeMap(ctx.tracer, pos, ctx.captureOptions(i, false))

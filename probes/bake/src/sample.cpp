@@ -39,13 +39,13 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
     out.field = &f;
     for (int c = 0; c < 8; ++c)
         if (cornerIndex[c] >= 0) out.cell[out.cellCount++] = std::size_t(cornerIndex[c]);
-    double wsum = 0.0, lsum = 0.0;
+    double wsum = 0.0, lsum = 0.0, seen = 0.0, trilinear = 0.0;
     // Two rounds at most: the trilinear weights, and — if every usable corner had zero weight
     // (a point exactly on the far face of a cell whose near corners are invalid) — equal
     // weights over the usable corners.
     for (int round = 0; round < 2 && wsum <= 0.0; ++round) {
         out.count = 0;
-        lsum = 0.0;
+        lsum = seen = trilinear = 0.0;
         for (int c = 0; c < 8; ++c) {
             const glm::ivec3 corner(c & 1, (c >> 1) & 1, (c >> 2) & 1);
             const glm::ivec3 p = base + corner;
@@ -56,7 +56,8 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
             if (round == 0)
                 for (int a = 0; a < 3; ++a) w *= corner[a] ? frac[a] : 1.0 - frac[a];
             if (w <= 0.0) continue;
-            double wl = w; // without the normal term (Note [Light weights])
+            const double wt = w;
+            double wl = w, visible = 1.0; // without the normal term (Note [Light weights])
             const glm::dvec3 probePos = L.position(p) + glm::dvec3(glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]));
             if (leak) {
                 // DDGI-style weights (Majercik et al. 2019): a wrapped normal term and Chebyshev's
@@ -76,14 +77,16 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
                     if (dist > mean) {
                         const double var = std::max(mean2 - mean * mean, lattice::kLeakVarianceFloor * L.spacing * L.spacing);
                         const double cheb = var / (var + (dist - mean) * (dist - mean));
-                        const double visible = std::max(lattice::leakChebyshevPower(cheb), lattice::kLeakChebyshevFloor);
-                        w *= visible;
-                        wl *= visible;
+                        visible = lattice::leakChebyshevPower(cheb);
+                        w *= std::max(visible, lattice::kLeakChebyshevFloor);
+                        wl *= std::max(visible, lattice::kLeakChebyshevFloor);
                     }
                 }
                 w = std::max(w, lattice::kLeakWeightFloor);
                 wl = std::max(wl, lattice::kLeakWeightFloor);
             }
+            seen += wt * visible;
+            trilinear += wt;
             out.index[out.count] = i;
             out.weight[out.count] = w;
             out.lightWeight[out.count] = wl;
@@ -94,6 +97,7 @@ SampleCorners corners(const lattice::ProbeField& f, const glm::dvec3& pos, const
         }
     }
     for (int c = 0; c < out.count; ++c) out.weight[c] /= wsum, out.lightWeight[c] /= lsum;
+    if (trilinear > 0.0) out.seen = seen / trilinear;
     return out;
 }
 
@@ -172,7 +176,12 @@ sh::RadianceSH sampleRadiance(const lattice::ProbeField& field, const glm::dvec3
 
 glm::dvec3 sampleIrradiance(const lattice::ProbeField& field, const glm::dvec3& pos, const glm::dvec3& normal, const SampleOptions& o) {
     const lattice::ProbeField& f = field.level(field.levelAt(pos)); // the finest level refined at the point
-    const SampleCorners cs = corners(f, pos, normal, o);
+    return cornerIrradiance(field, corners(f, pos, normal, o), pos, normal, o);
+}
+
+glm::dvec3 cornerIrradiance(const lattice::ProbeField& field, const SampleCorners& cs, const glm::dvec3& pos, const glm::dvec3& normal,
+                            const SampleOptions& o) {
+    const lattice::ProbeField& f = *cs.field;
     // sh::irradiance(bakedSH(…), normal) with the same operations in the same order (so the
     // same bits) on the stack: the bounce passes call this for every surface hit.
     const int count = f.coefficientCount();

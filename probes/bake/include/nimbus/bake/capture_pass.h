@@ -23,6 +23,7 @@
 #pragma once
 
 #include <nimbus/bake/options.h>
+#include <nimbus/bake/sample.h>
 #include <nimbus/cubemap/capture.h>
 #include <nimbus/lattice/probe_field.h>
 #include <nimbus/scene/ray_tracer.h>
@@ -162,9 +163,35 @@ inline constexpr int kAreaLightSamples = 16;
 /// The directly seen area lights' SH at probe `key`'s position `pos` (seeded by the key).
 sh::RadianceSH probeAreaLights(const CaptureContext& ctx, const glm::dvec3& pos, std::uint64_t key);
 
-/// The probes' irradiance a surface hit gathers in a bounce pass (leak-aware, lifted by
-/// kGatherNormalBias), before its near-field factor.
-glm::dvec3 gatherIrradiance(const lattice::ProbeField& gather, const scene::Hit& h);
+/// Note [Unseen gather]
+/// A hit gathers at a point lifted off it along its normal (kGatherNormalBias), and the
+/// leak-aware weights renormalise over whatever corners the point has. Both fail in a space
+/// smaller than the gather's cells: inside a closed box under the level's stair (0.56 × 0.33
+/// × 0.53 m, every wall's hit a quarter of a 1.5 m spacing from the wall) the lift put the
+/// floor's gather point above the box's lid, in the lit room, and the box's walls gathered
+/// that room's light; from the level-2 probes inside, a point there read 44 W/m² where the
+/// reference reads 0.05. So the lift stops at kGatherFreeFraction of the way to the surface
+/// the normal meets, and where the corners' visibility terms (SampleCorners::seen) say no
+/// corner is likely to see the gather point (below kGatherUnseen), rays from it to each
+/// corner's capture point decide: if none arrives, the field holds nothing of the light
+/// there and the hit gathers none of it (its near-field and own lights remain). Only a space
+/// no probe of the gather sees is affected; the rays are cast for the few hits whose
+/// corners' bound is that low.
+inline constexpr double kGatherFreeFraction = 0.5;
+/// Below this SampleCorners::seen the gather tests its corners with rays.
+inline constexpr double kGatherUnseen = 0.05;
+
+/// Where a surface hit gathers and from which probes (Note [Unseen gather]): no corners
+/// when none sees the gather point.
+struct GatherCorners {
+    glm::dvec3 position{0.0};
+    SampleCorners corners;
+};
+GatherCorners gatherCorners(const scene::RayTracer& tracer, const lattice::ProbeField& gather, const scene::Hit& h);
+
+/// The probes' irradiance a surface hit gathers in a bounce pass (leak-aware, without
+/// gradients, at gatherCorners()), before its near-field factor.
+glm::dvec3 gatherIrradiance(const scene::RayTracer& tracer, const lattice::ProbeField& gather, const scene::Hit& h);
 
 /// Note [Near-field gather]
 /// The gather interpolates probes up to a spacing away. Their captures see past what stands

@@ -61,9 +61,18 @@ struct SampleCorners {
     /// clamps each corner's extrapolation to (Note [Bounded gradients] in lattice/probe_field.h).
     int cellCount = 0;
     std::size_t cell[8];
+    /// How likely the corners are to see the point: their visibility terms (the leak-aware
+    /// Chebyshev bound, lattice/leak_weights.h, unfloored) blended with the trilinear weights;
+    /// 1 when not leak-aware. What the bake's gather tests before it trusts the corners
+    /// (Note [Unseen gather] in nimbus/bake/capture_pass.h).
+    double seen = 1.0;
 };
 SampleCorners sampleCorners(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                             const SampleOptions& options);
+/// sampleIrradiance() from corners already found at the point (sampleCorners on `field`, or
+/// those corners edited by the caller): the same value, to the bit, for unedited corners.
+glm::dvec3 cornerIrradiance(const lattice::ProbeField& field, const SampleCorners& corners, const glm::dvec3& positionWS,
+                            const glm::dvec3& normalWS, const SampleOptions& options);
 /// The sky layer's SH at the point (the environment's direct light, as baked: ProbeField::sky),
 /// with the SH's weights and without gradients; zero for a field without a sky layer.
 sh::RadianceSH sampleSky(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
