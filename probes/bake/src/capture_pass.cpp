@@ -142,7 +142,7 @@ RadiosityState::RadiosityState(const lattice::ProbeField& field) : gather(field)
 sh::RadianceSH probeAreaLights(const CaptureContext& ctx, const glm::dvec3& pos, std::uint64_t key) {
     // A stream of its own: the capture's jitter uses streamSeed(seed, key).
     SplitMix64 rng(streamSeed(streamSeed(ctx.options.seed, key), 0xa2ea11u));
-    return cubemap::areaLightsSH(ctx.tracer, pos, ctx.options.order, kAreaLightSamples, rng, false);
+    return cubemap::areaLightsSH(ctx.tracer, pos, ctx.options.order, kAreaLightSamples, rng, cubemap::LightSet::Baked);
 }
 
 ProbeChange probeChange(int order, std::span<const glm::dvec3> now, std::span<const glm::dvec3> before) {

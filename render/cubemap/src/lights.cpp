@@ -140,12 +140,12 @@ void checkSamples(const char* what, int samplesPerAxis) {
 
 } // namespace
 
-sh::RadianceSH areaLightsSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order, int samplesPerAxis, SplitMix64& rng, bool runtimeLights) {
+sh::RadianceSH areaLightsSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order, int samplesPerAxis, SplitMix64& rng, LightSet lights) {
     sh::RadianceSH out(order);
     checkSamples("cubemap::areaLightsSH", samplesPerAxis);
     std::vector<double> y(out.size());
     for (const Light& l : tracer.scene().lights) {
-        if (l.runtime && !runtimeLights) continue;
+        if ((lights == LightSet::Baked && l.runtime) || (lights == LightSet::Runtime && !l.runtime)) continue;
         // One sample: the light's radiance from direction w, weighted by the solid angle it
         // stands for, if nothing is in between up to `tfar` (short of the light itself).
         forEachAreaSample(tracer, l, p, samplesPerAxis, rng, [&](const glm::dvec3& w, double tfar, double weight) {

@@ -118,6 +118,10 @@ Capture renderCubeMap(const scene::RayTracer& tracer, const glm::dvec3& pointWS,
 /// their visibility instead: nimbus/lattice/runtime_light.h).
 sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order, bool runtimeLights = true);
 
+/// Which of a scene's lights a function takes: all, those the probes bake (not marked
+/// `"bake": "runtime"`), or the runtime ones alone.
+enum class LightSet { All, Baked, Runtime };
+
 /// The radiance SH at `pointWS` of the sphere and rect lights it sees directly: each light's
 /// radiance integrated over its solid angle by `samplesPerAxis`² stratified samples, uniform
 /// in solid angle (a sphere's cone; a rectangle's spherical rectangle, Ureña, Fajardo and King
@@ -126,9 +130,10 @@ sh::RadianceSH analyticLightsSH(const scene::RayTracer& tracer, const glm::dvec3
 /// and aliases (a point under a 25 cm light at R = 16 reads up to twice its irradiance from
 /// one side); this converges as the samples grow, whatever R (docs/bake.md "Area lights").
 /// A one-sided rect emits towards edgeU × edgeV only; a point inside a sphere light sees none.
-/// Without `runtimeLights`, lights marked `"bake": "runtime"` are left out.
+/// `lights` selects them: every one, only those baked into the probes, or only those marked
+/// `"bake": "runtime"` (what folding the runtime lights into a bake's SH adds).
 sh::RadianceSH areaLightsSH(const scene::RayTracer& tracer, const glm::dvec3& pointWS, int order, int samplesPerAxis, SplitMix64& rng,
-                            bool runtimeLights = true);
+                            LightSet lights = LightSet::All);
 
 /// The fraction of a sphere or rect light's solid angle at `pointWS` that no geometry hides,
 /// from `samplesPerAxis`² stratified samples drawn as areaLightsSH draws them; 1 where the
