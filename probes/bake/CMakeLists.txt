@@ -10,6 +10,7 @@ nimbus_add_module(bake
     src/refine.cpp
     src/light_layers.cpp
     src/relocate.cpp
+    src/representation.cpp
     src/sample.cpp
   PUBLIC_DEPS nimbus::lattice nimbus::scene nimbus::sh nimbus::cubemap
   PRIVATE_DEPS nimbus::reference TBB::tbb nlohmann_json::nlohmann_json)

@@ -421,7 +421,10 @@ TEST(Levels, MemoryAndTimeBudgetsStopTheRefinement) {
 
 // A target without a spacing: bakes from the coarsest candidate spacing down, the first whose
 // estimate meets the target is kept (the fewest probes that do); before it every
-// candidate missed. With a spacing given there is no search.
+// candidate missed. Then that bake's cheaper representations (Note [Cheaper
+// representations]: order 2, its runtime light in the SH) are measured at its points, and of
+// the bake and those the fewest bytes that meet the target is chosen and returned. With a
+// spacing given there is no search.
 TEST(Levels, TargetWithoutASpacingBakesTheCoarsestCandidateThatMeetsIt) {
     static const test::TracedScene traced("two_rooms");
     bake::BakeOptions o;
@@ -431,29 +434,53 @@ TEST(Levels, TargetWithoutASpacingBakesTheCoarsestCandidateThatMeetsIt) {
     bake::BakeReport report;
     const lattice::ProbeField f = bake::bakeToTarget(traced.tracer, o, report);
     ASSERT_GE(report.candidates.size(), 2u) << "the coarsest candidate misses 5%, so the search goes on";
-    std::size_t chosen = report.candidates.size();
+    std::size_t chosen = report.candidates.size(), bakes = 0;
     for (std::size_t k = 0; k < report.candidates.size(); ++k) {
         const bake::BakeReport::Candidate& c = report.candidates[k];
-        if (k > 0) {
-            EXPECT_LT(c.spacing, report.candidates[k - 1].spacing) << "coarsest first";
+        if (c.representation.empty()) {
+            EXPECT_EQ(bakes, k) << "the bakes come first";
+            if (k > 0) {
+                EXPECT_LT(c.spacing, report.candidates[k - 1].spacing) << "coarsest first";
+            }
+            ++bakes;
         }
         if (c.chosen) {
             EXPECT_EQ(chosen, report.candidates.size()) << "one candidate is chosen";
             chosen = k;
         }
-        std::printf("[ measure  ] candidate %.4g m: %zu probes, %.2f s, %.1f%% mean%s\n", c.spacing, c.probes, c.seconds, 100 * c.meanError,
-                    c.chosen ? " (chosen)" : "");
+        std::printf("[ measure  ] candidate %.4g m%s%s, order %d, %zu runtime lights: %zu probes, %zu bytes, %.2f s, %.1f%% mean%s\n", c.spacing,
+                    c.representation.empty() ? "" : " as ", c.representation.c_str(), c.order, c.runtimeLights, c.probes, std::size_t(c.bytes),
+                    c.seconds, 100 * c.meanError, c.chosen ? " (chosen)" : "");
     }
     ASSERT_LT(chosen, report.candidates.size());
     const bake::BakeReport::Candidate& c = report.candidates[chosen];
-    if (c.meanError <= o.targetError) {
-        EXPECT_EQ(chosen + 1, report.candidates.size()) << "the search stops at the first candidate that meets the target";
-        for (std::size_t k = 0; k < chosen; ++k) EXPECT_GT(report.candidates[k].meanError, o.targetError);
+    const bake::BakeReport::Candidate& lastBake = report.candidates[bakes - 1];
+    if (lastBake.meanError <= o.targetError) {
+        for (std::size_t k = 0; k + 1 < bakes; ++k) EXPECT_GT(report.candidates[k].meanError, o.targetError);
+        // The last bake at order 3 (its default) at 2, and its light in the SH at 3 and 2.
+        ASSERT_EQ(report.candidates.size(), bakes + 3) << "the bake that met the target, in three cheaper forms";
+        for (std::size_t k = bakes - 1; k < report.candidates.size(); ++k) {
+            const bake::BakeReport::Candidate& r = report.candidates[k];
+            EXPECT_DOUBLE_EQ(r.spacing, lastBake.spacing);
+            EXPECT_EQ(r.probes, lastBake.probes);
+            EXPECT_LE(r.bytes, lastBake.bytes);
+            if (r.meanError <= o.targetError) {
+                EXPECT_GE(r.bytes, c.bytes) << "the fewest bytes that meet the target";
+            }
+        }
+        EXPECT_LE(c.meanError, o.targetError);
+        EXPECT_GE(chosen, bakes - 1);
+        EXPECT_LT(report.candidates[bakes].bytes, lastBake.bytes) << "order 2 is smaller";
     } else {
+        EXPECT_EQ(report.candidates.size(), bakes) << "none met it: no representation is tried";
         for (const auto& other : report.candidates) EXPECT_GE(other.meanError, c.meanError) << "none met it: the lowest error";
     }
     EXPECT_DOUBLE_EQ(f.layout.spacing, c.spacing);
     EXPECT_DOUBLE_EQ(report.options.spacing, c.spacing);
+    EXPECT_EQ(f.order, c.order);
+    EXPECT_EQ(report.options.order, c.order);
+    EXPECT_EQ(f.runtimeLights.size(), c.runtimeLights);
+    EXPECT_DOUBLE_EQ(report.meanRelativeErrorLeakAware, c.meanError) << "the report is the chosen one's";
 
     // A finer candidate above --max-memory ends the search with what fitted; the coarsest
     // one above it is the bake's own memory error.

@@ -524,9 +524,21 @@ TEST_F(Cli, BakeWithLevelsReportsWhatItRefinedAndTheTarget) {
     j = nlohmann::json::parse(std::ifstream(report));
     ASSERT_FALSE(j["target_search"].empty()) << j.dump(2);
     double chosenSpacing = 0.0;
+    int chosenOrder = 0;
+    std::string chosenRepresentation;
     for (const auto& c : j["target_search"])
-        if (c["chosen"].get<bool>()) chosenSpacing = c["spacing"].get<double>();
-    EXPECT_DOUBLE_EQ(nimbus::lattice::readProbeFile(out).layout.spacing, chosenSpacing);
+        if (c["chosen"].get<bool>()) {
+            chosenSpacing = c["spacing"].get<double>();
+            chosenOrder = c["order"].get<int>();
+            chosenRepresentation = c["representation"].get<std::string>();
+        }
+    const nimbus::lattice::ProbeField searchedField = nimbus::lattice::readProbeFile(out);
+    EXPECT_DOUBLE_EQ(searchedField.layout.spacing, chosenSpacing);
+    // The furnace's field is uniform, so its order-2 form is as good as the bake and smaller:
+    // the search keeps it and the file says so.
+    EXPECT_EQ(chosenRepresentation, "order 2") << j.dump(2);
+    EXPECT_EQ(searchedField.order, chosenOrder);
+    EXPECT_EQ(nlohmann::json::parse(searchedField.bakeParameters)["representation"], chosenRepresentation);
 }
 
 // The presets are targets: with no --spacing a bake refines the quality's spacing by two levels

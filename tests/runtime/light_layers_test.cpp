@@ -8,7 +8,9 @@
 #include "scene_builders.h"
 
 #include <nimbus/bake/bake.h>
+#include <nimbus/bake/representation.h>
 #include <nimbus/core/constants.h>
+#include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 #include <nimbus/reference/path_tracer.h>
 #include <nimbus/runtime/probe_volume.h>
@@ -160,6 +162,55 @@ TEST(LightLayers, RuntimeLightsAreExactWhereTheProbesSeeThem) {
         const glm::dvec3 e = bake::sampleIrradiance(f, p, {0, 1, 0}, {});
         for (int c = 0; c < 3; ++c) EXPECT_NEAR(e[c], others[c], 1e-6 * (others[c] + 1.0));
     }
+}
+
+// The target search's representations (nimbus/bake/representation.h). Folded into the SH,
+// the table scene's three runtime lights are what a bake of the same lights not marked
+// runtime stores: with black surfaces and no bounce the probes' SH is the lights' alone,
+// E·v·Y(ω) at each probe. The fold evaluates each light in float (lattice::incidentLight),
+// the bake in double: about 1e-6 relative, amplified near the spot's smoothstep edge as in
+// the test above; measured 3.6e-5 of a probe's largest coefficient at worst. kFoldTolerance
+// = 1e-4 keeps a margin of 3; a light left out, a wrong visibility or direction would be
+// 1e-2 or more.
+// Truncated to order 2, every level's coefficients are the first four of the field's, and
+// an order out of range is refused.
+TEST(LightLayers, FoldedRuntimeLightsAreTheBakedOnes) {
+    constexpr double kFoldTolerance = 1e-4;
+    const test::TracedScene traced(tableScene(0.0, true));
+    const test::TracedScene baked(tableScene(0.0, false));
+    const lattice::ProbeField f = test::bakeField(traced.tracer, layerOptions(0));
+    const lattice::ProbeField g = test::bakeField(baked.tracer, layerOptions(0));
+    const lattice::ProbeField folded = bake::lightsInSH(traced.tracer, f, 7);
+    EXPECT_TRUE(folded.runtimeLights.empty());
+    EXPECT_TRUE(folded.visibility.empty());
+    EXPECT_FALSE(folded.hasEdgeDistances);
+    ASSERT_EQ(folded.sh.size(), g.sh.size());
+    const std::size_t n = std::size_t(g.coefficientCount()) * 3;
+    double worst = 0.0;
+    int probes = 0;
+    for (std::size_t i = 0; i < g.probeCapacity(); ++i) {
+        if (!g.inLattice(i) || !(g.flags[i] & lattice::kProbeValid)) continue;
+        double scale = 0.0;
+        for (std::size_t k = 0; k < n; ++k) scale = std::max(scale, std::abs(double(g.shOf(i)[k])));
+        for (std::size_t k = 0; k < n; ++k)
+            worst = std::max(worst, std::abs(double(folded.shOf(i)[k]) - double(g.shOf(i)[k])) / std::max(scale, 1e-6));
+        ++probes;
+    }
+    std::printf("[ measure  ] runtime lights folded into the SH against the same lights baked, %d probes: worst %.2e of a probe's largest coefficient\n",
+                probes, worst);
+    EXPECT_GT(probes, 100);
+    EXPECT_LE(worst, kFoldTolerance);
+    const lattice::ProbeField roundTrip = lattice::parseProbeFile(lattice::serializeProbeFile(folded), "folded");
+    EXPECT_EQ(roundTrip.sh, folded.sh);
+
+    const lattice::ProbeField l1 = bake::truncatedOrder(f, 2);
+    ASSERT_EQ(l1.order, 2);
+    ASSERT_EQ(l1.sh.size(), f.sh.size() / 9 * 4);
+    for (std::size_t i = 0; i < f.probeCapacity(); ++i)
+        for (std::size_t k = 0; k < 12; ++k) ASSERT_EQ(l1.shOf(i)[k], f.shOf(i)[k]) << "probe " << i;
+    EXPECT_EQ(l1.visibility, f.visibility) << "the layers stay";
+    EXPECT_THROW((void)bake::truncatedOrder(f, 0), InvalidArgument);
+    EXPECT_THROW((void)bake::truncatedOrder(f, 4), InvalidArgument);
 }
 
 // A scene that bounces (albedo 0.6): each layer against the reference's matching component.

@@ -106,7 +106,9 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
     if (!r.candidates.empty()) {
         nlohmann::json& search = j["target_search"] = nlohmann::json::array();
         for (const auto& c : r.candidates)
-            search.push_back({{"spacing", c.spacing}, {"levels", c.levels}, {"probes", c.probes}, {"seconds", c.seconds},
+            search.push_back({{"spacing", c.spacing}, {"levels", c.levels}, {"order", c.order}, {"runtime_lights", c.runtimeLights},
+                              {"representation", c.representation.empty() ? "bake" : c.representation}, {"probes", c.probes},
+                              {"bytes", c.bytes}, {"seconds", c.seconds},
                               {"mean_relative_error", c.meanError}, {"p95_relative_error", c.p95Error},
                               {"reference_relative_standard_error", c.referenceNoise}, {"chosen", c.chosen}});
     }
@@ -262,12 +264,16 @@ void runBake(const BakeArgs& a) {
 
     std::printf("nimbus bake %s\n", a.scene.c_str());
     if (!r.candidates.empty()) {
-        std::printf("  search     the coarsest spacing whose bake meets %.1f%% mean (each measured at %d or more error points):\n",
+        std::printf("  search     the coarsest spacing whose bake meets %.1f%% mean (each measured at %d or more error points), then\n"
+                    "             that bake at lower orders and with its runtime lights in the SH; the fewest bytes that meet it:\n",
                     100 * r.options.targetError, bake::kSearchErrorPoints);
-        for (const auto& c : r.candidates)
-            std::printf("             %7.4g m, %d levels: %7zu probes, %6.2f s, leak-aware %6.2f%% mean, %6.2f%% p95 (noise %.1f%%)%s\n", c.spacing,
-                        c.levels, c.probes, c.seconds, 100 * c.meanError, 100 * c.p95Error, 100 * c.referenceNoise,
-                        c.chosen ? "  <- chosen" : "");
+        for (const auto& c : r.candidates) {
+            const std::string what = c.representation.empty() ? "bake" : "  as " + c.representation;
+            std::printf("             %-26s %7.4g m, %d levels, order %d, %zu runtime lights: %7zu probes, %9s, %6.2f s, leak-aware %6.2f%% mean, "
+                        "%6.2f%% p95 (noise %.1f%%)%s\n",
+                        what.c_str(), c.spacing, c.levels, c.order, c.runtimeLights, c.probes, mib(c.bytes).c_str(), c.seconds, 100 * c.meanError,
+                        100 * c.p95Error, 100 * c.referenceNoise, c.chosen ? "  <- chosen" : "");
+        }
     }
     std::printf("  lattice    %d x %d x %d at %.4g m (%zu bricks)\n", field.layout.dims.x, field.layout.dims.y, field.layout.dims.z,
                 field.layout.spacing, field.bricks.size());

@@ -1,5 +1,6 @@
 // The bake driver: the stages of nimbus/bake/bake.h in order, and the options it resolves.
 #include <nimbus/bake/bake.h>
+#include <nimbus/bake/representation.h>
 
 #include <nimbus/core/error.h>
 #include <nimbus/core/format.h>
@@ -12,6 +13,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <optional>
 #include <string>
 
 namespace nimbus::bake {
@@ -125,7 +127,31 @@ std::uint64_t estimateMemory(std::size_t probes, const BakeOptions& o, std::size
     return std::uint64_t(probes) * perProbe + std::uint64_t(std::max(1, threads)) * perThread + std::uint64_t(triangles) * 150;
 }
 
-lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& options, BakeReport& report, const Progress& progress) {
+namespace {
+
+// The report's error fields for `field` at `pts` (both samplers, by group).
+void measureError(const lattice::ProbeField& field, const ErrorPoints& pts, BakeReport& report) {
+    const bool gradients = field.hasGradients;
+    const ErrorEstimate est = estimateError(field, pts, SampleOptions{gradients, false});
+    report.errorPoints = pts.points.size();
+    report.meanRelativeError = est.mean;
+    report.p95RelativeError = est.p95;
+    report.referenceStandardError = est.referenceNoise;
+    const ErrorEstimate leak = estimateError(field, pts, SampleOptions{gradients, true});
+    report.meanRelativeErrorLeakAware = leak.mean;
+    report.p95RelativeErrorLeakAware = leak.p95;
+    report.errorGroups.clear();
+    for (const GroupError& g : est.groups) {
+        BakeReport::GroupError r{errorGroupName(g.group), g.points, g.mean, g.p95, 0.0, 0.0};
+        for (const GroupError& l : leak.groups)
+            if (l.group == g.group) r.meanLeakAware = l.mean, r.p95LeakAware = l.p95;
+        report.errorGroups.push_back(r);
+    }
+}
+
+// bake(), also handing back its error points (when `points` is not null and it has some).
+lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const BakeOptions& options, BakeReport& report, const Progress& progress,
+                                      ErrorPoints* points) {
     const auto start = Clock::now();
     const scene::Scene& sc = tracer.scene();
     const scene::Bounds domain = bakeDomain(sc);
@@ -224,21 +250,9 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
 
     // 8. The error against the reference where receivers are (open, near surfaces, doorways, lights).
     if (o.errorPoints > 0) {
-        const ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed);
-        const ErrorEstimate est = estimateError(field, pts, SampleOptions{o.gradients != GradientKind::None, false});
-        report.errorPoints = pts.points.size();
-        report.meanRelativeError = est.mean;
-        report.p95RelativeError = est.p95;
-        report.referenceStandardError = est.referenceNoise;
-        const ErrorEstimate leak = estimateError(field, pts, SampleOptions{o.gradients != GradientKind::None, true});
-        report.meanRelativeErrorLeakAware = leak.mean;
-        report.p95RelativeErrorLeakAware = leak.p95;
-        for (const GroupError& g : est.groups) {
-            BakeReport::GroupError r{errorGroupName(g.group), g.points, g.mean, g.p95, 0.0, 0.0};
-            for (const GroupError& l : leak.groups)
-                if (l.group == g.group) r.meanLeakAware = l.mean, r.p95LeakAware = l.p95;
-            report.errorGroups.push_back(r);
-        }
+        ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed);
+        measureError(field, pts, report);
+        if (points) *points = std::move(pts);
     }
 
     field.bakeParameters = bakeParameters(sc, field, o, report.passes.size());
@@ -246,6 +260,41 @@ lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& opti
     report.peakMemory = peakResidentBytes();
     return field;
 }
+
+} // namespace
+
+lattice::ProbeField bake(const scene::RayTracer& tracer, const BakeOptions& options, BakeReport& report, const Progress& progress) {
+    return bakeKeepingPoints(tracer, options, report, progress, nullptr);
+}
+
+namespace {
+
+BakeReport::Candidate candidateOf(const lattice::ProbeField& f, const BakeReport& r) {
+    BakeReport::Candidate c;
+    c.spacing = r.options.spacing;
+    c.levels = r.options.levels;
+    c.order = f.order;
+    c.runtimeLights = f.runtimeLights.size();
+    c.probes = r.probes;
+    for (const LevelReport& l : r.levels) c.probes += l.probes;
+    c.bytes = f.bytes();
+    c.meanError = r.meanRelativeErrorLeakAware;
+    c.p95Error = r.p95RelativeErrorLeakAware;
+    c.referenceNoise = r.referenceStandardError;
+    return c;
+}
+
+// The bake parameters of a representation: the bake's, with its order, what remains of its
+// runtime lights, and how it was made.
+std::string representationParameters(const lattice::ProbeField& f, const std::string& bakeParameters, const std::string& representation) {
+    nlohmann::json params = nlohmann::json::parse(bakeParameters);
+    params["order"] = f.order;
+    if (f.runtimeLights.empty()) params.erase("runtime_lights");
+    params["representation"] = representation;
+    return params.dump();
+}
+
+} // namespace
 
 lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptions& options, BakeReport& report, const Progress& progress) {
     if (!(options.targetError > 0.0) || options.spacing != 0.0) return bake(tracer, options, report, progress);
@@ -255,6 +304,8 @@ lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptio
     std::vector<BakeReport::Candidate> tried;
     lattice::ProbeField best;
     BakeReport bestReport;
+    ErrorPoints bestPoints;
+    std::size_t bestIndex = 0;
     for (const double division : kSearchDivisions) {
         BakeOptions candidate = options;
         candidate.spacing = longest / division;
@@ -262,9 +313,10 @@ lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptio
         if (candidate.levels < 0) candidate.levels = 2;
         const auto start = Clock::now();
         BakeReport r;
+        ErrorPoints pts;
         lattice::ProbeField f;
         try {
-            f = bake(tracer, candidate, r, progress);
+            f = bakeKeepingPoints(tracer, candidate, r, progress, &pts);
         } catch (const InvalidArgument&) {
             throw;
         } catch (const InternalError&) {
@@ -274,24 +326,57 @@ lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptio
             break;
         }
         if (!tried.empty() && options.maxProbes > 0 && r.probes > options.maxProbes) break; // finer would not fit either
-        BakeReport::Candidate c;
-        c.spacing = candidate.spacing;
-        c.levels = candidate.levels;
-        c.probes = r.probes;
-        for (const LevelReport& l : r.levels) c.probes += l.probes;
+        BakeReport::Candidate c = candidateOf(f, r);
         c.seconds = seconds(start);
-        c.meanError = r.meanRelativeErrorLeakAware;
-        c.p95Error = r.p95RelativeErrorLeakAware;
-        c.referenceNoise = r.referenceStandardError;
         const bool better = tried.empty() || c.meanError < bestReport.meanRelativeErrorLeakAware;
         tried.push_back(c);
         if (better) {
             best = std::move(f);
             bestReport = std::move(r);
+            bestPoints = std::move(pts);
+            bestIndex = tried.size() - 1;
         }
         if (c.meanError <= options.targetError) break; // the coarsest that meets it: the fewest probes
     }
-    for (BakeReport::Candidate& c : tried) c.chosen = c.spacing == bestReport.options.spacing;
+
+    // Note [Cheaper representations]: the bake that met the target, at a lower order and with
+    // its runtime lights in the SH, measured at its own error points; the fewest bytes that
+    // still meet the target is kept.
+    if (bestReport.meanRelativeErrorLeakAware <= options.targetError && !bestPoints.points.empty()) {
+        struct Trial { int order; bool fold; };
+        std::vector<Trial> trials;
+        for (int order = best.order - 1; order >= kSearchLeastOrder; --order) trials.push_back({order, false});
+        if (!best.runtimeLights.empty())
+            for (int order = best.order; order >= kSearchLeastOrder; --order) trials.push_back({order, true});
+        const lattice::ProbeField folded = best.runtimeLights.empty() ? lattice::ProbeField{} : lightsInSH(tracer, best, options.seed);
+        std::optional<lattice::ProbeField> cheaper;
+        BakeReport cheaperReport;
+        for (const Trial& t : trials) {
+            const auto start = Clock::now();
+            const lattice::ProbeField& base = t.fold ? folded : best;
+            lattice::ProbeField f = t.order == base.order ? base : truncatedOrder(base, t.order);
+            std::string what = t.order != best.order ? "order " + std::to_string(t.order) : "";
+            if (t.fold) what += std::string(what.empty() ? "" : ", ") + "lights in SH";
+            BakeReport r = bestReport;
+            measureError(f, bestPoints, r);
+            BakeReport::Candidate c = candidateOf(f, r);
+            c.seconds = seconds(start);
+            c.representation = what;
+            tried.push_back(c);
+            if (c.meanError <= options.targetError && c.bytes < tried[bestIndex].bytes) {
+                f.bakeParameters = representationParameters(f, best.bakeParameters, what);
+                r.options.order = f.order;
+                cheaper = std::move(f);
+                cheaperReport = std::move(r);
+                bestIndex = tried.size() - 1;
+            }
+        }
+        if (cheaper) {
+            best = std::move(*cheaper);
+            bestReport = std::move(cheaperReport);
+        }
+    }
+    for (std::size_t k = 0; k < tried.size(); ++k) tried[k].chosen = k == bestIndex;
     report = std::move(bestReport);
     report.candidates = std::move(tried);
     return best;

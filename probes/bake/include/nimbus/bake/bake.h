@@ -42,15 +42,30 @@ namespace nimbus::bake {
 /// 14% and 0.75 m at 16–24%, where 1,000 points against the reference read 13.7% and 10.6%.
 inline constexpr double kSearchDivisions[] = {8.0, 12.0, 16.0, 24.0, 32.0};
 inline constexpr int kSearchErrorPoints = 64;
+/// The lowest SH order bakeToTarget tries for the bake that met its target (Note [Cheaper
+/// representations]): order 1, a single coefficient, has no direction, so a surface and its
+/// back read alike.
+inline constexpr int kSearchLeastOrder = 2;
 
+/// Note [Cheaper representations]
+/// The spacing search stops at the coarsest bake that meets the target. The same probes may
+/// meet it for less: at a lower SH order, or with the runtime lights folded into the SH (no
+/// visibility to store, nothing to evaluate per light at runtime). Both are made from the
+/// bake without rays for its light (nimbus/bake/representation.h) and measured at the bake's
+/// own error points, so each costs a fraction of a second; of the bake and them, the one
+/// with the fewest bytes (ProbeField::bytes) that meets the target is returned, and every
+/// one is listed in report.candidates. A bake that misses the target has no cheaper form
+/// worth trying: each is an approximation of it.
+///
 /// With a target error and no spacing (options.targetError > 0, options.spacing 0): bakes at
 /// the candidate spacings, coarsest first, each with finer levels (options.levels, 2 when
 /// unset) where its measured error exceeds the target, and its error estimated at
 /// max(options.errorPoints, kSearchErrorPoints) points; returns the first that meets the
 /// target — the coarsest, so the fewest probes — or the lowest-error one when none does (the
 /// search also ends at a candidate whose level 0 alone passes maxProbes or maxMemory; only the
-/// coarsest's refusal is an error). report is the
-/// returned bake's, with report.candidates listing what was tried. Otherwise bake().
+/// coarsest's refusal is an error), or the cheapest representation of it that also meets the
+/// target (Note [Cheaper representations]). report is the returned field's, with
+/// report.candidates listing what was tried. Otherwise bake().
 lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptions& options, BakeReport& report,
                                  const Progress& progress = {});
 

@@ -133,15 +133,24 @@ struct BakeReport {
         double mean = 0.0, p95 = 0.0, meanLeakAware = 0.0, p95LeakAware = 0.0;
     };
     std::vector<GroupError> errorGroups;
-    /// bakeToTarget's candidate bakes, coarsest first (empty when the spacing was given).
+    /// bakeToTarget's candidates: its bakes, coarsest first, then the cheaper representations
+    /// of the first that met the target (`representation` non-empty; empty when the spacing
+    /// was given).
     struct Candidate {
         double spacing = 0.0;      ///< level 0's [m]
         int levels = 0;            ///< finer levels allowed
+        int order = 0;             ///< SH order
+        std::size_t runtimeLights = 0; ///< lights kept as layers (the rest are in the SH)
         std::size_t probes = 0;    ///< over every level
-        double seconds = 0.0;      ///< the candidate's bake, its error estimate included
-        double meanError = 0.0;    ///< leak-aware, at the candidate's own error points
+        std::uint64_t bytes = 0;   ///< the field's data arrays, every level's (ProbeField::bytes): what the runtime holds
+        double seconds = 0.0;      ///< the candidate's bake, its error estimate included (a representation: its own making and measuring)
+        double meanError = 0.0;    ///< leak-aware, at the candidate's own error points (a representation: its bake's)
         double p95Error = 0.0;
         double referenceNoise = 0.0; ///< its reference noise (mean relative standard error)
+        /// Empty for a bake; else how the bake above it was turned into this one, without
+        /// rays for its light: "order N" (truncated, nimbus/bake/representation.h) or
+        /// "lights in SH" (the runtime lights folded into the probes), or both.
+        std::string representation;
         bool chosen = false;
     };
     std::vector<Candidate> candidates;
