@@ -240,7 +240,7 @@ void BM_Levels(benchmark::State& state) {
 BENCHMARK(BM_Levels)
     ->ArgNames({"levels", "batch", "leak"})
     ->Args({0, 1, 0})->Args({-1, 1, 0})->Args({1, 1, 0})->Args({2, 1, 0})->Args({0, 2, 0})->Args({-1, 2, 0})->Args({1, 2, 0})->Args({2, 2, 0})
-    ->Args({0, 1, 1})->Args({1, 1, 1})->Args({0, 0, 0})->Args({1, 0, 0})
+    ->Args({0, 1, 1})->Args({-1, 1, 1})->Args({1, 1, 1})->Args({0, 0, 0})->Args({1, 0, 0})
     ->Unit(benchmark::kMicrosecond);
 
 } // namespace
