@@ -378,7 +378,10 @@ TEST(Bake, CornellBoxAgainstReference) {
 // leak-aware sampling): on the dark side 5 and 10 cm from the 10 cm wall, facing it, away from
 // it and up, away from the doorway, every point within 2× the reference (the bar; with
 // 2×2 distance bins a face the worst was 8.2×), and leak-aware sampling closer than trilinear
-// on these points together (mean |log ratio|; docs/bake.md "Leak statistics").
+// on these points together (mean |log ratio|; docs/bake.md "Leak statistics") and at each one
+// no farther than the reference can resolve: by at most kResolvable of its relative standard
+// errors (4,096 paths: about 6% on this dark side). Measured: at most 0.56 of them farther
+// (0.032 in log, at a point both samplers read 5% low).
 TEST(Bake, DarkSideOfAThinWallIsWithinTwiceTheReference) {
     const test::TracedScene traced("two_rooms");
     const scene::RayTracer& t = traced.tracer;
@@ -387,25 +390,31 @@ TEST(Bake, DarkSideOfAThinWallIsWithinTwiceTheReference) {
     const lattice::ProbeField f = test::bakeField(t, o);
     reference::ReferenceOptions ro;
     ro.samples = 4096;
-    double worst = 1.0, logLeak = 0.0, logPlain = 0.0;
+    constexpr double kResolvable = 3.0;
+    double worst = 1.0, logLeak = 0.0, logPlain = 0.0, worstExcess = -1.0;
     int count = 0;
     for (double x : {4.15, 4.2})
         for (double y : {0.5, 1.5, 2.5})
             for (double z : {0.4, 1.0, 3.0, 3.6})
                 for (const glm::dvec3 n : {glm::dvec3(-1, 0, 0), glm::dvec3(1, 0, 0), glm::dvec3(0, 1, 0)}) {
                     const glm::dvec3 p(x, y, z);
-                    const double ref = reference::irradiance(t, p, n, ro).mean.x;
+                    const reference::IrradianceEstimate est = reference::irradiance(t, p, n, ro);
+                    const double ref = est.mean.x;
                     const double leak = std::max(bake::sampleIrradiance(f, p, n, {false, true}).x / ref, 1e-9);
                     const double plain = std::max(bake::sampleIrradiance(f, p, n, {false, false}).x / ref, 1e-9);
                     EXPECT_GT(leak, 0.5) << p.x << ", " << p.y << ", " << p.z << " facing " << n.x << ", " << n.y << ", " << n.z;
                     EXPECT_LT(leak, 2.0) << p.x << ", " << p.y << ", " << p.z << " facing " << n.x << ", " << n.y << ", " << n.z;
                     worst = std::max({worst, leak, 1.0 / leak});
+                    const double excess = (std::abs(std::log(leak)) - std::abs(std::log(plain))) / (est.standardError.x / ref);
+                    EXPECT_LE(excess, kResolvable) << p.x << ", " << p.y << ", " << p.z << " facing " << n.x << ", " << n.y << ", " << n.z;
+                    worstExcess = std::max(worstExcess, excess);
                     logLeak += std::abs(std::log(leak));
                     logPlain += std::abs(std::log(plain));
                     ++count;
                 }
-    std::printf("[ measure  ] dark side 5-10 cm from the wall, %d points: leak-aware worst %.2fx, mean |log ratio| %.3f; trilinear %.3f\n",
-                count, worst, logLeak / count, logPlain / count);
+    std::printf("[ measure  ] dark side 5-10 cm from the wall, %d points: leak-aware worst %.2fx, mean |log ratio| %.3f; trilinear %.3f; "
+                "leak-aware at most %.2f reference standard errors farther\n",
+                count, worst, logLeak / count, logPlain / count, worstExcess);
     EXPECT_LT(logLeak, logPlain);
 }
 
