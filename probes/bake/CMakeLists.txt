@@ -4,6 +4,7 @@ nimbus_add_module(bake
     src/bake.cpp
     src/capture_pass.cpp
     src/dilate.cpp
+    src/distribution.cpp
     src/error_estimate.cpp
     src/gradients.cpp
     src/lattice_plan.cpp

@@ -110,6 +110,8 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     if (o.supersample < 1 || o.supersample > 8)
         throw InvalidArgument("BakeOptions::supersample: expected 1 to 8, got " + std::to_string(o.supersample));
     if (o.bounces > 1000) throw InvalidArgument("BakeOptions::bounces: expected 0 to 1000, got " + std::to_string(o.bounces));
+    if (o.distribution && o.distribution->size() > 1 && o.timeBudget > 0.0) // each rank's clock would decide alone
+        throw InvalidArgument("BakeOptions::timeBudget: not supported on several ranks (its refinement depends on each machine's clock)");
     if (!(o.tolerance >= 0.0)) throw InvalidArgument("BakeOptions::tolerance: expected a number >= 0");
     return o;
 }
@@ -219,6 +221,8 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
         }
     }
 
+    report.ranks = o.distribution ? o.distribution->size() : 1;
+    report.shares = std::move(state.shares);
     state.replay = {}; // what follows gathers from state.gather alone
     state.lightCache = {};
 
@@ -250,7 +254,7 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
 
     // 8. The error against the reference where receivers are (open, near surfaces, doorways, lights).
     if (o.errorPoints > 0) {
-        ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed);
+        ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed, o.distribution);
         measureError(field, pts, report);
         if (points) *points = std::move(pts);
     }

@@ -409,7 +409,7 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
     if (state.cacheLights && state.lightCache.size() != field.probeCapacity()) state.lightCache.assign(field.probeCapacity(), {});
     if (state.replayHits && state.replay.size() != field.probeCapacity()) state.replay.assign(field.probeCapacity(), {});
     const PaddedGather padded = pass >= 1 && state.replayHits ? PaddedGather(state.gather) : PaddedGather();
-    ctx.forEachProbe(pass, residual, [&](std::size_t i) {
+    const auto capture = [&](std::size_t i) {
         if (pass >= 1 && state.replayHits) { // Note [Hit replay]; an invalid probe's capture is not used
             HitReplay& rp = state.replay[i];
             state.rays[i] = 0;
@@ -476,7 +476,52 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
         }
         for (std::size_t k = 0; k < n; ++k) state.current[i * n + k] = s[k] - lights[k];
         state.rays[i] = rays;
-    });
+    };
+    Distribution* d = o.distribution;
+    if (!d || d->size() == 1) {
+        ctx.forEachProbe(pass, residual, capture);
+    } else {
+        // Each rank captures its share; then every rank has every probe's results
+        // (nimbus/bake/distribution.h): what pass 0 measured and the pass's SH and rays.
+        if (pass == 0) state.owner = shareByCost(std::vector<double>(ctx.probes.size(), 1.0), d->size());
+        const std::size_t lights = field.runtimeLights.size();
+        const StageShare share = distribute(
+            d, "pass " + std::to_string(pass), state.owner, [&](std::size_t k) { capture(ctx.probes[k]); },
+            [&](std::size_t k, ByteWriter& out) {
+                const std::size_t i = ctx.probes[k];
+                if (pass == 0) {
+                    out.put(field.flags[i]);
+                    out.putSpan(std::span<const float>(&field.offsets[3 * i], 3));
+                    out.putSpan(std::span<const float>(&field.distances[i * lattice::kDistanceBins * 2], lattice::kDistanceBins * 2));
+                    out.putSpan(std::span<const glm::dvec3>(&state.delta[i * n], n));
+                    out.putSpan(std::span<const float>(field.visibilityOf(i), lights));
+                    if (field.hasEdgeDistances) out.putSpan(std::span<const float>(field.edgeDistanceOf(i), lights));
+                    if (field.hasSky) out.putSpan(std::span<const float>(field.skyOf(i), 3 * n));
+                }
+                out.putSpan(std::span<const glm::dvec3>(&state.current[i * n], n));
+                out.put(state.rays[i]);
+            },
+            [&](std::size_t k, ByteReader& in) {
+                const std::size_t i = ctx.probes[k];
+                if (pass == 0) {
+                    field.flags[i] = in.get<std::uint8_t>();
+                    in.getSpan(std::span<float>(&field.offsets[3 * i], 3));
+                    in.getSpan(std::span<float>(&field.distances[i * lattice::kDistanceBins * 2], lattice::kDistanceBins * 2));
+                    in.getSpan(std::span<glm::dvec3>(&state.delta[i * n], n));
+                    in.getSpan(std::span<float>(field.visibilityOf(i), lights));
+                    if (field.hasEdgeDistances) in.getSpan(std::span<float>(field.edgeDistanceOf(i), lights));
+                    if (field.hasSky) in.getSpan(std::span<float>(field.skyOf(i), 3 * n));
+                }
+                in.getSpan(std::span<glm::dvec3>(&state.current[i * n], n));
+                state.rays[i] = in.get<std::uint64_t>();
+            });
+        state.shares.push_back(share);
+        if (pass == 0) { // from now on by what pass 0 measured
+            std::vector<double> cost(ctx.probes.size());
+            for (std::size_t k = 0; k < cost.size(); ++k) cost[k] = double(state.rays[ctx.probes[k]]);
+            state.owner = shareByCost(cost, d->size());
+        }
+    }
     PassReport pr;
     pr.pass = pass;
     pr.residual = pass == 0 ? 1.0 : passResidual(ctx, field, state);

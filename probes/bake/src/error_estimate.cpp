@@ -49,24 +49,37 @@ bool freeInLattice(const scene::RayTracer& tracer, const lattice::ProbeField& fi
 // denominator of relativeError), doubling up to kReferenceSampleGrowth × samples. Each round
 // is an independent estimate (its own seed) merged by sample count, and depends only on the
 // point, so the result does not depend on the thread count.
-void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::uint64_t seed, ErrorPoints& out) {
-    out.reference.resize(out.points.size());
-    out.referenceError.resize(out.points.size());
-    std::vector<std::uint64_t> taken(out.points.size(), samples);
+void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::uint64_t seed, ErrorPoints& out, Distribution* d) {
+    const std::size_t count = out.points.size();
+    out.reference.resize(count);
+    out.referenceError.resize(count);
+    std::vector<std::uint64_t> taken(count, samples);
     auto estimate = [&](std::size_t k, std::uint64_t n, std::uint64_t round) {
         reference::ReferenceOptions ro;
         ro.samples = n;
         ro.seed = round == 0 ? seed : streamSeed(streamSeed(seed, k), round);
         return reference::irradiance(tracer, out.points[k], out.normals[k], ro);
     };
-    tbb::parallel_for(std::size_t(0), out.points.size(), [&](std::size_t k) {
+    // Each round's points shared among the bake's ranks (nimbus/bake/distribution.h).
+    const int ranks = d ? d->size() : 1;
+    const auto pack = [&](std::size_t k, ByteWriter& w) {
+        w.put(out.reference[k]);
+        w.put(out.referenceError[k]);
+    };
+    const auto unpack = [&](std::size_t k, ByteReader& r) {
+        out.reference[k] = r.get<glm::dvec3>();
+        out.referenceError[k] = r.get<glm::dvec3>();
+    };
+    distribute(d, "reference", shareByCost(std::vector<double>(count, 1.0), ranks), [&](std::size_t k) {
         const reference::IrradianceEstimate ref = estimate(k, samples, 0);
         out.reference[k] = ref.mean;
         out.referenceError[k] = ref.standardError;
-    });
+    }, pack, unpack);
     const double floor = errorFloor(out); // from the first round: the same for every point
     auto noise = [&](std::size_t k) { return referenceNoise(out.referenceError[k], out.reference[k], floor); };
-    tbb::parallel_for(std::size_t(0), out.points.size(), [&](std::size_t k) {
+    std::vector<double> noisy(count);
+    for (std::size_t k = 0; k < count; ++k) noisy[k] = noise(k) > kReferenceNoiseTarget ? 1.0 : 0.0;
+    distribute(d, "reference, noisy points", shareByCost(noisy, ranks), [&](std::size_t k) {
         for (std::uint64_t round = 1; noise(k) > kReferenceNoiseTarget && taken[k] * 2 <= samples * kReferenceSampleGrowth; ++round) {
             const std::uint64_t n = taken[k];
             const reference::IrradianceEstimate more = estimate(k, n, round);
@@ -75,7 +88,7 @@ void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::ui
             out.referenceError[k] = 0.5 * glm::sqrt(out.referenceError[k] * out.referenceError[k] + more.standardError * more.standardError);
             taken[k] = 2 * n;
         }
-    });
+    }, pack, unpack);
 }
 
 // Draws candidate points of each group; `accept` decides free space and the lattice.
@@ -164,7 +177,7 @@ private:
 } // namespace
 
 ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::ProbeField& field, int count, std::uint64_t samples,
-                            std::uint64_t seed) {
+                            std::uint64_t seed, Distribution* distribution) {
     ErrorPoints out;
     SplitMix64 rng(streamSeed(seed, 0xe77e));
     Candidates draw(tracer, field, rng);
@@ -195,7 +208,7 @@ ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::Probe
         }
         if (!found) active.erase(active.begin() + std::ptrdiff_t(slot));
     }
-    addReference(tracer, samples, seed, out);
+    addReference(tracer, samples, seed, out, distribution);
     return out;
 }
 
@@ -212,7 +225,7 @@ ErrorPoints referenceAt(const scene::RayTracer& tracer, const lattice::ProbeFiel
         out.groups.push_back(ErrorGroup::Open);
         if (kept) kept->push_back(k);
     }
-    addReference(tracer, samples, seed, out);
+    addReference(tracer, samples, seed, out, nullptr);
     return out;
 }
 

@@ -22,6 +22,7 @@
 // `state` from the caller's task arena.
 #pragma once
 
+#include <nimbus/bake/distribution.h>
 #include <nimbus/bake/options.h>
 #include <nimbus/bake/sample.h>
 #include <nimbus/cubemap/capture.h>
@@ -114,6 +115,11 @@ struct RadiosityState {
     /// first bounce pass: the later passes cast no rays.
     bool replayHits = false;
     std::vector<HitReplay> replay;
+    /// With a distribution (BakeOptions::distribution), each probe's rank (by index into
+    /// CaptureContext::probes): equal shares in pass 0, then by pass 0's rays, fixed from pass
+    /// 1 on, so that each probe's hit replay or light cache stays on the rank that made it.
+    std::vector<int> owner;
+    std::vector<StageShare> shares; ///< each distributed pass's (BakeReport::shares)
 
     /// Zeroed state for the allocated `field`.
     explicit RadiosityState(const lattice::ProbeField& field);

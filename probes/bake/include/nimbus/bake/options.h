@@ -5,6 +5,7 @@
 // command-line flag: the `nimbus bake` command maps its flags onto these fields.
 #pragma once
 
+#include <nimbus/bake/distribution.h>
 #include <nimbus/core/limits.h>
 #include <nimbus/scene/scene.h>
 
@@ -61,6 +62,10 @@ struct BakeOptions {
     double timeBudget = 0.0;
     int errorPoints = 24;        ///< random points for the error estimate (0 = skip)
     std::uint64_t errorSamples = 2048; ///< reference samples per error point
+    /// The processes the bake is shared among (nimbus/bake/distribution.h; not owned, may be
+    /// null: this process alone). Every rank returns the same field; the options are otherwise
+    /// the same on every rank.
+    Distribution* distribution = nullptr;
 
     /// Fills the quality-derived defaults for a scene with the given bounds and checks every
     /// field (InvalidArgument naming the field otherwise).
@@ -154,6 +159,10 @@ struct BakeReport {
         bool chosen = false;
     };
     std::vector<Candidate> candidates;
+    /// With a distribution: how many ranks, and each distributed stage's items, seconds per
+    /// rank and bytes exchanged, in the order they ran (the first is pass 0).
+    int ranks = 1;
+    std::vector<StageShare> shares;
     BakeOptions options;                 ///< as resolved
 };
 
