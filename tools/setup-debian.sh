@@ -14,6 +14,8 @@ packages=(
   libglfw3-dev
   libopenimageio-dev openimageio-tools libopencv-core-dev libopenexr-dev
   libvtk9-dev libopenmpi-dev
+  # distributed bakes (mpirun; docs/distributed.md)
+  openmpi-bin
   # clang and its libFuzzer runtime for the probe-file fuzzer (tests/fuzz)
   clang-14 libclang-rt-14-dev
   # the supporting libraries

@@ -15,14 +15,19 @@ struct CliResult {
     std::string out; // stdout and stderr together
 };
 
-inline CliResult runCli(const std::string& args, const std::string& envPrefix = "") {
-    const std::string cmd = envPrefix + std::string(NIMBUS_BIN) + " " + args + " 2>&1";
+/// Any shell command line, its stderr with its stdout.
+inline CliResult runCommand(const std::string& commandLine) {
+    const std::string cmd = commandLine + " 2>&1";
     FILE* p = popen(cmd.c_str(), "r");
     std::string out;
     std::array<char, 4096> buf;
     while (std::size_t n = std::fread(buf.data(), 1, buf.size(), p)) out.append(buf.data(), n);
     const int status = pclose(p);
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+inline CliResult runCli(const std::string& args, const std::string& envPrefix = "") {
+    return runCommand(envPrefix + std::string(NIMBUS_BIN) + " " + args);
 }
 
 } // namespace nimbus::test

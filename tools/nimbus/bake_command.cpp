@@ -3,6 +3,7 @@
 //  [--max-memory SIZE] [--quality draft|default|high] [--levels N] [--target-error E]
 //  [--max-probes N] [--time-budget S] [--require-target] [--vdb F] [--vtk F] [--report F.json]`
 #include "commands.h"
+#include "mpi_session.h"
 
 #include <nimbus/bake/bake.h>
 #include <nimbus/core/atomic_file.h>
@@ -14,10 +15,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <new>
 #include <optional>
@@ -115,6 +118,24 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
     if (r.options.targetError > 0.0)
         j["target"] = {{"error", r.options.targetError}, {"reached", r.errorPoints == 0 || r.meanRelativeErrorLeakAware <= r.options.targetError},
                        {"measure", "leak-aware mean relative error at the error points"}};
+    // Per rank, its probes and seconds in each pass (one rank: the whole bake's), then every
+    // distributed stage; and the bytes each stage's exchange moved (docs/distributed.md).
+    j["ranks"] = nlohmann::json::array();
+    j["exchanges"] = nlohmann::json::array();
+    for (int rank = 0; rank < r.ranks; ++rank) {
+        nlohmann::json e = {{"rank", rank}, {"pass_probes", nlohmann::json::array()}, {"pass_seconds", nlohmann::json::array()},
+                            {"stages", nlohmann::json::array()}};
+        const bool passesShared = std::any_of(r.shares.begin(), r.shares.end(), [](const bake::StageShare& sh) { return sh.stage.rfind("pass ", 0) == 0; });
+        if (!passesShared)
+            for (const auto& p : r.passes) e["pass_probes"].push_back(r.probes), e["pass_seconds"].push_back(p.seconds);
+        for (const auto& sh : r.shares) {
+            const std::size_t k = std::size_t(rank);
+            if (sh.stage.rfind("pass ", 0) == 0) e["pass_probes"].push_back(sh.items[k]), e["pass_seconds"].push_back(sh.seconds[k]);
+            e["stages"].push_back({{"stage", sh.stage}, {"items", sh.items[k]}, {"seconds", sh.seconds[k]}});
+        }
+        j["ranks"].push_back(e);
+    }
+    for (const auto& sh : r.shares) j["exchanges"].push_back({{"stage", sh.stage}, {"bytes", sh.bytes}});
     j["converged"] = r.converged;
     j["hit_replay_bytes"] = r.hitReplayBytes;
     j["light_cache_bytes"] = r.lightCacheBytes;
@@ -134,52 +155,95 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
     return j;
 }
 
-void runBake(const BakeArgs& a) {
-    if (a.spacing && !(*a.spacing > 0.0 && std::isfinite(*a.spacing)))
-        throw InvalidArgument("--spacing: expected a finite number of metres > 0, got " + formatNumber(*a.spacing));
-    if (a.cubeRes && (*a.cubeRes < 2 || *a.cubeRes > 256)) throw InvalidArgument("--cube-res: expected 2 to 256, got " + std::to_string(*a.cubeRes));
-    if (a.bounces && (*a.bounces < 0 || *a.bounces > 1000)) throw InvalidArgument("--bounces: expected 0 to 1000, got " + std::to_string(*a.bounces));
-    if (a.tolerance && !(*a.tolerance >= 0.0 && *a.tolerance < 1.0))
-        throw InvalidArgument("--tolerance: expected a relative change in [0, 1), got " + formatNumber(*a.tolerance));
-    if (a.errorPoints < 0 || a.errorPoints > 100000) throw InvalidArgument("--error-points: expected 0 to 100000, got " + std::to_string(a.errorPoints));
-    if (a.targetError && !(*a.targetError > 0.0 && *a.targetError < 10.0))
-        throw InvalidArgument("--target-error: expected a relative error > 0 and below 10 (0.1 = 10%), got " + formatNumber(*a.targetError));
-    if (a.levels && (*a.levels < 0 || *a.levels > kMaxProbeLevels))
-        throw InvalidArgument("--levels: expected 0 to " + std::to_string(kMaxProbeLevels) + ", got " + std::to_string(*a.levels));
-    if (a.requireTarget && !a.targetError && !(a.levels && *a.levels > 0)) throw InvalidArgument("--require-target: needs --target-error or --levels");
-    if (a.timeBudget && !(*a.timeBudget > 0.0 && *a.timeBudget <= 1e7))
-        throw InvalidArgument("--time-budget: expected seconds > 0 (at most 1e7), got " + formatNumber(*a.timeBudget));
-    bake::BakeOptions o;
-    o.spacing = a.spacing.value_or(0.0);
-    o.order = a.order;
-    o.cubeRes = a.cubeRes.value_or(0);
-    o.bounces = a.bounces.value_or(-1);
-    o.tolerance = a.tolerance.value_or(-1.0);
-    o.sparse = a.sparse;
-    o.seed = a.seed;
-    o.supersample = a.supersample;
-    o.errorPoints = a.errorPoints;
-    o.levels = a.levels.value_or(-1);
-    o.targetError = a.targetError.value_or(0.0);
-    o.maxProbes = a.maxProbes;
-    o.timeBudget = a.timeBudget.value_or(0.0);
-    o.maxMemory = parseSize(a.maxMemory);
-    o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
-    o.measuredGradients = a.gradientBricks == "measured";
-    o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
-    if (a.threads < 0) throw InvalidArgument("--threads: expected 0 (all cores) or more, got " + std::to_string(a.threads));
-    // Every output checked before any work (folders, collisions, the scene itself), and
-    // committed together after the bake: all of them or none.
-    AtomicOutputSet outputs;
-    outputs.addInput(a.scene);
-    const std::filesystem::path probeOut = outputs.add(a.output, "--output"), vdbOut = outputs.add(a.vdb, "--vdb"),
-                                vtkOut = outputs.add(a.vtk, "--vtk"), reportOut = outputs.add(a.report, "--report");
+// What every rank of a distributed bake must share: its command line, its binary and the
+// scene as loaded (its file and every mesh, material and light it holds).
+std::string runFingerprint(const scene::Scene& s) {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    auto mix = [&](const void* p, std::size_t n) {
+        const auto* b = static_cast<const std::uint8_t*>(p);
+        for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 0x100000001b3ull;
+    };
+    if (std::ifstream in{s.path, std::ios::binary}) {
+        const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+        mix(text.data(), text.size());
+    }
+    for (const scene::Mesh& m : s.meshes) {
+        mix(m.positions.data(), m.positions.size() * sizeof(m.positions[0]));
+        mix(m.triangles.data(), m.triangles.size() * sizeof(m.triangles[0]));
+        mix(m.materials.data(), m.materials.size() * sizeof(m.materials[0]));
+    }
+    for (const scene::Material& m : s.materials) mix(&m.albedo, sizeof(m.albedo)), mix(&m.emission, sizeof(m.emission));
+    if (s.environment.image) {
+        const auto& px = s.environment.image->rgb;
+        mix(px.data(), px.size() * sizeof(px[0]));
+    }
+    char scene[32];
+    std::snprintf(scene, sizeof scene, "%016llx", static_cast<unsigned long long>(h));
+    return "command line: " + commandLine() + "; binary " + binaryHash() + "; scene " + scene;
+}
 
+void runBake(const BakeArgs& a) {
+    const bool root = processRank() == 0; // rank 0 alone writes and prints (docs/distributed.md)
+    // Everything that can fail on one rank alone — its arguments, its outputs' folders, its
+    // copy of the scene — happens before the first exchange, and the ranks then compare
+    // their results and what they were started with (mpi_session.h): one message, no hang.
+    bake::BakeOptions o;
+    AtomicOutputSet outputs;
+    std::filesystem::path probeOut, vdbOut, vtkOut, reportOut;
+    std::optional<scene::Scene> loaded;
+    std::string startError;
+    try {
+        if (a.spacing && !(*a.spacing > 0.0 && std::isfinite(*a.spacing)))
+            throw InvalidArgument("--spacing: expected a finite number of metres > 0, got " + formatNumber(*a.spacing));
+        if (a.cubeRes && (*a.cubeRes < 2 || *a.cubeRes > 256)) throw InvalidArgument("--cube-res: expected 2 to 256, got " + std::to_string(*a.cubeRes));
+        if (a.bounces && (*a.bounces < 0 || *a.bounces > 1000)) throw InvalidArgument("--bounces: expected 0 to 1000, got " + std::to_string(*a.bounces));
+        if (a.tolerance && !(*a.tolerance >= 0.0 && *a.tolerance < 1.0))
+            throw InvalidArgument("--tolerance: expected a relative change in [0, 1), got " + formatNumber(*a.tolerance));
+        if (a.errorPoints < 0 || a.errorPoints > 100000) throw InvalidArgument("--error-points: expected 0 to 100000, got " + std::to_string(a.errorPoints));
+        if (a.targetError && !(*a.targetError > 0.0 && *a.targetError < 10.0))
+            throw InvalidArgument("--target-error: expected a relative error > 0 and below 10 (0.1 = 10%), got " + formatNumber(*a.targetError));
+        if (a.levels && (*a.levels < 0 || *a.levels > kMaxProbeLevels))
+            throw InvalidArgument("--levels: expected 0 to " + std::to_string(kMaxProbeLevels) + ", got " + std::to_string(*a.levels));
+        if (a.requireTarget && !a.targetError && !(a.levels && *a.levels > 0)) throw InvalidArgument("--require-target: needs --target-error or --levels");
+        if (a.timeBudget && !(*a.timeBudget > 0.0 && *a.timeBudget <= 1e7))
+            throw InvalidArgument("--time-budget: expected seconds > 0 (at most 1e7), got " + formatNumber(*a.timeBudget));
+        o.spacing = a.spacing.value_or(0.0);
+        o.order = a.order;
+        o.cubeRes = a.cubeRes.value_or(0);
+        o.bounces = a.bounces.value_or(-1);
+        o.tolerance = a.tolerance.value_or(-1.0);
+        o.sparse = a.sparse;
+        o.seed = a.seed;
+        o.supersample = a.supersample;
+        o.errorPoints = a.errorPoints;
+        o.levels = a.levels.value_or(-1);
+        o.targetError = a.targetError.value_or(0.0);
+        o.maxProbes = a.maxProbes;
+        o.timeBudget = a.timeBudget.value_or(0.0);
+        o.maxMemory = parseSize(a.maxMemory);
+        o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
+        o.measuredGradients = a.gradientBricks == "measured";
+        o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
+        if (a.threads < 0) throw InvalidArgument("--threads: expected 0 (all cores) or more, got " + std::to_string(a.threads));
+        // Every output checked before any work (folders, collisions, the scene itself), and
+        // committed together after the bake: all of them or none.
+        outputs.addInput(a.scene);
+        if (root) {
+            probeOut = outputs.add(a.output, "--output"), vdbOut = outputs.add(a.vdb, "--vdb");
+            vtkOut = outputs.add(a.vtk, "--vtk"), reportOut = outputs.add(a.report, "--report");
+        }
+        loaded = scene::loadScene(a.scene);
+    } catch (const Error& e) {
+        if (!distribution()) throw;
+        startError = e.what();
+    }
+    checkRanksAgree("bake " + a.scene, loaded ? runFingerprint(*loaded) : std::string(), startError);
+    o.distribution = distribution();
     const auto limit = threadLimit(a.threads);
-    const scene::Scene s = scene::loadScene(a.scene);
+    const scene::Scene& s = *loaded;
     const scene::RayTracer tracer(s);
 
-    const bool tty = ::isatty(STDERR_FILENO);
+    const bool tty = root && ::isatty(STDERR_FILENO);
     const auto start = std::chrono::steady_clock::now();
     auto progress = [&](int pass, std::size_t done, std::size_t total, double residual) {
         if (!tty) return;
@@ -208,15 +272,17 @@ void runBake(const BakeArgs& a) {
     });
     if (tty) std::fprintf(stderr, "\n");
 
-    outputs.write(probeOut, [&](const std::filesystem::path& p) { lattice::writeProbeFile(p, field); });
-    if (!vdbOut.empty()) outputs.write(vdbOut, [&](const std::filesystem::path& p) { exporter::writeVdb(p, field); });
-    if (!vtkOut.empty()) outputs.write(vtkOut, [&](const std::filesystem::path& p) { exporter::writeVtk(p, field); });
+    if (root) {
+        outputs.write(probeOut, [&](const std::filesystem::path& p) { lattice::writeProbeFile(p, field); });
+        if (!vdbOut.empty()) outputs.write(vdbOut, [&](const std::filesystem::path& p) { exporter::writeVdb(p, field); });
+        if (!vtkOut.empty()) outputs.write(vtkOut, [&](const std::filesystem::path& p) { exporter::writeVtk(p, field); });
+    }
     nlohmann::json j = reportJson(r, field, a);
     std::string studyLines;
     if (a.gradientStudy) {
         // What gradients buy: the same error points, no gradients, each kind, and no
         // gradients at half the spacing.
-        const bake::ErrorPoints pts = bake::makeErrorPoints(tracer, field, std::max(8, a.errorPoints), o.errorSamples, o.seed);
+        const bake::ErrorPoints pts = bake::makeErrorPoints(tracer, field, std::max(8, a.errorPoints), o.errorSamples, o.seed, o.distribution);
         nlohmann::json study = nlohmann::json::array();
         char line[256];
         std::snprintf(line, sizeof line, "  gradient study: irradiance error at %zu points between probes against the reference\n", pts.points.size());
@@ -256,6 +322,7 @@ void runBake(const BakeArgs& a) {
         }
         j["gradient_study"] = study;
     }
+    if (!root) return;
     if (!reportOut.empty()) {
         const std::string text = j.dump(2) + "\n";
         outputs.write(reportOut, [&](const std::filesystem::path& p) { writeWholeFile(p, text.data(), text.size(), a.report); });
