@@ -464,11 +464,14 @@ TEST(Levels, TargetWithoutASpacingBakesTheCoarsestCandidateThatMeetsIt) {
             EXPECT_DOUBLE_EQ(r.spacing, lastBake.spacing);
             EXPECT_EQ(r.probes, lastBake.probes);
             EXPECT_LE(r.bytes, lastBake.bytes);
-            if (r.meanError <= o.targetError) {
+            if (r.meanError <= o.targetError && r.p95Error <= bake::kSearchTailRatio * o.targetError) {
                 EXPECT_GE(r.bytes, c.bytes) << "the fewest bytes that meet the target";
             }
         }
         EXPECT_LE(c.meanError, o.targetError);
+        if (chosen >= bakes) {
+            EXPECT_LE(c.p95Error, bake::kSearchTailRatio * o.targetError) << "a cheaper form keeps its tail";
+        }
         EXPECT_GE(chosen, bakes - 1);
         EXPECT_LT(report.candidates[bakes].bytes, lastBake.bytes) << "order 2 is smaller";
     } else {

@@ -332,7 +332,7 @@ void runBake(const BakeArgs& a) {
     std::printf("nimbus bake %s\n", a.scene.c_str());
     if (!r.candidates.empty()) {
         std::printf("  search     the coarsest spacing whose bake meets %.1f%% mean (each measured at %d or more error points), then\n"
-                    "             that bake at lower orders and with its runtime lights in the SH; the fewest bytes that meet it:\n",
+                    "             that bake at lower orders and with its runtime lights in the SH; the fewest bytes that meet it (p95 within 3x):\n",
                     100 * r.options.targetError, bake::kSearchErrorPoints);
         for (const auto& c : r.candidates) {
             const std::string what = c.representation.empty() ? "bake" : "  as " + c.representation;

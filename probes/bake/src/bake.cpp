@@ -367,7 +367,7 @@ lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptio
             c.seconds = seconds(start);
             c.representation = what;
             tried.push_back(c);
-            if (c.meanError <= options.targetError && c.bytes < tried[bestIndex].bytes) {
+            if (c.meanError <= options.targetError && c.p95Error <= kSearchTailRatio * options.targetError && c.bytes < tried[bestIndex].bytes) {
                 f.bakeParameters = representationParameters(f, best.bakeParameters, what);
                 r.options.order = f.order;
                 cheaper = std::move(f);

@@ -46,6 +46,10 @@ inline constexpr int kSearchErrorPoints = 64;
 /// representations]): order 1, a single coefficient, has no direction, so a surface and its
 /// back read alike.
 inline constexpr int kSearchLeastOrder = 2;
+/// A cheaper representation must also keep its p95 error within this many times the target:
+/// the ratio of the defaults' aim (10% mean, 30% p95). Folding the Cornell box's light into the
+/// SH at order 2 read 54% mean, 188% p95; a mean alone could hide such a tail at a looser target.
+inline constexpr double kSearchTailRatio = 3.0;
 
 /// Note [Cheaper representations]
 /// The spacing search stops at the coarsest bake that meets the target. The same probes may
@@ -53,7 +57,8 @@ inline constexpr int kSearchLeastOrder = 2;
 /// visibility to store, nothing to evaluate per light at runtime). Both are made from the
 /// bake without rays for its light (nimbus/bake/representation.h) and measured at the bake's
 /// own error points, so each costs a fraction of a second; of the bake and them, the one
-/// with the fewest bytes (ProbeField::bytes) that meets the target is returned, and every
+/// with the fewest bytes (ProbeField::bytes) that meets the target (and keeps its p95 within
+/// kSearchTailRatio times it) is returned, and every
 /// one is listed in report.candidates. A bake that misses the target has no cheaper form
 /// worth trying: each is an approximation of it.
 ///
