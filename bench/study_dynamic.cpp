@@ -172,8 +172,9 @@ int main(int argc, char** argv) {
         const double bakeSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const std::size_t fileBytes = lattice::serializeProbeFile(volume.field()).size();
         for (const auto& c : report.candidates)
-            std::printf("search candidate %.3g m, %d levels: %zu probes, %.1f s, its estimate %.1f%% mean, %.1f%% p95%s\n", c.spacing, c.levels, c.probes,
-                        c.seconds, 100 * c.meanError, 100 * c.p95Error, c.chosen ? " (chosen)" : "");
+            std::printf("search candidate %.3g m, %d levels%s%s, order %d, %zu runtime lights: %zu probes, %zu bytes, %.1f s, its estimate %.1f%% mean, %.1f%% p95%s\n",
+                        c.spacing, c.levels, c.representation.empty() ? "" : " as ", c.representation.c_str(), c.order, c.runtimeLights, c.probes,
+                        std::size_t(c.bytes), c.seconds, 100 * c.meanError, 100 * c.p95Error, c.chosen ? " (chosen)" : "");
         const lattice::LatticeLayout& L = volume.field().layout;
         const glm::dvec3 lo = L.origin, hi = L.position(L.dims - 1);
 
