@@ -25,7 +25,8 @@ stages = []
 for k, e in enumerate(report["exchanges"]):
     secs = [r["stages"][k]["seconds"] for r in report["ranks"]]
     stages.append((e["stage"], sum(secs), max(secs) / (sum(secs) / len(secs)) if sum(secs) > 0 else 1.0, e["bytes"]))
-distributed_wall = sum(p["seconds"] for p in report["passes"])
+# The stages' wall time: their slowest rank's (the exchanges are in the rest, and small).
+distributed_wall = sum(max(r["stages"][k]["seconds"] for r in report["ranks"]) for k in range(len(stages)))
 serial = report["seconds"] - distributed_wall
 compute = sum(c for _, c, _, _ in stages)
 bytes_total = sum(b for _, _, _, b in stages)

@@ -246,6 +246,7 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
         const auto keepStart = Clock::now();
         report.gradientKeep = keepGradientsWhereTheyHelp(ctx, state.gather, field);
         report.gradientKeep.seconds = seconds(keepStart);
+        if (report.ranks > 1) report.shares.push_back(report.gradientKeep.share);
         report.rays += report.gradientKeep.rays;
     }
 

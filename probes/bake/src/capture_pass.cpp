@@ -569,6 +569,43 @@ ProbeCapture captureProbe(const CaptureContext& ctx, const lattice::ProbeField& 
     return out;
 }
 
+StageShare shareCaptures(const CaptureContext& ctx, const std::string& stage, std::size_t count,
+                         const std::function<ProbeCapture(std::size_t)>& capture, std::vector<ProbeCapture>& captured) {
+    Distribution* d = ctx.options.distribution;
+    const std::vector<int> owner = shareByCost(std::vector<double>(count, 1.0), d ? d->size() : 1);
+    return distribute(
+        d, stage, owner, [&](std::size_t j) { captured[j] = capture(j); },
+        [&](std::size_t j, ByteWriter& out) {
+            const ProbeCapture& c = captured[j];
+            out.put(c.flags);
+            out.put(c.rays);
+            out.put(c.position);
+            for (const auto* v : {&c.distances, &c.visibility, &c.edgeDistance}) {
+                out.put(std::uint64_t(v->size()));
+                out.putSpan(std::span<const float>(*v));
+            }
+            for (const auto* v : {&c.sh, &c.sky}) {
+                out.put(std::uint64_t(v->size()));
+                out.putSpan(std::span<const glm::dvec3>(*v));
+            }
+        },
+        [&](std::size_t j, ByteReader& in) {
+            ProbeCapture& c = captured[j];
+            c.flags = in.get<std::uint8_t>();
+            c.rays = in.get<std::uint64_t>();
+            c.position = in.get<glm::dvec3>();
+            for (auto* v : {&c.distances, &c.visibility, &c.edgeDistance}) {
+                v->resize(std::size_t(in.get<std::uint64_t>()));
+                in.getSpan(std::span<float>(*v));
+            }
+            for (auto* v : {&c.sh, &c.sky}) {
+                v->resize(std::size_t(in.get<std::uint64_t>()));
+                in.getSpan(std::span<glm::dvec3>(*v));
+            }
+        });
+}
+
+
 void composeProbes(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field) {
     const std::size_t n = std::size_t(field.coefficientCount());
     for (std::size_t i : ctx.probes) {

@@ -160,17 +160,20 @@ BakeReport::GradientKeep keepGradientsWhereTheyHelp(const CaptureContext& ctx, c
     const std::size_t points = bricks * kKeepPoints;
     std::vector<ProbeCapture> captures(points); // an undrawn point stays invalid (flags 0)
     std::vector<AxisIrradiance> with(points), without(points);
-    tbb::parallel_for(std::size_t(0), points, [&](std::size_t j) {
+    // The captures shared among the bake's ranks (nimbus/bake/distribution.h), then measured.
+    out.share = shareCaptures(ctx, "gradient keep", points, [&](std::size_t j) {
         const std::size_t b = j / kKeepPoints;
         SplitMix64 rng(streamSeed(ctx.options.seed ^ kKeepKeySpace, j));
         glm::dvec3 u;
         for (int a = 0; a < 3; ++a) {
             const int lo = field.bricks[b][a] * lattice::kBrickSize, hi = std::min(lo + lattice::kBrickSize, L.dims[a] - 1);
-            if (hi <= lo && L.dims[a] > 1) return; // the brick holds only the lattice's last probes on this axis: no cell
+            if (hi <= lo && L.dims[a] > 1) return ProbeCapture{}; // the brick holds only the lattice's last probes on this axis: no cell
             u[a] = double(lo) + rng.uniform() * double(std::max(0, hi - lo));
         }
         const glm::dvec3 pos = L.origin + u * L.spacing;
-        captures[j] = captureProbe(ctx, gather, pos, L.spacing, kKeepKeySpace ^ std::uint64_t(j));
+        return captureProbe(ctx, gather, pos, L.spacing, kKeepKeySpace ^ std::uint64_t(j));
+    }, captures);
+    tbb::parallel_for(std::size_t(0), points, [&](std::size_t j) {
         if (!(captures[j].flags & lattice::kProbeValid)) return;
         with[j] = axisIrradiance(field, captures[j], {true, true, Layer::Total});
         without[j] = axisIrradiance(field, captures[j], {false, true, Layer::Total});

@@ -137,44 +137,6 @@ void finishLevel(const scene::RayTracer& tracer, const lattice::ProbeField& coar
     }
 }
 
-// `count` captures, captured[j] = capture(j), shared among the bake's ranks by count (their
-// cost is not known before they are cast) and exchanged (nimbus/bake/distribution.h).
-StageShare captureShared(const CaptureContext& ctx, const std::string& stage, std::size_t count,
-                         const std::function<ProbeCapture(std::size_t)>& capture, std::vector<ProbeCapture>& captured) {
-    Distribution* d = ctx.options.distribution;
-    const std::vector<int> owner = shareByCost(std::vector<double>(count, 1.0), d ? d->size() : 1);
-    return distribute(
-        d, stage, owner, [&](std::size_t j) { captured[j] = capture(j); },
-        [&](std::size_t j, ByteWriter& out) {
-            const ProbeCapture& c = captured[j];
-            out.put(c.flags);
-            out.put(c.rays);
-            out.put(c.position);
-            for (const auto* v : {&c.distances, &c.visibility, &c.edgeDistance}) {
-                out.put(std::uint64_t(v->size()));
-                out.putSpan(std::span<const float>(*v));
-            }
-            for (const auto* v : {&c.sh, &c.sky}) {
-                out.put(std::uint64_t(v->size()));
-                out.putSpan(std::span<const glm::dvec3>(*v));
-            }
-        },
-        [&](std::size_t j, ByteReader& in) {
-            ProbeCapture& c = captured[j];
-            c.flags = in.get<std::uint8_t>();
-            c.rays = in.get<std::uint64_t>();
-            c.position = in.get<glm::dvec3>();
-            for (auto* v : {&c.distances, &c.visibility, &c.edgeDistance}) {
-                v->resize(std::size_t(in.get<std::uint64_t>()));
-                in.getSpan(std::span<float>(*v));
-            }
-            for (auto* v : {&c.sh, &c.sky}) {
-                v->resize(std::size_t(in.get<std::uint64_t>()));
-                in.getSpan(std::span<glm::dvec3>(*v));
-            }
-        });
-}
-
 } // namespace
 
 void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field, BakeReport& report,
@@ -254,7 +216,7 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
         const lattice::ProbeField indicator = indicatorField(parent);
         SampleOptions unbounded{true, true, Layer::Total};
         unbounded.boundedGradients = false;
-        report.shares.push_back(captureShared(ctx, "level " + std::to_string(k) + " centres", cells.size(), [&](std::size_t c) {
+        report.shares.push_back(shareCaptures(ctx, "level " + std::to_string(k) + " centres", cells.size(), [&](std::size_t c) {
             const Unit u = unitOf(cells[c], shift, L.dims);
             const glm::dvec3 centre = L.origin + 0.5 * L.spacing * glm::dvec3(u.twiceCentre());
             return captureProbe(ctx, state.gather, centre, L.spacing, centreKey(u));
@@ -402,7 +364,7 @@ void refineLevels(const CaptureContext& ctx, const RadiosityState& state, lattic
             }
         }
         std::vector<ProbeCapture> captured(toCapture.size());
-        report.shares.push_back(captureShared(ctx, "level " + std::to_string(k) + " probes", toCapture.size(), [&](std::size_t j) {
+        report.shares.push_back(shareCaptures(ctx, "level " + std::to_string(k) + " probes", toCapture.size(), [&](std::size_t j) {
             return captureProbe(ctx, state.gather, L.position(toCapture[j]), L.spacing, key(toCapture[j]));
         }, captured));
         for (std::size_t j = 0; j < toCapture.size(); ++j) {

@@ -259,6 +259,12 @@ struct ProbeCapture {
 /// seeded by `key` (unique per probe of the bake).
 ProbeCapture captureProbe(const CaptureContext& ctx, const lattice::ProbeField& gather, const glm::dvec3& pos, double spacing, std::uint64_t key);
 
+/// `count` captures, captured[j] = capture(j) (thread-safe, a function of j alone), shared
+/// among BakeOptions::distribution's ranks by count (their cost is not known before they are
+/// cast) and exchanged, so that every rank holds all of them (nimbus/bake/distribution.h).
+StageShare shareCaptures(const CaptureContext& ctx, const std::string& stage, std::size_t count,
+                         const std::function<ProbeCapture(std::size_t)>& capture, std::vector<ProbeCapture>& captured);
+
 /// The output SH of every valid probe: the last pass's full capture plus the delta lights.
 void composeProbes(const CaptureContext& ctx, const RadiosityState& state, lattice::ProbeField& field);
 

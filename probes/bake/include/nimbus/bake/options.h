@@ -118,6 +118,7 @@ struct BakeReport {
         double errorWith = 0.0, errorWithout = 0.0, errorKept = 0.0;
         std::uint64_t rays = 0;
         double seconds = 0.0;
+        StageShare share; ///< its captures' share among the ranks (BakeReport::shares lists it too)
     } gradientKeep;
     bool converged = false;
     std::uint64_t rays = 0;
