@@ -7,6 +7,7 @@
 
 #include <nimbus/bake/bake.h>
 #include <nimbus/core/atomic_file.h>
+#include <nimbus/core/checksum.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/format.h>
 #include <nimbus/export/export.h>
@@ -122,10 +123,10 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
     // distributed stage; and the bytes each stage's exchange moved (docs/distributed.md).
     j["ranks"] = nlohmann::json::array();
     j["exchanges"] = nlohmann::json::array();
+    const bool passesShared = std::any_of(r.shares.begin(), r.shares.end(), [](const bake::StageShare& sh) { return sh.stage.rfind("pass ", 0) == 0; });
     for (int rank = 0; rank < r.ranks; ++rank) {
         nlohmann::json e = {{"rank", rank}, {"pass_probes", nlohmann::json::array()}, {"pass_seconds", nlohmann::json::array()},
                             {"stages", nlohmann::json::array()}};
-        const bool passesShared = std::any_of(r.shares.begin(), r.shares.end(), [](const bake::StageShare& sh) { return sh.stage.rfind("pass ", 0) == 0; });
         if (!passesShared)
             for (const auto& p : r.passes) e["pass_probes"].push_back(r.probes), e["pass_seconds"].push_back(p.seconds);
         for (const auto& sh : r.shares) {
@@ -158,11 +159,8 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
 // What every rank of a distributed bake must share: its command line, its binary and the
 // scene as loaded (its file and every mesh, material and light it holds).
 std::string runFingerprint(const scene::Scene& s) {
-    std::uint64_t h = 0xcbf29ce484222325ull;
-    auto mix = [&](const void* p, std::size_t n) {
-        const auto* b = static_cast<const std::uint8_t*>(p);
-        for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 0x100000001b3ull;
-    };
+    std::uint64_t h = kFnv1a64Basis;
+    auto mix = [&](const void* p, std::size_t n) { h = fnv1a64(static_cast<const std::uint8_t*>(p), n, h); };
     if (std::ifstream in{s.path, std::ios::binary}) {
         const std::string text{std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
         mix(text.data(), text.size());
@@ -177,9 +175,7 @@ std::string runFingerprint(const scene::Scene& s) {
         const auto& px = s.environment.image->rgb;
         mix(px.data(), px.size() * sizeof(px[0]));
     }
-    char scene[32];
-    std::snprintf(scene, sizeof scene, "%016llx", static_cast<unsigned long long>(h));
-    return "command line: " + commandLine() + "; binary " + binaryHash() + "; scene " + scene;
+    return "command line: " + commandLine() + "; binary " + binaryHash() + "; scene " + hashText(h);
 }
 
 void runBake(const BakeArgs& a) {

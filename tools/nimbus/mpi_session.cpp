@@ -1,6 +1,7 @@
 // MPI for the nimbus tool (mpi_session.h).
 #include "mpi_session.h"
 
+#include <nimbus/core/checksum.h>
 #include <nimbus/core/error.h>
 
 // The C API only: Open MPI's and MPICH's mpi.h otherwise pull in the C++ bindings (removed in
@@ -92,17 +93,21 @@ void setCommandLine(int argc, char** argv) {
 }
 const std::string& commandLine() { return gCommandLine; }
 
-std::string binaryHash() {
-    std::ifstream in("/proc/self/exe", std::ios::binary);
-    std::uint64_t h = 0xcbf29ce484222325ull;
-    std::vector<char> buf(1 << 20);
-    while (in.read(buf.data(), std::streamsize(buf.size())) || in.gcount() > 0) {
-        for (std::streamsize i = 0; i < in.gcount(); ++i) h = (h ^ std::uint8_t(buf[std::size_t(i)])) * 0x100000001b3ull;
-        if (!in) break;
-    }
+std::string hashText(std::uint64_t h) {
     char text[32];
     std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(h));
     return text;
+}
+
+std::string binaryHash() {
+    std::ifstream in("/proc/self/exe", std::ios::binary);
+    std::uint64_t h = kFnv1a64Basis;
+    std::vector<char> buf(1 << 20);
+    while (in.read(buf.data(), std::streamsize(buf.size())) || in.gcount() > 0) {
+        h = fnv1a64(reinterpret_cast<const std::uint8_t*>(buf.data()), std::size_t(in.gcount()), h);
+        if (!in) break;
+    }
+    return hashText(h);
 }
 
 bool ranksStarted() { return gStarted; }

@@ -5,6 +5,7 @@
 
 #include <nimbus/bake/distribution.h>
 
+#include <cstdint>
 #include <string>
 
 namespace nimbus::tools {
@@ -30,7 +31,9 @@ int processRank();
 /// The process's command line (main() records it), its words joined by spaces.
 void setCommandLine(int argc, char** argv);
 const std::string& commandLine();
-/// FNV-1a of this process's own executable (/proc/self/exe), as hex: ranks must run one binary.
+/// A 64-bit hash as 16 hex digits.
+std::string hashText(std::uint64_t h);
+/// FNV-1a of this process's own executable (/proc/self/exe), as hashText: ranks must run one binary.
 std::string binaryHash();
 /// True once a distributed command's ranks agreed on their start (checkRanksAgree): an error
 /// after that may be one rank's alone, and the others wait for it in an exchange.

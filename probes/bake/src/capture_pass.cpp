@@ -222,12 +222,8 @@ GatherCorners gatherCorners(const scene::RayTracer& tracer, const lattice::Probe
     g.corners = sampleCorners(gather, g.position, h.shadingNormal, kGatherOptions);
     // ... and trusted only if one of its corners sees it.
     if (g.corners.seen >= kGatherUnseen) return g;
-    constexpr float kEnds = 1e-4f; // a hit within this fraction of either end is the point's or the probe's own surface
-    for (int c = 0; c < g.corners.count; ++c) {
-        const glm::dvec3 probe = probePosition(*g.corners.field, g.corners.index[c]);
-        const scene::Ray ray{glm::vec3(g.position), glm::vec3(probe - g.position), kEnds, 1.0f - kEnds};
-        if (!tracer.occluded(ray)) return g;
-    }
+    for (int c = 0; c < g.corners.count; ++c)
+        if (seesProbe(tracer, *g.corners.field, g.corners.index[c], g.position)) return g;
     g.corners.count = 0; // no corner sees the point: the field knows nothing of the light there
     return g;
 }

@@ -40,11 +40,10 @@ StageShare distribute(Distribution* d, const std::string& stage, std::span<const
     share.stage = stage;
     share.items.assign(std::size_t(ranks), 0);
     share.seconds.assign(std::size_t(ranks), 0.0);
-    std::vector<std::size_t> mine;
-    for (std::size_t i = 0; i < owner.size(); ++i) {
-        ++share.items[std::size_t(owner[i])];
-        if (ranks == 1 || owner[i] == me) mine.push_back(i);
-    }
+    std::vector<std::vector<std::size_t>> items(static_cast<std::size_t>(ranks)); // each rank's, in order
+    for (std::size_t i = 0; i < owner.size(); ++i) items[ranks == 1 ? 0 : std::size_t(owner[i])].push_back(i);
+    for (int r = 0; r < ranks; ++r) share.items[std::size_t(r)] = items[std::size_t(r)].size();
+    const std::vector<std::size_t>& mine = items[std::size_t(me)];
     const auto start = std::chrono::steady_clock::now();
     tbb::parallel_for(std::size_t(0), mine.size(), [&](std::size_t k) { work(mine[k]); });
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -62,8 +61,7 @@ StageShare distribute(Distribution* d, const std::string& stage, std::span<const
         share.seconds[std::size_t(r)] = in.get<double>();
         share.bytes += all[std::size_t(r)].size();
         if (r == me) continue;
-        for (std::size_t i = 0; i < owner.size(); ++i)
-            if (owner[i] == r) unpack(i, in);
+        for (std::size_t i : items[std::size_t(r)]) unpack(i, in);
         if (!in.done()) throw InternalError("bake: rank " + std::to_string(r) + " sent more than its items in stage " + stage);
     }
     return share;

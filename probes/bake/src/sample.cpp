@@ -229,19 +229,20 @@ std::vector<double> sampleEdgeDistance(const lattice::ProbeField& field, const g
     return out;
 }
 
-SampleCorners seenCorners(const scene::RayTracer& tracer, const lattice::ProbeField& field, const glm::dvec3& pos) {
-    SampleCorners cs = sampleCorners(field, pos, glm::dvec3(0.0), SampleOptions{false, false});
+bool seesProbe(const scene::RayTracer& tracer, const lattice::ProbeField& level, std::size_t index, const glm::dvec3& pos) {
+    const glm::dvec3 probe = probePosition(level, index); // its capture point
+    if (!(glm::length(probe - pos) > 0.0)) return true;
     // A hit within this fraction of either end is the point's or the probe's own surface.
     constexpr float kEnds = 1e-4f;
+    const scene::Ray ray{glm::vec3(pos), glm::vec3(probe - pos), kEnds, 1.0f - kEnds};
+    return !tracer.occluded(ray);
+}
+
+SampleCorners seenCorners(const scene::RayTracer& tracer, const lattice::ProbeField& field, const glm::dvec3& pos) {
+    SampleCorners cs = sampleCorners(field, pos, glm::dvec3(0.0), SampleOptions{false, false});
     double seen[8], sum = 0.0;
     for (int c = 0; c < cs.count; ++c) {
-        const glm::dvec3 probe = probePosition(*cs.field, cs.index[c]); // its capture point
-        scene::Ray ray;
-        ray.origin = glm::vec3(pos);
-        ray.direction = glm::vec3(probe - pos);
-        ray.tnear = kEnds;
-        ray.tfar = 1.0f - kEnds;
-        seen[c] = glm::length(probe - pos) > 0.0 && tracer.occluded(ray) ? 0.0 : cs.weight[c];
+        seen[c] = seesProbe(tracer, *cs.field, cs.index[c], pos) ? cs.weight[c] : 0.0;
         sum += seen[c];
     }
     if (sum > 0.0)

@@ -87,6 +87,9 @@ std::vector<double> sampleVisibility(const lattice::ProbeField& field, const glm
 std::vector<double> sampleEdgeDistance(const lattice::ProbeField& field, const glm::dvec3& positionWS, const glm::dvec3& normalWS,
                                        const SampleOptions& options);
 
+/// True when no surface of `tracer` lies on the segment from `positionWS` to the capture point
+/// of probe `index` of `level` (a level field: SampleCorners::field), its ends excepted.
+bool seesProbe(const scene::RayTracer& tracer, const lattice::ProbeField& level, std::size_t index, const glm::dvec3& positionWS);
 /// The trilinear corners at a point (sampleCorners with trilinear options: measured and
 /// filled probes, no leak-aware weights) less those that `tracer` finds hidden from it (a
 /// surface on the segment from the point to the probe's capture point), the weights
