@@ -3,6 +3,7 @@ nimbus_add_module(bake
   SOURCES
     src/bake.cpp
     src/capture_pass.cpp
+    src/checkpoint.cpp
     src/dilate.cpp
     src/distribution.cpp
     src/error_estimate.cpp

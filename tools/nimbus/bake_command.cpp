@@ -1,7 +1,7 @@
 // `nimbus bake SCENE -o OUT.nprobe [--spacing S] [--order N] [--cube-res R] [--bounces K]
 //  [--tolerance T] [--gradients none|lattice|capture] [--gradient-bricks measured|all] [--sparse] [--threads N] [--seed N]
 //  [--max-memory SIZE] [--quality draft|default|high] [--levels N] [--target-error E]
-//  [--max-probes N] [--time-budget S] [--require-target] [--vdb F] [--vtk F] [--report F.json]`
+//  [--max-probes N] [--time-budget S] [--require-target] [--checkpoint DIR] [--vdb F] [--vtk F] [--report F.json]`
 #include "commands.h"
 #include "mpi_session.h"
 
@@ -19,7 +19,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <memory>
@@ -33,6 +35,7 @@ namespace {
 
 struct BakeArgs {
     std::string scene, output, vdb, vtk, report, gradients = "lattice", gradientBricks = "measured", quality = "default", maxMemory;
+    std::string checkpoint; ///< folder of the passes' checkpoints (nimbus/bake/checkpoint.h)
     // Unset means "from --quality"; a value given must be in its documented range.
     std::optional<double> spacing, tolerance, targetError;
     std::optional<int> cubeRes, bounces, levels;
@@ -137,6 +140,8 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
         j["ranks"].push_back(e);
     }
     for (const auto& sh : r.shares) j["exchanges"].push_back({{"stage", sh.stage}, {"bytes", sh.bytes}});
+    if (!r.checkpointFile.empty())
+        j["checkpoint"] = {{"file", r.checkpointFile.string()}, {"resumed_after_pass", r.resumedAfterPass}, {"write_seconds", r.checkpointSeconds}};
     j["converged"] = r.converged;
     j["hit_replay_bytes"] = r.hitReplayBytes;
     j["light_cache_bytes"] = r.lightCacheBytes;
@@ -156,9 +161,8 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
     return j;
 }
 
-// What every rank of a distributed bake must share: its command line, its binary and the
-// scene as loaded (its file and every mesh, material and light it holds).
-std::string runFingerprint(const scene::Scene& s) {
+// The scene as loaded: its file and every mesh, material and environment texel it holds.
+std::string sceneHash(const scene::Scene& s) {
     std::uint64_t h = kFnv1a64Basis;
     auto mix = [&](const void* p, std::size_t n) { h = fnv1a64(static_cast<const std::uint8_t*>(p), n, h); };
     if (std::ifstream in{s.path, std::ios::binary}) {
@@ -175,7 +179,42 @@ std::string runFingerprint(const scene::Scene& s) {
         const auto& px = s.environment.image->rgb;
         mix(px.data(), px.size() * sizeof(px[0]));
     }
-    return "command line: " + commandLine() + "; binary " + binaryHash() + "; scene " + hashText(h);
+    return hashText(h);
+}
+
+// What every rank of a distributed bake must share: its command line, its binary and the scene.
+std::string runFingerprint(const scene::Scene& s) { return "command line: " + commandLine() + "; binary " + binaryHash() + "; scene " + sceneHash(s); }
+
+// What a bake says when a signal ends it: mpirun's SIGTERM to the ranks left when one has
+// died, a scheduler's at the end of its time slot, Ctrl-C. Written from the handler (write(2)
+// alone), then the signal's default action ends the process as it would have.
+std::string gStopMessage;
+extern "C" void stopOnSignal(int sig) {
+    if (!gStopMessage.empty()) {
+        const ssize_t written = ::write(STDERR_FILENO, gStopMessage.data(), gStopMessage.size());
+        (void)written;
+    }
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+}
+void sayWhyOnSignal(const BakeArgs& a) {
+    gStopMessage = "\nnimbus: error: bake " + a.scene + ": stopped by a signal (" +
+                   (distribution() ? "another rank ended or the job was cancelled" : "the process was interrupted or cancelled") + "); " + a.output +
+                   " and the other outputs were not written" +
+                   (a.checkpoint.empty() ? std::string(": the bake starts afresh when run again (--checkpoint DIR keeps its passes)\n")
+                                         : ": the same command resumes from the last pass in " + a.checkpoint + "\n");
+    for (const int sig : {SIGTERM, SIGINT, SIGHUP}) std::signal(sig, stopOnSignal);
+}
+
+// The --checkpoint folder, made now (rank 0) so that a path that cannot hold it fails before
+// any work.
+void prepareCheckpointFolder(const std::filesystem::path& dir) {
+    std::error_code ec;
+    if (std::filesystem::exists(dir, ec) && !std::filesystem::is_directory(dir, ec))
+        throw FileError(dir.string() + ": --checkpoint: expected a folder, got a file");
+    std::filesystem::create_directories(dir, ec);
+    if (ec) throw FileError(dir.string() + ": --checkpoint: the folder could not be created: " + ec.message());
+    if (::access(dir.c_str(), W_OK) != 0) throw FileError(dir.string() + ": --checkpoint: the folder is not writable");
 }
 
 void runBake(const BakeArgs& a) {
@@ -228,7 +267,12 @@ void runBake(const BakeArgs& a) {
             probeOut = outputs.add(a.output, "--output"), vdbOut = outputs.add(a.vdb, "--vdb");
             vtkOut = outputs.add(a.vtk, "--vtk"), reportOut = outputs.add(a.report, "--report");
         }
+        if (root && !a.checkpoint.empty()) prepareCheckpointFolder(a.checkpoint);
         loaded = scene::loadScene(a.scene);
+        if (!a.checkpoint.empty()) {
+            o.checkpoint = a.checkpoint;
+            o.checkpointKey = "binary " + binaryHash() + "; scene " + sceneHash(*loaded);
+        }
     } catch (const Error& e) {
         if (!distribution()) throw;
         startError = e.what();
@@ -239,6 +283,7 @@ void runBake(const BakeArgs& a) {
     const scene::Scene& s = *loaded;
     const scene::RayTracer tracer(s);
 
+    if (root) sayWhyOnSignal(a);
     const bool tty = root && ::isatty(STDERR_FILENO);
     const auto start = std::chrono::steady_clock::now();
     auto progress = [&](int pass, std::size_t done, std::size_t total, double residual) {
@@ -298,6 +343,7 @@ void runBake(const BakeArgs& a) {
             vo.spacing = field.layout.spacing * v.spacingScale;
             vo.levels = r.options.levels; // as the bake refined, though its spacing is now given
             vo.errorPoints = 0;
+            vo.checkpoint.clear(); // the study's own bakes are not resumed
             const auto t0 = std::chrono::steady_clock::now();
             bake::BakeReport vr;
             const lattice::ProbeField vf = bake::bake(tracer, vo, vr);
@@ -353,6 +399,13 @@ void runBake(const BakeArgs& a) {
                                         (l.worstUnrefinedError > 0.0 ? " with " + std::to_string(int(std::lround(100 * l.worstUnrefinedError))) + "% left" : std::string(" before the level was measured"))).c_str() : "", l.probes,
                     l.captures, l.seconds);
     std::printf("  passes     %zu%s\n", r.passes.size(), r.converged ? " (converged)" : " (bounce limit)");
+    if (!r.checkpointFile.empty()) {
+        if (r.resumedAfterPass >= 0)
+            std::printf("  checkpoint resumed after pass %d from %s; state written after every pass (%.2f s)\n", r.resumedAfterPass,
+                        r.checkpointFile.string().c_str(), r.checkpointSeconds);
+        else
+            std::printf("  checkpoint state written after every pass to %s (%.2f s)\n", r.checkpointFile.string().c_str(), r.checkpointSeconds);
+    }
     for (const auto& p : r.passes)
         std::printf("    pass %2d  %8.3f s  %12llu rays  residual %.3e\n", p.pass, p.seconds, static_cast<unsigned long long>(p.rays), p.residual);
     std::printf("  rays       %llu in %.2f s (%.1f M rays/s)\n", static_cast<unsigned long long>(r.rays), r.seconds, double(r.rays) / r.seconds * 1e-6);
@@ -418,6 +471,9 @@ void addBakeCommand(CLI::App& app) {
     b->add_flag("--require-target", a->requireTarget, "Exit non-zero when the error estimate misses --target-error (the outputs are still written)");
     b->add_flag("--gradient-study", a->gradientStudy,
                 "Also bake without gradients, with each kind, and at half the spacing, and report the error of each");
+    b->add_option("--checkpoint", a->checkpoint,
+                  "Folder for the radiosity passes' state, written after every pass: the same command resumes from the last complete pass, "
+                  "on any number of ranks, with the same output (created when missing)");
     b->add_option("--vdb", a->vdb, "Also write the field as OpenVDB grids");
     b->add_option("--vtk", a->vtk, "Also write the field for ParaView (.vtp)");
     b->add_option("--report", a->report, "Write the bake report as JSON");

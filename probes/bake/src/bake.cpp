@@ -1,5 +1,6 @@
 // The bake driver: the stages of nimbus/bake/bake.h in order, and the options it resolves.
 #include <nimbus/bake/bake.h>
+#include <nimbus/bake/checkpoint.h>
 #include <nimbus/bake/representation.h>
 
 #include <nimbus/core/error.h>
@@ -208,16 +209,30 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     state.cacheLights = cacheable && !state.replayHits && (o.maxMemory == 0 || cacheBytes <= room);
     report.hitReplayBytes = state.replayHits ? replayBytes : 0;
     report.lightCacheBytes = state.cacheLights ? cacheBytes : 0;
-    double residual = 1.0;
-    for (int pass = 0; pass <= o.bounces; ++pass) {
+    // With a checkpoint (nimbus/bake/checkpoint.h), the passes a killed run completed are
+    // read back instead of captured again, and each pass's state is written after it.
+    const std::string checkpointKeyText = o.checkpoint.empty() ? std::string() : checkpointKey(o, field);
+    if (!o.checkpoint.empty()) {
+        report.checkpointFile = checkpointPath(o.checkpoint, checkpointKeyText);
+        CheckpointProgress resumed;
+        if (loadCheckpoint(ctx, report.checkpointFile, checkpointKeyText, field, state, resumed)) {
+            report.passes = std::move(resumed.passes);
+            report.converged = resumed.converged;
+            report.resumedAfterPass = report.passes.back().pass;
+        }
+    }
+    double residual = report.passes.empty() ? 1.0 : report.passes.back().residual;
+    for (int pass = int(report.passes.size()); pass <= o.bounces && !report.converged; ++pass) {
         const PassReport pr = capturePass(ctx, pass, residual, field, state);
         report.passes.push_back(pr);
         report.rays += pr.rays;
         const double previous = residual;
         residual = pr.residual;
-        if (pass >= 1 && residual < o.tolerance && (pass == 1 || remainingChange(residual, previous) < o.tolerance)) {
-            report.converged = true;
-            break;
+        report.converged = pass >= 1 && residual < o.tolerance && (pass == 1 || remainingChange(residual, previous) < o.tolerance);
+        if (!o.checkpoint.empty()) {
+            const auto writeStart = Clock::now();
+            saveCheckpoint(ctx, report.checkpointFile, checkpointKeyText, field, state, CheckpointProgress{report.passes, report.converged});
+            report.checkpointSeconds += seconds(writeStart);
         }
     }
 

@@ -91,7 +91,16 @@ void updateGather(const CaptureContext& ctx, int pass, const lattice::ProbeField
     dilate(gather, ctx.probes);
 }
 
+// Each probe's rank for the passes after the first: by the rays pass 0 measured.
+std::vector<int> sharedByFirstPass(const CaptureContext& ctx, const RadiosityState& state, int ranks) {
+    std::vector<double> cost(ctx.probes.size());
+    for (std::size_t k = 0; k < cost.size(); ++k) cost[k] = double(state.firstRays[ctx.probes[k]]);
+    return shareByCost(cost, ranks);
+}
+
 } // namespace
+
+void rebuildGather(const CaptureContext& ctx, const lattice::ProbeField& field, RadiosityState& state) { updateGather(ctx, 0, field, state); }
 
 CaptureContext::CaptureContext(const scene::RayTracer& t, const BakeOptions& resolved, const lattice::ProbeField& field,
                                Progress progress)
@@ -135,6 +144,7 @@ RadiosityState::RadiosityState(const lattice::ProbeField& field) : gather(field)
     current.assign(cells, glm::dvec3(0.0));
     previous.assign(cells, glm::dvec3(0.0));
     rays.assign(field.probeCapacity(), 0);
+    firstRays.assign(field.probeCapacity(), 0);
     gather.hasGradients = false;
     gather.gradients.clear();
 }
@@ -479,7 +489,11 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
     } else {
         // Each rank captures its share; then every rank has every probe's results
         // (nimbus/bake/distribution.h): what pass 0 measured and the pass's SH and rays.
-        if (pass == 0) state.owner = shareByCost(std::vector<double>(ctx.probes.size(), 1.0), d->size());
+        if (pass == 0) {
+            state.owner = shareByCost(std::vector<double>(ctx.probes.size(), 1.0), d->size());
+        } else if (state.owner.size() != ctx.probes.size()) { // resumed from a checkpoint
+            state.owner = sharedByFirstPass(ctx, state, d->size());
+        }
         const std::size_t lights = field.runtimeLights.size();
         const StageShare share = distribute(
             d, "pass " + std::to_string(pass), state.owner, [&](std::size_t k) { capture(ctx.probes[k]); },
@@ -512,12 +526,9 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
                 state.rays[i] = in.get<std::uint64_t>();
             });
         state.shares.push_back(share);
-        if (pass == 0) { // from now on by what pass 0 measured
-            std::vector<double> cost(ctx.probes.size());
-            for (std::size_t k = 0; k < cost.size(); ++k) cost[k] = double(state.rays[ctx.probes[k]]);
-            state.owner = shareByCost(cost, d->size());
-        }
     }
+    if (pass == 0) state.firstRays = state.rays;
+    if (pass == 0 && d && d->size() > 1) state.owner = sharedByFirstPass(ctx, state, d->size()); // from now on
     PassReport pr;
     pr.pass = pass;
     pr.residual = pass == 0 ? 1.0 : passResidual(ctx, field, state);

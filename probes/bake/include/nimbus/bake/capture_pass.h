@@ -107,6 +107,7 @@ struct RadiosityState {
     /// gather from in the next pass.
     lattice::ProbeField gather;
     std::vector<std::uint64_t> rays; ///< rays of the last pass, per slot
+    std::vector<std::uint64_t> firstRays; ///< pass 0's rays, per slot: the measured cost of a probe
     /// With cacheLights, each surface hit's HitConstants, per probe in the order its bounce
     /// capture shades them, filled by the first bounce pass and read by the later ones.
     bool cacheLights = false;
@@ -124,6 +125,10 @@ struct RadiosityState {
     /// Zeroed state for the allocated `field`.
     explicit RadiosityState(const lattice::ProbeField& field);
 };
+
+/// Rebuilds `state.gather` from `field` and `state.current`, as a pass leaves it: how a bake
+/// resumed from a checkpoint (nimbus/bake/checkpoint.h) gets the gather back.
+void rebuildGather(const CaptureContext& ctx, const lattice::ProbeField& field, RadiosityState& state);
 
 /// The convergence measure (PassReport::residual) relates each probe's change to its own
 /// irradiance, but no less than this fraction of the probes' mean: a probe in a dark corner

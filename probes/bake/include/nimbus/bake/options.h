@@ -11,6 +11,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <string>
 #include <vector>
@@ -66,6 +67,12 @@ struct BakeOptions {
     /// null: this process alone). Every rank returns the same field; the options are otherwise
     /// the same on every rank.
     Distribution* distribution = nullptr;
+    /// A folder for the radiosity passes' state, written after every pass and resumed from
+    /// when the same bake is run again (nimbus/bake/checkpoint.h); empty = none.
+    std::filesystem::path checkpoint;
+    /// What else a checkpoint must match to be resumed: the caller's name for its code and
+    /// inputs (the command line gives its binary's and the scene's hashes).
+    std::string checkpointKey;
 
     /// Fills the quality-derived defaults for a scene with the given bounds and checks every
     /// field (InvalidArgument naming the field otherwise).
@@ -164,6 +171,11 @@ struct BakeReport {
     /// rank and bytes exchanged, in the order they ran (the first is pass 0).
     int ranks = 1;
     std::vector<StageShare> shares;
+    /// With BakeOptions::checkpoint: the bake's checkpoint file, the last pass it resumed
+    /// after (−1: it started afresh) and the seconds spent writing checkpoints.
+    std::filesystem::path checkpointFile;
+    int resumedAfterPass = -1;
+    double checkpointSeconds = 0.0;
     BakeOptions options;                 ///< as resolved
 };
 
