@@ -65,7 +65,7 @@ int checkpointPasses(const fs::path& dir) {
             for (int k = 0; k < bytes; ++k) v |= std::uint64_t(std::uint8_t(b[at + std::size_t(k)])) << (8 * k);
             return v;
         };
-        if (b.size() < 20 || b.compare(0, 8, "NIMBUSCK") != 0) return -1;
+        if (b.size() < 20 || b.compare(0, 8, "NIMBUSCK") != 0) continue; // a later stage's file
         const std::size_t at = 20 + std::size_t(u(12, 8)) + 4 + 8 + 8 + 4 + 1 + 1; // past the key and the counts
         return at + 4 <= b.size() ? int(u(at, 4)) : -1;
     }
@@ -152,13 +152,15 @@ TEST_F(Checkpoint, AKilledBakeResumesToTheSameBytes) {
 TEST_F(Checkpoint, ACorruptedOrForeignCheckpointIsRefused) {
     const std::string draft = " --quality draft --levels 0 --error-points 0";
     const fs::path one = dir / "one", two = dir / "two";
-    ASSERT_EQ(nimbus::test::runCli("bake " + scene + draft + " --seed 1 -o " + (dir / "a.nprobe").string() + " --checkpoint " + one.string()).exitCode, 0);
+    ASSERT_EQ(nimbus::test::runCli("bake " + scene + draft + " --seed 1 -o " + (dir / "a.nprobe").string() + " --checkpoint " + one.string() +
+                                   " --report " + (dir / "a.json").string())
+                  .exitCode,
+              0);
     const nimbus::test::CliResult second = nimbus::test::runCli("bake " + scene + draft + " --seed 2 -o " + (dir / "b.nprobe").string() +
                                                                 " --checkpoint " + two.string() + " --report " + (dir / "b.json").string());
     ASSERT_EQ(second.exitCode, 0) << second.out;
     const fs::path mine = nlohmann::json::parse(std::ifstream(dir / "b.json"))["checkpoint"]["file"].get<std::string>();
-    fs::path theirs;
-    for (const auto& e : fs::directory_iterator(one)) theirs = e.path();
+    const fs::path theirs = nlohmann::json::parse(std::ifstream(dir / "a.json"))["checkpoint"]["file"].get<std::string>();
     ASSERT_TRUE(fs::exists(mine) && fs::exists(theirs));
 
     fs::copy_file(theirs, mine, fs::copy_options::overwrite_existing); // seed 1's state under seed 2's name
@@ -232,4 +234,44 @@ TEST_F(Checkpoint, AKilledRankEndsTheJobAndItResumesOnOtherRanks) {
     const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir / "ranks.json"));
     EXPECT_EQ(j["checkpoint"]["resumed_after_pass"].get<int>(), held - 1) << j["checkpoint"].dump();
     EXPECT_EQ(j["ranks"].size(), 3u);
+}
+
+// The stages after the passes are kept too: a bake whose checkpoint holds some of them reads
+// those back, computes the rest, and writes the same bytes; on two MPI ranks as well, where
+// rank 0 reads each stage and sends it to the other.
+TEST_F(Checkpoint, LaterStagesAreReadBack) {
+    const std::string levels = " --quality draft --levels 2 --error-points 8";
+    const nimbus::test::CliResult plain = nimbus::test::runCli("bake " + scene + levels + outputs("plain"));
+    ASSERT_EQ(plain.exitCode, 0) << plain.out;
+    const fs::path ck = dir / "ck";
+    const std::string command = "bake " + scene + levels + " --checkpoint " + ck.string();
+    ASSERT_EQ(nimbus::test::runCli(command + outputs("first")).exitCode, 0);
+    expectSameAsPlain("first");
+    std::vector<std::string> stages;
+    for (const auto& e : fs::directory_iterator(ck)) {
+        const std::string name = e.path().filename().string();
+        if (name.find("-level-2-") != std::string::npos || name.find("-reference") != std::string::npos) fs::remove(e.path());
+        else if (name.find("-level-1-") != std::string::npos) stages.push_back(name);
+    }
+    ASSERT_EQ(stages.size(), 2u) << "level 1's centres and probes kept";
+
+    const nimbus::test::CliResult again = nimbus::test::runCli(command + outputs("again"));
+    ASSERT_EQ(again.exitCode, 0) << again.out;
+    expectSameAsPlain("again");
+    const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir / "again.json"));
+    std::vector<std::string> names;
+    for (const auto& s : j["ranks"][0]["stages"]) names.push_back(s["stage"].get<std::string>());
+    EXPECT_EQ(names, (std::vector<std::string>{"level 1 centres (from the checkpoint)", "level 1 probes (from the checkpoint)", "level 2 centres",
+                                               "level 2 probes"}))
+        << j["ranks"].dump();
+
+    if (std::string(NIMBUS_MPIEXEC).empty() || !fs::exists(NIMBUS_MPIEXEC)) GTEST_SKIP() << "mpirun not found (openmpi-bin): the MPI half skipped";
+    const nimbus::test::CliResult ranks = nimbus::test::runCommand(
+        "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1 " + std::string(NIMBUS_MPIEXEC) + " --oversubscribe --allow-run-as-root -x ASAN_OPTIONS -np 2 " +
+        bin + " " + command + outputs("ranks"));
+    ASSERT_EQ(ranks.exitCode, 0) << ranks.out;
+    expectSameAsPlain("ranks");
+    const nlohmann::json r = nlohmann::json::parse(std::ifstream(dir / "ranks.json"));
+    for (const auto& s : r["ranks"][1]["stages"])
+        EXPECT_NE(s["stage"].get<std::string>().find("(from the checkpoint)"), std::string::npos) << r["ranks"].dump();
 }

@@ -197,7 +197,7 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     field.allocate(bricks);
 
     // 3–4. Capture passes: direct light, then bounces until converged.
-    const CaptureContext ctx(tracer, o, field, progress);
+    CaptureContext ctx(tracer, o, field, progress);
     RadiosityState state(field);
     // The bounce passes' hits are replayed (Note [Hit replay], capture_pass.cpp) when the
     // record fits beside the bake in BakeOptions::maxMemory (without one, in
@@ -212,7 +212,12 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     // With a checkpoint (nimbus/bake/checkpoint.h), the passes a killed run completed are
     // read back instead of captured again, and each pass's state is written after it.
     const std::string checkpointKeyText = o.checkpoint.empty() ? std::string() : checkpointKey(o, field);
+    std::optional<CheckpointStages> stages;
     if (!o.checkpoint.empty()) {
+        if (o.timeBudget == 0.0) { // a time budget's refinement depends on the clock: its stages are not kept
+            stages.emplace(o.checkpoint, stageKey(o, checkpointKeyText), o.distribution);
+            ctx.stages = &*stages;
+        }
         report.checkpointFile = checkpointPath(o.checkpoint, checkpointKeyText);
         CheckpointProgress resumed;
         if (loadCheckpoint(ctx, report.checkpointFile, checkpointKeyText, field, state, resumed)) {
@@ -270,7 +275,7 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
 
     // 8. The error against the reference where receivers are (open, near surfaces, doorways, lights).
     if (o.errorPoints > 0) {
-        ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed, o.distribution);
+        ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed, o.distribution, ctx.stages);
         measureError(field, pts, report);
         if (points) *points = std::move(pts);
     }

@@ -609,7 +609,8 @@ StageShare shareCaptures(const CaptureContext& ctx, const std::string& stage, st
                 v->resize(std::size_t(in.get<std::uint64_t>()));
                 in.getSpan(std::span<glm::dvec3>(*v));
             }
-        });
+        },
+        ctx.stages);
 }
 
 

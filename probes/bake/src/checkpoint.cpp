@@ -8,14 +8,17 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cctype>
 #include <cstdio>
+#include <optional>
 #include <span>
 
 namespace nimbus::bake {
 
 namespace {
 
-constexpr std::string_view kMagic = "NIMBUSCK";
+constexpr std::string_view kMagic = "NIMBUSCK";      // the passes' state
+constexpr std::string_view kStageMagic = "NIMBUSCS"; // a later stage's results
 constexpr std::uint32_t kVersion = 1;
 
 void putDoubles(nimbus::ByteWriter& w, std::span<const glm::dvec3> v) {
@@ -42,6 +45,57 @@ std::vector<std::uint8_t> fromRankZero(Distribution* d, std::vector<std::uint8_t
     std::vector<std::vector<std::uint8_t>> all = d->allGather(mine);
     if (all.empty()) throw InternalError("bake: the checkpoint's exchange returned no rank");
     return std::move(all[0]);
+}
+
+// The file at `path` as rank 0 reads it, on every rank: nothing when it does not exist; the
+// same FileError on every rank when it cannot be read.
+std::optional<std::vector<std::uint8_t>> readOnRankZero(Distribution* d, const std::filesystem::path& path) {
+    // Rank 0 sends a status byte (0 none, 1 the file, 2 an error) and the file or the error's
+    // text, so that all ranks go on or fail alike.
+    std::vector<std::uint8_t> message;
+    if (!d || d->rank() == 0) {
+        std::error_code ec;
+        if (!std::filesystem::exists(path, ec)) {
+            message = {0};
+        } else {
+            try {
+                message = readFileBytes(path, "bake checkpoint");
+                message.insert(message.begin(), 1);
+            } catch (const Error& e) {
+                const std::string text = e.what();
+                message.assign(1, 2);
+                message.insert(message.end(), text.begin(), text.end());
+            }
+        }
+    }
+    message = fromRankZero(d, std::move(message));
+    if (message.empty()) throw InternalError("bake: the checkpoint's exchange sent nothing");
+    if (message[0] == 0) return std::nullopt;
+    if (message[0] == 2) throw FileError(std::string(message.begin() + 1, message.end()));
+    message.erase(message.begin());
+    return message;
+}
+
+// Checks a checkpoint's magic, checksum, version and key, leaving `r` after the key.
+void readHeader(nimbus::ByteReader& r, std::string_view magic, const std::string& key) {
+    r.requireMagic(magic, "a bake checkpoint written by nimbus");
+    if (!r.checksumMatches()) r.fail("checksum: mismatch (the checkpoint is corrupted or truncated)");
+    const auto version = r.get<std::uint32_t>("header");
+    if (version != kVersion) r.fail("version: expected " + std::to_string(kVersion) + ", got " + std::to_string(version));
+    const auto keySize = r.get<std::uint64_t>("key");
+    r.need(std::size_t(keySize), "key");
+    const std::string stored(reinterpret_cast<const char*>(r.bytes().data() + r.position()), std::size_t(keySize));
+    r.seek(r.position() + std::size_t(keySize));
+    if (stored != key)
+        r.fail("key: the checkpoint is another bake's (its options, lattice, scene or binary differ from this one's); "
+               "remove it or give --checkpoint another folder");
+}
+
+void writeFile(const std::filesystem::path& path, const nimbus::ByteWriter& w) {
+    std::error_code ec;
+    std::filesystem::create_directories(path.parent_path(), ec);
+    if (ec) throw FileError(path.parent_path().string() + ": the checkpoint folder could not be created: " + ec.message());
+    writeBytesAtomically(path, w.bytes());
 }
 
 } // namespace
@@ -75,6 +129,20 @@ std::string checkpointKey(const BakeOptions& o, const lattice::ProbeField& field
     k["bricks"] = {{"count", field.bricks.size()}, {"hash", bricks}};
     k["runtime_lights"] = field.runtimeLights.size();
     k["sky_layer"] = field.hasSky;
+    return k.dump();
+}
+
+std::string stageKey(const BakeOptions& o, const std::string& passKey) {
+    nlohmann::json k;
+    k["passes"] = passKey;
+    k["levels"] = o.levels;
+    k["target_error"] = formatNumber(o.targetError);
+    k["max_probes"] = o.maxProbes;
+    k["max_memory"] = o.maxMemory;
+    k["gradients"] = int(o.gradients);
+    k["measured_gradients"] = o.measuredGradients;
+    k["error_points"] = o.errorPoints;
+    k["error_samples"] = o.errorSamples;
     return k.dump();
 }
 
@@ -120,51 +188,15 @@ void saveCheckpoint(const CaptureContext& ctx, const std::filesystem::path& path
         w.put(state.firstRays[i]);
     }
     w.appendChecksum();
-    std::error_code ec;
-    std::filesystem::create_directories(path.parent_path(), ec);
-    if (ec) throw FileError(path.parent_path().string() + ": the checkpoint folder could not be created: " + ec.message());
-    writeBytesAtomically(path, w.bytes());
+    writeFile(path, w);
 }
 
 bool loadCheckpoint(const CaptureContext& ctx, const std::filesystem::path& path, const std::string& key, lattice::ProbeField& field,
                     RadiosityState& state, CheckpointProgress& progress) {
-    Distribution* d = ctx.options.distribution;
-    // Rank 0 reads; every rank receives a status byte (0 none, 1 the file, 2 an error) and the
-    // file or the error's text, so that all of them go on or fail alike.
-    std::vector<std::uint8_t> message;
-    if (!d || d->rank() == 0) {
-        std::error_code ec;
-        if (!std::filesystem::exists(path, ec)) {
-            message = {0};
-        } else {
-            try {
-                message = readFileBytes(path, "bake checkpoint");
-                message.insert(message.begin(), 1);
-            } catch (const Error& e) {
-                const std::string text = e.what();
-                message.assign(1, 2);
-                message.insert(message.end(), text.begin(), text.end());
-            }
-        }
-    }
-    message = fromRankZero(d, std::move(message));
-    if (message.empty()) throw InternalError("bake: the checkpoint's exchange sent nothing");
-    if (message[0] == 0) return false;
-    if (message[0] == 2) throw FileError(std::string(message.begin() + 1, message.end()));
-    const std::span<const std::uint8_t> bytes = std::span<const std::uint8_t>(message).subspan(1);
-
-    nimbus::ByteReader r(bytes, path.string());
-    r.requireMagic(kMagic, "a bake checkpoint written by nimbus");
-    if (!r.checksumMatches()) r.fail("checksum: mismatch (the checkpoint is corrupted or truncated)");
-    const auto version = r.get<std::uint32_t>("header");
-    if (version != kVersion) r.fail("version: expected " + std::to_string(kVersion) + ", got " + std::to_string(version));
-    const auto keySize = r.get<std::uint64_t>("key");
-    r.need(std::size_t(keySize), "key");
-    const std::string stored(reinterpret_cast<const char*>(bytes.data() + r.position()), std::size_t(keySize));
-    r.seek(r.position() + std::size_t(keySize));
-    if (stored != key)
-        r.fail("key: the checkpoint is another bake's (its options, lattice, scene or binary differ from this one's); "
-               "remove it or give --checkpoint another folder");
+    const std::optional<std::vector<std::uint8_t>> file = readOnRankZero(ctx.options.distribution, path);
+    if (!file) return false;
+    nimbus::ByteReader r(*file, path.string());
+    readHeader(r, kMagic, key);
     const std::size_t n = std::size_t(field.coefficientCount()), lights = field.runtimeLights.size();
     auto expect = [&](std::uint64_t got, std::uint64_t want, const char* what) {
         if (got != want) r.fail(std::string(what) + ": expected " + std::to_string(want) + ", got " + std::to_string(got));
@@ -211,6 +243,43 @@ bool loadCheckpoint(const CaptureContext& ctx, const std::filesystem::path& path
     rebuildGather(ctx, field, state);
     progress = std::move(p);
     return true;
+}
+
+std::filesystem::path CheckpointStages::path(const std::string& stage) const {
+    std::string slug;
+    for (const char c : stage) slug += std::isalnum(static_cast<unsigned char>(c)) ? c : '-';
+    std::filesystem::path p = checkpointPath(mDir, mKey);
+    return p.replace_filename(p.stem().string() + "-" + slug + ".nckpt");
+}
+
+std::vector<std::uint8_t> CheckpointStages::load(const std::string& stage) {
+    const std::filesystem::path p = path(stage);
+    const std::optional<std::vector<std::uint8_t>> file = readOnRankZero(mDistribution, p);
+    if (!file) return {};
+    nimbus::ByteReader r(*file, p.string());
+    readHeader(r, kStageMagic, mKey);
+    const auto nameSize = r.get<std::uint64_t>("stage");
+    r.need(std::size_t(nameSize), "stage");
+    const std::string name(reinterpret_cast<const char*>(file->data() + r.position()), std::size_t(nameSize));
+    r.seek(r.position() + std::size_t(nameSize));
+    if (name != stage) r.fail("stage: expected '" + stage + "', got '" + name + "'");
+    const auto size = r.get<std::uint64_t>("results");
+    if (size == 0 || size != r.size() - r.position() - 8) r.fail("results: expected " + std::to_string(r.size() - r.position() - 8) + " bytes, the header says " + std::to_string(size));
+    return std::vector<std::uint8_t>(file->begin() + std::ptrdiff_t(r.position()), file->end() - 8);
+}
+
+void CheckpointStages::save(const std::string& stage, const std::vector<std::uint8_t>& results) {
+    if (mDistribution && mDistribution->rank() != 0) return;
+    nimbus::ByteWriter w(kStageMagic);
+    w.put(kVersion);
+    w.put(std::uint64_t(mKey.size()));
+    w.putBytes(mKey.data(), mKey.size());
+    w.put(std::uint64_t(stage.size()));
+    w.putBytes(stage.data(), stage.size());
+    w.put(std::uint64_t(results.size()));
+    w.putBytes(results.data(), results.size());
+    w.appendChecksum();
+    writeFile(path(stage), w);
 }
 
 } // namespace nimbus::bake

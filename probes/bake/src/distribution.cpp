@@ -34,12 +34,30 @@ void ByteReader::getBytes(void* p, std::size_t n) {
 }
 
 StageShare distribute(Distribution* d, const std::string& stage, std::span<const int> owner, const std::function<void(std::size_t)>& work,
-                      const std::function<void(std::size_t, ByteWriter&)>& pack, const std::function<void(std::size_t, ByteReader&)>& unpack) {
+                      const std::function<void(std::size_t, ByteWriter&)>& pack, const std::function<void(std::size_t, ByteReader&)>& unpack,
+                      StageStore* store) {
     const int ranks = d ? d->size() : 1, me = d ? d->rank() : 0;
     StageShare share;
     share.stage = stage;
     share.items.assign(std::size_t(ranks), 0);
     share.seconds.assign(std::size_t(ranks), 0.0);
+    if (store && !owner.empty()) {
+        const std::vector<std::uint8_t> saved = store->load(stage);
+        if (!saved.empty()) {
+            ByteReader in(saved);
+            for (std::size_t i = 0; i < owner.size(); ++i) unpack(i, in);
+            if (!in.done()) throw InternalError("bake: the checkpoint of stage " + stage + " holds more than its items");
+            share.stage = stage + " (from the checkpoint)";
+            return share;
+        }
+    }
+    // Every item's results into the store, once every rank holds them.
+    const auto keep = [&] {
+        if (!store || owner.empty()) return;
+        ByteWriter all;
+        for (std::size_t i = 0; i < owner.size(); ++i) pack(i, all);
+        store->save(stage, all.bytes);
+    };
     std::vector<std::vector<std::size_t>> items(static_cast<std::size_t>(ranks)); // each rank's, in order
     for (std::size_t i = 0; i < owner.size(); ++i) items[ranks == 1 ? 0 : std::size_t(owner[i])].push_back(i);
     for (int r = 0; r < ranks; ++r) share.items[std::size_t(r)] = items[std::size_t(r)].size();
@@ -49,6 +67,7 @@ StageShare distribute(Distribution* d, const std::string& stage, std::span<const
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (ranks == 1) {
         share.seconds[0] = seconds;
+        keep();
         return share;
     }
     ByteWriter out;
@@ -64,6 +83,7 @@ StageShare distribute(Distribution* d, const std::string& stage, std::span<const
         for (std::size_t i : items[std::size_t(r)]) unpack(i, in);
         if (!in.done()) throw InternalError("bake: rank " + std::to_string(r) + " sent more than its items in stage " + stage);
     }
+    keep();
     return share;
 }
 

@@ -49,7 +49,8 @@ bool freeInLattice(const scene::RayTracer& tracer, const lattice::ProbeField& fi
 // denominator of relativeError), doubling up to kReferenceSampleGrowth × samples. Each round
 // is an independent estimate (its own seed) merged by sample count, and depends only on the
 // point, so the result does not depend on the thread count.
-void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::uint64_t seed, ErrorPoints& out, Distribution* d) {
+void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::uint64_t seed, ErrorPoints& out, Distribution* d,
+                  StageStore* stages = nullptr) {
     const std::size_t count = out.points.size();
     out.reference.resize(count);
     out.referenceError.resize(count);
@@ -74,7 +75,7 @@ void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::ui
         const reference::IrradianceEstimate ref = estimate(k, samples, 0);
         out.reference[k] = ref.mean;
         out.referenceError[k] = ref.standardError;
-    }, pack, unpack);
+    }, pack, unpack, stages);
     const double floor = errorFloor(out); // from the first round: the same for every point
     auto noise = [&](std::size_t k) { return referenceNoise(out.referenceError[k], out.reference[k], floor); };
     std::vector<double> noisy(count);
@@ -88,7 +89,7 @@ void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::ui
             out.referenceError[k] = 0.5 * glm::sqrt(out.referenceError[k] * out.referenceError[k] + more.standardError * more.standardError);
             taken[k] = 2 * n;
         }
-    }, pack, unpack);
+    }, pack, unpack, stages);
 }
 
 // Draws candidate points of each group; `accept` decides free space and the lattice.
@@ -177,7 +178,7 @@ private:
 } // namespace
 
 ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::ProbeField& field, int count, std::uint64_t samples,
-                            std::uint64_t seed, Distribution* distribution) {
+                            std::uint64_t seed, Distribution* distribution, StageStore* stages) {
     ErrorPoints out;
     SplitMix64 rng(streamSeed(seed, 0xe77e));
     Candidates draw(tracer, field, rng);
@@ -208,7 +209,7 @@ ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::Probe
         }
         if (!found) active.erase(active.begin() + std::ptrdiff_t(slot));
     }
-    addReference(tracer, samples, seed, out, distribution);
+    addReference(tracer, samples, seed, out, distribution, stages);
     return out;
 }
 

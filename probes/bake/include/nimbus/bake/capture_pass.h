@@ -59,6 +59,8 @@ public:
     /// The scene's environment over each texel of a capture (Note [Prefiltered environment] in
     /// nimbus/cubemap/capture.h); null when a point sample is as good.
     std::shared_ptr<const sh::CubeMapImage> environment;
+    /// The finished later stages kept for a resume (BakeOptions::checkpoint); null: none.
+    StageStore* stages = nullptr;
 
     /// The capture options of probe slot `probe` (seeded by it); `normals` records hit normals.
     cubemap::CaptureOptions captureOptions(std::size_t probe, bool normals) const;

@@ -15,12 +15,16 @@
 //
 // A checkpoint belongs to one bake: its file is named by the hash of a key made of every
 // option that shapes the passes, the lattice (layout and allocated bricks) and the caller's
-// BakeOptions::checkpointKey (the command line gives its binary's and the scene's hashes).
+// BakeOptions::checkpointKey (the command line gives its binary's and the scene's hashes);
+// the later stages' files by a key that adds every option shaping them (stageKey), and none
+// are kept under a time budget, whose refinement depends on the clock.
 // Another bake in the same folder writes a file of its own; a file whose key differs from its
 // name's is refused, as is a corrupted one (FileError naming the file and the field).
 //
-// The stages after the passes (gradients, finer levels, the error estimate) are not
-// checkpointed: a resume after the last pass reruns them.
+// The later stages whose work is shared among ranks (the gradients' keep measure, each finer
+// level's captures, the error estimate's reference paths; nimbus/bake/distribution.h) are kept
+// too, each in a file of its own once it is done (CheckpointStages): a resume reads them back
+// and reruns only the serial steps between them, which are functions of them.
 //
 // File format (.nckpt, little-endian, nimbus/core/binary_io.h): "NIMBUSCK", u32 version (1),
 // u64 key length and the key's bytes, u32 order, u64 probe slots, u64 level-0 probes, u32
@@ -28,7 +32,9 @@
 // seconds, u64 rays, f64 residual}, u8 converged; then per level-0 probe in slot order {u8
 // flags, 3 f32 offset, 2·kDistanceBins f32 distances, n² RGB f64 direct lights, n² RGB f64
 // last pass, lights × f32 visibility, [lights × f32 edge distances], [3n² f32 sky], u64 pass-0
-// rays}; an FNV-1a 64 checksum of everything before it.
+// rays}; an FNV-1a 64 checksum of everything before it. A stage's file (bake-<hash>-<stage>.nckpt):
+// "NIMBUSCS", u32 version (1), u64 key length and key, u64 stage-name length and name, u64
+// result length and the results (the stage's items packed in order), the checksum.
 //
 // Thread-safety: call from the bake's own thread (a distributed load is collective).
 #pragma once
@@ -52,6 +58,10 @@ struct CheckpointProgress {
 /// The key of the bake with resolved options `o` over the allocated `field` (every option
 /// that shapes the passes, the lattice, BakeOptions::checkpointKey).
 std::string checkpointKey(const BakeOptions& o, const lattice::ProbeField& field);
+/// The key of its later stages: `passKey` and every option that shapes them (the finer
+/// levels and their budgets, the gradients, the error points), so that a stage is read back
+/// only into the bake that chose the same items.
+std::string stageKey(const BakeOptions& o, const std::string& passKey);
 /// Where that bake's checkpoint lives in BakeOptions::checkpoint: bake-<16 hex digits>.nckpt.
 std::filesystem::path checkpointPath(const std::filesystem::path& dir, const std::string& key);
 
@@ -66,5 +76,22 @@ void saveCheckpoint(const CaptureContext& ctx, const std::filesystem::path& path
 /// rank throws the same FileError when it is corrupted or another bake's.
 bool loadCheckpoint(const CaptureContext& ctx, const std::filesystem::path& path, const std::string& key, lattice::ProbeField& field,
                     RadiosityState& state, CheckpointProgress& progress);
+
+/// The finished stages of one bake, one file each beside its pass checkpoint.
+class CheckpointStages final : public StageStore {
+public:
+    /// `dir` and `key` as for saveCheckpoint; `d` may be null (one process).
+    CheckpointStages(std::filesystem::path dir, std::string key, Distribution* d)
+        : mDir(std::move(dir)), mKey(std::move(key)), mDistribution(d) {}
+    std::vector<std::uint8_t> load(const std::string& stage) override;
+    void save(const std::string& stage, const std::vector<std::uint8_t>& results) override;
+    /// The file of `stage`.
+    std::filesystem::path path(const std::string& stage) const;
+
+private:
+    std::filesystem::path mDir;
+    std::string mKey;
+    Distribution* mDistribution;
+};
 
 } // namespace nimbus::bake

@@ -70,6 +70,19 @@ private:
     std::size_t mAt = 0;
 };
 
+/// Finished stages' results kept between runs of one bake (BakeOptions::checkpoint,
+/// nimbus/bake/checkpoint.h): distribute() reads a stage back instead of computing it, and
+/// stores it once computed. A stage is named uniquely within its bake.
+class StageStore {
+public:
+    virtual ~StageStore() = default;
+    /// Collective: every item's results of `stage`, packed in item order, on every rank; empty
+    /// when the store has none (a stage of no items stores none either).
+    virtual std::vector<std::uint8_t> load(const std::string& stage) = 0;
+    /// Called on every rank after the stage with every item's results (rank 0 writes them).
+    virtual void save(const std::string& stage, const std::vector<std::uint8_t>& results) = 0;
+};
+
 /// What one distributed stage did: its items and seconds per rank, the bytes exchanged.
 struct StageShare {
     std::string stage;
@@ -81,8 +94,12 @@ struct StageShare {
 /// Runs `work(i)` for every item i in [0, owner.size()) of this rank (all of them when `d` is
 /// null or has one rank), in parallel; then every rank's `pack(i, out)` results are exchanged
 /// and `unpack(i, in)` reads, on every rank, each item another rank computed. Returns the
-/// stage's share (for the bake report).
+/// stage's share (for the bake report). With a `store`, a stage it holds is unpacked from it
+/// for every item instead (no work, no exchange; the share's stage name says so), and a stage
+/// computed is packed for every item into it; `unpack` must then restore all that `work`
+/// produces.
 StageShare distribute(Distribution* d, const std::string& stage, std::span<const int> owner, const std::function<void(std::size_t)>& work,
-                      const std::function<void(std::size_t, ByteWriter&)>& pack, const std::function<void(std::size_t, ByteReader&)>& unpack);
+                      const std::function<void(std::size_t, ByteWriter&)>& pack, const std::function<void(std::size_t, ByteReader&)>& unpack,
+                      StageStore* store = nullptr);
 
 } // namespace nimbus::bake

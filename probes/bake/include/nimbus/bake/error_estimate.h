@@ -55,9 +55,10 @@ inline constexpr double kErrorPointClearance = 0.02;
 /// `count` points drawn from `seed` as above, at least kErrorPointClearance from every
 /// surface, each with a reference of `samples` paths, or
 /// more (up to kReferenceSampleGrowth times) where its noise is above kReferenceNoiseTarget;
-/// the references shared among `distribution`'s ranks when given (every rank returns them all).
+/// the references shared among `distribution`'s ranks when given (every rank returns them all),
+/// and read from and kept in `stages` when given (a bake's checkpoint).
 ErrorPoints makeErrorPoints(const scene::RayTracer& tracer, const lattice::ProbeField& field, int count, std::uint64_t samples,
-                            std::uint64_t seed, Distribution* distribution = nullptr);
+                            std::uint64_t seed, Distribution* distribution = nullptr, StageStore* stages = nullptr);
 
 /// The reference at given points, all with one normal (a slice through the scene): points
 /// not in free space inside the allocated lattice (as the groups above require) are dropped,
