@@ -75,6 +75,22 @@ TEST_F(Mpi, BakeIsBitIdenticalOnAnyNumberOfRanks) {
     }
 }
 
+// The capture gradients (`--gradients capture`, on every brick so that the file keeps them)
+// shared between two ranks: the single process's bytes.
+TEST_F(Mpi, CaptureGradientsAreShared) {
+    const std::string flags = " --quality draft --levels 0 --error-points 0 --gradients capture --gradient-bricks all";
+    const std::string plain = (dir / "plain.nprobe").string(), ranks = (dir / "ranks.nprobe").string();
+    const nimbus::test::CliResult one = nimbus::test::runCli("bake " + scene + flags + " -o " + plain);
+    ASSERT_EQ(one.exitCode, 0) << one.out;
+    const nimbus::test::CliResult two = mpirun("-np 2 " + bin + " bake " + scene + flags + " -o " + ranks + " --threads 1 --report " + (dir / "r.json").string());
+    ASSERT_EQ(two.exitCode, 0) << two.out;
+    EXPECT_TRUE(bytesOf(ranks) == bytesOf(plain));
+    const nlohmann::json j = nlohmann::json::parse(std::ifstream(dir / "r.json"));
+    bool shared = false;
+    for (const auto& e : j["exchanges"]) shared = shared || (e["stage"] == "capture gradients" && e["bytes"].get<std::uint64_t>() > 0);
+    EXPECT_TRUE(shared) << j["exchanges"].dump();
+}
+
 // Ranks that cannot run the same bake stop before any work with one message and a non-zero
 // exit, and write nothing: one rank's scene missing from its file system (an MPMD start:
 // each group its own command line), and ranks started with different arguments.

@@ -258,7 +258,9 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     if (o.gradients == GradientKind::Lattice) {
         latticeGradients(field, ctx.probes);
     } else if (o.gradients == GradientKind::Capture) {
-        const PassReport pr = captureGradients(ctx, bounceRadiance(tracer, state.gather, o.seed), int(report.passes.size()), residual, field);
+        StageShare share;
+        const PassReport pr = captureGradients(ctx, bounceRadiance(tracer, state.gather, o.seed), int(report.passes.size()), residual, field, &share);
+        if (report.ranks > 1) report.shares.push_back(std::move(share));
         report.passes.push_back(pr);
         report.rays += pr.rays;
     }

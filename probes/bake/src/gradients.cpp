@@ -94,13 +94,13 @@ void addDeltaLightGradient(const scene::RayTracer& tracer, const glm::dvec3& pos
 }
 
 PassReport captureGradients(const CaptureContext& ctx, const cubemap::SurfaceRadiance& bounce, int pass, double residual,
-                            lattice::ProbeField& field) {
+                            lattice::ProbeField& field, StageShare* share) {
     const auto start = std::chrono::steady_clock::now();
     const BakeOptions& o = ctx.options;
     const std::size_t n = std::size_t(field.coefficientCount());
     std::vector<std::uint64_t> rays(field.probeCapacity(), 0);
     const bool runtimeAreaLights = lattice::hasAreaLight(field.runtimeLights);
-    ctx.forEachProbe(pass, residual, [&](std::size_t i) {
+    const auto capture = [&](std::size_t i) {
         if (!(field.flags[i] & lattice::kProbeValid)) return;
         const glm::dvec3 pos = probePosition(field, i);
         const cubemap::Capture c = cubemap::renderCubeMap(ctx.tracer, pos, bounce, ctx.captureOptions(i, true));
@@ -114,7 +114,27 @@ PassReport captureGradients(const CaptureContext& ctx, const cubemap::SurfaceRad
         for (std::size_t k = 0; k < n; ++k)
             for (int ch = 0; ch < 3; ++ch)
                 for (int axis = 0; axis < 3; ++axis) g[9 * k + 3 * std::size_t(ch) + std::size_t(axis)] = float(grad[k * 3 + std::size_t(ch)][axis]);
-    });
+    };
+    Distribution* d = o.distribution;
+    if ((!d || d->size() == 1) && !ctx.stages) {
+        ctx.forEachProbe(pass, residual, capture);
+    } else { // nimbus/bake/distribution.h: each rank its share, then every probe's gradient on every rank
+        StageShare s = distribute(
+            d, "capture gradients", shareByCost(std::vector<double>(ctx.probes.size(), 1.0), d ? d->size() : 1),
+            [&](std::size_t k) { capture(ctx.probes[k]); },
+            [&](std::size_t k, ByteWriter& out) {
+                const std::size_t i = ctx.probes[k];
+                out.put(rays[i]);
+                out.putSpan(std::span<const float>(field.gradientOf(i), 9 * n));
+            },
+            [&](std::size_t k, ByteReader& in) {
+                const std::size_t i = ctx.probes[k];
+                rays[i] = in.get<std::uint64_t>();
+                in.getSpan(std::span<float>(field.gradientOf(i), 9 * n));
+            },
+            ctx.stages);
+        if (share) *share = std::move(s);
+    }
     PassReport pr;
     pr.pass = pass;
     pr.residual = residual;

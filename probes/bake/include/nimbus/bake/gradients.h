@@ -40,9 +40,10 @@ void addDeltaLightGradient(const scene::RayTracer& tracer, const glm::dvec3& poi
                            std::vector<glm::dvec3>& gradient);
 
 /// Capture gradients of every valid probe, captured with `bounce` (the last pass's lighting);
-/// reported as one more pass numbered `pass`.
+/// reported as one more pass numbered `pass`. Shared among the bake's ranks, and kept in its
+/// checkpoint, as the stage "capture gradients" (its share into `share` when given).
 PassReport captureGradients(const CaptureContext& ctx, const cubemap::SurfaceRadiance& bounce, int pass, double residual,
-                            lattice::ProbeField& field);
+                            lattice::ProbeField& field, StageShare* share = nullptr);
 
 /// Note [Gradient keep] (gradients.cpp): zeroes the gradients of every brick of `field` (level
 /// 0, gradients computed) where captures at random points in its cells, gathering from
