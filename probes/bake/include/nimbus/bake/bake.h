@@ -16,7 +16,10 @@
 //
 // Parallelism and determinism: probes are independent within a pass and run on TBB; every
 // per-probe result lands in its own slot and every reduction runs in probe order, so the same
-// inputs and seed give bit-identical output for any thread count.
+// inputs and seed give bit-identical output for any thread count. The same holds on any
+// number of processes (BakeOptions::distribution, distribution.h), and for a bake resumed
+// from its checkpoint (BakeOptions::checkpoint, checkpoint.h: each pass's state, and each
+// later shared stage's results).
 //
 // Thread-safety: bake() is reentrant; it uses the caller's task arena for threads.
 #pragma once
