@@ -7,15 +7,18 @@ Copies of the FZK-Haus at a pitch of its probe volume (18 m along x, 16 m along 
 its two lamps (--lamps first: the first copy's alone), on one ground slab under the level's sun
 and sky, with one probe volume over them all. Paths are absolute, so OUT.json may live anywhere.
 """
+import argparse
 import json
 import os
 import sys
 
-args = [a for a in sys.argv[1:] if not a.startswith("--")]
-if len(args) != 3:
-    sys.exit(__doc__)
-nx, nz, out = int(args[0]), int(args[1]), args[2]
-lamps = "first" if "--lamps" in sys.argv and sys.argv[sys.argv.index("--lamps") + 1] == "first" else "all"
+parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+parser.add_argument("nx", type=int)
+parser.add_argument("nz", type=int)
+parser.add_argument("out")
+parser.add_argument("--lamps", choices=("all", "first"), default="all")
+a = parser.parse_args()
+nx, nz, out, lamps = a.nx, a.nz, a.out, a.lamps
 here = os.path.dirname(os.path.abspath(__file__))
 level_path = os.path.join(here, "..", "scenes", "level", "level.json")
 level = json.load(open(level_path))
