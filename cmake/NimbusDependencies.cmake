@@ -24,7 +24,12 @@ if(NIMBUS_RUNTIME_ONLY)
   set(NIMBUS_BUILD_BENCH OFF)
 endif()
 
-find_package(glm CONFIG REQUIRED)                 # libglm-dev 0.9.9.8 → glm::glm
+if(NIMBUS_GLM_INCLUDE_DIR)                         # a cross build (cmake/toolchains/): GLM's headers alone
+  add_library(glm::glm INTERFACE IMPORTED)
+  set_target_properties(glm::glm PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${NIMBUS_GLM_INCLUDE_DIR})
+else()
+  find_package(glm CONFIG REQUIRED)               # libglm-dev 0.9.9.8 → glm::glm
+endif()
 find_package(Threads REQUIRED)
 
 if(NIMBUS_WITH_TBB)

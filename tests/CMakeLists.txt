@@ -1,8 +1,8 @@
 # Tests: one GoogleTest executable per module (tests/<module>/, named like it), dependency
 # smoke tests, CLI tests and outside consumers of the installed package. All run under ctest.
 # A module's tests are built when the module is (cmake/NimbusDependencies.cmake); the
-# runtime-only build (NIMBUS_RUNTIME_ONLY) has no GoogleTest and runs the probe-file fuzz
-# corpus and the runtime consumer.
+# runtime-only build (NIMBUS_RUNTIME_ONLY) runs the probe-file fuzz corpus, the runtime
+# consumer and the kernel test, with GoogleTest built from its sources (below).
 set(NIMBUS_TEST_SUPPORT_DIR ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
 if(NOT NIMBUS_RUNTIME_ONLY)
@@ -63,10 +63,32 @@ if(NOT NIMBUS_RUNTIME_ONLY)
 endif()
 add_subdirectory(fuzz)
 
+# The runtime alone (and cross-compiled: cmake/toolchains/): its kernel test, with GoogleTest
+# built from source by the same compiler (Debian's googletest package, /usr/src/googletest).
+if(NIMBUS_RUNTIME_ONLY)
+  set(NIMBUS_GTEST_SOURCE_DIR /usr/src/googletest CACHE PATH "GoogleTest's sources, for the runtime-only build's kernel test")
+  if(EXISTS ${NIMBUS_GTEST_SOURCE_DIR}/CMakeLists.txt)
+    set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+    set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+    add_subdirectory(${NIMBUS_GTEST_SOURCE_DIR} googletest EXCLUDE_FROM_ALL SYSTEM)
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU") # GCC 12's -Wrestrict false positive in gtest.cc's string code
+      target_compile_options(gtest PRIVATE -Wno-restrict)
+    endif()
+    add_executable(test_runtime_kernel runtime/kernel_test.cpp)
+    target_link_libraries(test_runtime_kernel PRIVATE nimbus::runtime gtest_main)
+    target_include_directories(test_runtime_kernel PRIVATE ${NIMBUS_TEST_SUPPORT_DIR})
+    nimbus_target_warnings(test_runtime_kernel)
+    add_test(NAME runtime.kernel COMMAND test_runtime_kernel)
+    set_tests_properties(runtime.kernel PROPERTIES TIMEOUT 600)
+  else()
+    message(STATUS "nimbus: no GoogleTest sources at ${NIMBUS_GTEST_SOURCE_DIR}: the runtime's kernel test is not built")
+  endif()
+endif()
+
 # Outside CMake projects that find_package(nimbus) the installed tree: one links nimbus::sh,
 # one nimbus::runtime (and fails if that brings in a heavy package). Not under sanitizers:
 # each installs and builds a separate project.
-if(NOT NIMBUS_SANITIZE)
+if(NOT NIMBUS_SANITIZE AND NOT CMAKE_CROSSCOMPILING)
   add_test(NAME consumer.find_package
            COMMAND ${CMAKE_COMMAND}
              -DNIMBUS_BUILD_DIR=${PROJECT_BINARY_DIR}

@@ -16,8 +16,11 @@ packages=(
   libvtk9-dev libopenmpi-dev
   # distributed bakes (mpirun; docs/distributed.md)
   openmpi-bin
-  # clang and its libFuzzer runtime for the probe-file fuzzer (tests/fuzz)
+  # clang and its libFuzzer runtime for the probe-file fuzzer (tests/fuzz); clang also builds
+  # the runtime alone
   clang-14 libclang-rt-14-dev
+  # the runtime cross-compiled for aarch64 and its tests run under qemu (docs/build.md)
+  g++-aarch64-linux-gnu qemu-user
   # the supporting libraries
   libtbb-dev libassimp-dev libcli11-dev nlohmann-json3-dev libgtest-dev libbenchmark-dev
   # headless windows for the GLFW/VTK tests (Mesa llvmpipe under Xvfb)

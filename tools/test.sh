@@ -5,8 +5,10 @@
 #      tests, CLI tests, an outside find_package(nimbus) consumer);
 #   3. the unit tests again, built with ASan and UBSan in build-asan/;
 #   4. the runtime alone (build-runtime/): configured with NIMBUS_RUNTIME_ONLY and every heavy
-#      package hidden from CMake, built from GLM and a compiler, its fuzz corpus replayed and
-#      an outside consumer built against its install;
+#      package hidden from CMake, built from GLM and a compiler, its fuzz corpus replayed, its
+#      kernel test run, an outside consumer built against its install, and its libraries
+#      checked for POSIX calls; then the same with clang (build-runtime-clang/) and
+#      cross-compiled for aarch64 with its tests under qemu (build-aarch64/);
 #   5. libFuzzer for 60 s in all (tools/fuzz.sh, clang): the .nprobe loader (build-fuzz/), then
 #      the scene, field, image and cloud-medium loaders (build-fuzz-libs/).
 # Ends with ctest's summary line; exits non-zero on the first failure.
@@ -40,6 +42,19 @@ done
 cmake -S . -B build-runtime -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME_ONLY=ON --no-warn-unused-cli "${hidden[@]}" >/dev/null
 cmake --build build-runtime -j "$jobs"
 ctest --test-dir build-runtime --output-on-failure -j "$jobs"
+bash tools/check_runtime_symbols.sh build-runtime
+
+echo "== The runtime alone with clang (build-runtime-clang/)"
+cmake -S . -B build-runtime-clang -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME_ONLY=ON \
+      -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 --no-warn-unused-cli "${hidden[@]}" >/dev/null
+cmake --build build-runtime-clang -j "$jobs"
+ctest --test-dir build-runtime-clang --output-on-failure -j "$jobs"
+
+echo "== The runtime alone for aarch64, its tests under qemu (build-aarch64/)"
+cmake -S . -B build-aarch64 -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME_ONLY=ON \
+      -DCMAKE_TOOLCHAIN_FILE=cmake/toolchains/aarch64-linux-gnu.cmake --no-warn-unused-cli "${hidden[@]}" >/dev/null
+cmake --build build-aarch64 -j "$jobs"
+ctest --test-dir build-aarch64 --output-on-failure -j "$jobs"
 
 echo "== libFuzzer: the .nprobe, scene, field, image and cloud-medium loaders (build-fuzz*/, 60 s)"
 FUZZ_SECONDS=60 bash tools/fuzz.sh

@@ -6,6 +6,7 @@
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/lattice/probe_field.h>
+#include <nimbus/lattice/probe_file_writer.h>
 
 #include <gtest/gtest.h>
 

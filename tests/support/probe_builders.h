@@ -1,14 +1,22 @@
 // Synthetic probe fields for tests and benchmarks of the runtime sampler.
 #pragma once
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/random.h>
 #include <nimbus/lattice/probe_field.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <vector>
 
 namespace nimbus::test {
+
+/// A direction uniform on the sphere (float, as the runtime takes it).
+inline glm::vec3 randomDirection(SplitMix64& rng) {
+    const double z = 1 - 2 * rng.uniform(), phi = 2 * kPi * rng.uniform();
+    return glm::vec3(glm::dvec3(std::sqrt(1 - z * z) * std::cos(phi), std::sqrt(1 - z * z) * std::sin(phi), z));
+}
 
 // A synthetic field exercising every branch of the batch kernel: random SH and gradients,
 // relocated, filled and invalid probes, unallocated bricks, random hit-distance statistics.

@@ -11,7 +11,7 @@
 #include <nimbus/core/error.h>
 #include <nimbus/core/format.h>
 #include <nimbus/export/export.h>
-#include <nimbus/lattice/probe_field.h>
+#include <nimbus/lattice/probe_file_writer.h>
 #include <nimbus/scene/ray_tracer.h>
 
 #include <nlohmann/json.hpp>

@@ -1,6 +1,7 @@
 // The radiosity passes' state on disk (nimbus/bake/checkpoint.h).
 #include <nimbus/bake/checkpoint.h>
 
+#include <nimbus/core/atomic_file.h>
 #include <nimbus/core/binary_io.h>
 #include <nimbus/core/checksum.h>
 #include <nimbus/core/error.h>

@@ -936,7 +936,12 @@ template <int N>
     }
 }
 
+// On x86-64 the kernel is compiled for AVX-512 and AVX2 beside the baseline, and the loader
+// picks the machine's best (GCC and clang); on other targets (aarch64: NEON from the same
+// vector code) it is compiled once for the target.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
 void irradianceKernel(const KernelInput& in, const Points& pts) {
     switch (in.field->coefficientCount()) {
     case 4: runBlocks<4>(in, pts); break;

@@ -1,6 +1,7 @@
 // OpenVDB files through nimbus's checked writer (nimbus/vdb/vdb_file.h).
 #include <nimbus/vdb/vdb_file.h>
 
+#include <nimbus/core/atomic_file.h>
 #include <nimbus/core/binary_io.h>
 #include <nimbus/core/checksum.h>
 #include <nimbus/core/error.h>

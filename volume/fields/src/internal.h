@@ -1,6 +1,7 @@
 // Helpers shared by the AO field and the shadow fields (not installed).
 #pragma once
 
+#include <nimbus/core/atomic_file.h>
 #include <nimbus/core/binary_io.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/sampling.h>

@@ -274,9 +274,7 @@ void coefficientRange(const ProbeField& field, const std::size_t* cell, int coun
     }
 }
 
-/// Writes `field` as a .nprobe file, atomically (temporary file in the same folder, then
-/// rename). Throws nimbus::FileError.
-void writeProbeFile(const std::filesystem::path& path, const ProbeField& field);
+/// Writing a .nprobe file: writeProbeFile in nimbus/lattice/probe_file_writer.h.
 /// Version 1 files have no runtime lights, version 2 files no levels, versions 1 to 4 no sky
 /// layer, versions 1 to 5 no sphere or rect runtime lights; a field is written as the oldest
 /// version that holds it, so that older readers read it. Reads versions 1 to 6.

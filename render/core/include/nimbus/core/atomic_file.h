@@ -22,6 +22,9 @@
 // before any work (folders exist and are writable, no path twice, none equal to an input),
 // every writer fills its temporary, and only then are they all renamed.
 //
+// POSIX (open, fsync, rename, getpid, kill): the bake's side only; the runtime never includes it
+// (tools/check_runtime_symbols.sh checks).
+//
 // Thread-safety: distinct AtomicOutput objects may be used from different threads.
 #pragma once
 
@@ -32,6 +35,7 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <span>
 #include <signal.h>
 #include <string>
 #include <system_error>
@@ -164,6 +168,14 @@ private:
     bool mPrepared = false;
     bool mCommitted = false;
 };
+
+/// Writes `bytes` to `path` all or nothing (AtomicOutput); FileError naming the file when the
+/// folder is missing, the file cannot be opened, or a write or the close fails (disk full).
+inline void writeBytesAtomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
+    AtomicOutput out(path);
+    writeWholeFile(out.path(), bytes.data(), bytes.size(), path.string());
+    out.commit();
+}
 
 /// The outputs of one command, committed together or not at all.
 class AtomicOutputSet {

@@ -6,7 +6,7 @@
 //     ByteWriter w("NIMBUSAO");           // 8-byte magic
 //     w.put(std::uint32_t(1));            // version …
 //     w.appendChecksum();
-//     writeBytesAtomically(path, w.bytes());
+//     writeBytesAtomically(path, w.bytes());   // nimbus/core/atomic_file.h
 //
 //     const std::vector<std::uint8_t> bytes = readFileBytes(path, "an AO field");
 //     ByteReader r(bytes, path.string());
@@ -15,10 +15,12 @@
 //
 // Supported values: std::uint8_t, std::int32_t, std::uint32_t, std::uint64_t, float, double.
 //
+// Standard C++ alone (no POSIX call): the runtime's loader reads through it on any platform;
+// writing a file atomically is nimbus/core/atomic_file.h's.
+//
 // Thread-safety: writers and readers are plain values.
 #pragma once
 
-#include <nimbus/core/atomic_file.h>
 #include <nimbus/core/checksum.h>
 #include <nimbus/core/error.h>
 
@@ -72,14 +74,6 @@ public:
 private:
     std::vector<std::uint8_t> mBytes;
 };
-
-/// Writes `bytes` to `path` all or nothing (AtomicOutput); FileError naming the file when the
-/// folder is missing, the file cannot be opened, or a write or the close fails (disk full).
-inline void writeBytesAtomically(const std::filesystem::path& path, std::span<const std::uint8_t> bytes) {
-    AtomicOutput out(path);
-    writeWholeFile(out.path(), bytes.data(), bytes.size(), path.string());
-    out.commit();
-}
 
 /// Largest input file nimbus reads whole into memory.
 inline constexpr std::uintmax_t kMaxInputFileBytes = std::uintmax_t(1) << 34; // 16 GiB

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Checks that the runtime library engines link calls no POSIX function (issue 17): the
+# undefined symbols of libnimbus_runtime.a and of the libraries it links (lattice, sh; core is
+# header-only) must hold none of the POSIX-only C functions below. ISO C and C++ library
+# functions are fine, and so are the pthread_* calls libstdc++'s own headers make (std::mutex,
+# std::call_once): those are the standard library's, ported with it.
+#   tools/check_runtime_symbols.sh BUILD_DIR
+set -euo pipefail
+build=${1:?usage: tools/check_runtime_symbols.sh BUILD_DIR}
+posix='open open64 openat close read write pread pwrite lseek lseek64 fsync fdatasync ftruncate
+       getpid getppid kill fork vfork execl execv execve execvp waitpid wait access faccessat
+       sysconf stat stat64 fstat fstat64 lstat lstat64 __xstat __fxstat __lxstat mmap mmap64 munmap
+       mprotect unlink unlinkat rmdir mkdir opendir readdir readdir64 closedir realpath getcwd chdir
+       isatty dup dup2 pipe poll select usleep nanosleep sleep sigaction signal raise dlopen dlsym
+       posix_memalign gettimeofday clock_gettime'
+status=0
+for lib in runtime lattice sh; do
+  a="$build/lib/libnimbus_${lib}.a"
+  if [ ! -f "$a" ]; then echo "check_runtime_symbols: $a not found (a static build of nimbus)" >&2; exit 2; fi
+  undefined=$(nm -u --format=just-symbols "$a" 2>/dev/null | sort -u)
+  for f in $posix; do
+    if grep -qx -e "$f" -e "${f}@.*" <<<"$undefined"; then
+      echo "check_runtime_symbols: $a calls the POSIX function $f" >&2
+      status=1
+    fi
+  done
+done
+[ $status -eq 0 ] && echo "check_runtime_symbols: libnimbus_{runtime,lattice,sh}.a call no POSIX function"
+exit $status
