@@ -63,6 +63,14 @@ if(NOT NIMBUS_RUNTIME_ONLY)
 endif()
 add_subdirectory(fuzz)
 
+# The runtime's C API from a C99 consumer (nimbus_runtime.h), on the fuzz corpus's first seed.
+add_executable(test_runtime_c runtime_c/c_api_test.c)
+set_target_properties(test_runtime_c PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF LINKER_LANGUAGE CXX)
+target_compile_options(test_runtime_c PRIVATE -Wall -Wextra -Wpedantic -Werror)
+target_link_libraries(test_runtime_c PRIVATE nimbus::runtime m)
+add_test(NAME runtime.c_api COMMAND test_runtime_c ${CMAKE_CURRENT_BINARY_DIR}/fuzz/seeds/seed0.nprobe)
+set_tests_properties(runtime.c_api PROPERTIES FIXTURES_REQUIRED fuzz_seeds)
+
 # The runtime alone (and cross-compiled: cmake/toolchains/): its kernel test, with GoogleTest
 # built from source by the same compiler (Debian's googletest package, /usr/src/googletest).
 if(NIMBUS_RUNTIME_ONLY)

@@ -4,6 +4,7 @@
 #include "probe_builders.h"
 
 #include <nimbus/core/constants.h>
+#include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 #include <nimbus/runtime/probe_volume.h>
 
@@ -12,6 +13,8 @@
 #include <glm/geometric.hpp>
 
 #include <cmath>
+#include <cstdint>
+#include <string>
 #include <vector>
 
 using namespace nimbus;
@@ -131,4 +134,40 @@ TEST(Runtime, BatchKernelIsFiniteAtTheExtremes) {
         }
     // Cell (0,0,0) has no usable probe: zero light, not a division by zero.
     EXPECT_EQ(v.irradiance({-0.9f, 0.6f, 2.1f}, {0, 1, 0}), glm::vec3(0.0f));
+}
+
+// Loading from bytes in memory gives the volume loading the file gives, and the
+// exception-free loaders return the very message the throwing ones throw.
+TEST(Runtime, LoadsFromMemoryAndWithoutExceptions) {
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(syntheticField(3, {5, 4, 3}, 7));
+    const runtime::ProbeVolume fromField(lattice::parseProbeFile(bytes, "field"));
+    const runtime::ProbeVolume fromBytes = runtime::ProbeVolume::fromBytes(bytes, "pak:level");
+    const runtime::LoadResult tried = runtime::ProbeVolume::tryFromBytes(bytes);
+    ASSERT_TRUE(tried) << tried.error;
+    EXPECT_TRUE(tried.error.empty());
+    SplitMix64 rng(5);
+    for (int i = 0; i < 50; ++i) {
+        const glm::vec3 p(1.6f * float(rng.uniform()), 1.2f * float(rng.uniform()), 0.8f * float(rng.uniform())), n = randomDirection(rng);
+        const glm::vec3 e = fromField.irradiance(p, n);
+        EXPECT_EQ(fromBytes.irradiance(p, n), e);
+        EXPECT_EQ(tried.volume->irradiance(p, n), e);
+    }
+
+    auto thrown = [](auto&& load) {
+        try {
+            load();
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+        return std::string("nothing thrown");
+    };
+    const std::vector<std::uint8_t> garbage(bytes.begin(), bytes.begin() + 40); // truncated
+    const runtime::LoadResult bad = runtime::ProbeVolume::tryFromBytes(garbage, "pak:level");
+    EXPECT_FALSE(bad);
+    EXPECT_EQ(bad.error, thrown([&] { (void)runtime::ProbeVolume::fromBytes(garbage, "pak:level"); }));
+    EXPECT_NE(bad.error.find("pak:level"), std::string::npos) << bad.error;
+    const runtime::LoadResult missing = runtime::ProbeVolume::tryLoad("/nonexistent/level.nprobe");
+    EXPECT_FALSE(missing);
+    EXPECT_EQ(missing.error, thrown([] { (void)runtime::ProbeVolume::load("/nonexistent/level.nprobe"); }));
+    EXPECT_NE(missing.error.find("/nonexistent/level.nprobe"), std::string::npos) << missing.error;
 }

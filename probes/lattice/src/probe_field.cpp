@@ -333,7 +333,7 @@ void validateValues(const ByteReader& r, const ProbeField& f, const std::string&
 
 } // namespace
 
-ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::string& name) {
+ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string& name) {
     ByteReader r(bytes, name);
     r.need(8, "header");
     if (std::memcmp(bytes.data(), kMagic, 8) != 0) r.fail("header: not a nimbus probe file (expected magic NIMBUSPR)");

@@ -195,6 +195,33 @@ std::size_t ProbeVolume::bytes() const {
 
 ProbeVolume ProbeVolume::load(const std::filesystem::path& file) { return ProbeVolume(lattice::readProbeFile(file)); }
 
+ProbeVolume ProbeVolume::fromBytes(std::span<const std::uint8_t> bytes, const std::string& name) {
+    return ProbeVolume(lattice::parseProbeFile(bytes, name));
+}
+
+namespace {
+template <class Load>
+LoadResult tryTo(Load&& load) noexcept {
+    LoadResult r;
+    try {
+        r.volume.emplace(load());
+    } catch (const std::exception& e) {
+        r.error = e.what();
+    } catch (...) {
+        r.error = "ProbeVolume: an unknown error";
+    }
+    return r;
+}
+} // namespace
+
+LoadResult ProbeVolume::tryLoad(const std::filesystem::path& file) noexcept {
+    return tryTo([&] { return load(file); });
+}
+
+LoadResult ProbeVolume::tryFromBytes(std::span<const std::uint8_t> bytes, const std::string& name) noexcept {
+    return tryTo([&] { return fromBytes(bytes, name); });
+}
+
 void ProbeVolume::setFallback(std::vector<glm::vec3> sh) {
     if (sh.size() != std::size_t(mField.coefficientCount()))
         throw InvalidArgument("ProbeVolume::setFallback: expected " + std::to_string(mField.coefficientCount()) +

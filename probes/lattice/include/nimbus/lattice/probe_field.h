@@ -88,6 +88,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -282,7 +283,7 @@ void coefficientRange(const ProbeField& field, const std::size_t* cell, int coun
 /// Throws nimbus::FileError naming the file and the section that is wrong.
 ProbeField readProbeFile(const std::filesystem::path& path);
 /// The same from bytes in memory (`name` is used in messages).
-ProbeField parseProbeFile(const std::vector<std::uint8_t>& bytes, const std::string& name);
+ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string& name);
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& field);
 
 /// FNV-1a 64-bit hash (the file checksum; nimbus/core/checksum.h).

@@ -21,6 +21,9 @@
 // normal (leak-aware); outside the lattice positions clamp to it, or fade to a fallback
 // ambient SH over a given distance.
 //
+// Loading also takes bytes in memory (fromBytes), and has exception-free forms (tryLoad,
+// tryFromBytes) that return the message instead; nimbus_runtime.h is the same as a C API.
+//
 // Thread-safety: every query is const and may run on many threads at once; the only mutators,
 // setFallback() and relightSky(), must not run concurrently with queries.
 #pragma once
@@ -30,8 +33,11 @@
 #include <glm/vec3.hpp>
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <span>
+#include <string>
 #include <vector>
 
 namespace nimbus::runtime {
@@ -51,10 +57,19 @@ struct SampleOptions {
     Layer layer = Layer::Total; ///< with runtime lights: add their direct light, or the baked SH alone
 };
 
+struct LoadResult;
+
 class ProbeVolume {
 public:
     explicit ProbeVolume(lattice::ProbeField field);
+    /// A .nprobe file, fully validated; throws nimbus::FileError naming the file and section.
     static ProbeVolume load(const std::filesystem::path& file);
+    /// The same from the bytes of a .nprobe file in memory (an engine's pak entry; not kept);
+    /// `name` starts every message.
+    static ProbeVolume fromBytes(std::span<const std::uint8_t> bytes, const std::string& name = "probe data");
+    /// load() and fromBytes() without exceptions reaching the caller: the volume or the message.
+    static LoadResult tryLoad(const std::filesystem::path& file) noexcept;
+    static LoadResult tryFromBytes(std::span<const std::uint8_t> bytes, const std::string& name = "probe data") noexcept;
 
     int order() const { return mField.order; }
     const lattice::ProbeField& field() const { return mField; }
@@ -154,6 +169,14 @@ private:
     /// Per level, per allocated brick, the slots of the 8 bricks at +(0|1, 0|1, 0|1) (itself
     /// first; −1 when unallocated or outside), so that a cell finds its corners with one lookup.
     std::vector<std::vector<std::int32_t>> mBrickNeighbours;
+};
+
+/// What the exception-free loaders return: the volume, or the message the throwing ones would
+/// have thrown (a nimbus::Error's text).
+struct LoadResult {
+    std::optional<ProbeVolume> volume;
+    std::string error;
+    explicit operator bool() const { return volume.has_value(); }
 };
 
 } // namespace nimbus::runtime
