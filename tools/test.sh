@@ -7,8 +7,9 @@
 #   4. the runtime alone (build-runtime/): configured with NIMBUS_RUNTIME_ONLY and every heavy
 #      package hidden from CMake, built from GLM and a compiler, its fuzz corpus replayed, its
 #      kernel test run, an outside consumer built against its install, and its libraries
-#      checked for POSIX calls; then the same with clang (build-runtime-clang/) and
-#      cross-compiled for aarch64 with its tests under qemu (build-aarch64/);
+#      checked for POSIX calls; then the same under ThreadSanitizer (build-runtime-tsan/), with
+#      clang (build-runtime-clang/) and cross-compiled for aarch64 with its tests under qemu
+#      (build-aarch64/);
 #   5. libFuzzer for 60 s in all (tools/fuzz.sh, clang): the .nprobe loader (build-fuzz/), then
 #      the scene, field, image and cloud-medium loaders (build-fuzz-libs/).
 # Ends with ctest's summary line; exits non-zero on the first failure.
@@ -43,6 +44,13 @@ cmake -S . -B build-runtime -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME
 cmake --build build-runtime -j "$jobs"
 ctest --test-dir build-runtime --output-on-failure -j "$jobs"
 bash tools/check_runtime_symbols.sh build-runtime
+
+echo "== The runtime alone under ThreadSanitizer (build-runtime-tsan/): hot reload while threads sample"
+cmake -S . -B build-runtime-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNIMBUS_RUNTIME_ONLY=ON -DNIMBUS_SANITIZE=thread \
+      -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -g1 -DNDEBUG" \
+      --no-warn-unused-cli "${hidden[@]}" >/dev/null
+cmake --build build-runtime-tsan -j "$jobs"
+TSAN_OPTIONS=halt_on_error=1 ctest --test-dir build-runtime-tsan --output-on-failure -j "$jobs"
 
 echo "== The runtime alone with clang (build-runtime-clang/)"
 cmake -S . -B build-runtime-clang -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME_ONLY=ON \

@@ -7,14 +7,18 @@
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 #include <nimbus/runtime/probe_volume.h>
+#include <nimbus/runtime/volume_slot.h>
 
 #include <gtest/gtest.h>
 
 #include <glm/geometric.hpp>
 
+#include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <thread>
 #include <vector>
 
 using namespace nimbus;
@@ -170,4 +174,54 @@ TEST(Runtime, LoadsFromMemoryAndWithoutExceptions) {
     EXPECT_FALSE(missing);
     EXPECT_EQ(missing.error, thrown([] { (void)runtime::ProbeVolume::load("/nonexistent/level.nprobe"); }));
     EXPECT_NE(missing.error.find("/nonexistent/level.nprobe"), std::string::npos) << missing.error;
+}
+
+// Hot reload (nimbus/runtime/volume_slot.h): four threads sample through the slot while the
+// main thread replaces the volume 200 times, alternating two uniform fields (radiance 1 and 2,
+// E = π and 2π). Every sample is one of the two exactly — never a mix, never freed memory —
+// and every reader saw both. Run under ThreadSanitizer in CI (build-runtime-tsan).
+TEST(Runtime, AVolumeSlotSwapsBakesWhileThreadsSample) {
+    auto uniform = [](float radiance) {
+        lattice::ProbeField f;
+        f.order = 2;
+        f.layout.dims = {2, 2, 2};
+        f.allocate({{0, 0, 0}});
+        for (std::size_t i = 0; i < f.probeCapacity(); ++i)
+            if (f.inLattice(i)) {
+                f.flags[i] = lattice::kProbeValid;
+                for (int c = 0; c < 3; ++c) f.shOf(i)[c] = radiance * float(std::sqrt(4.0 * kPi));
+            }
+        return std::make_shared<const runtime::ProbeVolume>(std::move(f));
+    };
+    const std::shared_ptr<const runtime::ProbeVolume> one = uniform(1.0f), two = uniform(2.0f);
+    const float e1 = one->irradiance({0.5f, 0.5f, 0.5f}, {0, 1, 0}).x, e2 = two->irradiance({0.5f, 0.5f, 0.5f}, {0, 1, 0}).x;
+    ASSERT_NEAR(e1, kPi, 1e-5);
+    ASSERT_NEAR(e2, 2 * kPi, 1e-5);
+    runtime::VolumeSlot slot(one);
+    std::atomic<bool> done{false};
+    std::atomic<int> torn{0};
+    std::vector<std::array<int, 2>> seen(4, {0, 0});
+    std::vector<std::thread> readers;
+    for (std::size_t t = 0; t < seen.size(); ++t)
+        readers.emplace_back([&, t] {
+            std::vector<float> p(64, 0.5f), n(64, 0.0f), ny(64, 1.0f), r(64), g(64), b(64);
+            while (!done.load(std::memory_order_acquire) || seen[t][0] == 0 || seen[t][1] == 0) {
+                const std::shared_ptr<const runtime::ProbeVolume> v = slot.get();
+                v->irradianceBatch(p, p, p, n, ny, n, r, g, b);
+                for (float e : r) {
+                    if (e == e1) ++seen[t][0];
+                    else if (e == e2) ++seen[t][1];
+                    else ++torn;
+                }
+                if (done.load(std::memory_order_acquire) && (seen[t][0] == 0 || seen[t][1] == 0)) slot.replace(seen[t][0] ? two : one);
+            }
+        });
+    for (int k = 0; k < 200; ++k) {
+        slot.replace(k % 2 ? one : two);
+        std::this_thread::yield();
+    }
+    done.store(true, std::memory_order_release);
+    for (std::thread& t : readers) t.join();
+    EXPECT_EQ(torn.load(), 0);
+    for (const auto& s : seen) EXPECT_TRUE(s[0] > 0 && s[1] > 0);
 }

@@ -800,7 +800,7 @@ template <int N>
             float visF[8][kLanes];
             const V wx[2] = {1.0f - frac[0], frac[0]}, wy[2] = {1.0f - frac[1], frac[1]}, wz[2] = {1.0f - frac[2], frac[2]};
             const V wxy[4] = {wx[0] * wy[0], wx[1] * wy[0], wx[0] * wy[1], wx[1] * wy[1]};
-            LeakNormals leakN;
+            LeakNormals leakN{}; // (set when in.leak; zeroed for GCC -O1's maybe-uninitialized)
             if (in.leak) leakNormals(v + 3, leakN);
             for (int c = 0; c < 8; ++c) {
                 V tri = wxy[c & 3] * wz[c >> 2] * usableF[c];
@@ -965,8 +965,18 @@ template <int N>
 
 // On x86-64 the kernel is compiled for AVX-512 and AVX2 beside the baseline, and the loader
 // picks the machine's best (GCC and clang); on other targets (aarch64: NEON from the same
-// vector code) it is compiled once for the target.
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+// vector code) it is compiled once for the target. Not under ThreadSanitizer: the clones'
+// resolver runs while the loader relocates, before TSan's runtime exists, and its
+// instrumentation crashes there.
+#if defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define NIMBUS_THREAD_SANITIZER 1
+#endif
+#endif
+#if defined(__SANITIZE_THREAD__)
+#define NIMBUS_THREAD_SANITIZER 1
+#endif
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(NIMBUS_THREAD_SANITIZER)
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #endif
 void irradianceKernel(const KernelInput& in, const Points& pts) {
