@@ -8,8 +8,8 @@
 #      package hidden from CMake, built from GLM and a compiler, its fuzz corpus replayed, its
 #      kernel test run, an outside consumer built against its install, and its libraries
 #      checked for POSIX calls; then the same under ThreadSanitizer (build-runtime-tsan/), with
-#      clang (build-runtime-clang/) and cross-compiled for aarch64 with its tests under qemu
-#      (build-aarch64/);
+#      its scalar path (build-runtime-scalar/), with clang (build-runtime-clang/) and
+#      cross-compiled for aarch64 with its tests under qemu (build-aarch64/);
 #   5. libFuzzer for 60 s in all (tools/fuzz.sh, clang): the .nprobe loader (build-fuzz/), then
 #      the scene, field, image and cloud-medium loaders (build-fuzz-libs/).
 # Ends with ctest's summary line; exits non-zero on the first failure.
@@ -51,6 +51,12 @@ cmake -S . -B build-runtime-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNI
       --no-warn-unused-cli "${hidden[@]}" >/dev/null
 cmake --build build-runtime-tsan -j "$jobs"
 TSAN_OPTIONS=halt_on_error=1 ctest --test-dir build-runtime-tsan --output-on-failure -j "$jobs"
+
+echo "== The runtime alone with its scalar path for compilers without vector extensions (build-runtime-scalar/)"
+cmake -S . -B build-runtime-scalar -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME_ONLY=ON -DCMAKE_CXX_FLAGS=-DNIMBUS_SCALAR_KERNEL \
+      --no-warn-unused-cli "${hidden[@]}" >/dev/null
+cmake --build build-runtime-scalar -j "$jobs"
+ctest --test-dir build-runtime-scalar --output-on-failure -j "$jobs"
 
 echo "== The runtime alone with clang (build-runtime-clang/)"
 cmake -S . -B build-runtime-clang -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME_ONLY=ON \

@@ -407,6 +407,18 @@ glm::vec3 ProbeVolume::irradianceScalar(const glm::vec3& pos, const glm::vec3& n
     return e;
 }
 
+// The batch kernel is written in GCC and clang's portable vector extensions (vector_size,
+// __builtin_shufflevector), which they compile to AVX-512, AVX2, SSE2 or NEON. A compiler
+// without them (MSVC), or a build with NIMBUS_SCALAR_KERNEL defined (CI's check of this
+// path), runs irradianceScalar point by point instead: the same results to float rounding
+// (the tolerance of Runtime.BatchKernelMatchesTheScalarPathOnSyntheticFields), slower.
+#if (defined(__GNUC__) || defined(__clang__)) && !defined(NIMBUS_SCALAR_KERNEL)
+#define NIMBUS_VECTOR_KERNEL 1
+#else
+#define NIMBUS_VECTOR_KERNEL 0
+#endif
+
+#if NIMBUS_VECTOR_KERNEL
 namespace {
 
 // Note [Batch kernel]
@@ -1053,6 +1065,7 @@ std::uint8_t pageTableLevel(const glm::ivec3& dims, const glm::vec3& origin, flo
 }
 
 } // namespace
+#endif // NIMBUS_VECTOR_KERNEL
 
 void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz,
                                   std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
@@ -1062,6 +1075,12 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
         r.size() < count || g.size() < count || b.size() < count)
         throw InvalidArgument("ProbeVolume::irradianceBatch: arrays: expected equal sizes (" + std::to_string(count) + ")");
     if (count == 0) return;
+#if !NIMBUS_VECTOR_KERNEL
+    for (std::size_t i = 0; i < count; ++i) {
+        const glm::vec3 e = irradianceScalar({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, o);
+        r[i] = e.r, g[i] = e.g, b[i] = e.b;
+    }
+#else
     static const std::vector<float> zeros(std::size_t(kMaxRuntimeCoefficients) * 9, 0.0f);
     static_assert(kMaxRuntimeLights <= kMaxRuntimeCoefficients * 9, "an unusable corner's visibility row reads zeros too");
     const bool layers = o.layer == Layer::Total && !mField.runtimeLights.empty();
@@ -1134,6 +1153,7 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
         for (std::size_t j = 0; j < m; ++j)
             for (int a = 0; a < 3; ++a) outputs[a][c0 + order[j]] = out[a][j];
     }
+#endif // NIMBUS_VECTOR_KERNEL
 }
 
 glm::vec3 ProbeVolume::irradiance(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {
