@@ -205,6 +205,9 @@ void sayWhyOnSignal(const BakeArgs& a) {
                                          : ": the same command resumes from the last pass in " + a.checkpoint + "\n");
     for (const int sig : {SIGTERM, SIGINT, SIGHUP}) std::signal(sig, stopOnSignal);
 }
+void quietOnSignal() {
+    for (const int sig : {SIGTERM, SIGINT, SIGHUP}) std::signal(sig, SIG_DFL);
+}
 
 // The --checkpoint folder, made now (rank 0) so that a path that cannot hold it fails before
 // any work.
@@ -314,6 +317,7 @@ void runBake(const BakeArgs& a) {
     if (tty) std::fprintf(stderr, "\n");
 
     if (root) {
+        quietOnSignal(); // from here on the outputs are being written: the message would be wrong
         outputs.write(probeOut, [&](const std::filesystem::path& p) { lattice::writeProbeFile(p, field); });
         if (!vdbOut.empty()) outputs.write(vdbOut, [&](const std::filesystem::path& p) { exporter::writeVdb(p, field); });
         if (!vtkOut.empty()) outputs.write(vtkOut, [&](const std::filesystem::path& p) { exporter::writeVtk(p, field); });
