@@ -19,6 +19,13 @@ target_link_libraries(bench_runtime PRIVATE nimbus::runtime benchmark::benchmark
 target_include_directories(bench_runtime PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 nimbus_target_warnings(bench_runtime)
 
+# The batch kernel against the scalar path, GLM and the runtime only (also built by the
+# runtime-only builds, where Google Benchmark is not: the aarch64 check under qemu).
+add_executable(runtime_ratio runtime_ratio.cpp)
+target_link_libraries(runtime_ratio PRIVATE nimbus::runtime)
+target_include_directories(runtime_ratio PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+nimbus_target_warnings(runtime_ratio)
+
 # Accuracy study (not a Google Benchmark): a dynamic sphere moving through the level against
 # the reference integrator (docs/benchmarks.md).
 add_executable(study_dynamic study_dynamic.cpp)
