@@ -456,16 +456,29 @@ namespace {
 // level's field and neighbour table, and scatters the results back. A point's result still
 // depends only on the point: the kernel's is independent of its block, and the level of a
 // point only on its position.
+// Eight lanes (256 bits: one AVX register, two SSE ones) on x86-64; four (128 bits) on
+// aarch64, whose NEON vectors are 128-bit and where GCC splits wider generic vectors partly
+// into scalar code (docs/build.md).
+#if defined(__aarch64__)
+constexpr int kLanes = 4;
+#else
 constexpr int kLanes = 8;
+#endif
 using V = float __attribute__((vector_size(kLanes * sizeof(float))));
 using VI = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t))));
 
 // Bit l set where lane l of a comparison mask is true (a movemask in portable vector code).
 [[gnu::always_inline]] inline unsigned laneBits(const VI& m) {
+#if defined(__aarch64__)
+    VI t = m & VI{1, 2, 4, 8};
+    t |= __builtin_shufflevector(t, t, 2, 3, 0, 1);
+    t |= __builtin_shufflevector(t, t, 1, 0, 3, 2);
+#else
     VI t = m & VI{1, 2, 4, 8, 16, 32, 64, 128};
     t |= __builtin_shufflevector(t, t, 4, 5, 6, 7, 0, 1, 2, 3);
     t |= __builtin_shufflevector(t, t, 2, 3, 0, 1, 6, 7, 4, 5);
     t |= __builtin_shufflevector(t, t, 1, 0, 3, 2, 5, 4, 7, 6);
+#endif
     return unsigned(t[0]);
 }
 
@@ -656,8 +669,11 @@ template <int N>
         if (m == kLanes) {
             for (int a = 0; a < 6; ++a) std::memcpy(&v[a], pts.in[a] + i0, sizeof(V));
         } else { // the tail: pad with the last point (its lanes join that point's pass)
-            for (int a = 0; a < 6; ++a)
-                for (int l = 0; l < kLanes; ++l) v[a][l] = pts.in[a][i0 + std::min<std::size_t>(std::size_t(l), m - 1)];
+            for (int a = 0; a < 6; ++a) {
+                float lanes[kLanes];
+                for (int l = 0; l < kLanes; ++l) lanes[l] = pts.in[a][i0 + std::min<std::size_t>(std::size_t(l), m - 1)];
+                std::memcpy(&v[a], lanes, sizeof(V));
+            }
         }
         const V px = v[0], py = v[1], pz = v[2];
 
@@ -812,8 +828,16 @@ template <int N>
             float visF[8][kLanes];
             const V wx[2] = {1.0f - frac[0], frac[0]}, wy[2] = {1.0f - frac[1], frac[1]}, wz[2] = {1.0f - frac[2], frac[2]};
             const V wxy[4] = {wx[0] * wy[0], wx[1] * wy[0], wx[0] * wy[1], wx[1] * wy[1]};
-            LeakNormals leakN{}; // (set when in.leak; zeroed for GCC -O1's maybe-uninitialized)
+            // Set when in.leak, read only then; GCC at -O1 (the TSan build) cannot see that.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+            LeakNormals leakN;
             if (in.leak) leakNormals(v + 3, leakN);
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
             for (int c = 0; c < 8; ++c) {
                 V tri = wxy[c & 3] * wz[c >> 2] * usableF[c];
                 wl[c] = V{};
