@@ -91,14 +91,13 @@ void updateGather(const CaptureContext& ctx, int pass, const lattice::ProbeField
     dilate(gather, ctx.probes);
 }
 
-// Each probe's rank for the passes after the first: by the rays pass 0 measured.
+} // namespace
+
 std::vector<int> sharedByFirstPass(const CaptureContext& ctx, const RadiosityState& state, int ranks) {
     std::vector<double> cost(ctx.probes.size());
     for (std::size_t k = 0; k < cost.size(); ++k) cost[k] = double(state.firstRays[ctx.probes[k]]);
     return shareByCost(cost, ranks);
 }
-
-} // namespace
 
 void rebuildGather(const CaptureContext& ctx, const lattice::ProbeField& field, RadiosityState& state) { updateGather(ctx, 0, field, state); }
 
@@ -489,11 +488,7 @@ PassReport capturePass(const CaptureContext& ctx, int pass, double residual, lat
     } else {
         // Each rank captures its share; then every rank has every probe's results
         // (nimbus/bake/distribution.h): what pass 0 measured and the pass's SH and rays.
-        if (pass == 0) {
-            state.owner = shareByCost(std::vector<double>(ctx.probes.size(), 1.0), d->size());
-        } else if (state.owner.size() != ctx.probes.size()) { // resumed from a checkpoint
-            state.owner = sharedByFirstPass(ctx, state, d->size());
-        }
+        if (pass == 0) state.owner = shareByCost(std::vector<double>(ctx.probes.size(), 1.0), d->size());
         const std::size_t lights = field.runtimeLights.size();
         const StageShare share = distribute(
             d, "pass " + std::to_string(pass), state.owner, [&](std::size_t k) { capture(ctx.probes[k]); },

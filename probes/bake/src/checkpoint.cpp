@@ -12,6 +12,7 @@
 #include <cctype>
 #include <cstdio>
 #include <optional>
+#include <string>
 #include <span>
 
 namespace nimbus::bake {
@@ -92,6 +93,13 @@ void readHeader(nimbus::ByteReader& r, std::string_view magic, const std::string
                "remove it or give --checkpoint another folder");
 }
 
+// A 64-bit hash as 16 hex digits.
+std::string hex16(std::uint64_t h) {
+    char text[17];
+    std::snprintf(text, sizeof text, "%016llx", static_cast<unsigned long long>(h));
+    return text;
+}
+
 void writeFile(const std::filesystem::path& path, const nimbus::ByteWriter& w) {
     std::error_code ec;
     std::filesystem::create_directories(path.parent_path(), ec);
@@ -125,9 +133,7 @@ std::string checkpointKey(const BakeOptions& o, const lattice::ProbeField& field
             const std::int32_t v = b[a];
             h = fnv1a64(reinterpret_cast<const std::uint8_t*>(&v), sizeof v, h);
         }
-    char bricks[17];
-    std::snprintf(bricks, sizeof bricks, "%016llx", static_cast<unsigned long long>(h));
-    k["bricks"] = {{"count", field.bricks.size()}, {"hash", bricks}};
+    k["bricks"] = {{"count", field.bricks.size()}, {"hash", hex16(h)}};
     k["runtime_lights"] = field.runtimeLights.size();
     k["sky_layer"] = field.hasSky;
     return k.dump();
@@ -148,10 +154,7 @@ std::string stageKey(const BakeOptions& o, const std::string& passKey) {
 }
 
 std::filesystem::path checkpointPath(const std::filesystem::path& dir, const std::string& key) {
-    const std::uint64_t h = fnv1a64(reinterpret_cast<const std::uint8_t*>(key.data()), key.size());
-    char name[40];
-    std::snprintf(name, sizeof name, "bake-%016llx.nckpt", static_cast<unsigned long long>(h));
-    return dir / name;
+    return dir / ("bake-" + hex16(fnv1a64(reinterpret_cast<const std::uint8_t*>(key.data()), key.size())) + ".nckpt");
 }
 
 void saveCheckpoint(const CaptureContext& ctx, const std::filesystem::path& path, const std::string& key, const lattice::ProbeField& field,
@@ -239,6 +242,7 @@ bool loadCheckpoint(const CaptureContext& ctx, const std::filesystem::path& path
     }
     if (r.position() + 8 != r.size()) r.fail("size: " + std::to_string(r.size() - 8 - r.position()) + " bytes after the last probe");
     s.previous = s.current;
+    if (Distribution* d = ctx.options.distribution; d && d->size() > 1) s.owner = sharedByFirstPass(ctx, s, d->size());
     field = std::move(f);
     state = std::move(s);
     rebuildGather(ctx, field, state);

@@ -128,6 +128,10 @@ struct RadiosityState {
     explicit RadiosityState(const lattice::ProbeField& field);
 };
 
+/// Each probe's rank (by index into CaptureContext::probes) for the passes after the first,
+/// over `ranks`: runs of about equal pass-0 rays (RadiosityState::firstRays).
+std::vector<int> sharedByFirstPass(const CaptureContext& ctx, const RadiosityState& state, int ranks);
+
 /// Rebuilds `state.gather` from `field` and `state.current`, as a pass leaves it: how a bake
 /// resumed from a checkpoint (nimbus/bake/checkpoint.h) gets the gather back.
 void rebuildGather(const CaptureContext& ctx, const lattice::ProbeField& field, RadiosityState& state);
