@@ -1,8 +1,9 @@
 // libFuzzer target for the .nprobe loader and the runtime sampler behind it.
 //
-// Every input must either be rejected with nimbus::Error (FileError: a clear message naming
-// the section) or load; a file that loads is then sampled at points in, on and outside its
-// lattice with every option, so an accepted-but-inconsistent file that would read out of
+// Every input must either be rejected with a clear message naming the file and the section
+// (by the exception-free parser, and as the same nimbus::FileError by the throwing one) or
+// load; a file that loads is then sampled at points in, on and outside its lattice with
+// every option, so an accepted-but-inconsistent file that would read out of
 // bounds is caught too (ASan/UBSan in this build). Anything else — a crash, a sanitizer
 // report, another exception type — is a bug; its input goes to tests/fuzz/regressions/.
 #include <nimbus/core/error.h>
@@ -14,6 +15,9 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <vector>
 
 namespace {
@@ -42,15 +46,28 @@ void sampleEverywhere(nimbus::lattice::ProbeField field) {
 }
 
 
-// Parses `bytes`; a file that loads is sampled. Rejection must be a nimbus::Error.
+// Parses `bytes` with the exception-free parser; a file that loads is sampled. A rejection
+// must carry a message naming the file; with exceptions, the throwing parser must throw a
+// nimbus::Error with the same text (one parser, two ways out).
 void parseAndSample(const std::vector<std::uint8_t>& bytes) {
-    nimbus::lattice::ProbeField field;
-    try {
-        field = nimbus::lattice::parseProbeFile(bytes, "fuzz.nprobe");
-    } catch (const nimbus::Error&) {
-        return; // rejected cleanly
+    nimbus::lattice::ParseResult parsed = nimbus::lattice::tryParseProbeFile(bytes, "fuzz.nprobe");
+    if (!parsed && parsed.error.rfind("fuzz.nprobe: ", 0) != 0) {
+        std::fprintf(stderr, "fuzz_probe_file: a rejection without the file's name: %s\n", parsed.error.c_str());
+        std::abort();
     }
-    sampleEverywhere(std::move(field));
+#if NIMBUS_EXCEPTIONS
+    std::string thrown;
+    try {
+        (void)nimbus::lattice::parseProbeFile(bytes, "fuzz.nprobe");
+    } catch (const nimbus::Error& e) {
+        thrown = e.what();
+    }
+    if (thrown != parsed.error) {
+        std::fprintf(stderr, "fuzz_probe_file: the parsers disagree:\n  tried:  %s\n  thrown: %s\n", parsed.error.c_str(), thrown.c_str());
+        std::abort();
+    }
+#endif
+    if (parsed) sampleEverywhere(std::move(*parsed.field));
 }
 
 } // namespace

@@ -140,6 +140,19 @@ TEST(Runtime, BatchKernelIsFiniteAtTheExtremes) {
     EXPECT_EQ(v.irradiance({-0.9f, 0.6f, 2.1f}, {0, 1, 0}), glm::vec3(0.0f));
 }
 
+#if NIMBUS_EXCEPTIONS
+// The message `load` throws as a nimbus::Error ("nothing thrown" if none).
+template <class Load>
+std::string thrownBy(Load&& load) {
+    try {
+        load();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "nothing thrown";
+}
+#endif
+
 // Loading from bytes in memory gives the volume loading the file gives, and the
 // exception-free loaders return the very message the throwing ones throw.
 TEST(Runtime, LoadsFromMemoryAndWithoutExceptions) {
@@ -157,23 +170,31 @@ TEST(Runtime, LoadsFromMemoryAndWithoutExceptions) {
         EXPECT_EQ(tried.volume->irradiance(p, n), e);
     }
 
-    auto thrown = [](auto&& load) {
-        try {
-            load();
-        } catch (const Error& e) {
-            return std::string(e.what());
-        }
-        return std::string("nothing thrown");
-    };
-    const std::vector<std::uint8_t> garbage(bytes.begin(), bytes.begin() + 40); // truncated
-    const runtime::LoadResult bad = runtime::ProbeVolume::tryFromBytes(garbage, "pak:level");
-    EXPECT_FALSE(bad);
-    EXPECT_EQ(bad.error, thrown([&] { (void)runtime::ProbeVolume::fromBytes(garbage, "pak:level"); }));
-    EXPECT_NE(bad.error.find("pak:level"), std::string::npos) << bad.error;
+    // What each corruption must say (the exception-free path is all there is without
+    // exceptions; with them, the throwing loaders must throw the very same text).
+    std::vector<std::uint8_t> badMagic = bytes, badSum = bytes;
+    badMagic[0] = 'X';
+    badSum[100] ^= 1;
+    const std::vector<std::uint8_t> truncated(bytes.begin(), bytes.begin() + 40);
+    const struct {
+        const std::vector<std::uint8_t>* bytes;
+        const char* says;
+    } corrupt[] = {{&truncated, "pak:level: truncated"}, {&badMagic, "pak:level: header: not a nimbus probe file"}, {&badSum, "pak:level: checksum: mismatch"}};
+    for (const auto& c : corrupt) {
+        const runtime::LoadResult bad = runtime::ProbeVolume::tryFromBytes(*c.bytes, "pak:level");
+        EXPECT_FALSE(bad);
+        EXPECT_FALSE(bad.volume.has_value());
+        EXPECT_EQ(bad.error.rfind(c.says, 0), 0u) << bad.error;
+#if NIMBUS_EXCEPTIONS
+        EXPECT_EQ(bad.error, thrownBy([&] { (void)runtime::ProbeVolume::fromBytes(*c.bytes, "pak:level"); }));
+#endif
+    }
     const runtime::LoadResult missing = runtime::ProbeVolume::tryLoad("/nonexistent/level.nprobe");
     EXPECT_FALSE(missing);
-    EXPECT_EQ(missing.error, thrown([] { (void)runtime::ProbeVolume::load("/nonexistent/level.nprobe"); }));
-    EXPECT_NE(missing.error.find("/nonexistent/level.nprobe"), std::string::npos) << missing.error;
+    EXPECT_EQ(missing.error, "/nonexistent/level.nprobe: no such file (cannot open the probe file)");
+#if NIMBUS_EXCEPTIONS
+    EXPECT_EQ(missing.error, thrownBy([] { (void)runtime::ProbeVolume::load("/nonexistent/level.nprobe"); }));
+#endif
 }
 
 // Hot reload (nimbus/runtime/volume_slot.h): four threads sample through the slot while the

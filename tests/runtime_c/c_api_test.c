@@ -98,6 +98,18 @@ int main(int argc, char** argv) {
         CHECK(nimbus_volume_irradiance(fromPath, NULL, n, &o, tiny) != 0, "a NULL argument is refused");
         CHECK(strstr(nimbus_last_error(), "nimbus_volume_irradiance") != NULL, "%s", nimbus_last_error());
         CHECK(nimbus_volume_set_fallback(fromPath, sh, 4) != 0, "a fallback of the wrong size is refused");
+        CHECK(nimbus_volume_set_fallback(fromPath, sh, need - 3) != 0, "a fallback of whole triples, one short, is refused");
+        CHECK(strstr(nimbus_last_error(), "nimbus_volume_set_fallback: sh: expected") != NULL, "%s", nimbus_last_error());
+        {
+            const size_t lights = nimbus_volume_runtime_light_count(fromPath);
+            float visibility[1];
+            if (lights > 1) {
+                CHECK(nimbus_volume_light_visibility(fromPath, p, n, &o, visibility, 1) != 0, "too little room for the lights is refused");
+                CHECK(strstr(nimbus_last_error(), "expected room for") != NULL, "%s", nimbus_last_error());
+            }
+            CHECK(nimbus_volume_light_visibility(fromPath, p, n, &o, lights ? visibility : NULL, lights ? 1 : 0) == (lights > 1),
+                  "%s", nimbus_last_error());
+        }
         CHECK(nimbus_volume_set_fallback(fromPath, sh, need) == 0, "%s", nimbus_last_error());
         CHECK(nimbus_volume_irradiance(fromPath, p, n, &o, tiny) == 0 && strcmp(nimbus_last_error(), "") == 0,
               "a call that succeeds clears the last error");

@@ -275,21 +275,21 @@ namespace {
 
 // The brick table and brick list of `f` (its layout set), `at` prefixing every section name
 // ("" for level 0, "level K: " for the finer ones).
-void readBricks(ByteReader& r, ProbeField& f, std::uint32_t brickCount, const std::string& at) {
+bool readBricks(CheckedReader& r, ProbeField& f, std::uint32_t brickCount, const std::string& at) {
     const glm::ivec3 bd = f.layout.brickDims();
     const std::size_t tableSize = std::size_t(bd.x) * std::size_t(bd.y) * std::size_t(bd.z);
-    if (brickCount > tableSize) r.fail(at + "header: brick count " + std::to_string(brickCount) + " exceeds the lattice's " + std::to_string(tableSize));
+    if (brickCount > tableSize) return r.fail(at + "header: brick count " + std::to_string(brickCount) + " exceeds the lattice's " + std::to_string(tableSize));
     const std::string table = at + "brick table", list = at + "bricks";
-    r.need(tableSize * 4, table.c_str());
+    if (!r.need(tableSize * 4, table.c_str())) return false;
     f.brickTable.resize(tableSize);
     std::vector<std::uint8_t> seen(brickCount, 0);
     for (std::size_t i = 0; i < tableSize; ++i) {
         f.brickTable[i] = r.get<std::int32_t>(table.c_str());
         if (f.brickTable[i] < -1 || f.brickTable[i] >= std::int32_t(brickCount))
-            r.fail(table + ": entry " + std::to_string(i) + ": expected -1 or a slot below " + std::to_string(brickCount) + ", got " + std::to_string(f.brickTable[i]));
-        if (f.brickTable[i] >= 0 && seen[std::size_t(f.brickTable[i])]++) r.fail(table + ": slot " + std::to_string(f.brickTable[i]) + " used twice");
+            return r.fail(table + ": entry " + std::to_string(i) + ": expected -1 or a slot below " + std::to_string(brickCount) + ", got " + std::to_string(f.brickTable[i]));
+        if (f.brickTable[i] >= 0 && seen[std::size_t(f.brickTable[i])]++) return r.fail(table + ": slot " + std::to_string(f.brickTable[i]) + " used twice");
     }
-    r.need(std::size_t(brickCount) * 12, list.c_str());
+    if (!r.need(std::size_t(brickCount) * 12, list.c_str())) return false;
     f.bricks.resize(brickCount);
     for (std::size_t s = 0; s < brickCount; ++s) {
         glm::ivec3 b;
@@ -298,90 +298,88 @@ void readBricks(ByteReader& r, ProbeField& f, std::uint32_t brickCount, const st
         b.z = r.get<std::int32_t>(list.c_str());
         if (b.x < 0 || b.y < 0 || b.z < 0 || b.x >= bd.x || b.y >= bd.y || b.z >= bd.z ||
             f.brickTable[LatticeLayout::brickIndex(b, bd)] != std::int32_t(s))
-            r.fail(list + ": slot " + std::to_string(s) + ": coordinates disagree with the brick table");
+            return r.fail(list + ": slot " + std::to_string(s) + ": coordinates disagree with the brick table");
         f.bricks[s] = b;
     }
+    return true;
 }
 
 // Every value of one level is checked, not only the SH: a NaN gradient, offset or distance
 // statistic would make every sample near that probe NaN. Relocation offsets are bounded by
 // `maxOffset` (level 0's spacing: a finer level reuses the coarser levels' probes).
-void validateValues(const ByteReader& r, const ProbeField& f, const std::string& at, double maxOffset, std::uint8_t knownFlags) {
-    auto requireFinite = [&](const std::vector<float>& values, const char* section) {
+bool validateValues(CheckedReader& r, const ProbeField& f, const std::string& at, double maxOffset, std::uint8_t knownFlags) {
+    auto finite = [&](const std::vector<float>& values, const char* section) {
         for (std::size_t i = 0; i < values.size(); ++i)
-            if (!std::isfinite(values[i])) r.fail(at + section + ": value " + std::to_string(i) + ": expected a finite number");
+            if (!std::isfinite(values[i])) return r.fail(at + section + ": value " + std::to_string(i) + ": expected a finite number");
+        return true;
     };
-    requireFinite(f.sh, "sh coefficients");
-    requireFinite(f.gradients, "gradients");
-    requireFinite(f.offsets, "offsets");
-    requireFinite(f.distances, "distances");
-    requireFinite(f.sky, "sky layer");
+    if (!finite(f.sh, "sh coefficients") || !finite(f.gradients, "gradients") || !finite(f.offsets, "offsets") ||
+        !finite(f.distances, "distances") || !finite(f.sky, "sky layer"))
+        return false;
     for (std::size_t i = 0; i < f.flags.size(); ++i)
-        if (f.flags[i] & ~knownFlags) r.fail(at + "flags: probe " + std::to_string(i) + ": unknown bits " + std::to_string(int(f.flags[i])));
+        if (f.flags[i] & ~knownFlags) return r.fail(at + "flags: probe " + std::to_string(i) + ": unknown bits " + std::to_string(int(f.flags[i])));
     for (std::size_t i = 0; i < f.offsets.size(); ++i)
         if (std::abs(double(f.offsets[i])) > maxOffset)
-            r.fail(at + "offsets: value " + std::to_string(i) + ": expected a relocation within one spacing (" + std::to_string(maxOffset) + " m)");
+            return r.fail(at + "offsets: value " + std::to_string(i) + ": expected a relocation within one spacing (" + std::to_string(maxOffset) + " m)");
     for (std::size_t i = 0; i < f.distances.size(); ++i)
-        if (f.distances[i] < 0.0f) r.fail(at + "distances: value " + std::to_string(i) + ": expected a distance >= 0");
+        if (f.distances[i] < 0.0f) return r.fail(at + "distances: value " + std::to_string(i) + ": expected a distance >= 0");
     for (std::size_t i = 0; i < f.visibility.size(); ++i)
-        if (!(f.visibility[i] >= 0.0f && f.visibility[i] <= 1.0f)) r.fail(at + "visibility: value " + std::to_string(i) + ": expected a fraction from 0 to 1");
+        if (!(f.visibility[i] >= 0.0f && f.visibility[i] <= 1.0f)) return r.fail(at + "visibility: value " + std::to_string(i) + ": expected a fraction from 0 to 1");
     const float maxEdge = float(f.layout.spacing);
     for (std::size_t i = 0; i < f.edgeDistance.size(); ++i)
         if (!(f.edgeDistance[i] >= -maxEdge && f.edgeDistance[i] <= maxEdge))
-            r.fail(at + "shadow-edge distances: value " + std::to_string(i) + ": expected a distance within one spacing (" + std::to_string(maxEdge) + " m)");
+            return r.fail(at + "shadow-edge distances: value " + std::to_string(i) + ": expected a distance within one spacing (" + std::to_string(maxEdge) + " m)");
+    return true;
 }
 
-} // namespace
-
-ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string& name) {
-    ByteReader r(bytes, name);
-    r.need(8, "header");
-    if (std::memcmp(bytes.data(), kMagic, 8) != 0) r.fail("header: not a nimbus probe file (expected magic NIMBUSPR)");
+bool parseInto(CheckedReader& r, ProbeField& f) {
+    const std::span<const std::uint8_t> bytes = r.bytes();
+    if (!r.need(8, "header")) return false;
+    if (std::memcmp(bytes.data(), kMagic, 8) != 0) return r.fail("header: not a nimbus probe file (expected magic NIMBUSPR)");
     r.seek(8);
     const std::uint32_t version = r.get<std::uint32_t>("header");
     if (version < kVersionNoLayers || version > kVersion)
-        r.fail("header: version: expected 1 to 8 (the versions this nimbus reads), got " + std::to_string(version));
+        return r.fail("header: version: expected 1 to 8 (the versions this nimbus reads), got " + std::to_string(version));
     const std::size_t bins = version >= kVersionNoSky ? std::size_t(kDistanceBins) : std::size_t(kLegacyDistanceBins);
     const std::uint32_t headerBytes = r.get<std::uint32_t>("header");
-    if (headerBytes != kHeaderBytes) r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
+    if (headerBytes != kHeaderBytes) return r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
     // The checksum first: everything else is then known to be what the writer wrote.
-    if (bytes.size() < kHeaderBytes + 8) r.fail("truncated: the file is shorter than its header and checksum");
-    if (!r.checksumMatches()) r.fail("checksum: mismatch (the file is corrupted or truncated)");
+    if (bytes.size() < kHeaderBytes + 8) return r.fail("truncated: the file is shorter than its header and checksum");
+    if (!r.checksumMatches()) return r.fail("checksum: mismatch (the file is corrupted or truncated)");
 
-    ProbeField f;
     f.order = int(r.get<std::uint32_t>("header"));
     if (f.order < 1 || f.order > kMaxFileOrder)
-        r.fail("header: order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(f.order));
+        return r.fail("header: order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(f.order));
     const std::uint32_t flags = r.get<std::uint32_t>("header");
     if (flags & ~(kFlagGradients | kFlagDistances | (version >= kVersionSky ? kFlagSky : 0u) | (version >= kVersionEdges ? kFlagEdges : 0u) |
                   (version >= kVersion ? kFlagLevelsSpanCells : 0u)))
-        r.fail("header: flags: unknown bits " + std::to_string(flags));
+        return r.fail("header: flags: unknown bits " + std::to_string(flags));
     f.hasGradients = flags & kFlagGradients;
     f.hasDistances = flags & kFlagDistances;
     f.hasSky = flags & kFlagSky;
-    if (version == kVersionSky && !f.hasSky) r.fail("header: flags: expected the sky layer (bit 2) in a version 5 file");
+    if (version == kVersionSky && !f.hasSky) return r.fail("header: flags: expected the sky layer (bit 2) in a version 5 file");
     f.hasEdgeDistances = flags & kFlagEdges;
     if (version == kVersionEdges && !f.hasEdgeDistances)
-        r.fail("header: flags: expected the shadow-edge distances (bit 3) in a version 7 file (else it is written as version 6 or older)");
+        return r.fail("header: flags: expected the shadow-edge distances (bit 3) in a version 7 file (else it is written as version 6 or older)");
     f.levelsSpanCells = flags & kFlagLevelsSpanCells;
     if (version == kVersion && !f.levelsSpanCells)
-        r.fail("header: flags: expected finer levels spanning level 0's cells (bit 4) in a version 8 file (else it is written as version 7 or older)");
+        return r.fail("header: flags: expected finer levels spanning level 0's cells (bit 4) in a version 8 file (else it is written as version 7 or older)");
     f.layout.origin.x = r.get<double>("header");
     f.layout.origin.y = r.get<double>("header");
     f.layout.origin.z = r.get<double>("header");
     f.layout.spacing = r.get<double>("header");
     if (!std::isfinite(f.layout.origin.x) || !std::isfinite(f.layout.origin.y) || !std::isfinite(f.layout.origin.z))
-        r.fail("header: origin: expected finite numbers");
-    if (!(f.layout.spacing > 0.0) || !std::isfinite(f.layout.spacing)) r.fail("header: spacing: expected a finite number > 0");
+        return r.fail("header: origin: expected finite numbers");
+    if (!(f.layout.spacing > 0.0) || !std::isfinite(f.layout.spacing)) return r.fail("header: spacing: expected a finite number > 0");
     // Positions are computed in float by the runtime: the whole lattice must lie well inside
     // float range (kMaxLatticeExtent) so that no sample position overflows.
     for (int a = 0; a < 3; ++a) {
         f.layout.dims[a] = r.get<std::int32_t>("header");
         if (f.layout.dims[a] < 1 || f.layout.dims[a] > kMaxDim)
-            r.fail("header: dims: expected 1 to " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(f.layout.dims[a]));
+            return r.fail("header: dims: expected 1 to " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(f.layout.dims[a]));
         const double far = std::abs(f.layout.origin[a]) + f.layout.spacing * double(f.layout.dims[a]);
         if (!(far <= kMaxLatticeExtent))
-            r.fail("header: origin and spacing: expected a lattice within " + formatNumber(kMaxLatticeExtent) + " m of the origin");
+            return r.fail("header: origin and spacing: expected a lattice within " + formatNumber(kMaxLatticeExtent) + " m of the origin");
     }
     const std::uint32_t brickCount = r.get<std::uint32_t>("header");
     const std::uint32_t paramBytes = r.get<std::uint32_t>("header");
@@ -390,83 +388,83 @@ ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string
     const std::uint32_t minLights = version == kVersionNoLevels ? 1 : 0;
     const std::uint32_t maxLights = version == kVersionNoLayers ? 0 : std::uint32_t(kMaxRuntimeLights);
     if (lightCount < minLights || lightCount > maxLights)
-        r.fail("header: runtime lights: expected " + (version == kVersionNoLayers ? std::string("0 in a version 1 file") : std::to_string(minLights) + " to " + std::to_string(kMaxRuntimeLights)) +
+        return r.fail("header: runtime lights: expected " + (version == kVersionNoLayers ? std::string("0 in a version 1 file") : std::to_string(minLights) + " to " + std::to_string(kMaxRuntimeLights)) +
                ", got " + std::to_string(lightCount));
-    readBricks(r, f, brickCount, "");
-    r.need(paramBytes, "bake parameters");
+    if (!r || !readBricks(r, f, brickCount, "")) return false;
+    if (!r.need(paramBytes, "bake parameters")) return false;
     f.bakeParameters.assign(reinterpret_cast<const char*>(bytes.data() + r.position()), paramBytes);
     r.seek(r.position() + paramBytes);
     const std::size_t probes = f.probeCapacity();
     const std::size_t n = std::size_t(f.coefficientCount());
-    r.floats(f.sh, probes * n * 3, "sh coefficients");
-    if (f.hasGradients) r.floats(f.gradients, probes * n * 9, "gradients");
-    r.need(probes, "flags");
+    if (!r.floats(f.sh, probes * n * 3, "sh coefficients")) return false;
+    if (f.hasGradients && !r.floats(f.gradients, probes * n * 9, "gradients")) return false;
+    if (!r.need(probes, "flags")) return false;
     f.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + probes));
     r.seek(r.position() + probes);
-    r.floats(f.offsets, probes * 3, "offsets");
-    if (f.hasDistances) r.floats(f.distances, probes * bins * 2, "distances");
+    if (!r.floats(f.offsets, probes * 3, "offsets")) return false;
+    if (f.hasDistances && !r.floats(f.distances, probes * bins * 2, "distances")) return false;
     for (std::uint32_t li = 0; li < lightCount; ++li) {
         const std::string at = "runtime lights: light " + std::to_string(li);
         RuntimeLight l;
         const std::uint32_t type = r.get<std::uint32_t>(at.c_str());
         const std::uint32_t maxType = version >= kVersionAreaLights ? kFileRectTwoSided : std::uint32_t(RuntimeLightType::Directional);
         if (type > maxType)
-            r.fail(at + ": type: expected 0 (point), 1 (spot), 2 (directional)" +
+            return r.fail(at + ": type: expected 0 (point), 1 (spot), 2 (directional)" +
                    (version >= kVersionAreaLights ? std::string(", 3 (sphere), 4 (rect) or 5 (two-sided rect)") : std::string(" (sphere and rect lights need version 6)")) +
                    ", got " + std::to_string(type));
         l.type = type == kFileRectTwoSided ? RuntimeLightType::Rect : RuntimeLightType(type);
         l.twoSided = type == kFileRectTwoSided;
         const std::uint32_t nameBytes = r.get<std::uint32_t>(at.c_str());
-        if (nameBytes > std::uint32_t(kMaxLightNameBytes)) r.fail(at + ": name: expected at most " + std::to_string(kMaxLightNameBytes) + " bytes, got " + std::to_string(nameBytes));
-        r.need(nameBytes, at.c_str());
+        if (nameBytes > std::uint32_t(kMaxLightNameBytes)) return r.fail(at + ": name: expected at most " + std::to_string(kMaxLightNameBytes) + " bytes, got " + std::to_string(nameBytes));
+        if (!r.need(nameBytes, at.c_str())) return false;
         l.name.assign(reinterpret_cast<const char*>(bytes.data() + r.position()), nameBytes);
         r.seek(r.position() + nameBytes);
         std::vector<float> v;
-        r.floats(v, 12, at.c_str());
+        if (!r.floats(v, 12, at.c_str())) return false;
         for (std::size_t k = 0; k < v.size(); ++k)
-            if (!std::isfinite(v[k])) r.fail(at + ": value " + std::to_string(k) + ": expected a finite number");
+            if (!std::isfinite(v[k])) return r.fail(at + ": value " + std::to_string(k) + ": expected a finite number");
         l.position = {v[0], v[1], v[2]};
         const glm::vec3 a{v[3], v[4], v[5]}, b{v[9], v[10], v[11]};
         l.intensity = {v[6], v[7], v[8]};
         for (int k = 0; k < 3; ++k) {
-            if (!(std::abs(double(l.position[k])) <= kMaxSceneCoordinate)) r.fail(at + ": position: expected coordinates within ±1e7 m");
+            if (!(std::abs(double(l.position[k])) <= kMaxSceneCoordinate)) return r.fail(at + ": position: expected coordinates within ±1e7 m");
             if (!(l.intensity[k] >= 0.0f && double(l.intensity[k]) <= kMaxRadiometricValue))
-                r.fail(at + ": intensity: expected values from 0 to " + formatNumber(kMaxRadiometricValue));
+                return r.fail(at + ": intensity: expected values from 0 to " + formatNumber(kMaxRadiometricValue));
         }
         if (l.type == RuntimeLightType::Sphere) {
             l.radius = b.x;
-            if (!(l.radius > 0.0f && double(l.radius) <= kMaxSceneCoordinate)) r.fail(at + ": radius: expected a radius > 0 m and at most 1e7 m");
-            if (a != glm::vec3(0.0f) || b.y != 0.0f || b.z != 0.0f) r.fail(at + ": values 3 to 5, 10 and 11: expected 0 (unused by a sphere light)");
+            if (!(l.radius > 0.0f && double(l.radius) <= kMaxSceneCoordinate)) return r.fail(at + ": radius: expected a radius > 0 m and at most 1e7 m");
+            if (a != glm::vec3(0.0f) || b.y != 0.0f || b.z != 0.0f) return r.fail(at + ": values 3 to 5, 10 and 11: expected 0 (unused by a sphere light)");
         } else if (l.type == RuntimeLightType::Rect) {
             l.edgeU = a;
             l.edgeV = b;
             for (int k = 0; k < 3; ++k)
                 if (!(std::abs(double(a[k])) <= kMaxSceneCoordinate && std::abs(double(b[k])) <= kMaxSceneCoordinate))
-                    r.fail(at + ": edges: expected components within ±1e7 m");
-            if (!(glm::length(glm::cross(l.edgeU, l.edgeV)) > 0.0f)) r.fail(at + ": edges: expected edges spanning a non-zero area");
+                    return r.fail(at + ": edges: expected components within ±1e7 m");
+            if (!(glm::length(glm::cross(l.edgeU, l.edgeV)) > 0.0f)) return r.fail(at + ": edges: expected edges spanning a non-zero area");
         } else {
             l.direction = a;
             l.cosInner = b.x;
             l.cosOuter = b.y;
             l.angularRadius = b.z;
-            if (!(std::abs(double(glm::length(l.direction)) - 1.0) <= 1e-4)) r.fail(at + ": direction: expected a unit vector");
+            if (!(std::abs(double(glm::length(l.direction)) - 1.0) <= 1e-4)) return r.fail(at + ": direction: expected a unit vector");
             if (!(l.cosOuter >= -1.0f && l.cosInner <= 1.0f && l.cosOuter <= l.cosInner))
-                r.fail(at + ": spot cone: expected -1 <= cos(outer) <= cos(inner) <= 1");
+                return r.fail(at + ": spot cone: expected -1 <= cos(outer) <= cos(inner) <= 1");
             if (!(l.angularRadius >= 0.0f && l.angularRadius < 0.7854f))
-                r.fail(at + ": angular radius: expected 0 to pi/4 (an angular diameter below 90 degrees)");
+                return r.fail(at + ": angular radius: expected 0 to pi/4 (an angular diameter below 90 degrees)");
         }
         f.runtimeLights.push_back(std::move(l));
     }
-    if (version == kVersionAreaLights && !hasAreaLight(f.runtimeLights)) r.fail("runtime lights: expected a sphere or rect light in a version 6 file (else it is written as version 5 or older)");
-    if (f.hasEdgeDistances && lightCount == 0) r.fail("header: flags: shadow-edge distances (bit 3) without runtime lights");
-    if (lightCount > 0) r.floats(f.visibility, probes * lightCount, "visibility");
-    if (f.hasEdgeDistances) r.floats(f.edgeDistance, probes * lightCount, "shadow-edge distances");
-    if (f.hasSky) r.floats(f.sky, probes * n * 3, "sky layer");
+    if (version == kVersionAreaLights && !hasAreaLight(f.runtimeLights)) return r.fail("runtime lights: expected a sphere or rect light in a version 6 file (else it is written as version 5 or older)");
+    if (f.hasEdgeDistances && lightCount == 0) return r.fail("header: flags: shadow-edge distances (bit 3) without runtime lights");
+    if (lightCount > 0 && !r.floats(f.visibility, probes * lightCount, "visibility")) return false;
+    if (f.hasEdgeDistances && !r.floats(f.edgeDistance, probes * lightCount, "shadow-edge distances")) return false;
+    if (f.hasSky && !r.floats(f.sky, probes * n * 3, "sky layer")) return false;
     if (version >= kVersionLegacyBins) {
         const std::uint32_t levelCount = r.get<std::uint32_t>("levels");
         const std::uint32_t minLevels = version == kVersionLegacyBins ? 1 : 0;
         if (levelCount < minLevels || levelCount > std::uint32_t(kMaxProbeLevels))
-            r.fail("levels: count: expected " + std::to_string(minLevels) + " to " + std::to_string(kMaxProbeLevels) + " finer levels in a version " +
+            return r.fail("levels: count: expected " + std::to_string(minLevels) + " to " + std::to_string(kMaxProbeLevels) + " finer levels in a version " +
                    std::to_string(version) + " file, got " + std::to_string(levelCount));
         for (std::uint32_t k = 1; k <= levelCount; ++k) {
             const std::string at = "level " + std::to_string(k) + ": ";
@@ -479,31 +477,51 @@ ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string
             l.layout = f.levelLayout(int(k));
             for (int a = 0; a < 3; ++a)
                 if (l.layout.dims[a] > kMaxDim)
-                    r.fail(at + "dims: expected at most " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(l.layout.dims[a]) + " (the lattice's dims refined " + std::to_string(k) + " times)");
-            readBricks(r, l, r.get<std::uint32_t>((at + "header").c_str()), at);
+                    return r.fail(at + "dims: expected at most " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(l.layout.dims[a]) + " (the lattice's dims refined " + std::to_string(k) + " times)");
+            if (!readBricks(r, l, r.get<std::uint32_t>((at + "header").c_str()), at)) return false;
             const std::size_t lp = l.probeCapacity();
-            r.floats(l.sh, lp * n * 3, (at + "sh coefficients").c_str());
-            r.need(lp, (at + "flags").c_str());
+            if (!r.floats(l.sh, lp * n * 3, (at + "sh coefficients").c_str())) return false;
+            if (!r.need(lp, (at + "flags").c_str())) return false;
             l.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + lp));
             r.seek(r.position() + lp);
-            r.floats(l.offsets, lp * 3, (at + "offsets").c_str());
-            if (l.hasDistances) r.floats(l.distances, lp * bins * 2, (at + "distances").c_str());
-            if (lightCount > 0) r.floats(l.visibility, lp * lightCount, (at + "visibility").c_str());
-            if (l.hasEdgeDistances) r.floats(l.edgeDistance, lp * lightCount, (at + "shadow-edge distances").c_str());
-            if (l.hasSky) r.floats(l.sky, lp * n * 3, (at + "sky layer").c_str());
+            if (!r.floats(l.offsets, lp * 3, (at + "offsets").c_str())) return false;
+            if (l.hasDistances && !r.floats(l.distances, lp * bins * 2, (at + "distances").c_str())) return false;
+            if (lightCount > 0 && !r.floats(l.visibility, lp * lightCount, (at + "visibility").c_str())) return false;
+            if (l.hasEdgeDistances && !r.floats(l.edgeDistance, lp * lightCount, (at + "shadow-edge distances").c_str())) return false;
+            if (l.hasSky && !r.floats(l.sky, lp * n * 3, (at + "sky layer").c_str())) return false;
             f.levels.push_back(std::move(l));
         }
     }
     if (r.position() + 8 != bytes.size())
-        r.fail("size: expected " + std::to_string(r.position() + 8) + " bytes for this header, got " + std::to_string(bytes.size()));
-    validateValues(r, f, "", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled);
+        return r.fail("size: expected " + std::to_string(r.position() + 8) + " bytes for this header, got " + std::to_string(bytes.size()));
+    if (!r || !validateValues(r, f, "", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled)) return false;
     for (std::size_t k = 0; k < f.levels.size(); ++k)
-        validateValues(r, f.levels[k], "level " + std::to_string(k + 1) + ": ", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled | kProbeRefined);
+        if (!validateValues(r, f.levels[k], "level " + std::to_string(k + 1) + ": ", f.layout.spacing, kProbeValid | kProbeRelocated | kProbeFilled | kProbeRefined))
+            return false;
     if (f.hasDistances && version < kVersionNoSky) {
         spreadLegacyDistances(f.distances, f.probeCapacity());
         for (ProbeField& l : f.levels) spreadLegacyDistances(l.distances, l.probeCapacity());
     }
-    return f;
+    return true;
+}
+
+} // namespace
+
+ParseResult tryParseProbeFile(std::span<const std::uint8_t> bytes, const std::string& name) {
+    CheckedReader r(bytes, name);
+    ParseResult result;
+    ProbeField f;
+    if (parseInto(r, f))
+        result.field = std::move(f);
+    else
+        result.error = r.error();
+    return result;
+}
+
+ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string& name) {
+    ParseResult parsed = tryParseProbeFile(bytes, name);
+    if (!parsed) NIMBUS_THROW(FileError(parsed.error));
+    return std::move(*parsed.field);
 }
 
 std::vector<std::vector<float>> levelSH(const ProbeField& field) {
@@ -513,17 +531,24 @@ std::vector<std::vector<float>> levelSH(const ProbeField& field) {
 }
 
 void relightSky(ProbeField& field, const std::vector<std::vector<float>>& baked, const glm::vec3& scale) {
-    if (!field.hasSky) throw InvalidArgument("relightSky: the field has no sky layer (bake it with the environment's \"bake\": \"layer\")");
+    if (!field.hasSky) NIMBUS_THROW(InvalidArgument("relightSky: the field has no sky layer (bake it with the environment's \"bake\": \"layer\")"));
     for (int c = 0; c < 3; ++c)
         if (!(scale[c] >= 0.0f) || !std::isfinite(scale[c]))
-            throw InvalidArgument("relightSky: scale: expected finite numbers >= 0, got " + formatNumber(double(scale[c])));
-    if (baked.size() != field.levels.size() + 1) throw InvalidArgument("relightSky: baked: expected the SH of every level");
+            NIMBUS_THROW(InvalidArgument("relightSky: scale: expected finite numbers >= 0, got " + formatNumber(double(scale[c]))));
+    if (baked.size() != field.levels.size() + 1) NIMBUS_THROW(InvalidArgument("relightSky: baked: expected the SH of every level"));
     for (std::size_t k = 0; k < baked.size(); ++k) {
         ProbeField& f = field.level(k);
         if (baked[k].size() != f.sh.size() || f.sky.size() != f.sh.size())
-            throw InvalidArgument("relightSky: baked: level " + std::to_string(k) + " differs in size from the field");
+            NIMBUS_THROW(InvalidArgument("relightSky: baked: level " + std::to_string(k) + " differs in size from the field"));
         for (std::size_t i = 0; i < f.sh.size(); ++i) f.sh[i] = relitCoefficient(baked[k][i], f.sky[i], scale[int(i % 3)]);
     }
+}
+
+ParseResult tryReadProbeFile(const std::filesystem::path& path) {
+    std::vector<std::uint8_t> bytes;
+    ParseResult result;
+    if (!tryReadFileBytes(path, "probe", bytes, result.error)) return result;
+    return tryParseProbeFile(bytes, path.string());
 }
 
 ProbeField readProbeFile(const std::filesystem::path& path) {

@@ -1,5 +1,8 @@
-// The runtime's C API (nimbus_runtime.h) over ProbeVolume: every exception stops here and
-// becomes a return code and this thread's last error.
+// The runtime's C API (nimbus_runtime.h) over ProbeVolume: every failure becomes a return code
+// and this thread's last error. Loading goes through the exception-free loaders and every
+// argument is checked here before ProbeVolume sees it, so the API keeps its promise when the
+// runtime is built without exceptions; with them, whatever is still thrown (running out of
+// memory) stops here too.
 #include <nimbus_runtime.h>
 
 #include <nimbus/core/error.h>
@@ -21,18 +24,23 @@ namespace {
 thread_local std::string tLastError;
 
 void setError(const char* what) noexcept {
+#if NIMBUS_EXCEPTIONS
     try {
         tLastError = what;
-    } catch (...) { // no room for the message: keep what fits
+    } catch (...) { // no room for the message
         tLastError.clear();
     }
+#else
+    tLastError = what;
+#endif
 }
 
-// Runs `f`, turning an exception into `failed` and this thread's last error.
+// Runs `f`; with exceptions, one thrown becomes `failed` and this thread's last error.
 template <class R, class F>
 R guarded(R failed, F&& f) noexcept {
+    tLastError.clear();
+#if NIMBUS_EXCEPTIONS
     try {
-        tLastError.clear();
         return f();
     } catch (const std::bad_alloc&) {
         setError("nimbus: out of memory");
@@ -42,6 +50,19 @@ R guarded(R failed, F&& f) noexcept {
         setError("nimbus: an unknown error");
     }
     return failed;
+#else
+    (void)failed;
+    return f();
+#endif
+}
+
+// The volume a loader gave, or NULL and its message as the last error.
+nimbus_volume* adopt(nimbus::runtime::LoadResult loaded) {
+    if (!loaded) {
+        setError(loaded.error.c_str());
+        return nullptr;
+    }
+    return new nimbus_volume{std::move(*loaded.volume)};
 }
 
 nimbus::runtime::SampleOptions optionsOf(const nimbus_sample_options* o) {
@@ -76,14 +97,14 @@ void nimbus_sample_options_default(nimbus_sample_options* options) {
 
 nimbus_volume* nimbus_volume_load(const char* path) {
     if (!path) return nullArgument("nimbus_volume_load"), nullptr;
-    return guarded<nimbus_volume*>(nullptr, [&] { return new nimbus_volume{nimbus::runtime::ProbeVolume::load(path)}; });
+    return guarded<nimbus_volume*>(nullptr, [&] { return adopt(nimbus::runtime::ProbeVolume::tryLoad(path)); });
 }
 
 nimbus_volume* nimbus_volume_load_memory(const void* data, size_t size, const char* name) {
     if (!data && size > 0) return nullArgument("nimbus_volume_load_memory"), nullptr;
     return guarded<nimbus_volume*>(nullptr, [&] {
         const std::span<const std::uint8_t> bytes(static_cast<const std::uint8_t*>(data), size);
-        return new nimbus_volume{nimbus::runtime::ProbeVolume::fromBytes(bytes, name ? name : "probe data")};
+        return adopt(nimbus::runtime::ProbeVolume::tryFromBytes(bytes, name ? name : "probe data"));
     });
 }
 
@@ -139,6 +160,11 @@ int nimbus_volume_radiance_sh(const nimbus_volume* volume, const float position[
 int nimbus_volume_light_visibility(const nimbus_volume* volume, const float position[3], const float normal[3],
                                    const nimbus_sample_options* options, float* visibility, size_t count) {
     if (!volume || !position || !normal || (!visibility && count > 0)) return nullArgument("nimbus_volume_light_visibility");
+    const std::size_t lights = volume->volume.runtimeLights().size();
+    if (count < lights) {
+        setError(("nimbus_volume_light_visibility: visibility: expected room for " + std::to_string(lights) + " lights, got " + std::to_string(count)).c_str());
+        return 1;
+    }
     return guarded(1, [&] {
         volume->volume.lightVisibility({position[0], position[1], position[2]}, {normal[0], normal[1], normal[2]}, optionsOf(options),
                                        std::span<float>(visibility, count));
@@ -148,8 +174,12 @@ int nimbus_volume_light_visibility(const nimbus_volume* volume, const float posi
 
 int nimbus_volume_set_fallback(nimbus_volume* volume, const float* sh, size_t floats) {
     if (!volume || (!sh && floats > 0)) return nullArgument("nimbus_volume_set_fallback");
+    const std::size_t want = 3 * std::size_t(volume->volume.order()) * std::size_t(volume->volume.order());
+    if (floats != want) {
+        setError(("nimbus_volume_set_fallback: sh: expected " + std::to_string(want) + " floats (order² RGB triples), got " + std::to_string(floats)).c_str());
+        return 1;
+    }
     return guarded(1, [&] {
-        if (floats % 3 != 0) throw nimbus::InvalidArgument("nimbus_volume_set_fallback: sh: expected RGB triples, got " + std::to_string(floats) + " floats");
         std::vector<glm::vec3> v(floats / 3);
         for (std::size_t k = 0; k < v.size(); ++k) v[k] = {sh[3 * k], sh[3 * k + 1], sh[3 * k + 2]};
         volume->volume.setFallback(std::move(v));

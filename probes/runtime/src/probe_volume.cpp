@@ -110,8 +110,8 @@ std::size_t ProbeVolume::levelAt(const glm::vec3& p) const {
 
 ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
     if (mField.order < 1 || mField.order > kMaxRuntimeOrder) // the kernels' stack buffers
-        throw InvalidArgument("ProbeVolume: field.order: expected 1 to " + std::to_string(kMaxRuntimeOrder) + ", got " +
-                              std::to_string(mField.order));
+        NIMBUS_THROW(InvalidArgument("ProbeVolume: field.order: expected 1 to " + std::to_string(kMaxRuntimeOrder) + ", got " +
+                                     std::to_string(mField.order)));
     const int n = mField.coefficientCount();
     mFallback.assign(std::size_t(n), glm::vec3(0.0f));
     for (int i = 0; i < n; ++i) mIrradianceScale.push_back(float(sh::clampedCosineCoefficient(sh::bandOf(i))));
@@ -178,7 +178,7 @@ void ProbeVolume::shiftToLattice() {
 }
 
 void ProbeVolume::relightSky(const glm::vec3& scale) {
-    if (!mField.hasSky) throw InvalidArgument("ProbeVolume::relightSky: the probe file has no sky layer (bake it with the environment's \"bake\": \"layer\")");
+    if (!mField.hasSky) NIMBUS_THROW(InvalidArgument("ProbeVolume::relightSky: the probe file has no sky layer (bake it with the environment's \"bake\": \"layer\")"));
     lattice::relightSky(mField, mBakedSH, scale);
     mSkyScale = scale;
     shiftToLattice();
@@ -200,32 +200,45 @@ ProbeVolume ProbeVolume::fromBytes(std::span<const std::uint8_t> bytes, const st
 }
 
 namespace {
-template <class Load>
-LoadResult tryTo(Load&& load) noexcept {
+// The volume `parse` gives, or its message. With exceptions, anything thrown on the way
+// (running out of memory) becomes the message too; without, that terminates, as it does in
+// the standard library.
+template <class Parse>
+LoadResult loadWith(Parse&& parse) noexcept {
     LoadResult r;
+#if NIMBUS_EXCEPTIONS
     try {
-        r.volume.emplace(load());
+#endif
+        lattice::ParseResult parsed = parse();
+        if (parsed)
+            r.volume.emplace(std::move(*parsed.field));
+        else
+            r.error = std::move(parsed.error);
+#if NIMBUS_EXCEPTIONS
     } catch (const std::exception& e) {
+        r.volume.reset();
         r.error = e.what();
     } catch (...) {
+        r.volume.reset();
         r.error = "ProbeVolume: an unknown error";
     }
+#endif
     return r;
 }
 } // namespace
 
 LoadResult ProbeVolume::tryLoad(const std::filesystem::path& file) noexcept {
-    return tryTo([&] { return load(file); });
+    return loadWith([&] { return lattice::tryReadProbeFile(file); });
 }
 
 LoadResult ProbeVolume::tryFromBytes(std::span<const std::uint8_t> bytes, const std::string& name) noexcept {
-    return tryTo([&] { return fromBytes(bytes, name); });
+    return loadWith([&] { return lattice::tryParseProbeFile(bytes, name); });
 }
 
 void ProbeVolume::setFallback(std::vector<glm::vec3> sh) {
     if (sh.size() != std::size_t(mField.coefficientCount()))
-        throw InvalidArgument("ProbeVolume::setFallback: expected " + std::to_string(mField.coefficientCount()) +
-                              " coefficients, got " + std::to_string(sh.size()));
+        NIMBUS_THROW(InvalidArgument("ProbeVolume::setFallback: expected " + std::to_string(mField.coefficientCount()) +
+                                     " coefficients, got " + std::to_string(sh.size())));
     mFallback = std::move(sh);
 }
 
@@ -356,7 +369,7 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
 void ProbeVolume::lightVisibility(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o, std::span<float> out) const {
     const std::size_t lights = mField.runtimeLights.size();
     if (out.size() < lights)
-        throw InvalidArgument("ProbeVolume::lightVisibility: out: expected room for " + std::to_string(lights) + " lights, got " + std::to_string(out.size()));
+        NIMBUS_THROW(InvalidArgument("ProbeVolume::lightVisibility: out: expected room for " + std::to_string(lights) + " lights, got " + std::to_string(out.size())));
     const Corners cs = corners(pos, normal, o);
     for (std::size_t l = 0; l < lights; ++l) out[l] = (1.0f - cs.fade) * visibilityAt(cs, l) + cs.fade;
 }
@@ -1097,7 +1110,7 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
     const std::size_t count = px.size();
     if (py.size() != count || pz.size() != count || nx.size() != count || ny.size() != count || nz.size() != count ||
         r.size() < count || g.size() < count || b.size() < count)
-        throw InvalidArgument("ProbeVolume::irradianceBatch: arrays: expected equal sizes (" + std::to_string(count) + ")");
+        NIMBUS_THROW(InvalidArgument("ProbeVolume::irradianceBatch: arrays: expected equal sizes (" + std::to_string(count) + ")"));
     if (count == 0) return;
 #if !NIMBUS_VECTOR_KERNEL
     for (std::size_t i = 0; i < count; ++i) {

@@ -35,18 +35,18 @@ int bandOf(int i) {
 
 void requireOrder(int order, int maxOrder, const char* who) {
     if (order < 1 || order > maxOrder)
-        throw InvalidArgument(std::string(who) + ": order: expected 1 to " +
-                              std::to_string(maxOrder) + ", got " + std::to_string(order));
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": order: expected 1 to " +
+                                     std::to_string(maxOrder) + ", got " + std::to_string(order)));
 }
 
 namespace {
 
 glm::dvec3 normalisedOrThrow(const glm::dvec3& d, const char* who) {
     if (!std::isfinite(d.x) || !std::isfinite(d.y) || !std::isfinite(d.z))
-        throw InvalidArgument(std::string(who) + ": direction: expected finite components");
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": direction: expected finite components"));
     const double len = glm::length(d);
     if (!(len > 0.0))
-        throw InvalidArgument(std::string(who) + ": direction: expected a non-zero vector");
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": direction: expected a non-zero vector"));
     return d / len;
 }
 
@@ -55,9 +55,9 @@ glm::dvec3 normalisedOrThrow(const glm::dvec3& d, const char* who) {
 void evalBasis(int order, const glm::dvec3& dirIn, std::span<double> out) {
     requireOrder(order, kMaxShOrder, "sh::evalBasis");
     if (out.size() < std::size_t(coefficientCount(order)))
-        throw InvalidArgument("sh::evalBasis: out: expected " +
-                              std::to_string(coefficientCount(order)) + " values, got " +
-                              std::to_string(out.size()));
+        NIMBUS_THROW(InvalidArgument("sh::evalBasis: out: expected " +
+                                     std::to_string(coefficientCount(order)) + " values, got " +
+                                     std::to_string(out.size())));
     const glm::dvec3 d = normalisedOrThrow(dirIn, "sh::evalBasis");
     const double x = d.x, y = d.y, z = d.z;
     const double sqrt2 = std::numbers::sqrt2;
@@ -110,16 +110,16 @@ std::vector<double> evalBasis(int order, const glm::dvec3& dir) {
 
 double evalBasis(int l, int m, const glm::dvec3& dir) {
     if (l < 0 || m < -l || m > l)
-        throw InvalidArgument("sh::evalBasis: (l, m): expected l >= 0 and |m| <= l, got (" +
-                              std::to_string(l) + ", " + std::to_string(m) + ")");
+        NIMBUS_THROW(InvalidArgument("sh::evalBasis: (l, m): expected l >= 0 and |m| <= l, got (" +
+                                     std::to_string(l) + ", " + std::to_string(m) + ")"));
     return evalBasis(l + 1, dir)[std::size_t(index(l, m))];
 }
 
 double evalSum(int order, std::span<const double> coeffs, const glm::dvec3& dir) {
     if (coeffs.size() < std::size_t(coefficientCount(order)))
-        throw InvalidArgument("sh::evalSum: coeffs: expected " +
-                              std::to_string(coefficientCount(order)) + " values, got " +
-                              std::to_string(coeffs.size()));
+        NIMBUS_THROW(InvalidArgument("sh::evalSum: coeffs: expected " +
+                                     std::to_string(coefficientCount(order)) + " values, got " +
+                                     std::to_string(coeffs.size())));
     const std::vector<double> y = evalBasis(order, dir);
     double sum = 0.0;
     for (std::size_t i = 0; i < y.size(); ++i) sum += coeffs[i] * y[i];
@@ -134,9 +134,9 @@ void evalBasisBatch(int order, std::span<const glm::vec3> dirs, std::span<float>
     requireOrder(order, kMaxShOrder, "sh::evalBasisBatch");
     const std::size_t n = std::size_t(coefficientCount(order));
     if (out.size() < dirs.size() * n)
-        throw InvalidArgument("sh::evalBasisBatch: out: expected " +
-                              std::to_string(dirs.size() * n) + " values, got " +
-                              std::to_string(out.size()));
+        NIMBUS_THROW(InvalidArgument("sh::evalBasisBatch: out: expected " +
+                                     std::to_string(dirs.size() * n) + " values, got " +
+                                     std::to_string(out.size())));
     if (order <= kMaxFastOrder) {
         for (std::size_t k = 0; k < dirs.size(); ++k)
             evalBasisFast(order, dirs[k], out.subspan(k * n, n));

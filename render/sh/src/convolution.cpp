@@ -9,8 +9,8 @@
 namespace nimbus::sh {
 
 double clampedPowerLegendreMoment(double s, int l) {
-    if (l < 0) throw InvalidArgument("sh::clampedPowerLegendreMoment: l: expected >= 0, got " + std::to_string(l));
-    if (!(s > -1.0)) throw InvalidArgument("sh::clampedPowerLegendreMoment: s: expected > -1");
+    if (l < 0) NIMBUS_THROW(InvalidArgument("sh::clampedPowerLegendreMoment: l: expected >= 0, got " + std::to_string(l)));
+    if (!(s > -1.0)) NIMBUS_THROW(InvalidArgument("sh::clampedPowerLegendreMoment: s: expected > -1"));
     // I_0 = 1/(s+1), I_1 = 1/(s+2), I_l = (s−l+2)/(s+l+1) · I_l−2.
     double value = (l % 2 == 0) ? 1.0 / (s + 1.0) : 1.0 / (s + 2.0);
     for (int k = (l % 2 == 0) ? 2 : 3; k <= l; k += 2) value *= (s - k + 2.0) / (s + k + 1.0);
@@ -21,7 +21,7 @@ double clampedCosineCoefficient(int l) { return 2.0 * std::numbers::pi * clamped
 
 double phongLobeCoefficient(double exponent, int l) {
     if (!(exponent >= 0.0) || !std::isfinite(exponent))
-        throw InvalidArgument("sh::phongLobeCoefficient: exponent: expected a finite value >= 0");
+        NIMBUS_THROW(InvalidArgument("sh::phongLobeCoefficient: exponent: expected a finite value >= 0"));
     return (exponent + 1.0) * clampedPowerLegendreMoment(exponent, l);
 }
 

@@ -25,17 +25,17 @@ const CubeFaceFrame kFrames[kCubeFaceCount] = {
 
 void requireResolution(int resolution, const char* who) {
     if (resolution < 1 || resolution > (1 << 15))
-        throw InvalidArgument(std::string(who) + ": resolution: expected 1 to 32768, got " +
-                              std::to_string(resolution));
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": resolution: expected 1 to 32768, got " +
+                                     std::to_string(resolution)));
 }
 
 void requireCube(const CubeMapView& cube, const char* who) {
     requireResolution(cube.resolution, who);
     const std::size_t r = std::size_t(cube.resolution);
     if (cube.rgb.size() != 6 * r * r * 3)
-        throw InvalidArgument(std::string(who) + ": cube map: expected " +
-                              std::to_string(6 * r * r * 3) + " floats, got " +
-                              std::to_string(cube.rgb.size()));
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": cube map: expected " +
+                                     std::to_string(6 * r * r * 3) + " floats, got " +
+                                     std::to_string(cube.rgb.size())));
 }
 
 // Cell (column, row) of each face in a cross, and whether it is stored rotated by 180°.
@@ -92,7 +92,7 @@ CubeCoord cubeCoord(const glm::dvec3& d) {
         face = d.z >= 0 ? CubeFace::PosZ : CubeFace::NegZ;
         ma = az;
     }
-    if (!(ma > 0.0)) throw InvalidArgument("sh::cubeCoord: direction: expected a non-zero vector");
+    if (!(ma > 0.0)) NIMBUS_THROW(InvalidArgument("sh::cubeCoord: direction: expected a non-zero vector"));
     const CubeFaceFrame& f = kFrames[int(face)];
     const double a = glm::dot(d, f.right) / ma; // 2s − 1
     const double b = glm::dot(d, f.up) / ma;    // 1 − 2t
@@ -148,11 +148,11 @@ CubeMapImage cubeFromCross(const RgbImageView& cross, CrossLayout layout) {
     const int rows = layout == CrossLayout::Horizontal ? 3 : 4;
     if (cross.width % cols != 0 || cross.height % rows != 0 ||
         cross.width / cols != cross.height / rows)
-        throw InvalidArgument(
-            std::string("sh::cubeFromCross: image size: expected ") + std::to_string(cols) +
-            "R x " + std::to_string(rows) + "R pixels for a " +
-            (layout == CrossLayout::Horizontal ? "horizontal" : "vertical") + " cross, got " +
-            std::to_string(cross.width) + "x" + std::to_string(cross.height));
+        NIMBUS_THROW(InvalidArgument(
+                   std::string("sh::cubeFromCross: image size: expected ") + std::to_string(cols) +
+                   "R x " + std::to_string(rows) + "R pixels for a " +
+                   (layout == CrossLayout::Horizontal ? "horizontal" : "vertical") + " cross, got " +
+                   std::to_string(cross.width) + "x" + std::to_string(cross.height)));
     const int r = cross.width / cols;
     CubeMapImage cube{r, std::vector<float>(std::size_t(6) * r * r * 3)};
     for (int f = 0; f < kCubeFaceCount; ++f) {
@@ -196,7 +196,7 @@ std::vector<float> crossFromCube(const CubeMapView& cube, CrossLayout layout, in
 CubeMapImage cubeFromFunction(int resolution, int superSamples, const std::function<glm::dvec3(const glm::dvec3&)>& radiance) {
     requireResolution(resolution, "sh::cubeFromFunction");
     if (superSamples < 1)
-        throw InvalidArgument("sh::cubeFromFunction: superSamples: expected >= 1, got " + std::to_string(superSamples));
+        NIMBUS_THROW(InvalidArgument("sh::cubeFromFunction: superSamples: expected >= 1, got " + std::to_string(superSamples)));
     const int r = resolution;
     const int fine = r * superSamples;
     CubeMapImage cube{r, std::vector<float>(std::size_t(6) * r * r * 3)};
@@ -225,8 +225,8 @@ CubeMapImage cubeFromLatLong(const RgbImageView& latLong, int resolution, int su
     requireValidImage(latLong, "sh::cubeFromLatLong");
     requireResolution(resolution, "sh::cubeFromLatLong");
     if (superSamples < 1)
-        throw InvalidArgument("sh::cubeFromLatLong: superSamples: expected >= 1, got " +
-                              std::to_string(superSamples));
+        NIMBUS_THROW(InvalidArgument("sh::cubeFromLatLong: superSamples: expected >= 1, got " +
+                                     std::to_string(superSamples)));
     return cubeFromFunction(resolution, superSamples, [&](const glm::dvec3& d) { return latLongLookup(latLong, d); });
 }
 
@@ -327,9 +327,9 @@ CubeProjection::CubeProjection(int order, int resolution) : mOrder(order), mReso
 void CubeProjection::projectPlanar(std::span<const float> red, std::span<const float> green,
                                    std::span<const float> blue, RadianceSH& out) const {
     if (red.size() != mTexels || green.size() != mTexels || blue.size() != mTexels)
-        throw InvalidArgument("sh::CubeProjection::projectPlanar: channels: expected " + std::to_string(mTexels) +
-                              " texels each, got " + std::to_string(red.size()) + ", " + std::to_string(green.size()) +
-                              ", " + std::to_string(blue.size()));
+        NIMBUS_THROW(InvalidArgument("sh::CubeProjection::projectPlanar: channels: expected " + std::to_string(mTexels) +
+                                     " texels each, got " + std::to_string(red.size()) + ", " + std::to_string(green.size()) +
+                                     ", " + std::to_string(blue.size())));
     if (out.order() != mOrder) out = RadianceSH(mOrder);
     double sum[3];
     for (std::size_t c = 0; c < out.size(); ++c) {
@@ -341,8 +341,8 @@ void CubeProjection::projectPlanar(std::span<const float> red, std::span<const f
 void CubeProjection::project(const CubeMapView& cube, RadianceSH& out) const {
     requireCube(cube, "sh::CubeProjection::project");
     if (cube.resolution != mResolution)
-        throw InvalidArgument("sh::CubeProjection::project: cube map resolution: expected " +
-                              std::to_string(mResolution) + ", got " + std::to_string(cube.resolution));
+        NIMBUS_THROW(InvalidArgument("sh::CubeProjection::project: cube map resolution: expected " +
+                                     std::to_string(mResolution) + ", got " + std::to_string(cube.resolution)));
     // De-interleave into per-thread scratch (project() may run on many threads at once).
     thread_local std::vector<float> planar;
     planar.resize(3 * mTexels);

@@ -17,8 +17,8 @@ const double kUnitDC = 2.0 * std::sqrt(kPi); // SH coefficient of the constant 1
 void requireSizes(const TripleProduct& product, std::size_t in, std::size_t out, const char* who) {
     const std::size_t nn = std::size_t(product.order()) * std::size_t(product.order());
     if (in < nn || out < nn)
-        throw InvalidArgument(std::string(who) + ": expected spans of at least " + std::to_string(nn) + " coefficients, got " +
-                              std::to_string(in) + " and " + std::to_string(out));
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": expected spans of at least " + std::to_string(nn) + " coefficients, got " +
+                                     std::to_string(in) + " and " + std::to_string(out)));
 }
 } // namespace
 

@@ -13,20 +13,20 @@ namespace nimbus::sh {
 
 void requireValidImage(const RgbImageView& image, const char* who) {
     if (image.width <= 0 || image.height <= 0)
-        throw InvalidArgument(std::string(who) + ": image: expected a non-empty image, got " +
-                              std::to_string(image.width) + "x" + std::to_string(image.height));
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": image: expected a non-empty image, got " +
+                                     std::to_string(image.width) + "x" + std::to_string(image.height)));
     const std::size_t expected = std::size_t(image.width) * std::size_t(image.height) * 3;
     if (image.rgb.size() != expected)
-        throw InvalidArgument(std::string(who) + ": image: expected " +
-                              std::to_string(expected) + " floats, got " +
-                              std::to_string(image.rgb.size()));
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": image: expected " +
+                                     std::to_string(expected) + " floats, got " +
+                                     std::to_string(image.rgb.size())));
     for (std::size_t k = 0; k < expected; ++k)
         if (!std::isfinite(image.rgb[k]))
-            throw InvalidArgument(std::string(who) + ": image: pixel (" +
-                                  std::to_string((k / 3) % std::size_t(image.width)) + ", " +
-                                  std::to_string((k / 3) / std::size_t(image.width)) +
-                                  "): expected finite values, got " +
-                                  std::to_string(image.rgb[k]));
+            NIMBUS_THROW(InvalidArgument(std::string(who) + ": image: pixel (" +
+                                         std::to_string((k / 3) % std::size_t(image.width)) + ", " +
+                                         std::to_string((k / 3) / std::size_t(image.width)) +
+                                         "): expected finite values, got " +
+                                         std::to_string(image.rgb[k])));
 }
 
 glm::dvec3 latLongDirection(double theta, double phi) {

@@ -60,9 +60,9 @@ double TripleProduct::gaunt(int i, int j, int k) const {
 void TripleProduct::multiply(std::span<const double> a, std::span<const double> b, std::span<double> c) const {
     const std::size_t n = std::size_t(coefficientCount(mOrder));
     if (a.size() != n || b.size() != n || c.size() != n)
-        throw InvalidArgument("sh::TripleProduct::multiply: coefficients: expected " + std::to_string(n) +
-                              " values each, got " + std::to_string(a.size()) + ", " +
-                              std::to_string(b.size()) + ", " + std::to_string(c.size()));
+        NIMBUS_THROW(InvalidArgument("sh::TripleProduct::multiply: coefficients: expected " + std::to_string(n) +
+                                     " values each, got " + std::to_string(a.size()) + ", " +
+                                     std::to_string(b.size()) + ", " + std::to_string(c.size())));
     std::fill(c.begin(), c.end(), 0.0);
     for (const Entry& e : mEntries) c[e.k] += e.value * a[e.i] * b[e.j];
 }
@@ -76,8 +76,8 @@ std::vector<double> TripleProduct::multiply(std::span<const double> a, std::span
 std::vector<double> TripleProduct::productMatrix(std::span<const double> a) const {
     const std::size_t n = std::size_t(coefficientCount(mOrder));
     if (a.size() != n)
-        throw InvalidArgument("sh::TripleProduct::productMatrix: a: expected " + std::to_string(n) +
-                              " values, got " + std::to_string(a.size()));
+        NIMBUS_THROW(InvalidArgument("sh::TripleProduct::productMatrix: a: expected " + std::to_string(n) +
+                                     " values, got " + std::to_string(a.size())));
     std::vector<double> t(n * n, 0.0);
     for (const Entry& e : mEntries) t[std::size_t(e.k) * n + e.j] += e.value * a[e.i];
     return t;

@@ -18,8 +18,8 @@ namespace {
 
 void requireCount(int n, const char* who, const char* what) {
     if (n < 1)
-        throw InvalidArgument(std::string(who) + ": " + what + ": expected >= 1, got " +
-                              std::to_string(n));
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": " + what + ": expected >= 1, got " +
+                                     std::to_string(n)));
 }
 
 RadianceSH projectDirections(int order, const RadianceFunction& f,
@@ -186,8 +186,8 @@ RadianceSH projectAngularMap(int order, const RgbImageView& image) {
     requireValidImage(image, "sh::projectAngularMap");
     const int w = image.width, h = image.height;
     if (w != h)
-        throw InvalidArgument("sh::projectAngularMap: image size: expected a square image, got " +
-                              std::to_string(w) + "x" + std::to_string(h));
+        NIMBUS_THROW(InvalidArgument("sh::projectAngularMap: image size: expected a square image, got " +
+                                     std::to_string(w) + "x" + std::to_string(h)));
     constexpr int kSub = 4;
     const double du = 2.0 / w, dv = 2.0 / h;
     RadianceSH out(order);

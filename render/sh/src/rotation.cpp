@@ -40,7 +40,7 @@ ShRotation::ShRotation(const glm::dmat3& rotation, int order) : mOrder(order), m
     for (int c = 0; c < 3; ++c) {
         const glm::dvec3 col = rotation[c];
         if (!std::isfinite(col.x) || !std::isfinite(col.y) || !std::isfinite(col.z))
-            throw InvalidArgument("sh::ShRotation: rotation: expected finite entries");
+            NIMBUS_THROW(InvalidArgument("sh::ShRotation: rotation: expected finite entries"));
     }
     const glm::dmat3 shouldBeIdentity = glm::transpose(rotation) * rotation;
     double err = 0.0;
@@ -48,9 +48,9 @@ ShRotation::ShRotation(const glm::dmat3& rotation, int order) : mOrder(order), m
         for (int b = 0; b < 3; ++b) err = std::max(err, std::abs(shouldBeIdentity[a][b] - delta(a, b)));
     const double det = glm::determinant(rotation);
     if (err > 1e-6 || std::abs(det - 1.0) > 1e-6)
-        throw InvalidArgument("sh::ShRotation: rotation: expected an orthonormal matrix with "
-                              "determinant +1, got |RᵀR − I| = " + std::to_string(err) +
-                              ", det = " + std::to_string(det));
+        NIMBUS_THROW(InvalidArgument("sh::ShRotation: rotation: expected an orthonormal matrix with "
+                                     "determinant +1, got |RᵀR − I| = " + std::to_string(err) +
+                                     ", det = " + std::to_string(det)));
 
     mBands.resize(std::size_t(order));
     mBands[0] = {1.0};
@@ -116,16 +116,16 @@ ShRotation::ShRotation(const glm::dmat3& rotation, int order) : mOrder(order), m
 
 void ShRotation::apply(std::span<const double> in, std::span<double> out) const {
     if (out.size() < in.size())
-        throw InvalidArgument("sh::ShRotation::apply: out: expected at least " +
-                              std::to_string(in.size()) + " values, got " + std::to_string(out.size()));
+        NIMBUS_THROW(InvalidArgument("sh::ShRotation::apply: out: expected at least " +
+                                     std::to_string(in.size()) + " values, got " + std::to_string(out.size())));
     const int bands = std::min(mOrder, int(std::sqrt(double(in.size()))));
     if (bands * bands != int(in.size()))
-        throw InvalidArgument("sh::ShRotation::apply: in: expected a square number of coefficients, got " +
-                              std::to_string(in.size()));
+        NIMBUS_THROW(InvalidArgument("sh::ShRotation::apply: in: expected a square number of coefficients, got " +
+                                     std::to_string(in.size())));
     if (bands < int(std::sqrt(double(in.size()))))
-        throw InvalidArgument("sh::ShRotation::apply: in: order " +
-                              std::to_string(int(std::sqrt(double(in.size())))) +
-                              " exceeds the rotation's order " + std::to_string(mOrder));
+        NIMBUS_THROW(InvalidArgument("sh::ShRotation::apply: in: order " +
+                                     std::to_string(int(std::sqrt(double(in.size())))) +
+                                     " exceeds the rotation's order " + std::to_string(mOrder)));
     for (int l = 0; l < bands; ++l) {
         const int size = 2 * l + 1;
         const std::size_t base = std::size_t(l * l);
@@ -147,8 +147,8 @@ std::vector<double> ShRotation::apply(std::span<const double> in) const {
 void ShRotation::applyRgb(const std::vector<glm::dvec3>& in, std::vector<glm::dvec3>& out) const {
     const int n = int(std::sqrt(double(in.size())));
     if (n > mOrder)
-        throw InvalidArgument("sh::ShRotation::apply: order " + std::to_string(n) +
-                              " exceeds the rotation's order " + std::to_string(mOrder));
+        NIMBUS_THROW(InvalidArgument("sh::ShRotation::apply: order " + std::to_string(n) +
+                                     " exceeds the rotation's order " + std::to_string(mOrder)));
     out.resize(in.size());
     for (int l = 0; l < n; ++l) {
         const int size = 2 * l + 1;
@@ -231,8 +231,8 @@ void rotateZonal(std::span<const double> zonal, const glm::dvec3& axis, std::spa
     const int order = int(zonal.size());
     requireOrder(order, kMaxShOrder, "sh::rotateZonal");
     if (out.size() < std::size_t(coefficientCount(order)))
-        throw InvalidArgument("sh::rotateZonal: out: expected " + std::to_string(coefficientCount(order)) +
-                              " values, got " + std::to_string(out.size()));
+        NIMBUS_THROW(InvalidArgument("sh::rotateZonal: out: expected " + std::to_string(coefficientCount(order)) +
+                                     " values, got " + std::to_string(out.size())));
     evalBasis(order, axis, out);
     for (int l = 0; l < order; ++l) {
         const double s = std::sqrt(4.0 * std::numbers::pi / (2.0 * l + 1.0)) * zonal[std::size_t(l)];

@@ -12,7 +12,7 @@ namespace nimbus::sh {
 std::vector<double> windowWeights(WindowKind kind, double width, int order) {
     requireOrder(order, kMaxShOrder, "sh::windowWeights");
     if (!(width > 0.0) || !std::isfinite(width))
-        throw InvalidArgument("sh::windowWeights: width: expected a finite value > 0");
+        NIMBUS_THROW(InvalidArgument("sh::windowWeights: width: expected a finite value > 0"));
     std::vector<double> w(std::size_t(order), 0.0);
     for (int l = 0; l < order; ++l) {
         if (l >= width) break;
@@ -31,7 +31,7 @@ std::vector<double> heatKernelWeights(double lambda, int order) {
 }
 
 std::vector<glm::dvec3> fibonacciSphere(int count) {
-    if (count < 1) throw InvalidArgument("sh::fibonacciSphere: count: expected >= 1");
+    if (count < 1) NIMBUS_THROW(InvalidArgument("sh::fibonacciSphere: count: expected >= 1"));
     std::vector<glm::dvec3> dirs(static_cast<std::size_t>(count));
     const double golden = std::numbers::pi * (3.0 - std::sqrt(5.0));
     for (int k = 0; k < count; ++k) {
@@ -57,8 +57,8 @@ double minimumOnDirections(int order, std::span<const double> coeffs, std::span<
 NonNegativeWindow windowNonNegative(const RadianceSH& sh, std::span<const glm::dvec3> dirs) {
     for (int c = 0; c < 3; ++c)
         if (sh[0][c] < 0.0)
-            throw InvalidArgument("sh::windowNonNegative: coefficient 0, channel " + std::to_string(c) +
-                                  ": expected a non-negative mean, got " + std::to_string(sh[0][c]));
+            NIMBUS_THROW(InvalidArgument("sh::windowNonNegative: coefficient 0, channel " + std::to_string(c) +
+                                         ": expected a non-negative mean, got " + std::to_string(sh[0][c])));
     const int order = sh.order();
     auto ok = [&](double lambda) {
         const RadianceSH w = applyWindow(sh, heatKernelWeights(lambda, order));

@@ -88,6 +88,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -278,12 +279,24 @@ void coefficientRange(const ProbeField& field, const std::size_t* cell, int coun
 /// Writing a .nprobe file: writeProbeFile in nimbus/lattice/probe_file_writer.h.
 /// Version 1 files have no runtime lights, version 2 files no levels, versions 1 to 4 no sky
 /// layer, versions 1 to 5 no sphere or rect runtime lights; a field is written as the oldest
-/// version that holds it, so that older readers read it. Reads versions 1 to 6.
+/// version that holds it, so that older readers read it. Reads versions 1 to 8.
 /// Reads and fully validates a .nprobe file (magic, version, sizes, bounds, checksum).
 /// Throws nimbus::FileError naming the file and the section that is wrong.
 ProbeField readProbeFile(const std::filesystem::path& path);
 /// The same from bytes in memory (`name` is used in messages).
 ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string& name);
+
+/// What the exception-free readers return: the field, or the message the throwing ones throw.
+struct ParseResult {
+    std::optional<ProbeField> field;
+    std::string error;
+    explicit operator bool() const { return field.has_value(); }
+};
+/// readProbeFile and parseProbeFile without throwing (they are these, then a throw): builds
+/// with -fno-exceptions. Only running out of memory escapes (std::bad_alloc, or termination
+/// without exceptions).
+ParseResult tryReadProbeFile(const std::filesystem::path& path);
+ParseResult tryParseProbeFile(std::span<const std::uint8_t> bytes, const std::string& name);
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& field);
 
 /// FNV-1a 64-bit hash (the file checksum; nimbus/core/checksum.h).

@@ -23,6 +23,9 @@
 //
 // Loading also takes bytes in memory (fromBytes), and has exception-free forms (tryLoad,
 // tryFromBytes) that return the message instead; nimbus_runtime.h is the same as a C API.
+// The library builds with -fno-exceptions -fno-rtti: there the try* loaders are the way to
+// load, and a broken precondition (the throws documented below) terminates with its message
+// (docs/runtime.md, "Without exceptions or RTTI").
 //
 // Thread-safety: every query is const and may run on many threads at once; the only mutators,
 // setFallback() and relightSky(), must not run concurrently with queries.

@@ -32,6 +32,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -78,20 +79,27 @@ private:
 /// Largest input file nimbus reads whole into memory.
 inline constexpr std::uintmax_t kMaxInputFileBytes = std::uintmax_t(1) << 34; // 16 GiB
 
-/// FileError naming `path` unless it is a regular file of at most `maxBytes` (a device such
-/// as /dev/zero, a FIFO or a folder would be read forever or not at all). `what` names the
-/// file's kind with its article ("a scene JSON file"). Returns its size.
-inline std::uintmax_t requireRegularFile(const std::filesystem::path& path, const std::string& what,
-                                         std::uintmax_t maxBytes = kMaxInputFileBytes) {
+/// Why `path` is not a regular file of at most `maxBytes` (a device such as /dev/zero, a
+/// FIFO or a folder would be read forever or not at all), or "" when it is; `what` names the
+/// file's kind with its article ("a scene JSON file"). Does not throw (but for bad_alloc).
+inline std::string regularFileProblem(const std::filesystem::path& path, const std::string& what,
+                                      std::uintmax_t maxBytes = kMaxInputFileBytes) {
     std::error_code ec;
     const auto status = std::filesystem::status(path, ec);
-    if (ec || !std::filesystem::exists(status)) throw FileError(path.string() + ": no such file (cannot open " + what + ")");
-    if (!std::filesystem::is_regular_file(status))
-        throw FileError(path.string() + ": expected " + what + ", got something else (a folder or a device)");
+    if (ec || !std::filesystem::exists(status)) return path.string() + ": no such file (cannot open " + what + ")";
+    if (!std::filesystem::is_regular_file(status)) return path.string() + ": expected " + what + ", got something else (a folder or a device)";
     const std::uintmax_t size = std::filesystem::file_size(path, ec);
-    if (ec || size > maxBytes)
-        throw FileError(path.string() + ": expected " + what + " of at most " + std::to_string(maxBytes) + " bytes, got " + std::to_string(size));
-    return size;
+    if (ec || size > maxBytes) return path.string() + ": expected " + what + " of at most " + std::to_string(maxBytes) + " bytes, got " + std::to_string(size);
+    return {};
+}
+
+/// FileError naming `path` unless it is a regular file of at most `maxBytes` (see
+/// regularFileProblem). Returns its size.
+inline std::uintmax_t requireRegularFile(const std::filesystem::path& path, const std::string& what,
+                                         std::uintmax_t maxBytes = kMaxInputFileBytes) {
+    if (std::string problem = regularFileProblem(path, what, maxBytes); !problem.empty()) NIMBUS_THROW(FileError(problem));
+    std::error_code ec;
+    return std::filesystem::file_size(path, ec);
 }
 
 /// The last `n` bytes of a file (fewer when it is shorter; empty when it cannot be read): how
@@ -109,51 +117,70 @@ inline std::string fileTail(const std::filesystem::path& path, std::size_t n) {
 /// The 12-byte IEND chunk every finished PNG ends with.
 inline constexpr std::string_view kPngTrailer{"\0\0\0\0IEND\xae\x42\x60\x82", 12};
 
-/// The whole file; FileError naming it (and `what` it should be) when it cannot be opened.
-inline std::vector<std::uint8_t> readFileBytes(const std::filesystem::path& path, const std::string& what) {
-    requireRegularFile(path, "the " + what + " file");
+/// The whole file into `out`; false with the message in `error` (naming the file and `what`
+/// it should be) when it cannot be read. Does not throw (but for bad_alloc).
+inline bool tryReadFileBytes(const std::filesystem::path& path, const std::string& what, std::vector<std::uint8_t>& out, std::string& error) {
+    error = regularFileProblem(path, "the " + what + " file");
+    if (!error.empty()) return false;
     std::ifstream s(path, std::ios::binary);
-    if (!s) throw FileError(path.string() + ": cannot open the " + what + " file");
-    return std::vector<std::uint8_t>(std::istreambuf_iterator<char>(s), std::istreambuf_iterator<char>());
+    if (!s) {
+        error = path.string() + ": cannot open the " + what + " file";
+        return false;
+    }
+    out.assign(std::istreambuf_iterator<char>(s), std::istreambuf_iterator<char>());
+    return true;
 }
 
-class ByteReader {
+/// The whole file; FileError naming it (and `what` it should be) when it cannot be opened.
+inline std::vector<std::uint8_t> readFileBytes(const std::filesystem::path& path, const std::string& what) {
+    std::vector<std::uint8_t> bytes;
+    std::string error;
+    if (!tryReadFileBytes(path, what, bytes, error)) NIMBUS_THROW(FileError(error));
+    return bytes;
+}
+
+/// A bounds-checked reader that does not throw: the first failure is kept (error(), naming
+/// the file), and from then on need() fails, get() returns zero and floats() reads nothing,
+/// so a parser can test ok() after a group of reads, or `return r.fail(…)` at a check.
+class CheckedReader {
 public:
     /// Reads `bytes` (which must outlive the reader); `name` (the file) starts every message.
-    ByteReader(std::span<const std::uint8_t> bytes, std::string name) : mBytes(bytes), mName(std::move(name)) {}
+    CheckedReader(std::span<const std::uint8_t> bytes, std::string name) : mBytes(bytes), mName(std::move(name)) {}
 
-    [[noreturn]] void fail(const std::string& what) const { throw FileError(mName + ": " + what); }
-    /// FileError "<section>: truncated …" unless `n` more bytes remain.
-    void need(std::size_t n, const char* section) const {
+    /// Keeps "<name>: <what>" unless a failure is already kept; returns false.
+    bool fail(const std::string& what) {
+        if (mError.empty()) mError = mName + ": " + what;
+        return false;
+    }
+    bool ok() const { return mError.empty(); }
+    explicit operator bool() const { return ok(); }
+    const std::string& error() const { return mError; }
+    const std::string& name() const { return mName; }
+
+    /// Fails with "<section>: truncated …" unless `n` more bytes remain.
+    bool need(std::size_t n, const char* section) {
+        if (!ok()) return false;
         if (mBytes.size() - mPos < n)
-            fail(std::string(section) + ": truncated (expected " + std::to_string(n) + " more bytes at offset " + std::to_string(mPos) +
-                 ", the file has " + std::to_string(mBytes.size()) + ")");
+            return fail(std::string(section) + ": truncated (expected " + std::to_string(n) + " more bytes at offset " + std::to_string(mPos) +
+                        ", the file has " + std::to_string(mBytes.size()) + ")");
+        return true;
     }
-    /// Checks the 8-byte magic at the start and moves past it.
-    void requireMagic(std::string_view magic, const std::string& expected) {
-        need(magic.size(), "header");
-        if (std::memcmp(mBytes.data(), magic.data(), magic.size()) != 0)
-            fail("magic: expected " + std::string(magic.substr(0, magic.find('\0'))) + " (" + expected + ")");
-        mPos = magic.size();
-    }
-
     template <typename T>
     T get(const char* section) {
-        static_assert(detail::kBinaryValue<T>, "ByteReader::get: not a value of the nimbus binary encoding");
-        need(sizeof(T), section);
+        static_assert(detail::kBinaryValue<T>, "CheckedReader::get: not a value of the nimbus binary encoding");
+        if (!need(sizeof(T), section)) return T{};
         detail::BinaryBits<T> bits = 0;
         for (std::size_t i = 0; i < sizeof(T); ++i) bits |= detail::BinaryBits<T>(mBytes[mPos + i]) << (8 * i);
         mPos += sizeof(T);
         return std::bit_cast<T>(bits);
     }
-    template <typename T>
-    void get(T& v, const char* section = "data") {
-        v = get<T>(section);
-    }
-    void floats(std::vector<float>& out, std::size_t n, const char* section) {
-        need(n * 4, section);
+    bool floats(std::vector<float>& out, std::size_t n, const char* section) {
+        if (n > std::numeric_limits<std::size_t>::max() / 4)
+            return fail(std::string(section) + ": truncated (expected " + std::to_string(n) + " floats at offset " + std::to_string(mPos) + ")");
+        if (!need(n * 4, section)) return false;
         out.resize(n);
         for (std::size_t i = 0; i < n; ++i) out[i] = get<float>(section);
+        return true;
     }
 
     /// True when the last 8 bytes are the FNV-1a 64 checksum of the rest.
@@ -163,12 +190,6 @@ public:
         for (std::size_t i = 0; i < 8; ++i) stored |= std::uint64_t(mBytes[mBytes.size() - 8 + i]) << (8 * i);
         return fnv1a64(mBytes.data(), mBytes.size() - 8) == stored;
     }
-    /// FileError unless the file is exactly `want` bytes (for `forWhat`) with a matching checksum.
-    void requireSizeAndChecksum(std::size_t want, const std::string& forWhat) const {
-        if (mBytes.size() != want)
-            fail("size: expected " + std::to_string(want) + " bytes for " + forWhat + ", got " + std::to_string(mBytes.size()));
-        if (!checksumMatches()) fail("checksum: mismatch (the file is corrupted or truncated)");
-    }
 
     std::size_t position() const { return mPos; }
     void seek(std::size_t pos) { mPos = pos; }
@@ -177,8 +198,60 @@ public:
 
 private:
     std::span<const std::uint8_t> mBytes;
-    std::string mName;
+    std::string mName, mError;
     std::size_t mPos = 0;
+};
+
+/// The same reader, throwing FileError (the kept message) at the first failure.
+class ByteReader {
+public:
+    /// Reads `bytes` (which must outlive the reader); `name` (the file) starts every message.
+    ByteReader(std::span<const std::uint8_t> bytes, std::string name) : mIn(bytes, std::move(name)) {}
+
+    [[noreturn]] void fail(const std::string& what) const { NIMBUS_THROW(FileError(mIn.name() + ": " + what)); }
+    /// FileError "<section>: truncated …" unless `n` more bytes remain.
+    void need(std::size_t n, const char* section) {
+        if (!mIn.need(n, section)) throwKept();
+    }
+    /// Checks the 8-byte magic at the start and moves past it.
+    void requireMagic(std::string_view magic, const std::string& expected) {
+        need(magic.size(), "header");
+        if (std::memcmp(mIn.bytes().data(), magic.data(), magic.size()) != 0)
+            fail("magic: expected " + std::string(magic.substr(0, magic.find('\0'))) + " (" + expected + ")");
+        mIn.seek(magic.size());
+    }
+
+    template <typename T>
+    T get(const char* section) {
+        const T v = mIn.get<T>(section);
+        if (!mIn) throwKept();
+        return v;
+    }
+    template <typename T>
+    void get(T& v, const char* section = "data") {
+        v = get<T>(section);
+    }
+    void floats(std::vector<float>& out, std::size_t n, const char* section) {
+        if (!mIn.floats(out, n, section)) throwKept();
+    }
+
+    /// True when the last 8 bytes are the FNV-1a 64 checksum of the rest.
+    bool checksumMatches() const { return mIn.checksumMatches(); }
+    /// FileError unless the file is exactly `want` bytes (for `forWhat`) with a matching checksum.
+    void requireSizeAndChecksum(std::size_t want, const std::string& forWhat) const {
+        if (size() != want) fail("size: expected " + std::to_string(want) + " bytes for " + forWhat + ", got " + std::to_string(size()));
+        if (!checksumMatches()) fail("checksum: mismatch (the file is corrupted or truncated)");
+    }
+
+    std::size_t position() const { return mIn.position(); }
+    void seek(std::size_t pos) { mIn.seek(pos); }
+    std::size_t size() const { return mIn.size(); }
+    std::span<const std::uint8_t> bytes() const { return mIn.bytes(); }
+
+private:
+    [[noreturn]] void throwKept() const { NIMBUS_THROW(FileError(mIn.error())); }
+
+    CheckedReader mIn;
 };
 
 } // namespace nimbus

@@ -22,8 +22,8 @@ void requireFiniteOutput(const Values& values, const std::string& output, const 
     std::size_t i = 0;
     for (const auto v : values) {
         if (!std::isfinite(v))
-            throw FileError(output + ": " + what + ": value " + std::to_string(i) + " is " + formatNumber(double(v)) +
-                            ": expected finite values (the inputs' magnitudes overflow 32-bit floats; nothing was written)");
+            NIMBUS_THROW(FileError(output + ": " + what + ": value " + std::to_string(i) + " is " + formatNumber(double(v)) +
+                                   ": expected finite values (the inputs' magnitudes overflow 32-bit floats; nothing was written)"));
         ++i;
     }
 }

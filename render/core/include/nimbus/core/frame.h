@@ -64,7 +64,7 @@ inline ViewFrame lookAt(const glm::dvec3& eye, const glm::dvec3& target, const c
     const glm::dvec3 d = target - eye;
     const double len = glm::length(d);
     if (!(len > 0.0) || !std::isfinite(len))
-        throw InvalidArgument(std::string(who) + ": camera: expected distinct, finite eye and target points");
+        NIMBUS_THROW(InvalidArgument(std::string(who) + ": camera: expected distinct, finite eye and target points"));
     ViewFrame v;
     v.forward = d / len;
     const glm::dvec3 hint = std::abs(v.forward.y) > 0.999 ? glm::dvec3(0, 0, -1) : glm::dvec3(0, 1, 0);
