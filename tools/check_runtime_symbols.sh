@@ -4,9 +4,13 @@
 # header-only) must hold none of the POSIX-only C functions below. ISO C and C++ library
 # functions are fine, and so are the pthread_* calls libstdc++'s own headers make (std::mutex,
 # std::call_once): those are the standard library's, ported with it.
-#   tools/check_runtime_symbols.sh BUILD_DIR
+# With --no-exceptions (a build with -fno-exceptions -fno-rtti), it also checks that nimbus's
+# code throws and catches nothing (no __cxa_throw, __cxa_begin_catch) and emits no type
+# information of its own; the standard library's std::__throw_* helpers are its own business.
+#   tools/check_runtime_symbols.sh BUILD_DIR [--no-exceptions]
 set -euo pipefail
-build=${1:?usage: tools/check_runtime_symbols.sh BUILD_DIR}
+build=${1:?usage: tools/check_runtime_symbols.sh BUILD_DIR [--no-exceptions]}
+noexcept=${2:-}
 posix='open open64 openat close read write pread pwrite lseek lseek64 fsync fdatasync ftruncate
        getpid getppid kill fork vfork execl execv execve execvp waitpid wait access faccessat
        sysconf stat stat64 fstat fstat64 lstat lstat64 __xstat __fxstat __lxstat mmap mmap64 munmap
@@ -24,6 +28,21 @@ for lib in runtime lattice sh; do
       status=1
     fi
   done
+  if [ "$noexcept" = --no-exceptions ]; then
+    for f in __cxa_throw __cxa_rethrow __cxa_begin_catch __cxa_allocate_exception; do
+      if grep -qx "$f" <<<"$undefined"; then
+        echo "check_runtime_symbols: $a uses exceptions ($f) in a build without them" >&2
+        status=1
+      fi
+    done
+    if nm -C "$a" 2>/dev/null | grep -q " [VRDW] typeinfo for nimbus::"; then
+      echo "check_runtime_symbols: $a emits type information in a build without RTTI" >&2
+      status=1
+    fi
+  fi
 done
-[ $status -eq 0 ] && echo "check_runtime_symbols: libnimbus_{runtime,lattice,sh}.a call no POSIX function"
+if [ $status -eq 0 ]; then
+  echo "check_runtime_symbols: libnimbus_{runtime,lattice,sh}.a call no POSIX function"
+  [ "$noexcept" = --no-exceptions ] && echo "check_runtime_symbols: and throw, catch and describe no type"
+fi
 exit $status

@@ -8,8 +8,10 @@
 #      package hidden from CMake, built from GLM and a compiler, its fuzz corpus replayed, its
 #      kernel test run, an outside consumer built against its install, and its libraries
 #      checked for POSIX calls; then the same under ThreadSanitizer (build-runtime-tsan/), with
-#      its scalar path (build-runtime-scalar/), with clang (build-runtime-clang/) and
-#      cross-compiled for aarch64 with its tests under qemu (build-aarch64/);
+#      its scalar path (build-runtime-scalar/), with clang (build-runtime-clang/), without
+#      exceptions or RTTI (build-runtime-noexcept/: -fno-exceptions -fno-rtti, and checked to
+#      throw and catch nothing) and cross-compiled for aarch64 with its tests under qemu
+#      (build-aarch64/);
 #   5. libFuzzer for 60 s in all (tools/fuzz.sh, clang): the .nprobe loader (build-fuzz/), then
 #      the scene, field, image and cloud-medium loaders (build-fuzz-libs/).
 # Ends with ctest's summary line; exits non-zero on the first failure.
@@ -63,6 +65,13 @@ cmake -S . -B build-runtime-clang -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_R
       -DCMAKE_C_COMPILER=clang-14 -DCMAKE_CXX_COMPILER=clang++-14 --no-warn-unused-cli "${hidden[@]}" >/dev/null
 cmake --build build-runtime-clang -j "$jobs"
 ctest --test-dir build-runtime-clang --output-on-failure -j "$jobs"
+
+echo "== The runtime alone without exceptions or RTTI, as engines build it (build-runtime-noexcept/)"
+cmake -S . -B build-runtime-noexcept -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME_ONLY=ON \
+      "-DCMAKE_CXX_FLAGS=-fno-exceptions -fno-rtti" --no-warn-unused-cli "${hidden[@]}" >/dev/null
+cmake --build build-runtime-noexcept -j "$jobs"
+ctest --test-dir build-runtime-noexcept --output-on-failure -j "$jobs"
+bash tools/check_runtime_symbols.sh build-runtime-noexcept --no-exceptions
 
 echo "== The runtime alone for aarch64, its tests under qemu (build-aarch64/)"
 cmake -S . -B build-aarch64 -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME_ONLY=ON \
