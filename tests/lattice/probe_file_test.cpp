@@ -398,7 +398,7 @@ TEST(ProbeFile, SkyLayerRoundTripsAndIsValidated) {
     // Relighting: baked + (scale − 1) · sky on every level, from the SH as baked; refused
     // without a sky layer or for a negative or non-finite scale.
     lattice::ProbeField relit = back;
-    const std::vector<std::vector<float>> baked = lattice::levelSH(back);
+    const Array<Array<float>> baked = lattice::levelSH(back);
     lattice::relightSky(relit, baked, glm::vec3(2.0f, 0.5f, 1.0f));
     lattice::relightSky(relit, baked, glm::vec3(3.0f, 0.0f, 1.0f)); // from the baked SH, not the last relight
     for (std::size_t k = 0; k < 2; ++k)

@@ -3,6 +3,7 @@
 // aarch64 cross build runs it under qemu, the clang build natively).
 #include "probe_builders.h"
 
+#include <nimbus/core/allocator.h>
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
@@ -13,10 +14,13 @@
 
 #include <glm/geometric.hpp>
 
+#include <algorithm>
 #include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
+#include <new>
 #include <string>
 #include <thread>
 #include <vector>
@@ -195,6 +199,64 @@ TEST(Runtime, LoadsFromMemoryAndWithoutExceptions) {
 #if NIMBUS_EXCEPTIONS
     EXPECT_EQ(missing.error, thrownBy([] { (void)runtime::ProbeVolume::load("/nonexistent/level.nprobe"); }));
 #endif
+}
+
+// A caller-supplied allocator (nimbus/core/allocator.h): a counting arena sees every array of
+// a loaded volume — at least the bytes the volume reports holding, the light list (std::vector
+// of names) aside, of which this field has none — gets every block back when the volume goes,
+// and the volume samples bit for bit as one from the default heap. Changing the allocator is
+// refused while its memory is held; an allocator that refuses a block fails the load with a
+// message, not a crash.
+namespace {
+struct Arena {
+    std::size_t held = 0, peak = 0, blocks = 0, limit = ~std::size_t(0);
+};
+void* arenaAllocate(std::size_t bytes, std::size_t alignment, void* user) {
+    Arena& a = *static_cast<Arena*>(user);
+    if (a.held + bytes > a.limit) return nullptr;
+    a.held += bytes;
+    a.peak = std::max(a.peak, a.held);
+    ++a.blocks;
+    return ::operator new(bytes, std::align_val_t(alignment));
+}
+void arenaDeallocate(void* memory, std::size_t bytes, std::size_t alignment, void* user) {
+    static_cast<Arena*>(user)->held -= bytes;
+    ::operator delete(memory, std::align_val_t(alignment));
+}
+} // namespace
+
+TEST(Runtime, ProbeDataComesFromTheCallersAllocator) {
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(syntheticField(3, {9, 6, 5}, 11));
+    const std::size_t before = heldBytes(); // what this process's other objects hold (none expected)
+    ASSERT_EQ(before, 0u) << "a test left probe data alive";
+    std::vector<glm::vec3> expected;
+    const glm::vec3 points[] = {{0.3f, 0.2f, 0.1f}, {1.7f, 1.1f, 0.9f}, {3.9f, 2.4f, 1.9f}};
+    {
+        const runtime::ProbeVolume plain = runtime::ProbeVolume::fromBytes(bytes);
+        for (const glm::vec3& p : points) expected.push_back(plain.irradiance(p, {0.0f, 0.6f, 0.8f}));
+    }
+    Arena arena;
+    ASSERT_TRUE(setAllocator({arenaAllocate, arenaDeallocate, &arena}));
+    {
+        runtime::LoadResult loaded = runtime::ProbeVolume::tryFromBytes(bytes, "pak:level");
+        ASSERT_TRUE(loaded) << loaded.error;
+        EXPECT_GT(arena.blocks, 10u);
+        EXPECT_EQ(arena.held, heldBytes());
+        EXPECT_GE(arena.held, loaded.volume->bytes());
+        for (std::size_t i = 0; i < std::size(points); ++i) EXPECT_EQ(loaded.volume->irradiance(points[i], {0.0f, 0.6f, 0.8f}), expected[i]) << i;
+        EXPECT_FALSE(setAllocator({})) << "refused while the arena's blocks are held";
+        EXPECT_FALSE(setAllocator({arenaAllocate, nullptr, &arena})) << "one function alone";
+    }
+    EXPECT_EQ(arena.held, 0u);
+    EXPECT_EQ(heldBytes(), 0u);
+#if NIMBUS_EXCEPTIONS
+    arena.limit = arena.peak / 2; // an arena too small for the volume
+    const runtime::LoadResult refused = runtime::ProbeVolume::tryFromBytes(bytes, "pak:level");
+    EXPECT_FALSE(refused);
+    EXPECT_EQ(refused.error.rfind("pak:level: out of memory", 0), 0u) << refused.error;
+    EXPECT_EQ(arena.held, 0u) << "a failed load gives back what it took";
+#endif
+    EXPECT_TRUE(setAllocator({}));
 }
 
 // Hot reload (nimbus/runtime/volume_slot.h): four threads sample through the slot while the

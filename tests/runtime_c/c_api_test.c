@@ -1,6 +1,7 @@
 /* The runtime's C API (nimbus_runtime.h) from a C99 consumer: a volume loaded from a path and
  * from memory samples the same bits; the batch equals single queries; every failure returns a
- * code or NULL and leaves a message naming what was wrong. Usage: c_api_test FILE.nprobe
+ * code or NULL and leaves a message naming what was wrong; the probe data's memory comes
+ * from the allocator set. Usage: c_api_test FILE.nprobe
  * (a valid file: the fuzz seed corpus's first). Exits 0 when every check passes. */
 #include <nimbus_runtime.h>
 
@@ -20,6 +21,23 @@ static int failures = 0;
             ++failures;                                    \
         }                                                  \
     } while (0)
+
+/* A counting allocator over malloc, as an engine's would be (malloc's alignment suffices for
+ * the probe data's, at most 8; a larger one is refused). */
+typedef struct { size_t held, blocks; } Counter;
+static void* countedAllocate(size_t bytes, size_t alignment, void* user) {
+    Counter* c = (Counter*)user;
+    void* p;
+    if (alignment > 16) return NULL;
+    p = malloc(bytes);
+    if (p) c->held += bytes, ++c->blocks;
+    return p;
+}
+static void countedFree(void* memory, size_t bytes, size_t alignment, void* user) {
+    (void)alignment;
+    ((Counter*)user)->held -= bytes;
+    free(memory);
+}
 
 static unsigned char* readAll(const char* path, size_t* size) {
     FILE* f = fopen(path, "rb");
@@ -46,6 +64,7 @@ int main(int argc, char** argv) {
     size_t size = 0, i;
     enum { N = 37 };
     float px[N], py[N], pz[N], nx[N], ny[N], nz[N], r[N], g[N], b[N], sh[3 * 64], tiny[3];
+    Counter counter = {0, 0};
     const unsigned char garbage[16] = {'n', 'o', 't', ' ', 'a', ' ', 'p', 'r', 'o', 'b', 'e', 0, 0, 0, 0, 0};
 
     if (argc != 2) {
@@ -55,6 +74,8 @@ int main(int argc, char** argv) {
     nimbus_sample_options_default(&o);
     CHECK(o.gradients == 1 && o.leak_aware == 1 && o.outside == NIMBUS_OUTSIDE_CLAMP && o.layer == NIMBUS_LAYER_TOTAL, "the C++ defaults");
 
+    CHECK(nimbus_set_allocator(countedAllocate, NULL, &counter) != 0, "one function alone is refused");
+    CHECK(nimbus_set_allocator(countedAllocate, countedFree, &counter) == 0, "%s", nimbus_last_error());
     fromPath = nimbus_volume_load(argv[1]);
     CHECK(fromPath != NULL, "%s", nimbus_last_error());
     bytes = readAll(argv[1], &size);
@@ -66,6 +87,10 @@ int main(int argc, char** argv) {
     CHECK(nimbus_volume_order(fromPath) >= 1 && nimbus_volume_order(fromPath) == nimbus_volume_order(fromMemory), "order %d",
           nimbus_volume_order(fromPath));
     CHECK(nimbus_volume_bytes(fromPath) > 0, "bytes");
+    CHECK(counter.blocks > 0 && counter.held == nimbus_held_bytes() && counter.held >= 2 * nimbus_volume_bytes(fromPath),
+          "both volumes' arrays come from the allocator: %u bytes held, %u each", (unsigned)counter.held, (unsigned)nimbus_volume_bytes(fromPath));
+    CHECK(nimbus_set_allocator(NULL, NULL, NULL) != 0 && strstr(nimbus_last_error(), "bytes from the current allocator are held") != NULL,
+          "changing the allocator while its memory is held is refused: %s", nimbus_last_error());
 
     /* Points around the seed's lattice (a few metres of it), normals of every kind. */
     for (i = 0; i < N; ++i) {
@@ -117,6 +142,8 @@ int main(int argc, char** argv) {
     nimbus_volume_free(fromPath);
     nimbus_volume_free(fromMemory);
     nimbus_volume_free(NULL);
+    CHECK(counter.held == 0 && nimbus_held_bytes() == 0, "every block went back: %u bytes held", (unsigned)counter.held);
+    CHECK(nimbus_set_allocator(NULL, NULL, NULL) == 0, "%s", nimbus_last_error());
 
     CHECK(nimbus_volume_load("/nonexistent/level.nprobe") == NULL, "a missing file");
     CHECK(strstr(nimbus_last_error(), "/nonexistent/level.nprobe") != NULL, "the message names it: %s", nimbus_last_error());

@@ -18,10 +18,10 @@ namespace nimbus::bake {
 namespace {
 
 // The first m of every n-coefficient block of `values` (`per` floats a coefficient).
-std::vector<float> firstCoefficients(const std::vector<float>& values, std::size_t n, std::size_t m, std::size_t per) {
+Array<float> firstCoefficients(const Array<float>& values, std::size_t n, std::size_t m, std::size_t per) {
     if (values.empty()) return {};
     const std::size_t probes = values.size() / (n * per);
-    std::vector<float> out(probes * m * per);
+    Array<float> out(probes * m * per);
     for (std::size_t i = 0; i < probes; ++i)
         std::copy_n(values.begin() + std::ptrdiff_t(i * n * per), m * per, out.begin() + std::ptrdiff_t(i * m * per));
     return out;

@@ -38,10 +38,10 @@ constexpr std::uint32_t kHeaderBytes = 8 + 4 * 4 + 8 * 4 + 4 * 3 + 4 * 3;
 
 } // namespace
 
-void ProbeField::allocate(const std::vector<glm::ivec3>& allocated) {
+void ProbeField::allocate(std::span<const glm::ivec3> allocated) {
     const glm::ivec3 bd = layout.brickDims();
     brickTable.assign(std::size_t(bd.x) * std::size_t(bd.y) * std::size_t(bd.z), -1);
-    bricks = allocated;
+    bricks.assign(allocated.begin(), allocated.end());
     for (std::size_t s = 0; s < bricks.size(); ++s) {
         const glm::ivec3 b = bricks[s];
         brickTable[LatticeLayout::brickIndex(b, bd)] = std::int32_t(s);
@@ -157,7 +157,7 @@ namespace {
 // Versions 1–3 kept 2×2 quadrants a face: each of today's bins takes the mean of the moments
 // of the quadrants its area covers (4×4 directions through it), so a middle bin averages two
 // quadrants and the centre four.
-void spreadLegacyDistances(std::vector<float>& distances, std::size_t probes) {
+void spreadLegacyDistances(Array<float>& distances, std::size_t probes) {
     static const std::vector<std::vector<int>> cover = [] {
         std::vector<std::vector<int>> c(kDistanceBins);
         constexpr int k = kDistanceBinsPerEdge, m = 4;
@@ -171,7 +171,7 @@ void spreadLegacyDistances(std::vector<float>& distances, std::size_t probes) {
                         }
         return c;
     }();
-    std::vector<float> out(probes * kDistanceBins * 2);
+    Array<float> out(probes * kDistanceBins * 2);
     for (std::size_t i = 0; i < probes; ++i)
         for (int bin = 0; bin < kDistanceBins; ++bin) {
             double m1 = 0.0, m2 = 0.0;
@@ -308,7 +308,7 @@ bool readBricks(CheckedReader& r, ProbeField& f, std::uint32_t brickCount, const
 // statistic would make every sample near that probe NaN. Relocation offsets are bounded by
 // `maxOffset` (level 0's spacing: a finer level reuses the coarser levels' probes).
 bool validateValues(CheckedReader& r, const ProbeField& f, const std::string& at, double maxOffset, std::uint8_t knownFlags) {
-    auto finite = [&](const std::vector<float>& values, const char* section) {
+    auto finite = [&](const Array<float>& values, const char* section) {
         for (std::size_t i = 0; i < values.size(); ++i)
             if (!std::isfinite(values[i])) return r.fail(at + section + ": value " + std::to_string(i) + ": expected a finite number");
         return true;
@@ -524,13 +524,13 @@ ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string
     return std::move(*parsed.field);
 }
 
-std::vector<std::vector<float>> levelSH(const ProbeField& field) {
-    std::vector<std::vector<float>> out;
+Array<Array<float>> levelSH(const ProbeField& field) {
+    Array<Array<float>> out;
     for (std::size_t k = 0; k <= field.levels.size(); ++k) out.push_back(field.level(k).sh);
     return out;
 }
 
-void relightSky(ProbeField& field, const std::vector<std::vector<float>>& baked, const glm::vec3& scale) {
+void relightSky(ProbeField& field, const Array<Array<float>>& baked, const glm::vec3& scale) {
     if (!field.hasSky) NIMBUS_THROW(InvalidArgument("relightSky: the field has no sky layer (bake it with the environment's \"bake\": \"layer\")"));
     for (int c = 0; c < 3; ++c)
         if (!(scale[c] >= 0.0f) || !std::isfinite(scale[c]))
@@ -545,7 +545,7 @@ void relightSky(ProbeField& field, const std::vector<std::vector<float>>& baked,
 }
 
 ParseResult tryReadProbeFile(const std::filesystem::path& path) {
-    std::vector<std::uint8_t> bytes;
+    Array<std::uint8_t> bytes; // through the caller's allocator too (nimbus/core/allocator.h)
     ParseResult result;
     if (!tryReadFileBytes(path, "probe", bytes, result.error)) return result;
     return tryParseProbeFile(bytes, path.string());

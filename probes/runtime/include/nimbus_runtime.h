@@ -82,6 +82,18 @@ int nimbus_volume_set_fallback(nimbus_volume* volume, const float* sh, size_t fl
  * thread's next call into the library. */
 const char* nimbus_last_error(void);
 
+/* Where the probe data's memory comes from (nimbus/core/allocator.h): every array of a loaded
+ * volume, and the file it is read from, is allocated with allocate(bytes, alignment, user) and
+ * released with deallocate(memory, bytes, alignment, user); both NULL restores malloc's
+ * equivalent (operator new). allocate returning NULL fails the load ("out of memory"). Call it
+ * before the first load: it is refused (non-zero, nimbus_last_error()) while memory from the
+ * current functions is held, as each block goes back to the functions that gave it, and must
+ * not run while another thread loads or frees a volume. */
+int nimbus_set_allocator(void* (*allocate)(size_t bytes, size_t alignment, void* user),
+                         void (*deallocate)(void* memory, size_t bytes, size_t alignment, void* user), void* user);
+/* Bytes of probe data held now (from the allocator set, or the default one). */
+size_t nimbus_held_bytes(void);
+
 #ifdef __cplusplus
 }
 #endif

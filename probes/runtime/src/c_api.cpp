@@ -5,6 +5,7 @@
 // memory) stops here too.
 #include <nimbus_runtime.h>
 
+#include <nimbus/core/allocator.h>
 #include <nimbus/core/error.h>
 #include <nimbus/runtime/probe_volume.h>
 
@@ -188,5 +189,21 @@ int nimbus_volume_set_fallback(nimbus_volume* volume, const float* sh, size_t fl
 }
 
 const char* nimbus_last_error(void) { return tLastError.c_str(); }
+
+int nimbus_set_allocator(void* (*allocate)(size_t, size_t, void*), void (*deallocate)(void*, size_t, size_t, void*), void* user) {
+    tLastError.clear();
+    if ((allocate == nullptr) != (deallocate == nullptr)) {
+        setError("nimbus_set_allocator: expected both functions, or neither (the default allocator)");
+        return 1;
+    }
+    if (!nimbus::setAllocator({allocate, deallocate, user})) {
+        setError(("nimbus_set_allocator: refused while " + std::to_string(nimbus::heldBytes()) +
+                  " bytes from the current allocator are held (free every volume first)").c_str());
+        return 1;
+    }
+    return 0;
+}
+
+size_t nimbus_held_bytes(void) { return nimbus::heldBytes(); }
 
 } // extern "C"

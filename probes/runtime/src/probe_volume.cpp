@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <new>
 #include <limits>
 
 namespace nimbus::runtime {
@@ -58,9 +59,9 @@ inline float leakFactor(const lattice::ProbeField& f, std::size_t i, const glm::
 namespace {
 // Per allocated brick of `f`, the slots of the 8 bricks at +(0|1, 0|1, 0|1) (itself first; −1
 // when unallocated or outside).
-std::vector<std::int32_t> brickNeighbours(const lattice::ProbeField& f) {
+Array<std::int32_t> brickNeighbours(const lattice::ProbeField& f) {
     const glm::ivec3 bd = f.layout.brickDims();
-    std::vector<std::int32_t> out(f.bricks.size() * 8);
+    Array<std::int32_t> out(f.bricks.size() * 8);
     for (std::size_t slot = 0; slot < f.bricks.size(); ++slot)
         for (int c = 0; c < 8; ++c) {
             const glm::ivec3 b = f.bricks[slot] + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
@@ -138,7 +139,7 @@ ProbeVolume::ProbeVolume(lattice::ProbeField field) : mField(std::move(field)) {
     const glm::ivec3 cells = glm::max(mField.layout.dims - 1, glm::ivec3(0));
     const std::uint64_t cellCount = std::uint64_t(cells.x) * std::uint64_t(cells.y) * std::uint64_t(cells.z);
     if (!mField.levels.empty() && cellCount > 0 && cellCount <= kMaxPageTable) {
-        std::vector<std::vector<std::uint16_t>> refined(mField.levels.size(), std::vector<std::uint16_t>(cellCount, 0));
+        Array<Array<std::uint16_t>> refined(mField.levels.size(), Array<std::uint16_t>(cellCount, 0));
         for (std::size_t k = 1; k <= mField.levels.size(); ++k) {
             const lattice::ProbeField& l = mField.levels[k - 1];
             for (std::size_t i = 0; i < l.probeCapacity(); ++i) {
@@ -186,9 +187,9 @@ void ProbeVolume::relightSky(const glm::vec3& scale) {
 
 std::size_t ProbeVolume::bytes() const {
     std::size_t neighbours = 0;
-    for (const std::vector<std::int32_t>& t : mBrickNeighbours) neighbours += t.size();
+    for (const Array<std::int32_t>& t : mBrickNeighbours) neighbours += t.size();
     std::size_t baked = 0;
-    for (const std::vector<float>& s : mBakedSH) baked += s.size();
+    for (const Array<float>& s : mBakedSH) baked += s.size();
     return mField.bytes() + sizeof(float) * (mShAtLattice.size() + baked) + sizeof(std::int32_t) * neighbours + sizeof(glm::vec3) * mFallback.size() +
            sizeof(float) * mIrradianceScale.size();
 }
@@ -204,7 +205,7 @@ namespace {
 // (running out of memory) becomes the message too; without, that terminates, as it does in
 // the standard library.
 template <class Parse>
-LoadResult loadWith(Parse&& parse) noexcept {
+LoadResult loadWith([[maybe_unused]] const std::string& name, Parse&& parse) noexcept {
     LoadResult r;
 #if NIMBUS_EXCEPTIONS
     try {
@@ -215,6 +216,9 @@ LoadResult loadWith(Parse&& parse) noexcept {
         else
             r.error = std::move(parsed.error);
 #if NIMBUS_EXCEPTIONS
+    } catch (const std::bad_alloc&) {
+        r.volume.reset();
+        r.error = name + ": out of memory (the allocator refused a block; nimbus/core/allocator.h)";
     } catch (const std::exception& e) {
         r.volume.reset();
         r.error = e.what();
@@ -228,18 +232,18 @@ LoadResult loadWith(Parse&& parse) noexcept {
 } // namespace
 
 LoadResult ProbeVolume::tryLoad(const std::filesystem::path& file) noexcept {
-    return loadWith([&] { return lattice::tryReadProbeFile(file); });
+    return loadWith(file.string(), [&] { return lattice::tryReadProbeFile(file); });
 }
 
 LoadResult ProbeVolume::tryFromBytes(std::span<const std::uint8_t> bytes, const std::string& name) noexcept {
-    return loadWith([&] { return lattice::tryParseProbeFile(bytes, name); });
+    return loadWith(name, [&] { return lattice::tryParseProbeFile(bytes, name); });
 }
 
 void ProbeVolume::setFallback(std::vector<glm::vec3> sh) {
     if (sh.size() != std::size_t(mField.coefficientCount()))
         NIMBUS_THROW(InvalidArgument("ProbeVolume::setFallback: expected " + std::to_string(mField.coefficientCount()) +
                                      " coefficients, got " + std::to_string(sh.size())));
-    mFallback = std::move(sh);
+    mFallback.assign(sh.begin(), sh.end());
 }
 
 struct ProbeVolume::Corners {

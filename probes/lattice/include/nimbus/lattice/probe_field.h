@@ -78,6 +78,7 @@
 // Thread-safety: a ProbeField is a value; concurrent const access is safe.
 #pragma once
 
+#include <nimbus/core/allocator.h>
 #include <nimbus/core/checksum.h>
 #include <nimbus/core/limits.h>
 #include <nimbus/lattice/runtime_light.h>
@@ -88,6 +89,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <initializer_list>
 #include <optional>
 #include <span>
 #include <string>
@@ -151,31 +153,32 @@ public:
 
     /// The finer levels, level k at levels[k − 1] (the file comment); empty for one level.
     /// Each is a ProbeField whose own `levels` is empty.
-    std::vector<ProbeField> levels;
+    Array<ProbeField> levels;
 
     /// Brick b (x + bx·(y + by·z) over brickDims) → slot in the data arrays, or −1.
-    std::vector<std::int32_t> brickTable;
+    Array<std::int32_t> brickTable;
     /// Slot → brick coordinates.
-    std::vector<glm::ivec3> bricks;
+    Array<glm::ivec3> bricks;
 
     // Per probe slot (slot · kProbesPerBrick + local index):
-    std::vector<float> sh;        ///< n² × 3 floats per probe (r, g, b per coefficient)
-    std::vector<float> gradients; ///< n² × 3 (rgb) × 3 (xyz) per probe: [coeff][channel][axis]
-    std::vector<std::uint8_t> flags;
-    std::vector<float> offsets;   ///< 3 per probe [m]
-    std::vector<float> distances; ///< kDistanceBins × 2 (mean, mean of squares) per probe [m, m²]
-    std::vector<float> visibility; ///< runtimeLights.size() per probe, each in [0, 1]
+    Array<float> sh;        ///< n² × 3 floats per probe (r, g, b per coefficient)
+    Array<float> gradients; ///< n² × 3 (rgb) × 3 (xyz) per probe: [coeff][channel][axis]
+    Array<std::uint8_t> flags;
+    Array<float> offsets;   ///< 3 per probe [m]
+    Array<float> distances; ///< kDistanceBins × 2 (mean, mean of squares) per probe [m, m²]
+    Array<float> visibility; ///< runtimeLights.size() per probe, each in [0, 1]
     /// With hasEdgeDistances, runtimeLights.size() per probe: the signed distance from the
     /// probe to the edge of the light's shadow, across the light's direction [m], clamped to ±
     /// this level's spacing (positive lit, negative shadowed; 0 for sphere and rect lights,
     /// which blend their visibility). lattice/runtime_light.h, Note [Shadow edges].
-    std::vector<float> edgeDistance;
+    Array<float> edgeDistance;
     /// With hasSky, n² × 3 floats per probe as `sh`: the part of `sh` that is the environment's
     /// direct light (its radiance over the directions the probe sees it in), as baked.
-    std::vector<float> sky;
+    Array<float> sky;
 
     /// Allocates `allocated` bricks (brick coordinates), zero-filling every array.
-    void allocate(const std::vector<glm::ivec3>& allocated);
+    void allocate(std::span<const glm::ivec3> allocated);
+    void allocate(std::initializer_list<glm::ivec3> allocated) { allocate(std::span<const glm::ivec3>(allocated.begin(), allocated.size())); }
 
     int coefficientCount() const { return order * order; }
     std::size_t probeCapacity() const { return bricks.size() * kProbesPerBrick; }
@@ -315,14 +318,14 @@ inline float relitCoefficient(float sh, float sky, float scale) {
     return float(double(sh) + (double(scale) - 1.0) * double(sky));
 }
 /// Each level's SH (level k at [k]): what relightSky relights from, kept as baked.
-std::vector<std::vector<float>> levelSH(const ProbeField& field);
+Array<Array<float>> levelSH(const ProbeField& field);
 /// Relights `field` (every level) in place under `scale` (RGB) times the sky it was baked
 /// with: each probe's SH becomes baked + (scale − 1) · sky, from `baked` = levelSH() of the
 /// field as baked. Exact where the bake had no bounce (the SH is linear in the sky); with
 /// bounces the sky's bounced light keeps its baked intensity (docs/bake.md "Sky layer").
 /// Throws InvalidArgument when the field has no sky layer, `baked` differs in shape, or a
 /// scale is negative or not finite.
-void relightSky(ProbeField& field, const std::vector<std::vector<float>>& baked, const glm::vec3& scale);
+void relightSky(ProbeField& field, const Array<Array<float>>& baked, const glm::vec3& scale);
 /// The 2×2-quadrant bin of versions 1–3 (cube face × quadrant).
 int legacyDistanceBin(const glm::dvec3& dir);
 

@@ -152,26 +152,26 @@ private:
         glm::ivec3 maxBase{0};  ///< dims − 2
         glm::ivec3 brickDims{1};
     };
-    std::vector<LevelLookup> mLevelLookup;
+    Array<LevelLookup> mLevelLookup;
     /// Per level-0 cell (x + cx·(y + cy·z)), the level all of it samples, or kMixedCell (look
     /// the point up level by level); empty without levels or above kMaxPageTable cells.
     static constexpr std::uint8_t kMixedCell = 0xff;
     static constexpr std::uint64_t kMaxPageTable = 1ull << 22;
-    std::vector<std::uint8_t> mCellLevel;
+    Array<std::uint8_t> mCellLevel;
     /// Level 0's origin and inverse spacing in float, for the page table.
     glm::vec3 mPageOrigin{0.0f};
     float mPageInvSpacing = 1.0f;
-    std::vector<glm::vec3> mFallback;
-    std::vector<float> mIrradianceScale; ///< Â_l per coefficient (clamped cosine, band-wise)
+    Array<glm::vec3> mFallback;
+    Array<float> mIrradianceScale; ///< Â_l per coefficient (clamped cosine, band-wise)
     /// With gradients: per probe, SH − gradient · capture offset (n² × 3 floats), so that the
     /// kernel extrapolates from lattice positions (Note [Batch kernel]).
-    std::vector<float> mShAtLattice;
+    Array<float> mShAtLattice;
     /// With a sky layer: every level's SH as loaded (lattice::levelSH), what relightSky starts from.
-    std::vector<std::vector<float>> mBakedSH;
+    Array<Array<float>> mBakedSH;
     glm::vec3 mSkyScale{1.0f};
     /// Per level, per allocated brick, the slots of the 8 bricks at +(0|1, 0|1, 0|1) (itself
     /// first; −1 when unallocated or outside), so that a cell finds its corners with one lookup.
-    std::vector<std::vector<std::int32_t>> mBrickNeighbours;
+    Array<Array<std::int32_t>> mBrickNeighbours;
 };
 
 /// What the exception-free loaders return: the volume, or the message the throwing ones would

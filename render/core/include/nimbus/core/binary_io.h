@@ -31,7 +31,6 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <limits>
 #include <span>
 #include <string>
@@ -117,9 +116,11 @@ inline std::string fileTail(const std::filesystem::path& path, std::size_t n) {
 /// The 12-byte IEND chunk every finished PNG ends with.
 inline constexpr std::string_view kPngTrailer{"\0\0\0\0IEND\xae\x42\x60\x82", 12};
 
-/// The whole file into `out`; false with the message in `error` (naming the file and `what`
-/// it should be) when it cannot be read. Does not throw (but for bad_alloc).
-inline bool tryReadFileBytes(const std::filesystem::path& path, const std::string& what, std::vector<std::uint8_t>& out, std::string& error) {
+/// The whole file into `out` (a std::vector<std::uint8_t> or nimbus::Array<std::uint8_t>);
+/// false with the message in `error` (naming the file and `what` it should be) when it cannot
+/// be read. Does not throw (but for bad_alloc).
+template <class Bytes>
+bool tryReadFileBytes(const std::filesystem::path& path, const std::string& what, Bytes& out, std::string& error) {
     error = regularFileProblem(path, "the " + what + " file");
     if (!error.empty()) return false;
     std::ifstream s(path, std::ios::binary);
@@ -127,7 +128,14 @@ inline bool tryReadFileBytes(const std::filesystem::path& path, const std::strin
         error = path.string() + ": cannot open the " + what + " file";
         return false;
     }
-    out.assign(std::istreambuf_iterator<char>(s), std::istreambuf_iterator<char>());
+    std::error_code ec;
+    const std::uintmax_t size = std::filesystem::file_size(path, ec); // checked above: at most kMaxInputFileBytes
+    out.resize(std::size_t(size)); // one block, not the doublings of reading to the end
+    s.read(reinterpret_cast<char*>(out.data()), std::streamsize(size));
+    if (ec || s.gcount() != std::streamsize(size) || s.peek() != std::ifstream::traits_type::eof()) {
+        error = path.string() + ": cannot read the " + what + " file (it changed size while being read)";
+        return false;
+    }
     return true;
 }
 
@@ -174,7 +182,9 @@ public:
         mPos += sizeof(T);
         return std::bit_cast<T>(bits);
     }
-    bool floats(std::vector<float>& out, std::size_t n, const char* section) {
+    /// `n` floats into `out` (a std::vector<float> or nimbus::Array<float>), resized to them.
+    template <class Floats>
+    bool floats(Floats& out, std::size_t n, const char* section) {
         if (n > std::numeric_limits<std::size_t>::max() / 4)
             return fail(std::string(section) + ": truncated (expected " + std::to_string(n) + " floats at offset " + std::to_string(mPos) + ")");
         if (!need(n * 4, section)) return false;
@@ -231,7 +241,8 @@ public:
     void get(T& v, const char* section = "data") {
         v = get<T>(section);
     }
-    void floats(std::vector<float>& out, std::size_t n, const char* section) {
+    template <class Floats>
+    void floats(Floats& out, std::size_t n, const char* section) {
         if (!mIn.floats(out, n, section)) throwKept();
     }
 
