@@ -1,7 +1,8 @@
 // Writes the fuzzer's seed corpus: small valid .nprobe files covering the format's options
 // (orders 1–4, with and without gradients and distance statistics, sparse bricks, relocated
 // and filled probes, a one-probe-thick lattice, light layers (sphere and rect ones too), a finer
-// level, a sky layer, shadow-edge distances, version 1 files with the old 2×2 distance bins),
+// level, a sky layer, shadow-edge distances, version 1 files with the old 2×2 distance bins,
+// version 9 files in half floats),
 // plus truncations of one of them.
 // Usage: make_seeds DIR
 #include "probe_builders.h"
@@ -36,6 +37,12 @@ int main(int argc, char** argv) {
                 f.bakeParameters = "{\"seed\": " + std::to_string(variant) + "}";
                 last = nimbus::lattice::serializeProbeFile(f);
                 write(last);
+                { // version 9: the same in half floats
+                    nimbus::lattice::ProbeField half = f;
+                    half.encoding = nimbus::lattice::Encoding::Half;
+                    nimbus::lattice::applyEncoding(half);
+                    write(nimbus::lattice::serializeProbeFile(half));
+                }
                 if (f.hasDistances) { // the same as version 1 wrote it, with 2×2 bins a face
                     std::vector<float> legacy(f.probeCapacity() * nimbus::lattice::kLegacyDistanceBins * 2);
                     for (std::size_t k = 0; k < legacy.size(); ++k) legacy[k] = f.distances[k % f.distances.size()];
@@ -91,6 +98,11 @@ int main(int argc, char** argv) {
                         for (std::size_t i = 0; i < l1.sky.size(); ++i) l1.sky[i] = 0.5f * l1.sh[i];
                     write(nimbus::lattice::serializeProbeFile(spanning));
                     (void)nimbus::lattice::parseProbeFile(nimbus::lattice::serializeProbeFile(spanning), "version 8 seed"); // it is valid
+                    // version 9: every section of it in half floats
+                    spanning.encoding = nimbus::lattice::Encoding::Half;
+                    nimbus::lattice::applyEncoding(spanning);
+                    write(nimbus::lattice::serializeProbeFile(spanning));
+                    (void)nimbus::lattice::parseProbeFile(nimbus::lattice::serializeProbeFile(spanning), "version 9 seed");
                 }
             }
     for (std::size_t cut : {std::size_t(0), std::size_t(7), std::size_t(64), last.size() / 2, last.size() - 1})

@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -120,10 +121,10 @@ TEST(ProbeFile, CorruptedTruncatedAndWrongVersionAreRejected) {
         const std::string msg = error(bad);
         EXPECT_FALSE(msg.empty()) << "truncated to " << len;
     }
-    // A version this nimbus does not read (1 to 8 it does): named.
-    std::vector<std::uint8_t> v9 = good;
-    v9[8] = 9;
-    EXPECT_NE(error(v9).find("version: expected 1 to 8"), std::string::npos) << error(v9);
+    // A version this nimbus does not read (1 to 9 it does): named.
+    std::vector<std::uint8_t> v10 = good;
+    v10[8] = 10;
+    EXPECT_NE(error(v10).find("version: expected 1 to 9"), std::string::npos) << error(v10);
     // Wrong magic.
     std::vector<std::uint8_t> notOurs = good;
     notOurs[0] = 'X';
@@ -502,4 +503,72 @@ TEST(ProbeFile, AreaRuntimeLightsNeedVersionSix) {
     newer[8] = 6;
     rechecksum(newer);
     EXPECT_NE(error(newer).find("expected a sphere or rect light in a version 6 file"), std::string::npos) << error(newer);
+}
+
+// The half encoding (version 9, docs/probe-format.md "Encodings"): every encoded section is
+// within the encoding's stated error of the float field (2⁻¹¹ relative, 2⁻²⁸ of the section's
+// maximum absolute), whatever the units; the file is what applyEncoding leaves in memory, bit
+// for bit, and rewrites to the same bytes; it is half the size of the float sections plus a
+// scale each; and a bad scale, encoding field or half value is refused by name.
+TEST(ProbeFile, HalfEncodingIsVersionNineAndWithinItsBound) {
+    for (const float units : {1.0f, 1e-6f, 1e30f}) {
+        lattice::ProbeField f = sampleField();
+        for (float& v : f.sh) v *= units;
+        lattice::ProbeField h = f;
+        h.encoding = lattice::Encoding::Half;
+        lattice::applyEncoding(h);
+        auto within = [&](const Array<float>& exact, const Array<float>& rounded, const char* what) {
+            ASSERT_EQ(exact.size(), rounded.size()) << what;
+            float largest = 0.0f;
+            for (const float v : exact) largest = std::max(largest, std::abs(v));
+            for (std::size_t i = 0; i < exact.size(); ++i)
+                ASSERT_LE(std::abs(double(rounded[i]) - double(exact[i])), std::ldexp(std::abs(double(exact[i])), -11) + std::ldexp(double(largest), -28))
+                    << what << " " << i << " (units " << units << ")";
+        };
+        within(f.sh, h.sh, "sh");
+        within(f.gradients, h.gradients, "gradients");
+        within(f.distances, h.distances, "distances");
+        EXPECT_EQ(h.offsets, f.offsets) << "offsets are not encoded";
+
+        const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(h);
+        ASSERT_EQ(bytes[8], 9);
+        const std::vector<std::uint8_t> plain = lattice::serializeProbeFile(f);
+        const std::size_t halved = f.sh.size() + f.gradients.size() + f.distances.size();
+        EXPECT_EQ(bytes.size(), plain.size() - 2 * halved + 3 * 4 + 4) << "2 bytes a value, a scale a section, the header's encoding";
+        const lattice::ProbeField back = lattice::parseProbeFile(bytes, "half.nprobe");
+        EXPECT_EQ(back.encoding, lattice::Encoding::Half);
+        EXPECT_EQ(back.sh, h.sh);
+        EXPECT_EQ(back.gradients, h.gradients);
+        EXPECT_EQ(back.distances, h.distances);
+        EXPECT_EQ(back.offsets, f.offsets);
+        EXPECT_EQ(lattice::serializeProbeFile(back), bytes) << "a rewrite is byte for byte";
+        lattice::ProbeField twice = h;
+        lattice::applyEncoding(twice);
+        EXPECT_EQ(twice.sh, h.sh) << "rounding a rounded field changes nothing";
+    }
+
+    lattice::ProbeField h = sampleField();
+    h.encoding = lattice::Encoding::Half;
+    lattice::applyEncoding(h);
+    const std::vector<std::uint8_t> good = lattice::serializeProbeFile(h);
+    // The SH section's scale follows the header (84 bytes), the brick table (2 × 1 × 2 bricks),
+    // the two bricks' coordinates and the bake parameters.
+    const std::size_t shScale = 84 + 4 * 4 + 2 * 12 + h.bakeParameters.size();
+    std::vector<std::uint8_t> badScale = good;
+    const std::uint32_t three = std::bit_cast<std::uint32_t>(3.0f);
+    for (int k = 0; k < 4; ++k) badScale[shScale + std::size_t(k)] = std::uint8_t(three >> (8 * k));
+    rechecksum(badScale);
+    EXPECT_NE(error(badScale).find("bad.nprobe: sh coefficients: scale: expected a power of two"), std::string::npos) << error(badScale);
+    std::vector<std::uint8_t> infinite = good;
+    infinite[shScale + 4] = 0x00;
+    infinite[shScale + 5] = 0x7c; // the first coefficient: half infinity
+    rechecksum(infinite);
+    EXPECT_NE(error(infinite).find("sh coefficients: value 0: expected a finite number"), std::string::npos) << error(infinite);
+    std::vector<std::uint8_t> unencoded = good;
+    unencoded[80] = 0;
+    rechecksum(unencoded);
+    EXPECT_NE(error(unencoded).find("header: encoding: expected 1 (half) in a version 9 file"), std::string::npos) << error(unencoded);
+    const lattice::ParseResult tried = lattice::tryParseProbeFile(badScale, "bad.nprobe");
+    EXPECT_FALSE(tried);
+    EXPECT_EQ(tried.error, error(badScale));
 }

@@ -46,6 +46,7 @@ struct BakeArgs {
     std::uint64_t seed = 1;
     bool sparse = false;
     bool gradientStudy = false;
+    std::string encoding = "f32";
 };
 
 // The flag of the budget that stopped a level's refinement (LevelReport::budget).
@@ -119,6 +120,12 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
                               {"mean_relative_error", c.meanError}, {"p95_relative_error", c.p95Error},
                               {"reference_relative_standard_error", c.referenceNoise}, {"chosen", c.chosen}});
     }
+    j["encoding"] = {{"chosen", lattice::encodingName(f.encoding)}, {"trials", nlohmann::json::array()},
+                     {"measure", "leak-aware irradiance at the error points: its change against f32, its error against the reference"}};
+    for (const auto& t : r.encodings)
+        j["encoding"]["trials"].push_back({{"encoding", lattice::encodingName(t.encoding)}, {"file_bytes", t.fileBytes},
+                                          {"mean_change", t.meanChange}, {"p95_change", t.p95Change},
+                                          {"mean_relative_error", t.meanError}, {"p95_relative_error", t.p95Error}, {"chosen", t.chosen}});
     if (r.options.targetError > 0.0)
         j["target"] = {{"error", r.options.targetError}, {"reached", r.errorPoints == 0 || r.meanRelativeErrorLeakAware <= r.options.targetError},
                        {"measure", "leak-aware mean relative error at the error points"}};
@@ -259,6 +266,8 @@ void runBake(const BakeArgs& a) {
         o.maxProbes = a.maxProbes;
         o.timeBudget = a.timeBudget.value_or(0.0);
         o.maxMemory = parseSize(a.maxMemory);
+        o.encodingAuto = a.encoding == "auto";
+        o.encoding = a.encoding == "f16" ? lattice::Encoding::Half : lattice::Encoding::Float32;
         o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
         o.measuredGradients = a.gradientBricks == "measured";
         o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
@@ -429,6 +438,10 @@ void runBake(const BakeArgs& a) {
                     r.errorPoints, 100 * r.meanRelativeError, 100 * r.p95RelativeError, 100 * r.meanRelativeErrorLeakAware,
                     100 * r.p95RelativeErrorLeakAware);
     }
+    for (const auto& t : r.encodings)
+        std::printf("  encoding   %s%s: %s file; irradiance change %.3f%% mean, %.3f%% p95; error %.2f%% mean, %.2f%% p95 (leak-aware)\n",
+                    lattice::encodingName(t.encoding), t.chosen ? " (written)" : "", mib(t.fileBytes).c_str(), 100 * t.meanChange,
+                    100 * t.p95Change, 100 * t.meanError, 100 * t.p95Error);
     bool targetMissed = false;
     if (r.options.targetError > 0.0 && r.errorPoints > 0) {
         targetMissed = r.meanRelativeErrorLeakAware > r.options.targetError;
@@ -473,6 +486,10 @@ void addBakeCommand(CLI::App& app) {
     b->add_option("--max-probes", a->maxProbes, "Probes over every level at most: refinement stops there, worst cells first (default: no limit)");
     b->add_option("--time-budget", a->timeBudget, "Seconds the bake may have taken when refinement adds probes: it stops there, worst cells first (default: no limit; the result then depends on the machine)");
     b->add_flag("--require-target", a->requireTarget, "Exit non-zero when the error estimate misses --target-error (the outputs are still written)");
+    b->add_option("--encoding", a->encoding,
+                  "How the file stores the probes' values: f32 (default), f16 (half floats: half the bytes; each value to 2^-11 relative), "
+                  "or auto (the smallest whose irradiance change at the error points is within 0.5% mean and 2% p95 of f32's)")
+        ->check(CLI::IsMember({"f32", "f16", "auto"}));
     b->add_flag("--gradient-study", a->gradientStudy,
                 "Also bake without gradients, with each kind, and at half the spacing, and report the error of each");
     b->add_option("--checkpoint", a->checkpoint,

@@ -46,6 +46,7 @@ std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& fi
     params["bounces"] = o.bounces;
     params["tolerance"] = o.tolerance;
     params["gradients"] = gradientKindName(o.gradients);
+    params["encoding"] = lattice::encodingName(field.encoding);
     if (o.gradients != GradientKind::None) params["gradient_bricks"] = o.measuredGradients ? "measured" : "all";
     params["sparse"] = o.sparse;
     params["seed"] = o.seed;
@@ -150,6 +151,49 @@ void measureError(const lattice::ProbeField& field, const ErrorPoints& pts, Bake
             if (l.group == g.group) r.meanLeakAware = l.mean, r.p95LeakAware = l.p95;
         report.errorGroups.push_back(r);
     }
+}
+
+// The storage encoding (BakeOptions::encoding, encodingAuto): each candidate rounded as its
+// file will hold it and measured at the error points — the change of the irradiance the
+// runtime samples against Float32's, and the error against the reference — and the field
+// rounded to the one chosen. A fixed Float32 costs nothing; without points, auto keeps Float32.
+void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeOptions& o, BakeReport& report) {
+    using lattice::Encoding;
+    if (!o.encodingAuto && o.encoding == Encoding::Float32) return;
+    Encoding chosen = o.encodingAuto ? Encoding::Float32 : o.encoding;
+    if (pts && !pts->points.empty()) {
+        const SampleOptions sampling{field.hasGradients, true};
+        ErrorPoints exact = *pts; // Float32's irradiance as the reference of the change
+        for (std::size_t k = 0; k < exact.points.size(); ++k) exact.reference[k] = sampleIrradiance(field, pts->points[k], pts->normals[k], sampling);
+        std::vector<Encoding> trials{Encoding::Float32};
+        if (o.encodingAuto)
+            trials.push_back(Encoding::Half);
+        else
+            trials.push_back(o.encoding);
+        std::uint64_t smallest = std::numeric_limits<std::uint64_t>::max();
+        for (const Encoding e : trials) {
+            lattice::ProbeField f = field;
+            f.encoding = e;
+            lattice::applyEncoding(f);
+            BakeReport::EncodingTrial t;
+            t.encoding = e;
+            f.bakeParameters.clear(); // not written yet: the bake adds its size below
+            t.fileBytes = lattice::serializeProbeFile(f).size();
+            const ErrorEstimate change = estimateError(f, exact, sampling), error = estimateError(f, *pts, sampling);
+            t.meanChange = change.mean;
+            t.p95Change = change.p95;
+            t.meanError = error.mean;
+            t.p95Error = error.p95;
+            if (o.encodingAuto && t.meanChange <= kAutoEncodingMeanChange && t.p95Change <= kAutoEncodingP95Change && t.fileBytes < smallest) {
+                smallest = t.fileBytes;
+                chosen = e;
+            }
+            report.encodings.push_back(t);
+        }
+        for (BakeReport::EncodingTrial& t : report.encodings) t.chosen = t.encoding == chosen;
+    }
+    field.encoding = chosen;
+    lattice::applyEncoding(field);
 }
 
 // bake(), also handing back its error points (when `points` is not null and it has some).
@@ -276,13 +320,18 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     if (o.levels > 0) refineLevels(ctx, state, field, report, seconds(start));
 
     // 8. The error against the reference where receivers are (open, near surfaces, doorways, lights).
+    //    The field is first rounded to its storage encoding, so this measures what is written.
     if (o.errorPoints > 0) {
         ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed, o.distribution, ctx.stages);
+        encodeField(field, &pts, o, report);
         measureError(field, pts, report);
         if (points) *points = std::move(pts);
+    } else {
+        encodeField(field, nullptr, o, report);
     }
 
     field.bakeParameters = bakeParameters(sc, field, o, report.passes.size());
+    for (BakeReport::EncodingTrial& t : report.encodings) t.fileBytes += field.bakeParameters.size(); // the same text in each
     report.seconds = seconds(start);
     report.peakMemory = peakResidentBytes();
     return field;
@@ -382,6 +431,7 @@ lattice::ProbeField bakeToTarget(const scene::RayTracer& tracer, const BakeOptio
             const auto start = Clock::now();
             const lattice::ProbeField& base = t.fold ? folded : best;
             lattice::ProbeField f = t.order == base.order ? base : truncatedOrder(base, t.order);
+            lattice::applyEncoding(f); // as its file would hold it (the bake's encoding, which it keeps)
             std::string what = t.order != best.order ? "order " + std::to_string(t.order) : "";
             if (t.fold) what += std::string(what.empty() ? "" : ", ") + "lights in SH";
             BakeReport r = bestReport;

@@ -3,6 +3,7 @@
 #include <nimbus/core/binary_io.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/format.h>
+#include <nimbus/core/half.h>
 
 #include <glm/geometric.hpp>
 
@@ -10,13 +11,15 @@
 #include <bit>
 #include <cmath>
 #include <cstring>
+#include <limits>
 
 namespace nimbus::lattice {
 
 namespace {
 
 constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'R'};
-constexpr std::uint32_t kVersion = 8;          // newest: version 7 with finer levels spanning level 0's cells, edges optional
+constexpr std::uint32_t kVersion = 9;          // newest: version 8 with its values encoded (Encoding), levels' span and edges optional
+constexpr std::uint32_t kVersionSpanCells = 8; // version 7 with finer levels spanning level 0's cells, edges optional
 constexpr std::uint32_t kVersionEdges = 7;     // version 6 plus shadow-edge distances, area lights optional
 constexpr std::uint32_t kVersionAreaLights = 6; // version 5 plus sphere and rect runtime lights, the sky layer optional
 constexpr std::uint32_t kVersionSky = 5;        // version 4 plus the sky layer (required)
@@ -28,13 +31,63 @@ constexpr std::uint32_t kFlagGradients = 1u << 0;
 constexpr std::uint32_t kFlagDistances = 1u << 1;
 constexpr std::uint32_t kFlagSky = 1u << 2; // versions 5 to 8
 constexpr std::uint32_t kFlagEdges = 1u << 3; // version 7, where it is required, and 8
-constexpr std::uint32_t kFlagLevelsSpanCells = 1u << 4; // version 8, where it is required
+constexpr std::uint32_t kFlagLevelsSpanCells = 1u << 4; // version 8, where it is required, and 9
 // A light's type in the file: RuntimeLightType, and 5 for a two-sided rect (version 6).
 constexpr std::uint32_t kFileRectTwoSided = 5;
 
 constexpr int kMaxDim = kMaxLatticeDim; // nimbus/core/limits.h
 constexpr double kMaxLatticeExtent = 1e30; // [m], far inside float range (3.4e38)
 constexpr std::uint32_t kHeaderBytes = 8 + 4 * 4 + 8 * 4 + 4 * 3 + 4 * 3;
+constexpr std::uint32_t kHeaderBytesEncoded = kHeaderBytes + 4; // version 9: and the encoding
+
+// Half: the power-of-two scale of a section (Encoding): its largest magnitude lands in
+// [2¹⁴, 2¹⁵), or 1 for a section of zeros.
+float halfScale(std::span<const float> values) {
+    float largest = 0.0f;
+    for (const float v : values) largest = std::max(largest, std::abs(v));
+    if (!(largest > 0.0f)) return 1.0f;
+    return std::ldexp(1.0f, std::clamp(std::ilogb(largest) - 14, -126, 127));
+}
+// A value as a half of `scale`, rounded to nearest, at most 32752 (the largest half below 2¹⁵)
+// in magnitude: the top of the section cannot round up into the next power of two, so that
+// a rounded section keeps its scale and rounds to itself.
+std::uint16_t toHalf(float v, float scale) {
+    std::uint16_t h = floatToHalf(v / scale);
+    if ((h & 0x7fffu) > 0x77ffu) h = std::uint16_t((h & 0x8000u) | 0x77ffu);
+    return h;
+}
+void putSection(ByteWriter& w, std::span<const float> values, Encoding e) {
+    if (e == Encoding::Float32 || values.empty()) {
+        for (const float v : values) w.put(v);
+        return;
+    }
+    const float scale = halfScale(values);
+    w.put(scale);
+    for (const float v : values) w.put(toHalf(v, scale));
+}
+// `n` values of a section into `out`, as encoded; Half's scale must be a power of two.
+bool readSection(CheckedReader& r, Array<float>& out, std::size_t n, const char* section, Encoding e) {
+    if (e == Encoding::Float32) return r.floats(out, n, section);
+    if (n == 0) {
+        out.clear();
+        return r.ok();
+    }
+    const float scale = r.get<float>(section);
+    int exponent = 0;
+    if (r && !(std::isfinite(scale) && scale > 0.0f && std::frexp(scale, &exponent) == 0.5f && exponent >= -125))
+        return r.fail(std::string(section) + ": scale: expected a power of two from 2^-126 to 2^127, got " + formatNumber(double(scale)));
+    if (n > std::numeric_limits<std::size_t>::max() / 2)
+        return r.fail(std::string(section) + ": truncated (expected " + std::to_string(n) + " half values at offset " + std::to_string(r.position()) + ")");
+    if (!r.need(2 * n, section)) return false;
+    out.resize(n);
+    for (std::size_t i = 0; i < n; ++i) out[i] = halfToFloat(r.get<std::uint16_t>(section)) * scale;
+    return true;
+}
+void roundSection(Array<float>& values, Encoding e) {
+    if (e == Encoding::Float32 || values.empty()) return;
+    const float scale = halfScale(values);
+    for (float& v : values) v = halfToFloat(toHalf(v, scale)) * scale;
+}
 
 } // namespace
 
@@ -194,7 +247,9 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     // a sky layer version 5, distances version 4 (their bins changed).
     const bool edges = f.hasEdgeDistances && !f.runtimeLights.empty();
     const bool spanCells = f.levelsSpanCells && !f.levels.empty();
-    const std::uint32_t version = spanCells                      ? kVersion
+    const Encoding e = f.encoding;
+    const std::uint32_t version = e != Encoding::Float32         ? kVersion
+                                  : spanCells                    ? kVersionSpanCells
                                   : edges                        ? kVersionEdges
                                   : hasAreaLight(f.runtimeLights) ? kVersionAreaLights
                                   : f.hasSky         ? kVersionSky
@@ -203,7 +258,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
                                   : f.runtimeLights.empty() ? kVersionNoLayers
                                                             : kVersionNoLevels;
     w.put(version);
-    w.put(kHeaderBytes);
+    w.put(version == kVersion ? kHeaderBytesEncoded : kHeaderBytes);
     w.put(std::uint32_t(f.order));
     w.put(std::uint32_t((f.hasGradients ? kFlagGradients : 0) | (f.hasDistances ? kFlagDistances : 0) | (f.hasSky ? kFlagSky : 0) | (edges ? kFlagEdges : 0) |
                           (spanCells ? kFlagLevelsSpanCells : 0)));
@@ -217,6 +272,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     w.put(std::uint32_t(f.bricks.size()));
     w.put(std::uint32_t(f.bakeParameters.size()));
     w.put(std::uint32_t(f.runtimeLights.size())); // reserved (0) in version 1
+    if (version == kVersion) w.put(std::uint32_t(e));
     for (std::int32_t s : f.brickTable) w.put(s);
     for (const glm::ivec3& b : f.bricks) {
         w.put(std::int32_t(b.x));
@@ -224,11 +280,11 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
         w.put(std::int32_t(b.z));
     }
     w.putBytes(f.bakeParameters.data(), f.bakeParameters.size());
-    for (float v : f.sh) w.put(v);
-    for (float v : f.gradients) w.put(v);
+    putSection(w, f.sh, e);
+    putSection(w, f.gradients, e);
     w.putBytes(f.flags.data(), f.flags.size());
     for (float v : f.offsets) w.put(v);
-    for (float v : f.distances) w.put(v);
+    putSection(w, f.distances, e);
     for (const RuntimeLight& l : f.runtimeLights) {
         w.put(l.type == RuntimeLightType::Rect && l.twoSided ? kFileRectTwoSided : std::uint32_t(l.type));
         w.put(std::uint32_t(l.name.size()));
@@ -243,10 +299,9 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
         for (const glm::vec3& v : {l.position, a, l.intensity, b})
             for (int k = 0; k < 3; ++k) w.put(v[k]);
     }
-    for (float v : f.visibility) w.put(v);
-    if (edges)
-        for (float v : f.edgeDistance) w.put(v);
-    for (float v : f.sky) w.put(v);
+    putSection(w, f.visibility, e);
+    if (edges) putSection(w, f.edgeDistance, e);
+    putSection(w, f.sky, e);
     if (version >= kVersionLegacyBins) {
         w.put(std::uint32_t(f.levels.size()));
         for (const ProbeField& l : f.levels) {
@@ -257,14 +312,13 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
                 w.put(std::int32_t(b.y));
                 w.put(std::int32_t(b.z));
             }
-            for (float v : l.sh) w.put(v);
+            putSection(w, l.sh, e);
             w.putBytes(l.flags.data(), l.flags.size());
             for (float v : l.offsets) w.put(v);
-            for (float v : l.distances) w.put(v);
-            for (float v : l.visibility) w.put(v);
-            if (edges)
-                for (float v : l.edgeDistance) w.put(v);
-            for (float v : l.sky) w.put(v);
+            putSection(w, l.distances, e);
+            putSection(w, l.visibility, e);
+            if (edges) putSection(w, l.edgeDistance, e);
+            putSection(w, l.sky, e);
         }
     }
     w.appendChecksum();
@@ -339,12 +393,13 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
     r.seek(8);
     const std::uint32_t version = r.get<std::uint32_t>("header");
     if (version < kVersionNoLayers || version > kVersion)
-        return r.fail("header: version: expected 1 to 8 (the versions this nimbus reads), got " + std::to_string(version));
+        return r.fail("header: version: expected 1 to 9 (the versions this nimbus reads), got " + std::to_string(version));
     const std::size_t bins = version >= kVersionNoSky ? std::size_t(kDistanceBins) : std::size_t(kLegacyDistanceBins);
     const std::uint32_t headerBytes = r.get<std::uint32_t>("header");
-    if (headerBytes != kHeaderBytes) return r.fail("header: size: expected " + std::to_string(kHeaderBytes) + ", got " + std::to_string(headerBytes));
+    const std::uint32_t wantHeader = version == kVersion ? kHeaderBytesEncoded : kHeaderBytes;
+    if (headerBytes != wantHeader) return r.fail("header: size: expected " + std::to_string(wantHeader) + ", got " + std::to_string(headerBytes));
     // The checksum first: everything else is then known to be what the writer wrote.
-    if (bytes.size() < kHeaderBytes + 8) return r.fail("truncated: the file is shorter than its header and checksum");
+    if (bytes.size() < wantHeader + 8) return r.fail("truncated: the file is shorter than its header and checksum");
     if (!r.checksumMatches()) return r.fail("checksum: mismatch (the file is corrupted or truncated)");
 
     f.order = int(r.get<std::uint32_t>("header"));
@@ -352,7 +407,7 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
         return r.fail("header: order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(f.order));
     const std::uint32_t flags = r.get<std::uint32_t>("header");
     if (flags & ~(kFlagGradients | kFlagDistances | (version >= kVersionSky ? kFlagSky : 0u) | (version >= kVersionEdges ? kFlagEdges : 0u) |
-                  (version >= kVersion ? kFlagLevelsSpanCells : 0u)))
+                  (version >= kVersionSpanCells ? kFlagLevelsSpanCells : 0u)))
         return r.fail("header: flags: unknown bits " + std::to_string(flags));
     f.hasGradients = flags & kFlagGradients;
     f.hasDistances = flags & kFlagDistances;
@@ -362,7 +417,7 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
     if (version == kVersionEdges && !f.hasEdgeDistances)
         return r.fail("header: flags: expected the shadow-edge distances (bit 3) in a version 7 file (else it is written as version 6 or older)");
     f.levelsSpanCells = flags & kFlagLevelsSpanCells;
-    if (version == kVersion && !f.levelsSpanCells)
+    if (version == kVersionSpanCells && !f.levelsSpanCells)
         return r.fail("header: flags: expected finer levels spanning level 0's cells (bit 4) in a version 8 file (else it is written as version 7 or older)");
     f.layout.origin.x = r.get<double>("header");
     f.layout.origin.y = r.get<double>("header");
@@ -390,19 +445,26 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
     if (lightCount < minLights || lightCount > maxLights)
         return r.fail("header: runtime lights: expected " + (version == kVersionNoLayers ? std::string("0 in a version 1 file") : std::to_string(minLights) + " to " + std::to_string(kMaxRuntimeLights)) +
                ", got " + std::to_string(lightCount));
+    if (version == kVersion) {
+        const std::uint32_t encoding = r.get<std::uint32_t>("header");
+        if (r && encoding != std::uint32_t(Encoding::Half))
+            return r.fail("header: encoding: expected 1 (half) in a version 9 file (float32 is written as version 8 or older), got " + std::to_string(encoding));
+        f.encoding = Encoding::Half;
+    }
     if (!r || !readBricks(r, f, brickCount, "")) return false;
     if (!r.need(paramBytes, "bake parameters")) return false;
     f.bakeParameters.assign(reinterpret_cast<const char*>(bytes.data() + r.position()), paramBytes);
     r.seek(r.position() + paramBytes);
     const std::size_t probes = f.probeCapacity();
     const std::size_t n = std::size_t(f.coefficientCount());
-    if (!r.floats(f.sh, probes * n * 3, "sh coefficients")) return false;
-    if (f.hasGradients && !r.floats(f.gradients, probes * n * 9, "gradients")) return false;
+    const Encoding e = f.encoding;
+    if (!readSection(r, f.sh, probes * n * 3, "sh coefficients", e)) return false;
+    if (f.hasGradients && !readSection(r, f.gradients, probes * n * 9, "gradients", e)) return false;
     if (!r.need(probes, "flags")) return false;
     f.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + probes));
     r.seek(r.position() + probes);
     if (!r.floats(f.offsets, probes * 3, "offsets")) return false;
-    if (f.hasDistances && !r.floats(f.distances, probes * bins * 2, "distances")) return false;
+    if (f.hasDistances && !readSection(r, f.distances, probes * bins * 2, "distances", e)) return false;
     for (std::uint32_t li = 0; li < lightCount; ++li) {
         const std::string at = "runtime lights: light " + std::to_string(li);
         RuntimeLight l;
@@ -457,9 +519,9 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
     }
     if (version == kVersionAreaLights && !hasAreaLight(f.runtimeLights)) return r.fail("runtime lights: expected a sphere or rect light in a version 6 file (else it is written as version 5 or older)");
     if (f.hasEdgeDistances && lightCount == 0) return r.fail("header: flags: shadow-edge distances (bit 3) without runtime lights");
-    if (lightCount > 0 && !r.floats(f.visibility, probes * lightCount, "visibility")) return false;
-    if (f.hasEdgeDistances && !r.floats(f.edgeDistance, probes * lightCount, "shadow-edge distances")) return false;
-    if (f.hasSky && !r.floats(f.sky, probes * n * 3, "sky layer")) return false;
+    if (lightCount > 0 && !readSection(r, f.visibility, probes * lightCount, "visibility", e)) return false;
+    if (f.hasEdgeDistances && !readSection(r, f.edgeDistance, probes * lightCount, "shadow-edge distances", e)) return false;
+    if (f.hasSky && !readSection(r, f.sky, probes * n * 3, "sky layer", e)) return false;
     if (version >= kVersionLegacyBins) {
         const std::uint32_t levelCount = r.get<std::uint32_t>("levels");
         const std::uint32_t minLevels = version == kVersionLegacyBins ? 1 : 0;
@@ -473,6 +535,7 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
             l.hasDistances = f.hasDistances;
             l.hasSky = f.hasSky;
             l.hasEdgeDistances = f.hasEdgeDistances;
+            l.encoding = e;
             l.runtimeLights = f.runtimeLights;
             l.layout = f.levelLayout(int(k));
             for (int a = 0; a < 3; ++a)
@@ -480,15 +543,15 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
                     return r.fail(at + "dims: expected at most " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(l.layout.dims[a]) + " (the lattice's dims refined " + std::to_string(k) + " times)");
             if (!readBricks(r, l, r.get<std::uint32_t>((at + "header").c_str()), at)) return false;
             const std::size_t lp = l.probeCapacity();
-            if (!r.floats(l.sh, lp * n * 3, (at + "sh coefficients").c_str())) return false;
+            if (!readSection(r, l.sh, lp * n * 3, (at + "sh coefficients").c_str(), e)) return false;
             if (!r.need(lp, (at + "flags").c_str())) return false;
             l.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + lp));
             r.seek(r.position() + lp);
             if (!r.floats(l.offsets, lp * 3, (at + "offsets").c_str())) return false;
-            if (l.hasDistances && !r.floats(l.distances, lp * bins * 2, (at + "distances").c_str())) return false;
-            if (lightCount > 0 && !r.floats(l.visibility, lp * lightCount, (at + "visibility").c_str())) return false;
-            if (l.hasEdgeDistances && !r.floats(l.edgeDistance, lp * lightCount, (at + "shadow-edge distances").c_str())) return false;
-            if (l.hasSky && !r.floats(l.sky, lp * n * 3, (at + "sky layer").c_str())) return false;
+            if (l.hasDistances && !readSection(r, l.distances, lp * bins * 2, (at + "distances").c_str(), e)) return false;
+            if (lightCount > 0 && !readSection(r, l.visibility, lp * lightCount, (at + "visibility").c_str(), e)) return false;
+            if (l.hasEdgeDistances && !readSection(r, l.edgeDistance, lp * lightCount, (at + "shadow-edge distances").c_str(), e)) return false;
+            if (l.hasSky && !readSection(r, l.sky, lp * n * 3, (at + "sky layer").c_str(), e)) return false;
             f.levels.push_back(std::move(l));
         }
     }
@@ -522,6 +585,17 @@ ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string
     ParseResult parsed = tryParseProbeFile(bytes, name);
     if (!parsed) NIMBUS_THROW(FileError(parsed.error));
     return std::move(*parsed.field);
+}
+
+const char* encodingName(Encoding e) { return e == Encoding::Half ? "f16" : "f32"; }
+
+void applyEncoding(ProbeField& field) {
+    const Encoding e = field.encoding;
+    for (std::size_t k = 0; k <= field.levels.size(); ++k) {
+        ProbeField& f = field.level(k);
+        f.encoding = e;
+        for (Array<float>* section : {&f.sh, &f.gradients, &f.distances, &f.visibility, &f.edgeDistance, &f.sky}) roundSection(*section, e);
+    }
 }
 
 Array<Array<float>> levelSH(const ProbeField& field) {

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <nimbus/bake/distribution.h>
+#include <nimbus/lattice/probe_field.h>
 #include <nimbus/core/limits.h>
 #include <nimbus/scene/scene.h>
 
@@ -61,6 +62,12 @@ struct BakeOptions {
     /// Seconds the bake may have spent when refinement adds probes (it stops there, worst
     /// cells refined first); 0 = no limit. The one option whose result depends on the machine.
     double timeBudget = 0.0;
+    /// How the file stores the probes' values (lattice::Encoding), or (encodingAuto) the
+    /// smallest whose irradiance change at the error points stays within kAutoEncodingMeanChange
+    /// and kAutoEncodingP95Change of Float32's. The field is rounded to it before the error
+    /// estimate, so the report measures what the file holds.
+    lattice::Encoding encoding = lattice::Encoding::Float32;
+    bool encodingAuto = false;
     int errorPoints = 24;        ///< random points for the error estimate (0 = skip)
     std::uint64_t errorSamples = 2048; ///< reference samples per error point
     /// The processes the bake is shared among (nimbus/bake/distribution.h; not owned, may be
@@ -78,6 +85,12 @@ struct BakeOptions {
     /// field (InvalidArgument naming the field otherwise).
     BakeOptions resolved(const scene::Bounds& domain) const;
 };
+
+/// encodingAuto's limits on the change an encoding makes to the irradiance the runtime samples
+/// (leak-aware, with gradients) at the error points, against Float32: the aim for
+/// compact encodings, half a percent on average and 2% at the 95th percentile.
+inline constexpr double kAutoEncodingMeanChange = 0.005;
+inline constexpr double kAutoEncodingP95Change = 0.02;
 
 struct PassReport {
     int pass = 0;
@@ -167,6 +180,19 @@ struct BakeReport {
         bool chosen = false;
     };
     std::vector<Candidate> candidates;
+    /// Every encoding measured at the error points (BakeOptions::encoding; all of them with
+    /// encodingAuto): the bake's file size in it (bakeToTarget: the bake its search chose,
+    /// before a cheaper representation), the change of the sampled irradiance against Float32
+    /// (relativeError, floored as the estimate), and the error against the reference; empty
+    /// without error points or for a plain Float32 bake.
+    struct EncodingTrial {
+        lattice::Encoding encoding = lattice::Encoding::Float32;
+        std::uint64_t fileBytes = 0;
+        double meanChange = 0.0, p95Change = 0.0; ///< leak-aware, against Float32
+        double meanError = 0.0, p95Error = 0.0;   ///< leak-aware, against the reference
+        bool chosen = false;
+    };
+    std::vector<EncodingTrial> encodings;
     /// With a distribution: how many ranks, and each distributed stage's items, seconds per
     /// rank and bytes exchanged, in the order they ran (the first is pass 0).
     int ranks = 1;

@@ -133,6 +133,19 @@ struct LatticeLayout {
     }
 };
 
+/// The storage of a field's values in a file (docs/probe-format.md "Encodings"): the SH,
+/// gradients, sky layer, distance statistics, light visibility and shadow-edge distances of
+/// every level. Capture offsets, flags and the lights stay as they are.
+///   * Float32: binary32, as computed (versions 1 to 8).
+///   * Half: binary16 times a power-of-two scale per section (version 9), chosen so that the
+///     section's largest magnitude lands in [2¹⁴, 2¹⁵): no value overflows whatever the
+///     units (a 10⁵ W/m² sun), each keeps 11 significant bits (relative error ≤ 2⁻¹¹ from the
+///     section's maximum down to 2⁻²⁸ of it; absolute ≤ 2⁻²⁸ of the maximum below), and a
+///     field already rounded rounds to itself. Half the bytes of Float32.
+enum class Encoding : std::uint8_t { Float32 = 0, Half = 1 };
+/// "f32", "f16" (what --encoding takes).
+const char* encodingName(Encoding e);
+
 class ProbeField {
 public:
     int order = 3;
@@ -147,6 +160,9 @@ public:
     /// bakes since version 8 files make them; false for levels of older files, which span its
     /// probes (the file comment). levelLayout depends on it; set before adding levels.
     bool levelsSpanCells = false;
+    /// How a file stores the probes' values (Encoding; version 9 files for all but Float32).
+    /// Read from the file, kept by a rewrite; applyEncoding rounds a field in memory to it.
+    Encoding encoding = Encoding::Float32;
     std::string bakeParameters; ///< JSON text describing how it was baked
     /// The lights a sampler evaluates exactly (at most kMaxRuntimeLights); set before allocate().
     std::vector<RuntimeLight> runtimeLights;
@@ -301,6 +317,10 @@ struct ParseResult {
 ParseResult tryReadProbeFile(const std::filesystem::path& path);
 ParseResult tryParseProbeFile(std::span<const std::uint8_t> bytes, const std::string& name);
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& field);
+
+/// Rounds every value `field.encoding` stores (every level) to what its file will hold, so that
+/// what a bake measures and reports is what the file gives back, bit for bit. Float32: nothing.
+void applyEncoding(ProbeField& field);
 
 /// FNV-1a 64-bit hash (the file checksum; nimbus/core/checksum.h).
 using nimbus::fnv1a64;

@@ -13,7 +13,8 @@
 //     r.requireMagic("NIMBUSAO", "an AO field written by nimbus");
 //     const auto version = r.get<std::uint32_t>("header");
 //
-// Supported values: std::uint8_t, std::int32_t, std::uint32_t, std::uint64_t, float, double.
+// Supported values: std::uint8_t, std::uint16_t, std::int32_t, std::uint32_t, std::uint64_t, float,
+// double.
 //
 // Standard C++ alone (no POSIX call): the runtime's loader reads through it on any platform;
 // writing a file atomically is nimbus/core/atomic_file.h's.
@@ -42,11 +43,12 @@ namespace nimbus {
 
 namespace detail {
 template <typename T>
-inline constexpr bool kBinaryValue = std::is_same_v<T, std::uint8_t> || std::is_same_v<T, std::int32_t> ||
+inline constexpr bool kBinaryValue = std::is_same_v<T, std::uint8_t> || std::is_same_v<T, std::uint16_t> || std::is_same_v<T, std::int32_t> ||
                                      std::is_same_v<T, std::uint32_t> || std::is_same_v<T, std::uint64_t> ||
                                      std::is_same_v<T, float> || std::is_same_v<T, double>;
 template <typename T>
-using BinaryBits = std::conditional_t<sizeof(T) == 8, std::uint64_t, std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint8_t>>;
+using BinaryBits = std::conditional_t<sizeof(T) == 8, std::uint64_t,
+                                      std::conditional_t<sizeof(T) == 4, std::uint32_t, std::conditional_t<sizeof(T) == 2, std::uint16_t, std::uint8_t>>>;
 } // namespace detail
 
 class ByteWriter {
