@@ -2,7 +2,7 @@
 // (orders 1–4, with and without gradients and distance statistics, sparse bricks, relocated
 // and filled probes, a one-probe-thick lattice, light layers (sphere and rect ones too), a finer
 // level, a sky layer, shadow-edge distances, version 1 files with the old 2×2 distance bins,
-// version 9 files in half floats),
+// version 9 files in half floats, some with 8-bit distances),
 // plus truncations of one of them.
 // Usage: make_seeds DIR
 #include "probe_builders.h"
@@ -37,9 +37,9 @@ int main(int argc, char** argv) {
                 f.bakeParameters = "{\"seed\": " + std::to_string(variant) + "}";
                 last = nimbus::lattice::serializeProbeFile(f);
                 write(last);
-                { // version 9: the same in half floats
+                { // version 9: the same in half floats (with 8-bit distances for odd orders)
                     nimbus::lattice::ProbeField half = f;
-                    half.encoding = nimbus::lattice::Encoding::Half;
+                    half.encoding = order % 2 ? nimbus::lattice::Encoding::HalfD8 : nimbus::lattice::Encoding::Half;
                     nimbus::lattice::applyEncoding(half);
                     write(nimbus::lattice::serializeProbeFile(half));
                 }
@@ -98,11 +98,14 @@ int main(int argc, char** argv) {
                         for (std::size_t i = 0; i < l1.sky.size(); ++i) l1.sky[i] = 0.5f * l1.sh[i];
                     write(nimbus::lattice::serializeProbeFile(spanning));
                     (void)nimbus::lattice::parseProbeFile(nimbus::lattice::serializeProbeFile(spanning), "version 8 seed"); // it is valid
-                    // version 9: every section of it in half floats
-                    spanning.encoding = nimbus::lattice::Encoding::Half;
-                    nimbus::lattice::applyEncoding(spanning);
-                    write(nimbus::lattice::serializeProbeFile(spanning));
-                    (void)nimbus::lattice::parseProbeFile(nimbus::lattice::serializeProbeFile(spanning), "version 9 seed");
+                    // version 9: every section of it in half floats, then its distances in 8 bits
+                    for (const auto e : {nimbus::lattice::Encoding::Half, nimbus::lattice::Encoding::HalfD8}) {
+                        nimbus::lattice::ProbeField encoded = spanning;
+                        encoded.encoding = e;
+                        nimbus::lattice::applyEncoding(encoded);
+                        write(nimbus::lattice::serializeProbeFile(encoded));
+                        (void)nimbus::lattice::parseProbeFile(nimbus::lattice::serializeProbeFile(encoded), "version 9 seed");
+                    }
                 }
             }
     for (std::size_t cut : {std::size_t(0), std::size_t(7), std::size_t(64), last.size() / 2, last.size() - 1})

@@ -5,11 +5,13 @@
 
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/random.h>
 #include <nimbus/lattice/probe_field.h>
 #include <nimbus/lattice/probe_file_writer.h>
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -567,8 +569,54 @@ TEST(ProbeFile, HalfEncodingIsVersionNineAndWithinItsBound) {
     std::vector<std::uint8_t> unencoded = good;
     unencoded[80] = 0;
     rechecksum(unencoded);
-    EXPECT_NE(error(unencoded).find("header: encoding: expected 1 (half) in a version 9 file"), std::string::npos) << error(unencoded);
+    EXPECT_NE(error(unencoded).find("header: encoding: expected 1 (half) or 2 (half, 8-bit distances) in a version 9 file"), std::string::npos)
+        << error(unencoded);
     const lattice::ParseResult tried = lattice::tryParseProbeFile(badScale, "bad.nprobe");
     EXPECT_FALSE(tried);
     EXPECT_EQ(tried.error, error(badScale));
+}
+
+// HalfD8: the distance statistics as an 8-bit mean over [0, 2s] and an 8-bit standard
+// deviation over [0, s] (s the level's spacing), each within half a step of the exact
+// moments; the rest as Half; one byte a distance value in the file; rounds to itself.
+TEST(ProbeFile, CompactDistancesAreWithinHalfAStep) {
+    lattice::ProbeField f = sampleField();
+    const double s = f.layout.spacing;
+    SplitMix64 rng(9);
+    for (std::size_t i = 0; i + 1 < f.distances.size(); i += 2) {
+        const double mean = 2 * s * rng.uniform(), deviation = s * rng.uniform() * std::min(1.0, mean / s);
+        f.distances[i] = float(mean);
+        f.distances[i + 1] = float(mean * mean + deviation * deviation);
+    }
+    lattice::ProbeField c = f;
+    c.encoding = lattice::Encoding::HalfD8;
+    lattice::applyEncoding(c);
+    for (std::size_t i = 0; i + 1 < f.distances.size(); i += 2) {
+        const double mean = f.distances[i], deviation = std::sqrt(std::max(0.0, double(f.distances[i + 1]) - mean * mean));
+        const double mean8 = c.distances[i], deviation8 = std::sqrt(std::max(0.0, double(c.distances[i + 1]) - mean8 * mean8));
+        // Half a step, plus float rounding of the moments (μ₂ − μ² loses ~1e-7 · μ² to cancellation).
+        ASSERT_LE(std::abs(mean8 - mean), s / 255 + 1e-6) << i;
+        ASSERT_LE(std::abs(deviation8 - deviation), s / 510 + std::sqrt(2e-7) * 2 * s) << i;
+    }
+    Array<float> halfSH = f.sh;
+    {
+        lattice::ProbeField h = f;
+        h.encoding = lattice::Encoding::Half;
+        lattice::applyEncoding(h);
+        halfSH = h.sh;
+    }
+    EXPECT_EQ(c.sh, halfSH) << "the rest is Half";
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(c);
+    lattice::ProbeField h = f;
+    h.encoding = lattice::Encoding::Half;
+    lattice::applyEncoding(h);
+    EXPECT_EQ(bytes.size(), lattice::serializeProbeFile(h).size() - f.distances.size() - 4) << "a byte a value, no scale";
+    const lattice::ProbeField back = lattice::parseProbeFile(bytes, "compact.nprobe");
+    EXPECT_EQ(back.encoding, lattice::Encoding::HalfD8);
+    EXPECT_EQ(back.distances, c.distances);
+    EXPECT_EQ(lattice::serializeProbeFile(back), bytes);
+    lattice::ProbeField twice = c;
+    lattice::applyEncoding(twice);
+    EXPECT_EQ(twice.distances, c.distances) << "rounding a rounded field changes nothing";
+    EXPECT_STREQ(lattice::encodingName(lattice::Encoding::HalfD8), "f16-d8");
 }

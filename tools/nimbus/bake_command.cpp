@@ -267,7 +267,7 @@ void runBake(const BakeArgs& a) {
         o.timeBudget = a.timeBudget.value_or(0.0);
         o.maxMemory = parseSize(a.maxMemory);
         o.encodingAuto = a.encoding == "auto";
-        o.encoding = a.encoding == "f16" ? lattice::Encoding::Half : lattice::Encoding::Float32;
+        o.encoding = a.encoding == "f16" ? lattice::Encoding::Half : a.encoding == "f16-d8" ? lattice::Encoding::HalfD8 : lattice::Encoding::Float32;
         o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
         o.measuredGradients = a.gradientBricks == "measured";
         o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
@@ -488,8 +488,9 @@ void addBakeCommand(CLI::App& app) {
     b->add_flag("--require-target", a->requireTarget, "Exit non-zero when the error estimate misses --target-error (the outputs are still written)");
     b->add_option("--encoding", a->encoding,
                   "How the file stores the probes' values: f32 (default), f16 (half floats: half the bytes; each value to 2^-11 relative), "
-                  "or auto (the smallest whose irradiance change at the error points is within 0.5% mean and 2% p95 of f32's)")
-        ->check(CLI::IsMember({"f32", "f16", "auto"}));
+                  "f16-d8 (and the distance statistics in 8 bits: a third of the bytes), or auto (the smallest whose irradiance change "
+                  "at the error points is within 0.5% mean and 2% p95 of f32's)")
+        ->check(CLI::IsMember({"f32", "f16", "f16-d8", "auto"}));
     b->add_flag("--gradient-study", a->gradientStudy,
                 "Also bake without gradients, with each kind, and at half the spacing, and report the error of each");
     b->add_option("--checkpoint", a->checkpoint,

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <optional>
@@ -167,7 +168,7 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
         for (std::size_t k = 0; k < exact.points.size(); ++k) exact.reference[k] = sampleIrradiance(field, pts->points[k], pts->normals[k], sampling);
         std::vector<Encoding> trials{Encoding::Float32};
         if (o.encodingAuto)
-            trials.push_back(Encoding::Half);
+            trials.insert(trials.end(), {Encoding::Half, Encoding::HalfD8});
         else
             trials.push_back(o.encoding);
         std::uint64_t smallest = std::numeric_limits<std::uint64_t>::max();
@@ -331,7 +332,8 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     }
 
     field.bakeParameters = bakeParameters(sc, field, o, report.passes.size());
-    for (BakeReport::EncodingTrial& t : report.encodings) t.fileBytes += field.bakeParameters.size(); // the same text in each
+    for (BakeReport::EncodingTrial& t : report.encodings) // the same text in each, but for the encoding's name in it
+        t.fileBytes += field.bakeParameters.size() + std::strlen(lattice::encodingName(t.encoding)) - std::strlen(lattice::encodingName(field.encoding));
     report.seconds = seconds(start);
     report.peakMemory = peakResidentBytes();
     return field;

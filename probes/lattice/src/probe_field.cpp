@@ -89,6 +89,48 @@ void roundSection(Array<float>& values, Encoding e) {
     for (float& v : values) v = halfToFloat(toHalf(v, scale)) * scale;
 }
 
+// HalfD8's distance statistics (Encoding): per bin (μ, μ₂) as μ in [0, 2s] and σ in [0, s],
+// 255 steps each, s the level's spacing; μ₂ = μ² + σ² back.
+constexpr float kDistanceSteps = 255.0f;
+std::uint8_t distanceCode(float v, float range) { return std::uint8_t(std::clamp(std::nearbyint(v / range * kDistanceSteps), 0.0f, kDistanceSteps)); }
+void encodeMoments(float mean, float meanSquare, float spacing, std::uint8_t& meanCode, std::uint8_t& deviationCode) {
+    meanCode = distanceCode(mean, 2.0f * spacing);
+    deviationCode = distanceCode(std::sqrt(std::max(meanSquare - mean * mean, 0.0f)), spacing);
+}
+void decodeMoments(std::uint8_t meanCode, std::uint8_t deviationCode, float spacing, float& mean, float& meanSquare) {
+    mean = float(meanCode) * (2.0f * spacing / kDistanceSteps);
+    const float deviation = float(deviationCode) * (spacing / kDistanceSteps);
+    meanSquare = mean * mean + deviation * deviation;
+}
+bool compactDistances(Encoding e) { return e == Encoding::HalfD8; }
+void putDistances(ByteWriter& w, std::span<const float> distances, double spacing, Encoding e) {
+    if (!compactDistances(e)) return putSection(w, distances, e);
+    for (std::size_t i = 0; i + 1 < distances.size(); i += 2) {
+        std::uint8_t m = 0, d = 0;
+        encodeMoments(distances[i], distances[i + 1], float(spacing), m, d);
+        w.put(m);
+        w.put(d);
+    }
+}
+bool readDistances(CheckedReader& r, Array<float>& out, std::size_t n, const char* section, double spacing, Encoding e) {
+    if (!compactDistances(e)) return readSection(r, out, n, section, e);
+    if (!r.need(n, section)) return false; // one byte a value
+    out.resize(n);
+    for (std::size_t i = 0; i + 1 < n; i += 2) {
+        const std::uint8_t m = r.get<std::uint8_t>(section), d = r.get<std::uint8_t>(section);
+        decodeMoments(m, d, float(spacing), out[i], out[i + 1]);
+    }
+    return true;
+}
+void roundDistances(Array<float>& distances, double spacing, Encoding e) {
+    if (!compactDistances(e)) return roundSection(distances, e);
+    for (std::size_t i = 0; i + 1 < distances.size(); i += 2) {
+        std::uint8_t m = 0, d = 0;
+        encodeMoments(distances[i], distances[i + 1], float(spacing), m, d);
+        decodeMoments(m, d, float(spacing), distances[i], distances[i + 1]);
+    }
+}
+
 } // namespace
 
 void ProbeField::allocate(std::span<const glm::ivec3> allocated) {
@@ -284,7 +326,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     putSection(w, f.gradients, e);
     w.putBytes(f.flags.data(), f.flags.size());
     for (float v : f.offsets) w.put(v);
-    putSection(w, f.distances, e);
+    putDistances(w, f.distances, f.layout.spacing, e);
     for (const RuntimeLight& l : f.runtimeLights) {
         w.put(l.type == RuntimeLightType::Rect && l.twoSided ? kFileRectTwoSided : std::uint32_t(l.type));
         w.put(std::uint32_t(l.name.size()));
@@ -315,7 +357,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
             putSection(w, l.sh, e);
             w.putBytes(l.flags.data(), l.flags.size());
             for (float v : l.offsets) w.put(v);
-            putSection(w, l.distances, e);
+            putDistances(w, l.distances, l.layout.spacing, e);
             putSection(w, l.visibility, e);
             if (edges) putSection(w, l.edgeDistance, e);
             putSection(w, l.sky, e);
@@ -447,9 +489,10 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
                ", got " + std::to_string(lightCount));
     if (version == kVersion) {
         const std::uint32_t encoding = r.get<std::uint32_t>("header");
-        if (r && encoding != std::uint32_t(Encoding::Half))
-            return r.fail("header: encoding: expected 1 (half) in a version 9 file (float32 is written as version 8 or older), got " + std::to_string(encoding));
-        f.encoding = Encoding::Half;
+        if (r && encoding != std::uint32_t(Encoding::Half) && encoding != std::uint32_t(Encoding::HalfD8))
+            return r.fail("header: encoding: expected 1 (half) or 2 (half, 8-bit distances) in a version 9 file (float32 is written as version 8 or older), got " +
+                          std::to_string(encoding));
+        f.encoding = Encoding(encoding);
     }
     if (!r || !readBricks(r, f, brickCount, "")) return false;
     if (!r.need(paramBytes, "bake parameters")) return false;
@@ -464,7 +507,7 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
     f.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + probes));
     r.seek(r.position() + probes);
     if (!r.floats(f.offsets, probes * 3, "offsets")) return false;
-    if (f.hasDistances && !readSection(r, f.distances, probes * bins * 2, "distances", e)) return false;
+    if (f.hasDistances && !readDistances(r, f.distances, probes * bins * 2, "distances", f.layout.spacing, e)) return false;
     for (std::uint32_t li = 0; li < lightCount; ++li) {
         const std::string at = "runtime lights: light " + std::to_string(li);
         RuntimeLight l;
@@ -548,7 +591,7 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
             l.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + lp));
             r.seek(r.position() + lp);
             if (!r.floats(l.offsets, lp * 3, (at + "offsets").c_str())) return false;
-            if (l.hasDistances && !readSection(r, l.distances, lp * bins * 2, (at + "distances").c_str(), e)) return false;
+            if (l.hasDistances && !readDistances(r, l.distances, lp * bins * 2, (at + "distances").c_str(), l.layout.spacing, e)) return false;
             if (lightCount > 0 && !readSection(r, l.visibility, lp * lightCount, (at + "visibility").c_str(), e)) return false;
             if (l.hasEdgeDistances && !readSection(r, l.edgeDistance, lp * lightCount, (at + "shadow-edge distances").c_str(), e)) return false;
             if (l.hasSky && !readSection(r, l.sky, lp * n * 3, (at + "sky layer").c_str(), e)) return false;
@@ -587,14 +630,15 @@ ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string
     return std::move(*parsed.field);
 }
 
-const char* encodingName(Encoding e) { return e == Encoding::Half ? "f16" : "f32"; }
+const char* encodingName(Encoding e) { return e == Encoding::HalfD8 ? "f16-d8" : e == Encoding::Half ? "f16" : "f32"; }
 
 void applyEncoding(ProbeField& field) {
     const Encoding e = field.encoding;
     for (std::size_t k = 0; k <= field.levels.size(); ++k) {
         ProbeField& f = field.level(k);
         f.encoding = e;
-        for (Array<float>* section : {&f.sh, &f.gradients, &f.distances, &f.visibility, &f.edgeDistance, &f.sky}) roundSection(*section, e);
+        for (Array<float>* section : {&f.sh, &f.gradients, &f.visibility, &f.edgeDistance, &f.sky}) roundSection(*section, e);
+        roundDistances(f.distances, f.layout.spacing, e);
     }
 }
 

@@ -142,8 +142,12 @@ struct LatticeLayout {
 ///     units (a 10⁵ W/m² sun), each keeps 11 significant bits (relative error ≤ 2⁻¹¹ from the
 ///     section's maximum down to 2⁻²⁸ of it; absolute ≤ 2⁻²⁸ of the maximum below), and a
 ///     field already rounded rounds to itself. Half the bytes of Float32.
-enum class Encoding : std::uint8_t { Float32 = 0, Half = 1 };
-/// "f32", "f16" (what --encoding takes).
+///   * HalfD8: Half, but the distance statistics (three quarters of a Float32 probe's bytes)
+///     as two bytes a bin: the mean μ in 255 steps over [0, 2 × the level's spacing] (the
+///     bake's clamp) and the standard deviation √(μ₂ − μ²) in 255 steps over [0, spacing];
+///     μ₂ is rebuilt as μ² + σ². A third of Float32's bytes on an L2 field with light layers.
+enum class Encoding : std::uint8_t { Float32 = 0, Half = 1, HalfD8 = 2 };
+/// "f32", "f16", "f16-d8" (what --encoding takes).
 const char* encodingName(Encoding e);
 
 class ProbeField {
