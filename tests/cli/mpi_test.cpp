@@ -42,10 +42,11 @@ protected:
 } // namespace
 
 // The two rooms with two finer levels and an error estimate, so that every distributed stage
-// runs (the passes, both levels' captures, the reference points): the .nprobe, .vdb and .vtp
-// bytes of 1, 2 and 3 ranks (3 with 1 thread each, 2 with 2) equal the plain process's.
+// runs (the passes, both levels' captures, the reference points), and --encoding auto, which
+// measures each encoding at those points: the .nprobe, .vdb and .vtp bytes of 1, 2 and 3 ranks
+// (3 with 1 thread each, 2 with 2) equal the plain process's.
 TEST_F(Mpi, BakeIsBitIdenticalOnAnyNumberOfRanks) {
-    const std::string flags = " --quality draft --levels 2 --error-points 8";
+    const std::string flags = " --quality draft --levels 2 --error-points 8 --encoding auto";
     auto outputs = [&](const std::string& name) {
         const std::filesystem::path base = dir / name;
         return " -o " + (base.string() + ".nprobe") + " --vdb " + (base.string() + ".vdb") + " --vtk " + (base.string() + ".vtp") +
