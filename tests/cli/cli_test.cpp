@@ -256,6 +256,16 @@ TEST_F(Cli, BakeEncodingAutoMeasuresAndWritesTheSmallest) {
     ASSERT_EQ(s2.exitCode, 0) << s2.out;
     EXPECT_NEAR(nlohmann::json::parse(s2.out)["irradiance"][0].get<double>(), 2 * kPi, 0.01 * 2 * kPi) << "the runtime reads it: E = 2π";
     EXPECT_EQ(run("bake " + furnace + " -o " + (dir / "x.nprobe").string() + " --encoding f8").exitCode, 2);
+    // --dering: the furnace's uniform light never rings, so every probe is checked and none
+    // windowed (bake::dering's own test lifts a ringing one); the report says so.
+    const Result d = run("bake " + furnace + " -o " + (dir / "dering.nprobe").string() + common + " --dering --report " + (dir / "dering.json").string());
+    ASSERT_EQ(d.exitCode, 0) << d.out;
+    EXPECT_NE(d.out.find("dering     0 of 64 probes windowed"), std::string::npos) << d.out;
+    std::ifstream dj(dir / "dering.json");
+    const auto dr = nlohmann::json::parse(dj);
+    EXPECT_EQ(dr["dering"]["probes"], 64);
+    EXPECT_EQ(dr["dering"]["windowed"], 0);
+    EXPECT_EQ(dr["error_estimate"]["negative_share"].get<double>(), 0.0);
 }
 
 TEST_F(Cli, BakeRefusesClearly) {

@@ -47,6 +47,7 @@ struct BakeArgs {
     bool sparse = false;
     bool gradientStudy = false;
     std::string encoding = "f32";
+    bool dering = false;
 };
 
 // The flag of the budget that stopped a level's refinement (LevelReport::budget).
@@ -122,10 +123,14 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
     }
     j["encoding"] = {{"chosen", lattice::encodingName(f.encoding)}, {"trials", nlohmann::json::array()},
                      {"measure", "leak-aware irradiance at the error points: its change against f32, its error against the reference"}};
+    if (r.options.dering)
+        j["dering"] = {{"probes", r.deringProbes}, {"windowed", r.deringWindowed}, {"skipped", r.deringSkipped},
+                       {"largest_lambda", r.deringLargestLambda}};
     for (const auto& t : r.encodings)
         j["encoding"]["trials"].push_back({{"encoding", lattice::encodingName(t.encoding)}, {"file_bytes", t.fileBytes},
                                           {"mean_change", t.meanChange}, {"p95_change", t.p95Change},
-                                          {"mean_relative_error", t.meanError}, {"p95_relative_error", t.p95Error}, {"chosen", t.chosen}});
+                                          {"mean_relative_error", t.meanError}, {"p95_relative_error", t.p95Error},
+                                          {"negative_share", t.negativeShare}, {"chosen", t.chosen}});
     if (r.options.targetError > 0.0)
         j["target"] = {{"error", r.options.targetError}, {"reached", r.errorPoints == 0 || r.meanRelativeErrorLeakAware <= r.options.targetError},
                        {"measure", "leak-aware mean relative error at the error points"}};
@@ -158,6 +163,7 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
                            {"p95_relative_error", r.p95RelativeError}, {"reference_relative_standard_error", r.referenceStandardError},
                            {"leak_aware_mean_relative_error", r.meanRelativeErrorLeakAware},
                            {"leak_aware_p95_relative_error", r.p95RelativeErrorLeakAware},
+                           {"negative_share", r.negativeShare},
                            {"measure", "irradiance at points where receivers are (open space, 2-30 cm from surfaces, doorways, "
                                        "under lights) against the reference path tracer"}};
     j["error_estimate"]["groups"] = nlohmann::json::array();
@@ -267,6 +273,7 @@ void runBake(const BakeArgs& a) {
         o.timeBudget = a.timeBudget.value_or(0.0);
         o.maxMemory = parseSize(a.maxMemory);
         o.encodingAuto = a.encoding == "auto";
+        o.dering = a.dering;
         o.encoding = a.encoding == "f16" ? lattice::Encoding::Half : a.encoding == "f16-d8" ? lattice::Encoding::HalfD8 : lattice::Encoding::Float32;
         o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
         o.measuredGradients = a.gradientBricks == "measured";
@@ -438,6 +445,10 @@ void runBake(const BakeArgs& a) {
                     r.errorPoints, 100 * r.meanRelativeError, 100 * r.p95RelativeError, 100 * r.meanRelativeErrorLeakAware,
                     100 * r.p95RelativeErrorLeakAware);
     }
+    if (r.options.dering)
+        std::printf("  dering     %zu of %zu probes windowed to a non-negative irradiance (largest lambda %.3g)%s\n", r.deringWindowed,
+                    r.deringProbes, r.deringLargestLambda,
+                    r.deringSkipped ? (", " + std::to_string(r.deringSkipped) + " with a negative mean left as they are").c_str() : "");
     for (const auto& t : r.encodings)
         std::printf("  encoding   %s%s: %s file; irradiance change %.3f%% mean, %.3f%% p95; error %.2f%% mean, %.2f%% p95 (leak-aware)\n",
                     lattice::encodingName(t.encoding), t.chosen ? " (written)" : "", mib(t.fileBytes).c_str(), 100 * t.meanChange,
@@ -491,6 +502,9 @@ void addBakeCommand(CLI::App& app) {
                   "f16-d8 (and the distance statistics in 8 bits: a third of the bytes), or auto (the smallest whose irradiance change "
                   "at the error points is within 0.5% mean and 2% p95 of f32's)")
         ->check(CLI::IsMember({"f32", "f16", "f16-d8", "auto"}));
+    b->add_flag("--dering", a->dering,
+                "Window each probe whose irradiance rings below zero (a bright sun baked into the SH) with the weakest heat-kernel window "
+                "that keeps it non-negative; the others stay as they are");
     b->add_flag("--gradient-study", a->gradientStudy,
                 "Also bake without gradients, with each kind, and at half the spacing, and report the error of each");
     b->add_option("--checkpoint", a->checkpoint,

@@ -48,6 +48,7 @@ std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& fi
     params["tolerance"] = o.tolerance;
     params["gradients"] = gradientKindName(o.gradients);
     params["encoding"] = lattice::encodingName(field.encoding);
+    if (o.dering) params["dering"] = "non-negative irradiance";
     if (o.gradients != GradientKind::None) params["gradient_bricks"] = o.measuredGradients ? "measured" : "all";
     params["sparse"] = o.sparse;
     params["seed"] = o.seed;
@@ -154,6 +155,17 @@ void measureError(const lattice::ProbeField& field, const ErrorPoints& pts, Bake
     }
 }
 
+// The share of `pts` where `field`'s irradiance (leak-aware, as the runtime samples) is
+// negative in some channel.
+double negativeShare(const lattice::ProbeField& field, const ErrorPoints& pts) {
+    std::size_t negative = 0;
+    for (std::size_t k = 0; k < pts.points.size(); ++k) {
+        const glm::dvec3 e = sampleIrradiance(field, pts.points[k], pts.normals[k], SampleOptions{field.hasGradients, true});
+        negative += e.x < 0.0 || e.y < 0.0 || e.z < 0.0;
+    }
+    return pts.points.empty() ? 0.0 : double(negative) / double(pts.points.size());
+}
+
 // The storage encoding (BakeOptions::encoding, encodingAuto): each candidate rounded as its
 // file will hold it and measured at the error points — the change of the irradiance the
 // runtime samples against Float32's, and the error against the reference — and the field
@@ -185,6 +197,7 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
             t.p95Change = change.p95;
             t.meanError = error.mean;
             t.p95Error = error.p95;
+            t.negativeShare = negativeShare(f, *pts);
             if (o.encodingAuto && t.meanChange <= kAutoEncodingMeanChange && t.p95Change <= kAutoEncodingP95Change && t.fileBytes < smallest) {
                 smallest = t.fileBytes;
                 chosen = e;
@@ -321,11 +334,20 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     if (o.levels > 0) refineLevels(ctx, state, field, report, seconds(start));
 
     // 8. The error against the reference where receivers are (open, near surfaces, doorways, lights).
-    //    The field is first rounded to its storage encoding, so this measures what is written.
+    //    The field is first deringed and rounded to its storage encoding, so this measures what
+    //    is written.
+    if (o.dering) {
+        const DeringReport d = dering(field);
+        report.deringProbes = d.probes;
+        report.deringWindowed = d.windowed;
+        report.deringSkipped = d.skipped;
+        report.deringLargestLambda = d.largestLambda;
+    }
     if (o.errorPoints > 0) {
         ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed, o.distribution, ctx.stages);
         encodeField(field, &pts, o, report);
         measureError(field, pts, report);
+        report.negativeShare = negativeShare(field, pts);
         if (points) *points = std::move(pts);
     } else {
         encodeField(field, nullptr, o, report);

@@ -68,6 +68,9 @@ struct BakeOptions {
     /// estimate, so the report measures what the file holds.
     lattice::Encoding encoding = lattice::Encoding::Float32;
     bool encodingAuto = false;
+    /// Window the probes whose irradiance rings below zero (bake::dering, representation.h),
+    /// before the encoding and the error estimate.
+    bool dering = false;
     int errorPoints = 24;        ///< random points for the error estimate (0 = skip)
     std::uint64_t errorSamples = 2048; ///< reference samples per error point
     /// The processes the bake is shared among (nimbus/bake/distribution.h; not owned, may be
@@ -190,9 +193,16 @@ struct BakeReport {
         std::uint64_t fileBytes = 0;
         double meanChange = 0.0, p95Change = 0.0; ///< leak-aware, against Float32
         double meanError = 0.0, p95Error = 0.0;   ///< leak-aware, against the reference
+        double negativeShare = 0.0;               ///< of the points, whose irradiance is negative in some channel
         bool chosen = false;
     };
     std::vector<EncodingTrial> encodings;
+    /// With BakeOptions::dering: the probes checked, windowed and skipped (bake::dering).
+    std::size_t deringProbes = 0, deringWindowed = 0, deringSkipped = 0;
+    double deringLargestLambda = 0.0;
+    /// Share of the error points whose irradiance (leak-aware, as written) is negative in some
+    /// channel: ringing the encoding or deringing must not add.
+    double negativeShare = 0.0;
     /// With a distribution: how many ranks, and each distributed stage's items, seconds per
     /// rank and bytes exchanged, in the order they ran (the first is pass 0).
     int ranks = 1;

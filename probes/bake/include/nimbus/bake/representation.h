@@ -28,4 +28,27 @@ lattice::ProbeField truncatedOrder(const lattice::ProbeField& field, int order);
 /// distances remain, and no gradients: the folded light has none.
 lattice::ProbeField lightsInSH(const scene::RayTracer& tracer, const lattice::ProbeField& field, std::uint64_t seed);
 
+/// Deringing (docs/bake.md "Deringing"): directions a probe's irradiance is checked at, and
+/// the least irradiance it must keep there, as a fraction of its mean (per channel). The
+/// margin covers the dips between the directions: they are ~6° apart, and an irradiance, whose
+/// bands above 2 the clamped cosine all but removes, curves by at most about its mean per
+/// radian² near a minimum, so it dips at most ~0.3% of its mean between them (tested at 10⁵
+/// random directions).
+inline constexpr int kDeringDirections = 1024;
+inline constexpr double kDeringMargin = 0.005;
+struct DeringReport {
+    std::size_t probes = 0;    ///< probes checked (every level's, with data)
+    std::size_t windowed = 0;  ///< ... that needed a window
+    std::size_t skipped = 0;   ///< ... with a negative mean in some channel (no window can help; left as they are)
+    double largestLambda = 0.0;
+};
+/// Each probe whose irradiance (its SH convolved with the clamped cosine) falls below
+/// kDeringMargin of its mean at some of kDeringDirections directions gets the weakest
+/// heat-kernel window exp(−λ l(l+1)) that lifts it there (Sloan 2008, "Stupid SH Tricks";
+/// λ bisected to 1e-3 relative), applied alike to its SH, sky layer and gradients; every other
+/// probe is left bit for bit. So a sampler that blends probes with non-negative weights (the
+/// trilinear and leak-aware weights; gradients' extrapolation aside) gives a non-negative
+/// irradiance. Every level; deterministic on any thread count.
+DeringReport dering(lattice::ProbeField& field);
+
 } // namespace nimbus::bake
