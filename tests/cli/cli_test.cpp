@@ -209,34 +209,40 @@ TEST_F(Cli, BakeFurnaceWritesEveryOutputDeterministically) {
     EXPECT_EQ(sa, sb);
 }
 
-// --encoding (docs/probe-format.md "Encodings"): auto measures f32, f16 and f16-d8 at the error
-// points and writes the smallest, f16-d8, whose irradiance change is within its limits; f16 is
-// about half f32's size and f16-d8 under 40% of it (its distance statistics a byte a value);
-// a version 9 file, still E = 2π in the furnace, and the same bytes on any thread count.
+// --encoding (docs/probe-format.md "Encodings"): auto measures f32, f16, f16-d8 and L1 in f16-d8
+// at the error points and writes the smallest within its limits — in the furnace, whose
+// uniform light L1 holds exactly, l1-f16-d8; f16 is about half f32's size, f16-d8 under 40% of
+// it (its distance statistics a byte a value), L1 smaller still; a version 9 file of order 2,
+// still E = 2π, and the same bytes on any thread count.
 TEST_F(Cli, BakeEncodingAutoMeasuresAndWritesTheSmallest) {
     const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
     const std::string common = " --spacing 0.5 --cube-res 8 --bounces 20 --tolerance 1e-3 --error-points 8";
     const Result r = run("bake " + furnace + " -o " + (dir / "auto.nprobe").string() + common + " --encoding auto --threads 1 --report " +
                          (dir / "auto.json").string());
     ASSERT_EQ(r.exitCode, 0) << r.out;
-    EXPECT_NE(r.out.find("encoding   f16-d8 (written)"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("encoding   l1-f16-d8 (written)"), std::string::npos) << r.out;
     std::ifstream in(dir / "auto.json");
     const auto j = nlohmann::json::parse(in);
-    EXPECT_EQ(j["encoding"]["chosen"], "f16-d8");
-    ASSERT_EQ(j["encoding"]["trials"].size(), 3u);
+    EXPECT_EQ(j["encoding"]["chosen"], "l1-f16-d8");
+    EXPECT_EQ(j["options"]["order"], 2) << "the order written";
+    ASSERT_EQ(j["encoding"]["trials"].size(), 4u);
     const auto& f32 = j["encoding"]["trials"][0];
     const auto& f16 = j["encoding"]["trials"][1];
     const auto& d8 = j["encoding"]["trials"][2];
+    const auto& l1 = j["encoding"]["trials"][3];
     EXPECT_EQ(f32["encoding"], "f32");
     EXPECT_EQ(f16["encoding"], "f16");
     EXPECT_EQ(d8["encoding"], "f16-d8");
+    EXPECT_EQ(l1["encoding"], "l1-f16-d8");
+    EXPECT_EQ(l1["order"], 2);
     EXPECT_EQ(f32["mean_change"].get<double>(), 0.0);
-    for (const auto* t : {&f16, &d8}) {
+    for (const auto* t : {&f16, &d8, &l1}) {
         EXPECT_LE((*t)["mean_change"].get<double>(), 0.005);
         EXPECT_LE((*t)["p95_change"].get<double>(), 0.02);
         EXPECT_GT((*t)["mean_change"].get<double>(), 0.0) << "the rounding changes something";
     }
-    EXPECT_TRUE(d8["chosen"].get<bool>());
+    EXPECT_TRUE(l1["chosen"].get<bool>());
+    EXPECT_LT(l1["file_bytes"].get<double>(), d8["file_bytes"].get<double>());
     // 2 bytes a value instead of 4 for all but the offsets, flags and brick tables; f16-d8 one
     // a value for the distance statistics, 3/4 of an L2 probe's floats here.
     EXPECT_LT(f16["file_bytes"].get<double>(), 0.6 * f32["file_bytes"].get<double>());
@@ -246,12 +252,12 @@ TEST_F(Cli, BakeEncodingAutoMeasuresAndWritesTheSmallest) {
     const std::string sa((std::istreambuf_iterator<char>(fa)), std::istreambuf_iterator<char>());
     ASSERT_GT(sa.size(), 8u);
     EXPECT_EQ(int(sa[8]), 9) << "a version 9 file";
-    EXPECT_EQ(double(sa.size()), d8["file_bytes"].get<double>());
-    const Result r2 = run("bake " + furnace + " -o " + (dir / "half.nprobe").string() + common + " --encoding f16-d8 --threads 2");
+    EXPECT_EQ(double(sa.size()), l1["file_bytes"].get<double>());
+    const Result r2 = run("bake " + furnace + " -o " + (dir / "half.nprobe").string() + common + " --encoding l1-f16-d8 --threads 2");
     ASSERT_EQ(r2.exitCode, 0) << r2.out;
     std::ifstream fb(dir / "half.nprobe", std::ios::binary);
     const std::string sb((std::istreambuf_iterator<char>(fb)), std::istreambuf_iterator<char>());
-    EXPECT_EQ(sa, sb) << "--encoding f16-d8 on two threads writes what auto chose on one";
+    EXPECT_EQ(sa, sb) << "--encoding l1-f16-d8 on two threads writes what auto chose on one";
     const Result s2 = run("sample " + (dir / "half.nprobe").string() + " --at 0.1,0.2,0.3 --normal 1,0,0 --json");
     ASSERT_EQ(s2.exitCode, 0) << s2.out;
     EXPECT_NEAR(nlohmann::json::parse(s2.out)["irradiance"][0].get<double>(), 2 * kPi, 0.01 * 2 * kPi) << "the runtime reads it: E = 2π";

@@ -40,7 +40,7 @@ std::string mib(std::uint64_t bytes) { return std::to_string(bytes / (1024 * 102
 std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& field, const BakeOptions& o, std::size_t passes) {
     nlohmann::json params;
     params["scene"] = sc.path.string();
-    params["order"] = o.order;
+    params["order"] = field.order; // the bake's, or the lower one its encoding chose
     params["spacing"] = o.spacing;
     params["cube_res"] = o.cubeRes;
     params["supersample"] = o.supersample;
@@ -166,30 +166,40 @@ double negativeShare(const lattice::ProbeField& field, const ErrorPoints& pts) {
     return pts.points.empty() ? 0.0 : double(negative) / double(pts.points.size());
 }
 
-// The storage encoding (BakeOptions::encoding, encodingAuto): each candidate rounded as its
-// file will hold it and measured at the error points — the change of the irradiance the
-// runtime samples against Float32's, and the error against the reference — and the field
-// rounded to the one chosen. A fixed Float32 costs nothing; without points, auto keeps Float32.
+// The storage encoding (BakeOptions::encoding, encodingOrder, encodingAuto): each candidate
+// (its SH order and encoding) made as its file will hold it and measured at the error points
+// — the change of the irradiance the runtime samples against the bake's own at float32, and
+// the error against the reference — and the field made the one chosen. A plain float32 bake
+// costs nothing; without points, auto keeps float32 at the bake's order.
 void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeOptions& o, BakeReport& report) {
     using lattice::Encoding;
-    if (!o.encodingAuto && o.encoding == Encoding::Float32) return;
-    Encoding chosen = o.encodingAuto ? Encoding::Float32 : o.encoding;
+    struct Trial {
+        int order;
+        Encoding encoding;
+    };
+    const int bakeOrder = field.order;
+    const int fixedOrder = o.encodingOrder > 0 ? std::min(o.encodingOrder, bakeOrder) : bakeOrder;
+    if (!o.encodingAuto && o.encoding == Encoding::Float32 && fixedOrder == bakeOrder) return;
+    Trial chosen = o.encodingAuto ? Trial{bakeOrder, Encoding::Float32} : Trial{fixedOrder, o.encoding};
     if (pts && !pts->points.empty()) {
         const SampleOptions sampling{field.hasGradients, true};
-        ErrorPoints exact = *pts; // Float32's irradiance as the reference of the change
+        ErrorPoints exact = *pts; // the bake's own float32 irradiance as the reference of the change
         for (std::size_t k = 0; k < exact.points.size(); ++k) exact.reference[k] = sampleIrradiance(field, pts->points[k], pts->normals[k], sampling);
-        std::vector<Encoding> trials{Encoding::Float32};
-        if (o.encodingAuto)
-            trials.insert(trials.end(), {Encoding::Half, Encoding::HalfD8});
-        else
-            trials.push_back(o.encoding);
+        std::vector<Trial> trials{{bakeOrder, Encoding::Float32}};
+        if (o.encodingAuto) {
+            trials.insert(trials.end(), {{bakeOrder, Encoding::Half}, {bakeOrder, Encoding::HalfD8}});
+            if (bakeOrder > 2) trials.push_back({2, Encoding::HalfD8}); // L1: the layout engines store most
+        } else {
+            trials.push_back(chosen);
+        }
         std::uint64_t smallest = std::numeric_limits<std::uint64_t>::max();
-        for (const Encoding e : trials) {
-            lattice::ProbeField f = field;
-            f.encoding = e;
+        for (const Trial& trial : trials) {
+            lattice::ProbeField f = trial.order == bakeOrder ? field : truncatedOrder(field, trial.order);
+            f.encoding = trial.encoding;
             lattice::applyEncoding(f);
             BakeReport::EncodingTrial t;
-            t.encoding = e;
+            t.order = trial.order;
+            t.encoding = trial.encoding;
             f.bakeParameters.clear(); // not written yet: the bake adds its size below
             t.fileBytes = lattice::serializeProbeFile(f).size();
             const ErrorEstimate change = estimateError(f, exact, sampling), error = estimateError(f, *pts, sampling);
@@ -200,13 +210,14 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
             t.negativeShare = negativeShare(f, *pts);
             if (o.encodingAuto && t.meanChange <= kAutoEncodingMeanChange && t.p95Change <= kAutoEncodingP95Change && t.fileBytes < smallest) {
                 smallest = t.fileBytes;
-                chosen = e;
+                chosen = trial;
             }
             report.encodings.push_back(t);
         }
-        for (BakeReport::EncodingTrial& t : report.encodings) t.chosen = t.encoding == chosen;
+        for (BakeReport::EncodingTrial& t : report.encodings) t.chosen = t.order == chosen.order && t.encoding == chosen.encoding;
     }
-    field.encoding = chosen;
+    if (chosen.order != bakeOrder) field = truncatedOrder(field, chosen.order);
+    field.encoding = chosen.encoding;
     lattice::applyEncoding(field);
 }
 
@@ -354,8 +365,10 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     }
 
     field.bakeParameters = bakeParameters(sc, field, o, report.passes.size());
-    for (BakeReport::EncodingTrial& t : report.encodings) // the same text in each, but for the encoding's name in it
-        t.fileBytes += field.bakeParameters.size() + std::strlen(lattice::encodingName(t.encoding)) - std::strlen(lattice::encodingName(field.encoding));
+    for (BakeReport::EncodingTrial& t : report.encodings) // the same text in each, but for the encoding's name and the order in it
+        t.fileBytes += field.bakeParameters.size() + std::strlen(lattice::encodingName(t.encoding)) - std::strlen(lattice::encodingName(field.encoding)) +
+                       std::to_string(t.order).size() - std::to_string(field.order).size();
+    report.options.order = field.order;
     report.seconds = seconds(start);
     report.peakMemory = peakResidentBytes();
     return field;

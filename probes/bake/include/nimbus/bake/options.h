@@ -64,9 +64,12 @@ struct BakeOptions {
     double timeBudget = 0.0;
     /// How the file stores the probes' values (lattice::Encoding), or (encodingAuto) the
     /// smallest whose irradiance change at the error points stays within kAutoEncodingMeanChange
-    /// and kAutoEncodingP95Change of Float32's. The field is rounded to it before the error
+    /// and kAutoEncodingP95Change of the bake's own at Float32. The field is rounded to it before the error
     /// estimate, so the report measures what the file holds.
     lattice::Encoding encoding = lattice::Encoding::Float32;
+    /// With it, the SH order written (2: L1, the bake's SH truncated; bake::truncatedOrder);
+    /// 0 = the bake's. encodingAuto also tries L1 with HalfD8 when the bake's order is above 2.
+    int encodingOrder = 0;
     bool encodingAuto = false;
     /// Window the probes whose irradiance rings below zero (bake::dering, representation.h),
     /// before the encoding and the error estimate.
@@ -189,6 +192,7 @@ struct BakeReport {
     /// (relativeError, floored as the estimate), and the error against the reference; empty
     /// without error points or for a plain Float32 bake.
     struct EncodingTrial {
+        int order = 0; ///< the SH order written (the bake's, or 2 for L1)
         lattice::Encoding encoding = lattice::Encoding::Float32;
         std::uint64_t fileBytes = 0;
         double meanChange = 0.0, p95Change = 0.0; ///< leak-aware, against Float32
