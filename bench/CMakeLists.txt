@@ -21,6 +21,11 @@ nimbus_target_warnings(bench_runtime)
 
 # The batch kernel against the scalar path, GLM and the runtime only (also built by the
 # runtime-only builds, where Google Benchmark is not: the aarch64 check under qemu).
+# The same bake in several encodings: load, speed, and change at a million points.
+add_executable(encoding_study encoding_study.cpp)
+target_link_libraries(encoding_study PRIVATE nimbus::runtime)
+nimbus_target_warnings(encoding_study)
+
 add_executable(runtime_ratio runtime_ratio.cpp)
 target_link_libraries(runtime_ratio PRIVATE nimbus::runtime)
 target_include_directories(runtime_ratio PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)

@@ -92,7 +92,10 @@ void roundSection(Array<float>& values, Encoding e) {
 // HalfD8's distance statistics (Encoding): per bin (μ, μ₂) as μ in [0, 2s] and σ in [0, s],
 // 255 steps each, s the level's spacing; μ₂ = μ² + σ² back.
 constexpr float kDistanceSteps = 255.0f;
-std::uint8_t distanceCode(float v, float range) { return std::uint8_t(std::clamp(std::nearbyint(v / range * kDistanceSteps), 0.0f, kDistanceSteps)); }
+std::uint8_t distanceCode(float v, float range) {
+    const float steps = std::nearbyint(v / range * kDistanceSteps);
+    return steps >= kDistanceSteps ? std::uint8_t(255) : steps > 0.0f ? std::uint8_t(steps) : std::uint8_t(0); // NaN: 0, never undefined
+}
 void encodeMoments(float mean, float meanSquare, float spacing, std::uint8_t& meanCode, std::uint8_t& deviationCode) {
     meanCode = distanceCode(mean, 2.0f * spacing);
     deviationCode = distanceCode(std::sqrt(std::max(meanSquare - mean * mean, 0.0f)), spacing);

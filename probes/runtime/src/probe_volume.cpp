@@ -11,8 +11,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <new>
 #include <limits>
+#include <new>
 
 namespace nimbus::runtime {
 
