@@ -12,7 +12,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <fstream>
 #include <limits>
 #include <optional>
@@ -170,8 +169,10 @@ double negativeShare(const lattice::ProbeField& field, const ErrorPoints& pts) {
 // (its SH order and encoding) made as its file will hold it and measured at the error points
 // — the change of the irradiance the runtime samples against the bake's own at float32, and
 // the error against the reference — and the field made the one chosen. A plain float32 bake
-// costs nothing; without points, auto keeps float32 at the bake's order.
-void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeOptions& o, BakeReport& report) {
+// costs nothing; without points, auto keeps float32 at the bake's order. `parameters` gives a
+// field's bake-parameter text, so that each trial's file size is its file's.
+template <class Parameters>
+void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeOptions& o, BakeReport& report, Parameters&& parameters) {
     using lattice::Encoding;
     struct Trial {
         int order;
@@ -193,6 +194,7 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
             trials.push_back(chosen);
         }
         std::uint64_t smallest = std::numeric_limits<std::uint64_t>::max();
+        std::optional<lattice::ProbeField> chosenField; // the trial chosen, kept rather than made again
         for (const Trial& trial : trials) {
             lattice::ProbeField f = trial.order == bakeOrder ? field : truncatedOrder(field, trial.order);
             f.encoding = trial.encoding;
@@ -200,7 +202,7 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
             BakeReport::EncodingTrial t;
             t.order = trial.order;
             t.encoding = trial.encoding;
-            f.bakeParameters.clear(); // not written yet: the bake adds its size below
+            f.bakeParameters = parameters(f);
             t.fileBytes = lattice::serializeProbeFile(f).size();
             const ErrorEstimate change = estimateError(f, exact, sampling), error = estimateError(f, *pts, sampling);
             t.meanChange = change.mean;
@@ -212,9 +214,12 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
                 smallest = t.fileBytes;
                 chosen = trial;
             }
+            if (trial.order == chosen.order && trial.encoding == chosen.encoding) chosenField = std::move(f);
             report.encodings.push_back(t);
         }
         for (BakeReport::EncodingTrial& t : report.encodings) t.chosen = t.order == chosen.order && t.encoding == chosen.encoding;
+        field = std::move(*chosenField); // the chosen trial is always among the trials
+        return;
     }
     if (chosen.order != bakeOrder) field = truncatedOrder(field, chosen.order);
     field.encoding = chosen.encoding;
@@ -347,6 +352,7 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     // 8. The error against the reference where receivers are (open, near surfaces, doorways, lights).
     //    The field is first deringed and rounded to its storage encoding, so this measures what
     //    is written.
+    auto parameters = [&](const lattice::ProbeField& f) { return bakeParameters(sc, f, o, report.passes.size()); };
     if (o.dering) {
         const DeringReport d = dering(field);
         report.deringProbes = d.probes;
@@ -356,18 +362,15 @@ lattice::ProbeField bakeKeepingPoints(const scene::RayTracer& tracer, const Bake
     }
     if (o.errorPoints > 0) {
         ErrorPoints pts = makeErrorPoints(tracer, field, o.errorPoints, o.errorSamples, o.seed, o.distribution, ctx.stages);
-        encodeField(field, &pts, o, report);
+        encodeField(field, &pts, o, report, parameters);
         measureError(field, pts, report);
         report.negativeShare = negativeShare(field, pts);
         if (points) *points = std::move(pts);
     } else {
-        encodeField(field, nullptr, o, report);
+        encodeField(field, nullptr, o, report, parameters);
     }
 
-    field.bakeParameters = bakeParameters(sc, field, o, report.passes.size());
-    for (BakeReport::EncodingTrial& t : report.encodings) // the same text in each, but for the encoding's name and the order in it
-        t.fileBytes += field.bakeParameters.size() + std::strlen(lattice::encodingName(t.encoding)) - std::strlen(lattice::encodingName(field.encoding)) +
-                       std::to_string(t.order).size() - std::to_string(field.order).size();
+    field.bakeParameters = parameters(field);
     report.options.order = field.order;
     report.seconds = seconds(start);
     report.peakMemory = peakResidentBytes();
