@@ -225,24 +225,28 @@ TEST_F(Cli, BakeEncodingAutoMeasuresAndWritesTheSmallest) {
     const auto j = nlohmann::json::parse(in);
     EXPECT_EQ(j["encoding"]["chosen"], "l1-f16-d8");
     EXPECT_EQ(j["options"]["order"], 2) << "the order written";
-    ASSERT_EQ(j["encoding"]["trials"].size(), 4u);
+    ASSERT_EQ(j["encoding"]["trials"].size(), 5u);
     const auto& f32 = j["encoding"]["trials"][0];
     const auto& f16 = j["encoding"]["trials"][1];
     const auto& d8 = j["encoding"]["trials"][2];
-    const auto& l1 = j["encoding"]["trials"][3];
+    const auto& zh3 = j["encoding"]["trials"][3];
+    const auto& l1 = j["encoding"]["trials"][4];
     EXPECT_EQ(f32["encoding"], "f32");
     EXPECT_EQ(f16["encoding"], "f16");
     EXPECT_EQ(d8["encoding"], "f16-d8");
+    EXPECT_EQ(zh3["encoding"], "zh3-f16-d8");
+    EXPECT_EQ(zh3["order"], 3);
     EXPECT_EQ(l1["encoding"], "l1-f16-d8");
     EXPECT_EQ(l1["order"], 2);
     EXPECT_EQ(f32["mean_change"].get<double>(), 0.0);
-    for (const auto* t : {&f16, &d8, &l1}) {
+    for (const auto* t : {&f16, &d8, &zh3, &l1}) {
         EXPECT_LE((*t)["mean_change"].get<double>(), 0.005);
         EXPECT_LE((*t)["p95_change"].get<double>(), 0.02);
         EXPECT_GT((*t)["mean_change"].get<double>(), 0.0) << "the rounding changes something";
     }
     EXPECT_TRUE(l1["chosen"].get<bool>());
-    EXPECT_LT(l1["file_bytes"].get<double>(), d8["file_bytes"].get<double>());
+    EXPECT_LT(zh3["file_bytes"].get<double>(), d8["file_bytes"].get<double>()) << "5 of 9 SH rows";
+    EXPECT_LT(l1["file_bytes"].get<double>(), zh3["file_bytes"].get<double>()) << "4 of 9";
     // 2 bytes a value instead of 4 for all but the offsets, flags and brick tables; f16-d8 one
     // a value for the distance statistics, 3/4 of an L2 probe's floats here.
     EXPECT_LT(f16["file_bytes"].get<double>(), 0.6 * f32["file_bytes"].get<double>());
@@ -262,6 +266,16 @@ TEST_F(Cli, BakeEncodingAutoMeasuresAndWritesTheSmallest) {
     ASSERT_EQ(s2.exitCode, 0) << s2.out;
     EXPECT_NEAR(nlohmann::json::parse(s2.out)["irradiance"][0].get<double>(), 2 * kPi, 0.01 * 2 * kPi) << "the runtime reads it: E = 2π";
     EXPECT_EQ(run("bake " + furnace + " -o " + (dir / "x.nprobe").string() + " --encoding f8").exitCode, 2);
+    // ZH3: the runtime reads it, and it needs an order-3 bake (refused before any work).
+    const Result z = run("bake " + furnace + " -o " + (dir / "zh3.nprobe").string() + common + " --encoding zh3-f16-d8");
+    ASSERT_EQ(z.exitCode, 0) << z.out;
+    const Result zs = run("sample " + (dir / "zh3.nprobe").string() + " --at 0.1,0.2,0.3 --normal 1,0,0 --json");
+    ASSERT_EQ(zs.exitCode, 0) << zs.out;
+    EXPECT_NEAR(nlohmann::json::parse(zs.out)["irradiance"][0].get<double>(), 2 * kPi, 0.01 * 2 * kPi) << "E = 2π from a ZH3 file";
+    const Result z2 = run("bake " + furnace + " -o " + (dir / "zh3-l1.nprobe").string() + common + " --order 2 --encoding zh3-f16");
+    EXPECT_NE(z2.exitCode, 0);
+    EXPECT_NE(z2.out.find("ZH3 needs an order-3 bake"), std::string::npos) << z2.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "zh3-l1.nprobe"));
     // --dering: the furnace's uniform light never rings, so every probe is checked and none
     // windowed (bake::dering's own test lifts a ringing one); the report says so.
     const Result d = run("bake " + furnace + " -o " + (dir / "dering.nprobe").string() + common + " --dering --report " + (dir / "dering.json").string());

@@ -42,6 +42,11 @@ int main(int argc, char** argv) {
                     half.encoding = order % 2 ? nimbus::lattice::Encoding::HalfD8 : nimbus::lattice::Encoding::Half;
                     nimbus::lattice::applyEncoding(half);
                     write(nimbus::lattice::serializeProbeFile(half));
+                    if (order == 3) { // and in the ZH3 layout (gradients too)
+                        half.shLayout = nimbus::lattice::ShLayout::Zh3;
+                        nimbus::lattice::applyEncoding(half);
+                        write(nimbus::lattice::serializeProbeFile(half));
+                    }
                 }
                 if (f.hasDistances) { // the same as version 1 wrote it, with 2×2 bins a face
                     std::vector<float> legacy(f.probeCapacity() * nimbus::lattice::kLegacyDistanceBins * 2);
@@ -105,6 +110,12 @@ int main(int argc, char** argv) {
                         nimbus::lattice::applyEncoding(encoded);
                         write(nimbus::lattice::serializeProbeFile(encoded));
                         (void)nimbus::lattice::parseProbeFile(nimbus::lattice::serializeProbeFile(encoded), "version 9 seed");
+                        if (order == 3) { // the ZH3 layout: levels, sky layer and all
+                            encoded.shLayout = nimbus::lattice::ShLayout::Zh3;
+                            nimbus::lattice::applyEncoding(encoded);
+                            write(nimbus::lattice::serializeProbeFile(encoded));
+                            (void)nimbus::lattice::parseProbeFile(nimbus::lattice::serializeProbeFile(encoded), "version 9 ZH3 seed");
+                        }
                     }
                 }
             }

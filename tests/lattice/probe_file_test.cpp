@@ -11,7 +11,10 @@
 
 #include <gtest/gtest.h>
 
+#include <glm/geometric.hpp>
+
 #include <algorithm>
+#include <array>
 #include <bit>
 #include <cmath>
 #include <cstring>
@@ -619,4 +622,105 @@ TEST(ProbeFile, CompactDistancesAreWithinHalfAStep) {
     lattice::applyEncoding(twice);
     EXPECT_EQ(twice.distances, c.distances) << "rounding a rounded field changes nothing";
     EXPECT_STREQ(lattice::encodingName(lattice::Encoding::HalfD8), "f16-d8");
+}
+
+// ZH3 (docs/probe-format.md "ZH3"): the SH, gradient and sky rows of an order-3 field kept as
+// L0, L1 and one zonal L2 row along each probe's luminance-weighted L1 axis d. Closed forms:
+// an L2 band that is already zonal along d comes back as it was (to Half's rounding); any
+// other band comes back as its projection onto that lobe (a multiple of √(4π/5) Y₂ₘ(d), with
+// no more energy and a residual orthogonal to it); L0 and L1 are Half's; the file holds 5 of
+// the 9 rows and rewrites byte for byte; a bad layout is refused by name.
+TEST(ProbeFile, Zh3KeepsItsZonalLobeAndProjectsTheRest) {
+    constexpr double kLuminance[3] = {0.2126, 0.7152, 0.0722};
+    const double k5 = std::sqrt(4 * kPi / 5);
+    // √(4π/5) Y₂ₘ(d) in nimbus's convention (nimbus/sh/basis.h).
+    const auto lobe = [&](const glm::dvec3& d) {
+        return std::array<double, 5>{k5 * 1.092548430592079 * d.x * d.y, k5 * -1.092548430592079 * d.y * d.z, k5 * 0.315391565252520 * (3 * d.z * d.z - 1),
+                                     k5 * -1.092548430592079 * d.x * d.z, k5 * 0.546274215296040 * (d.x * d.x - d.y * d.y)};
+    };
+    const auto axis = [&](const float* sh) {
+        glm::dvec3 a(0.0);
+        for (int ch = 0; ch < 3; ++ch) a += kLuminance[ch] * glm::dvec3(-double(sh[9 + ch]), -double(sh[3 + ch]), double(sh[6 + ch]));
+        return glm::normalize(a);
+    };
+    for (const bool zonal : {true, false}) {
+        lattice::ProbeField f = sampleField();
+        SplitMix64 rng(zonal ? 3 : 4);
+        const std::size_t probes = f.probeCapacity();
+        for (std::size_t i = 0; i < probes; ++i) {
+            float* sh = f.sh.data() + i * 27;
+            for (int k = 0; k < 27; ++k) sh[k] = float(k < 3 ? 2 + rng.uniform() : rng.uniform() - 0.5);
+            if (zonal) { // the L2 band a zonal lobe along the axis, a weight per channel
+                const std::array<double, 5> y = lobe(axis(sh));
+                for (int ch = 0; ch < 3; ++ch) {
+                    const double z = rng.uniform() - 0.5;
+                    for (int m = 0; m < 5; ++m) sh[(4 + m) * 3 + ch] = float(z * y[std::size_t(m)]);
+                }
+            }
+        }
+        for (float& g : f.gradients) g = float(rng.uniform() - 0.5);
+        lattice::ProbeField half = f, z = f;
+        half.encoding = z.encoding = lattice::Encoding::Half;
+        z.shLayout = lattice::ShLayout::Zh3;
+        lattice::applyEncoding(half);
+        lattice::applyEncoding(z);
+        for (std::size_t i = 0; i < probes; ++i) {
+            const float* exact = f.sh.data() + i * 27;
+            const float* got = z.sh.data() + i * 27;
+            for (int k = 0; k < 12; ++k) ASSERT_EQ(got[k], half.sh[i * 27 + std::size_t(k)]) << "L0 and L1 are Half's, probe " << i;
+            const std::array<double, 5> y = lobe(axis(got)); // the reader's axis: the stored L1's
+            for (int ch = 0; ch < 3; ++ch) {
+                double projection = 0, energy = 0, kept = 0, residual = 0;
+                for (int m = 0; m < 5; ++m) {
+                    projection += y[std::size_t(m)] * double(exact[(4 + m) * 3 + ch]);
+                    energy += double(exact[(4 + m) * 3 + ch]) * double(exact[(4 + m) * 3 + ch]);
+                    kept += double(got[(4 + m) * 3 + ch]) * double(got[(4 + m) * 3 + ch]);
+                }
+                for (int m = 0; m < 5; ++m) residual += y[std::size_t(m)] * (double(exact[(4 + m) * 3 + ch]) - double(got[(4 + m) * 3 + ch]));
+                // Half's rounding of z (2⁻¹¹ relative, 2⁻²⁸ of the section's top, about 3) and
+                // of the L1 that sets the axis (2⁻¹¹ of L1 ≈ 0.5 against L1 itself: the axis
+                // moves by about 1e-3 rad, the lobe by twice that).
+                const double tolerance = 4e-3;
+                for (int m = 0; m < 5; ++m) {
+                    ASSERT_NEAR(double(got[(4 + m) * 3 + ch]), projection * y[std::size_t(m)], tolerance) << "a multiple of the lobe, probe " << i;
+                    if (zonal) {
+                        ASSERT_NEAR(double(got[(4 + m) * 3 + ch]), double(exact[(4 + m) * 3 + ch]), tolerance) << "a zonal band comes back, probe " << i;
+                    }
+                }
+                ASSERT_NEAR(residual, 0.0, tolerance) << "the residual is orthogonal to the lobe, probe " << i;
+                ASSERT_LE(kept, energy + tolerance) << "no more energy, probe " << i;
+            }
+        }
+        const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(z), halfBytes = lattice::serializeProbeFile(half);
+        EXPECT_EQ(halfBytes.size() - bytes.size(), 2 * 4 * (probes * 3 + probes * 9)) << "4 of 9 rows fewer, 2 bytes a value, in the SH and the gradients";
+        const lattice::ProbeField back = lattice::parseProbeFile(bytes, "zh3.nprobe");
+        EXPECT_EQ(back.shLayout, lattice::ShLayout::Zh3);
+        EXPECT_EQ(back.sh, z.sh) << "the file gives back what applyEncoding left";
+        EXPECT_EQ(back.gradients, z.gradients);
+        EXPECT_EQ(lattice::serializeProbeFile(back), bytes) << "a rewrite is byte for byte";
+        lattice::ProbeField twice = z;
+        lattice::applyEncoding(twice);
+        EXPECT_EQ(twice.sh, z.sh) << "a ZH3 field is its own projection";
+        EXPECT_EQ(twice.gradients, z.gradients);
+    }
+
+    lattice::ProbeField z = sampleField();
+    z.encoding = lattice::Encoding::HalfD8;
+    z.shLayout = lattice::ShLayout::Zh3;
+    lattice::applyEncoding(z);
+    const std::vector<std::uint8_t> good = lattice::serializeProbeFile(z);
+    std::vector<std::uint8_t> badLayout = good;
+    badLayout[81] = 2;
+    rechecksum(badLayout);
+    EXPECT_NE(error(badLayout).find("header: encoding: SH layout (bits 8 and up): expected 0 (all coefficients) or 1 (ZH3), got 2"), std::string::npos)
+        << error(badLayout);
+    std::vector<std::uint8_t> lowOrder = good;
+    lowOrder[16] = 2; // the header's order
+    rechecksum(lowOrder);
+    EXPECT_NE(error(lowOrder).find("header: encoding: the ZH3 layout needs SH order 3, got order 2"), std::string::npos) << error(lowOrder);
+    lattice::ProbeField plain = sampleField();
+    plain.shLayout = lattice::ShLayout::Zh3;
+    EXPECT_THROW(lattice::applyEncoding(plain), InvalidArgument) << "ZH3 needs Half or HalfD8";
+    EXPECT_THROW(lattice::serializeProbeFile(plain), InvalidArgument);
+    EXPECT_STREQ(lattice::shLayoutName(lattice::ShLayout::Zh3), "zh3");
 }

@@ -86,11 +86,12 @@ std::string mib(std::uint64_t bytes) {
     return buf;
 }
 
-// What --encoding calls an order and encoding: "f16-d8", or "l1-f16-d8" below the bake's
-// order (the first trial's, when there are trials; else the order the options asked for).
-std::string encodingLabel(int order, lattice::Encoding e, const bake::BakeReport& r) {
+// What --encoding calls an order, encoding and SH layout: "f16-d8", "zh3-f16-d8", or
+// "l1-f16-d8" below the bake's order (the first trial's, when there are trials; else the
+// order the options asked for).
+std::string encodingLabel(int order, lattice::Encoding e, lattice::ShLayout layout, const bake::BakeReport& r) {
     const bool lower = r.encodings.empty() ? r.options.encodingOrder == 2 && order == 2 : order < r.encodings.front().order;
-    return std::string(lower ? "l" + std::to_string(order - 1) + "-" : "") + lattice::encodingName(e);
+    return std::string(lower ? "l" + std::to_string(order - 1) + "-" : layout == lattice::ShLayout::Zh3 ? "zh3-" : "") + lattice::encodingName(e);
 }
 
 nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& f, const BakeArgs& a) {
@@ -128,13 +129,13 @@ nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& 
                               {"mean_relative_error", c.meanError}, {"p95_relative_error", c.p95Error},
                               {"reference_relative_standard_error", c.referenceNoise}, {"chosen", c.chosen}});
     }
-    j["encoding"] = {{"chosen", encodingLabel(f.order, f.encoding, r)}, {"trials", nlohmann::json::array()},
+    j["encoding"] = {{"chosen", encodingLabel(f.order, f.encoding, f.shLayout, r)}, {"trials", nlohmann::json::array()},
                      {"measure", "leak-aware irradiance at the error points: its change against f32, its error against the reference"}};
     if (r.options.dering)
         j["dering"] = {{"probes", r.deringProbes}, {"windowed", r.deringWindowed}, {"skipped", r.deringSkipped},
                        {"largest_lambda", r.deringLargestLambda}};
     for (const auto& t : r.encodings)
-        j["encoding"]["trials"].push_back({{"encoding", encodingLabel(t.order, t.encoding, r)}, {"order", t.order}, {"file_bytes", t.fileBytes},
+        j["encoding"]["trials"].push_back({{"encoding", encodingLabel(t.order, t.encoding, t.layout, r)}, {"order", t.order}, {"file_bytes", t.fileBytes},
                                           {"mean_change", t.meanChange}, {"p95_change", t.p95Change},
                                           {"mean_relative_error", t.meanError}, {"p95_relative_error", t.p95Error},
                                           {"negative_share", t.negativeShare}, {"chosen", t.chosen}});
@@ -281,9 +282,11 @@ void runBake(const BakeArgs& a) {
         o.maxMemory = parseSize(a.maxMemory);
         o.encodingAuto = a.encoding == "auto";
         o.dering = a.dering;
-        const bool l1 = a.encoding.rfind("l1-", 0) == 0; // L1: the SH truncated to order 2
-        const std::string storage = l1 ? a.encoding.substr(3) : a.encoding;
+        const bool l1 = a.encoding.rfind("l1-", 0) == 0;   // L1: the SH truncated to order 2
+        const bool zh3 = a.encoding.rfind("zh3-", 0) == 0; // L1 and a zonal L2 lobe (lattice::ShLayout)
+        const std::string storage = l1 ? a.encoding.substr(3) : zh3 ? a.encoding.substr(4) : a.encoding;
         o.encodingOrder = l1 ? 2 : 0;
+        o.encodingLayout = zh3 ? lattice::ShLayout::Zh3 : lattice::ShLayout::Full;
         o.encoding = storage == "f16" ? lattice::Encoding::Half : storage == "f16-d8" ? lattice::Encoding::HalfD8 : lattice::Encoding::Float32;
         o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
         o.measuredGradients = a.gradientBricks == "measured";
@@ -328,7 +331,8 @@ void runBake(const BakeArgs& a) {
                                      {"BakeOptions::cubeRes", "--cube-res"},  {"BakeOptions::supersample", "--supersample"},
                                      {"BakeOptions::bounces", "--bounces"},   {"BakeOptions::tolerance", "--tolerance"},
                                      {"BakeOptions::maxMemory", "--max-memory"}, {"a sparse lattice", "--sparse"},
-                                     {"BakeOptions::levels", "--levels"},     {"BakeOptions::targetError", "--target-error"}};
+                                     {"BakeOptions::levels", "--levels"},     {"BakeOptions::targetError", "--target-error"},
+                                     {"BakeOptions::encodingLayout", "--encoding"}};
     bake::BakeReport r;
     lattice::ProbeField field;
     withFlagNames(kFlags, [&] {
@@ -461,7 +465,7 @@ void runBake(const BakeArgs& a) {
                     r.deringSkipped ? (", " + std::to_string(r.deringSkipped) + " with a negative mean left as they are").c_str() : "");
     for (const auto& t : r.encodings)
         std::printf("  encoding   %s%s: %s file; irradiance change %.3f%% mean, %.3f%% p95; error %.2f%% mean, %.2f%% p95 (leak-aware)\n",
-                    encodingLabel(t.order, t.encoding, r).c_str(), t.chosen ? " (written)" : "", mib(t.fileBytes).c_str(), 100 * t.meanChange,
+                    encodingLabel(t.order, t.encoding, t.layout, r).c_str(), t.chosen ? " (written)" : "", mib(t.fileBytes).c_str(), 100 * t.meanChange,
                     100 * t.p95Change, 100 * t.meanError, 100 * t.p95Error);
     bool targetMissed = false;
     if (r.options.targetError > 0.0 && r.errorPoints > 0) {
@@ -510,8 +514,9 @@ void addBakeCommand(CLI::App& app) {
     b->add_option("--encoding", a->encoding,
                   "How the file stores the probes' values: f32 (default), f16 (half floats: half the bytes; each value to 2^-11 relative), "
                   "f16-d8 (and the distance statistics in 8 bits: a third of the bytes), each also as l1-… (the SH truncated to L1), "
+                  "zh3-f16 and zh3-f16-d8 (an L2 bake as L1 and one zonal L2 lobe along each probe's L1 direction: 5 of 9 SH rows), "
                   "or auto (the smallest whose irradiance change at the error points is within 0.5% mean and 2% p95 of f32's)")
-        ->check(CLI::IsMember({"f32", "f16", "f16-d8", "l1-f32", "l1-f16", "l1-f16-d8", "auto"}));
+        ->check(CLI::IsMember({"f32", "f16", "f16-d8", "l1-f32", "l1-f16", "l1-f16-d8", "zh3-f16", "zh3-f16-d8", "auto"}));
     b->add_flag("--dering", a->dering,
                 "Window each probe whose irradiance rings below zero (a bright sun baked into the SH) with the weakest heat-kernel window "
                 "that keeps it non-negative; the others stay as they are");

@@ -46,7 +46,7 @@ std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& fi
     params["bounces"] = o.bounces;
     params["tolerance"] = o.tolerance;
     params["gradients"] = gradientKindName(o.gradients);
-    params["encoding"] = lattice::encodingName(field.encoding);
+    params["encoding"] = std::string(field.shLayout == lattice::ShLayout::Zh3 ? "zh3-" : "") + lattice::encodingName(field.encoding);
     if (o.dering) params["dering"] = "non-negative irradiance";
     if (o.gradients != GradientKind::None) params["gradient_bricks"] = o.measuredGradients ? "measured" : "all";
     params["sparse"] = o.sparse;
@@ -109,6 +109,10 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     if (o.levels > 0 && o.targetError == 0.0) o.targetError = qualityTargetError(o.quality);
     if (!(o.spacing > 0.0) || !std::isfinite(o.spacing)) throw InvalidArgument("BakeOptions::spacing: expected a finite number > 0");
     sh::requireOrder(o.order, kMaxFileOrder, "BakeOptions::order");
+    if (o.encodingLayout == lattice::ShLayout::Zh3 && !o.encodingAuto &&
+        (o.order != 3 || (o.encodingOrder > 0 && o.encodingOrder != 3) || o.encoding == lattice::Encoding::Float32))
+        throw InvalidArgument("BakeOptions::encodingLayout: ZH3 needs an order-3 bake and the f16 or f16-d8 encoding, got order " + std::to_string(o.order) +
+                              " with " + lattice::encodingName(o.encoding));
     if (o.cubeRes < 2 || o.cubeRes > 256) throw InvalidArgument("BakeOptions::cubeRes: expected 2 to 256, got " + std::to_string(o.cubeRes));
     if (o.supersample < 1 || o.supersample > 8)
         throw InvalidArgument("BakeOptions::supersample: expected 1 to 8, got " + std::to_string(o.supersample));
@@ -174,14 +178,17 @@ double negativeShare(const lattice::ProbeField& field, const ErrorPoints& pts) {
 template <class Parameters>
 void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeOptions& o, BakeReport& report, Parameters&& parameters) {
     using lattice::Encoding;
+    using lattice::ShLayout;
     struct Trial {
         int order;
         Encoding encoding;
+        ShLayout layout = ShLayout::Full;
+        bool operator==(const Trial&) const = default;
     };
     const int bakeOrder = field.order;
     const int fixedOrder = o.encodingOrder > 0 ? std::min(o.encodingOrder, bakeOrder) : bakeOrder;
-    if (!o.encodingAuto && o.encoding == Encoding::Float32 && fixedOrder == bakeOrder) return;
-    Trial chosen = o.encodingAuto ? Trial{bakeOrder, Encoding::Float32} : Trial{fixedOrder, o.encoding};
+    if (!o.encodingAuto && o.encoding == Encoding::Float32 && fixedOrder == bakeOrder && o.encodingLayout == ShLayout::Full) return;
+    Trial chosen = o.encodingAuto ? Trial{bakeOrder, Encoding::Float32} : Trial{fixedOrder, o.encoding, o.encodingLayout};
     if (pts && !pts->points.empty()) {
         const SampleOptions sampling{field.hasGradients, true};
         ErrorPoints exact = *pts; // the bake's own float32 irradiance as the reference of the change
@@ -189,6 +196,7 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
         std::vector<Trial> trials{{bakeOrder, Encoding::Float32}};
         if (o.encodingAuto) {
             trials.insert(trials.end(), {{bakeOrder, Encoding::Half}, {bakeOrder, Encoding::HalfD8}});
+            if (bakeOrder == 3) trials.push_back({3, Encoding::HalfD8, ShLayout::Zh3}); // L1 and a zonal L2 lobe
             if (bakeOrder > 2) trials.push_back({2, Encoding::HalfD8}); // L1: the layout engines store most
         } else {
             trials.push_back(chosen);
@@ -198,10 +206,12 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
         for (const Trial& trial : trials) {
             lattice::ProbeField f = trial.order == bakeOrder ? field : truncatedOrder(field, trial.order);
             f.encoding = trial.encoding;
+            f.shLayout = trial.layout;
             lattice::applyEncoding(f);
             BakeReport::EncodingTrial t;
             t.order = trial.order;
             t.encoding = trial.encoding;
+            t.layout = trial.layout;
             f.bakeParameters = parameters(f);
             t.fileBytes = lattice::serializeProbeFile(f).size();
             const ErrorEstimate change = estimateError(f, exact, sampling), error = estimateError(f, *pts, sampling);
@@ -214,15 +224,16 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
                 smallest = t.fileBytes;
                 chosen = trial;
             }
-            if (trial.order == chosen.order && trial.encoding == chosen.encoding) chosenField = std::move(f);
+            if (trial == chosen) chosenField = std::move(f);
             report.encodings.push_back(t);
         }
-        for (BakeReport::EncodingTrial& t : report.encodings) t.chosen = t.order == chosen.order && t.encoding == chosen.encoding;
+        for (BakeReport::EncodingTrial& t : report.encodings) t.chosen = Trial{t.order, t.encoding, t.layout} == chosen;
         field = std::move(*chosenField); // the chosen trial is always among the trials
         return;
     }
     if (chosen.order != bakeOrder) field = truncatedOrder(field, chosen.order);
     field.encoding = chosen.encoding;
+    field.shLayout = chosen.layout;
     lattice::applyEncoding(field);
 }
 

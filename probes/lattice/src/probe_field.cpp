@@ -46,7 +46,10 @@ float halfScale(std::span<const float> values) {
     float largest = 0.0f;
     for (const float v : values) largest = std::max(largest, std::abs(v));
     if (!(largest > 0.0f)) return 1.0f;
-    return std::ldexp(1.0f, std::clamp(std::ilogb(largest) - 14, -126, 127));
+    // A hair above the largest (2⁻²⁰): a section whose top value was rounded to exactly 2¹⁴
+    // times its scale, and came back a rounding below it (a ZH3 row rebuilt and projected
+    // again), keeps its scale, so that a rewrite is byte for byte.
+    return std::ldexp(1.0f, std::clamp(std::ilogb(double(largest) * (1.0 + 0x1p-20)) - 14, -126, 127));
 }
 // A value as a half of `scale`, rounded to nearest, at most 32752 (the largest half below 2¹⁵)
 // in magnitude: the top of the section cannot round up into the next power of two, so that
@@ -83,10 +86,72 @@ bool readSection(CheckedReader& r, Array<float>& out, std::size_t n, const char*
     for (std::size_t i = 0; i < n; ++i) out[i] = halfToFloat(r.get<std::uint16_t>(section)) * scale;
     return true;
 }
-void roundSection(Array<float>& values, Encoding e) {
+void roundSection(std::span<float> values, Encoding e) {
     if (e == Encoding::Float32 || values.empty()) return;
     const float scale = halfScale(values);
     for (float& v : values) v = halfToFloat(toHalf(v, scale)) * scale;
+}
+
+// ShLayout::Zh3: per probe, rows 0…3 (L0, L1) of the nine and one zonal row z (the header).
+constexpr int kZh3Rows = 5;
+constexpr double kLuminance[3] = {0.2126, 0.7152, 0.0722}; // Rec. 709
+// The probe's luminance-weighted L1 direction from its rows `sh` ([coefficient][channel], the
+// field's convention: Y₁₋₁ ∝ −y, Y₁₀ ∝ z, Y₁₁ ∝ −x, nimbus/sh/basis.h), or +Y without one.
+glm::dvec3 zh3Axis(const float* sh) {
+    glm::dvec3 a(0.0);
+    for (int ch = 0; ch < 3; ++ch) a += kLuminance[ch] * glm::dvec3(-double(sh[9 + ch]), -double(sh[3 + ch]), double(sh[6 + ch]));
+    const double len = glm::length(a);
+    return len > 0.0 && std::isfinite(len) ? a / len : glm::dvec3(0.0, 1.0, 0.0);
+}
+// √(4π/5) Y₂ₘ(d), m = −2…2: the L2 coefficients of the unit zonal lobe along d (their squares
+// sum to 1, the addition theorem).
+void zonalRow(const glm::dvec3& d, double out[5]) {
+    const double k = std::sqrt(4.0 * 3.14159265358979323846 / 5.0);
+    out[0] = k * 1.092548430592079 * d.x * d.y;
+    out[1] = k * -1.092548430592079 * d.y * d.z;
+    out[2] = k * 0.315391565252520 * (3.0 * d.z * d.z - 1.0);
+    out[3] = k * -1.092548430592079 * d.x * d.z;
+    out[4] = k * 0.546274215296040 * (d.x * d.x - d.y * d.y);
+}
+// An SH-shaped section (`width` values per coefficient and probe: 3 for SH and sky, 9 for
+// gradients) in ZH3 rows, each probe's axis taken from `axes` (its SH, 27 values a probe).
+std::vector<float> packZh3(std::span<const float> values, std::span<const float> axes, int width) {
+    const std::size_t probes = values.size() / std::size_t(9 * width);
+    std::vector<float> out(probes * std::size_t(kZh3Rows * width));
+    for (std::size_t i = 0; i < probes; ++i) {
+        const float* in = values.data() + i * std::size_t(9 * width);
+        float* o = out.data() + i * std::size_t(kZh3Rows * width);
+        for (int j = 0; j < 4 * width; ++j) o[j] = in[j]; // L0 and L1
+        double y[5];
+        zonalRow(zh3Axis(axes.data() + i * 27), y);
+        for (int j = 0; j < width; ++j) {
+            double z = 0.0;
+            for (int m = 0; m < 5; ++m) z += y[m] * double(in[(4 + m) * width + j]);
+            o[4 * width + j] = float(z);
+        }
+    }
+    return out;
+}
+// packZh3 back: the nine rows from the five, the L2 band as z along each probe's axis, taken
+// from `axes`, or (null) from `out` itself, whose rows 0…3 are then in place.
+void unpackZh3(std::span<const float> packed, Array<float>& out, int width, const Array<float>* axes) {
+    const std::size_t probes = packed.size() / std::size_t(kZh3Rows * width);
+    out.resize(probes * std::size_t(9 * width));
+    for (std::size_t i = 0; i < probes; ++i) {
+        const float* in = packed.data() + i * std::size_t(kZh3Rows * width);
+        float* o = out.data() + i * std::size_t(9 * width);
+        for (int j = 0; j < 4 * width; ++j) o[j] = in[j]; // L0 and L1
+        double y[5];
+        zonalRow(zh3Axis((axes ? axes->data() : out.data()) + i * 27), y);
+        for (int m = 0; m < 5; ++m)
+            for (int j = 0; j < width; ++j) o[(4 + m) * width + j] = float(y[m] * double(in[4 * width + j]));
+    }
+}
+// Zh3 is for order-3 fields stored in Half or HalfD8 (ShLayout).
+void checkLayout(const ProbeField& f, const char* what) {
+    if (f.shLayout == ShLayout::Zh3 && (f.order != 3 || f.encoding == Encoding::Float32))
+        NIMBUS_THROW(InvalidArgument(std::string(what) + ": the ZH3 layout: expected an order-3 field with the f16 or f16-d8 encoding, got order " +
+                                     std::to_string(f.order) + " with " + encodingName(f.encoding)));
 }
 
 // HalfD8's distance statistics (Encoding): per bin (μ, μ₂) as μ in [0, 2s] and σ in [0, s],
@@ -126,7 +191,7 @@ bool readDistances(CheckedReader& r, Array<float>& out, std::size_t n, const cha
     return true;
 }
 void roundDistances(Array<float>& distances, double spacing, Encoding e) {
-    if (!compactDistances(e)) return roundSection(distances, e);
+    if (!compactDistances(e)) return roundSection(std::span<float>(distances), e);
     for (std::size_t i = 0; i + 1 < distances.size(); i += 2) {
         std::uint8_t m = 0, d = 0;
         encodeMoments(distances[i], distances[i + 1], float(spacing), m, d);
@@ -287,12 +352,21 @@ void spreadLegacyDistances(Array<float>& distances, std::size_t probes) {
 } // namespace
 
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
+    checkLayout(f, "serializeProbeFile");
     ByteWriter w(std::string_view(kMagic, 8));
     // The oldest version that holds the field: a sphere or rect runtime light needs version 6,
     // a sky layer version 5, distances version 4 (their bins changed).
     const bool edges = f.hasEdgeDistances && !f.runtimeLights.empty();
     const bool spanCells = f.levelsSpanCells && !f.levels.empty();
     const Encoding e = f.encoding;
+    const bool zh3 = f.shLayout == ShLayout::Zh3;
+    // An SH-shaped section (`width` values a coefficient), in ZH3 rows when the layout says so.
+    const auto putShaped = [&](const Array<float>& values, const Array<float>& axes, int width) {
+        if (zh3 && !values.empty())
+            putSection(w, packZh3(values, axes, width), e);
+        else
+            putSection(w, values, e);
+    };
     const std::uint32_t version = e != Encoding::Float32         ? kVersion
                                   : spanCells                    ? kVersionSpanCells
                                   : edges                        ? kVersionEdges
@@ -317,7 +391,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     w.put(std::uint32_t(f.bricks.size()));
     w.put(std::uint32_t(f.bakeParameters.size()));
     w.put(std::uint32_t(f.runtimeLights.size())); // reserved (0) in version 1
-    if (version == kVersion) w.put(std::uint32_t(e));
+    if (version == kVersion) w.put(std::uint32_t(e) | std::uint32_t(f.shLayout) << 8);
     for (std::int32_t s : f.brickTable) w.put(s);
     for (const glm::ivec3& b : f.bricks) {
         w.put(std::int32_t(b.x));
@@ -325,8 +399,8 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
         w.put(std::int32_t(b.z));
     }
     w.putBytes(f.bakeParameters.data(), f.bakeParameters.size());
-    putSection(w, f.sh, e);
-    putSection(w, f.gradients, e);
+    putShaped(f.sh, f.sh, 3);
+    putShaped(f.gradients, f.sh, 9);
     w.putBytes(f.flags.data(), f.flags.size());
     for (float v : f.offsets) w.put(v);
     putDistances(w, f.distances, f.layout.spacing, e);
@@ -346,7 +420,7 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     }
     putSection(w, f.visibility, e);
     if (edges) putSection(w, f.edgeDistance, e);
-    putSection(w, f.sky, e);
+    putShaped(f.sky, f.sky, 3);
     if (version >= kVersionLegacyBins) {
         w.put(std::uint32_t(f.levels.size()));
         for (const ProbeField& l : f.levels) {
@@ -357,13 +431,13 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
                 w.put(std::int32_t(b.y));
                 w.put(std::int32_t(b.z));
             }
-            putSection(w, l.sh, e);
+            putShaped(l.sh, l.sh, 3);
             w.putBytes(l.flags.data(), l.flags.size());
             for (float v : l.offsets) w.put(v);
             putDistances(w, l.distances, l.layout.spacing, e);
             putSection(w, l.visibility, e);
             if (edges) putSection(w, l.edgeDistance, e);
-            putSection(w, l.sky, e);
+            putShaped(l.sky, l.sky, 3);
         }
     }
     w.appendChecksum();
@@ -491,11 +565,18 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
         return r.fail("header: runtime lights: expected " + (version == kVersionNoLayers ? std::string("0 in a version 1 file") : std::to_string(minLights) + " to " + std::to_string(kMaxRuntimeLights)) +
                ", got " + std::to_string(lightCount));
     if (version == kVersion) {
+        // The values' encoding in the low byte, the SH layout in the next (ShLayout).
         const std::uint32_t encoding = r.get<std::uint32_t>("header");
-        if (r && encoding != std::uint32_t(Encoding::Half) && encoding != std::uint32_t(Encoding::HalfD8))
+        const std::uint32_t values = encoding & 0xffu, layout = encoding >> 8;
+        if (r && values != std::uint32_t(Encoding::Half) && values != std::uint32_t(Encoding::HalfD8))
             return r.fail("header: encoding: expected 1 (half) or 2 (half, 8-bit distances) in a version 9 file (float32 is written as version 8 or older), got " +
-                          std::to_string(encoding));
-        f.encoding = Encoding(encoding);
+                          std::to_string(values));
+        if (r && layout > std::uint32_t(ShLayout::Zh3))
+            return r.fail("header: encoding: SH layout (bits 8 and up): expected 0 (all coefficients) or 1 (ZH3), got " + std::to_string(layout));
+        if (r && layout == std::uint32_t(ShLayout::Zh3) && f.order != 3)
+            return r.fail("header: encoding: the ZH3 layout needs SH order 3, got order " + std::to_string(f.order));
+        f.encoding = Encoding(values);
+        f.shLayout = ShLayout(layout);
     }
     if (!r || !readBricks(r, f, brickCount, "")) return false;
     if (!r.need(paramBytes, "bake parameters")) return false;
@@ -504,8 +585,18 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
     const std::size_t probes = f.probeCapacity();
     const std::size_t n = std::size_t(f.coefficientCount());
     const Encoding e = f.encoding;
-    if (!readSection(r, f.sh, probes * n * 3, "sh coefficients", e)) return false;
-    if (f.hasGradients && !readSection(r, f.gradients, probes * n * 9, "gradients", e)) return false;
+    const bool zh3 = f.shLayout == ShLayout::Zh3;
+    // An SH-shaped section of `count` probes (`width` values a coefficient), rebuilt from its
+    // ZH3 rows when the layout says so, each probe's axis from `axes` (null: its own L1).
+    const auto readShaped = [&](Array<float>& out, std::size_t count, int width, const char* section, const Array<float>* axes) {
+        if (!zh3) return readSection(r, out, count * n * std::size_t(width), section, e);
+        Array<float> packed;
+        if (!readSection(r, packed, count * std::size_t(kZh3Rows * width), section, e)) return false;
+        unpackZh3(packed, out, width, axes);
+        return true;
+    };
+    if (!readShaped(f.sh, probes, 3, "sh coefficients", nullptr)) return false;
+    if (f.hasGradients && !readShaped(f.gradients, probes, 9, "gradients", &f.sh)) return false;
     if (!r.need(probes, "flags")) return false;
     f.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + probes));
     r.seek(r.position() + probes);
@@ -567,7 +658,7 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
     if (f.hasEdgeDistances && lightCount == 0) return r.fail("header: flags: shadow-edge distances (bit 3) without runtime lights");
     if (lightCount > 0 && !readSection(r, f.visibility, probes * lightCount, "visibility", e)) return false;
     if (f.hasEdgeDistances && !readSection(r, f.edgeDistance, probes * lightCount, "shadow-edge distances", e)) return false;
-    if (f.hasSky && !readSection(r, f.sky, probes * n * 3, "sky layer", e)) return false;
+    if (f.hasSky && !readShaped(f.sky, probes, 3, "sky layer", nullptr)) return false;
     if (version >= kVersionLegacyBins) {
         const std::uint32_t levelCount = r.get<std::uint32_t>("levels");
         const std::uint32_t minLevels = version == kVersionLegacyBins ? 1 : 0;
@@ -582,6 +673,7 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
             l.hasSky = f.hasSky;
             l.hasEdgeDistances = f.hasEdgeDistances;
             l.encoding = e;
+            l.shLayout = f.shLayout;
             l.runtimeLights = f.runtimeLights;
             l.layout = f.levelLayout(int(k));
             for (int a = 0; a < 3; ++a)
@@ -589,7 +681,7 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
                     return r.fail(at + "dims: expected at most " + std::to_string(kMaxDim) + " probes per axis, got " + std::to_string(l.layout.dims[a]) + " (the lattice's dims refined " + std::to_string(k) + " times)");
             if (!readBricks(r, l, r.get<std::uint32_t>((at + "header").c_str()), at)) return false;
             const std::size_t lp = l.probeCapacity();
-            if (!readSection(r, l.sh, lp * n * 3, (at + "sh coefficients").c_str(), e)) return false;
+            if (!readShaped(l.sh, lp, 3, (at + "sh coefficients").c_str(), nullptr)) return false;
             if (!r.need(lp, (at + "flags").c_str())) return false;
             l.flags.assign(bytes.begin() + std::ptrdiff_t(r.position()), bytes.begin() + std::ptrdiff_t(r.position() + lp));
             r.seek(r.position() + lp);
@@ -597,7 +689,7 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
             if (l.hasDistances && !readDistances(r, l.distances, lp * bins * 2, (at + "distances").c_str(), l.layout.spacing, e)) return false;
             if (lightCount > 0 && !readSection(r, l.visibility, lp * lightCount, (at + "visibility").c_str(), e)) return false;
             if (l.hasEdgeDistances && !readSection(r, l.edgeDistance, lp * lightCount, (at + "shadow-edge distances").c_str(), e)) return false;
-            if (l.hasSky && !readSection(r, l.sky, lp * n * 3, (at + "sky layer").c_str(), e)) return false;
+            if (l.hasSky && !readShaped(l.sky, lp, 3, (at + "sky layer").c_str(), nullptr)) return false;
             f.levels.push_back(std::move(l));
         }
     }
@@ -634,13 +726,28 @@ ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string
 }
 
 const char* encodingName(Encoding e) { return e == Encoding::HalfD8 ? "f16-d8" : e == Encoding::Half ? "f16" : "f32"; }
+const char* shLayoutName(ShLayout l) { return l == ShLayout::Zh3 ? "zh3" : "l2"; }
 
 void applyEncoding(ProbeField& field) {
+    checkLayout(field, "applyEncoding");
     const Encoding e = field.encoding;
+    const bool zh3 = field.shLayout == ShLayout::Zh3;
     for (std::size_t k = 0; k <= field.levels.size(); ++k) {
         ProbeField& f = field.level(k);
         f.encoding = e;
-        for (Array<float>* section : {&f.sh, &f.gradients, &f.visibility, &f.edgeDistance, &f.sky}) roundSection(*section, e);
+        f.shLayout = field.shLayout;
+        // The SH-shaped sections as the reader rebuilds them: packed, rounded, unpacked, the
+        // gradients along the rounded SH's axes (read before them).
+        const auto roundShaped = [&](Array<float>& values, int width, const Array<float>* axes) {
+            if (!zh3 || values.empty()) return roundSection(std::span<float>(values), e);
+            std::vector<float> packed = packZh3(values, axes ? *axes : values, width);
+            roundSection(packed, e);
+            unpackZh3(packed, values, width, axes);
+        };
+        roundShaped(f.sh, 3, nullptr);
+        roundShaped(f.gradients, 9, &f.sh);
+        roundShaped(f.sky, 3, nullptr);
+        for (Array<float>* section : {&f.visibility, &f.edgeDistance}) roundSection(*section, e);
         roundDistances(f.distances, f.layout.spacing, e);
     }
 }

@@ -70,6 +70,9 @@ struct BakeOptions {
     /// With it, the SH order written (2: L1, the bake's SH truncated; bake::truncatedOrder);
     /// 0 = the bake's. encodingAuto also tries L1 with HalfD8 when the bake's order is above 2.
     int encodingOrder = 0;
+    /// With it, the SH layout written (lattice::ShLayout: Zh3 for an order-3 bake with Half or
+    /// HalfD8). encodingAuto also tries ZH3 with HalfD8 when the bake's order is 3.
+    lattice::ShLayout encodingLayout = lattice::ShLayout::Full;
     bool encodingAuto = false;
     /// Window the probes whose irradiance rings below zero (bake::dering, representation.h),
     /// before the encoding and the error estimate.
@@ -194,6 +197,7 @@ struct BakeReport {
     struct EncodingTrial {
         int order = 0; ///< the SH order written (the bake's, or 2 for L1)
         lattice::Encoding encoding = lattice::Encoding::Float32;
+        lattice::ShLayout layout = lattice::ShLayout::Full;
         std::uint64_t fileBytes = 0;
         double meanChange = 0.0, p95Change = 0.0; ///< leak-aware, against Float32
         double meanError = 0.0, p95Error = 0.0;   ///< leak-aware, against the reference

@@ -150,6 +150,20 @@ enum class Encoding : std::uint8_t { Float32 = 0, Half = 1, HalfD8 = 2 };
 /// "f32", "f16", "f16-d8" (what --encoding takes).
 const char* encodingName(Encoding e);
 
+/// How a file lays out the SH-shaped sections of an order-3 field (its SH, gradients and sky
+/// layer; docs/probe-format.md "ZH3"), beside its Encoding:
+///   * Full: every coefficient, as the field holds them.
+///   * Zh3: per probe and colour channel L0, L1 and one zonal L2 coefficient z along the
+///     probe's luminance-weighted L1 direction d (Roughton, "ZH3: quadratic zonal harmonics",
+///     Activision 2024, the shared-axis form): z = Σ_m √(4π/5) Y₂ₘ(d) c₂ₘ, the least-squares
+///     zonal lobe along d, and back c₂ₘ = z √(4π/5) Y₂ₘ(d). Gradients likewise (z's gradient
+///     along the same d). 5 of 9 rows. The reader rebuilds all nine, so the runtime samples
+///     a ZH3 file as fast as any other. d is computed from the stored L1, so the writer and
+///     the reader agree on it; with Half the rebuilt field rounds to itself on a rewrite.
+enum class ShLayout : std::uint8_t { Full = 0, Zh3 = 1 };
+/// "l2" or "zh3".
+const char* shLayoutName(ShLayout l);
+
 class ProbeField {
 public:
     int order = 3;
@@ -167,6 +181,9 @@ public:
     /// How a file stores the probes' values (Encoding; version 9 files for all but Float32).
     /// Read from the file, kept by a rewrite; applyEncoding rounds a field in memory to it.
     Encoding encoding = Encoding::Float32;
+    /// How a file lays out the SH (ShLayout; Zh3 needs order 3 and an encoding other than
+    /// Float32). Read from the file, kept by a rewrite, applied by applyEncoding.
+    ShLayout shLayout = ShLayout::Full;
     std::string bakeParameters; ///< JSON text describing how it was baked
     /// The lights a sampler evaluates exactly (at most kMaxRuntimeLights); set before allocate().
     std::vector<RuntimeLight> runtimeLights;
@@ -322,8 +339,10 @@ ParseResult tryReadProbeFile(const std::filesystem::path& path);
 ParseResult tryParseProbeFile(std::span<const std::uint8_t> bytes, const std::string& name);
 std::vector<std::uint8_t> serializeProbeFile(const ProbeField& field);
 
-/// Rounds every value `field.encoding` stores (every level) to what its file will hold, so that
-/// what a bake measures and reports is what the file gives back, bit for bit. Float32: nothing.
+/// Rounds every value `field.encoding` stores (every level) to what its file will hold, and
+/// projects the SH onto `field.shLayout`, so that what a bake measures and reports is what the
+/// file gives back, bit for bit. Float32 and Full: nothing. Throws InvalidArgument for Zh3 on
+/// a field of another order than 3 or with Float32 (serializeProbeFile likewise).
 void applyEncoding(ProbeField& field);
 
 /// FNV-1a 64-bit hash (the file checksum; nimbus/core/checksum.h).

@@ -55,7 +55,7 @@ class ByteWriter {
 public:
     ByteWriter() = default;
     /// Starts with `magic` (its bytes, no terminator).
-    explicit ByteWriter(std::string_view magic) { mBytes.insert(mBytes.end(), magic.begin(), magic.end()); }
+    explicit ByteWriter(std::string_view magic) : mBytes(magic.begin(), magic.end()) {}
 
     template <typename T>
     void put(T v) {
