@@ -209,43 +209,46 @@ TEST_F(Cli, BakeFurnaceWritesEveryOutputDeterministically) {
     EXPECT_EQ(sa, sb);
 }
 
-// --encoding (docs/probe-format.md "Encodings"): auto measures f32, f16, f16-d8 and L1 in f16-d8
-// at the error points and writes the smallest within its limits — in the furnace, whose
-// uniform light L1 holds exactly, l1-f16-d8; f16 is about half f32's size, f16-d8 under 40% of
-// it (its distance statistics a byte a value), L1 smaller still; a version 9 file of order 2,
-// still E = 2π, and the same bytes on any thread count.
+// --encoding (docs/probe-format.md "Encodings"): auto measures f32, f16, f16-d8, q8-d8, ZH3
+// and L1 in q8-d8 at the error points and writes the smallest within its limits — in the
+// furnace, whose uniform light L1 holds exactly, l1-q8-d8; f16 is about half f32's size,
+// f16-d8 under 40% of it (its distance statistics a byte a value), q8-d8, ZH3 and L1 smaller
+// still; a version 9 file of order 2, still E = 2π, and the same bytes on any thread count.
 TEST_F(Cli, BakeEncodingAutoMeasuresAndWritesTheSmallest) {
     const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
     const std::string common = " --spacing 0.5 --cube-res 8 --bounces 20 --tolerance 1e-3 --error-points 8";
     const Result r = run("bake " + furnace + " -o " + (dir / "auto.nprobe").string() + common + " --encoding auto --threads 1 --report " +
                          (dir / "auto.json").string());
     ASSERT_EQ(r.exitCode, 0) << r.out;
-    EXPECT_NE(r.out.find("encoding   l1-f16-d8 (written)"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("encoding   l1-q8-d8 (written)"), std::string::npos) << r.out;
     std::ifstream in(dir / "auto.json");
     const auto j = nlohmann::json::parse(in);
-    EXPECT_EQ(j["encoding"]["chosen"], "l1-f16-d8");
+    EXPECT_EQ(j["encoding"]["chosen"], "l1-q8-d8");
     EXPECT_EQ(j["options"]["order"], 2) << "the order written";
-    ASSERT_EQ(j["encoding"]["trials"].size(), 5u);
+    ASSERT_EQ(j["encoding"]["trials"].size(), 6u);
     const auto& f32 = j["encoding"]["trials"][0];
     const auto& f16 = j["encoding"]["trials"][1];
     const auto& d8 = j["encoding"]["trials"][2];
-    const auto& zh3 = j["encoding"]["trials"][3];
-    const auto& l1 = j["encoding"]["trials"][4];
+    const auto& q8 = j["encoding"]["trials"][3];
+    const auto& zh3 = j["encoding"]["trials"][4];
+    const auto& l1 = j["encoding"]["trials"][5];
     EXPECT_EQ(f32["encoding"], "f32");
     EXPECT_EQ(f16["encoding"], "f16");
     EXPECT_EQ(d8["encoding"], "f16-d8");
-    EXPECT_EQ(zh3["encoding"], "zh3-f16-d8");
+    EXPECT_EQ(q8["encoding"], "q8-d8");
+    EXPECT_EQ(zh3["encoding"], "zh3-q8-d8");
     EXPECT_EQ(zh3["order"], 3);
-    EXPECT_EQ(l1["encoding"], "l1-f16-d8");
+    EXPECT_EQ(l1["encoding"], "l1-q8-d8");
     EXPECT_EQ(l1["order"], 2);
     EXPECT_EQ(f32["mean_change"].get<double>(), 0.0);
-    for (const auto* t : {&f16, &d8, &zh3, &l1}) {
+    for (const auto* t : {&f16, &d8, &q8, &zh3, &l1}) {
         EXPECT_LE((*t)["mean_change"].get<double>(), 0.005);
         EXPECT_LE((*t)["p95_change"].get<double>(), 0.02);
         EXPECT_GT((*t)["mean_change"].get<double>(), 0.0) << "the rounding changes something";
     }
     EXPECT_TRUE(l1["chosen"].get<bool>());
-    EXPECT_LT(zh3["file_bytes"].get<double>(), d8["file_bytes"].get<double>()) << "5 of 9 SH rows";
+    EXPECT_LT(q8["file_bytes"].get<double>(), d8["file_bytes"].get<double>()) << "a byte a ratio";
+    EXPECT_LT(zh3["file_bytes"].get<double>(), q8["file_bytes"].get<double>()) << "5 of 9 SH rows";
     EXPECT_LT(l1["file_bytes"].get<double>(), zh3["file_bytes"].get<double>()) << "4 of 9";
     // 2 bytes a value instead of 4 for all but the offsets, flags and brick tables; f16-d8 one
     // a value for the distance statistics, 3/4 of an L2 probe's floats here.
@@ -257,11 +260,11 @@ TEST_F(Cli, BakeEncodingAutoMeasuresAndWritesTheSmallest) {
     ASSERT_GT(sa.size(), 8u);
     EXPECT_EQ(int(sa[8]), 9) << "a version 9 file";
     EXPECT_EQ(double(sa.size()), l1["file_bytes"].get<double>());
-    const Result r2 = run("bake " + furnace + " -o " + (dir / "half.nprobe").string() + common + " --encoding l1-f16-d8 --threads 2");
+    const Result r2 = run("bake " + furnace + " -o " + (dir / "half.nprobe").string() + common + " --encoding l1-q8-d8 --threads 2");
     ASSERT_EQ(r2.exitCode, 0) << r2.out;
     std::ifstream fb(dir / "half.nprobe", std::ios::binary);
     const std::string sb((std::istreambuf_iterator<char>(fb)), std::istreambuf_iterator<char>());
-    EXPECT_EQ(sa, sb) << "--encoding l1-f16-d8 on two threads writes what auto chose on one";
+    EXPECT_EQ(sa, sb) << "--encoding l1-q8-d8 on two threads writes what auto chose on one";
     const Result s2 = run("sample " + (dir / "half.nprobe").string() + " --at 0.1,0.2,0.3 --normal 1,0,0 --json");
     ASSERT_EQ(s2.exitCode, 0) << s2.out;
     EXPECT_NEAR(nlohmann::json::parse(s2.out)["irradiance"][0].get<double>(), 2 * kPi, 0.01 * 2 * kPi) << "the runtime reads it: E = 2π";

@@ -42,10 +42,16 @@ int main(int argc, char** argv) {
                     half.encoding = order % 2 ? nimbus::lattice::Encoding::HalfD8 : nimbus::lattice::Encoding::Half;
                     nimbus::lattice::applyEncoding(half);
                     write(nimbus::lattice::serializeProbeFile(half));
-                    if (order == 3) { // and in the ZH3 layout (gradients too)
-                        half.shLayout = nimbus::lattice::ShLayout::Zh3;
-                        nimbus::lattice::applyEncoding(half);
-                        write(nimbus::lattice::serializeProbeFile(half));
+                    nimbus::lattice::ProbeField ratios = f; // the SH as 8-bit ratios
+                    ratios.encoding = nimbus::lattice::Encoding::Q8D8;
+                    nimbus::lattice::applyEncoding(ratios);
+                    write(nimbus::lattice::serializeProbeFile(ratios));
+                    if (order == 3) { // and in the ZH3 layout (gradients too), in both
+                        for (nimbus::lattice::ProbeField* z : {&half, &ratios}) {
+                            z->shLayout = nimbus::lattice::ShLayout::Zh3;
+                            nimbus::lattice::applyEncoding(*z);
+                            write(nimbus::lattice::serializeProbeFile(*z));
+                        }
                     }
                 }
                 if (f.hasDistances) { // the same as version 1 wrote it, with 2×2 bins a face
@@ -103,8 +109,8 @@ int main(int argc, char** argv) {
                         for (std::size_t i = 0; i < l1.sky.size(); ++i) l1.sky[i] = 0.5f * l1.sh[i];
                     write(nimbus::lattice::serializeProbeFile(spanning));
                     (void)nimbus::lattice::parseProbeFile(nimbus::lattice::serializeProbeFile(spanning), "version 8 seed"); // it is valid
-                    // version 9: every section of it in half floats, then its distances in 8 bits
-                    for (const auto e : {nimbus::lattice::Encoding::Half, nimbus::lattice::Encoding::HalfD8}) {
+                    // version 9: every section of it in half floats, then its distances in 8 bits, then its SH as ratios
+                    for (const auto e : {nimbus::lattice::Encoding::Half, nimbus::lattice::Encoding::HalfD8, nimbus::lattice::Encoding::Q8D8}) {
                         nimbus::lattice::ProbeField encoded = spanning;
                         encoded.encoding = e;
                         nimbus::lattice::applyEncoding(encoded);

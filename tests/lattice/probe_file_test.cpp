@@ -572,7 +572,8 @@ TEST(ProbeFile, HalfEncodingIsVersionNineAndWithinItsBound) {
     std::vector<std::uint8_t> unencoded = good;
     unencoded[80] = 0;
     rechecksum(unencoded);
-    EXPECT_NE(error(unencoded).find("header: encoding: expected 1 (half) or 2 (half, 8-bit distances) in a version 9 file"), std::string::npos)
+    EXPECT_NE(error(unencoded).find("header: encoding: expected 1 (half), 2 (half, 8-bit distances) or 3 (8-bit SH ratios, half, 8-bit distances) in a version 9 file"),
+              std::string::npos)
         << error(unencoded);
     const lattice::ParseResult tried = lattice::tryParseProbeFile(badScale, "bad.nprobe");
     EXPECT_FALSE(tried);
@@ -723,4 +724,77 @@ TEST(ProbeFile, Zh3KeepsItsZonalLobeAndProjectsTheRest) {
     EXPECT_THROW(lattice::applyEncoding(plain), InvalidArgument) << "ZH3 needs Half or HalfD8";
     EXPECT_THROW(lattice::serializeProbeFile(plain), InvalidArgument);
     EXPECT_STREQ(lattice::shLayoutName(lattice::ShLayout::Zh3), "zh3");
+}
+
+// Q8D8 (docs/probe-format.md "Encodings"): the SH as 8-bit codes of each coefficient's ratio to
+// its probe's own L0, a power-of-two scale per brick, coefficient and channel. Each coefficient
+// is within half a code step of the exact one, a step being at most 2 × the brick's largest
+// ratio / 127 of the probe's own L0: so a probe 10⁶ times darker than its neighbour keeps its
+// relative precision. L0 and the gradients are Half's, the distances HalfD8's; the file gives
+// back what applyEncoding left and rewrites byte for byte, with ZH3 too; bad scales and codes
+// are refused by name.
+TEST(ProbeFile, RatioEncodingKeepsEachProbesOwnPrecision) {
+    lattice::ProbeField f = sampleField();
+    SplitMix64 rng(12);
+    const std::size_t probes = f.probeCapacity();
+    for (std::size_t i = 0; i < probes; ++i) {
+        const double brightness = std::pow(10.0, -6.0 * double(i % 2)); // every other probe a million times darker
+        for (int k = 0; k < 27; ++k)
+            f.sh[i * 27 + std::size_t(k)] = float(brightness * (k < 3 ? 1 + rng.uniform() : (k < 12 ? 1.7 : 2.2) * (2 * rng.uniform() - 1)));
+    }
+    lattice::ProbeField q = f, half = f, d8 = f;
+    q.encoding = lattice::Encoding::Q8D8;
+    half.encoding = lattice::Encoding::Half;
+    d8.encoding = lattice::Encoding::HalfD8;
+    for (lattice::ProbeField* g : {&q, &half, &d8}) lattice::applyEncoding(*g);
+    EXPECT_EQ(q.gradients, half.gradients) << "gradients as Half";
+    EXPECT_EQ(q.distances, d8.distances) << "distances as HalfD8";
+    for (std::size_t b = 0; b < probes / lattice::kProbesPerBrick; ++b)
+        for (int k = 1; k < 9; ++k)
+            for (int ch = 0; ch < 3; ++ch) {
+                double largest = 0; // the brick's largest ratio to the decoded L0
+                for (std::size_t i = b * lattice::kProbesPerBrick; i < (b + 1) * lattice::kProbesPerBrick; ++i)
+                    largest = std::max(largest, std::abs(double(f.sh[i * 27 + std::size_t(3 * k + ch)]) / double(q.sh[i * 27 + std::size_t(ch)])));
+                for (std::size_t i = b * lattice::kProbesPerBrick; i < (b + 1) * lattice::kProbesPerBrick; ++i) {
+                    const double l0 = q.sh[i * 27 + std::size_t(ch)];
+                    ASSERT_EQ(q.sh[i * 27 + std::size_t(ch)], half.sh[i * 27 + std::size_t(ch)]) << "L0 is Half's, probe " << i;
+                    const double exact = f.sh[i * 27 + std::size_t(3 * k + ch)], got = q.sh[i * 27 + std::size_t(3 * k + ch)];
+                    // Half a step of 2 × largest / 127 (the power of two above the largest), plus
+                    // float rounding of the decode (3 roundings).
+                    ASSERT_LE(std::abs(got - exact), (largest / 127 + 1e-6) * l0) << "probe " << i << " coefficient " << k << " channel " << ch;
+                }
+            }
+    const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(q), d8Bytes = lattice::serializeProbeFile(d8);
+    const std::size_t bricks = probes / lattice::kProbesPerBrick;
+    EXPECT_EQ(d8Bytes.size() - bytes.size(), 2 * probes * 24 - probes * 24 - bricks * 24) << "a byte a ratio and one a brick's scale, for two";
+    const lattice::ProbeField back = lattice::parseProbeFile(bytes, "q8.nprobe");
+    EXPECT_EQ(back.encoding, lattice::Encoding::Q8D8);
+    EXPECT_EQ(back.sh, q.sh) << "the file gives back what applyEncoding left";
+    EXPECT_EQ(lattice::serializeProbeFile(back), bytes) << "a rewrite is byte for byte";
+    lattice::ProbeField twice = q;
+    lattice::applyEncoding(twice);
+    EXPECT_EQ(twice.sh, q.sh) << "rounding a rounded field changes nothing";
+    lattice::ProbeField z = f; // with ZH3: 4 ratio rows
+    z.encoding = lattice::Encoding::Q8D8;
+    z.shLayout = lattice::ShLayout::Zh3;
+    lattice::applyEncoding(z);
+    const std::vector<std::uint8_t> zBytes = lattice::serializeProbeFile(z);
+    const lattice::ProbeField zBack = lattice::parseProbeFile(zBytes, "zh3-q8.nprobe");
+    EXPECT_EQ(zBack.sh, z.sh);
+    EXPECT_EQ(zBack.gradients, z.gradients);
+    EXPECT_EQ(lattice::serializeProbeFile(zBack), zBytes) << "zh3-q8-d8 rewrites byte for byte";
+    EXPECT_STREQ(lattice::encodingName(lattice::Encoding::Q8D8), "q8-d8");
+
+    // Brick 0's first scale exponent follows the header, brick table, coordinates, parameters
+    // and the L0 section (a scale and 3 halves a probe); its first code 24 bytes later.
+    const std::size_t exponent = 84 + 4 * 4 + 2 * 12 + q.bakeParameters.size() + 4 + 2 * 3 * probes;
+    std::vector<std::uint8_t> badScale = bytes;
+    badScale[exponent] = std::uint8_t(-127);
+    rechecksum(badScale);
+    EXPECT_NE(error(badScale).find("bad.nprobe: sh coefficients: brick 0: ratio scale exponent: expected -126 to 127, or -128 for none, got -127"), std::string::npos)
+        << error(badScale);
+    std::vector<std::uint8_t> badCode = bytes;
+    badCode[exponent + 24] = 0x80;
+    rechecksum(badCode);
+    EXPECT_NE(error(badCode).find("sh coefficients: brick 0: ratio code: expected -127 to 127, got -128"), std::string::npos) << error(badCode);
 }

@@ -86,8 +86,8 @@ std::string mib(std::uint64_t bytes) {
     return buf;
 }
 
-// What --encoding calls an order, encoding and SH layout: "f16-d8", "zh3-f16-d8", or
-// "l1-f16-d8" below the bake's order (the first trial's, when there are trials; else the
+// What --encoding calls an order, encoding and SH layout: "f16-d8", "zh3-q8-d8", or
+// "l1-q8-d8" below the bake's order (the first trial's, when there are trials; else the
 // order the options asked for).
 std::string encodingLabel(int order, lattice::Encoding e, lattice::ShLayout layout, const bake::BakeReport& r) {
     const bool lower = r.encodings.empty() ? r.options.encodingOrder == 2 && order == 2 : order < r.encodings.front().order;
@@ -287,7 +287,10 @@ void runBake(const BakeArgs& a) {
         const std::string storage = l1 ? a.encoding.substr(3) : zh3 ? a.encoding.substr(4) : a.encoding;
         o.encodingOrder = l1 ? 2 : 0;
         o.encodingLayout = zh3 ? lattice::ShLayout::Zh3 : lattice::ShLayout::Full;
-        o.encoding = storage == "f16" ? lattice::Encoding::Half : storage == "f16-d8" ? lattice::Encoding::HalfD8 : lattice::Encoding::Float32;
+        o.encoding = storage == "f16"      ? lattice::Encoding::Half
+                     : storage == "f16-d8" ? lattice::Encoding::HalfD8
+                     : storage == "q8-d8"  ? lattice::Encoding::Q8D8
+                                           : lattice::Encoding::Float32;
         o.gradients = a.gradients == "lattice" ? bake::GradientKind::Lattice : a.gradients == "capture" ? bake::GradientKind::Capture : bake::GradientKind::None;
         o.measuredGradients = a.gradientBricks == "measured";
         o.quality = a.quality == "draft" ? bake::Quality::Draft : a.quality == "high" ? bake::Quality::High : bake::Quality::Default;
@@ -513,10 +516,11 @@ void addBakeCommand(CLI::App& app) {
     b->add_flag("--require-target", a->requireTarget, "Exit non-zero when the error estimate misses --target-error (the outputs are still written)");
     b->add_option("--encoding", a->encoding,
                   "How the file stores the probes' values: f32 (default), f16 (half floats: half the bytes; each value to 2^-11 relative), "
-                  "f16-d8 (and the distance statistics in 8 bits: a third of the bytes), each also as l1-… (the SH truncated to L1), "
-                  "zh3-f16 and zh3-f16-d8 (an L2 bake as L1 and one zonal L2 lobe along each probe's L1 direction: 5 of 9 SH rows), "
+                  "f16-d8 (and the distance statistics in 8 bits: a third of the bytes), q8-d8 (and the SH as 8-bit ratios to each probe's L0), "
+                  "each also as l1-… (the SH truncated to L1) and zh3-… (an L2 bake as L1 and one zonal L2 lobe along each probe's L1 "
+                  "direction: 5 of 9 SH rows), "
                   "or auto (the smallest whose irradiance change at the error points is within 0.5% mean and 2% p95 of f32's)")
-        ->check(CLI::IsMember({"f32", "f16", "f16-d8", "l1-f32", "l1-f16", "l1-f16-d8", "zh3-f16", "zh3-f16-d8", "auto"}));
+        ->check(CLI::IsMember({"f32", "f16", "f16-d8", "l1-f32", "l1-f16", "l1-f16-d8", "q8-d8", "l1-q8-d8", "zh3-f16", "zh3-f16-d8", "zh3-q8-d8", "auto"}));
     b->add_flag("--dering", a->dering,
                 "Window each probe whose irradiance rings below zero (a bright sun baked into the SH) with the weakest heat-kernel window "
                 "that keeps it non-negative; the others stay as they are");

@@ -195,9 +195,9 @@ void encodeField(lattice::ProbeField& field, const ErrorPoints* pts, const BakeO
         for (std::size_t k = 0; k < exact.points.size(); ++k) exact.reference[k] = sampleIrradiance(field, pts->points[k], pts->normals[k], sampling);
         std::vector<Trial> trials{{bakeOrder, Encoding::Float32}};
         if (o.encodingAuto) {
-            trials.insert(trials.end(), {{bakeOrder, Encoding::Half}, {bakeOrder, Encoding::HalfD8}});
-            if (bakeOrder == 3) trials.push_back({3, Encoding::HalfD8, ShLayout::Zh3}); // L1 and a zonal L2 lobe
-            if (bakeOrder > 2) trials.push_back({2, Encoding::HalfD8}); // L1: the layout engines store most
+            trials.insert(trials.end(), {{bakeOrder, Encoding::Half}, {bakeOrder, Encoding::HalfD8}, {bakeOrder, Encoding::Q8D8}});
+            if (bakeOrder == 3) trials.push_back({3, Encoding::Q8D8, ShLayout::Zh3}); // L1 and a zonal L2 lobe
+            if (bakeOrder > 2) trials.push_back({2, Encoding::Q8D8}); // L1: the layout engines store most
         } else {
             trials.push_back(chosen);
         }

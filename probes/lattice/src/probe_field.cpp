@@ -147,10 +147,113 @@ void unpackZh3(std::span<const float> packed, Array<float>& out, int width, cons
             for (int j = 0; j < width; ++j) o[(4 + m) * width + j] = float(y[m] * double(in[4 * width + j]));
     }
 }
+// Q8D8's SH and sky sections (Encoding): per probe and channel the L0 row as a Half section,
+// the other rows as 8-bit codes of their ratio to that probe's decoded L0, a power-of-two
+// scale per brick, row and channel (its exponent a byte, kZeroRatioScale for a scale of 0).
+constexpr int kRatioSteps = 127;
+constexpr int kZeroRatioScale = -128;
+constexpr int kMinRatioExponent = -126, kMaxRatioExponent = 127;
+bool ratioSections(Encoding e) { return e == Encoding::Q8D8; }
+float ratioValue(int code, int exponent, float l0) {
+    return exponent == kZeroRatioScale ? 0.0f : float(code) * (std::ldexp(1.0f, exponent) / float(kRatioSteps)) * l0;
+}
+struct Ratios {
+    std::vector<float> l0;            // probes × 3, decoded
+    std::vector<std::int8_t> exponents; // per brick, (rows − 1) × 3
+    std::vector<std::int8_t> codes;     // per probe, (rows − 1) × 3
+};
+// `values` (probes × rows × 3, probes a multiple of a brick's) as Q8D8 holds them. Each scale
+// is the smallest power of two at least a hair (2⁻¹⁶) below the largest ratio's magnitude: so
+// the brick's largest code is at least 64, and a decoded brick, whose ratios come back within
+// a rounding of code × scale / 127, gets the same scale and codes again (a rewrite is byte for
+// byte). A probe without a positive L0 has ratios 0.
+Ratios encodeRatios(std::span<const float> values, int rows) {
+    const std::size_t probes = values.size() / std::size_t(rows * 3), per = std::size_t(rows - 1) * 3;
+    Ratios q;
+    q.l0.resize(probes * 3);
+    for (std::size_t i = 0; i < probes; ++i)
+        for (int ch = 0; ch < 3; ++ch) q.l0[i * 3 + std::size_t(ch)] = values[i * std::size_t(rows * 3) + std::size_t(ch)];
+    roundSection(q.l0, Encoding::Half);
+    const auto ratio = [&](std::size_t i, std::size_t j) {
+        const double l0 = q.l0[i * 3 + j % 3], r = double(values[i * std::size_t(rows * 3) + 3 + j]) / l0;
+        return l0 > 0.0 && std::abs(r) <= std::numeric_limits<double>::max() ? r : 0.0;
+    };
+    q.exponents.resize(probes / kProbesPerBrick * per);
+    q.codes.resize(probes * per);
+    for (std::size_t b = 0; b < probes / kProbesPerBrick; ++b)
+        for (std::size_t j = 0; j < per; ++j) {
+            double largest = 0.0;
+            for (std::size_t i = b * kProbesPerBrick; i < (b + 1) * kProbesPerBrick; ++i) largest = std::max(largest, std::abs(ratio(i, j)));
+            int e = kZeroRatioScale;
+            if (largest > 0.0) {
+                const double target = largest * (1.0 - 0x1p-16);
+                e = std::ilogb(target);
+                if (std::ldexp(1.0, e) < target) ++e;
+                e = std::clamp(e, kMinRatioExponent, kMaxRatioExponent);
+            }
+            q.exponents[b * per + j] = std::int8_t(e);
+            for (std::size_t i = b * kProbesPerBrick; i < (b + 1) * kProbesPerBrick; ++i) {
+                const double code = e == kZeroRatioScale ? 0.0 : std::nearbyint(ratio(i, j) / std::ldexp(1.0, e) * kRatioSteps);
+                q.codes[i * per + j] = std::int8_t(std::clamp(code, double(-kRatioSteps), double(kRatioSteps)));
+            }
+        }
+    return q;
+}
+void decodeRatios(const Ratios& q, int rows, std::span<float> out) {
+    const std::size_t probes = q.l0.size() / 3, per = std::size_t(rows - 1) * 3;
+    for (std::size_t i = 0; i < probes; ++i) {
+        float* o = out.data() + i * std::size_t(rows * 3);
+        for (int ch = 0; ch < 3; ++ch) o[ch] = q.l0[i * 3 + std::size_t(ch)];
+        const std::size_t b = i / kProbesPerBrick;
+        for (std::size_t j = 0; j < per; ++j) o[3 + j] = ratioValue(q.codes[i * per + j], q.exponents[b * per + j], q.l0[i * 3 + j % 3]);
+    }
+}
+void putRatioSection(ByteWriter& w, std::span<const float> values, int rows) {
+    if (values.empty()) return;
+    const Ratios q = encodeRatios(values, rows);
+    putSection(w, q.l0, Encoding::Half);
+    const std::size_t per = std::size_t(rows - 1) * 3, bricks = q.l0.size() / 3 / kProbesPerBrick; // (order 1: L0 alone)
+    for (std::size_t b = 0; b < bricks; ++b) {
+        for (std::size_t j = 0; j < per; ++j) w.put(std::uint8_t(q.exponents[b * per + j])); // two's complement
+        for (std::size_t k = b * kProbesPerBrick * per; k < (b + 1) * kProbesPerBrick * per; ++k) w.put(std::uint8_t(q.codes[k]));
+    }
+}
+bool readRatioSection(CheckedReader& r, Array<float>& out, std::size_t probes, int rows, const char* section) {
+    if (probes == 0) {
+        out.clear();
+        return r.ok();
+    }
+    Ratios q;
+    Array<float> l0;
+    if (!readSection(r, l0, probes * 3, section, Encoding::Half)) return false;
+    q.l0.assign(l0.begin(), l0.end());
+    const std::size_t per = std::size_t(rows - 1) * 3, bricks = probes / kProbesPerBrick;
+    if (!r.need(bricks * per * (1 + kProbesPerBrick), section)) return false;
+    q.exponents.resize(bricks * per);
+    q.codes.resize(probes * per);
+    for (std::size_t b = 0; b < bricks; ++b) {
+        for (std::size_t j = 0; j < per; ++j) {
+            const int e = std::int8_t(r.get<std::uint8_t>(section));
+            if (e != kZeroRatioScale && (e < kMinRatioExponent || e > kMaxRatioExponent))
+                return r.fail(std::string(section) + ": brick " + std::to_string(b) + ": ratio scale exponent: expected -126 to 127, or -128 for none, got " +
+                              std::to_string(e));
+            q.exponents[b * per + j] = std::int8_t(e);
+        }
+        for (std::size_t k = b * kProbesPerBrick * per; k < (b + 1) * kProbesPerBrick * per; ++k) {
+            const int c = std::int8_t(r.get<std::uint8_t>(section));
+            if (c < -kRatioSteps) return r.fail(std::string(section) + ": brick " + std::to_string(b) + ": ratio code: expected -127 to 127, got " + std::to_string(c));
+            q.codes[k] = std::int8_t(c);
+        }
+    }
+    out.resize(probes * std::size_t(rows * 3));
+    decodeRatios(q, rows, out);
+    return true;
+}
+
 // Zh3 is for order-3 fields stored in Half or HalfD8 (ShLayout).
 void checkLayout(const ProbeField& f, const char* what) {
     if (f.shLayout == ShLayout::Zh3 && (f.order != 3 || f.encoding == Encoding::Float32))
-        NIMBUS_THROW(InvalidArgument(std::string(what) + ": the ZH3 layout: expected an order-3 field with the f16 or f16-d8 encoding, got order " +
+        NIMBUS_THROW(InvalidArgument(std::string(what) + ": the ZH3 layout: expected an order-3 field with the f16, f16-d8 or q8-d8 encoding, got order " +
                                      std::to_string(f.order) + " with " + encodingName(f.encoding)));
 }
 
@@ -170,7 +273,7 @@ void decodeMoments(std::uint8_t meanCode, std::uint8_t deviationCode, float spac
     const float deviation = float(deviationCode) * (spacing / kDistanceSteps);
     meanSquare = mean * mean + deviation * deviation;
 }
-bool compactDistances(Encoding e) { return e == Encoding::HalfD8; }
+bool compactDistances(Encoding e) { return e == Encoding::HalfD8 || e == Encoding::Q8D8; }
 void putDistances(ByteWriter& w, std::span<const float> distances, double spacing, Encoding e) {
     if (!compactDistances(e)) return putSection(w, distances, e);
     for (std::size_t i = 0; i + 1 < distances.size(); i += 2) {
@@ -361,11 +464,15 @@ std::vector<std::uint8_t> serializeProbeFile(const ProbeField& f) {
     const Encoding e = f.encoding;
     const bool zh3 = f.shLayout == ShLayout::Zh3;
     // An SH-shaped section (`width` values a coefficient), in ZH3 rows when the layout says so.
+    // Q8D8's ratios for the SH and the sky layer (width 3).
     const auto putShaped = [&](const Array<float>& values, const Array<float>& axes, int width) {
-        if (zh3 && !values.empty())
-            putSection(w, packZh3(values, axes, width), e);
+        std::vector<float> packed;
+        if (zh3 && !values.empty()) packed = packZh3(values, axes, width);
+        const std::span<const float> v = zh3 ? std::span<const float>(packed) : std::span<const float>(values);
+        if (width == 3 && ratioSections(e))
+            putRatioSection(w, v, zh3 ? kZh3Rows : f.coefficientCount());
         else
-            putSection(w, values, e);
+            putSection(w, v, e);
     };
     const std::uint32_t version = e != Encoding::Float32         ? kVersion
                                   : spanCells                    ? kVersionSpanCells
@@ -568,8 +675,9 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
         // The values' encoding in the low byte, the SH layout in the next (ShLayout).
         const std::uint32_t encoding = r.get<std::uint32_t>("header");
         const std::uint32_t values = encoding & 0xffu, layout = encoding >> 8;
-        if (r && values != std::uint32_t(Encoding::Half) && values != std::uint32_t(Encoding::HalfD8))
-            return r.fail("header: encoding: expected 1 (half) or 2 (half, 8-bit distances) in a version 9 file (float32 is written as version 8 or older), got " +
+        if (r && values != std::uint32_t(Encoding::Half) && values != std::uint32_t(Encoding::HalfD8) && values != std::uint32_t(Encoding::Q8D8))
+            return r.fail("header: encoding: expected 1 (half), 2 (half, 8-bit distances) or 3 (8-bit SH ratios, half, 8-bit distances) in a version 9 file "
+                          "(float32 is written as version 8 or older), got " +
                           std::to_string(values));
         if (r && layout > std::uint32_t(ShLayout::Zh3))
             return r.fail("header: encoding: SH layout (bits 8 and up): expected 0 (all coefficients) or 1 (ZH3), got " + std::to_string(layout));
@@ -588,11 +696,15 @@ bool parseInto(CheckedReader& r, ProbeField& f) {
     const bool zh3 = f.shLayout == ShLayout::Zh3;
     // An SH-shaped section of `count` probes (`width` values a coefficient), rebuilt from its
     // ZH3 rows when the layout says so, each probe's axis from `axes` (null: its own L1).
+    // Q8D8's ratios for the SH and the sky layer (width 3).
     const auto readShaped = [&](Array<float>& out, std::size_t count, int width, const char* section, const Array<float>* axes) {
-        if (!zh3) return readSection(r, out, count * n * std::size_t(width), section, e);
+        const int rows = zh3 ? kZh3Rows : int(n);
         Array<float> packed;
-        if (!readSection(r, packed, count * std::size_t(kZh3Rows * width), section, e)) return false;
-        unpackZh3(packed, out, width, axes);
+        Array<float>& target = zh3 ? packed : out;
+        const bool read = width == 3 && ratioSections(e) ? readRatioSection(r, target, count, rows, section)
+                                                         : readSection(r, target, count * std::size_t(rows * width), section, e);
+        if (!read) return false;
+        if (zh3) unpackZh3(packed, out, width, axes);
         return true;
     };
     if (!readShaped(f.sh, probes, 3, "sh coefficients", nullptr)) return false;
@@ -725,7 +837,9 @@ ProbeField parseProbeFile(std::span<const std::uint8_t> bytes, const std::string
     return std::move(*parsed.field);
 }
 
-const char* encodingName(Encoding e) { return e == Encoding::HalfD8 ? "f16-d8" : e == Encoding::Half ? "f16" : "f32"; }
+const char* encodingName(Encoding e) {
+    return e == Encoding::Q8D8 ? "q8-d8" : e == Encoding::HalfD8 ? "f16-d8" : e == Encoding::Half ? "f16" : "f32";
+}
 const char* shLayoutName(ShLayout l) { return l == ShLayout::Zh3 ? "zh3" : "l2"; }
 
 void applyEncoding(ProbeField& field) {
@@ -739,10 +853,18 @@ void applyEncoding(ProbeField& field) {
         // The SH-shaped sections as the reader rebuilds them: packed, rounded, unpacked, the
         // gradients along the rounded SH's axes (read before them).
         const auto roundShaped = [&](Array<float>& values, int width, const Array<float>* axes) {
-            if (!zh3 || values.empty()) return roundSection(std::span<float>(values), e);
-            std::vector<float> packed = packZh3(values, axes ? *axes : values, width);
-            roundSection(packed, e);
-            unpackZh3(packed, values, width, axes);
+            const bool ratios = width == 3 && ratioSections(e);
+            if ((!zh3 && !ratios) || values.empty()) return roundSection(std::span<float>(values), e);
+            std::vector<float> packed = zh3 ? packZh3(values, axes ? *axes : values, width) : std::vector<float>(values.begin(), values.end());
+            const int rows = zh3 ? kZh3Rows : f.coefficientCount();
+            if (ratios)
+                decodeRatios(encodeRatios(packed, rows), rows, packed);
+            else
+                roundSection(packed, e);
+            if (zh3)
+                unpackZh3(packed, values, width, axes);
+            else
+                std::copy(packed.begin(), packed.end(), values.begin());
         };
         roundShaped(f.sh, 3, nullptr);
         roundShaped(f.gradients, 9, &f.sh);

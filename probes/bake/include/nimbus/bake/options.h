@@ -68,10 +68,10 @@ struct BakeOptions {
     /// estimate, so the report measures what the file holds.
     lattice::Encoding encoding = lattice::Encoding::Float32;
     /// With it, the SH order written (2: L1, the bake's SH truncated; bake::truncatedOrder);
-    /// 0 = the bake's. encodingAuto also tries L1 with HalfD8 when the bake's order is above 2.
+    /// 0 = the bake's. encodingAuto also tries L1 with Q8D8 when the bake's order is above 2.
     int encodingOrder = 0;
     /// With it, the SH layout written (lattice::ShLayout: Zh3 for an order-3 bake with Half or
-    /// HalfD8). encodingAuto also tries ZH3 with HalfD8 when the bake's order is 3.
+    /// HalfD8 or Q8D8). encodingAuto also tries ZH3 with Q8D8 when the bake's order is 3.
     lattice::ShLayout encodingLayout = lattice::ShLayout::Full;
     bool encodingAuto = false;
     /// Window the probes whose irradiance rings below zero (bake::dering, representation.h),

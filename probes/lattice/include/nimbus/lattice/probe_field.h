@@ -146,8 +146,14 @@ struct LatticeLayout {
 ///     as two bytes a bin: the mean μ in 255 steps over [0, 2 × the level's spacing] (the
 ///     bake's clamp) and the standard deviation √(μ₂ − μ²) in 255 steps over [0, spacing];
 ///     μ₂ is rebuilt as μ² + σ². A third of Float32's bytes on an L2 field with light layers.
-enum class Encoding : std::uint8_t { Float32 = 0, Half = 1, HalfD8 = 2 };
-/// "f32", "f16", "f16-d8" (what --encoding takes).
+///   * Q8D8: HalfD8, but the SH and the sky layer as 8-bit codes of each coefficient's ratio
+///     to its probe's L0 (per channel; L0 itself as Half), with a power-of-two scale per
+///     brick, coefficient and channel: the ratio of a non-negative function's coefficient to
+///     L0 is bounded (by √(2l + 1)), so every probe keeps 7 to 8 bits relative to its own
+///     brightness, a dark probe beside a bright one too. 10 instead of 18 bytes a coefficient
+///     row. Gradients, visibility and edge distances as Half.
+enum class Encoding : std::uint8_t { Float32 = 0, Half = 1, HalfD8 = 2, Q8D8 = 3 };
+/// "f32", "f16", "f16-d8", "q8-d8" (what --encoding takes).
 const char* encodingName(Encoding e);
 
 /// How a file lays out the SH-shaped sections of an order-3 field (its SH, gradients and sky
