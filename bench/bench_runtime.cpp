@@ -2,6 +2,8 @@
 // run:
 //   * the straightforward scalar implementation (ProbeVolume::irradianceScalar: interpolate
 //     the radiance SH point by point, then convolve and evaluate);
+//   * the kernel's general path alone (ProbeVolume::irradianceBatchGeneral: the kernel
+//     without its plain-sampling specialisations, as it was before them);
 //   * this core's measured memory bandwidth (a streaming read) and FMA peak (independent
 //     8-lane FMA chains), turned into samples/s limits with the kernel's bytes and FLOPs per
 //     sample (counters bw_limit and flop_limit, in samples/s);
@@ -90,25 +92,39 @@ BENCHMARK(bench::BM_MemoryBandwidth)->Unit(benchmark::kMillisecond);
 BENCHMARK(bench::BM_FmaPeak)->Unit(benchmark::kMillisecond);
 
 // Args: order, gradients, batch kind (0 random, 1 coherent screen-like, 2 coherent coarse),
-// leak-aware.
-void BM_Batch(benchmark::State& state) {
+// leak-aware; `general`: the kernel's general path alone (BM_BatchGeneral).
+void runBatch(benchmark::State& state, bool general) {
     const int order = int(state.range(0));
     const runtime::SampleOptions o{state.range(1) != 0, state.range(3) != 0};
     const runtime::ProbeVolume& v = volume(order);
     Batch b = makeBatch(v, int(state.range(2)));
     for (auto _ : state) {
-        v.irradianceBatch(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], b.out[0], b.out[1], b.out[2], o);
+        if (general)
+            v.irradianceBatchGeneral(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], b.out[0], b.out[1], b.out[2], o);
+        else
+            v.irradianceBatch(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], b.out[0], b.out[1], b.out[2], o);
         benchmark::DoNotOptimize(b.out[0].data());
     }
     state.SetItemsProcessed(state.iterations() * std::int64_t(b.in[0].size()));
     state.counters["flop_limit"] = bench::flopPeak() / flopsPerSample(order, o.gradients);
     state.counters["bw_limit"] = bench::bandwidth() / kBytesPerSample;
 }
+void BM_Batch(benchmark::State& state) { runBatch(state, false); }
 BENCHMARK(BM_Batch)
     ->ArgNames({"order", "grad", "batch", "leak"})
     ->Args({2, 0, 1, 0})->Args({2, 1, 1, 0})->Args({2, 0, 2, 0})->Args({2, 1, 2, 0})->Args({2, 0, 0, 0})->Args({2, 1, 0, 0})
     ->Args({3, 0, 1, 0})->Args({3, 1, 1, 0})->Args({3, 0, 2, 0})->Args({3, 1, 2, 0})->Args({3, 0, 0, 0})->Args({3, 1, 0, 0})
     ->Args({3, 0, 1, 1})->Args({3, 1, 1, 1})
+    ->Unit(benchmark::kMicrosecond);
+
+// The same batches on the kernel's general path alone (irradianceBatchGeneral: the kernel as
+// it was before its plain-sampling specialisations, and what leak-aware and light-layer
+// sampling still run): the baseline of BM_Batch in the same run.
+void BM_BatchGeneral(benchmark::State& state) { runBatch(state, true); }
+BENCHMARK(BM_BatchGeneral)
+    ->ArgNames({"order", "grad", "batch", "leak"})
+    ->Args({2, 0, 1, 0})->Args({2, 1, 1, 0})->Args({3, 0, 1, 0})->Args({3, 1, 1, 0})->Args({3, 0, 2, 0})->Args({3, 1, 2, 0})
+    ->Args({3, 0, 0, 0})->Args({3, 1, 0, 0})
     ->Unit(benchmark::kMicrosecond);
 
 void BM_Scalar(benchmark::State& state) {

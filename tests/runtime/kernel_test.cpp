@@ -32,8 +32,9 @@ using test::randomDirection;
 using test::syntheticField;
 } // namespace
 
-// The SIMD batch kernel against the straightforward scalar path (radianceSH, then the
-// clamped-cosine convolution and the basis) at every order the file allows, with every option,
+// The SIMD batch kernel, and its general path alone (irradianceBatchGeneral, without the
+// specialisations of Note [Plain cells]), against the straightforward scalar path (radianceSH,
+// then the clamped-cosine convolution and the basis) at every order the file allows, with every option,
 // at points inside, on the faces of and outside the lattice, with polar, grazing and zero
 // normals. kRounding: both are float with a different summation order; the terms are O(1)
 // (random SH in [−1, 1], |Y| ≤ 1.3 at order 8, gradients × 0.4 m), so a sum of ≤ 64 × 8 of
@@ -75,9 +76,13 @@ TEST(Runtime, BatchKernelMatchesTheScalarPathOnSyntheticFields) {
             }
             for (bool gradients : {false, true})
                 for (bool leak : {false, true})
-                    for (runtime::Outside outside : {runtime::Outside::Clamp, runtime::Outside::Fade}) {
+                    for (runtime::Outside outside : {runtime::Outside::Clamp, runtime::Outside::Fade})
+                        for (bool general : {false, true}) {
                         const runtime::SampleOptions o{gradients, leak, outside, 0.3f};
-                        v.irradianceBatch(in[0], in[1], in[2], in[3], in[4], in[5], out[0], out[1], out[2], o);
+                        if (general)
+                            v.irradianceBatchGeneral(in[0], in[1], in[2], in[3], in[4], in[5], out[0], out[1], out[2], o);
+                        else
+                            v.irradianceBatch(in[0], in[1], in[2], in[3], in[4], in[5], out[0], out[1], out[2], o);
                         for (std::size_t i = 0; i < n; ++i) {
                             // At a probe, the directions to its unrelocated neighbours lie exactly on
                             // distance-bin edges, and a 1-ulp difference picks either bin.
@@ -87,7 +92,7 @@ TEST(Runtime, BatchKernelMatchesTheScalarPathOnSyntheticFields) {
                                 ASSERT_TRUE(std::isfinite(out[c][i]));
                                 ASSERT_NEAR(double(out[c][i]), double(ref[c]), kRounding * std::max(1.0, double(glm::length(ref))))
                                     << "order " << order << " dims " << dims.x << " gradients " << gradients << " leak " << leak
-                                    << " fade " << (outside == runtime::Outside::Fade) << " point " << i;
+                                    << " fade " << (outside == runtime::Outside::Fade) << " general " << general << " point " << i;
                             }
                         }
                     }

@@ -175,7 +175,7 @@ Ratios encodeRatios(std::span<const float> values, int rows) {
         for (int ch = 0; ch < 3; ++ch) q.l0[i * 3 + std::size_t(ch)] = values[i * std::size_t(rows * 3) + std::size_t(ch)];
     roundSection(q.l0, Encoding::Half);
     const auto ratio = [&](std::size_t i, std::size_t j) {
-        const double l0 = q.l0[i * 3 + j % 3], r = double(values[i * std::size_t(rows * 3) + 3 + j]) / l0;
+        const double l0 = double(q.l0[i * 3 + j % 3]), r = double(values[i * std::size_t(rows * 3) + 3 + j]) / l0;
         return l0 > 0.0 && std::abs(r) <= std::numeric_limits<double>::max() ? r : 0.0;
     };
     q.exponents.resize(probes / kProbesPerBrick * per);

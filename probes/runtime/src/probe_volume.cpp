@@ -458,6 +458,9 @@ namespace {
 // What a pass costs besides the FMAs is finding the corners' data; it is cached for the last
 // cell (consecutive passes of a coherent batch revisit it) and found through a table of each
 // brick's neighbours. Unit normals skip the square root (two Newton steps from 1).
+// The kernel is instantiated for orders 2 and 3 without leak-aware weights and light layers
+// (template flags), the common case, so that their code and the registers it holds go; their
+// passes over cells with eight usable corners take a shorter path (Note [Plain cells]).
 // Runtime lights (Layer::Total): each lane adds Σ_l (Σ_c w_c v_c,l / Σ_c w_c) · E_l(p, n),
 // the corners' visibility rows broadcast like their SH and the direct term evaluated per lane
 // (addRuntimeLight, the lanes' form of lattice::directIrradiance); it is added after the
@@ -587,6 +590,7 @@ struct KernelInput {
     // Note [Shadow edges]: the field's shadow-edge distances, and the ramp across an edge [m].
     bool edges = false;
     float edgeRamp = 1.0f;
+    bool general = false; // the general path alone (ProbeVolume::irradianceBatchGeneral)
 };
 
 // Each runtime light's direct irradiance at the block's points times its visibility (one
@@ -637,6 +641,24 @@ struct KernelInput {
     eb += f * L.intensity.z;
 }
 
+// The cosine-convolved basis Â_l Y_k(n) of orders 2 (N = 4) and 3 (N = 9):
+// sh::basisPolynomials' constants times Â₀ = π, Â₁ = 2π/3, Â₂ = π/4 (one rounding where the
+// general path has two: within the kernels' agreement with irradianceScalar).
+template <int N>
+[[gnu::always_inline]] inline void convolvedBasis(const V& x, const V& y, const V& z, V* out) {
+    out[0] = V{} + 0.886226925452757f;
+    out[1] = -1.023326707946489f * y;
+    out[2] = 1.023326707946489f * z;
+    out[3] = -1.023326707946489f * x;
+    if constexpr (N == 9) {
+        out[4] = 0.858085530809783f * x * y;
+        out[5] = -0.858085530809783f * y * z;
+        out[6] = 0.247707956100376f * (3.0f * z * z - 1.0f);
+        out[7] = -0.858085530809783f * x * z;
+        out[8] = 0.429042765404892f * (x * x - y * y);
+    }
+}
+
 struct Points {
     const float* in[6]; // px, py, pz, nx, ny, nz
     float* out[3];      // r, g, b
@@ -644,21 +666,26 @@ struct Points {
 };
 
 // N: the coefficient count when known at compile time (4, 9), else 0 (read from the field).
-template <int N>
+// Leak, Lights, Gradients: false compiles that feature out (the common cases' instantiations:
+// dead code and the registers it holds go); true reads it from `in`.
+template <int N, bool Leak, bool Lights, bool Gradients>
 [[gnu::always_inline]] inline void runBlocks(const KernelInput& in, const Points& pts) {
+    const bool leak = Leak && in.leak;
+    const int lightCount = Lights ? in.lightCount : 0;
+    const bool gradients = Gradients && in.gradients;
     const lattice::ProbeField& f = *in.field;
     const lattice::LatticeLayout& L = f.layout;
     const int n = N > 0 ? N : f.coefficientCount();
     const int order = N == 4 ? 2 : N == 9 ? 3 : f.order;
     const float h = float(L.spacing), invH = float(1.0 / L.spacing);
     const glm::vec3 origin(L.origin);
-    const std::uint8_t usableFlags = in.leak ? std::uint8_t(lattice::kProbeValid) : std::uint8_t(lattice::kProbeValid | lattice::kProbeFilled);
+    const std::uint8_t usableFlags = leak ? std::uint8_t(lattice::kProbeValid) : std::uint8_t(lattice::kProbeValid | lattice::kProbeFilled);
     const bool fade = in.options.outside == Outside::Fade;
     const glm::ivec3 brickDims = L.brickDims();
     const std::int32_t* brickTable = f.brickTable.data();
     const std::uint8_t* flags = f.flags.data();
-    const float* shBase = in.gradients ? in.shAtLattice : f.sh.data();
-    const float* gradBase = in.gradients ? f.gradients.data() : nullptr;
+    const float* shBase = gradients ? in.shAtLattice : f.sh.data();
+    const float* gradBase = gradients ? f.gradients.data() : nullptr;
     VI maxBase[3];
     V maxCoord[3];
     bool flat[3];
@@ -676,7 +703,8 @@ template <int N>
         const float* vis[8]; // the corner's visibility row (runtime lights), or zeros
         const float* edge[8]; // its shadow-edge distances, or zeros
         float usable[8];
-        bool any;
+        bool any = false;
+        bool all = false; // every corner usable
         // With gradients: each coefficient's range over the usable corners (Note [Bounded gradients]).
         float lo[3 * kMaxRuntimeCoefficients], hi[3 * kMaxRuntimeCoefficients];
     } cache;
@@ -715,7 +743,9 @@ template <int N>
         const V dz = zeroNormal ? V{} : v[5] * invLen;
         V y[N > 0 ? N : kMaxRuntimeCoefficients];
         if constexpr (N == 0) std::fill(std::begin(y), std::end(y), V{});
-        if (order <= sh::kMaxFastOrder) {
+        if constexpr (N == 4 || N == 9) { // Â_l Y_k(n), the constants premultiplied
+            convolvedBasis<N>(dx, dy, dz, y);
+        } else if (order <= sh::kMaxFastOrder) {
             sh::basisPolynomials(order, dx, dy, dz, y);
         } else {
             double yd[kMaxRuntimeCoefficients];
@@ -724,7 +754,8 @@ template <int N>
                 for (int k = 0; k < n; ++k) y[k][l] = float(yd[k]);
             }
         }
-        for (int k = 0; k < n; ++k) y[k] *= in.scale[k];
+        if constexpr (N != 4 && N != 9)
+            for (int k = 0; k < n; ++k) y[k] *= in.scale[k];
 
         // Lattice cell, fractions and distance outside the lattice.
         const V p[3] = {px, py, pz};
@@ -734,9 +765,11 @@ template <int N>
             const V raw = (p[a] - origin[a]) * invH;
             V g = raw > 0.0f ? raw : V{}; // NaN → 0
             g = g < maxCoord[a] ? g : maxCoord[a];
-            const V d = (raw - g) * h;
-            const V ad = d < 0.0f ? -d : d;
-            outside = ad > outside ? ad : outside;
+            if (fade) {
+                const V d = (raw - g) * h;
+                const V ad = d < 0.0f ? -d : d;
+                outside = ad > outside ? ad : outside;
+            }
             const VI b = __builtin_convertvector(g, VI);
             base[a] = b < maxBase[a] ? b : maxBase[a];
             frac[a] = flat[a] ? V{} : g - __builtin_convertvector(base[a], V);
@@ -786,19 +819,21 @@ template <int N>
                 // A corner past the lattice's far face (a lattice one probe thick there) may be
                 // a padding slot of an allocated brick: the dims test keeps it out.
                 cache.any = false;
+                cache.all = true;
                 for (int c = 0; c < 8; ++c) {
                     const bool inside = cell.x + (c & 1) < L.dims.x && cell.y + ((c >> 1) & 1) < L.dims.y && cell.z + (c >> 2) < L.dims.z;
                     const bool usable = inside && idx[c] >= 0 && (flags[std::size_t(idx[c])] & usableFlags);
                     const std::size_t i = usable ? std::size_t(idx[c]) : 0;
                     cache.index[c] = i;
                     cache.corner[c] = usable ? shBase + i * std::size_t(n) * 3 : in.zeros;
-                    cache.grad[c] = usable && in.gradients ? gradBase + i * std::size_t(n) * 9 : in.zeros;
-                    cache.vis[c] = usable && in.lightCount > 0 ? f.visibilityOf(i) : in.zeros;
-                    cache.edge[c] = usable && in.lightCount > 0 && in.edges ? f.edgeDistanceOf(i) : in.zeros;
+                    cache.grad[c] = usable && gradients ? gradBase + i * std::size_t(n) * 9 : in.zeros;
+                    cache.vis[c] = usable && lightCount > 0 ? f.visibilityOf(i) : in.zeros;
+                    cache.edge[c] = usable && lightCount > 0 && in.edges ? f.edgeDistanceOf(i) : in.zeros;
                     cache.usable[c] = usable ? 1.0f : 0.0f;
                     cache.any |= usable;
+                    cache.all &= usable;
                 }
-                if (in.gradients && cache.any) {
+                if (gradients && cache.any) {
                     // The corners' own SH L_c: their K_c row (already in cache) unless relocated,
                     // as the constructor shifted only those.
                     // In lane vectors: whole chunks of 8 coefficients, then the rest one by one.
@@ -839,26 +874,53 @@ template <int N>
             V wsum{};
             float leakF[8][kLanes];
             // The runtime lights' weights: without the normal term (Note [Light weights]).
-            const bool lightWeights = in.leak && in.lightCount > 0;
+            const bool lightWeights = leak && lightCount > 0;
             V wl[8];
             V lsum{};
             float visF[8][kLanes];
             const V wx[2] = {1.0f - frac[0], frac[0]}, wy[2] = {1.0f - frac[1], frac[1]}, wz[2] = {1.0f - frac[2], frac[2]};
             const V wxy[4] = {wx[0] * wy[0], wx[1] * wy[0], wx[0] * wy[1], wx[1] * wy[1]};
-            // Set when in.leak, read only then; GCC at -O1 (the TSan build) cannot see that.
+            // Note [Plain cells]: without leak-aware weights, light layers or gradients, in a cell
+            // whose eight corners are all usable, the trilinear weights sum to 1 (to a rounding),
+            // so nothing is normalised: each corner's irradiance at the lanes' normals
+            // (Σ_k Â Y_k L_c,k, a chain per corner and channel: 24 independent chains), then
+            // their weighted sum.
+            if (!leak && lightCount == 0 && !gradients && cache.all && !in.general) {
+                V accR{}, accG{}, accB{};
+#pragma GCC unroll 8
+                for (int c = 0; c < 8; ++c) {
+                    const float* s = corner[c];
+                    V er = y[0] * s[0], eg = y[0] * s[1], eb = y[0] * s[2];
+#pragma GCC unroll 16
+                    for (int k = 1; k < n; ++k) {
+                        er += y[k] * s[3 * k];
+                        eg += y[k] * s[3 * k + 1];
+                        eb += y[k] * s[3 * k + 2];
+                    }
+                    const V wc = wxy[c & 3] * wz[c >> 2];
+                    accR += wc * er;
+                    accG += wc * eg;
+                    accB += wc * eb;
+                }
+                outR = inCell ? accR : outR;
+                outG = inCell ? accG : outG;
+                outB = inCell ? accB : outB;
+                continue;
+            }
+            // Set when leak, read only then; GCC at -O1 (the TSan build) cannot see that.
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
-            LeakNormals leakN;
-            if (in.leak) leakNormals(v + 3, leakN);
+            LeakNormals leakN{};
+            if (leak) leakNormals(v + 3, leakN);
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
 #endif
             for (int c = 0; c < 8; ++c) {
                 V tri = wxy[c & 3] * wz[c >> 2] * usableF[c];
                 wl[c] = V{};
-                if (in.leak && usableF[c] > 0.0f) {
+                if (leak && usableF[c] > 0.0f) {
                     const std::size_t i = cache.index[c];
                     const glm::vec3 cb(float(c & 1), float((c >> 1) & 1), float(c >> 2));
                     const glm::vec3 probePos = cellPos + h * cb + glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]);
@@ -894,7 +956,7 @@ template <int N>
                 lsum = V{};
                 for (int c = 0; c < 8; ++c) {
                     V alt = V{} + usableF[c], altL = alt;
-                    if (in.leak && usableF[c] > 0.0f)
+                    if (leak && usableF[c] > 0.0f)
                         for (int l = 0; l < kLanes; ++l) alt[l] = std::max(leakF[c][l], kWeightFloor);
                     if (lightWeights && usableF[c] > 0.0f)
                         for (int l = 0; l < kLanes; ++l) altL[l] = std::max(visF[c][l], kWeightFloor);
@@ -909,7 +971,7 @@ template <int N>
             // Sums over the corners in two chains of four (FMA latency bounds one chain of
             // eight; a full tree costs more additions).
             V accR{}, accG{}, accB{};
-            if (!in.gradients) {
+            if (!gradients) {
 #pragma GCC unroll 16
                 for (int k = 0; k < n; ++k) {
                     V t[3];
@@ -956,11 +1018,11 @@ template <int N>
             outR = inCell ? accR * invSum : outR;
             outG = inCell ? accG * invSum : outG;
             outB = inCell ? accB * invSum : outB;
-            if (in.lightCount > 0) {
+            if (lightCount > 0) {
                 V er{}, eg{}, eb{};
                 const V* lw = lightWeights ? wl : w;
                 const V invLSum = lightWeights ? 1.0f / (lsum > 0.0f ? lsum : (V{} + 1.0f)) : invSum;
-                for (int l = 0; l < in.lightCount; ++l) {
+                for (int l = 0; l < lightCount; ++l) {
                     V vis{};
                     if (in.edges && lattice::hasShadowEdge(in.lights[l].type)) { // lattice::edgeVisibility in lanes
                         V d{};
@@ -1033,10 +1095,20 @@ template <int N>
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #endif
 void irradianceKernel(const KernelInput& in, const Points& pts) {
+    // The common cases (no leak-aware weights, no light layers) without their code.
+    const bool plain = !in.leak && in.lightCount == 0 && !in.general;
     switch (in.field->coefficientCount()) {
-    case 4: runBlocks<4>(in, pts); break;
-    case 9: runBlocks<9>(in, pts); break;
-    default: runBlocks<0>(in, pts); break;
+    case 4:
+        if (plain && !in.gradients) runBlocks<4, false, false, false>(in, pts);
+        else if (plain) runBlocks<4, false, false, true>(in, pts);
+        else runBlocks<4, true, true, true>(in, pts);
+        break;
+    case 9:
+        if (plain && !in.gradients) runBlocks<9, false, false, false>(in, pts);
+        else if (plain) runBlocks<9, false, false, true>(in, pts);
+        else runBlocks<9, true, true, true>(in, pts);
+        break;
+    default: runBlocks<0, true, true, true>(in, pts); break;
     }
 }
 
@@ -1111,10 +1183,23 @@ std::uint8_t pageTableLevel(const glm::ivec3& dims, const glm::vec3& origin, flo
 void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz,
                                   std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
                                   std::span<float> r, std::span<float> g, std::span<float> b, const SampleOptions& o) const {
+    batch(px, py, pz, nx, ny, nz, r, g, b, o, false);
+}
+
+void ProbeVolume::irradianceBatchGeneral(std::span<const float> px, std::span<const float> py, std::span<const float> pz,
+                                         std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
+                                         std::span<float> r, std::span<float> g, std::span<float> b, const SampleOptions& o) const {
+    batch(px, py, pz, nx, ny, nz, r, g, b, o, true);
+}
+
+void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> nx,
+                        std::span<const float> ny, std::span<const float> nz, std::span<float> r, std::span<float> g, std::span<float> b,
+                        const SampleOptions& o, [[maybe_unused]] bool general) const {
     const std::size_t count = px.size();
     if (py.size() != count || pz.size() != count || nx.size() != count || ny.size() != count || nz.size() != count ||
         r.size() < count || g.size() < count || b.size() < count)
-        NIMBUS_THROW(InvalidArgument("ProbeVolume::irradianceBatch: arrays: expected equal sizes (" + std::to_string(count) + ")"));
+        NIMBUS_THROW(InvalidArgument(std::string(general ? "ProbeVolume::irradianceBatchGeneral" : "ProbeVolume::irradianceBatch") +
+                                     ": arrays: expected equal sizes (" + std::to_string(count) + ")"));
     if (count == 0) return;
 #if !NIMBUS_VECTOR_KERNEL
     for (std::size_t i = 0; i < count; ++i) {
@@ -1132,6 +1217,7 @@ void ProbeVolume::irradianceBatch(std::span<const float> px, std::span<const flo
         if (in.gradients) in.shAtLattice = mShAtLattice.data();
         in.edges = f.hasEdgeDistances;
         in.edgeRamp = lattice::kShadowEdgeRamp * float(mField.finestSpacing());
+        in.general = general;
         return in;
     };
     if (mField.levels.empty()) {

@@ -102,6 +102,15 @@ public:
                          std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
                          std::span<float> r, std::span<float> g, std::span<float> b, const SampleOptions& options = {}) const;
 
+    /// irradianceBatch on the batch kernel's general path alone: without its specialisations
+    /// for plain sampling (no leak-aware weights, no light layers: Note [Plain cells]), as
+    /// every point that needs those runs. The baseline bench_runtime measures the
+    /// specialisations against in the same run, and what tests check them against (they
+    /// agree to float rounding).
+    void irradianceBatchGeneral(std::span<const float> px, std::span<const float> py, std::span<const float> pz,
+                                std::span<const float> nx, std::span<const float> ny, std::span<const float> nz,
+                                std::span<float> r, std::span<float> g, std::span<float> b, const SampleOptions& options = {}) const;
+
     /// The straightforward implementation, one point at a time: interpolate the radiance SH
     /// (radianceSH), then convolve with the clamped cosine and evaluate at the normal. The
     /// reference the batch kernel is tested and benchmarked against; agrees with it to float
@@ -131,6 +140,9 @@ public:
     std::size_t bytes() const;
 
 private:
+    void batch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> nx,
+               std::span<const float> ny, std::span<const float> nz, std::span<float> r, std::span<float> g, std::span<float> b,
+               const SampleOptions& options, bool general) const;
     struct Corners; // the usable corners around a point and their weights (probe_volume.cpp)
     Corners corners(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options) const;
     /// Runtime light `light`'s visibility interpolated with the corners' weights.
