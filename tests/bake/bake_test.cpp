@@ -6,6 +6,7 @@
 
 #include <nimbus/bake/bake.h>
 #include <nimbus/bake/capture_pass.h>
+#include <nimbus/bake/distribution.h>
 #include <nimbus/core/constants.h>
 #include <nimbus/cubemap/capture.h>
 #include <nimbus/core/random.h>
@@ -555,4 +556,23 @@ TEST(Bake, ExtremeLightPlacementsStayFinite) {
                 EXPECT_TRUE(std::isfinite(e.x) && std::isfinite(e.y) && std::isfinite(e.z)) << c.name;
             }
     }
+}
+
+// On several ranks the memory estimate counts pass 0's exchange at its peak: every probe's
+// record held twice (the gathered buffer and each rank's copy). At order 3 capture_pass.cpp
+// packs flags (1), offset (12), 54 distance bins × (mean, mean square) in float (432), the
+// delta and current SH as 9 dvec3 each (432), the rays (8) and the sky layer (108): 993 bytes.
+TEST(Bake, MemoryEstimateCountsTheExchangeOnSeveralRanks) {
+    struct TwoRanks final : bake::Distribution {
+        int rank() const override { return 0; }
+        int size() const override { return 2; }
+        std::vector<std::vector<std::uint8_t>> allGather(const std::vector<std::uint8_t>&) override { return {}; }
+    } two;
+    bake::BakeOptions o;
+    o.order = 3;
+    o.cubeRes = 16;
+    o.supersample = 1;
+    const std::uint64_t alone = bake::estimateMemory(1000, o, 500, 2);
+    o.distribution = &two;
+    EXPECT_EQ(bake::estimateMemory(1000, o, 500, 2) - alone, 2u * 1000u * 993u);
 }

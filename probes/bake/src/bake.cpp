@@ -133,7 +133,15 @@ std::uint64_t estimateMemory(std::size_t probes, const BakeOptions& o, std::size
     const std::uint64_t rays = 6ull * std::uint64_t(o.cubeRes) * std::uint64_t(o.cubeRes) * std::uint64_t(o.supersample * o.supersample);
     const std::uint64_t perThread = rays * 80;
     // Embree BVH and the scene's vertex data: ~150 B per triangle.
-    return std::uint64_t(probes) * perProbe + std::uint64_t(std::max(1, threads)) * perThread + std::uint64_t(triangles) * 150;
+    const std::uint64_t base = std::uint64_t(probes) * perProbe + std::uint64_t(std::max(1, threads)) * perThread + std::uint64_t(triangles) * 150;
+    if (!o.distribution || o.distribution->size() <= 1) return base;
+    // On several ranks, pass 0's exchange holds every probe's record twice at its peak (the
+    // gathered buffer and each rank's copy of it, nimbus/bake/distribution.cpp; capture_pass.cpp
+    // packs it): flags, offset, distance statistics, the delta and current SH in double, the
+    // rays and a sky layer (counted whether the scene has one or not); the runtime lights' 8 B
+    // each are left out.
+    const std::uint64_t record = 1 + 12 + std::uint64_t(lattice::kDistanceBins) * 8 + n * 48 + 8 + n * 12;
+    return base + 2 * std::uint64_t(probes) * record;
 }
 
 namespace {

@@ -228,7 +228,8 @@ struct BakeReport {
 using Progress = std::function<void(int pass, std::size_t done, std::size_t total, double residual)>;
 
 /// Bytes the bake will need for a lattice of `probes` probes: probe data, per-thread capture
-/// buffers and the BVH. Checked against maxMemory before anything is allocated.
+/// buffers and the BVH, and on several ranks (resolved.distribution) the peak of pass 0's
+/// exchange. Checked against maxMemory before anything is allocated.
 std::uint64_t estimateMemory(std::size_t probes, const BakeOptions& resolved, std::size_t triangles, int threads);
 
 const char* gradientKindName(GradientKind k);
