@@ -1,0 +1,213 @@
+#include <nimbus/prt/transfer.h>
+
+#include <nimbus/core/constants.h>
+#include <nimbus/core/error.h>
+#include <nimbus/core/format.h>
+#include <nimbus/core/frame.h>
+#include <nimbus/core/random.h>
+#include <nimbus/core/sampling.h>
+#include <nimbus/sh/basis.h>
+
+#include <glm/geometric.hpp>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+namespace nimbus::prt {
+
+const char* transferKindName(TransferKind kind) {
+    return kind == TransferKind::Unshadowed ? "unshadowed" : kind == TransferKind::Interreflected ? "interreflected" : "shadowed";
+}
+
+namespace {
+
+void validate(const TransferOptions& o) {
+    if (o.order < 1 || o.order > kMaxTransferOrder)
+        throw InvalidArgument("TransferOptions::order: expected 1 to " + std::to_string(kMaxTransferOrder) + ", got " + std::to_string(o.order));
+    if (o.directions < 16 || o.directions > (1 << 20))
+        throw InvalidArgument("TransferOptions::directions: expected 16 to 1048576, got " + std::to_string(o.directions));
+    if (o.maxBounces < 0 || o.maxBounces > 100000)
+        throw InvalidArgument("TransferOptions::maxBounces: expected 0 to 100000, got " + std::to_string(o.maxBounces));
+    if (!(o.tolerance >= 0.0) || !std::isfinite(o.tolerance))
+        throw InvalidArgument("TransferOptions::tolerance: expected a finite number >= 0, got " + formatNumber(o.tolerance));
+}
+
+constexpr double kCentroidNudge = 1e-3;
+
+// A ray of the object's own surface: where it lands, by global triangle, with its
+// barycentric weights, and the weight 2 cos θ / N it carries back to the vertex.
+struct SelfHit {
+    std::uint32_t triangle;
+    float u, v;
+    float weight;
+};
+
+} // namespace
+
+TransferField computeTransfer(const scene::RayTracer& object, const TransferOptions& o) {
+    validate(o);
+    const auto start = std::chrono::steady_clock::now();
+    const scene::Scene& sc = object.scene();
+    TransferField out;
+    out.order = o.order;
+    out.kind = o.kind;
+    const int n = o.order * o.order;
+
+    // Every mesh's vertices and triangles, in one numbering; each vertex's normal (the mesh's
+    // or its triangles' area-weighted) and albedo (its triangles' area-weighted mean).
+    std::vector<glm::uvec3> triangles;
+    std::vector<glm::dvec3> normalSum, albedoSum, centroidSum;
+    std::vector<double> areaSum;
+    std::vector<glm::vec3> given;
+    std::vector<std::uint32_t> firstTriangle; // per mesh, its first triangle's global index
+    for (const scene::Mesh& m : sc.meshes) {
+        const std::uint32_t base = std::uint32_t(out.positions.size());
+        firstTriangle.push_back(std::uint32_t(triangles.size()));
+        out.positions.insert(out.positions.end(), m.positions.begin(), m.positions.end());
+        if (m.normals.size() == m.positions.size())
+            given.insert(given.end(), m.normals.begin(), m.normals.end());
+        else
+            given.resize(out.positions.size(), glm::vec3(0.0f));
+        normalSum.resize(out.positions.size(), glm::dvec3(0.0));
+        albedoSum.resize(out.positions.size(), glm::dvec3(0.0));
+        centroidSum.resize(out.positions.size(), glm::dvec3(0.0));
+        areaSum.resize(out.positions.size(), 0.0);
+        for (std::size_t t = 0; t < m.triangles.size(); ++t) {
+            const glm::uvec3 tri = m.triangles[t] + base;
+            triangles.push_back(tri);
+            const glm::dvec3 a(out.positions[tri.x]), b(out.positions[tri.y]), c(out.positions[tri.z]);
+            const glm::dvec3 cr = glm::cross(b - a, c - a); // |cr| = twice the area
+            const double area = 0.5 * glm::length(cr);
+            const glm::dvec3 albedo = m.materials.empty() ? glm::dvec3(0.0) : sc.materials.at(m.materials[t]).albedo;
+            for (int k = 0; k < 3; ++k) {
+                normalSum[tri[k]] += cr;
+                albedoSum[tri[k]] += area * albedo;
+                centroidSum[tri[k]] += area * (a + b + c) / 3.0;
+                areaSum[tri[k]] += area;
+            }
+        }
+    }
+    if (triangles.empty()) throw InvalidArgument("computeTransfer: the object has no triangle");
+    const std::size_t vertices = out.positions.size();
+    out.normals.resize(vertices);
+    out.albedo.resize(vertices);
+    for (std::size_t v = 0; v < vertices; ++v) {
+        const glm::dvec3 g(given[v]);
+        const glm::dvec3 s = glm::length(g) > 0.0 ? g : normalSum[v];
+        const double len = glm::length(s);
+        out.normals[v] = areaSum[v] > 0.0 && len > 0.0 && std::isfinite(len) ? glm::vec3(s / len) : glm::vec3(0.0f);
+        out.albedo[v] = areaSum[v] > 0.0 ? glm::vec3(albedoSum[v] / areaSum[v]) : glm::vec3(0.0f);
+    }
+
+    // The hemisphere's directions about +Z, turned per vertex; their basis values per vertex.
+    std::vector<glm::dvec3> local;
+    fibonacciCapDirections(o.directions, 0.0, 0.0, local);
+    const double solidAngle = 2.0 * kPi / double(o.directions);
+    out.transfer.assign(vertices * std::size_t(n) * 3, 0.0f);
+    const bool shadowed = o.kind != TransferKind::Unshadowed, bounces = o.kind == TransferKind::Interreflected && o.maxBounces > 0;
+    std::vector<std::vector<SelfHit>> hits(bounces ? vertices : 0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vertices, 64), [&](const tbb::blocked_range<std::size_t>& range) {
+        const std::size_t coefficients = std::size_t(n);
+        std::vector<double> y(coefficients), t(coefficients);
+        for (std::size_t v = range.begin(); v != range.end(); ++v) {
+            const glm::dvec3 nv(out.normals[v]);
+            if (glm::length(nv) == 0.0) continue; // no triangle: no transfer
+            const Frame frame = Frame::fromZ(nv);
+            const double turn = 2.0 * kPi * SplitMix64(streamSeed(o.seed, v)).uniform();
+            const double ct = std::cos(turn), st = std::sin(turn);
+            std::fill(t.begin(), t.end(), 0.0);
+            // The rays start a thousandth of the way to the centroid of the vertex's triangles:
+            // off the plane of a triangle of another part of the mesh that meets the vertex at a
+            // crease (an unwelded inside corner), which would otherwise block every direction
+            // at t = 0, while the directions into that triangle stay blocked.
+            // Along the tangent plane only, so that the step off the surface stays the normal's.
+            const glm::dvec3 toCentroid = centroidSum[v] / areaSum[v] - glm::dvec3(out.positions[v]);
+            const glm::dvec3 p = glm::dvec3(out.positions[v]) + kCentroidNudge * (toCentroid - glm::dot(toCentroid, nv) * nv);
+            for (const glm::dvec3& d : local) {
+                const glm::dvec3 dir = glm::normalize(frame.toWorld({ct * d.x - st * d.y, st * d.x + ct * d.y, d.z}));
+                const double cosine = d.z;
+                if (shadowed) {
+                    scene::Ray ray;
+                    ray.origin = glm::vec3(object.offsetFrom(p, nv, dir));
+                    ray.direction = glm::vec3(dir);
+                    if (bounces) {
+                        const scene::Hit h = object.intersect(ray);
+                        if (h.hit()) {
+                            if (h.kind == scene::HitKind::Surface && h.frontFace) {
+                                const std::uint32_t global = firstTriangle[h.mesh] + h.triangle;
+                                const glm::vec3 a = out.positions[triangles[global].x], b = out.positions[triangles[global].y],
+                                                c = out.positions[triangles[global].z];
+                                // Barycentric weights of the hit from its position (Hit carries no u, v).
+                                const glm::dvec3 e1 = glm::dvec3(b - a), e2 = glm::dvec3(c - a), q = h.position - glm::dvec3(a);
+                                const double d11 = glm::dot(e1, e1), d12 = glm::dot(e1, e2), d22 = glm::dot(e2, e2);
+                                const double q1 = glm::dot(q, e1), q2 = glm::dot(q, e2), det = d11 * d22 - d12 * d12;
+                                const double bu = det > 0.0 ? (d22 * q1 - d12 * q2) / det : 0.0, bv = det > 0.0 ? (d11 * q2 - d12 * q1) / det : 0.0;
+                                hits[v].push_back({global, float(std::clamp(bu, 0.0, 1.0)), float(std::clamp(bv, 0.0, 1.0)),
+                                                   float(solidAngle * cosine / kPi)});
+                            }
+                            continue;
+                        }
+                    } else if (object.occluded(ray)) {
+                        continue;
+                    }
+                }
+                sh::evalBasis(o.order, dir, y);
+                for (int k = 0; k < n; ++k) t[std::size_t(k)] += solidAngle * cosine * y[std::size_t(k)];
+            }
+            const glm::dvec3 rho(out.albedo[v]);
+            for (int k = 0; k < n; ++k)
+                for (int c = 0; c < 3; ++c) out.transfer[(v * std::size_t(n) + std::size_t(k)) * 3 + std::size_t(c)] = float(rho[c] / kPi * t[std::size_t(k)]);
+        }
+    });
+
+    // Interreflection: T_b = T_0 + ρ Σ_hits w T_{b−1}(hit), Jacobi style (every vertex from the
+    // previous bounce), until the largest change is below the tolerance of the largest L0.
+    if (bounces) {
+        const std::vector<float> direct = out.transfer;
+        std::vector<float> previous = out.transfer, next(out.transfer.size());
+        float largestL0 = 0.0f;
+        for (std::size_t v = 0; v < vertices; ++v)
+            for (int c = 0; c < 3; ++c) largestL0 = std::max(largestL0, std::abs(direct[v * std::size_t(n) * 3 + std::size_t(c)]));
+        out.converged = false;
+        for (int b = 1; b <= o.maxBounces; ++b) {
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vertices, 256), [&](const tbb::blocked_range<std::size_t>& range) {
+                std::vector<double> sum(std::size_t(n) * 3);
+                for (std::size_t v = range.begin(); v != range.end(); ++v) {
+                    std::fill(sum.begin(), sum.end(), 0.0);
+                    for (const SelfHit& h : hits[v]) {
+                        const glm::uvec3 tri = triangles[h.triangle];
+                        const double hw = double(h.weight), w[3] = {hw * (1.0 - double(h.u) - double(h.v)), hw * double(h.u), hw * double(h.v)};
+                        for (int corner = 0; corner < 3; ++corner) {
+                            const float* src = previous.data() + std::size_t(tri[corner]) * std::size_t(n) * 3;
+                            for (std::size_t j = 0; j < sum.size(); ++j) sum[j] += w[corner] * double(src[j]);
+                        }
+                    }
+                    const glm::dvec3 rho(out.albedo[v]);
+                    for (std::size_t j = 0; j < sum.size(); ++j) {
+                        const std::size_t at = v * std::size_t(n) * 3 + j;
+                        next[at] = float(double(direct[at]) + rho[int(j % 3)] * sum[j]);
+                    }
+                }
+            });
+            double change = 0.0;
+            for (std::size_t j = 0; j < next.size(); ++j) change = std::max(change, double(std::abs(next[j] - previous[j])));
+            previous.swap(next);
+            out.bounces = b;
+            out.lastChange = largestL0 > 0.0f ? change / double(largestL0) : 0.0;
+            if (out.lastChange <= o.tolerance) {
+                out.converged = true;
+                break;
+            }
+        }
+        out.transfer = std::move(previous);
+    }
+    out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return out;
+}
+
+} // namespace nimbus::prt
