@@ -1,5 +1,6 @@
 // The .nprobe format: round trips, and clear errors for corrupted, truncated and
 // wrong-version files (never a crash, never a partial read).
+#include "file_edits.h"
 #include "probe_builders.h"
 #include "test_data.h"
 
@@ -23,6 +24,7 @@
 #include <string>
 
 using namespace nimbus;
+using test::rechecksum;
 
 namespace {
 lattice::ProbeField sampleField() {
@@ -49,12 +51,6 @@ std::string error(const std::vector<std::uint8_t>& bytes) {
         return e.what();
     }
     return "";
-}
-
-// After changing header bytes by hand: the checksum over them redone (else it alone refuses).
-void rechecksum(std::vector<std::uint8_t>& b) {
-    const std::uint64_t sum = fnv1a64(b.data(), b.size() - 8);
-    for (int k = 0; k < 8; ++k) b[b.size() - 8 + std::size_t(k)] = std::uint8_t(sum >> (8 * k));
 }
 
 // Level 1 of `f` (its layout as `f` derives it) with one brick, its first probe valid and the

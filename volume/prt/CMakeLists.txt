@@ -1,6 +1,11 @@
+# nimbus::prt_runtime — an object's transfer vectors, their .nprt file, shading them under a
+# lighting: GLM, the SH core and the standard library only, what an engine links.
+nimbus_add_module(prt_runtime
+  SOURCES src/transfer_field.cpp
+  PUBLIC_DEPS nimbus::sh nimbus::core glm::glm)
 # nimbus::prt — precomputed radiance transfer for rigid dynamic objects (Sloan 2002):
-# per-vertex transfer vectors, unshadowed, shadowed and interreflected.
+# per-vertex transfer vectors, unshadowed, shadowed and interreflected, ray-cast with Embree.
 nimbus_add_module(prt
-  SOURCES src/transfer.cpp
-  PUBLIC_DEPS nimbus::scene nimbus::sh nimbus::core glm::glm
+  SOURCES src/transfer.cpp src/transfer_file_writer.cpp
+  PUBLIC_DEPS nimbus::prt_runtime nimbus::scene nimbus::sh nimbus::core glm::glm
   PRIVATE_DEPS TBB::tbb)

@@ -20,10 +20,6 @@
 
 namespace nimbus::prt {
 
-const char* transferKindName(TransferKind kind) {
-    return kind == TransferKind::Unshadowed ? "unshadowed" : kind == TransferKind::Interreflected ? "interreflected" : "shadowed";
-}
-
 namespace {
 
 void validate(const TransferOptions& o) {

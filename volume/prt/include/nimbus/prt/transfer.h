@@ -31,19 +31,13 @@
 // area-weighted mean of its triangles' materials' albedo.
 #pragma once
 
+#include <nimbus/prt/transfer_field.h>
 #include <nimbus/scene/ray_tracer.h>
 
-#include <glm/vec3.hpp>
-
-#include <cstddef>
 #include <cstdint>
-#include <vector>
+#include <filesystem>
 
 namespace nimbus::prt {
-
-enum class TransferKind : std::uint8_t { Unshadowed = 0, Shadowed = 1, Interreflected = 2 };
-/// "unshadowed", "shadowed", "interreflected" (what the CLI takes).
-const char* transferKindName(TransferKind kind);
 
 struct TransferOptions {
     int order = 3;                           ///< SH order n (n² coefficients), 1 to kMaxTransferOrder
@@ -54,29 +48,12 @@ struct TransferOptions {
     std::uint64_t seed = 1;                  ///< the per-vertex turn of the directions
 };
 
-/// The highest SH order a transfer is computed at (the issue asks for 3 to 6).
-inline constexpr int kMaxTransferOrder = 8;
-
-struct TransferField {
-    int order = 3;
-    TransferKind kind = TransferKind::Shadowed;
-    std::vector<glm::vec3> positions; ///< every mesh's vertices, mesh by mesh (object frame)
-    std::vector<glm::vec3> normals;   ///< unit (zero for a vertex no triangle uses)
-    std::vector<glm::vec3> albedo;    ///< per vertex
-    /// Vertex v, coefficient k, channel c at (v · n² + k) · 3 + c.
-    std::vector<float> transfer;
-    int bounces = 0;        ///< interreflected: bounces run
-    bool converged = true;  ///< interreflected: the last bounce changed less than the tolerance
-    double lastChange = 0.0; ///< interreflected: the last bounce's largest change, of the largest L0 transfer
-    double seconds = 0.0;
-
-    int coefficientCount() const { return order * order; }
-    std::size_t vertexCount() const { return positions.size(); }
-    const float* of(std::size_t vertex) const { return transfer.data() + vertex * std::size_t(coefficientCount()) * 3; }
-};
-
 /// The transfer of every vertex of the tracer's scene. Throws InvalidArgument for options out
 /// of range (named TransferOptions::…) and for a scene with no triangle.
 TransferField computeTransfer(const scene::RayTracer& object, const TransferOptions& options = {});
+
+/// Writes the field as a .nprt file (transfer_field.h) atomically: a temporary file in the
+/// same folder, renamed; never a file the reader would refuse (FileError, nothing written).
+void writeTransferFile(const std::filesystem::path& path, const TransferField& field);
 
 } // namespace nimbus::prt

@@ -1,0 +1,140 @@
+// The .nprt file (round trip, bad input refused by name, atomic write) and shading a transfer
+// under a lighting, rotated with its object (nimbus/prt/transfer_field.h).
+#include "file_edits.h"
+#include "scene_builders.h"
+#include "test_data.h"
+
+#include <nimbus/core/binary_io.h>
+#include <nimbus/core/checksum.h>
+#include <nimbus/core/constants.h>
+#include <nimbus/core/error.h>
+#include <nimbus/fields/shapes.h>
+#include <nimbus/prt/transfer.h>
+#include <nimbus/sh/basis.h>
+#include <nimbus/sh/convolution.h>
+#include <nimbus/sh/rotation.h>
+
+#include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
+
+#include <bit>
+#include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+using namespace nimbus;
+using test::rechecksum;
+
+namespace {
+
+prt::TransferField sphereTransfer(int order, prt::TransferKind kind, glm::dvec3 albedo) {
+    scene::Scene sc;
+    sc.materials.push_back(test::material("object", albedo));
+    sc.meshes.push_back(fields::sphereMesh({0, 0, 0}, 1.0, 2));
+    const scene::RayTracer tracer(sc);
+    prt::TransferOptions o;
+    o.order = order;
+    o.kind = kind;
+    o.directions = 1024;
+    return prt::computeTransfer(tracer, o);
+}
+
+std::string error(const std::vector<std::uint8_t>& bytes) {
+    try {
+        (void)prt::parseTransferFile(bytes, "bad.nprt");
+    } catch (const FileError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+
+} // namespace
+
+// A field writes and reads back bit for bit (atomically, through writeTransferFile), and every
+// header field, size and value a reader checks is refused by name.
+TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
+    prt::TransferField f = sphereTransfer(3, prt::TransferKind::Interreflected, {0.5, 0.6, 0.7});
+    const auto dir = test::scratchDir("nprt");
+    prt::writeTransferFile(dir / "sphere.nprt", f);
+    const prt::TransferField g = prt::parseTransferFile(readFileBytes(dir / "sphere.nprt", "a PRT transfer"), "sphere.nprt");
+    EXPECT_EQ(g.order, f.order);
+    EXPECT_EQ(g.kind, f.kind);
+    EXPECT_EQ(g.positions, f.positions);
+    EXPECT_EQ(g.normals, f.normals);
+    EXPECT_EQ(g.albedo, f.albedo);
+    EXPECT_EQ(g.transfer, f.transfer);
+    EXPECT_EQ(g.bounces, f.bounces);
+    EXPECT_EQ(g.converged, f.converged);
+    EXPECT_EQ(g.lastChange, f.lastChange);
+    for (const auto& e : std::filesystem::directory_iterator(dir)) EXPECT_EQ(e.path().filename(), "sphere.nprt") << "no temporary left";
+
+    const std::vector<std::uint8_t> good = prt::serializeTransferFile(f);
+    const auto with = [&](std::size_t at, std::uint32_t value) {
+        std::vector<std::uint8_t> b = good;
+        for (int k = 0; k < 4; ++k) b[at + std::size_t(k)] = std::uint8_t(value >> (8 * k));
+        rechecksum(b);
+        return error(b);
+    };
+    std::vector<std::uint8_t> magic = good;
+    magic[0] = 'X';
+    EXPECT_NE(error(magic).find("bad.nprt: magic: expected NIMBUSPT"), std::string::npos) << error(magic);
+    EXPECT_NE(with(8, 2).find("header: version: expected 1, got 2"), std::string::npos);
+    EXPECT_NE(with(16, 9).find("header: order: expected 1 to 8, got 9"), std::string::npos);
+    EXPECT_NE(with(20, 3).find("header: kind: expected 0 (unshadowed), 1 (shadowed) or 2 (interreflected), got 3"), std::string::npos);
+    EXPECT_NE(with(36, 6).find("header: flags: unknown bits 6"), std::string::npos);
+    EXPECT_NE(with(16, 4).find("size: expected"), std::string::npos) << "order 4 wants more bytes";
+    std::vector<std::uint8_t> truncated(good.begin(), good.end() - 9);
+    EXPECT_NE(error(truncated).find("bad.nprt: size: expected"), std::string::npos) << error(truncated);
+    std::vector<std::uint8_t> corrupted = good;
+    corrupted[100] ^= 1;
+    EXPECT_NE(error(corrupted).find("checksum: mismatch"), std::string::npos) << error(corrupted);
+    const std::size_t firstTransfer = 48 + 9 * 4 * f.vertexCount();
+    EXPECT_NE(with(firstTransfer, std::bit_cast<std::uint32_t>(std::numeric_limits<float>::quiet_NaN())).find("transfer: value 0: expected a finite number"),
+              std::string::npos);
+    EXPECT_NE(with(48 + 6 * 4 * f.vertexCount(), std::bit_cast<std::uint32_t>(2.0f)).find("albedo: vertex 0: expected values from 0 to 1"), std::string::npos);
+    EXPECT_NE(with(48 + 3 * 4 * f.vertexCount(), std::bit_cast<std::uint32_t>(2.0f)).find("normals: vertex 0: expected a unit vector or zero"), std::string::npos);
+    f.transfer.pop_back();
+    EXPECT_THROW(prt::serializeTransferFile(f), InvalidArgument);
+    std::filesystem::remove_all(dir);
+}
+
+// Shading a sphere's unshadowed transfer gives ρ/π times the lighting's irradiance at each
+// vertex's normal, in the world, whatever the object's rotation (the lighting turned into its
+// frame by lightingInObjectFrame); under a uniform sky of radiance L it is ρ L everywhere.
+// kQuadrature: the transfer's error (7e-5 of ρ a coefficient, nine coefficients) against
+// lighting coefficients of order 1: 2e-3 of the exit radiance's scale.
+TEST(PrtFile, ShadingIsTheIrradianceWhateverTheRotation) {
+    constexpr double kQuadrature = 2e-3;
+    const glm::dvec3 albedo(0.8, 0.5, 0.3);
+    const prt::TransferField f = sphereTransfer(3, prt::TransferKind::Unshadowed, albedo);
+    // A sky of 1 plus a disc lobe from an oblique direction, per channel a little different.
+    std::vector<glm::vec3> world(9, glm::vec3(0.0f));
+    const std::vector<double> lobe = sh::discSH(3, glm::normalize(glm::dvec3(0.3, 0.8, -0.5)), 0.3);
+    world[0] = glm::vec3(float(std::sqrt(4 * kPi)));
+    for (int k = 0; k < 9; ++k) world[std::size_t(k)] += glm::vec3(float(2 * lobe[std::size_t(k)]), float(1.5 * lobe[std::size_t(k)]), float(lobe[std::size_t(k)]));
+    std::vector<glm::vec3> out(f.vertexCount());
+    std::vector<double> y(9);
+    for (const double angle : {0.0, 0.7, 2.5}) {
+        const glm::dmat3 R = sh::rotationAboutAxis(glm::normalize(glm::dvec3(1, 2, 0.5)), angle);
+        prt::shade(f, prt::lightingInObjectFrame(world, R), out);
+        double worst = 0.0;
+        for (std::size_t v = 0; v < f.vertexCount(); ++v) {
+            sh::evalBasis(3, R * glm::dvec3(f.normals[v]), y);
+            for (int c = 0; c < 3; ++c) {
+                double e = 0.0;
+                for (int k = 0; k < 9; ++k) e += sh::clampedCosineCoefficient(sh::bandOf(k)) * y[std::size_t(k)] * double(world[std::size_t(k)][c]);
+                worst = std::max(worst, std::abs(double(out[v][c]) - albedo[c] / kPi * e) / albedo[c]);
+            }
+        }
+        EXPECT_LE(worst, kQuadrature) << "rotation " << angle;
+    }
+    std::vector<glm::vec3> sky(9, glm::vec3(0.0f));
+    sky[0] = glm::vec3(float(std::sqrt(4 * kPi)) * 2.0f); // radiance 2
+    prt::shade(f, prt::lightingInObjectFrame(sky, sh::rotationAboutAxis({0, 0, 1}, 1.0)), out);
+    for (std::size_t v = 0; v < f.vertexCount(); ++v)
+        for (int c = 0; c < 3; ++c) ASSERT_NEAR(double(out[v][c]), 2 * albedo[c], 2 * kQuadrature) << "ρ L, vertex " << v;
+    EXPECT_THROW(prt::shade(f, std::span<const glm::vec3>(sky.data(), 4), out), InvalidArgument);
+}

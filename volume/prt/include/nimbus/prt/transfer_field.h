@@ -1,0 +1,59 @@
+// nimbus/prt/transfer_field.h — an object's per-vertex transfer vectors (the convention:
+// nimbus/prt/transfer.h, docs/prt.md), its .nprt file, and shading it under a lighting.
+// GLM, the SH core and the standard library only (nimbus::prt_runtime): what an engine links
+// to shade PRT objects, free of Embree like the probe runtime.
+#pragma once
+
+#include <glm/mat3x3.hpp>
+#include <glm/vec3.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace nimbus::prt {
+
+enum class TransferKind : std::uint8_t { Unshadowed = 0, Shadowed = 1, Interreflected = 2 };
+/// "unshadowed", "shadowed", "interreflected" (what the CLI takes).
+const char* transferKindName(TransferKind kind);
+
+/// The highest SH order a transfer is computed at and a file holds (the issue asks 3 to 6).
+inline constexpr int kMaxTransferOrder = 8;
+
+struct TransferField {
+    int order = 3;
+    TransferKind kind = TransferKind::Shadowed;
+    std::vector<glm::vec3> positions; ///< every mesh's vertices, mesh by mesh (object frame)
+    std::vector<glm::vec3> normals;   ///< unit (zero for a vertex no triangle uses)
+    std::vector<glm::vec3> albedo;    ///< per vertex
+    /// Vertex v, coefficient k, channel c at (v · n² + k) · 3 + c.
+    std::vector<float> transfer;
+    int bounces = 0;        ///< interreflected: bounces run
+    bool converged = true;  ///< interreflected: the last bounce changed less than the tolerance
+    double lastChange = 0.0; ///< interreflected: the last bounce's largest change, of the largest L0 transfer
+    double seconds = 0.0;   ///< the precompute's (not stored in a file)
+
+    int coefficientCount() const { return order * order; }
+    std::size_t vertexCount() const { return positions.size(); }
+    const float* of(std::size_t vertex) const { return transfer.data() + vertex * std::size_t(coefficientCount()) * 3; }
+};
+
+/// The .nprt file (docs/prt.md, "File"): little-endian, checksummed. serialize throws
+/// InvalidArgument for a field whose sizes disagree; parse throws FileError naming `name`
+/// and the section for anything it would not have written.
+std::vector<std::uint8_t> serializeTransferFile(const TransferField& field);
+TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::string& name);
+
+/// The lighting's SH in the object's frame: `world` (order² RGB coefficients, radiance in the
+/// world frame) rotated by the inverse of `objectToWorld` (a proper rotation), so that
+/// shading a rotated object sees the lighting turn the other way.
+std::vector<glm::vec3> lightingInObjectFrame(std::span<const glm::vec3> world, const glm::dmat3& objectToWorld);
+
+/// Each vertex's exit radiance, Σ_k T_k,c L_k,c, into `out` (at least vertexCount() long):
+/// `lighting` the object-frame SH (at least the field's order², lower orders ignored beyond
+/// it). The runtime's per-frame work: a dot product per vertex and channel.
+void shade(const TransferField& field, std::span<const glm::vec3> lighting, std::span<glm::vec3> out);
+
+} // namespace nimbus::prt

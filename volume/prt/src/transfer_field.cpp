@@ -1,0 +1,136 @@
+// The .nprt file and shading (nimbus/prt/transfer_field.h).
+#include <nimbus/prt/transfer_field.h>
+
+#include <nimbus/core/binary_io.h>
+#include <nimbus/core/error.h>
+#include <nimbus/core/format.h>
+#include <nimbus/sh/rotation.h>
+
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
+
+#include <cmath>
+#include <string>
+
+namespace nimbus::prt {
+
+const char* transferKindName(TransferKind kind) {
+    return kind == TransferKind::Unshadowed ? "unshadowed" : kind == TransferKind::Interreflected ? "interreflected" : "shadowed";
+}
+
+namespace {
+
+constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'T'};
+constexpr std::uint32_t kVersion = 1;
+constexpr std::uint32_t kHeaderBytes = 48;
+constexpr std::uint32_t kFlagConverged = 1u << 0;
+constexpr std::uint64_t kMaxVertices = 1ull << 28; // 268 M: far above any mesh an object is
+constexpr int kMaxFileBounces = 100000;
+
+std::size_t transferFloats(const TransferField& f) { return f.vertexCount() * std::size_t(f.coefficientCount()) * 3; }
+
+} // namespace
+
+std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
+    const std::size_t v = f.vertexCount();
+    if (f.order < 1 || f.order > kMaxTransferOrder) throw InvalidArgument("serializeTransferFile: order: expected 1 to 8, got " + std::to_string(f.order));
+    if (f.normals.size() != v || f.albedo.size() != v || f.transfer.size() != transferFloats(f))
+        throw InvalidArgument("serializeTransferFile: the field's arrays disagree with its " + std::to_string(v) + " vertices");
+    ByteWriter w(std::string_view(kMagic, 8));
+    w.put(kVersion);
+    w.put(kHeaderBytes);
+    w.put(std::uint32_t(f.order));
+    w.put(std::uint32_t(f.kind));
+    w.put(std::uint64_t(v));
+    w.put(std::uint32_t(f.bounces));
+    w.put(std::uint32_t(f.converged ? kFlagConverged : 0));
+    w.put(f.lastChange);
+    for (const std::vector<glm::vec3>* a : {&f.positions, &f.normals, &f.albedo})
+        for (const glm::vec3& p : *a)
+            for (int k = 0; k < 3; ++k) w.put(p[k]);
+    for (const float t : f.transfer) w.put(t);
+    w.appendChecksum();
+    return w.take();
+}
+
+TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::string& name) {
+    ByteReader r(bytes, name);
+    r.requireMagic(std::string_view(kMagic, 8), "a nimbus PRT transfer file, .nprt");
+    const std::uint32_t version = r.get<std::uint32_t>("header");
+    if (version != kVersion) r.fail("header: version: expected 1, got " + std::to_string(version));
+    const std::uint32_t header = r.get<std::uint32_t>("header");
+    if (header != kHeaderBytes) r.fail("header: size: expected 48, got " + std::to_string(header));
+    TransferField f;
+    const std::uint32_t order = r.get<std::uint32_t>("header");
+    if (order < 1 || order > std::uint32_t(kMaxTransferOrder)) r.fail("header: order: expected 1 to 8, got " + std::to_string(order));
+    f.order = int(order);
+    const std::uint32_t kind = r.get<std::uint32_t>("header");
+    if (kind > std::uint32_t(TransferKind::Interreflected))
+        r.fail("header: kind: expected 0 (unshadowed), 1 (shadowed) or 2 (interreflected), got " + std::to_string(kind));
+    f.kind = TransferKind(kind);
+    const std::uint64_t vertices = r.get<std::uint64_t>("header");
+    if (vertices > kMaxVertices) r.fail("header: vertices: expected at most " + std::to_string(kMaxVertices) + ", got " + std::to_string(vertices));
+    const std::uint32_t bounces = r.get<std::uint32_t>("header");
+    if (bounces > std::uint32_t(kMaxFileBounces)) r.fail("header: bounces: expected at most 100000, got " + std::to_string(bounces));
+    f.bounces = int(bounces);
+    const std::uint32_t flags = r.get<std::uint32_t>("header");
+    if (flags & ~kFlagConverged) r.fail("header: flags: unknown bits " + std::to_string(flags));
+    f.converged = flags & kFlagConverged;
+    f.lastChange = r.get<double>("header");
+    if (!(f.lastChange >= 0.0) || !std::isfinite(f.lastChange)) r.fail("header: last change: expected a finite number >= 0");
+    const std::size_t v = std::size_t(vertices), n = std::size_t(f.coefficientCount());
+    r.requireSizeAndChecksum(kHeaderBytes + v * 4 * (9 + 3 * n) + 8, std::to_string(v) + " vertices at order " + std::to_string(f.order));
+    std::vector<float> values;
+    const char* sections[3] = {"positions", "normals", "albedo"};
+    std::vector<glm::vec3>* arrays[3] = {&f.positions, &f.normals, &f.albedo};
+    for (int a = 0; a < 3; ++a) {
+        r.floats(values, 3 * v, sections[a]);
+        arrays[a]->resize(v);
+        for (std::size_t i = 0; i < v; ++i) {
+            const glm::vec3 p(values[3 * i], values[3 * i + 1], values[3 * i + 2]);
+            if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+                r.fail(std::string(sections[a]) + ": vertex " + std::to_string(i) + ": expected finite numbers");
+            (*arrays[a])[i] = p;
+        }
+    }
+    for (std::size_t i = 0; i < v; ++i) {
+        const double len = glm::length(glm::dvec3(f.normals[i]));
+        if (len != 0.0 && std::abs(len - 1.0) > 1e-3) r.fail("normals: vertex " + std::to_string(i) + ": expected a unit vector or zero, length " + formatNumber(len));
+        for (int c = 0; c < 3; ++c)
+            if (!(f.albedo[i][c] >= 0.0f && f.albedo[i][c] <= 1.0f)) r.fail("albedo: vertex " + std::to_string(i) + ": expected values from 0 to 1");
+    }
+    r.floats(f.transfer, v * n * 3, "transfer");
+    for (std::size_t i = 0; i < f.transfer.size(); ++i)
+        if (!std::isfinite(f.transfer[i])) r.fail("transfer: value " + std::to_string(i) + ": expected a finite number");
+    return f;
+}
+
+std::vector<glm::vec3> lightingInObjectFrame(std::span<const glm::vec3> world, const glm::dmat3& objectToWorld) {
+    const int order = int(std::lround(std::sqrt(double(world.size()))));
+    if (order < 1 || std::size_t(order * order) != world.size())
+        throw InvalidArgument("lightingInObjectFrame: world: expected order² coefficients, got " + std::to_string(world.size()));
+    const glm::dmat3 worldToObject = glm::transpose(objectToWorld);
+    const sh::ZyzRotator rotator(order);
+    std::vector<double> in(world.size()), out(world.size());
+    std::vector<glm::vec3> result(world.size());
+    for (int c = 0; c < 3; ++c) {
+        for (std::size_t k = 0; k < world.size(); ++k) in[k] = double(world[k][c]);
+        rotator.apply(worldToObject, in, out);
+        for (std::size_t k = 0; k < world.size(); ++k) result[k][c] = float(out[k]);
+    }
+    return result;
+}
+
+void shade(const TransferField& f, std::span<const glm::vec3> lighting, std::span<glm::vec3> out) {
+    const std::size_t n = std::size_t(f.coefficientCount()), v = f.vertexCount();
+    if (lighting.size() < n) throw InvalidArgument("prt::shade: lighting: expected at least " + std::to_string(n) + " coefficients, got " + std::to_string(lighting.size()));
+    if (out.size() < v) throw InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices");
+    for (std::size_t i = 0; i < v; ++i) {
+        const float* t = f.transfer.data() + i * n * 3;
+        glm::vec3 e(0.0f);
+        for (std::size_t k = 0; k < n; ++k) e += glm::vec3(t[3 * k], t[3 * k + 1], t[3 * k + 2]) * lighting[k];
+        out[i] = e;
+    }
+}
+
+} // namespace nimbus::prt
