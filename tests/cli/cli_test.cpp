@@ -402,6 +402,44 @@ TEST_F(Cli, CloudRefusesClearly) {
 }
 
 // An AO field of a unit cube (an OBJ written here): the report, the file, and its errors.
+// `nimbus prt bake` (docs/prt.md): a pit's interreflected transfer into a .nprt of the
+// documented size, the same bytes on one thread and two, the bounce cap warned about, and bad
+// input refused by flag with nothing written.
+TEST_F(Cli, PrtBakeWritesATransferFile) {
+    std::ofstream(dir / "pit.obj") << "v 0 0 0\nv -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 1 -1\nv 1 1 -1\nv 1 1 1\nv -1 1 1\n"
+                                      "f 1 3 2\nf 1 4 3\nf 1 5 4\nf 1 2 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 5 9\nf 4 9 8\nf 5 2 6\nf 5 6 9\n";
+    const std::string mesh = (dir / "pit.obj").string(), out = (dir / "pit.nprt").string();
+    const Result bake = run("prt bake " + mesh + " -o " + out + " --transfer interreflected --directions 256 --json");
+    ASSERT_EQ(bake.exitCode, 0) << bake.out;
+    const nlohmann::json j = nlohmann::json::parse(bake.out);
+    EXPECT_EQ(j["vertices"], 9);
+    EXPECT_EQ(j["triangles"], 12);
+    EXPECT_EQ(j["transfer"], "interreflected");
+    EXPECT_TRUE(j["interreflection"]["converged"].get<bool>());
+    EXPECT_GT(j["interreflection"]["bounces"].get<int>(), 1);
+    EXPECT_EQ(std::filesystem::file_size(out), 48u + 4 * 9 * (9 + 3 * 9) + 8) << "48 + 4V(9 + 3n²) + 8 bytes";
+    EXPECT_EQ(j["bytes"], std::filesystem::file_size(out));
+    const std::string one = (dir / "pit1.nprt").string();
+    ASSERT_EQ(run("prt bake " + mesh + " -o " + one + " --transfer interreflected --directions 256 --threads 1").exitCode, 0);
+    std::ifstream a(out, std::ios::binary), b(one, std::ios::binary);
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}), std::string(std::istreambuf_iterator<char>(b), {}));
+    const Result capped = run("prt bake " + mesh + " -o " + (dir / "capped.nprt").string() + " --transfer interreflected --albedo 0.99,0.99,0.99 --bounces 1");
+    EXPECT_EQ(capped.exitCode, 0) << capped.out;
+    EXPECT_NE(capped.out.find("warning: the interreflection stopped at --bounces 1 before converging"), std::string::npos) << capped.out;
+
+    const Result order = run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --order 9");
+    EXPECT_EQ(order.exitCode, 1);
+    EXPECT_NE(order.out.find("--order: expected 1 to 8, got 9"), std::string::npos) << order.out;
+    const Result albedo = run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --albedo 1.2,0,0");
+    EXPECT_EQ(albedo.exitCode, 1);
+    EXPECT_NE(albedo.out.find("--albedo: expected each channel in [0, 1)"), std::string::npos) << albedo.out;
+    const Result missing = run("prt bake " + (dir / "none.obj").string() + " -o " + (dir / "x.nprt").string());
+    EXPECT_EQ(missing.exitCode, 1);
+    EXPECT_NE(missing.out.find("none.obj"), std::string::npos) << missing.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "x.nprt"));
+    EXPECT_NE(run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --transfer glossy").exitCode, 0);
+}
+
 TEST_F(Cli, FieldsBakeAo) {
     std::ofstream(dir / "cube.obj") << "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\nv 1 1 1\nv 0 1 1\n"
                                        "f 1 4 3\nf 1 3 2\nf 5 6 7\nf 5 7 8\nf 1 2 6\nf 1 6 5\nf 4 8 7\nf 4 7 3\nf 1 5 8\nf 1 8 4\nf 2 3 7\nf 2 7 6\n";

@@ -63,6 +63,22 @@ prt::TransferOptions options(int order, int directions, prt::TransferKind kind) 
     return o;
 }
 
+// The same pit welded: 9 vertices, each floor corner and rim corner shared by its triangles
+// (so its normal leans into the pit and it sits on two walls' planes).
+scene::Mesh weldedPitMesh(double h) {
+    scene::Mesh m;
+    m.name = "welded pit";
+    const float y = float(h);
+    m.positions = {{0, 0, 0}, {-1, 0, -1}, {1, 0, -1}, {1, 0, 1}, {-1, 0, 1}, {-1, y, -1}, {1, y, -1}, {1, y, 1}, {-1, y, 1}};
+    for (unsigned i = 0; i < 4; ++i) {
+        const unsigned a = 1 + i, b = 1 + (i + 1) % 4;
+        m.triangles.push_back({0, b, a});           // floor, up
+        m.triangles.push_back({a, b, b + 4});       // wall, facing in
+        m.triangles.push_back({a, b + 4, a + 4});
+    }
+    return m;
+}
+
 // The view factor from a differential area to a parallel rectangle a × b at height c above
 // one of its corners (Howell's catalogue, C-11).
 double cornerViewFactor(double a, double b, double c) {
@@ -152,11 +168,13 @@ TEST(Prt, PitFloorSeesItsOpeningsViewFactor) {
     }
 }
 
-// Interreflection in the pit adds the walls' light to the floor (every L0 transfer grows),
-// converges under its tolerance in a bounded number of bounces, gives the same bytes on one
-// and two threads, and with an albedo near 1 and a low cap stops there and says so.
+// Interreflection in the pit adds the walls' light to the floor (every L0 transfer grows, at
+// the welded pit's shared corners too), converges under its tolerance in a bounded number of
+// bounces, gives the same bytes on one and two threads, and with an albedo near 1 and a low
+// cap stops there and says so.
 TEST(Prt, InterreflectionAddsLightConvergesAndReportsItsCap) {
-    const scene::Scene sc = objectScene(pitMesh(1.0), {0.5, 0.7, 0.99});
+    for (const bool welded : {false, true}) {
+    const scene::Scene sc = objectScene(welded ? weldedPitMesh(1.0) : pitMesh(1.0), {0.5, 0.7, 0.99});
     const scene::RayTracer tracer(sc);
     prt::TransferOptions o = options(3, 512, prt::TransferKind::Shadowed);
     const prt::TransferField s = prt::computeTransfer(tracer, o);
@@ -167,7 +185,7 @@ TEST(Prt, InterreflectionAddsLightConvergesAndReportsItsCap) {
     EXPECT_GT(r.bounces, 2);
     EXPECT_LE(r.lastChange, o.tolerance);
     for (std::size_t v = 0; v < r.vertexCount(); ++v)
-        for (int c = 0; c < 3; ++c) EXPECT_GT(r.of(v)[c], s.of(v)[c]) << "vertex " << v << " channel " << c;
+        for (int c = 0; c < 3; ++c) EXPECT_GT(r.of(v)[c], s.of(v)[c]) << "vertex " << v << " channel " << c << (welded ? ", welded" : "");
     // The floor's centre: a bounce off walls of albedo ρ adds at most ρ / (1 − ρ) of what the
     // whole wall area could send; the red channel (ρ = 0.5) gains less than the blue (0.99).
     EXPECT_LT(r.of(0)[0] / s.of(0)[0], r.of(0)[2] / s.of(0)[2]);
@@ -180,6 +198,11 @@ TEST(Prt, InterreflectionAddsLightConvergesAndReportsItsCap) {
     EXPECT_FALSE(capped.converged);
     EXPECT_EQ(capped.bounces, 2);
     EXPECT_GT(capped.lastChange, o.tolerance);
+    if (welded) { // a rim corner sees more of the sky than a floor corner; the centre, the view factor
+        EXPECT_GT(s.of(5)[0], s.of(1)[0]);
+        EXPECT_NEAR(double(s.of(0)[0]), 0.5 * kY00 * 4 * cornerViewFactor(1.0, 1.0, 1.0), 0.05 * 0.5 * kY00);
+    }
+    }
 }
 
 // Options out of range and an object without triangles are refused by name.

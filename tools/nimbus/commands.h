@@ -154,6 +154,7 @@ void addSampleCommand(CLI::App& app);
 void addCloudCommand(CLI::App& app);
 /// `nimbus fields …`: occlusion fields of rigid occluders.
 void addFieldsCommand(CLI::App& app);
+void addPrtCommand(CLI::App& app);
 /// `nimbus viz`: offscreen VTK renderings of a probe field.
 void addVizCommand(CLI::App& app);
 /// `nimbus view`: the interactive GLFW viewer (and its headless screenshot mode).

@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
     nimbus::tools::addSampleCommand(app);
     nimbus::tools::addCloudCommand(app);
     nimbus::tools::addFieldsCommand(app);
+    nimbus::tools::addPrtCommand(app);
     nimbus::tools::addVizCommand(app);
     nimbus::tools::addViewCommand(app);
     if (nimbus::tools::distribution() && (argc < 2 || std::string(argv[1]) != "bake")) {

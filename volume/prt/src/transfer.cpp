@@ -118,12 +118,15 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
             const double ct = std::cos(turn), st = std::sin(turn);
             std::fill(t.begin(), t.end(), 0.0);
             // The rays start a thousandth of the way to the centroid of the vertex's triangles:
-            // off the plane of a triangle of another part of the mesh that meets the vertex at a
-            // crease (an unwelded inside corner), which would otherwise block every direction
-            // at t = 0, while the directions into that triangle stay blocked.
-            // Along the tangent plane only, so that the step off the surface stays the normal's.
-            const glm::dvec3 toCentroid = centroidSum[v] / areaSum[v] - glm::dvec3(out.positions[v]);
-            const glm::dvec3 p = glm::dvec3(out.positions[v]) + kCentroidNudge * (toCentroid - glm::dot(toCentroid, nv) * nv);
+            // off the plane of a triangle that meets the vertex at a crease (an inside corner,
+            // welded or not), which would otherwise block every direction at t = 0, while the
+            // directions into that triangle stay blocked. Where the centroid lies below the
+            // tangent plane (a convex vertex), the step keeps to the plane, so that it never
+            // goes under the surface.
+            glm::dvec3 nudge = kCentroidNudge * (centroidSum[v] / areaSum[v] - glm::dvec3(out.positions[v]));
+            const double below = glm::dot(nudge, nv);
+            if (below < 0.0) nudge -= below * nv;
+            const glm::dvec3 p = glm::dvec3(out.positions[v]) + nudge;
             for (const glm::dvec3& d : local) {
                 const glm::dvec3 dir = glm::normalize(frame.toWorld({ct * d.x - st * d.y, st * d.x + ct * d.y, d.z}));
                 const double cosine = d.z;
