@@ -91,7 +91,7 @@ std::string mib(std::uint64_t bytes) {
 // order the options asked for).
 std::string encodingLabel(int order, lattice::Encoding e, lattice::ShLayout layout, const bake::BakeReport& r) {
     const bool lower = r.encodings.empty() ? r.options.encodingOrder == 2 && order == 2 : order < r.encodings.front().order;
-    return std::string(lower ? "l" + std::to_string(order - 1) + "-" : layout == lattice::ShLayout::Zh3 ? "zh3-" : "") + lattice::encodingName(e);
+    return lower ? "l" + std::to_string(order - 1) + "-" + lattice::encodingName(e) : lattice::encodingLabel(e, layout);
 }
 
 nlohmann::json reportJson(const bake::BakeReport& r, const lattice::ProbeField& f, const BakeArgs& a) {

@@ -58,9 +58,9 @@ void bakeTransfer(const PrtBakeArgs& a) {
     o.tolerance = a.tolerance;
     o.seed = a.seed;
     const prt::TransferField f = prt::computeTransfer(tracer, o);
-    outputs.write(out, [&](const std::filesystem::path& p) { prt::writeTransferFile(p, f); });
+    std::size_t bytes = 0;
+    outputs.write(out, [&](const std::filesystem::path& p) { bytes = prt::writeTransferFile(p, f); });
     outputs.commitAll();
-    const std::size_t bytes = prt::serializeTransferFile(f).size();
     const bool interreflected = o.kind == prt::TransferKind::Interreflected;
     if (a.json) {
         nlohmann::json j{{"mesh", a.mesh},        {"output", a.output},          {"order", f.order},

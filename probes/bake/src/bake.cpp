@@ -46,7 +46,7 @@ std::string bakeParameters(const scene::Scene& sc, const lattice::ProbeField& fi
     params["bounces"] = o.bounces;
     params["tolerance"] = o.tolerance;
     params["gradients"] = gradientKindName(o.gradients);
-    params["encoding"] = std::string(field.shLayout == lattice::ShLayout::Zh3 ? "zh3-" : "") + lattice::encodingName(field.encoding);
+    params["encoding"] = lattice::encodingLabel(field.encoding, field.shLayout);
     if (o.dering) params["dering"] = "non-negative irradiance";
     if (o.gradients != GradientKind::None) params["gradient_bricks"] = o.measuredGradients ? "measured" : "all";
     params["sparse"] = o.sparse;
@@ -111,7 +111,7 @@ BakeOptions BakeOptions::resolved(const scene::Bounds& domain) const {
     sh::requireOrder(o.order, kMaxFileOrder, "BakeOptions::order");
     if (o.encodingLayout == lattice::ShLayout::Zh3 && !o.encodingAuto &&
         (o.order != 3 || (o.encodingOrder > 0 && o.encodingOrder != 3) || o.encoding == lattice::Encoding::Float32))
-        throw InvalidArgument("BakeOptions::encodingLayout: ZH3 needs an order-3 bake and the f16 or f16-d8 encoding, got order " + std::to_string(o.order) +
+        throw InvalidArgument("BakeOptions::encodingLayout: ZH3 needs an order-3 bake and the f16, f16-d8 or q8-d8 encoding, got order " + std::to_string(o.order) +
                               " with " + lattice::encodingName(o.encoding));
     if (o.cubeRes < 2 || o.cubeRes > 256) throw InvalidArgument("BakeOptions::cubeRes: expected 2 to 256, got " + std::to_string(o.cubeRes));
     if (o.supersample < 1 || o.supersample > 8)

@@ -1,6 +1,7 @@
 #include <nimbus/lattice/probe_field.h>
 
 #include <nimbus/core/binary_io.h>
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/format.h>
 #include <nimbus/core/half.h>
@@ -106,7 +107,7 @@ glm::dvec3 zh3Axis(const float* sh) {
 // √(4π/5) Y₂ₘ(d), m = −2…2: the L2 coefficients of the unit zonal lobe along d (their squares
 // sum to 1, the addition theorem).
 void zonalRow(const glm::dvec3& d, double out[5]) {
-    const double k = std::sqrt(4.0 * 3.14159265358979323846 / 5.0);
+    const double k = std::sqrt(4.0 * kPi / 5.0);
     out[0] = k * 1.092548430592079 * d.x * d.y;
     out[1] = k * -1.092548430592079 * d.y * d.z;
     out[2] = k * 0.315391565252520 * (3.0 * d.z * d.z - 1.0);
@@ -841,6 +842,9 @@ const char* encodingName(Encoding e) {
     return e == Encoding::Q8D8 ? "q8-d8" : e == Encoding::HalfD8 ? "f16-d8" : e == Encoding::Half ? "f16" : "f32";
 }
 const char* shLayoutName(ShLayout l) { return l == ShLayout::Zh3 ? "zh3" : "l2"; }
+std::string encodingLabel(Encoding e, ShLayout l) {
+    return l == ShLayout::Zh3 ? std::string(shLayoutName(l)) + "-" + encodingName(e) : std::string(encodingName(e));
+}
 
 void applyEncoding(ProbeField& field) {
     checkLayout(field, "applyEncoding");

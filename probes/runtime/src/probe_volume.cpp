@@ -1194,7 +1194,7 @@ void ProbeVolume::irradianceBatchGeneral(std::span<const float> px, std::span<co
 
 void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> nx,
                         std::span<const float> ny, std::span<const float> nz, std::span<float> r, std::span<float> g, std::span<float> b,
-                        const SampleOptions& o, [[maybe_unused]] bool general) const {
+                        const SampleOptions& o, bool general) const {
     const std::size_t count = px.size();
     if (py.size() != count || pz.size() != count || nx.size() != count || ny.size() != count || nz.size() != count ||
         r.size() < count || g.size() < count || b.size() < count)

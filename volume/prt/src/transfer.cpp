@@ -16,6 +16,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <span>
 #include <string>
 
 namespace nimbus::prt {
@@ -135,20 +136,12 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
                     ray.origin = glm::vec3(object.offsetFrom(p, nv, dir));
                     ray.direction = glm::vec3(dir);
                     if (bounces) {
-                        const scene::Hit h = object.intersect(ray);
-                        if (h.hit()) {
-                            if (h.kind == scene::HitKind::Surface && h.frontFace) {
-                                const std::uint32_t global = firstTriangle[h.mesh] + h.triangle;
-                                const glm::vec3 a = out.positions[triangles[global].x], b = out.positions[triangles[global].y],
-                                                c = out.positions[triangles[global].z];
-                                // Barycentric weights of the hit from its position (Hit carries no u, v).
-                                const glm::dvec3 e1 = glm::dvec3(b - a), e2 = glm::dvec3(c - a), q = h.position - glm::dvec3(a);
-                                const double d11 = glm::dot(e1, e1), d12 = glm::dot(e1, e2), d22 = glm::dot(e2, e2);
-                                const double q1 = glm::dot(q, e1), q2 = glm::dot(q, e2), det = d11 * d22 - d12 * d12;
-                                const double bu = det > 0.0 ? (d22 * q1 - d12 * q2) / det : 0.0, bv = det > 0.0 ? (d11 * q2 - d12 * q1) / det : 0.0;
-                                hits[v].push_back({global, float(std::clamp(bu, 0.0, 1.0)), float(std::clamp(bv, 0.0, 1.0)),
-                                                   float(solidAngle * cosine / kPi)});
-                            }
+                        scene::HitRecord rec; // Embree's barycentric u, v with the hit
+                        object.intersect(std::span<const scene::Ray>(&ray, 1), std::span<scene::HitRecord>(&rec, 1));
+                        if (rec.hit()) {
+                            const scene::Hit h = object.resolve(ray, rec);
+                            if (h.kind == scene::HitKind::Surface && h.frontFace)
+                                hits[v].push_back({firstTriangle[h.mesh] + h.triangle, rec.u, rec.v, float(solidAngle * cosine / kPi)});
                             continue;
                         }
                     } else if (object.occluded(ray)) {

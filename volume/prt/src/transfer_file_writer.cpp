@@ -9,7 +9,7 @@
 
 namespace nimbus::prt {
 
-void writeTransferFile(const std::filesystem::path& path, const TransferField& field) {
+std::size_t writeTransferFile(const std::filesystem::path& path, const TransferField& field) {
     const std::vector<std::uint8_t> bytes = serializeTransferFile(field);
     // Never write what the reader would refuse: the same checks, on the bytes to be written.
     try {
@@ -18,6 +18,7 @@ void writeTransferFile(const std::filesystem::path& path, const TransferField& f
         throw FileError(std::string(e.what()) + " (nothing was written: nimbus does not write a transfer file it would not read back)");
     }
     writeBytesAtomically(path, bytes);
+    return bytes.size();
 }
 
 } // namespace nimbus::prt

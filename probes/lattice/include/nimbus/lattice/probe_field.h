@@ -169,6 +169,8 @@ const char* encodingName(Encoding e);
 enum class ShLayout : std::uint8_t { Full = 0, Zh3 = 1 };
 /// "l2" or "zh3".
 const char* shLayoutName(ShLayout l);
+/// What --encoding calls an encoding in a layout: encodingName, prefixed "zh3-" for ZH3.
+std::string encodingLabel(Encoding e, ShLayout l);
 
 class ProbeField {
 public:

@@ -54,6 +54,7 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
 
 /// Writes the field as a .nprt file (transfer_field.h) atomically: a temporary file in the
 /// same folder, renamed; never a file the reader would refuse (FileError, nothing written).
-void writeTransferFile(const std::filesystem::path& path, const TransferField& field);
+/// Returns the file's size in bytes.
+std::size_t writeTransferFile(const std::filesystem::path& path, const TransferField& field);
 
 } // namespace nimbus::prt
