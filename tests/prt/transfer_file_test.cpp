@@ -1,6 +1,7 @@
 // The .nprt file (round trip, bad input refused by name, atomic write) and shading a transfer
 // under a lighting, rotated with its object (nimbus/prt/transfer_field.h).
 #include "file_edits.h"
+#include "sphere_transfer.h"
 #include "scene_builders.h"
 #include "test_data.h"
 
@@ -26,20 +27,9 @@
 
 using namespace nimbus;
 using test::rechecksum;
+using test::sphereTransfer;
 
 namespace {
-
-prt::TransferField sphereTransfer(int order, prt::TransferKind kind, glm::dvec3 albedo) {
-    scene::Scene sc;
-    sc.materials.push_back(test::material("object", albedo));
-    sc.meshes.push_back(fields::sphereMesh({0, 0, 0}, 1.0, 2));
-    const scene::RayTracer tracer(sc);
-    prt::TransferOptions o;
-    o.order = order;
-    o.kind = kind;
-    o.directions = 1024;
-    return prt::computeTransfer(tracer, o);
-}
 
 std::string error(const std::vector<std::uint8_t>& bytes) {
     try {
@@ -66,6 +56,8 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
     EXPECT_EQ(g.normals, f.normals);
     EXPECT_EQ(g.albedo, f.albedo);
     EXPECT_EQ(g.transfer, f.transfer);
+    ASSERT_FALSE(f.triangles.empty());
+    EXPECT_EQ(g.triangles, f.triangles);
     EXPECT_EQ(g.bounces, f.bounces);
     EXPECT_EQ(g.converged, f.converged);
     EXPECT_EQ(g.lastChange, f.lastChange);
@@ -81,7 +73,8 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
     std::vector<std::uint8_t> magic = good;
     magic[0] = 'X';
     EXPECT_NE(error(magic).find("bad.nprt: magic: expected NIMBUSPT"), std::string::npos) << error(magic);
-    EXPECT_NE(with(8, 2).find("header: version: expected 1, got 2"), std::string::npos);
+    EXPECT_NE(with(8, 3).find("header: version: expected 1 or 2, got 3"), std::string::npos);
+    EXPECT_NE(with(12, 48).find("header: size: expected 56 for version 2, got 48"), std::string::npos);
     EXPECT_NE(with(16, 9).find("header: order: expected 1 to 8, got 9"), std::string::npos);
     EXPECT_NE(with(20, 3).find("header: kind: expected 0 (unshadowed), 1 (shadowed) or 2 (interreflected), got 3"), std::string::npos);
     EXPECT_NE(with(36, 6).find("header: flags: unknown bits 6"), std::string::npos);
@@ -91,11 +84,30 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
     std::vector<std::uint8_t> corrupted = good;
     corrupted[100] ^= 1;
     EXPECT_NE(error(corrupted).find("checksum: mismatch"), std::string::npos) << error(corrupted);
-    const std::size_t firstTransfer = 48 + 9 * 4 * f.vertexCount();
+    constexpr std::size_t kHeader = 56;
+    const std::size_t firstTriangle = kHeader + 9 * 4 * f.vertexCount(), firstTransfer = firstTriangle + 12 * f.triangles.size();
+    EXPECT_NE(with(firstTriangle + 4, std::uint32_t(f.vertexCount())).find("triangles: triangle 0: vertex " + std::to_string(f.vertexCount()) + ": expected less than"),
+              std::string::npos);
     EXPECT_NE(with(firstTransfer, std::bit_cast<std::uint32_t>(std::numeric_limits<float>::quiet_NaN())).find("transfer: value 0: expected a finite number"),
               std::string::npos);
-    EXPECT_NE(with(48 + 6 * 4 * f.vertexCount(), std::bit_cast<std::uint32_t>(2.0f)).find("albedo: vertex 0: expected values from 0 to 1"), std::string::npos);
-    EXPECT_NE(with(48 + 3 * 4 * f.vertexCount(), std::bit_cast<std::uint32_t>(2.0f)).find("normals: vertex 0: expected a unit vector or zero"), std::string::npos);
+    EXPECT_NE(with(kHeader + 6 * 4 * f.vertexCount(), std::bit_cast<std::uint32_t>(2.0f)).find("albedo: vertex 0: expected values from 0 to 1"), std::string::npos);
+    EXPECT_NE(with(kHeader + 3 * 4 * f.vertexCount(), std::bit_cast<std::uint32_t>(2.0f)).find("normals: vertex 0: expected a unit vector or zero"), std::string::npos);
+
+    // A version 1 file (last wave's: a 48-byte header, no triangles) still reads, without them.
+    std::vector<std::uint8_t> v1(good.begin(), good.begin() + 48);
+    v1[8] = 1;
+    v1[12] = 48;
+    v1.insert(v1.end(), good.begin() + kHeader, good.begin() + std::ptrdiff_t(firstTriangle));
+    v1.insert(v1.end(), good.begin() + std::ptrdiff_t(firstTransfer), good.end());
+    rechecksum(v1);
+    const prt::TransferField old = prt::parseTransferFile(v1, "old.nprt");
+    EXPECT_TRUE(old.triangles.empty());
+    EXPECT_EQ(old.transfer, f.transfer);
+    EXPECT_EQ(old.normals, f.normals);
+
+    f.triangles.front().y = std::uint32_t(f.vertexCount());
+    EXPECT_THROW(prt::serializeTransferFile(f), InvalidArgument);
+    f.triangles.front().y = 0;
     f.transfer.pop_back();
     EXPECT_THROW(prt::serializeTransferFile(f), InvalidArgument);
     std::filesystem::remove_all(dir);

@@ -57,7 +57,7 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
 
     // Every mesh's vertices and triangles, in one numbering; each vertex's normal (the mesh's
     // or its triangles' area-weighted) and albedo (its triangles' area-weighted mean).
-    std::vector<glm::uvec3> triangles;
+    std::vector<glm::uvec3>& triangles = out.triangles;
     std::vector<glm::dvec3> normalSum, albedoSum, centroidSum;
     std::vector<double> areaSum;
     std::vector<glm::vec3> given;

@@ -21,10 +21,12 @@ const char* transferKindName(TransferKind kind) {
 namespace {
 
 constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'T'};
-constexpr std::uint32_t kVersion = 1;
-constexpr std::uint32_t kHeaderBytes = 48;
+// Version 2 adds the triangles (version 1, without them, is still read: a field with none).
+constexpr std::uint32_t kVersion = 2;
+constexpr std::uint32_t kHeaderBytesV1 = 48, kHeaderBytes = 56;
 constexpr std::uint32_t kFlagConverged = 1u << 0;
 constexpr std::uint64_t kMaxVertices = 1ull << 28; // 268 M: far above any mesh an object is
+constexpr std::uint64_t kMaxTriangles = 1ull << 29;
 constexpr int kMaxFileBounces = 100000;
 
 std::size_t transferFloats(const TransferField& f) { return f.vertexCount() * std::size_t(f.coefficientCount()) * 3; }
@@ -36,6 +38,8 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
     if (f.order < 1 || f.order > kMaxTransferOrder) throw InvalidArgument("serializeTransferFile: order: expected 1 to 8, got " + std::to_string(f.order));
     if (f.normals.size() != v || f.albedo.size() != v || f.transfer.size() != transferFloats(f))
         throw InvalidArgument("serializeTransferFile: the field's arrays disagree with its " + std::to_string(v) + " vertices");
+    for (const glm::uvec3& t : f.triangles)
+        if (t.x >= v || t.y >= v || t.z >= v) throw InvalidArgument("serializeTransferFile: a triangle indexes past the " + std::to_string(v) + " vertices");
     ByteWriter w(std::string_view(kMagic, 8));
     w.put(kVersion);
     w.put(kHeaderBytes);
@@ -45,9 +49,12 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
     w.put(std::uint32_t(f.bounces));
     w.put(std::uint32_t(f.converged ? kFlagConverged : 0));
     w.put(f.lastChange);
+    w.put(std::uint64_t(f.triangles.size()));
     for (const std::vector<glm::vec3>* a : {&f.positions, &f.normals, &f.albedo})
         for (const glm::vec3& p : *a)
             for (int k = 0; k < 3; ++k) w.put(p[k]);
+    for (const glm::uvec3& t : f.triangles)
+        for (int k = 0; k < 3; ++k) w.put(std::uint32_t(t[k]));
     for (const float t : f.transfer) w.put(t);
     w.appendChecksum();
     return w.take();
@@ -57,9 +64,10 @@ TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::
     ByteReader r(bytes, name);
     r.requireMagic(std::string_view(kMagic, 8), "a nimbus PRT transfer file, .nprt");
     const std::uint32_t version = r.get<std::uint32_t>("header");
-    if (version != kVersion) r.fail("header: version: expected 1, got " + std::to_string(version));
-    const std::uint32_t header = r.get<std::uint32_t>("header");
-    if (header != kHeaderBytes) r.fail("header: size: expected 48, got " + std::to_string(header));
+    if (version != 1 && version != kVersion) r.fail("header: version: expected 1 or 2, got " + std::to_string(version));
+    const std::uint32_t header = r.get<std::uint32_t>("header"), headerBytes = version == 1 ? kHeaderBytesV1 : kHeaderBytes;
+    if (header != headerBytes)
+        r.fail("header: size: expected " + std::to_string(headerBytes) + " for version " + std::to_string(version) + ", got " + std::to_string(header));
     TransferField f;
     const std::uint32_t order = r.get<std::uint32_t>("header");
     if (order < 1 || order > std::uint32_t(kMaxTransferOrder)) r.fail("header: order: expected 1 to 8, got " + std::to_string(order));
@@ -78,8 +86,11 @@ TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::
     f.converged = flags & kFlagConverged;
     f.lastChange = r.get<double>("header");
     if (!(f.lastChange >= 0.0) || !std::isfinite(f.lastChange)) r.fail("header: last change: expected a finite number >= 0");
-    const std::size_t v = std::size_t(vertices), n = std::size_t(f.coefficientCount());
-    r.requireSizeAndChecksum(kHeaderBytes + v * 4 * (9 + 3 * n) + 8, std::to_string(v) + " vertices at order " + std::to_string(f.order));
+    const std::uint64_t triangles = version == 1 ? 0 : r.get<std::uint64_t>("header");
+    if (triangles > kMaxTriangles) r.fail("header: triangles: expected at most " + std::to_string(kMaxTriangles) + ", got " + std::to_string(triangles));
+    const std::size_t v = std::size_t(vertices), n = std::size_t(f.coefficientCount()), t = std::size_t(triangles);
+    r.requireSizeAndChecksum(headerBytes + v * 4 * (9 + 3 * n) + 12 * t + 8,
+                             std::to_string(v) + " vertices and " + std::to_string(t) + " triangles at order " + std::to_string(f.order));
     std::vector<float> values;
     const char* sections[3] = {"positions", "normals", "albedo"};
     std::vector<glm::vec3>* arrays[3] = {&f.positions, &f.normals, &f.albedo};
@@ -99,6 +110,13 @@ TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::
         for (int c = 0; c < 3; ++c)
             if (!(f.albedo[i][c] >= 0.0f && f.albedo[i][c] <= 1.0f)) r.fail("albedo: vertex " + std::to_string(i) + ": expected values from 0 to 1");
     }
+    f.triangles.resize(t);
+    for (std::size_t i = 0; i < t; ++i)
+        for (int k = 0; k < 3; ++k) {
+            const std::uint32_t index = r.get<std::uint32_t>("triangles");
+            if (index >= v) r.fail("triangles: triangle " + std::to_string(i) + ": vertex " + std::to_string(index) + ": expected less than " + std::to_string(v));
+            f.triangles[i][k] = index;
+        }
     r.floats(f.transfer, v * n * 3, "transfer");
     for (std::size_t i = 0; i < f.transfer.size(); ++i)
         if (!std::isfinite(f.transfer[i])) r.fail("transfer: value " + std::to_string(i) + ": expected a finite number");

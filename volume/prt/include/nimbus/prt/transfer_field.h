@@ -6,6 +6,7 @@
 
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
+#include <glm/ext/vector_uint3.hpp>
 
 #include <cstddef>
 #include <cstdint>
@@ -28,6 +29,9 @@ struct TransferField {
     std::vector<glm::vec3> positions; ///< every mesh's vertices, mesh by mesh (object frame)
     std::vector<glm::vec3> normals;   ///< unit (zero for a vertex no triangle uses)
     std::vector<glm::vec3> albedo;    ///< per vertex
+    /// The triangles, indices into the vertices (what a renderer of the object draws; empty in
+    /// a version 1 file).
+    std::vector<glm::uvec3> triangles;
     /// Vertex v, coefficient k, channel c at (v · n² + k) · 3 + c.
     std::vector<float> transfer;
     int bounces = 0;        ///< interreflected: bounces run
