@@ -1,8 +1,9 @@
 # nimbus::prt_runtime — an object's transfer vectors, their .nprt file, shading them under a
-# lighting: GLM, the SH core and the standard library only, what an engine links.
+# lighting, lit by the probe runtime: GLM, the SH core, the probe runtime and the standard
+# library only, what an engine links.
 nimbus_add_module(prt_runtime
-  SOURCES src/transfer_field.cpp
-  PUBLIC_DEPS nimbus::sh nimbus::core glm::glm)
+  SOURCES src/transfer_field.cpp src/probe_lighting.cpp
+  PUBLIC_DEPS nimbus::runtime nimbus::sh nimbus::core glm::glm)
 # nimbus::prt — precomputed radiance transfer for rigid dynamic objects (Sloan 2002):
 # per-vertex transfer vectors, unshadowed, shadowed and interreflected, ray-cast with Embree.
 nimbus_add_module(prt
