@@ -417,7 +417,7 @@ TEST_F(Cli, PrtBakeWritesATransferFile) {
     EXPECT_EQ(j["transfer"], "interreflected");
     EXPECT_TRUE(j["interreflection"]["converged"].get<bool>());
     EXPECT_GT(j["interreflection"]["bounces"].get<int>(), 1);
-    EXPECT_EQ(std::filesystem::file_size(out), 48u + 4 * 9 * (9 + 3 * 9) + 8) << "48 + 4V(9 + 3n²) + 8 bytes";
+    EXPECT_EQ(std::filesystem::file_size(out), 56u + 4 * 9 * (9 + 3 * 9) + 12 * 12 + 8) << "56 + 4V(9 + 3n²) + 12T + 8 bytes";
     EXPECT_EQ(j["bytes"], std::filesystem::file_size(out));
     const std::string one = (dir / "pit1.nprt").string();
     ASSERT_EQ(run("prt bake " + mesh + " -o " + one + " --transfer interreflected --directions 256 --threads 1").exitCode, 0);
@@ -438,6 +438,71 @@ TEST_F(Cli, PrtBakeWritesATransferFile) {
     EXPECT_NE(missing.out.find("none.obj"), std::string::npos) << missing.out;
     EXPECT_FALSE(std::filesystem::exists(dir / "x.nprt"));
     EXPECT_NE(run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --transfer glossy").exitCode, 0);
+}
+
+// `nimbus prt render` (docs/prt.md): a convex object in the furnace, whose radiance is 2
+// everywhere, shades to ρ·2 through its transfer and the walls to 2 (albedo 0.5 / π × 2π plus
+// their emission 1); a frame a path step, the same bytes on one thread and two, the report's
+// timings, and bad input refused by flag with nothing written.
+// kFurnace: the furnace bake below (cube maps of 8², to 1e-3) gives the walls 1.99955 and the
+// object 1.5992 of 1.6 (measured: 0.05%, the bake's tolerance and the transfer's quadrature);
+// 0.5% of 2 leaves ten times that.
+TEST_F(Cli, PrtRenderLightsAnObjectByTheProbes) {
+    constexpr double kFurnace = 0.005;
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json", probes = (dir / "f.nprobe").string();
+    ASSERT_EQ(run("bake " + furnace + " -o " + probes + " --spacing 0.5 --cube-res 8 --bounces 20 --tolerance 1e-3 --error-points 4").exitCode, 0);
+    std::ofstream(dir / "octa.obj") << "v 1 0 0\nv -1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nv 0 0 -1\n"
+                                       "f 1 3 5\nf 3 2 5\nf 2 4 5\nf 4 1 5\nf 3 1 6\nf 2 3 6\nf 4 2 6\nf 1 4 6\n";
+    const std::string object = (dir / "octa.nprt").string();
+    ASSERT_EQ(run("prt bake " + (dir / "octa.obj").string() + " -o " + object + " --directions 256 --albedo 0.8,0.6,0.4").exitCode, 0);
+    const std::string common = " --probes " + probes + " --object " + object +
+                               " --path 0,0,0\\;0,0.1,0 --frames 2 --spin 45 --scale 0.2 --size 32x32 --camera 0,0,-0.9,0,0,0,60";
+    const Result r = run("prt render " + furnace + common + " -o " + (dir / "o.pfm").string() + " --json");
+    ASSERT_EQ(r.exitCode, 0) << r.out;
+    const nlohmann::json j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["vertices"], 6);
+    EXPECT_EQ(j["triangles"], 8);
+    EXPECT_EQ(j["transfer"], "shadowed");
+    ASSERT_EQ(j["frames"].size(), 2u);
+    for (const auto& f : j["frames"])
+        for (const char* key : {"lighting_ms", "shade_ms", "object_ms", "trace_ms", "pixels_ms"}) EXPECT_GE(f[key].get<double>(), 0.0) << key;
+    EXPECT_NEAR(j["frames"][1]["position"][1].get<double>(), 0.1, 1e-12);
+    const glm::dvec3 albedo(0.8, 0.6, 0.4);
+    for (const char* name : {"o_0000.pfm", "o_0001.pfm"}) {
+        const nimbus::image::Image img = nimbus::image::readImage(dir / name);
+        for (int c = 0; c < 3; ++c) {
+            EXPECT_NEAR(img.rgb[3 * (16 * 32 + 16) + std::size_t(c)], 2.0 * albedo[c], kFurnace * 2.0) << name << ": the object, channel " << c;
+            EXPECT_NEAR(img.rgb[std::size_t(c)], 2.0, kFurnace * 2.0) << name << ": a wall";
+        }
+    }
+    // Same bytes whatever the thread count (PFM: no date in the header).
+    ASSERT_EQ(run("prt render " + furnace + common + " -o " + (dir / "t.pfm").string() + " --threads 1").exitCode, 0);
+    for (const char* k : {"_0000.pfm", "_0001.pfm"}) {
+        std::ifstream a(dir / (std::string("o") + k), std::ios::binary), b(dir / (std::string("t") + k), std::ios::binary);
+        EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}), std::string(std::istreambuf_iterator<char>(b), {})) << k;
+    }
+    // Plain shading (the probes at each vertex normal) agrees here: a convex object shadows nothing.
+    const Result plain = run("prt render " + furnace + common + " -o " + (dir / "p.pfm").string() + " --shading plain");
+    ASSERT_EQ(plain.exitCode, 0) << plain.out;
+    EXPECT_NEAR(nimbus::image::readImage(dir / "p_0000.pfm").rgb[3 * (16 * 32 + 16)], 1.6, kFurnace * 2.0);
+
+    const std::string x = " -o " + (dir / "x.pfm").string();
+    Result bad = run("prt render " + furnace + common + x + " --points 3");
+    EXPECT_NE(bad.exitCode, 0);
+    bad = run("prt render " + furnace + " --probes " + probes + " --object " + object + " --path 1,2" + x);
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("--path: point 1"), std::string::npos) << bad.out;
+    bad = run("prt render " + furnace + " --probes " + (dir / "none.nprobe").string() + " --object " + object + " --path 0,0,0" + x);
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("none.nprobe"), std::string::npos) << bad.out;
+    bad = run("prt render " + furnace + " --probes " + probes + " --object " + probes + " --path 0,0,0" + x);
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("magic: expected NIMBUSPT"), std::string::npos) << bad.out;
+    bad = run("prt render " + furnace + " --probes " + probes + " --object " + object + " --path 0,0,0 --scale 0" + x);
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("--scale"), std::string::npos) << bad.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "x_0000.pfm"));
+    EXPECT_FALSE(std::filesystem::exists(dir / "x.pfm"));
 }
 
 TEST_F(Cli, FieldsBakeAo) {

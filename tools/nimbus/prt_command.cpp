@@ -1,19 +1,39 @@
 // `nimbus prt bake MESH -o OUT.nprt [--order N] [--transfer unshadowed|shadowed|interreflected]
 //      [--directions N] [--bounces N] [--tolerance T] [--albedo R,G,B] [--seed N]
 //      [--threads N] [--json]`
+// `nimbus prt render SCENE --probes FILE.nprobe --object OUT.nprt --path x,y,z[;x,y,z…]
+//      -o IMAGE [--frames N] [--scale S] [--spin DEG] [--points 1|8] [--shading prt|plain]
+//      [--size WxH] [--camera …] [--exposure E] [--threads N] [--json]`
 // Precomputed radiance transfer of a rigid object (nimbus::prt, docs/prt.md): each vertex's
-// transfer vector in the mesh's own frame, written as a .nprt file.
+// transfer vector in the mesh's own frame, written as a .nprt file; and the object moved along
+// a path through a bake, lit by its probes, ray-cast into frames.
 #include "commands.h"
 
+#include <nimbus/core/binary_io.h>
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/format.h>
+#include <nimbus/core/frame.h>
+#include <nimbus/image/image.h>
+#include <nimbus/prt/probe_lighting.h>
 #include <nimbus/prt/transfer.h>
+#include <nimbus/runtime/probe_volume.h>
 #include <nimbus/scene/ray_tracer.h>
 #include <nimbus/scene/scene.h>
+#include <nimbus/sh/rotation.h>
 
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
 #include <nlohmann/json.hpp>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <string>
 
 namespace nimbus::tools {
@@ -83,6 +103,226 @@ void bakeTransfer(const PrtBakeArgs& a) {
                      o.maxBounces, f.lastChange, o.tolerance);
 }
 
+struct PrtRenderArgs {
+    std::string scene, probes, object, path, output, camera, size = "480x320", shading = "prt";
+    int frames = 0, points = 1, threads = 0;
+    double scale = 1.0, spin = 0.0, exposure = 0.0;
+    bool json = false;
+};
+
+// `--path x,y,z[;x,y,z…]`: the waypoints the object's centre passes, in order.
+std::vector<glm::dvec3> parsePath(const std::string& text) {
+    std::vector<glm::dvec3> points;
+    std::size_t start = 0;
+    while (start <= text.size()) {
+        const std::size_t end = std::min(text.find(';', start), text.size());
+        points.push_back(parsePoint(text.substr(start, end - start), "--path: point " + std::to_string(points.size() + 1), 1e6));
+        start = end + 1;
+    }
+    return points;
+}
+
+// The point a fraction `s` of the way along the polyline through `points`, by length.
+glm::dvec3 alongPath(const std::vector<glm::dvec3>& points, double s) {
+    double total = 0.0;
+    for (std::size_t i = 1; i < points.size(); ++i) total += glm::length(points[i] - points[i - 1]);
+    double left = s * total;
+    for (std::size_t i = 1; i < points.size(); ++i) {
+        const double len = glm::length(points[i] - points[i - 1]);
+        if (left <= len && len > 0.0) return points[i - 1] + (left / len) * (points[i] - points[i - 1]);
+        left -= len;
+    }
+    return points.back();
+}
+
+// Renders frames of a PRT object moving through a bake: the scene's surfaces shaded by the
+// probe runtime (albedo / π × irradiance, as the viewer does), the object by its transfer
+// under the probes' lighting (or, with --shading plain, by the probes' irradiance at each
+// vertex normal: what a dynamic object gets without PRT), its vertices' radiance
+// interpolated over its triangles. The object does not shadow the scene here.
+void renderPrt(const PrtRenderArgs& a) {
+    const auto [w, h] = parseImageSize(a.size);
+    const std::vector<glm::dvec3> path = parsePath(a.path);
+    const int frames = a.frames > 0 ? a.frames : int(path.size());
+    if (a.frames < 0 || frames > 100000) throw InvalidArgument("--frames: expected 1 to 100000 (0: one a path point), got " + std::to_string(a.frames));
+    if (!(a.scale > 0.0 && a.scale < 1e6)) throw InvalidArgument("--scale: expected a factor > 0, got " + formatNumber(a.scale));
+    if (!std::isfinite(a.spin)) throw InvalidArgument("--spin: expected degrees");
+    if (!(a.exposure >= 0.0 && a.exposure <= 1e30)) throw InvalidArgument("--exposure: expected a finite factor >= 0 (0: automatic), got " + formatNumber(a.exposure));
+    AtomicOutputSet outputs; // every frame's file checked before any work
+    outputs.addInput(a.scene);
+    outputs.addInput(a.probes);
+    outputs.addInput(a.object);
+    std::vector<std::filesystem::path> frameFiles;
+    for (int f = 0; f < frames; ++f) frameFiles.push_back(outputs.add(frameName(a.output, f, frames), "--output"));
+    const auto limit = threadLimit(a.threads);
+
+    const scene::Scene sc = scene::loadScene(a.scene);
+    const runtime::ProbeVolume probes = runtime::ProbeVolume::load(a.probes);
+    const prt::TransferField field = prt::parseTransferFile(readFileBytes(a.object, "a PRT transfer file"), a.object);
+    if (field.triangles.empty()) throw FileError(a.object + ": triangles: expected the object's triangles (a version 2 file; rebake it with nimbus prt bake)");
+    const scene::RayTracer tracer(sc);
+    // The object in its own frame, traced with rays carried into it: one BVH for every frame.
+    scene::Scene objectScene;
+    objectScene.materials.push_back(scene::Material{"object", glm::dvec3(0.8), glm::dvec3(0.0), nullptr, ""});
+    scene::Mesh mesh;
+    mesh.name = "object";
+    mesh.positions = field.positions;
+    mesh.triangles = field.triangles;
+    mesh.materials.assign(mesh.triangles.size(), 0);
+    objectScene.meshes.push_back(std::move(mesh));
+    const scene::RayTracer objectTracer(objectScene);
+    glm::dvec3 lo(field.positions.front()), hi = lo;
+    for (const glm::vec3& p : field.positions) {
+        lo = glm::min(lo, glm::dvec3(p));
+        hi = glm::max(hi, glm::dvec3(p));
+    }
+    const glm::dvec3 centre = 0.5 * (lo + hi);
+    const double radius = 0.5 * a.scale * glm::length(hi - lo);
+
+    // Camera: given, or looking at the path's middle from above one side.
+    scene::Bounds pathBox;
+    for (const glm::dvec3& p : path) pathBox.extend(p);
+    glm::dvec3 target = 0.5 * (pathBox.lo + pathBox.hi);
+    const double reach = 0.5 * glm::length(pathBox.hi - pathBox.lo) + radius;
+    glm::dvec3 eye = target + 2.5 * std::max(reach, 1e-3) * glm::normalize(glm::dvec3(1.0, 0.6, 1.0));
+    double fov = 45.0;
+    parseCamera(a.camera, eye, target, fov);
+    const ViewFrame view = lookAt(eye, target, "--camera");
+    const double tanHalf = std::tan(0.5 * fov * std::numbers::pi / 180.0), aspect = double(w) / h;
+    const std::size_t pixels = std::size_t(w) * std::size_t(h);
+    std::vector<scene::Ray> rays(pixels), objectRays(pixels);
+    for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+            const double u = (2.0 * (x + 0.5) / w - 1.0) * tanHalf * aspect, v = (1.0 - 2.0 * (y + 0.5) / h) * tanHalf;
+            scene::Ray& r = rays[std::size_t(y) * std::size_t(w) + std::size_t(x)];
+            r.origin = glm::vec3(eye);
+            r.direction = glm::vec3(glm::normalize(view.forward + u * view.right + v * view.up));
+        }
+    std::vector<scene::HitRecord> hits(pixels), objectHits(pixels);
+    tracer.intersect(rays, hits); // the scene does not move
+
+    prt::ProbeLightingOptions lo8;
+    lo8.samplePoints = a.points;
+    const bool plain = a.shading == "plain";
+    const glm::dvec3 spinAxis(0.0, 1.0, 0.0);
+    std::vector<glm::vec3> radiance(field.vertexCount());
+    std::vector<std::vector<float>> soa(plain ? 9 : 0, std::vector<float>(field.vertexCount())); // positions, normals, irradiance
+    double exposure = a.exposure;
+    const std::string ext = std::filesystem::path(a.output).extension().string();
+    const bool lowRange = ext == ".png" || ext == ".PNG";
+    if (exposure == 0.0 && !lowRange) exposure = 1.0;
+    nlohmann::json report = nlohmann::json::array();
+    auto ms = [](auto d) { return 1e3 * std::chrono::duration<double>(d).count(); };
+    for (int f = 0; f < frames; ++f) {
+        const double s = frames == 1 ? 0.0 : double(f) / double(frames - 1);
+        prt::ObjectPose pose;
+        pose.rotation = sh::rotationAboutAxis(spinAxis, a.spin * std::numbers::pi / 180.0 * s);
+        pose.scale = a.scale;
+        const glm::dvec3 where = alongPath(path, s);
+        pose.translation = where - a.scale * (pose.rotation * centre);
+        // The per-frame work an engine does: the lighting, then a dot product a vertex.
+        const auto t0 = std::chrono::steady_clock::now();
+        if (plain) { // the runtime's batch irradiance at the placed vertices and normals
+            for (std::size_t v = 0; v < field.vertexCount(); ++v) {
+                const glm::vec3 p(pose.toWorld(glm::dvec3(field.positions[v]))), n(pose.rotation * glm::dvec3(field.normals[v]));
+                for (int k = 0; k < 3; ++k) {
+                    soa[std::size_t(k)][v] = p[k];
+                    soa[std::size_t(3 + k)][v] = n[k];
+                }
+            }
+            probes.irradianceBatch(soa[0], soa[1], soa[2], soa[3], soa[4], soa[5], soa[6], soa[7], soa[8]);
+            for (std::size_t v = 0; v < field.vertexCount(); ++v)
+                radiance[v] = field.albedo[v] / float(kPi) * glm::vec3(soa[6][v], soa[7][v], soa[8][v]);
+        }
+        const prt::ObjectLighting lighting = plain ? prt::ObjectLighting{} : prt::lightObject(probes, field, pose, lo8);
+        const auto t1 = std::chrono::steady_clock::now();
+        if (!plain) prt::shade(field, lighting, radiance);
+        const auto t2 = std::chrono::steady_clock::now();
+        // The camera rays carried into the object's frame: o' = Rᵀ(o − t)/s, d' = Rᵀd (unit),
+        // so that a hit at t' there is s·t' along the ray in the world.
+        const glm::dmat3 toObject = glm::transpose(pose.rotation);
+        for (std::size_t k = 0; k < pixels; ++k) {
+            objectRays[k].origin = glm::vec3(toObject * (glm::dvec3(rays[k].origin) - pose.translation) / a.scale);
+            objectRays[k].direction = glm::vec3(toObject * glm::dvec3(rays[k].direction));
+        }
+        objectTracer.intersect(objectRays, objectHits);
+        const auto t3 = std::chrono::steady_clock::now();
+        image::Image img(w, h);
+        tbb::parallel_for(tbb::blocked_range<int>(0, h, 4), [&](const tbb::blocked_range<int>& rows) {
+            for (int y = rows.begin(); y < rows.end(); ++y)
+                for (int x = 0; x < w; ++x) {
+                    const std::size_t k = std::size_t(y) * std::size_t(w) + std::size_t(x);
+                    const glm::dvec3 d(rays[k].direction);
+                    const double tObject = objectHits[k].hit() ? a.scale * double(objectHits[k].t) : 1e300;
+                    const double tScene = hits[k].hit() ? double(hits[k].t) : 1e300;
+                    glm::dvec3 c(0.0);
+                    if (tObject < tScene) {
+                        const scene::HitRecord& r = objectHits[k];
+                        const glm::uvec3 tri = field.triangles[r.primitive];
+                        const double u = double(r.u), v = double(r.v);
+                        c = (1.0 - u - v) * glm::dvec3(radiance[tri.x]) + u * glm::dvec3(radiance[tri.y]) + v * glm::dvec3(radiance[tri.z]);
+                    } else if (hits[k].hit()) {
+                        const scene::Hit hit = tracer.resolve(rays[k], hits[k]);
+                        if (hit.kind == scene::HitKind::AreaLight) {
+                            c = hit.frontFace ? sc.lights[hit.light].radiance : glm::dvec3(0.0);
+                        } else {
+                            glm::dvec3 n = hit.shadingNormal;
+                            if (glm::dot(n, d) > 0.0) n = -n;
+                            c = tracer.albedo(hit) / kPi * glm::dvec3(probes.irradiance(glm::vec3(hit.position), glm::vec3(n))) +
+                                (hit.frontFace ? sc.materials[hit.material].emission : glm::dvec3(0.0));
+                        }
+                    } else {
+                        c = sc.environment.eval(d);
+                    }
+                    for (int ch = 0; ch < 3; ++ch) img.rgb[3 * k + std::size_t(ch)] = float(c[ch]);
+                }
+        });
+        const auto t4 = std::chrono::steady_clock::now();
+        if (exposure == 0.0) { // automatic: the first frame's 95th percentile of luminance maps to 0.8
+            std::vector<float> lum(pixels);
+            for (std::size_t k = 0; k < pixels; ++k) lum[k] = 0.2126f * img.rgb[3 * k] + 0.7152f * img.rgb[3 * k + 1] + 0.0722f * img.rgb[3 * k + 2];
+            std::nth_element(lum.begin(), lum.begin() + std::ptrdiff_t(0.95 * double(pixels - 1)), lum.end());
+            const float p95 = lum[std::size_t(0.95 * double(pixels - 1))];
+            exposure = p95 > 0.0f && std::isfinite(p95) ? 0.8 / double(p95) : 1.0;
+        }
+        if (exposure != 1.0)
+            for (float& v : img.rgb) v *= float(exposure);
+        outputs.write(frameFiles[std::size_t(f)], [&](const std::filesystem::path& p) { image::writeImage(p, img); });
+        const double lightingMs = ms(t1 - t0), shadeMs = ms(t2 - t1);
+        report.push_back({{"frame", f},
+                          {"position", {where.x, where.y, where.z}},
+                          {"lighting_ms", lightingMs},
+                          {"shade_ms", shadeMs},
+                          {"object_ms", lightingMs + shadeMs},
+                          {"trace_ms", ms(t3 - t2)},
+                          {"pixels_ms", ms(t4 - t3)},
+                          {"output", frameName(a.output, f, frames)}});
+        if (!a.json)
+            std::printf("frame %d at (%.3g, %.3g, %.3g): object %.3f ms (lighting %.3f, shade %.3f), trace %.1f ms, pixels %.1f ms -> %s\n", f, where.x, where.y,
+                        where.z, lightingMs + shadeMs, lightingMs, shadeMs, ms(t3 - t2), ms(t4 - t3), frameName(a.output, f, frames).c_str());
+    }
+    outputs.commitAll();
+    if (a.json) {
+        std::printf("%s\n", nlohmann::json{{"object", a.object},
+                                           {"vertices", field.vertexCount()},
+                                           {"triangles", field.triangles.size()},
+                                           {"order", field.order},
+                                           {"transfer", prt::transferKindName(field.kind)},
+                                           {"shading", a.shading},
+                                           {"sample_points", a.points},
+                                           {"probe_order", probes.order()},
+                                           {"runtime_lights", probes.runtimeLights().size()},
+                                           {"exposure", exposure},
+                                           {"frames", report}}
+                                .dump(2)
+                                .c_str());
+    } else {
+        std::printf("prt: %s: %zu vertices, %s transfer at order %d (%s shading, %d sample point%s), through %s (order %d, %zu runtime lights)\n",
+                    a.object.c_str(), field.vertexCount(), prt::transferKindName(field.kind), field.order, a.shading.c_str(), a.points,
+                    a.points == 1 ? "" : "s", a.probes.c_str(), probes.order(), probes.runtimeLights().size());
+    }
+}
+
 } // namespace
 
 void addPrtCommand(CLI::App& app) {
@@ -104,6 +344,30 @@ void addPrtCommand(CLI::App& app) {
     bake->add_option("--threads", ba->threads, "Worker threads (0: all cores)")->capture_default_str();
     bake->add_flag("--json", ba->json, "Print the report as JSON");
     bake->callback([ba] { withFlagNames(kPrtFlags, [&] { bakeTransfer(*ba); }); });
+
+    auto ra = std::make_shared<PrtRenderArgs>();
+    CLI::App* ren = cmd->add_subcommand("render", "Move a PRT object along a path through a bake, lit by its probes, into frames");
+    ren->add_option("scene", ra->scene, "Scene JSON the probes were baked from (its surfaces, shaded by the probes, and its environment)")->required();
+    ren->add_option("--probes", ra->probes, "The bake (.nprobe) that lights the object and the scene")->required();
+    ren->add_option("--object", ra->object, "The object's transfer (.nprt, from nimbus prt bake)")->required();
+    ren->add_option("--path", ra->path, "Waypoints of the object's centre, x,y,z;x,y,z;... [m]; the frames go along it at even steps")->required();
+    ren->add_option("-o,--output", ra->output, "Output image (.exr, .hdr, .pfm, .png); with several frames NAME_0000.EXT ...")->required();
+    ren->add_option("--frames", ra->frames, "Frames (0: one a waypoint)")->capture_default_str();
+    ren->add_option("--scale", ra->scale, "The object's size: metres per unit of its file")->capture_default_str();
+    ren->add_option("--spin", ra->spin, "Degrees the object turns about +Y from the first frame to the last")->capture_default_str();
+    ren->add_option("--points", ra->points, "Lighting lookups: 1 (the object's centre) or 8 (its box's corners, blended per vertex)")
+        ->capture_default_str()
+        ->check(CLI::IsMember({1, 8}));
+    ren->add_option("--shading", ra->shading, "prt (the transfer) or plain (the probes' irradiance at each vertex normal, no self-shadowing)")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"prt", "plain"}));
+    ren->add_option("--size", ra->size, "Image size WxH")->capture_default_str();
+    ren->add_option("--camera", ra->camera, "eye_x,eye_y,eye_z,target_x,target_y,target_z[,fov_degrees] (default: the path's middle from above)");
+    ren->add_option("--exposure", ra->exposure, "Multiplies the image (0: 1 for HDR formats, for .png 0.8 over the first frame's 95th percentile)")
+        ->capture_default_str();
+    ren->add_option("--threads", ra->threads, "Worker threads (0: all cores)")->capture_default_str();
+    ren->add_flag("--json", ra->json, R"(Print {"frames": [{"lighting_ms", "shade_ms", "object_ms", "trace_ms", "pixels_ms", ...}], ...})");
+    ren->callback([ra] { renderPrt(*ra); });
 }
 
 } // namespace nimbus::tools
