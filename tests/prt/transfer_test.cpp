@@ -205,6 +205,54 @@ TEST(Prt, InterreflectionAddsLightConvergesAndReportsItsCap) {
     }
 }
 
+// A spherical cavity lit through its opening: every wall point of a sphere sees any patch of
+// it in proportion to the patch's area, so under a uniform sky of radiance L a wall with an
+// opening of area fraction f receives E = π L f directly (the shadowed transfer shades to
+// ρ L f) and, with its own bounces, radiance L_w = ρ L f / (1 − ρ (1 − f)) everywhere (the
+// interreflected transfer): here ρ = 0.8 and f ≈ 0.25, 0.2 and 0.5 — the bounces are 60%.
+// kDirect: 1,024 directions resolve the opening's edge from the far wall (0.6 sr, about 100
+// directions inside it) to a few per cent: 3.6% at the worst vertex, measured. kBounced: the
+// bounces average that over the walls (0.7% at the worst vertex, measured, with the 5,120
+// facets' departure from a sphere).
+TEST(Prt, SphericalCavityMatchesItsClosedForm) {
+    constexpr double kDirect = 0.05, kBounced = 0.01, rho = 0.8;
+    scene::Mesh sphere = fields::sphereMesh({0, 0, 0}, 1.0, 4), cavity = sphere;
+    cavity.triangles.clear();
+    cavity.normals.clear();
+    double total = 0.0, kept = 0.0;
+    for (const glm::uvec3& t : sphere.triangles) {
+        const glm::dvec3 a(sphere.positions[t.x]), b(sphere.positions[t.y]), c(sphere.positions[t.z]);
+        const double area = 0.5 * glm::length(glm::cross(b - a, c - a));
+        total += area;
+        if ((a.y + b.y + c.y) / 3.0 > 0.5) continue; // the opening: a cap of half-angle 60°
+        kept += area;
+        cavity.triangles.push_back({t.x, t.z, t.y}); // facing in
+    }
+    const double f = 1.0 - kept / total;
+    ASSERT_NEAR(f, 0.25, 0.01);
+    const scene::Scene sc = objectScene(cavity, glm::dvec3(rho));
+    const scene::RayTracer tracer(sc);
+    prt::TransferOptions o = options(3, 1024, prt::TransferKind::Shadowed);
+    const prt::TransferField s = prt::computeTransfer(tracer, o);
+    o.kind = prt::TransferKind::Interreflected;
+    o.tolerance = 1e-5;
+    const prt::TransferField r = prt::computeTransfer(tracer, o);
+    ASSERT_TRUE(r.converged);
+    // Shaded under L = 1: the L0 transfer times √(4π); the walls below the equator, far from the rim.
+    const double direct = rho * f, bounced = rho * f / (1.0 - rho * (1.0 - f));
+    double worstDirect = 0.0, worstBounced = 0.0;
+    for (std::size_t v = 0; v < s.vertexCount(); ++v) {
+        if (s.positions[v].y > 0.0f) continue;
+        const double gotDirect = double(s.of(v)[0]) / kY00, gotBounced = double(r.of(v)[0]) / kY00;
+        worstDirect = std::max(worstDirect, std::abs(gotDirect - direct) / direct);
+        worstBounced = std::max(worstBounced, std::abs(gotBounced - bounced) / bounced);
+    }
+    std::printf("[ measure  ] cavity f = %.4f: direct %.4f, largest error %.2e; with bounces %.4f, largest error %.2e (%d bounces)\n", f, direct, worstDirect,
+                bounced, worstBounced, r.bounces);
+    EXPECT_LT(worstDirect, kDirect);
+    EXPECT_LT(worstBounced, kBounced);
+}
+
 // Options out of range and an object without triangles are refused by name.
 TEST(Prt, BadOptionsAreRefusedByName) {
     const scene::Scene sc = objectScene(pitMesh(1.0), {0.5, 0.5, 0.5});
