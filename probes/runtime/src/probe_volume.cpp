@@ -1,5 +1,6 @@
 #include <nimbus/runtime/probe_volume.h>
 
+#include <nimbus/core/cpu_dispatch.h>
 #include <nimbus/core/error.h>
 #include <nimbus/lattice/leak_weights.h>
 #include <nimbus/sh/basis.h>
@@ -1079,21 +1080,8 @@ template <int N, bool Leak, bool Lights, bool Gradients>
 }
 
 // On x86-64 the kernel is compiled for AVX-512 and AVX2 beside the baseline, and the loader
-// picks the machine's best (GCC and clang); on other targets (aarch64: NEON from the same
-// vector code) it is compiled once for the target. Not under ThreadSanitizer: the clones'
-// resolver runs while the loader relocates, before TSan's runtime exists, and its
-// instrumentation crashes there.
-#if defined(__has_feature)
-#if __has_feature(thread_sanitizer)
-#define NIMBUS_THREAD_SANITIZER 1
-#endif
-#endif
-#if defined(__SANITIZE_THREAD__)
-#define NIMBUS_THREAD_SANITIZER 1
-#endif
-#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__)) && !defined(NIMBUS_THREAD_SANITIZER)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#endif
+// picks the machine's best (nimbus/core/cpu_dispatch.h).
+NIMBUS_CPU_CLONES
 void irradianceKernel(const KernelInput& in, const Points& pts) {
     // The common cases (no leak-aware weights, no light layers) without their code.
     const bool plain = !in.leak && in.lightCount == 0 && !in.general;
