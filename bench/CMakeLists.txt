@@ -14,6 +14,11 @@ target_link_libraries(bench_bake PRIVATE nimbus::bake nimbus::scene embree TBB::
 target_compile_definitions(bench_bake PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 nimbus_target_warnings(bench_bake)
 
+add_executable(bench_prt bench_prt.cpp)
+target_link_libraries(bench_prt PRIVATE nimbus::prt_runtime nimbus::runtime benchmark::benchmark)
+target_include_directories(bench_prt PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
+nimbus_target_warnings(bench_prt)
+
 add_executable(bench_runtime bench_runtime.cpp)
 target_link_libraries(bench_runtime PRIVATE nimbus::runtime benchmark::benchmark)
 target_include_directories(bench_runtime PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)

@@ -171,6 +171,46 @@ TEST(PrtLighting, EightPointsFollowTheLightAcrossALargeObject) {
     EXPECT_GT(spread, 0.6) << "the centre alone misses the gradient by up to 0.5 × 1.4 m";
 }
 
+// The packed layout (the runtime's vectorised path) shades as the per-vertex reference, at 1
+// and 8 points and with the lighting given directly, for a vertex count that leaves a padded
+// last block, and its lighting is the same from the box kept at packing.
+// kRounding: the same products summed in another order, in float (27 to 108 terms).
+TEST(PrtLighting, PackedShadingMatchesTheReference) {
+    constexpr double kRounding = 2e-6;
+    const auto sky = [](const glm::dvec3& x) { return glm::vec3(float(1.5 + 0.5 * x.x), 1.0f, float(0.8 - 0.2 * x.z)); };
+    const runtime::ProbeVolume probes(skyField(sky));
+    for (const int order : {3, 6}) {
+        prt::TransferField f = test::sphereTransfer(order, prt::TransferKind::Shadowed, glm::dvec3(0.7, 0.5, 0.3), 3);
+        ASSERT_NE(f.vertexCount() % prt::kShadeBlock, 0u) << "a padded last block";
+        // Lighting with every coefficient set, so that every term counts.
+        std::vector<glm::vec3> l(std::size_t(order * order));
+        for (std::size_t k = 0; k < l.size(); ++k) l[k] = glm::vec3(1.0f / float(k + 1), 0.5f - 0.1f * float(k % 7), 0.3f);
+        const prt::PackedTransfer packed = prt::packTransfer(f);
+        std::vector<glm::vec3> want(f.vertexCount()), got(f.vertexCount());
+        prt::shade(f, l, want);
+        prt::shade(packed, l, got);
+        for (std::size_t v = 0; v < want.size(); ++v)
+            for (int c = 0; c < 3; ++c)
+                ASSERT_NEAR(got[v][c], want[v][c], kRounding * std::max(1.0, std::abs(double(want[v][c])))) << "vertex " << v << ", order " << order;
+        prt::ObjectPose pose;
+        pose.scale = 1.2;
+        pose.rotation = sh::rotationAboutAxis(glm::normalize(glm::dvec3(0.3, 1.0, 0.1)), 0.8);
+        pose.translation = {-0.1, 0.0, 0.1};
+        for (const int points : {1, 8}) {
+            prt::ProbeLightingOptions o;
+            o.sample = plain();
+            o.samplePoints = points;
+            const prt::ObjectLighting a = prt::lightObject(probes, f, pose, o), b = prt::lightObject(probes, packed, pose, o);
+            ASSERT_EQ(a.sh, b.sh);
+            prt::shade(f, a, want);
+            prt::shade(packed, b, got);
+            for (std::size_t v = 0; v < want.size(); ++v)
+                for (int c = 0; c < 3; ++c)
+                    ASSERT_NEAR(got[v][c], want[v][c], kRounding * std::max(1.0, std::abs(double(want[v][c])))) << "vertex " << v << ", " << points << " points";
+        }
+    }
+}
+
 TEST(PrtLighting, BadPosesAndSampleCountsAreRefused) {
     const runtime::ProbeVolume probes(skyField([](const glm::dvec3&) { return glm::vec3(1.0f); }));
     const prt::TransferField f = sphereTransfer(3, glm::dvec3(0.5));

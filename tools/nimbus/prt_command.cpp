@@ -206,6 +206,7 @@ void renderPrt(const PrtRenderArgs& a) {
     const bool plain = a.shading == "plain";
     const glm::dvec3 spinAxis(0.0, 1.0, 0.0);
     std::vector<glm::vec3> radiance(field.vertexCount());
+    const prt::PackedTransfer packed = prt::packTransfer(field); // the layout an engine shades from
     std::vector<std::vector<float>> soa(plain ? 9 : 0, std::vector<float>(field.vertexCount())); // positions, normals, irradiance
     double exposure = a.exposure;
     const std::string ext = std::filesystem::path(a.output).extension().string();
@@ -234,9 +235,9 @@ void renderPrt(const PrtRenderArgs& a) {
             for (std::size_t v = 0; v < field.vertexCount(); ++v)
                 radiance[v] = field.albedo[v] / float(kPi) * glm::vec3(soa[6][v], soa[7][v], soa[8][v]);
         }
-        const prt::ObjectLighting lighting = plain ? prt::ObjectLighting{} : prt::lightObject(probes, field, pose, lo8);
+        const prt::ObjectLighting lighting = plain ? prt::ObjectLighting{} : prt::lightObject(probes, packed, pose, lo8);
         const auto t1 = std::chrono::steady_clock::now();
-        if (!plain) prt::shade(field, lighting, radiance);
+        if (!plain) prt::shade(packed, lighting, radiance);
         const auto t2 = std::chrono::steady_clock::now();
         // The camera rays carried into the object's frame: o' = Rᵀ(o − t)/s, d' = Rᵀd (unit),
         // so that a hit at t' there is s·t' along the ray in the world.

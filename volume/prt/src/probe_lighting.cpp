@@ -1,6 +1,7 @@
 // A PRT object lit by a bake (nimbus/prt/probe_lighting.h).
 #include <nimbus/prt/probe_lighting.h>
 
+#include <nimbus/core/cpu_dispatch.h>
 #include <nimbus/core/error.h>
 #include <nimbus/lattice/runtime_light.h>
 #include <nimbus/sh/basis.h>
@@ -58,18 +59,17 @@ void checkPose(const ObjectPose& pose) {
 
 } // namespace
 
-ObjectLighting lightObject(const runtime::ProbeVolume& probes, const TransferField& field, const ObjectPose& pose, const ProbeLightingOptions& o) {
-    if (field.vertexCount() == 0) throw InvalidArgument("lightObject: the transfer field has no vertex");
+namespace {
+
+ObjectLighting lightBox(const runtime::ProbeVolume& probes, int order, const glm::vec3& boxLo, const glm::vec3& boxHi, const ObjectPose& pose,
+                        const ProbeLightingOptions& o) {
     if (o.samplePoints != 1 && o.samplePoints != 8)
         throw InvalidArgument("lightObject: sample points: expected 1 or 8, got " + std::to_string(o.samplePoints));
     checkPose(pose);
     ObjectLighting L;
-    L.order = field.order;
-    L.boxLo = L.boxHi = field.positions.front();
-    for (const glm::vec3& p : field.positions) {
-        L.boxLo = glm::min(L.boxLo, p);
-        L.boxHi = glm::max(L.boxHi, p);
-    }
+    L.order = order;
+    L.boxLo = boxLo;
+    L.boxHi = boxHi;
     std::vector<glm::dvec3> local;
     if (o.samplePoints == 1) {
         local.push_back(0.5 * (glm::dvec3(L.boxLo) + glm::dvec3(L.boxHi)));
@@ -77,15 +77,96 @@ ObjectLighting lightObject(const runtime::ProbeVolume& probes, const TransferFie
         for (int c = 0; c < 8; ++c)
             local.push_back({c & 1 ? L.boxHi.x : L.boxLo.x, c & 2 ? L.boxHi.y : L.boxLo.y, c & 4 ? L.boxHi.z : L.boxLo.z});
     }
-    const std::size_t n = std::size_t(field.coefficientCount());
-    std::vector<glm::vec3> world(n);
+    std::vector<glm::vec3> world(std::size_t(order * order));
     for (const glm::dvec3& q : local) {
         const glm::vec3 p(pose.toWorld(q));
         L.points.push_back(p);
-        probeRadianceSH(probes, p, field.order, o.sample, world);
+        probeRadianceSH(probes, p, order, o.sample, world);
         L.sh.push_back(lightingInObjectFrame(world, pose.rotation));
     }
     return L;
+}
+
+// The eight-point blend's weight of box corner c at a vertex whose place in the box is t.
+float cornerWeight(std::size_t c, const glm::vec3& t) {
+    return (c & 1 ? t.x : 1.0f - t.x) * (c & 2 ? t.y : 1.0f - t.y) * (c & 4 ? t.z : 1.0f - t.z);
+}
+
+glm::vec3 boxPlace(const glm::vec3& p, const glm::vec3& lo, const glm::vec3& extent) {
+    glm::vec3 t(0.5f);
+    for (int a = 0; a < 3; ++a)
+        if (extent[a] > 0.0f) t[a] = std::clamp((p[a] - lo[a]) / extent[a], 0.0f, 1.0f);
+    return t;
+}
+
+// Note [Packed shading], blended: per block, each corner's dot products in registers, then
+// added with the lanes' weights; the block (at most 14 KB at order 6) stays in L1 meanwhile.
+NIMBUS_CPU_CLONES
+void shadeBlocksBlended(const float* data, std::size_t blocks, std::size_t n, const float* const* lighting, const float* weights, float* rgb) {
+    for (std::size_t b = 0; b < blocks; ++b) {
+        float acc[3][kShadeBlock] = {};
+        const float* t = data + b * n * 3 * kShadeBlock;
+        const float* w = weights + b * 8 * kShadeBlock;
+        for (std::size_t corner = 0; corner < 8; ++corner) {
+            float part[3][kShadeBlock] = {};
+            for (std::size_t k = 0; k < n; ++k)
+                for (std::size_t c = 0; c < 3; ++c) {
+                    const float l = lighting[corner][3 * k + c];
+                    const float* tc = t + (k * 3 + c) * kShadeBlock;
+                    for (std::size_t i = 0; i < kShadeBlock; ++i) part[c][i] += l * tc[i];
+                }
+            for (std::size_t c = 0; c < 3; ++c)
+                for (std::size_t i = 0; i < kShadeBlock; ++i) acc[c][i] += w[corner * kShadeBlock + i] * part[c][i];
+        }
+        float* o = rgb + b * 3 * kShadeBlock;
+        for (std::size_t i = 0; i < kShadeBlock; ++i)
+            for (std::size_t c = 0; c < 3; ++c) o[3 * i + c] = acc[c][i];
+    }
+}
+
+} // namespace
+
+ObjectLighting lightObject(const runtime::ProbeVolume& probes, const TransferField& field, const ObjectPose& pose, const ProbeLightingOptions& o) {
+    if (field.vertexCount() == 0) throw InvalidArgument("lightObject: the transfer field has no vertex");
+    glm::vec3 lo = field.positions.front(), hi = lo;
+    for (const glm::vec3& p : field.positions) {
+        lo = glm::min(lo, p);
+        hi = glm::max(hi, p);
+    }
+    return lightBox(probes, field.order, lo, hi, pose, o);
+}
+
+ObjectLighting lightObject(const runtime::ProbeVolume& probes, const PackedTransfer& packed, const ObjectPose& pose, const ProbeLightingOptions& o) {
+    if (packed.vertices == 0) throw InvalidArgument("lightObject: the transfer field has no vertex");
+    return lightBox(probes, packed.order, packed.boxLo, packed.boxHi, pose, o);
+}
+
+void shade(const PackedTransfer& p, const ObjectLighting& L, std::span<glm::vec3> out) {
+    const std::size_t n = std::size_t(p.coefficientCount()), v = p.vertices;
+    if (L.order != p.order || L.sh.empty()) throw InvalidArgument("prt::shade: the lighting is not of this field's order");
+    if (L.sh.size() == 1) return shade(p, L.sh.front(), out);
+    if (out.size() < v) throw InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices");
+    if (v == 0) return;
+    const std::size_t blocks = (v + kShadeBlock - 1) / kShadeBlock;
+    // Each lane's eight weights, block by block (zero in the padding).
+    std::vector<float> weights(blocks * 8 * kShadeBlock, 0.0f);
+    const glm::vec3 extent = L.boxHi - L.boxLo;
+    for (std::size_t i = 0; i < v; ++i) {
+        const glm::vec3 t = boxPlace(p.positions[i], L.boxLo, extent);
+        for (std::size_t c = 0; c < 8; ++c) weights[(i / kShadeBlock * 8 + c) * kShadeBlock + i % kShadeBlock] = cornerWeight(c, t);
+    }
+    const float* lighting[8];
+    for (std::size_t c = 0; c < 8; ++c) lighting[c] = &L.sh[c][0].x;
+    const std::size_t whole = v / kShadeBlock;
+    shadeBlocksBlended(p.data.data(), whole, n, lighting, weights.data(), &out[0].x);
+    if (whole < blocks) {
+        float rgb[3 * kShadeBlock];
+        shadeBlocksBlended(p.data.data() + whole * n * 3 * kShadeBlock, 1, n, lighting, weights.data() + whole * 8 * kShadeBlock, rgb);
+        for (std::size_t i = whole * kShadeBlock; i < v; ++i) {
+            const std::size_t lane = i - whole * kShadeBlock;
+            out[i] = glm::vec3(rgb[3 * lane], rgb[3 * lane + 1], rgb[3 * lane + 2]);
+        }
+    }
 }
 
 void shade(const TransferField& f, const ObjectLighting& L, std::span<glm::vec3> out) {
@@ -95,13 +176,11 @@ void shade(const TransferField& f, const ObjectLighting& L, std::span<glm::vec3>
     if (out.size() < v) throw InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices");
     const glm::vec3 extent = L.boxHi - L.boxLo;
     for (std::size_t i = 0; i < v; ++i) {
-        glm::vec3 t(0.5f);
-        for (int a = 0; a < 3; ++a)
-            if (extent[a] > 0.0f) t[a] = std::clamp((f.positions[i][a] - L.boxLo[a]) / extent[a], 0.0f, 1.0f);
+        const glm::vec3 t = boxPlace(f.positions[i], L.boxLo, extent);
         const float* tr = f.of(i);
         glm::vec3 e(0.0f);
         for (std::size_t c = 0; c < 8; ++c) {
-            const float w = (c & 1 ? t.x : 1.0f - t.x) * (c & 2 ? t.y : 1.0f - t.y) * (c & 4 ? t.z : 1.0f - t.z);
+            const float w = cornerWeight(c, t);
             const std::vector<glm::vec3>& sh = L.sh[c];
             glm::vec3 d(0.0f);
             for (std::size_t k = 0; k < n; ++k) d += glm::vec3(tr[3 * k], tr[3 * k + 1], tr[3 * k + 2]) * sh[k];

@@ -2,6 +2,7 @@
 #include <nimbus/prt/transfer_field.h>
 
 #include <nimbus/core/binary_io.h>
+#include <nimbus/core/cpu_dispatch.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/format.h>
 #include <nimbus/sh/rotation.h>
@@ -137,6 +138,74 @@ std::vector<glm::vec3> lightingInObjectFrame(std::span<const glm::vec3> world, c
         for (std::size_t k = 0; k < world.size(); ++k) result[k][c] = float(out[k]);
     }
     return result;
+}
+
+PackedTransfer packTransfer(const TransferField& f) {
+    const std::size_t n = std::size_t(f.coefficientCount()), v = f.vertexCount();
+    if (f.transfer.size() != v * n * 3) throw InvalidArgument("packTransfer: the field's transfer disagrees with its " + std::to_string(v) + " vertices");
+    PackedTransfer p;
+    p.order = f.order;
+    p.vertices = v;
+    p.positions = f.positions;
+    if (v > 0) p.boxLo = p.boxHi = f.positions.front();
+    for (const glm::vec3& q : f.positions) {
+        p.boxLo = glm::min(p.boxLo, q);
+        p.boxHi = glm::max(p.boxHi, q);
+    }
+    const std::size_t blocks = (v + kShadeBlock - 1) / kShadeBlock;
+    p.data.assign(blocks * n * 3 * kShadeBlock, 0.0f);
+    for (std::size_t i = 0; i < v; ++i) {
+        const std::size_t b = i / kShadeBlock, lane = i % kShadeBlock;
+        for (std::size_t k = 0; k < n; ++k)
+            for (std::size_t c = 0; c < 3; ++c) p.data[((b * n + k) * 3 + c) * kShadeBlock + lane] = f.transfer[(i * n + k) * 3 + c];
+    }
+    return p;
+}
+
+namespace {
+
+// Note [Packed shading]
+// One block: acc[c][i] = Σ_k L[k][c] · T[k][c][i]. The lanes are independent, so compilers
+// vectorise the inner loops as they stand; the lighting is a broadcast. 32 lanes a block are
+// 3 × 4 independent multiply-add chains of AVX2 registers (3 × 2 of AVX-512), enough to hide
+// their latency: with 8 lanes (3 chains) the loop ran at two thirds of the speed of reading
+// its bytes, with 32 at that speed (bench_prt). Per vertex it reads 12 n² bytes and does 3 n²
+// multiply-adds.
+NIMBUS_CPU_CLONES
+void shadeBlocks(const float* data, std::size_t blocks, std::size_t n, const float* lighting, float* rgb) {
+    for (std::size_t b = 0; b < blocks; ++b) {
+        float acc[3][kShadeBlock] = {};
+        const float* t = data + b * n * 3 * kShadeBlock;
+        for (std::size_t k = 0; k < n; ++k)
+            for (std::size_t c = 0; c < 3; ++c) {
+                const float l = lighting[3 * k + c];
+                const float* tc = t + (k * 3 + c) * kShadeBlock;
+                for (std::size_t i = 0; i < kShadeBlock; ++i) acc[c][i] += l * tc[i];
+            }
+        float* o = rgb + b * 3 * kShadeBlock;
+        for (std::size_t i = 0; i < kShadeBlock; ++i)
+            for (std::size_t c = 0; c < 3; ++c) o[3 * i + c] = acc[c][i];
+    }
+}
+
+} // namespace
+
+void shade(const PackedTransfer& p, std::span<const glm::vec3> lighting, std::span<glm::vec3> out) {
+    const std::size_t n = std::size_t(p.coefficientCount()), v = p.vertices;
+    if (lighting.size() < n) throw InvalidArgument("prt::shade: lighting: expected at least " + std::to_string(n) + " coefficients, got " + std::to_string(lighting.size()));
+    if (out.size() < v) throw InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices");
+    if (v == 0) return;
+    const std::size_t whole = v / kShadeBlock;
+    static_assert(sizeof(glm::vec3) == 3 * sizeof(float), "glm::vec3 is three packed floats");
+    shadeBlocks(p.data.data(), whole, n, &lighting[0].x, &out[0].x);
+    if (whole * kShadeBlock < v) { // the padded last block, through a scratch block
+        float rgb[3 * kShadeBlock];
+        shadeBlocks(p.data.data() + whole * n * 3 * kShadeBlock, 1, n, &lighting[0].x, rgb);
+        for (std::size_t i = whole * kShadeBlock; i < v; ++i) {
+            const std::size_t lane = i - whole * kShadeBlock;
+            out[i] = glm::vec3(rgb[3 * lane], rgb[3 * lane + 1], rgb[3 * lane + 2]);
+        }
+    }
 }
 
 void shade(const TransferField& f, std::span<const glm::vec3> lighting, std::span<glm::vec3> out) {

@@ -62,9 +62,16 @@ struct ObjectLighting {
 /// count other than 1 or 8.
 ObjectLighting lightObject(const runtime::ProbeVolume& probes, const TransferField& field, const ObjectPose& pose,
                            const ProbeLightingOptions& options = {});
+/// The same for a packed transfer (its bounding box kept from packing: no pass over the
+/// vertices a frame).
+ObjectLighting lightObject(const runtime::ProbeVolume& probes, const PackedTransfer& packed, const ObjectPose& pose,
+                           const ProbeLightingOptions& options = {});
 
 /// Each vertex's exit radiance [W·sr⁻¹·m⁻²] under `lighting` into `out` (at least vertexCount()
 /// long): Σ_k T_k,c L_k,c, with one sample point's L, or the eight blended at the vertex.
 void shade(const TransferField& field, const ObjectLighting& lighting, std::span<glm::vec3> out);
+/// The same on the packed layout (Note [Packed shading]): the runtime's path; with eight points
+/// each block is read once and blended in registers. Agrees with the above to float rounding.
+void shade(const PackedTransfer& packed, const ObjectLighting& lighting, std::span<glm::vec3> out);
 
 } // namespace nimbus::prt

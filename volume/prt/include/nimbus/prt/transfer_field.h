@@ -44,6 +44,22 @@ struct TransferField {
     const float* of(std::size_t vertex) const { return transfer.data() + vertex * std::size_t(coefficientCount()) * 3; }
 };
 
+/// The transfer laid out for shading at memory speed (what an engine keeps at runtime): blocks
+/// of kShadeBlock vertices, within a block coefficient-major, then channel, then vertex
+/// (structure of arrays), so that a block's exit radiance is 3n² vector multiply-adds with the
+/// lighting broadcast and no horizontal sums; the last block is padded with zeros.
+inline constexpr std::size_t kShadeBlock = 32;
+struct PackedTransfer {
+    int order = 0;
+    std::size_t vertices = 0;
+    /// Block b, coefficient k, channel c, lane i at ((b · n² + k) · 3 + c) · kShadeBlock + i.
+    std::vector<float> data;
+    std::vector<glm::vec3> positions; ///< object frame (the eight-point blend's weights)
+    glm::vec3 boxLo{0.0f}, boxHi{0.0f}; ///< the vertices' bounding box, object frame
+    int coefficientCount() const { return order * order; }
+};
+PackedTransfer packTransfer(const TransferField& field);
+
 /// The .nprt file (docs/prt.md, "File"): little-endian, checksummed. serialize throws
 /// InvalidArgument for a field whose sizes disagree; parse throws FileError naming `name`
 /// and the section for anything it would not have written.
@@ -59,5 +75,8 @@ std::vector<glm::vec3> lightingInObjectFrame(std::span<const glm::vec3> world, c
 /// `lighting` the object-frame SH (at least the field's order², lower orders ignored beyond
 /// it). The runtime's per-frame work: a dot product per vertex and channel.
 void shade(const TransferField& field, std::span<const glm::vec3> lighting, std::span<glm::vec3> out);
+/// The same on the packed layout: the runtime's path, vectorised (and on x86-64 compiled for
+/// AVX-512 and AVX2 beside the baseline). Agrees with the above to float rounding.
+void shade(const PackedTransfer& packed, std::span<const glm::vec3> lighting, std::span<glm::vec3> out);
 
 } // namespace nimbus::prt
