@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Builds nimbus's fuzz targets with clang's libFuzzer and runs them from their seed corpora,
 # sharing FUZZ_SECONDS (default 60): the .nprobe loader and runtime sampler (half the time;
-# build-fuzz/, from GLM and the sources alone), then the scene JSON, fields, image and
-# cloud-medium targets (the other half, an eighth each; build-fuzz-libs/, the
+# build-fuzz/, from GLM and the sources alone), then the scene JSON, fields, image,
+# cloud-medium and PRT targets (the other half, a tenth each; build-fuzz-libs/, the
 # libraries built with clang, ASan, UBSan and fuzzer instrumentation). A crash leaves its
 # input in build-fuzz*/crashes/ and fails this script: copy it to tests/fuzz/regressions/
 # (regressions/<target>/ for the library targets), fix, commit.
@@ -24,12 +24,12 @@ flags="-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefin
 cmake -S . -B build-fuzz-libs -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS="$flags" -DNIMBUS_LIBFUZZER=ON -DNIMBUS_BUILD_BENCH=OFF -DNIMBUS_BUILD_TOOLS=OFF \
   -DNIMBUS_WITH_VTK=OFF -DNIMBUS_WITH_GLFW=OFF --no-warn-unused-cli >/dev/null
-cmake --build build-fuzz-libs --target make_fuzz_seeds fuzz_scene fuzz_fields fuzz_image fuzz_medium
+cmake --build build-fuzz-libs --target make_fuzz_seeds fuzz_scene fuzz_fields fuzz_image fuzz_medium fuzz_prt
 rm -rf build-fuzz-libs/seeds build-fuzz-libs/crashes
 mkdir -p build-fuzz-libs/crashes
 ASAN_OPTIONS=detect_leaks=0 build-fuzz-libs/bin/make_fuzz_seeds build-fuzz-libs/seeds
-each=$(( (seconds - seconds / 2) / 4 ))
-for t in scene fields image medium; do
+each=$(( (seconds - seconds / 2) / 5 ))
+for t in scene fields image medium prt; do
   echo "== fuzz_$t, ${each} s"
   mkdir -p "build-fuzz-libs/corpus/$t"
   # Leaks are off: OpenImageIO, OpenVDB and Assimp keep process-lifetime caches.

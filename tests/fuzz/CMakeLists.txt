@@ -46,24 +46,25 @@ set_tests_properties(fuzz.seeds PROPERTIES FIXTURES_SETUP fuzz_seeds)
 add_test(NAME fuzz.replay COMMAND fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/regressions ${CMAKE_CURRENT_BINARY_DIR}/seeds)
 set_tests_properties(fuzz.replay PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT 300)
 
-# The scene JSON, fields (.naof/.nsof), image and cloud-medium targets need the full
+# The scene JSON, fields (.naof/.nsof), image, cloud-medium and PRT (.nprt) targets need the full
 # libraries. In this build each is replayed over its generated seeds and its regressions
 # (ctest fuzz.<target>.replay; under ASan/UBSan in the sanitizer build). With
 # NIMBUS_LIBFUZZER (clang, tools/fuzz.sh) they are libFuzzer executables instead.
-if(TARGET nimbus::fields AND TARGET nimbus::cloud AND TARGET nimbus::image)
+if(TARGET nimbus::fields AND TARGET nimbus::cloud AND TARGET nimbus::image AND TARGET nimbus::prt)
   set(nimbus_fuzz_libs_scene nimbus::scene nimbus::image)
   set(nimbus_fuzz_libs_fields nimbus::fields)
   set(nimbus_fuzz_libs_image nimbus::image nimbus::sh)
   set(nimbus_fuzz_libs_medium nimbus::cloud OpenVDB::openvdb)
+  set(nimbus_fuzz_libs_prt nimbus::prt_runtime)
   option(NIMBUS_LIBFUZZER "Build the fuzz targets as libFuzzer executables (clang)" OFF)
   add_executable(make_fuzz_seeds make_fuzz_seeds.cpp)
-  target_link_libraries(make_fuzz_seeds PRIVATE nimbus::fields nimbus::image)
+  target_link_libraries(make_fuzz_seeds PRIVATE nimbus::fields nimbus::image nimbus::prt)
   nimbus_target_warnings(make_fuzz_seeds)
   if(NOT NIMBUS_LIBFUZZER)
     add_test(NAME fuzz.more_seeds COMMAND make_fuzz_seeds ${CMAKE_CURRENT_BINARY_DIR}/more_seeds)
     set_tests_properties(fuzz.more_seeds PROPERTIES FIXTURES_SETUP fuzz_more_seeds)
   endif()
-  foreach(t IN ITEMS scene fields image medium)
+  foreach(t IN ITEMS scene fields image medium prt)
     if(NIMBUS_LIBFUZZER)
       add_executable(fuzz_${t} fuzz_${t}.cpp)
       target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)

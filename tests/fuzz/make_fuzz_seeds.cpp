@@ -1,10 +1,13 @@
-// Writes the seed corpora of the scene, fields, image and medium fuzz targets (fuzz_*.cpp),
-// one folder each: valid inputs covering the formats' options, and a few cut ones.
-// Usage: make_fuzz_seeds DIR   (writes DIR/scene, DIR/fields, DIR/image, DIR/medium)
+// Writes the seed corpora of the scene, fields, image, medium and PRT fuzz targets
+// (fuzz_*.cpp), one folder each: valid inputs covering the formats' options, and a few cut ones.
+// Usage: make_fuzz_seeds DIR   (writes DIR/scene, DIR/fields, DIR/image, DIR/medium, DIR/prt)
+#include <nimbus/core/checksum.h>
 #include <nimbus/fields/ao_field.h>
 #include <nimbus/fields/shadow_field.h>
 #include <nimbus/fields/shapes.h>
 #include <nimbus/image/image.h>
+#include <nimbus/prt/transfer.h>
+#include <nimbus/scene/ray_tracer.h>
 
 #include <cstdio>
 #include <cstring>
@@ -35,7 +38,7 @@ int main(int argc, char** argv) {
         return 2;
     }
     const std::filesystem::path dir = argv[1];
-    for (const char* sub : {"scene", "fields", "image", "medium"}) std::filesystem::create_directories(dir / sub);
+    for (const char* sub : {"scene", "fields", "image", "medium", "prt"}) std::filesystem::create_directories(dir / sub);
     int count = 0;
 
     // Scenes: every light and environment type, transforms, textures, probe volumes.
@@ -103,6 +106,43 @@ int main(int argc, char** argv) {
             append(b, std::uint8_t(k));
         }
         put(dir / "medium" / ("seed" + std::to_string(count++)), b);
+    }
+    // PRT transfer files: each kind and orders 1, 3 and 6 of a small sphere, a version 1 file
+    // (no triangles), and cut copies.
+    {
+        nimbus::scene::Scene object;
+        object.materials.push_back(nimbus::scene::Material{"object", glm::dvec3(0.6), glm::dvec3(0.0), nullptr, ""});
+        object.meshes.push_back(nimbus::fields::sphereMesh(glm::dvec3(0.0), 1.0, 0));
+        object.meshes.back().materials.assign(object.meshes.back().triangles.size(), 0);
+        const nimbus::scene::RayTracer tracer(object);
+        const std::pair<int, nimbus::prt::TransferKind> runs[] = {{1, nimbus::prt::TransferKind::Unshadowed},
+                                                                   {3, nimbus::prt::TransferKind::Shadowed},
+                                                                   {6, nimbus::prt::TransferKind::Interreflected}};
+        for (const auto& [order, kind] : runs) {
+            nimbus::prt::TransferOptions o;
+            o.order = order;
+            o.kind = kind;
+            o.directions = 16;
+            const std::vector<std::uint8_t> bytes = nimbus::prt::serializeTransferFile(nimbus::prt::computeTransfer(tracer, o));
+            put(dir / "prt" / ("order" + std::to_string(order) + ".nprt"), bytes);
+            for (const std::size_t cut : {std::size_t(8), std::size_t(56), bytes.size() / 2})
+                put(dir / "prt" / ("cut" + std::to_string(cut) + "order" + std::to_string(order) + ".nprt"),
+                    std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + std::ptrdiff_t(cut)));
+            count += 4;
+            if (order == 3) { // version 1: the 48-byte header, no triangle section
+                nimbus::prt::TransferField f = nimbus::prt::parseTransferFile(bytes, "seed");
+                const std::size_t triangleBytes = 12 * f.triangles.size(), vertexBytes = 36 * f.vertexCount();
+                std::vector<std::uint8_t> v1(bytes.begin(), bytes.begin() + 48);
+                v1[8] = 1;
+                v1[12] = 48;
+                v1.insert(v1.end(), bytes.begin() + 56, bytes.begin() + 56 + std::ptrdiff_t(vertexBytes));
+                v1.insert(v1.end(), bytes.begin() + 56 + std::ptrdiff_t(vertexBytes + triangleBytes), bytes.end() - 8);
+                const std::uint64_t sum = nimbus::fnv1a64(v1.data(), v1.size());
+                for (int i = 0; i < 8; ++i) v1.push_back(std::uint8_t(sum >> (8 * i)));
+                put(dir / "prt" / "version1.nprt", v1);
+                ++count;
+            }
+        }
     }
     std::printf("make_fuzz_seeds: wrote %d seeds to %s\n", count + 8, dir.string().c_str());
     return 0;
