@@ -138,7 +138,11 @@ RayTracer::RayTracer(const Scene& scene, const TracerOptions& options) : mScene(
     const Bounds b = scene.bounds();
     if (!b.empty()) {
         const glm::dvec3 e = b.hi - b.lo;
-        mEpsilon = 1e-5 * std::max({e.x, e.y, e.z, 1e-3});
+        // Relative to the scene's size down to a micrometre (a PRT object may be a tenth of a
+        // millimetre across: a fixed floor of a millimetre there offset rays by 5e-5 of the
+        // object, and moved its transfer by 7e-4); the floor keeps a point-like scene's
+        // epsilon above zero.
+        mEpsilon = 1e-5 * std::max({e.x, e.y, e.z, 1e-6});
     }
     mBuildSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
