@@ -211,6 +211,30 @@ TEST(PrtLighting, PackedShadingMatchesTheReference) {
     }
 }
 
+// An object outside the lattice is lit by its nearest edge (Outside::Clamp) or faded to the
+// fallback (Outside::Fade), finite either way, at 1 and 8 points, however far.
+TEST(PrtLighting, AnObjectOutsideTheLatticeIsLitByItsEdgeOrTheFallback) {
+    constexpr double kQuadrature = 1e-4; // as AUniformSkyGivesAlbedoTimesRadiance
+    runtime::ProbeVolume probes(skyField([](const glm::dvec3& x) { return glm::vec3(float(1.5 + 0.5 * x.x)); }));
+    probes.setFallback(std::vector<glm::vec3>(9, glm::vec3(0.0f)));
+    const prt::TransferField f = sphereTransfer(3, glm::dvec3(1.0));
+    for (const double far : {10.0, 1e6}) {
+        prt::ObjectPose pose;
+        pose.translation = {far, 0.0, 0.0};
+        for (const int points : {1, 8}) {
+            prt::ProbeLightingOptions o;
+            o.sample = plain();
+            o.samplePoints = points;
+            std::vector<glm::vec3> out(f.vertexCount());
+            prt::shade(f, prt::lightObject(probes, f, pose, o), out);
+            for (const glm::vec3& e : out) ASSERT_NEAR(e.x, 2.25, kQuadrature * 2.25) << "the edge at x = 1.5: 1.5 + 0.75, " << far << " m out";
+            o.sample.outside = runtime::Outside::Fade;
+            prt::shade(f, prt::lightObject(probes, f, pose, o), out);
+            for (const glm::vec3& e : out) ASSERT_EQ(e, glm::vec3(0.0f)) << "faded to the black fallback";
+        }
+    }
+}
+
 TEST(PrtLighting, BadPosesAndSampleCountsAreRefused) {
     const runtime::ProbeVolume probes(skyField([](const glm::dvec3&) { return glm::vec3(1.0f); }));
     const prt::TransferField f = sphereTransfer(3, glm::dvec3(0.5));

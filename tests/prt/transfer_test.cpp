@@ -253,6 +253,45 @@ TEST(Prt, SphericalCavityMatchesItsClosedForm) {
     EXPECT_LT(worstBounced, kBounced);
 }
 
+// A transfer is dimensionless: the welded pit's interreflected transfer is the same at a tenth
+// of a millimetre and at ten kilometres (the rays' offsets scale with the object), and an
+// object of one triangle gets its unoccluded hemisphere's transfer at every vertex.
+// kScale: the pit's coordinates are rounded to float at each scale (2⁻²⁴ relative), and a
+// ray that grazes a wall may land either side; 1e-4 of the largest L0 transfer.
+TEST(Prt, TransferDoesNotDependOnScaleAndOneTriangleWorks) {
+    constexpr double kScale = 1e-4;
+    const prt::TransferOptions o = options(3, 512, prt::TransferKind::Interreflected);
+    const scene::Mesh unit = weldedPitMesh(1.0);
+    const scene::Scene sc = objectScene(unit, glm::dvec3(0.7));
+    const scene::RayTracer tracer(sc);
+    const prt::TransferField want = prt::computeTransfer(tracer, o);
+    double largest = 0.0;
+    for (std::size_t v = 0; v < want.vertexCount(); ++v) largest = std::max(largest, double(want.of(v)[0]));
+    for (const double scale : {1e-4, 1e4}) {
+        scene::Mesh m = unit;
+        for (glm::vec3& p : m.positions) p *= float(scale);
+        const scene::Scene scaled = objectScene(m, glm::dvec3(0.7));
+        const scene::RayTracer t(scaled);
+        const prt::TransferField got = prt::computeTransfer(t, o);
+        EXPECT_EQ(got.bounces, want.bounces) << "scale " << scale;
+        for (std::size_t i = 0; i < got.transfer.size(); ++i)
+            ASSERT_NEAR(got.transfer[i], want.transfer[i], kScale * largest) << "value " << i << " at scale " << scale;
+    }
+    scene::Mesh one;
+    one.name = "one triangle";
+    one.positions = {{0, 0, 0}, {1, 0, 0}, {0, 0, -1}};
+    one.triangles = {{0, 1, 2}}; // facing +Y
+    const scene::Scene lone = objectScene(one, glm::dvec3(0.5));
+    const scene::RayTracer t1(lone);
+    const prt::TransferField f = prt::computeTransfer(t1, o);
+    ASSERT_EQ(f.vertexCount(), 3u);
+    EXPECT_TRUE(f.converged);
+    for (std::size_t v = 0; v < 3; ++v) {
+        EXPECT_EQ(f.normals[v], glm::vec3(0, 1, 0));
+        EXPECT_NEAR(double(f.of(v)[0]), 0.5 * kY00, 1e-4) << "ρ Y₀₀: the whole hemisphere, nothing blocks it";
+    }
+}
+
 // Options out of range and an object without triangles are refused by name.
 TEST(Prt, BadOptionsAreRefusedByName) {
     const scene::Scene sc = objectScene(pitMesh(1.0), {0.5, 0.5, 0.5});
