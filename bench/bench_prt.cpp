@@ -13,7 +13,10 @@
 #include "machine_limits.h"
 #include "probe_builders.h"
 
+#include <nimbus/prt/lobes.h>
 #include <nimbus/prt/probe_lighting.h>
+
+#include <glm/geometric.hpp>
 
 #include <benchmark/benchmark.h>
 
@@ -128,6 +131,33 @@ void BM_PrtShadePackedBlended(benchmark::State& state) {
 BENCHMARK(BM_PrtShadePackedBlended)->ArgName("order")->Arg(3)->Arg(4)->Arg(6)->Unit(benchmark::kMicrosecond);
 
 BENCHMARK(BM_PrtLightObject)->ArgNames({"order", "points"})->Args({3, 1})->Args({6, 1})->Args({3, 8})->Args({6, 8})->Unit(benchmark::kMicrosecond);
+
+// LDPRT: K zonal lobes a vertex turned by each vertex's deformed frame (a basis evaluation a
+// lobe, then a dot product a band), against the rigid packed shading above.
+void BM_LdprtShade(benchmark::State& state) {
+    const int order = int(state.range(0)), lobes = int(state.range(1));
+    SplitMix64 rng{std::uint64_t(order * 16 + lobes)};
+    prt::LobeTransfer t;
+    t.order = order;
+    t.lobes = lobes;
+    std::vector<glm::mat3> frames;
+    for (std::size_t v = 0; v < kVertices; ++v) {
+        t.normals.push_back(test::randomDirection(rng));
+        for (int j = 0; j < lobes; ++j) t.axes.push_back(test::randomDirection(rng));
+        const glm::vec3 a = test::randomDirection(rng), b = glm::normalize(glm::cross(a, test::randomDirection(rng)));
+        frames.emplace_back(b, glm::cross(a, b), a);
+    }
+    t.coefficients.resize(kVertices * std::size_t(lobes * order) * 3);
+    for (float& g : t.coefficients) g = float(rng.uniform() - 0.3);
+    const std::vector<glm::vec3> l = lighting(order);
+    std::vector<glm::vec3> out(kVertices);
+    for (auto _ : state) {
+        prt::shadeLobes(t, frames, l, out);
+        benchmark::DoNotOptimize(out.data());
+    }
+    state.SetItemsProcessed(state.iterations() * std::int64_t(kVertices));
+}
+BENCHMARK(BM_LdprtShade)->ArgNames({"order", "lobes"})->Args({3, 1})->Args({3, 2})->Args({3, 4})->Args({6, 1})->Args({6, 4})->Unit(benchmark::kMicrosecond);
 
 BENCHMARK(bench::BM_MemoryBandwidth)->Unit(benchmark::kMillisecond);
 

@@ -427,6 +427,18 @@ TEST_F(Cli, PrtBakeWritesATransferFile) {
     EXPECT_EQ(capped.exitCode, 0) << capped.out;
     EXPECT_NE(capped.out.find("warning: the interreflection stopped at --bounces 1 before converging"), std::string::npos) << capped.out;
 
+    // --lobes: the LDPRT lobes fitted and kept in the file, their fit error reported.
+    const std::string lobed = (dir / "lobed.nprt").string();
+    const Result lobes = run("prt bake " + mesh + " -o " + lobed + " --transfer interreflected --directions 256 --lobes 2 --json");
+    ASSERT_EQ(lobes.exitCode, 0) << lobes.out;
+    const nlohmann::json lj = nlohmann::json::parse(lobes.out);
+    EXPECT_EQ(lj["lobes"]["count"], 2);
+    EXPECT_GE(lj["lobes"]["fit_error_max"].get<double>(), lj["lobes"]["fit_error_mean"].get<double>());
+    EXPECT_EQ(std::filesystem::file_size(lobed), std::filesystem::file_size(out) + 4 + 12 * 9 * 2 * (1 + 3)) << "4 + 12VK(1 + n) bytes more";
+    const Result badLobes = run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --lobes 9");
+    EXPECT_EQ(badLobes.exitCode, 1);
+    EXPECT_NE(badLobes.out.find("--lobes: expected 0 (none) to 8, got 9"), std::string::npos) << badLobes.out;
+
     const Result order = run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --order 9");
     EXPECT_EQ(order.exitCode, 1);
     EXPECT_NE(order.out.find("--order: expected 1 to 8, got 9"), std::string::npos) << order.out;

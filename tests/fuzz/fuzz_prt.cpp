@@ -1,9 +1,11 @@
 // libFuzzer target for the .nprt loader (nimbus/prt/transfer_field.h). A field that parses
-// is packed and shaded under a lighting turned into its frame, and must give finite values;
+// is packed and shaded under a lighting turned into its frame (and its LDPRT lobes, if any, at
+// rest), and must give finite values;
 // rejection must be a nimbus::Error. As for the other checksummed formats, each input is also
 // tried with its checksum repaired, which lets mutations reach the structural checks behind it.
 #include <nimbus/core/checksum.h>
 #include <nimbus/core/error.h>
+#include <nimbus/prt/lobes.h>
 #include <nimbus/prt/transfer_field.h>
 #include <nimbus/sh/rotation.h>
 
@@ -26,6 +28,11 @@ void tryParse(const std::vector<std::uint8_t>& bytes) {
         for (std::size_t v = 0; v < a.size(); ++v)
             for (int c = 0; c < 3; ++c)
                 if (!std::isfinite(a[v][c]) || !std::isfinite(b[v][c])) std::abort(); // finite transfer, finite radiance
+        if (f.lobes.lobes > 0) { // a lobe section: shade it at rest
+            nimbus::prt::shadeLobes(f.lobes, {}, lighting, a);
+            for (const glm::vec3& e : a)
+                if (!std::isfinite(e.x) || !std::isfinite(e.y) || !std::isfinite(e.z)) std::abort();
+        }
         for (const glm::uvec3& t : f.triangles)
             if (t.x >= f.vertexCount() || t.y >= f.vertexCount() || t.z >= f.vertexCount()) std::abort();
     } catch (const nimbus::Error&) {

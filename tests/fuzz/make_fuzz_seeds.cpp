@@ -6,6 +6,7 @@
 #include <nimbus/fields/shadow_field.h>
 #include <nimbus/fields/shapes.h>
 #include <nimbus/image/image.h>
+#include <nimbus/prt/lobe_fit.h>
 #include <nimbus/prt/transfer.h>
 #include <nimbus/scene/ray_tracer.h>
 
@@ -107,8 +108,8 @@ int main(int argc, char** argv) {
         }
         put(dir / "medium" / ("seed" + std::to_string(count++)), b);
     }
-    // PRT transfer files: each kind and orders 1, 3 and 6 of a small sphere, a version 1 file
-    // (no triangles), and cut copies.
+    // PRT transfer files: each kind and orders 1, 3 and 6 of a small sphere (order 6 with LDPRT
+    // lobes), a version 1 file (no triangles), and cut copies.
     {
         nimbus::scene::Scene object;
         object.materials.push_back(nimbus::scene::Material{"object", glm::dvec3(0.6), glm::dvec3(0.0), nullptr, ""});
@@ -123,7 +124,9 @@ int main(int argc, char** argv) {
             o.order = order;
             o.kind = kind;
             o.directions = 16;
-            const std::vector<std::uint8_t> bytes = nimbus::prt::serializeTransferFile(nimbus::prt::computeTransfer(tracer, o));
+            nimbus::prt::TransferField field = nimbus::prt::computeTransfer(tracer, o);
+            if (order == 6) field.lobes = nimbus::prt::fitLobes(field, 2); // a lobe section
+            const std::vector<std::uint8_t> bytes = nimbus::prt::serializeTransferFile(field);
             put(dir / "prt" / ("order" + std::to_string(order) + ".nprt"), bytes);
             for (const std::size_t cut : {std::size_t(8), std::size_t(56), bytes.size() / 2})
                 put(dir / "prt" / ("cut" + std::to_string(cut) + "order" + std::to_string(order) + ".nprt"),

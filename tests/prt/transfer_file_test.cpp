@@ -10,6 +10,7 @@
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/fields/shapes.h>
+#include <nimbus/prt/lobe_fit.h>
 #include <nimbus/prt/transfer.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/convolution.h>
@@ -77,7 +78,8 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
     EXPECT_NE(with(12, 48).find("header: size: expected 56 for version 2, got 48"), std::string::npos);
     EXPECT_NE(with(16, 9).find("header: order: expected 1 to 8, got 9"), std::string::npos);
     EXPECT_NE(with(20, 3).find("header: kind: expected 0 (unshadowed), 1 (shadowed) or 2 (interreflected), got 3"), std::string::npos);
-    EXPECT_NE(with(36, 6).find("header: flags: unknown bits 6"), std::string::npos);
+    EXPECT_NE(with(36, 5).find("header: flags: unknown bits 4"), std::string::npos);
+    EXPECT_NE(with(36, 2).find("size: expected at least"), std::string::npos) << "the lobe flag without a lobe section";
     EXPECT_NE(with(16, 4).find("size: expected"), std::string::npos) << "order 4 wants more bytes";
     std::vector<std::uint8_t> truncated(good.begin(), good.end() - 9);
     EXPECT_NE(error(truncated).find("bad.nprt: size: expected"), std::string::npos) << error(truncated);
@@ -104,6 +106,32 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
     EXPECT_TRUE(old.triangles.empty());
     EXPECT_EQ(old.transfer, f.transfer);
     EXPECT_EQ(old.normals, f.normals);
+
+    // Lobes (LDPRT) round trip, and their count and axes are checked.
+    prt::TransferField withLobes = f;
+    withLobes.lobes = prt::fitLobes(f, 3);
+    const std::vector<std::uint8_t> lobed = prt::serializeTransferFile(withLobes);
+    EXPECT_EQ(lobed.size(), good.size() + 4 + 12 * 3 * f.vertexCount() * (1 + std::size_t(f.order)));
+    const prt::TransferField back = prt::parseTransferFile(lobed, "lobes.nprt");
+    EXPECT_EQ(back.lobes.lobes, 3);
+    EXPECT_EQ(back.lobes.axes, withLobes.lobes.axes);
+    EXPECT_EQ(back.lobes.coefficients, withLobes.lobes.coefficients);
+    EXPECT_EQ(back.lobes.normals, f.normals);
+    EXPECT_EQ(back.transfer, f.transfer);
+    const std::size_t lobeAt = good.size() - 8;
+    const auto lobedWith = [&](std::size_t at, std::uint32_t value) {
+        std::vector<std::uint8_t> b = lobed;
+        for (int k = 0; k < 4; ++k) b[at + std::size_t(k)] = std::uint8_t(value >> (8 * k));
+        rechecksum(b);
+        return error(b);
+    };
+    EXPECT_NE(lobedWith(lobeAt, 9).find("lobes: count: expected 1 to 8, got 9"), std::string::npos) << lobedWith(lobeAt, 9);
+    EXPECT_NE(lobedWith(lobeAt, 2).find("with 2 lobes"), std::string::npos) << "two lobes want fewer bytes";
+    EXPECT_NE(lobedWith(lobeAt + 4, std::bit_cast<std::uint32_t>(2.0f)).find("lobes: axes: axis 0: expected a unit vector"), std::string::npos);
+    EXPECT_NE(lobedWith(lobed.size() - 12, std::bit_cast<std::uint32_t>(std::numeric_limits<float>::infinity())).find("lobes: coefficients: value"),
+              std::string::npos);
+    withLobes.lobes.axes.pop_back();
+    EXPECT_THROW(prt::serializeTransferFile(withLobes), InvalidArgument);
 
     f.triangles.front().y = std::uint32_t(f.vertexCount());
     EXPECT_THROW(prt::serializeTransferFile(f), InvalidArgument);

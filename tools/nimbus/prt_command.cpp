@@ -1,5 +1,5 @@
 // `nimbus prt bake MESH -o OUT.nprt [--order N] [--transfer unshadowed|shadowed|interreflected]
-//      [--directions N] [--bounces N] [--tolerance T] [--albedo R,G,B] [--seed N]
+//      [--lobes K] [--directions N] [--bounces N] [--tolerance T] [--albedo R,G,B] [--seed N]
 //      [--threads N] [--json]`
 // `nimbus prt render SCENE --probes FILE.nprobe --object OUT.nprt --path x,y,z[;x,y,z…]
 //      -o IMAGE [--frames N] [--scale S] [--spin DEG] [--points 1|8] [--shading prt|plain]
@@ -15,6 +15,7 @@
 #include <nimbus/core/format.h>
 #include <nimbus/core/frame.h>
 #include <nimbus/image/image.h>
+#include <nimbus/prt/lobe_fit.h>
 #include <nimbus/prt/probe_lighting.h>
 #include <nimbus/prt/transfer.h>
 #include <nimbus/runtime/probe_volume.h>
@@ -42,7 +43,7 @@ namespace {
 
 struct PrtBakeArgs {
     std::string mesh, output, transfer = "shadowed", albedo = "0.8,0.8,0.8";
-    int order = 3, directions = 1024, bounces = 64, threads = 0;
+    int order = 3, directions = 1024, bounces = 64, threads = 0, lobes = 0;
     double tolerance = 1e-4;
     std::uint64_t seed = 1;
     bool json = false;
@@ -58,6 +59,7 @@ void bakeTransfer(const PrtBakeArgs& a) {
     outputs.addInput(a.mesh);
     const std::filesystem::path out = outputs.add(a.output, "--output");
     const auto limit = threadLimit(a.threads);
+    if (a.lobes < 0 || a.lobes > prt::kMaxLobes) throw InvalidArgument("--lobes: expected 0 (none) to " + std::to_string(prt::kMaxLobes) + ", got " + std::to_string(a.lobes));
     const glm::dvec3 albedo = parsePoint(a.albedo, "--albedo");
     for (int c = 0; c < 3; ++c)
         if (!(albedo[c] >= 0.0 && albedo[c] < 1.0)) throw InvalidArgument("--albedo: expected each channel in [0, 1), got '" + a.albedo + "'");
@@ -77,7 +79,9 @@ void bakeTransfer(const PrtBakeArgs& a) {
     o.maxBounces = a.bounces;
     o.tolerance = a.tolerance;
     o.seed = a.seed;
-    const prt::TransferField f = prt::computeTransfer(tracer, o);
+    prt::TransferField f = prt::computeTransfer(tracer, o);
+    prt::LobeFitReport lobes;
+    if (a.lobes > 0) f.lobes = prt::fitLobes(f, a.lobes, &lobes);
     std::size_t bytes = 0;
     outputs.write(out, [&](const std::filesystem::path& p) { bytes = prt::writeTransferFile(p, f); });
     outputs.commitAll();
@@ -89,6 +93,9 @@ void bakeTransfer(const PrtBakeArgs& a) {
                          {"bytes_per_vertex", f.vertexCount() ? double(bytes) / double(f.vertexCount()) : 0.0}};
         if (interreflected)
             j["interreflection"] = {{"bounces", f.bounces}, {"converged", f.converged}, {"last_change", f.lastChange}, {"tolerance", o.tolerance}, {"cap", o.maxBounces}};
+        if (a.lobes > 0)
+            j["lobes"] = {{"count", a.lobes}, {"fit_error_mean", lobes.meanError}, {"fit_error_p95", lobes.p95Error}, {"fit_error_max", lobes.maxError},
+                          {"seconds", lobes.seconds}};
         std::printf("%s\n", j.dump(2).c_str());
     } else {
         std::printf("prt: %s: %zu vertices, %zu triangles; %s transfer at order %d, %d directions a vertex: %.2f s\n", a.mesh.c_str(), f.vertexCount(),
@@ -96,6 +103,9 @@ void bakeTransfer(const PrtBakeArgs& a) {
         if (interreflected)
             std::printf("prt: interreflection: %d bounces, %s (last change %.2e of the largest L0 transfer, tolerance %.2e)\n", f.bounces,
                         f.converged ? "converged" : "stopped at the --bounces cap", f.lastChange, o.tolerance);
+        if (a.lobes > 0)
+            std::printf("prt: %d zonal lobes a vertex (LDPRT): fit error %.2f%% mean, %.2f%% p95, %.2f%% max of the transfer, %.2f s\n", a.lobes,
+                        100 * lobes.meanError, 100 * lobes.p95Error, 100 * lobes.maxError, lobes.seconds);
         std::printf("prt: %zu bytes -> %s\n", bytes, a.output.c_str());
     }
     if (interreflected && !f.converged)
@@ -337,6 +347,7 @@ void addPrtCommand(CLI::App& app) {
     bake->add_option("--transfer", ba->transfer, "unshadowed, shadowed (the object's own shadows) or interreflected (and its bounces)")
         ->capture_default_str()
         ->check(CLI::IsMember({"unshadowed", "shadowed", "interreflected"}));
+    bake->add_option("--lobes", ba->lobes, "Also fit K zonal lobes a vertex for deformable shading (LDPRT), 1 to 8 (0: none)")->capture_default_str();
     bake->add_option("--directions", ba->directions, "Directions a vertex (its hemisphere), 16 to 1048576")->capture_default_str();
     bake->add_option("--bounces", ba->bounces, "interreflected: the bounce cap (a warning when it stops the bake)")->capture_default_str();
     bake->add_option("--tolerance", ba->tolerance, "interreflected: a bounce's largest change, of the largest L0 transfer, that ends it")->capture_default_str();

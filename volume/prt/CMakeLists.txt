@@ -2,11 +2,11 @@
 # lighting, lit by the probe runtime: GLM, the SH core, the probe runtime and the standard
 # library only, what an engine links.
 nimbus_add_module(prt_runtime
-  SOURCES src/transfer_field.cpp src/probe_lighting.cpp
+  SOURCES src/transfer_field.cpp src/probe_lighting.cpp src/lobes.cpp
   PUBLIC_DEPS nimbus::runtime nimbus::sh nimbus::core glm::glm)
 # nimbus::prt — precomputed radiance transfer for rigid dynamic objects (Sloan 2002):
 # per-vertex transfer vectors, unshadowed, shadowed and interreflected, ray-cast with Embree.
 nimbus_add_module(prt
-  SOURCES src/transfer.cpp src/transfer_file_writer.cpp
+  SOURCES src/transfer.cpp src/transfer_file_writer.cpp src/lobe_fit.cpp
   PUBLIC_DEPS nimbus::prt_runtime nimbus::scene nimbus::sh nimbus::core glm::glm
   PRIVATE_DEPS TBB::tbb)

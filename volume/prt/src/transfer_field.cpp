@@ -10,6 +10,7 @@
 #include <glm/geometric.hpp>
 #include <glm/matrix.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -26,6 +27,7 @@ constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'T'};
 constexpr std::uint32_t kVersion = 2;
 constexpr std::uint32_t kHeaderBytesV1 = 48, kHeaderBytes = 56;
 constexpr std::uint32_t kFlagConverged = 1u << 0;
+constexpr std::uint32_t kFlagLobes = 1u << 1; // version 2: a lobe section follows the transfer
 constexpr std::uint64_t kMaxVertices = 1ull << 28; // 268 M: far above any mesh an object is
 constexpr std::uint64_t kMaxTriangles = 1ull << 29;
 constexpr int kMaxFileBounces = 100000;
@@ -41,6 +43,11 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
         throw InvalidArgument("serializeTransferFile: the field's arrays disagree with its " + std::to_string(v) + " vertices");
     for (const glm::uvec3& t : f.triangles)
         if (t.x >= v || t.y >= v || t.z >= v) throw InvalidArgument("serializeTransferFile: a triangle indexes past the " + std::to_string(v) + " vertices");
+    const LobeTransfer& lobes = f.lobes;
+    const std::size_t lobeCount = std::size_t(std::max(lobes.lobes, 0));
+    if (lobeCount > 0 && (lobes.lobes > kMaxLobes || lobes.order != f.order || lobes.axes.size() != v * lobeCount ||
+                          lobes.coefficients.size() != v * lobeCount * std::size_t(f.order) * 3))
+        throw InvalidArgument("serializeTransferFile: the field's lobes disagree with its " + std::to_string(v) + " vertices at order " + std::to_string(f.order));
     ByteWriter w(std::string_view(kMagic, 8));
     w.put(kVersion);
     w.put(kHeaderBytes);
@@ -48,7 +55,7 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
     w.put(std::uint32_t(f.kind));
     w.put(std::uint64_t(v));
     w.put(std::uint32_t(f.bounces));
-    w.put(std::uint32_t(f.converged ? kFlagConverged : 0));
+    w.put(std::uint32_t((f.converged ? kFlagConverged : 0) | (lobeCount > 0 ? kFlagLobes : 0)));
     w.put(f.lastChange);
     w.put(std::uint64_t(f.triangles.size()));
     for (const std::vector<glm::vec3>* a : {&f.positions, &f.normals, &f.albedo})
@@ -57,6 +64,12 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
     for (const glm::uvec3& t : f.triangles)
         for (int k = 0; k < 3; ++k) w.put(std::uint32_t(t[k]));
     for (const float t : f.transfer) w.put(t);
+    if (lobeCount > 0) {
+        w.put(std::uint32_t(lobeCount));
+        for (const glm::vec3& a : lobes.axes)
+            for (int c = 0; c < 3; ++c) w.put(a[c]);
+        for (const float g : lobes.coefficients) w.put(g);
+    }
     w.appendChecksum();
     return w.take();
 }
@@ -83,15 +96,27 @@ TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::
     if (bounces > std::uint32_t(kMaxFileBounces)) r.fail("header: bounces: expected at most 100000, got " + std::to_string(bounces));
     f.bounces = int(bounces);
     const std::uint32_t flags = r.get<std::uint32_t>("header");
-    if (flags & ~kFlagConverged) r.fail("header: flags: unknown bits " + std::to_string(flags));
+    const std::uint32_t known = version == 1 ? kFlagConverged : kFlagConverged | kFlagLobes;
+    if (flags & ~known) r.fail("header: flags: unknown bits " + std::to_string(flags & ~known));
     f.converged = flags & kFlagConverged;
     f.lastChange = r.get<double>("header");
     if (!(f.lastChange >= 0.0) || !std::isfinite(f.lastChange)) r.fail("header: last change: expected a finite number >= 0");
     const std::uint64_t triangles = version == 1 ? 0 : r.get<std::uint64_t>("header");
     if (triangles > kMaxTriangles) r.fail("header: triangles: expected at most " + std::to_string(kMaxTriangles) + ", got " + std::to_string(triangles));
     const std::size_t v = std::size_t(vertices), n = std::size_t(f.coefficientCount()), t = std::size_t(triangles);
-    r.requireSizeAndChecksum(headerBytes + v * 4 * (9 + 3 * n) + 12 * t + 8,
-                             std::to_string(v) + " vertices and " + std::to_string(t) + " triangles at order " + std::to_string(f.order));
+    // With lobes, their count sits right after the transfer; the size check needs it first.
+    const std::size_t base = headerBytes + v * 4 * (9 + 3 * n) + 12 * t;
+    std::size_t lobeCount = 0;
+    if (flags & kFlagLobes) {
+        if (bytes.size() < base + 4 + 8) r.fail("size: expected at least " + std::to_string(base + 12) + " bytes with lobes, got " + std::to_string(bytes.size()));
+        std::uint32_t count = 0;
+        for (int b = 0; b < 4; ++b) count |= std::uint32_t(bytes[base + std::size_t(b)]) << (8 * b); // little-endian
+        if (count < 1 || count > std::uint32_t(kMaxLobes)) r.fail("lobes: count: expected 1 to " + std::to_string(kMaxLobes) + ", got " + std::to_string(count));
+        lobeCount = count;
+    }
+    const std::size_t lobeBytes = lobeCount > 0 ? 4 + v * lobeCount * 12 + v * lobeCount * std::size_t(f.order) * 12 : 0;
+    r.requireSizeAndChecksum(base + lobeBytes + 8, std::to_string(v) + " vertices and " + std::to_string(t) + " triangles at order " +
+                                                       std::to_string(f.order) + (lobeCount > 0 ? " with " + std::to_string(lobeCount) + " lobes" : ""));
     std::vector<float> values;
     const char* sections[3] = {"positions", "normals", "albedo"};
     std::vector<glm::vec3>* arrays[3] = {&f.positions, &f.normals, &f.albedo};
@@ -121,6 +146,25 @@ TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::
     r.floats(f.transfer, v * n * 3, "transfer");
     for (std::size_t i = 0; i < f.transfer.size(); ++i)
         if (!std::isfinite(f.transfer[i])) r.fail("transfer: value " + std::to_string(i) + ": expected a finite number");
+    if (lobeCount > 0) {
+        (void)r.get<std::uint32_t>("lobes");
+        LobeTransfer& lobes = f.lobes;
+        lobes.order = f.order;
+        lobes.lobes = int(lobeCount);
+        lobes.normals = f.normals;
+        std::vector<float> axes;
+        r.floats(axes, 3 * v * lobeCount, "lobes: axes");
+        lobes.axes.resize(v * lobeCount);
+        for (std::size_t i = 0; i < v * lobeCount; ++i) {
+            const glm::vec3 a(axes[3 * i], axes[3 * i + 1], axes[3 * i + 2]);
+            const double len = glm::length(glm::dvec3(a));
+            if (!(std::abs(len - 1.0) <= 1e-3)) r.fail("lobes: axes: axis " + std::to_string(i) + ": expected a unit vector");
+            lobes.axes[i] = a;
+        }
+        r.floats(lobes.coefficients, v * lobeCount * std::size_t(f.order) * 3, "lobes: coefficients");
+        for (std::size_t i = 0; i < lobes.coefficients.size(); ++i)
+            if (!std::isfinite(lobes.coefficients[i])) r.fail("lobes: coefficients: value " + std::to_string(i) + ": expected a finite number");
+    }
     return f;
 }
 

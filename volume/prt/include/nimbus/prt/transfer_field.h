@@ -23,6 +23,20 @@ const char* transferKindName(TransferKind kind);
 /// The highest SH order a transfer is computed at and a file holds (the issue asks 3 to 6).
 inline constexpr int kMaxTransferOrder = 8;
 
+inline constexpr int kMaxLobes = 8;
+
+/// Local, deformable PRT's zonal lobes of each vertex's transfer (nimbus/prt/lobes.h has the
+/// convention, the fit and the shading); `lobes` 0 when a field has none.
+struct LobeTransfer {
+    int order = 3;
+    int lobes = 0;
+    std::vector<glm::vec3> normals; ///< rest normals (object frame), whose Frame::fromZ is each vertex's rest frame
+    std::vector<glm::vec3> axes;    ///< vertex v, lobe j at v · lobes + j: unit, in the vertex's local frame
+    /// Vertex v, lobe j, band l, channel c at ((v · lobes + j) · order + l) · 3 + c.
+    std::vector<float> coefficients;
+    std::size_t vertexCount() const { return normals.size(); }
+};
+
 struct TransferField {
     int order = 3;
     TransferKind kind = TransferKind::Shadowed;
@@ -38,6 +52,8 @@ struct TransferField {
     bool converged = true;  ///< interreflected: the last bounce changed less than the tolerance
     double lastChange = 0.0; ///< interreflected: the last bounce's largest change, of the largest L0 transfer
     double seconds = 0.0;   ///< the precompute's (not stored in a file)
+    /// Its lobes (nimbus/prt/lobes.h: fitLobes), if fitted: kept in the file when there.
+    LobeTransfer lobes;
 
     int coefficientCount() const { return order * order; }
     std::size_t vertexCount() const { return positions.size(); }

@@ -1,0 +1,123 @@
+// Local, deformable PRT (nimbus/prt/lobes.h): zonal lobes fitted to each vertex's transfer,
+// against the closed form of a zonal transfer, the full transfer, and a rigid rotation.
+#include "sphere_transfer.h"
+
+#include <nimbus/core/error.h>
+#include <nimbus/core/frame.h>
+#include <nimbus/prt/lobe_fit.h>
+#include <nimbus/sh/rotation.h>
+
+#include <gtest/gtest.h>
+
+#include <glm/geometric.hpp>
+
+#include <cmath>
+#include <vector>
+
+using namespace nimbus;
+
+namespace {
+
+// A lighting with every coefficient set, per channel a little different.
+std::vector<glm::vec3> someLighting(int order) {
+    std::vector<glm::vec3> l(std::size_t(order * order));
+    for (std::size_t k = 0; k < l.size(); ++k) l[k] = glm::vec3(1.0f / float(k + 1), 0.6f - 0.07f * float(k % 9), 0.2f + 0.05f * float(k % 4));
+    l[0] += glm::vec3(3.0f);
+    return l;
+}
+
+} // namespace
+
+// A sphere's unshadowed transfer is zonal about each normal (ρ/π Â_l Y_lm(n)): one lobe holds
+// it, along the normal, and shades as the full transfer does.
+// kQuadrature: the transfer's own departure from the zonal closed form (7e-5 of ρ a
+// coefficient at order 6, transfer_test), which no lobe can fit: 1e-3 of its norm.
+TEST(PrtLobes, OneLobeHoldsAZonalTransferAlongTheNormal) {
+    constexpr double kQuadrature = 1e-3;
+    const prt::TransferField f = test::sphereTransfer(6, prt::TransferKind::Unshadowed, glm::dvec3(0.8, 0.5, 0.3));
+    prt::LobeFitReport rep;
+    const prt::LobeTransfer t = prt::fitLobes(f, 1, &rep);
+    std::printf("[ measure  ] zonal transfer, one lobe: fit error %.2e mean, %.2e max\n", rep.meanError, rep.maxError);
+    EXPECT_LT(rep.maxError, kQuadrature);
+    for (std::size_t v = 0; v < t.vertexCount(); ++v) EXPECT_GT(double(t.axes[v].z), 1.0 - 1e-4) << "vertex " << v << ": the axis is the normal";
+    const std::vector<glm::vec3> l = someLighting(6);
+    std::vector<glm::vec3> full(f.vertexCount()), lobes(f.vertexCount());
+    prt::shade(f, l, full);
+    prt::shadeLobes(t, {}, l, lobes);
+    for (std::size_t v = 0; v < full.size(); ++v)
+        for (int c = 0; c < 3; ++c) ASSERT_NEAR(lobes[v][c], full[v][c], 2 * kQuadrature * std::abs(double(full[v][c])) + 1e-5) << "vertex " << v;
+}
+
+// On a concave object more lobes fit better (the error never grows with the count), the report
+// is the error of what lobeTransferSH gives back, and shading with the lobes is within the fit
+// error of shading with the full transfer.
+TEST(PrtLobes, MoreLobesFitAConcaveTransferBetter) {
+    scene::Scene sc;
+    sc.materials.push_back(test::material("object", glm::dvec3(0.6)));
+    scene::Mesh bowl = fields::sphereMesh({0, 0, 0}, 1.0, 3), cavity = bowl;
+    cavity.triangles.clear();
+    cavity.normals.clear();
+    for (const glm::uvec3& tri : bowl.triangles) {
+        const double y = (double(bowl.positions[tri.x].y) + double(bowl.positions[tri.y].y) + double(bowl.positions[tri.z].y)) / 3.0;
+        if (y < 0.3) cavity.triangles.push_back({tri.x, tri.z, tri.y}); // a bowl, facing in
+    }
+    cavity.materials.assign(cavity.triangles.size(), 0);
+    sc.meshes.push_back(cavity);
+    const scene::RayTracer tracer(sc);
+    prt::TransferOptions o;
+    o.order = 4;
+    o.kind = prt::TransferKind::Interreflected;
+    o.directions = 512;
+    const prt::TransferField f = prt::computeTransfer(tracer, o);
+    double previous = 1.0;
+    for (const int k : {1, 2, 4}) {
+        prt::LobeFitReport rep;
+        const prt::LobeTransfer t = prt::fitLobes(f, k, &rep);
+        std::printf("[ measure  ] bowl, order 4, %d lobes: fit error %.3f mean, %.3f p95, %.3f max (%.2f s)\n", k, rep.meanError, rep.p95Error, rep.maxError,
+                    rep.seconds);
+        EXPECT_LE(rep.meanError, previous + 1e-9) << k << " lobes";
+        EXPECT_LT(rep.meanError, 0.5);
+        previous = rep.meanError;
+        // The report's error is that of the lobes' SH, measured here on the luminance.
+        double meanError = 0.0;
+        int counted = 0;
+        std::vector<float> sh(16 * 3);
+        for (std::size_t v = 0; v < f.vertexCount(); ++v) {
+            if (f.normals[v] == glm::vec3(0.0f)) continue;
+            prt::lobeTransferSH(t, v, nullptr, sh);
+            double r2 = 0.0, n2 = 0.0;
+            for (int c = 0; c < 16; ++c) {
+                const auto lum = [&](const float* x) { return 0.2126 * double(x[3 * c]) + 0.7152 * double(x[3 * c + 1]) + 0.0722 * double(x[3 * c + 2]); };
+                const double want = lum(f.of(v)), got = lum(sh.data());
+                r2 += (got - want) * (got - want);
+                n2 += want * want;
+            }
+            meanError += std::sqrt(r2 / n2);
+            ++counted;
+        }
+        EXPECT_NEAR(meanError / counted, rep.meanError, 1e-4) << k << " lobes";
+    }
+    EXPECT_LT(previous, 0.1) << "four lobes hold a bowl's order-4 transfer to 10%";
+}
+
+// A rigid motion is a deformation too: every vertex's frame turned by R, under a lighting L,
+// shades as the rest pose under L turned by Rᵀ.
+// kRounding: float frames and basis evaluations at different directions: 1e-5 relative.
+TEST(PrtLobes, TurnedFramesShadeAsTheLightingTurnedBack) {
+    constexpr double kRounding = 1e-5;
+    const prt::TransferField f = test::sphereTransfer(4, prt::TransferKind::Unshadowed, glm::dvec3(0.7));
+    const prt::LobeTransfer t = prt::fitLobes(f, 2);
+    const glm::dmat3 R = sh::rotationAboutAxis(glm::normalize(glm::dvec3(0.4, -0.2, 0.9)), 1.3);
+    std::vector<glm::mat3> frames;
+    for (const glm::vec3& n : t.normals) frames.push_back(glm::mat3(R * Frame::fromZ(glm::normalize(glm::dvec3(n))).matrix()));
+    const std::vector<glm::vec3> l = someLighting(4);
+    std::vector<glm::vec3> turned(t.vertexCount()), rest(t.vertexCount());
+    prt::shadeLobes(t, frames, l, turned);
+    prt::shadeLobes(t, {}, prt::lightingInObjectFrame(l, R), rest);
+    for (std::size_t v = 0; v < turned.size(); ++v)
+        for (int c = 0; c < 3; ++c) ASSERT_NEAR(turned[v][c], rest[v][c], kRounding * std::max(1.0, std::abs(double(rest[v][c])))) << "vertex " << v;
+    EXPECT_THROW(prt::fitLobes(f, 0), InvalidArgument);
+    EXPECT_THROW(prt::fitLobes(f, prt::kMaxLobes + 1), InvalidArgument);
+    frames.pop_back();
+    EXPECT_THROW(prt::shadeLobes(t, frames, l, turned), InvalidArgument);
+}
