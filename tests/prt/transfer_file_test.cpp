@@ -92,6 +92,8 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
               std::string::npos);
     EXPECT_NE(with(firstTransfer, std::bit_cast<std::uint32_t>(std::numeric_limits<float>::quiet_NaN())).find("transfer: value 0: expected a finite number"),
               std::string::npos);
+    EXPECT_NE(with(firstTransfer, std::bit_cast<std::uint32_t>(2e6f)).find("transfer: value 0: expected a finite number of magnitude at most 1e6"),
+              std::string::npos) << "a finite value no precompute writes, whose shading would overflow (fuzz_prt)";
     EXPECT_NE(with(kHeader + 6 * 4 * f.vertexCount(), std::bit_cast<std::uint32_t>(2.0f)).find("albedo: vertex 0: expected values from 0 to 1"), std::string::npos);
     EXPECT_NE(with(kHeader + 3 * 4 * f.vertexCount(), std::bit_cast<std::uint32_t>(2.0f)).find("normals: vertex 0: expected a unit vector or zero"), std::string::npos);
 

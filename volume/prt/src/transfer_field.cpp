@@ -32,6 +32,12 @@ constexpr std::uint64_t kMaxVertices = 1ull << 28; // 268 M: far above any mesh 
 constexpr std::uint64_t kMaxTriangles = 1ull << 29;
 constexpr int kMaxFileBounces = 100000;
 
+// What a transfer value can be: one bounce adds at most ρ/π ∫ |Y_k| cos ≤ 1.4 (orders ≤ 8), and
+// a file holds at most 100,000 bounces: 1e6 bounds whatever the precompute writes, and keeps a
+// shading sum finite. Lobe coefficients, a least-squares fit with a ridge, get 1e9.
+constexpr float kMaxTransferValue = 1e6f, kMaxLobeCoefficient = 1e9f;
+bool inRange(float x, float bound) { return std::abs(x) <= bound; } // false for NaN
+
 std::size_t transferFloats(const TransferField& f) { return f.vertexCount() * std::size_t(f.coefficientCount()) * 3; }
 
 } // namespace
@@ -41,6 +47,10 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
     if (f.order < 1 || f.order > kMaxTransferOrder) throw InvalidArgument("serializeTransferFile: order: expected 1 to 8, got " + std::to_string(f.order));
     if (f.normals.size() != v || f.albedo.size() != v || f.transfer.size() != transferFloats(f))
         throw InvalidArgument("serializeTransferFile: the field's arrays disagree with its " + std::to_string(v) + " vertices");
+    for (const float t : f.transfer)
+        if (!inRange(t, kMaxTransferValue)) throw InvalidArgument("serializeTransferFile: a transfer value is not a finite number of magnitude at most 1e6");
+    for (const float g : f.lobes.coefficients)
+        if (!inRange(g, kMaxLobeCoefficient)) throw InvalidArgument("serializeTransferFile: a lobe coefficient is not a finite number of magnitude at most 1e9");
     for (const glm::uvec3& t : f.triangles)
         if (t.x >= v || t.y >= v || t.z >= v) throw InvalidArgument("serializeTransferFile: a triangle indexes past the " + std::to_string(v) + " vertices");
     const LobeTransfer& lobes = f.lobes;
@@ -145,7 +155,7 @@ TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::
         }
     r.floats(f.transfer, v * n * 3, "transfer");
     for (std::size_t i = 0; i < f.transfer.size(); ++i)
-        if (!std::isfinite(f.transfer[i])) r.fail("transfer: value " + std::to_string(i) + ": expected a finite number");
+        if (!inRange(f.transfer[i], kMaxTransferValue)) r.fail("transfer: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e6");
     if (lobeCount > 0) {
         (void)r.get<std::uint32_t>("lobes");
         LobeTransfer& lobes = f.lobes;
@@ -163,7 +173,8 @@ TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::
         }
         r.floats(lobes.coefficients, v * lobeCount * std::size_t(f.order) * 3, "lobes: coefficients");
         for (std::size_t i = 0; i < lobes.coefficients.size(); ++i)
-            if (!std::isfinite(lobes.coefficients[i])) r.fail("lobes: coefficients: value " + std::to_string(i) + ": expected a finite number");
+            if (!inRange(lobes.coefficients[i], kMaxLobeCoefficient))
+                r.fail("lobes: coefficients: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e9");
     }
     return f;
 }
