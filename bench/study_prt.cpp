@@ -16,9 +16,12 @@
 //        [--threads T] [--dump FILE.csv]
 // (prints a Markdown table: method × order × transfer kind → mean and p95 error, precompute
 // seconds, runtime milliseconds a frame for every vertex (lighting and shading, medians of 21),
-// bytes per vertex of the .nprt file)
+// bytes per vertex of the .nprt file; then LDPRT, the interreflected transfer fitted with 1, 2
+// and 4 zonal lobes, shaded at rest: its fit error, error, fit seconds, shading and bytes, the
+// lobes' alone)
 #include <nimbus/core/random.h>
 #include <nimbus/lattice/runtime_light.h>
+#include <nimbus/prt/lobe_fit.h>
 #include <nimbus/prt/probe_lighting.h>
 #include <nimbus/prt/transfer.h>
 #include <nimbus/reference/path_tracer.h>
@@ -330,6 +333,32 @@ int main(int argc, char** argv) {
                 dump.push_back(value);
                 dumpNames.push_back(std::string(prt::transferKindName(r.kind)) + "_" + std::to_string(r.order) + (points == 0 ? "_engine" : "_" + std::to_string(points)));
             }
+        // LDPRT: the interreflected transfer as K zonal lobes, shaded at rest (as a deformable
+        // object's undeformed pose), with the lighting as the PRT rows, and as the engine rows.
+        for (const Run& r : runs) {
+            if (r.kind != prt::TransferKind::Interreflected) continue;
+            for (const int k : {1, 2, 4}) {
+                prt::LobeFitReport fit;
+                const prt::LobeTransfer lobes = prt::fitLobes(r.field, k, &fit);
+                for (const bool engine : {false, true}) {
+                    if (engine && probes.runtimeLights().empty()) continue;
+                    prt::ProbeLightingOptions lo1;
+                    if (engine) lo1.sample.layer = runtime::Layer::Baked;
+                    const prt::ObjectLighting lighting = prt::lightObject(probes, r.field, pose, lo1);
+                    std::vector<glm::vec3> out(r.field.vertexCount());
+                    const double shadeMs = medianMs(5, [&] { prt::shadeLobes(lobes, {}, lighting.sh.front(), out); });
+                    std::vector<double> value;
+                    for (std::size_t i = 0; i < chosen.size(); ++i) value.push_back(luminance(glm::dvec3(out[chosen[i]])) + (engine ? engineDirect[i] : 0.0));
+                    const Errors e = errorsOf(value, reference, contact);
+                    const double bytes = 4.0 * 9 + 12.0 * k * (1 + r.order);
+                    std::printf("| LDPRT, %d lobes (fit error %.1f%% mean)%s | %d | interreflected | 1 | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.2f + %.2f | — | %.3f | %.0f |\n", k,
+                                100 * fit.meanError, engine ? " + the lights with ray-traced shadows" : "", r.order, 100 * e.mean, 100 * e.p95, 100 * e.freeMean,
+                                100 * e.freeP95, r.field.seconds, fit.seconds, shadeMs, bytes);
+                    dump.push_back(value);
+                    dumpNames.push_back("ldprt_" + std::to_string(r.order) + "_" + std::to_string(k) + (engine ? "_engine" : ""));
+                }
+            }
+        }
         if (!dumpPath.empty()) {
             FILE* out = std::fopen(dumpPath.c_str(), "w");
             if (!out) throw std::runtime_error("cannot write " + dumpPath);
