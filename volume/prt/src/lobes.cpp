@@ -22,7 +22,7 @@ double bandScale(int l) { return std::sqrt(4.0 * kPi / (2.0 * l + 1.0)); }
 
 void lobeTransferSH(const LobeTransfer& t, std::size_t v, const glm::mat3* frame, std::span<float> out) {
     const int order = t.order, n = order * order, K = t.lobes;
-    if (out.size() < std::size_t(n) * 3) throw InvalidArgument("lobeTransferSH: out: expected room for order² RGB values");
+    if (out.size() < std::size_t(n) * 3) NIMBUS_THROW(InvalidArgument("lobeTransferSH: out: expected room for order² RGB values"));
     std::fill(out.begin(), out.begin() + std::ptrdiff_t(n * 3), 0.0f);
     const glm::dvec3 normal(t.normals[v]);
     if (glm::length(normal) == 0.0) return;
@@ -41,9 +41,9 @@ void lobeTransferSH(const LobeTransfer& t, std::size_t v, const glm::mat3* frame
 void shadeLobes(const LobeTransfer& t, std::span<const glm::mat3> frames, std::span<const glm::vec3> lighting, std::span<glm::vec3> out) {
     const int order = t.order, n = order * order, K = t.lobes;
     const std::size_t V = t.vertexCount();
-    if (lighting.size() < std::size_t(n)) throw InvalidArgument("prt::shadeLobes: lighting: expected at least " + std::to_string(n) + " coefficients");
-    if (!frames.empty() && frames.size() != V) throw InvalidArgument("prt::shadeLobes: frames: expected one a vertex or none");
-    if (out.size() < V) throw InvalidArgument("prt::shadeLobes: out: expected room for " + std::to_string(V) + " vertices");
+    if (lighting.size() < std::size_t(n)) NIMBUS_THROW(InvalidArgument("prt::shadeLobes: lighting: expected at least " + std::to_string(n) + " coefficients"));
+    if (!frames.empty() && frames.size() != V) NIMBUS_THROW(InvalidArgument("prt::shadeLobes: frames: expected one a vertex or none"));
+    if (out.size() < V) NIMBUS_THROW(InvalidArgument("prt::shadeLobes: out: expected room for " + std::to_string(V) + " vertices"));
     float scale[kMaxTransferOrder];
     for (int l = 0; l < order; ++l) scale[l] = float(bandScale(l));
     // The basis at each lobe's turned axis: hard-coded float polynomials to order 5 (within

@@ -18,9 +18,9 @@ namespace nimbus::prt {
 void probeRadianceSH(const runtime::ProbeVolume& probes, const glm::vec3& p, int order, const runtime::SampleOptions& options,
                      std::span<glm::vec3> out) {
     if (order < 1 || order > kMaxTransferOrder)
-        throw InvalidArgument("probeRadianceSH: order: expected 1 to " + std::to_string(kMaxTransferOrder) + ", got " + std::to_string(order));
+        NIMBUS_THROW(InvalidArgument("probeRadianceSH: order: expected 1 to " + std::to_string(kMaxTransferOrder) + ", got " + std::to_string(order)));
     const std::size_t n = std::size_t(order * order);
-    if (out.size() < n) throw InvalidArgument("probeRadianceSH: out: expected room for " + std::to_string(n) + " coefficients");
+    if (out.size() < n) NIMBUS_THROW(InvalidArgument("probeRadianceSH: out: expected room for " + std::to_string(n) + " coefficients"));
     std::fill(out.begin(), out.begin() + std::ptrdiff_t(n), glm::vec3(0.0f));
     runtime::SampleOptions baked = options;
     baked.layer = runtime::Layer::Baked;
@@ -46,15 +46,15 @@ void probeRadianceSH(const runtime::ProbeVolume& probes, const glm::vec3& p, int
 namespace {
 
 void checkPose(const ObjectPose& pose) {
-    if (!(pose.scale > 0.0) || !std::isfinite(pose.scale)) throw InvalidArgument("lightObject: pose: scale: expected a finite number > 0");
+    if (!(pose.scale > 0.0) || !std::isfinite(pose.scale)) NIMBUS_THROW(InvalidArgument("lightObject: pose: scale: expected a finite number > 0"));
     const glm::dmat3& r = pose.rotation;
     const glm::dmat3 e = glm::transpose(r) * r;
     double off = 0.0;
     for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) off = std::max(off, std::abs(e[i][j] - (i == j ? 1.0 : 0.0)));
-    if (!(off < 1e-4) || !(glm::determinant(r) > 0.0)) throw InvalidArgument("lightObject: pose: rotation: expected a proper rotation (orthonormal, determinant +1)");
+    if (!(off < 1e-4) || !(glm::determinant(r) > 0.0)) NIMBUS_THROW(InvalidArgument("lightObject: pose: rotation: expected a proper rotation (orthonormal, determinant +1)"));
     for (int k = 0; k < 3; ++k)
-        if (!std::isfinite(pose.translation[k])) throw InvalidArgument("lightObject: pose: translation: expected finite numbers");
+        if (!std::isfinite(pose.translation[k])) NIMBUS_THROW(InvalidArgument("lightObject: pose: translation: expected finite numbers"));
 }
 
 } // namespace
@@ -64,7 +64,7 @@ namespace {
 ObjectLighting lightBox(const runtime::ProbeVolume& probes, int order, const glm::vec3& boxLo, const glm::vec3& boxHi, const ObjectPose& pose,
                         const ProbeLightingOptions& o) {
     if (o.samplePoints != 1 && o.samplePoints != 8)
-        throw InvalidArgument("lightObject: sample points: expected 1 or 8, got " + std::to_string(o.samplePoints));
+        NIMBUS_THROW(InvalidArgument("lightObject: sample points: expected 1 or 8, got " + std::to_string(o.samplePoints)));
     checkPose(pose);
     ObjectLighting L;
     L.order = order;
@@ -127,7 +127,7 @@ void shadeBlocksBlended(const float* data, std::size_t blocks, std::size_t n, co
 } // namespace
 
 ObjectLighting lightObject(const runtime::ProbeVolume& probes, const TransferField& field, const ObjectPose& pose, const ProbeLightingOptions& o) {
-    if (field.vertexCount() == 0) throw InvalidArgument("lightObject: the transfer field has no vertex");
+    if (field.vertexCount() == 0) NIMBUS_THROW(InvalidArgument("lightObject: the transfer field has no vertex"));
     glm::vec3 lo = field.positions.front(), hi = lo;
     for (const glm::vec3& p : field.positions) {
         lo = glm::min(lo, p);
@@ -137,15 +137,15 @@ ObjectLighting lightObject(const runtime::ProbeVolume& probes, const TransferFie
 }
 
 ObjectLighting lightObject(const runtime::ProbeVolume& probes, const PackedTransfer& packed, const ObjectPose& pose, const ProbeLightingOptions& o) {
-    if (packed.vertices == 0) throw InvalidArgument("lightObject: the transfer field has no vertex");
+    if (packed.vertices == 0) NIMBUS_THROW(InvalidArgument("lightObject: the transfer field has no vertex"));
     return lightBox(probes, packed.order, packed.boxLo, packed.boxHi, pose, o);
 }
 
 void shade(const PackedTransfer& p, const ObjectLighting& L, std::span<glm::vec3> out) {
     const std::size_t n = std::size_t(p.coefficientCount()), v = p.vertices;
-    if (L.order != p.order || L.sh.empty()) throw InvalidArgument("prt::shade: the lighting is not of this field's order");
+    if (L.order != p.order || L.sh.empty()) NIMBUS_THROW(InvalidArgument("prt::shade: the lighting is not of this field's order"));
     if (L.sh.size() == 1) return shade(p, L.sh.front(), out);
-    if (out.size() < v) throw InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices");
+    if (out.size() < v) NIMBUS_THROW(InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices"));
     if (v == 0) return;
     const std::size_t blocks = (v + kShadeBlock - 1) / kShadeBlock;
     // Each lane's eight weights, block by block (zero in the padding).
@@ -171,9 +171,9 @@ void shade(const PackedTransfer& p, const ObjectLighting& L, std::span<glm::vec3
 
 void shade(const TransferField& f, const ObjectLighting& L, std::span<glm::vec3> out) {
     const std::size_t n = std::size_t(f.coefficientCount()), v = f.vertexCount();
-    if (L.order != f.order || L.sh.empty()) throw InvalidArgument("prt::shade: the lighting is not of this field's order");
+    if (L.order != f.order || L.sh.empty()) NIMBUS_THROW(InvalidArgument("prt::shade: the lighting is not of this field's order"));
     if (L.sh.size() == 1) return shade(f, L.sh.front(), out);
-    if (out.size() < v) throw InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices");
+    if (out.size() < v) NIMBUS_THROW(InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices"));
     const glm::vec3 extent = L.boxHi - L.boxLo;
     for (std::size_t i = 0; i < v; ++i) {
         const glm::vec3 t = boxPlace(f.positions[i], L.boxLo, extent);

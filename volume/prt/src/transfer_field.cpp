@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 namespace nimbus::prt {
@@ -44,20 +45,20 @@ std::size_t transferFloats(const TransferField& f) { return f.vertexCount() * st
 
 std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
     const std::size_t v = f.vertexCount();
-    if (f.order < 1 || f.order > kMaxTransferOrder) throw InvalidArgument("serializeTransferFile: order: expected 1 to 8, got " + std::to_string(f.order));
+    if (f.order < 1 || f.order > kMaxTransferOrder) NIMBUS_THROW(InvalidArgument("serializeTransferFile: order: expected 1 to 8, got " + std::to_string(f.order)));
     if (f.normals.size() != v || f.albedo.size() != v || f.transfer.size() != transferFloats(f))
-        throw InvalidArgument("serializeTransferFile: the field's arrays disagree with its " + std::to_string(v) + " vertices");
+        NIMBUS_THROW(InvalidArgument("serializeTransferFile: the field's arrays disagree with its " + std::to_string(v) + " vertices"));
     for (const float t : f.transfer)
-        if (!inRange(t, kMaxTransferValue)) throw InvalidArgument("serializeTransferFile: a transfer value is not a finite number of magnitude at most 1e6");
+        if (!inRange(t, kMaxTransferValue)) NIMBUS_THROW(InvalidArgument("serializeTransferFile: a transfer value is not a finite number of magnitude at most 1e6"));
     for (const float g : f.lobes.coefficients)
-        if (!inRange(g, kMaxLobeCoefficient)) throw InvalidArgument("serializeTransferFile: a lobe coefficient is not a finite number of magnitude at most 1e9");
+        if (!inRange(g, kMaxLobeCoefficient)) NIMBUS_THROW(InvalidArgument("serializeTransferFile: a lobe coefficient is not a finite number of magnitude at most 1e9"));
     for (const glm::uvec3& t : f.triangles)
-        if (t.x >= v || t.y >= v || t.z >= v) throw InvalidArgument("serializeTransferFile: a triangle indexes past the " + std::to_string(v) + " vertices");
+        if (t.x >= v || t.y >= v || t.z >= v) NIMBUS_THROW(InvalidArgument("serializeTransferFile: a triangle indexes past the " + std::to_string(v) + " vertices"));
     const LobeTransfer& lobes = f.lobes;
     const std::size_t lobeCount = std::size_t(std::max(lobes.lobes, 0));
     if (lobeCount > 0 && (lobes.lobes > kMaxLobes || lobes.order != f.order || lobes.axes.size() != v * lobeCount ||
                           lobes.coefficients.size() != v * lobeCount * std::size_t(f.order) * 3))
-        throw InvalidArgument("serializeTransferFile: the field's lobes disagree with its " + std::to_string(v) + " vertices at order " + std::to_string(f.order));
+        NIMBUS_THROW(InvalidArgument("serializeTransferFile: the field's lobes disagree with its " + std::to_string(v) + " vertices at order " + std::to_string(f.order)));
     ByteWriter w(std::string_view(kMagic, 8));
     w.put(kVersion);
     w.put(kHeaderBytes);
@@ -84,78 +85,88 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
     return w.take();
 }
 
-TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::string& name) {
-    ByteReader r(bytes, name);
-    r.requireMagic(std::string_view(kMagic, 8), "a nimbus PRT transfer file, .nprt");
+namespace {
+
+// The reader behind parseTransferFile and tryParseTransferFile: false at the first check that
+// fails, its message kept in `r` (builds without exceptions).
+bool parseInto(CheckedReader& r, TransferField& f) {
+    const std::span<const std::uint8_t> bytes = r.bytes();
+    if (!r.need(8, "header")) return false;
+    if (std::memcmp(bytes.data(), kMagic, 8) != 0) return r.fail("magic: expected NIMBUSPT (a nimbus PRT transfer file, .nprt)");
+    r.seek(8);
     const std::uint32_t version = r.get<std::uint32_t>("header");
-    if (version != 1 && version != kVersion) r.fail("header: version: expected 1 or 2, got " + std::to_string(version));
+    if (version != 1 && version != kVersion) return r.fail("header: version: expected 1 or 2, got " + std::to_string(version));
     const std::uint32_t header = r.get<std::uint32_t>("header"), headerBytes = version == 1 ? kHeaderBytesV1 : kHeaderBytes;
     if (header != headerBytes)
-        r.fail("header: size: expected " + std::to_string(headerBytes) + " for version " + std::to_string(version) + ", got " + std::to_string(header));
-    TransferField f;
+        return r.fail("header: size: expected " + std::to_string(headerBytes) + " for version " + std::to_string(version) + ", got " + std::to_string(header));
     const std::uint32_t order = r.get<std::uint32_t>("header");
-    if (order < 1 || order > std::uint32_t(kMaxTransferOrder)) r.fail("header: order: expected 1 to 8, got " + std::to_string(order));
+    if (order < 1 || order > std::uint32_t(kMaxTransferOrder)) return r.fail("header: order: expected 1 to 8, got " + std::to_string(order));
     f.order = int(order);
     const std::uint32_t kind = r.get<std::uint32_t>("header");
     if (kind > std::uint32_t(TransferKind::Interreflected))
-        r.fail("header: kind: expected 0 (unshadowed), 1 (shadowed) or 2 (interreflected), got " + std::to_string(kind));
+        return r.fail("header: kind: expected 0 (unshadowed), 1 (shadowed) or 2 (interreflected), got " + std::to_string(kind));
     f.kind = TransferKind(kind);
     const std::uint64_t vertices = r.get<std::uint64_t>("header");
-    if (vertices > kMaxVertices) r.fail("header: vertices: expected at most " + std::to_string(kMaxVertices) + ", got " + std::to_string(vertices));
+    if (vertices > kMaxVertices) return r.fail("header: vertices: expected at most " + std::to_string(kMaxVertices) + ", got " + std::to_string(vertices));
     const std::uint32_t bounces = r.get<std::uint32_t>("header");
-    if (bounces > std::uint32_t(kMaxFileBounces)) r.fail("header: bounces: expected at most 100000, got " + std::to_string(bounces));
+    if (bounces > std::uint32_t(kMaxFileBounces)) return r.fail("header: bounces: expected at most 100000, got " + std::to_string(bounces));
     f.bounces = int(bounces);
     const std::uint32_t flags = r.get<std::uint32_t>("header");
     const std::uint32_t known = version == 1 ? kFlagConverged : kFlagConverged | kFlagLobes;
-    if (flags & ~known) r.fail("header: flags: unknown bits " + std::to_string(flags & ~known));
+    if (flags & ~known) return r.fail("header: flags: unknown bits " + std::to_string(flags & ~known));
     f.converged = flags & kFlagConverged;
     f.lastChange = r.get<double>("header");
-    if (!(f.lastChange >= 0.0) || !std::isfinite(f.lastChange)) r.fail("header: last change: expected a finite number >= 0");
+    if (!(f.lastChange >= 0.0) || !std::isfinite(f.lastChange)) return r.fail("header: last change: expected a finite number >= 0");
     const std::uint64_t triangles = version == 1 ? 0 : r.get<std::uint64_t>("header");
-    if (triangles > kMaxTriangles) r.fail("header: triangles: expected at most " + std::to_string(kMaxTriangles) + ", got " + std::to_string(triangles));
+    if (triangles > kMaxTriangles) return r.fail("header: triangles: expected at most " + std::to_string(kMaxTriangles) + ", got " + std::to_string(triangles));
     const std::size_t v = std::size_t(vertices), n = std::size_t(f.coefficientCount()), t = std::size_t(triangles);
     // With lobes, their count sits right after the transfer; the size check needs it first.
     const std::size_t base = headerBytes + v * 4 * (9 + 3 * n) + 12 * t;
     std::size_t lobeCount = 0;
     if (flags & kFlagLobes) {
-        if (bytes.size() < base + 4 + 8) r.fail("size: expected at least " + std::to_string(base + 12) + " bytes with lobes, got " + std::to_string(bytes.size()));
+        if (bytes.size() < base + 4 + 8) return r.fail("size: expected at least " + std::to_string(base + 12) + " bytes with lobes, got " + std::to_string(bytes.size()));
         std::uint32_t count = 0;
         for (int b = 0; b < 4; ++b) count |= std::uint32_t(bytes[base + std::size_t(b)]) << (8 * b); // little-endian
-        if (count < 1 || count > std::uint32_t(kMaxLobes)) r.fail("lobes: count: expected 1 to " + std::to_string(kMaxLobes) + ", got " + std::to_string(count));
+        if (count < 1 || count > std::uint32_t(kMaxLobes)) return r.fail("lobes: count: expected 1 to " + std::to_string(kMaxLobes) + ", got " + std::to_string(count));
         lobeCount = count;
     }
     const std::size_t lobeBytes = lobeCount > 0 ? 4 + v * lobeCount * 12 + v * lobeCount * std::size_t(f.order) * 12 : 0;
-    r.requireSizeAndChecksum(base + lobeBytes + 8, std::to_string(v) + " vertices and " + std::to_string(t) + " triangles at order " +
-                                                       std::to_string(f.order) + (lobeCount > 0 ? " with " + std::to_string(lobeCount) + " lobes" : ""));
+    if (!r) return false;
+    const std::size_t want = base + lobeBytes + 8;
+    if (bytes.size() != want)
+        return r.fail("size: expected " + std::to_string(want) + " bytes for " + std::to_string(v) + " vertices and " + std::to_string(t) +
+                      " triangles at order " + std::to_string(f.order) + (lobeCount > 0 ? " with " + std::to_string(lobeCount) + " lobes" : "") +
+                      ", got " + std::to_string(bytes.size()));
+    if (!r.checksumMatches()) return r.fail("checksum: mismatch (the file is corrupted or truncated)");
     std::vector<float> values;
     const char* sections[3] = {"positions", "normals", "albedo"};
     std::vector<glm::vec3>* arrays[3] = {&f.positions, &f.normals, &f.albedo};
     for (int a = 0; a < 3; ++a) {
-        r.floats(values, 3 * v, sections[a]);
+        if (!r.floats(values, 3 * v, sections[a])) return false;
         arrays[a]->resize(v);
         for (std::size_t i = 0; i < v; ++i) {
             const glm::vec3 p(values[3 * i], values[3 * i + 1], values[3 * i + 2]);
             if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-                r.fail(std::string(sections[a]) + ": vertex " + std::to_string(i) + ": expected finite numbers");
+                return r.fail(std::string(sections[a]) + ": vertex " + std::to_string(i) + ": expected finite numbers");
             (*arrays[a])[i] = p;
         }
     }
     for (std::size_t i = 0; i < v; ++i) {
         const double len = glm::length(glm::dvec3(f.normals[i]));
-        if (len != 0.0 && std::abs(len - 1.0) > 1e-3) r.fail("normals: vertex " + std::to_string(i) + ": expected a unit vector or zero, length " + formatNumber(len));
+        if (len != 0.0 && std::abs(len - 1.0) > 1e-3) return r.fail("normals: vertex " + std::to_string(i) + ": expected a unit vector or zero, length " + formatNumber(len));
         for (int c = 0; c < 3; ++c)
-            if (!(f.albedo[i][c] >= 0.0f && f.albedo[i][c] <= 1.0f)) r.fail("albedo: vertex " + std::to_string(i) + ": expected values from 0 to 1");
+            if (!(f.albedo[i][c] >= 0.0f && f.albedo[i][c] <= 1.0f)) return r.fail("albedo: vertex " + std::to_string(i) + ": expected values from 0 to 1");
     }
     f.triangles.resize(t);
     for (std::size_t i = 0; i < t; ++i)
         for (int k = 0; k < 3; ++k) {
             const std::uint32_t index = r.get<std::uint32_t>("triangles");
-            if (index >= v) r.fail("triangles: triangle " + std::to_string(i) + ": vertex " + std::to_string(index) + ": expected less than " + std::to_string(v));
+            if (index >= v) return r.fail("triangles: triangle " + std::to_string(i) + ": vertex " + std::to_string(index) + ": expected less than " + std::to_string(v));
             f.triangles[i][k] = index;
         }
-    r.floats(f.transfer, v * n * 3, "transfer");
+    if (!r.floats(f.transfer, v * n * 3, "transfer")) return false;
     for (std::size_t i = 0; i < f.transfer.size(); ++i)
-        if (!inRange(f.transfer[i], kMaxTransferValue)) r.fail("transfer: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e6");
+        if (!inRange(f.transfer[i], kMaxTransferValue)) return r.fail("transfer: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e6");
     if (lobeCount > 0) {
         (void)r.get<std::uint32_t>("lobes");
         LobeTransfer& lobes = f.lobes;
@@ -163,26 +174,45 @@ TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::
         lobes.lobes = int(lobeCount);
         lobes.normals = f.normals;
         std::vector<float> axes;
-        r.floats(axes, 3 * v * lobeCount, "lobes: axes");
+        if (!r.floats(axes, 3 * v * lobeCount, "lobes: axes")) return false;
         lobes.axes.resize(v * lobeCount);
         for (std::size_t i = 0; i < v * lobeCount; ++i) {
             const glm::vec3 a(axes[3 * i], axes[3 * i + 1], axes[3 * i + 2]);
             const double len = glm::length(glm::dvec3(a));
-            if (!(std::abs(len - 1.0) <= 1e-3)) r.fail("lobes: axes: axis " + std::to_string(i) + ": expected a unit vector");
+            if (!(std::abs(len - 1.0) <= 1e-3)) return r.fail("lobes: axes: axis " + std::to_string(i) + ": expected a unit vector");
             lobes.axes[i] = a;
         }
-        r.floats(lobes.coefficients, v * lobeCount * std::size_t(f.order) * 3, "lobes: coefficients");
+        if (!r.floats(lobes.coefficients, v * lobeCount * std::size_t(f.order) * 3, "lobes: coefficients")) return false;
         for (std::size_t i = 0; i < lobes.coefficients.size(); ++i)
             if (!inRange(lobes.coefficients[i], kMaxLobeCoefficient))
-                r.fail("lobes: coefficients: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e9");
+                return r.fail("lobes: coefficients: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e9");
     }
-    return f;
+    return r.ok();
+}
+
+} // namespace
+
+TransferParseResult tryParseTransferFile(std::span<const std::uint8_t> bytes, const std::string& name) {
+    CheckedReader r(bytes, name);
+    TransferParseResult result;
+    TransferField f;
+    if (parseInto(r, f))
+        result.field = std::move(f);
+    else
+        result.error = r.error();
+    return result;
+}
+
+TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::string& name) {
+    TransferParseResult parsed = tryParseTransferFile(bytes, name);
+    if (!parsed) NIMBUS_THROW(FileError(parsed.error));
+    return std::move(*parsed.field);
 }
 
 std::vector<glm::vec3> lightingInObjectFrame(std::span<const glm::vec3> world, const glm::dmat3& objectToWorld) {
     const int order = int(std::lround(std::sqrt(double(world.size()))));
     if (order < 1 || std::size_t(order * order) != world.size())
-        throw InvalidArgument("lightingInObjectFrame: world: expected order² coefficients, got " + std::to_string(world.size()));
+        NIMBUS_THROW(InvalidArgument("lightingInObjectFrame: world: expected order² coefficients, got " + std::to_string(world.size())));
     const glm::dmat3 worldToObject = glm::transpose(objectToWorld);
     const sh::ZyzRotator rotator(order);
     std::vector<double> in(world.size()), out(world.size());
@@ -197,7 +227,7 @@ std::vector<glm::vec3> lightingInObjectFrame(std::span<const glm::vec3> world, c
 
 PackedTransfer packTransfer(const TransferField& f) {
     const std::size_t n = std::size_t(f.coefficientCount()), v = f.vertexCount();
-    if (f.transfer.size() != v * n * 3) throw InvalidArgument("packTransfer: the field's transfer disagrees with its " + std::to_string(v) + " vertices");
+    if (f.transfer.size() != v * n * 3) NIMBUS_THROW(InvalidArgument("packTransfer: the field's transfer disagrees with its " + std::to_string(v) + " vertices"));
     PackedTransfer p;
     p.order = f.order;
     p.vertices = v;
@@ -247,8 +277,8 @@ void shadeBlocks(const float* data, std::size_t blocks, std::size_t n, const flo
 
 void shade(const PackedTransfer& p, std::span<const glm::vec3> lighting, std::span<glm::vec3> out) {
     const std::size_t n = std::size_t(p.coefficientCount()), v = p.vertices;
-    if (lighting.size() < n) throw InvalidArgument("prt::shade: lighting: expected at least " + std::to_string(n) + " coefficients, got " + std::to_string(lighting.size()));
-    if (out.size() < v) throw InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices");
+    if (lighting.size() < n) NIMBUS_THROW(InvalidArgument("prt::shade: lighting: expected at least " + std::to_string(n) + " coefficients, got " + std::to_string(lighting.size())));
+    if (out.size() < v) NIMBUS_THROW(InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices"));
     if (v == 0) return;
     const std::size_t whole = v / kShadeBlock;
     static_assert(sizeof(glm::vec3) == 3 * sizeof(float), "glm::vec3 is three packed floats");
@@ -265,8 +295,8 @@ void shade(const PackedTransfer& p, std::span<const glm::vec3> lighting, std::sp
 
 void shade(const TransferField& f, std::span<const glm::vec3> lighting, std::span<glm::vec3> out) {
     const std::size_t n = std::size_t(f.coefficientCount()), v = f.vertexCount();
-    if (lighting.size() < n) throw InvalidArgument("prt::shade: lighting: expected at least " + std::to_string(n) + " coefficients, got " + std::to_string(lighting.size()));
-    if (out.size() < v) throw InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices");
+    if (lighting.size() < n) NIMBUS_THROW(InvalidArgument("prt::shade: lighting: expected at least " + std::to_string(n) + " coefficients, got " + std::to_string(lighting.size())));
+    if (out.size() < v) NIMBUS_THROW(InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices"));
     for (std::size_t i = 0; i < v; ++i) {
         const float* t = f.transfer.data() + i * n * 3;
         glm::vec3 e(0.0f);

@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -81,6 +82,14 @@ PackedTransfer packTransfer(const TransferField& field);
 /// and the section for anything it would not have written.
 std::vector<std::uint8_t> serializeTransferFile(const TransferField& field);
 TransferField parseTransferFile(std::span<const std::uint8_t> bytes, const std::string& name);
+/// What the exception-free reader returns: the field, or the message parseTransferFile throws.
+struct TransferParseResult {
+    std::optional<TransferField> field;
+    std::string error;
+    explicit operator bool() const { return field.has_value(); }
+};
+/// parseTransferFile without throwing (it is this, then a throw): builds with -fno-exceptions.
+TransferParseResult tryParseTransferFile(std::span<const std::uint8_t> bytes, const std::string& name);
 
 /// The lighting's SH in the object's frame: `world` (order² RGB coefficients, radiance in the
 /// world frame) rotated by the inverse of `objectToWorld` (a proper rotation), so that
