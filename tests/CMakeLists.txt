@@ -2,7 +2,8 @@
 # smoke tests, CLI tests and outside consumers of the installed package. All run under ctest.
 # A module's tests are built when the module is (cmake/NimbusDependencies.cmake); the
 # runtime-only build (NIMBUS_RUNTIME_ONLY) runs the probe-file fuzz corpus, the runtime
-# consumer and the kernel test, with GoogleTest built from its sources (below).
+# consumer, the kernel test and the PRT runtime's test, with GoogleTest built from its sources
+# (below).
 set(NIMBUS_TEST_SUPPORT_DIR ${CMAKE_CURRENT_SOURCE_DIR}/support)
 
 if(NOT NIMBUS_RUNTIME_ONLY)
@@ -88,6 +89,13 @@ if(NIMBUS_RUNTIME_ONLY)
     nimbus_target_warnings(test_runtime_kernel)
     add_test(NAME runtime.kernel COMMAND test_runtime_kernel)
     set_tests_properties(runtime.kernel PROPERTIES TIMEOUT 600)
+    # PRT objects' runtime (nimbus::prt_runtime) as engines build it.
+    add_executable(test_prt_runtime prt/prt_runtime_test.cpp)
+    target_link_libraries(test_prt_runtime PRIVATE nimbus::prt_runtime gtest_main)
+    target_include_directories(test_prt_runtime PRIVATE ${NIMBUS_TEST_SUPPORT_DIR})
+    nimbus_target_warnings(test_prt_runtime)
+    add_test(NAME prt.runtime COMMAND test_prt_runtime)
+    set_tests_properties(prt.runtime PROPERTIES TIMEOUT 600)
     # The batch kernel against the scalar path (bench/runtime_ratio.cpp): not a test, a figure.
     add_executable(runtime_ratio ${PROJECT_SOURCE_DIR}/bench/runtime_ratio.cpp)
     target_link_libraries(runtime_ratio PRIVATE nimbus::runtime)

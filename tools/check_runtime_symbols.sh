@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Checks that the runtime library engines link calls no POSIX function (issue 17): the
-# undefined symbols of libnimbus_runtime.a and of the libraries it links (lattice, sh; core is
-# header-only) must hold none of the POSIX-only C functions below. ISO C and C++ library
+# undefined symbols of libnimbus_runtime.a, of the libraries it links (lattice, sh; core is
+# header-only) and of libnimbus_prt_runtime.a (PRT objects) must hold none of the POSIX-only
+# C functions below. ISO C and C++ library
 # functions are fine, and so are the pthread_* calls libstdc++'s own headers make (std::mutex,
 # std::call_once): those are the standard library's, ported with it.
 # With --no-exceptions (a build with -fno-exceptions -fno-rtti), it also checks that nimbus's
@@ -18,7 +19,7 @@ posix='open open64 openat close read write pread pwrite lseek lseek64 fsync fdat
        isatty dup dup2 pipe poll select usleep nanosleep sleep sigaction signal raise dlopen dlsym
        posix_memalign gettimeofday clock_gettime'
 status=0
-for lib in runtime lattice sh; do
+for lib in runtime lattice sh prt_runtime; do
   a="$build/lib/libnimbus_${lib}.a"
   if [ ! -f "$a" ]; then echo "check_runtime_symbols: $a not found (a static build of nimbus)" >&2; exit 2; fi
   undefined=$(nm -u --format=just-symbols "$a" 2>/dev/null | sort -u)
@@ -42,7 +43,7 @@ for lib in runtime lattice sh; do
   fi
 done
 if [ $status -eq 0 ]; then
-  echo "check_runtime_symbols: libnimbus_{runtime,lattice,sh}.a call no POSIX function"
+  echo "check_runtime_symbols: libnimbus_{runtime,lattice,sh,prt_runtime}.a call no POSIX function"
   [ "$noexcept" = --no-exceptions ] && echo "check_runtime_symbols: and throw, catch and describe no type"
 fi
 exit $status

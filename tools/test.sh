@@ -79,5 +79,5 @@ cmake -S . -B build-aarch64 -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME
 cmake --build build-aarch64 -j "$jobs"
 ctest --test-dir build-aarch64 --output-on-failure -j "$jobs"
 
-echo "== libFuzzer: the .nprobe, scene, field, image and cloud-medium loaders (build-fuzz*/, 60 s)"
+echo "== libFuzzer: the .nprobe, scene, field, image, cloud-medium and .nprt loaders (build-fuzz*/, 60 s)"
 FUZZ_SECONDS=60 bash tools/fuzz.sh

@@ -4,5 +4,7 @@ if(NIMBUS_HAVE_CLOUD)
 endif()
 if(NIMBUS_HAVE_SCENE)
   add_subdirectory(fields)
-  add_subdirectory(prt)
 endif()
+# PRT objects: the precompute needs the scene (Embree); prt_runtime, what engines link, is
+# built in every configuration, the runtime-only one included.
+add_subdirectory(prt)

@@ -4,6 +4,9 @@
 nimbus_add_module(prt_runtime
   SOURCES src/transfer_field.cpp src/probe_lighting.cpp src/lobes.cpp
   PUBLIC_DEPS nimbus::runtime nimbus::sh nimbus::core glm::glm)
+if(NOT NIMBUS_HAVE_SCENE)
+  return()
+endif()
 # nimbus::prt — precomputed radiance transfer for rigid dynamic objects (Sloan 2002):
 # per-vertex transfer vectors, unshadowed, shadowed and interreflected, ray-cast with Embree.
 nimbus_add_module(prt
