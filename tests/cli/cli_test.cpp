@@ -904,6 +904,42 @@ TEST_F(Cli, ViewScreenshotsAndTheObjectsShading) {
     EXPECT_LT(e, kRmse);
 }
 
+// The viewer with a PRT object (--prt): in the furnace (radiance 2 everywhere) a pit's
+// unshadowed transfer shades it to ρ·2 on average, its shadowed one darker (the pit's walls
+// hide part of the furnace from its floor); the JSON names the shading shown; --prt without
+// --probes, and files of two different meshes, are refused by name.
+// kFurnace: as PrtRenderLightsAnObjectByTheProbes, 0.5% of 2.
+TEST_F(Cli, ViewShowsAPrtObject) {
+    constexpr double kFurnace = 0.005;
+    const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json", probes = (dir / "f.nprobe").string();
+    ASSERT_EQ(run("bake " + furnace + " -o " + probes + " --spacing 0.5 --cube-res 8 --bounces 20 --tolerance 1e-3 --error-points 4").exitCode, 0);
+    std::ofstream(dir / "pit.obj") << "v 0 0 0\nv -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nv -1 1 -1\nv 1 1 -1\nv 1 1 1\nv -1 1 1\n"
+                                      "f 1 3 2\nf 1 4 3\nf 1 5 4\nf 1 2 5\nf 2 3 7\nf 2 7 6\nf 3 4 8\nf 3 8 7\nf 4 5 9\nf 4 9 8\nf 5 2 6\nf 5 6 9\n";
+    const std::string un = (dir / "un.nprt").string(), sh = (dir / "sh.nprt").string();
+    ASSERT_EQ(run("prt bake " + (dir / "pit.obj").string() + " -o " + un + " --transfer unshadowed --directions 256").exitCode, 0);
+    ASSERT_EQ(run("prt bake " + (dir / "pit.obj").string() + " -o " + sh + " --transfer shadowed --directions 256").exitCode, 0);
+    const std::string common = "view " + furnace + " --probes " + probes + " --object-at 0,-0.2,0 --prt-scale 0.3 --frames 1 --size 64x48 --json --camera 0,0.5,-0.9,0,-0.2,0,60";
+    const auto view = [&](const std::string& files) {
+        const Result r = runWithDisplay(common + files + " --screenshot " + (dir / "v.png").string());
+        EXPECT_EQ(r.exitCode, 0) << r.out;
+        return nlohmann::json::parse(r.out.substr(r.out.find('{')));
+    };
+    const nlohmann::json ju = view(" --prt " + un + " --prt " + sh), js = view(" --prt " + sh + " --prt " + un);
+    EXPECT_EQ(ju["object_shading"], "prt unshadowed");
+    EXPECT_EQ(js["object_shading"], "prt shadowed");
+    EXPECT_NEAR(ju["object_mean_radiance"][0].get<double>(), 1.6, kFurnace * 2.0) << "ρ L at every vertex";
+    EXPECT_LT(js["object_mean_radiance"][0].get<double>(), 0.9 * 1.6) << "the pit's walls shadow its floor and each other";
+    Result bad = runWithDisplay("view " + furnace + " --prt " + un + " --frames 1 --size 64x48 --screenshot " + (dir / "x.png").string());
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("--prt: expected --probes too"), std::string::npos) << bad.out;
+    std::ofstream(dir / "tri.obj") << "v 0 0 0\nv 1 0 0\nv 0 0 -1\nf 1 2 3\n";
+    ASSERT_EQ(run("prt bake " + (dir / "tri.obj").string() + " -o " + (dir / "tri.nprt").string() + " --directions 64").exitCode, 0);
+    bad = runWithDisplay(common + " --prt " + un + " --prt " + (dir / "tri.nprt").string() + " --screenshot " + (dir / "x.png").string());
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("expected the same mesh as"), std::string::npos) << bad.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));
+}
+
 // ---- Data loss: a full disk or a file-size limit never replaces a good file.
 
 namespace {
@@ -944,6 +980,10 @@ std::vector<WritingCommand> writingCommands(const std::filesystem::path& in, con
         {"viz", "viz " + (in / "f.nprobe").string() + " -o " + o + "v.png --size 160x120", {"v.png"}, {}, true},
         {"view", "view " + furnace + " --probes " + (in / "f.nprobe").string() + " --frames 1 --size 160x120 --screenshot " + o + "w.png",
          {"w.png"}, {}, true},
+        {"prt bake", "prt bake " + (in / "cube.obj").string() + " -o " + o + "p.nprt --order 6 --directions 64", {"p.nprt"}},
+        {"prt render", "prt render " + furnace + " --probes " + (in / "f.nprobe").string() + " --object " + (in / "p.nprt").string() +
+                           " --path '0,0,0;0,0.1,0' --frames 2 --scale 0.2 --size 64x48 -o " + o + "pr.pfm",
+         {"pr_0000.pfm", "pr_0001.pfm"}},
     };
 }
 
@@ -988,6 +1028,7 @@ protected:
         ASSERT_EQ(run("cloud precompute -o " + (in / "t.vdb").string() + " --resolution 16 --order 2 --bounces 1").exitCode, 0);
         const std::string furnace = std::string(NIMBUS_SOURCE_DIR) + "/scenes/furnace/furnace.json";
         ASSERT_EQ(run("bake " + furnace + " -o " + (in / "f.nprobe").string() + " --spacing 0.5 --cube-res 8 --bounces 1 --error-points 0").exitCode, 0);
+        ASSERT_EQ(run("prt bake " + (in / "cube.obj").string() + " -o " + (in / "p.nprt").string() + " --directions 64").exitCode, 0);
     }
     std::filesystem::path in, side;
 };

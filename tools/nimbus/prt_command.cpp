@@ -181,11 +181,8 @@ void renderPrt(const PrtRenderArgs& a) {
     mesh.materials.assign(mesh.triangles.size(), 0);
     objectScene.meshes.push_back(std::move(mesh));
     const scene::RayTracer objectTracer(objectScene);
-    glm::dvec3 lo(field.positions.front()), hi = lo;
-    for (const glm::vec3& p : field.positions) {
-        lo = glm::min(lo, glm::dvec3(p));
-        hi = glm::max(hi, glm::dvec3(p));
-    }
+    const prt::PackedTransfer packed = prt::packTransfer(field); // the layout an engine shades from
+    const glm::dvec3 lo(packed.boxLo), hi(packed.boxHi);
     const glm::dvec3 centre = 0.5 * (lo + hi);
     const double radius = 0.5 * a.scale * glm::length(hi - lo);
 
@@ -216,7 +213,6 @@ void renderPrt(const PrtRenderArgs& a) {
     const bool plain = a.shading == "plain";
     const glm::dvec3 spinAxis(0.0, 1.0, 0.0);
     std::vector<glm::vec3> radiance(field.vertexCount());
-    const prt::PackedTransfer packed = prt::packTransfer(field); // the layout an engine shades from
     std::vector<std::vector<float>> soa(plain ? 9 : 0, std::vector<float>(field.vertexCount())); // positions, normals, irradiance
     double exposure = a.exposure;
     const std::string ext = std::filesystem::path(a.output).extension().string();

@@ -1,13 +1,19 @@
 // `nimbus view SCENE [--probes FILE.nprobe] [--cloud FILE.vdb] [--object-at x,y,z]
-//      [--gizmos] [--camera …] [--size WxH] [--screenshot IMAGE.png [--frames N]] [--json]`
+//      [--prt OBJECT.nprt]… [--prt-scale S] [--gizmos] [--camera …] [--size WxH]
+//      [--screenshot IMAGE.png [--frames N]] [--json]`
 // The interactive viewer (GLFW + OpenGL 2.1): the scene shaded by the probes (the runtime
 // library at every vertex, as an engine's lightmap-free path would), a dynamic sphere moved
 // through the level, lit by the runtime library every frame and darkening the scene around it
 // through its ambient-occlusion field (nimbus::fields), probe gizmos, and the relit
 // cloud with its light dragged by the mouse; the frame time on screen. docs/viz.md.
 //
-// Keys: W/A/S/D and Q/E move the object; G toggles the probe gizmos; Esc quits. Mouse: left
-// drag moves the cloud's light, right drag orbits the camera, the wheel zooms.
+// With --prt the dynamic object is a PRT object (nimbus prt bake; one file per transfer kind,
+// e.g. its unshadowed, shadowed and interreflected transfers), lit every frame by the probes
+// through its transfer (nimbus::prt_runtime); T cycles through the files and plain probe
+// shading (the window's title says which).
+//
+// Keys: W/A/S/D and Q/E move the object; T cycles its shading; G toggles the probe gizmos; Esc
+// quits. Mouse: left drag moves the cloud's light, right drag orbits the camera, the wheel zooms.
 // With --screenshot the window is hidden, N frames are drawn and the last one is written as a
 // PNG (under its own Xvfb when there is no display: display.cpp).
 #include "commands.h"
@@ -19,7 +25,9 @@
 #include <nimbus/core/frame.h>
 #include <nimbus/fields/ao_field.h>
 #include <nimbus/fields/shapes.h>
+#include <nimbus/core/binary_io.h>
 #include <nimbus/image/image.h>
+#include <nimbus/prt/probe_lighting.h>
 #include <nimbus/runtime/probe_volume.h>
 #include <nimbus/scene/scene.h>
 #include <nimbus/sh/rotation.h>
@@ -46,6 +54,8 @@ namespace {
 
 struct ViewArgs {
     std::string scene, probes, cloud, screenshot, objectAt, camera, size = "960x640";
+    std::vector<std::string> prt;
+    double prtScale = 0.0;
     int frames = 1;
     bool gizmos = false, json = false;
 };
@@ -154,8 +164,20 @@ struct Viewer {
     fields::AoField objectAo; // the dynamic sphere's ambient-occlusion field (Kontkanen & Laine)
     std::vector<std::size_t> cloudVoxels;
     std::vector<float> cloudRadiance;
-    scene::Mesh object;      // unit icosphere
+    scene::Mesh object;      // unit icosphere, or a PRT object's mesh in its own frame
     double objectRadius = 0.1;
+    // PRT objects (--prt): one transfer a file, the same mesh; `prtShown` == their count is plain
+    // probe shading.
+    struct PrtObject {
+        std::string file;
+        prt::TransferField field;
+        prt::PackedTransfer packed;
+    };
+    std::vector<PrtObject> prtObjects;
+    std::size_t prtShown = 0;
+    double prtScale = 1.0;
+    glm::dvec3 prtCentre{0.0};
+    std::vector<glm::vec3> prtRadiance;
     glm::dvec3 objectAt{0.0}, objectMean{0.0};
     double exposure = 1.0;
     glm::dvec3 lo{1e300}, hi{-1e300};
@@ -184,6 +206,7 @@ struct Viewer {
         const double diag = glm::length(hi - lo);
         objectRadius = 0.05 * diag;
         object = fields::sphereMesh(glm::dvec3(0.0), 1.0, 3);
+        loadPrtObjects();
         objectAt = 0.5 * (lo + hi);
         if (!a.objectAt.empty()) objectAt = parsePoint(a.objectAt, "--object-at", kMaxSceneCoordinate);
         target = 0.5 * (lo + hi);
@@ -200,6 +223,40 @@ struct Viewer {
         ao.resolution = 8;
         ao.rays = 256;
         objectAo = fields::AoField::bake(object, ao);
+    }
+
+    // The --prt files: each a transfer of the same mesh (the first one's triangles drawn), its
+    // bounding box centred on the object's place and scaled to the default object's size
+    // unless --prt-scale says otherwise. The AO field that darkens the scene is of that mesh.
+    void loadPrtObjects() {
+        if (args.prt.empty()) return;
+        if (!probes) throw InvalidArgument("--prt: expected --probes too (the bake that lights the object)");
+        for (const std::string& file : args.prt) {
+            PrtObject o;
+            o.file = file;
+            o.field = prt::parseTransferFile(readFileBytes(file, "a PRT transfer file"), file);
+            if (o.field.triangles.empty()) throw FileError(file + ": triangles: expected the object's triangles (a version 2 file; rebake it with nimbus prt bake)");
+            if (!prtObjects.empty() && (o.field.vertexCount() != prtObjects.front().field.vertexCount() || o.field.triangles != prtObjects.front().field.triangles))
+                throw FileError(file + ": expected the same mesh as " + prtObjects.front().file + " (each --prt file a transfer of one object)");
+            o.packed = prt::packTransfer(o.field);
+            prtObjects.push_back(std::move(o));
+        }
+        const prt::TransferField& f = prtObjects.front().field;
+        const glm::dvec3 a(prtObjects.front().packed.boxLo), b(prtObjects.front().packed.boxHi);
+        prtCentre = 0.5 * (a + b);
+        const double radius = std::max(0.5 * glm::length(b - a), 1e-12);
+        prtScale = args.prtScale > 0.0 ? args.prtScale : objectRadius / radius;
+        objectRadius = prtScale * radius;
+        object = {};
+        object.name = "prt object";
+        for (const glm::vec3& p : f.positions) object.positions.push_back(glm::vec3((glm::dvec3(p) - prtCentre) / radius)); // unit size, for the AO field
+        object.triangles = f.triangles;
+        prtRadiance.resize(f.vertexCount());
+    }
+
+    std::string shadingName() const {
+        if (prtObjects.empty()) return "plain";
+        return prtShown < prtObjects.size() ? std::string("prt ") + prt::transferKindName(prtObjects[prtShown].field.kind) : "plain";
     }
 
     glm::dvec3 irradiance(const glm::dvec3& p, const glm::dvec3& n) const {
@@ -329,6 +386,7 @@ struct Viewer {
 
     // The dynamic object's vertices, lit by the runtime library where they are.
     Batch objectTris() {
+        if (!prtObjects.empty()) return prtTris();
         Batch b;
         objectMean = glm::dvec3(0.0);
         int count = 0;
@@ -342,6 +400,28 @@ struct Viewer {
                 b.add(p, exposure * c);
             }
         objectMean /= double(std::max(count, 1));
+        return b;
+    }
+
+    // The PRT object: its transfer under the probes' lighting at its centre (or, plain, the
+    // probes' irradiance at each vertex), interpolated over its triangles by the rasteriser.
+    Batch prtTris() {
+        const prt::TransferField& f = prtObjects.front().field;
+        prt::ObjectPose pose;
+        pose.scale = prtScale;
+        pose.translation = objectAt - prtScale * prtCentre;
+        if (prtShown < prtObjects.size()) {
+            const PrtObject& o = prtObjects[prtShown];
+            prt::shade(o.packed, prt::lightObject(*probes, o.packed, pose), prtRadiance);
+        } else {
+            for (std::size_t v = 0; v < f.vertexCount(); ++v)
+                prtRadiance[v] = f.albedo[v] / float(kPi) * glm::vec3(irradiance(pose.toWorld(glm::dvec3(f.positions[v])), glm::dvec3(f.normals[v])));
+        }
+        Batch b;
+        objectMean = glm::dvec3(0.0);
+        for (const glm::vec3& r : prtRadiance) objectMean += glm::dvec3(r) / double(prtRadiance.size());
+        for (const glm::uvec3& tri : f.triangles)
+            for (int k = 0; k < 3; ++k) b.add(pose.toWorld(glm::dvec3(f.positions[tri[k]])), exposure * glm::dvec3(prtRadiance[tri[k]]));
         return b;
     }
 
@@ -390,6 +470,8 @@ void runView(const ViewArgs& a) {
     if (a.frames < 1) throw InvalidArgument("--frames: expected 1 or more, got " + std::to_string(a.frames));
     AtomicOutputSet outputs; // checked before any work
     for (const std::string& in : {a.scene, a.probes, a.cloud}) outputs.addInput(in);
+    for (const std::string& in : a.prt) outputs.addInput(in);
+    if (!(a.prtScale >= 0.0 && a.prtScale < 1e6)) throw InvalidArgument("--prt-scale: expected a factor > 0 (0: the default object's size)");
     const std::filesystem::path shot = outputs.add(a.screenshot, "--screenshot");
     if (!a.screenshot.empty()) ensureDisplay("view --screenshot", w, h);
     Viewer v(a, w, h);
@@ -417,6 +499,10 @@ void runView(const ViewArgs& a) {
         auto* self = static_cast<Viewer*>(glfwGetWindowUserPointer(wnd));
         if (action == GLFW_PRESS && key == GLFW_KEY_ESCAPE) glfwSetWindowShouldClose(wnd, GLFW_TRUE);
         if (action == GLFW_PRESS && key == GLFW_KEY_G) self->showGizmos = !self->showGizmos;
+        if (action == GLFW_PRESS && key == GLFW_KEY_T && !self->prtObjects.empty()) {
+            self->prtShown = (self->prtShown + 1) % (self->prtObjects.size() + 1);
+            glfwSetWindowTitle(wnd, ("nimbus view - " + self->args.scene + " - object: " + self->shadingName()).c_str());
+        }
     });
 
     std::vector<double> frameMs;
@@ -477,6 +563,7 @@ void runView(const ViewArgs& a) {
                                            {"frame_ms", frameMs},
                                            {"object_at", {v.objectAt.x, v.objectAt.y, v.objectAt.z}},
                                            {"object_mean_radiance", {v.objectMean.x, v.objectMean.y, v.objectMean.z}},
+                                           {"object_shading", v.shadingName()},
                                            {"exposure", v.exposure},
                                            {"screenshot", a.screenshot}}
                                 .dump(2)
@@ -495,6 +582,8 @@ void addViewCommand(CLI::App& app) {
     cmd->add_option("--probes", va->probes, "Probe field (.nprobe) that lights the scene and the object");
     cmd->add_option("--cloud", va->cloud, "Cloud transfer (.vdb from 'nimbus cloud precompute'), relit as its light moves");
     cmd->add_option("--object-at", va->objectAt, "Start position of the dynamic object x,y,z [m] (default: the scene's centre)");
+    cmd->add_option("--prt", va->prt, "The dynamic object as a PRT object (.nprt; repeat for its other transfer kinds, T cycles them)");
+    cmd->add_option("--prt-scale", va->prtScale, "Metres per unit of the PRT object's file (0: the default object's size)")->capture_default_str();
     cmd->add_flag("--gizmos", va->gizmos, "Show the probe gizmos from the start (G toggles)");
     cmd->add_option("--camera", va->camera, "eye_x,eye_y,eye_z,target_x,target_y,target_z[,fov_degrees]");
     cmd->add_option("--size", va->size, "Window size WxH")->capture_default_str();
