@@ -13,15 +13,17 @@
 //
 // Usage: build/bin/study_prt --scene S.json --probes P.nprobe [--mesh M] [--at x,y,z] [--scale S]
 //        [--spin DEG] [--vertices N] [--samples N] [--orders 3,4,6] [--directions N] [--seed N]
-//        [--threads T] [--dump FILE.csv]
+//        [--threads T] [--receivers N] [--dump FILE.csv]
 // (prints a Markdown table: method × order × transfer kind → mean and p95 error, precompute
 // seconds, runtime milliseconds a frame for every vertex (lighting and shading, medians of 21),
 // bytes per vertex of the .nprt file; then LDPRT, the interreflected transfer fitted with 1, 2
 // and 4 zonal lobes, shaded at rest: its fit error, error, fit seconds, shading and bytes, the
-// lobes' alone)
+// lobes' alone; then the ground around the object at N receivers (default 400; 0: none):
+// probes only, with the neighbourhood transfer, and with the lights' ray-traced shadows)
 #include <nimbus/core/random.h>
 #include <nimbus/lattice/runtime_light.h>
 #include <nimbus/prt/lobe_fit.h>
+#include <nimbus/prt/neighbourhood_bake.h>
 #include <nimbus/prt/probe_lighting.h>
 #include <nimbus/prt/transfer.h>
 #include <nimbus/reference/path_tracer.h>
@@ -105,6 +107,27 @@ Errors errorsOf(const std::vector<double>& value, const std::vector<double>& ref
     return out;
 }
 
+// Each runtime light's direct irradiance at p with normal n, shadowed by a ray through `world`
+// (what an engine's shadow maps give; a rect light as a point at its centre).
+glm::dvec3 shadowedDirect(const runtime::ProbeVolume& probes, const scene::RayTracer& world, const glm::dvec3& p, const glm::dvec3& n) {
+    glm::dvec3 sum(0.0);
+    for (const lattice::RuntimeLight& l : probes.runtimeLights()) {
+        const lattice::Incident in = lattice::incidentLight(l, glm::vec3(p));
+        const glm::dvec3 towards(in.towards);
+        const double cosine = glm::dot(n, towards);
+        if (cosine <= 0.0) continue;
+        glm::dvec3 lightAt(l.position);
+        if (l.type == lattice::RuntimeLightType::Rect) lightAt += 0.5 * glm::dvec3(l.edgeU + l.edgeV);
+        const double distance = l.type == lattice::RuntimeLightType::Directional ? 1e30 : glm::length(lightAt - p);
+        scene::Ray ray;
+        ray.origin = glm::vec3(world.offsetFrom(p, n, towards));
+        ray.direction = glm::vec3(towards);
+        ray.tfar = float(std::min(distance * (1.0 - 1e-4), 1e30));
+        if (!world.occluded(ray)) sum += cosine * glm::dvec3(in.irradiance);
+    }
+    return sum;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -112,7 +135,7 @@ int main(int argc, char** argv) {
     std::string meshPath = std::string(NIMBUS_SOURCE_DIR) + "/../shared/data/meshes/bunny00.off";
     glm::dvec3 at(0.42, 0.1, 0.15);
     double scale = 0.2, spin = 0.0;
-    int vertices = 1000, directions = 1024, threads = 0;
+    int vertices = 1000, directions = 1024, threads = 0, receivers = 400;
     std::uint64_t samples = 16384, seed = 2026;
     std::vector<int> orders{3, 4, 6};
     for (int i = 1; i < argc; ++i) {
@@ -135,6 +158,7 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--seed")) seed = std::strtoull(next(), nullptr, 10);
         else if (!std::strcmp(argv[i], "--threads")) threads = std::atoi(next());
         else if (!std::strcmp(argv[i], "--dump")) dumpPath = next();
+        else if (!std::strcmp(argv[i], "--receivers")) receivers = std::atoi(next());
         else if (!std::strcmp(argv[i], "--orders")) {
             orders.clear();
             std::stringstream ss(next());
@@ -254,25 +278,9 @@ int main(int argc, char** argv) {
         // light at the vertex, shadowed by a ray through the scene with the object in it (a
         // sphere or rect light as a point at its centre).
         std::vector<double> engineDirect;
-        for (const std::size_t v : chosen) {
-            const glm::dvec3 n = pose.rotation * glm::dvec3(f0.normals[v]), p = pose.toWorld(glm::dvec3(f0.positions[v]));
-            glm::dvec3 sum(0.0);
-            for (const lattice::RuntimeLight& l : probes.runtimeLights()) {
-                const lattice::Incident in = lattice::incidentLight(l, glm::vec3(p));
-                const glm::dvec3 towards(in.towards);
-                const double cosine = glm::dot(n, towards);
-                if (cosine <= 0.0) continue;
-                glm::dvec3 lightAt(l.position);
-                if (l.type == lattice::RuntimeLightType::Rect) lightAt += 0.5 * glm::dvec3(l.edgeU + l.edgeV);
-                const double distance = l.type == lattice::RuntimeLightType::Directional ? 1e30 : glm::length(lightAt - p);
-                scene::Ray ray;
-                ray.origin = glm::vec3(world.offsetFrom(p, n, towards));
-                ray.direction = glm::vec3(towards);
-                ray.tfar = float(std::min(distance * (1.0 - 1e-4), 1e30));
-                if (!world.occluded(ray)) sum += cosine * glm::dvec3(in.irradiance);
-            }
-            engineDirect.push_back(kAlbedo / std::numbers::pi * luminance(sum));
-        }
+        for (const std::size_t v : chosen)
+            engineDirect.push_back(kAlbedo / std::numbers::pi *
+                                   luminance(shadowedDirect(probes, world, pose.toWorld(glm::dvec3(f0.positions[v])), pose.rotation * glm::dvec3(f0.normals[v]))));
         double meanRef = 0.0, meanNoise = 0.0;
         for (std::size_t i = 0; i < reference.size(); ++i) {
             meanRef += reference[i] / double(reference.size());
@@ -356,6 +364,96 @@ int main(int argc, char** argv) {
                                 100 * e.freeP95, r.field.seconds, fit.seconds, shadeMs, bytes);
                     dump.push_back(value);
                     dumpNames.push_back("ldprt_" + std::to_string(r.order) + "_" + std::to_string(k) + (engine ? "_engine" : ""));
+                }
+            }
+        }
+        // Neighbourhood transfer: the ground around the object, against the path tracer with the
+        // object in the scene. Receivers: points of the transfer's square where a ray down from
+        // just above the plane meets an upward surface of the scene near it.
+        if (receivers > 0) {
+            const Run* inter = nullptr;
+            for (const Run& r : runs)
+                if (r.kind == prt::TransferKind::Interreflected && !inter) inter = &r;
+            if (inter) {
+                prt::NeighbourhoodOptions no;
+                no.resolution = 64;
+                no.directions = directions;
+                const auto tn = std::chrono::steady_clock::now();
+                const prt::NeighbourhoodTransfer nb = prt::computeNeighbourhood(inter->field, no);
+                const double nbSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tn).count();
+                prt::TransferField black = inter->field; // the shadow alone: a black object blocks and sends nothing
+                std::fill(black.transfer.begin(), black.transfer.end(), 0.0f);
+                const prt::NeighbourhoodTransfer shadowOnly = prt::computeNeighbourhood(black, no);
+                const double planeWorld = pose.toWorld(glm::dvec3(0.0, double(nb.planeY), 0.0)).y;
+                SplitMix64 prng(seed + 99);
+                std::vector<glm::dvec3> pts, nrm;
+                std::vector<double> alb;
+                for (int attempt = 0; attempt < 50 * receivers && int(pts.size()) < receivers; ++attempt) {
+                    const glm::dvec3 local(double(nb.centreX) + (prng.uniform() - 0.5) * double(nb.size), double(nb.planeY),
+                                           double(nb.centreZ) + (prng.uniform() - 0.5) * double(nb.size));
+                    glm::dvec3 from = pose.toWorld(local);
+                    from.y = planeWorld + 0.05 * scale * double(nb.size);
+                    scene::Ray ray;
+                    ray.origin = glm::vec3(from);
+                    ray.direction = glm::vec3(0.0f, -1.0f, 0.0f);
+                    const scene::Hit h = sceneTracer.intersect(ray);
+                    if (!h.hit() || h.kind != scene::HitKind::Surface || !h.frontFace || h.geometricNormal.y < 0.9) continue;
+                    if (std::abs(h.position.y - planeWorld) > 0.03 * scale * double(nb.size)) continue;
+                    if (world.occluded([&] { // not inside or under the object itself
+                            scene::Ray up;
+                            up.origin = glm::vec3(h.position + 1e-4 * h.geometricNormal);
+                            up.direction = glm::vec3(0.0f, 1.0f, 0.0f);
+                            up.tfar = float(1e-3 * scale);
+                            return up;
+                        }()))
+                        continue;
+                    pts.push_back(h.position);
+                    nrm.push_back(h.geometricNormal);
+                    alb.push_back(luminance(sceneTracer.albedo(h)));
+                }
+                std::vector<double> ref, probesOnly, withNb, engine, engineNb, engineSplit;
+                prt::ProbeLightingOptions all, baked;
+                baked.sample.layer = runtime::Layer::Baked;
+                const std::vector<glm::vec3> Lall = prt::lightObject(probes, inter->field, pose, all).sh.front();
+                const std::vector<glm::vec3> Lbaked = prt::lightObject(probes, inter->field, pose, baked).sh.front();
+                runtime::SampleOptions bakedSample;
+                bakedSample.layer = runtime::Layer::Baked;
+                const glm::dmat3 toObject = glm::transpose(pose.rotation);
+                for (std::size_t i = 0; i < pts.size(); ++i) {
+                    ro.seed = seed + 7919 + i;
+                    const glm::dvec3 p = pts[i], n = nrm[i];
+                    ref.push_back(alb[i] / std::numbers::pi * luminance(reference::irradiance(world, p, n, ro).mean));
+                    const double plainE = luminance(glm::dvec3(probes.irradiance(glm::vec3(p), glm::vec3(n))));
+                    const glm::vec3 q((toObject * (p - pose.translation)) / scale);
+                    const double dAll = luminance(glm::dvec3(prt::neighbourhoodRadiance(nb, q, Lall)));
+                    const double dBaked = luminance(glm::dvec3(prt::neighbourhoodRadiance(nb, q, Lbaked)));
+                    // The engine split: the sky the object hides (the baked layer's), and everything it bounces (the lights' too).
+                    const double dSplit = luminance(glm::dvec3(prt::neighbourhoodRadiance(nb, q, Lall) -
+                                                               prt::neighbourhoodRadiance(shadowOnly, q, Lall) + prt::neighbourhoodRadiance(shadowOnly, q, Lbaked)));
+                    const double bakedE = luminance(glm::dvec3(probes.irradiance(glm::vec3(p), glm::vec3(n), bakedSample)));
+                    const double lights = luminance(shadowedDirect(probes, world, p, n));
+                    probesOnly.push_back(alb[i] / std::numbers::pi * plainE);
+                    withNb.push_back(std::max(0.0, alb[i] / std::numbers::pi * plainE + alb[i] * dAll));
+                    engine.push_back(alb[i] / std::numbers::pi * (bakedE + lights));
+                    engineNb.push_back(std::max(0.0, alb[i] / std::numbers::pi * (bakedE + lights) + alb[i] * dBaked));
+                    engineSplit.push_back(std::max(0.0, alb[i] / std::numbers::pi * (bakedE + lights) + alb[i] * dSplit));
+                    if (std::getenv("STUDY_PRT_DEBUG") && i < 20)
+                        std::printf("r %zu at (%.2f %.2f) ref %.2f engine %.2f +nb %.2f  dBaked %.3f plainE %.1f bakedE %.1f lights %.1f\n", i, double(q.x), double(q.z), ref.back(),
+                                    engine.back(), engineNb.back(), alb[i] * dBaked, plainE, bakedE, lights);
+                }
+                const std::vector<char> none(pts.size(), 0);
+                std::printf("\nstudy_prt: the ground around the object: %zu receivers on its %.3g m plane (neighbourhood transfer %d² points, %.2f s)\n\n", pts.size(),
+                            scale * double(nb.size), nb.resolution, nbSeconds);
+                std::printf("| receiver lighting | mean error | p95 error |\n|---|---|---|\n");
+                const std::pair<const char*, const std::vector<double>*> rows[] = {
+                    {"probes only (the object leaves no trace)", &probesOnly},
+                    {"probes + neighbourhood transfer (the sun in it)", &withNb},
+                    {"baked layer + the lights with ray-traced shadows", &engine},
+                    {"baked layer + neighbourhood transfer of it + the lights with ray-traced shadows", &engineNb},
+                    {"baked layer + the sky it hides and all it bounces + the lights with ray-traced shadows", &engineSplit}};
+                for (const auto& [name, values] : rows) {
+                    const Errors e = errorsOf(*values, ref, none);
+                    std::printf("| %s | %.1f%% | %.1f%% |\n", name, 100 * e.mean, 100 * e.p95);
                 }
             }
         }

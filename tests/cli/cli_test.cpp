@@ -435,6 +435,17 @@ TEST_F(Cli, PrtBakeWritesATransferFile) {
     EXPECT_EQ(lj["lobes"]["count"], 2);
     EXPECT_GE(lj["lobes"]["fit_error_max"].get<double>(), lj["lobes"]["fit_error_mean"].get<double>());
     EXPECT_EQ(std::filesystem::file_size(lobed), std::filesystem::file_size(out) + 4 + 12 * 9 * 2 * (1 + 3)) << "4 + 12VK(1 + n) bytes more";
+    // --neighbourhood: the transfer onto a plane under the object, kept in the file.
+    const std::string nb = (dir / "nb.nprt").string();
+    const Result nbRun = run("prt bake " + mesh + " -o " + nb + " --transfer interreflected --directions 256 --neighbourhood 4 --json");
+    ASSERT_EQ(nbRun.exitCode, 0) << nbRun.out;
+    const nlohmann::json nj = nlohmann::json::parse(nbRun.out);
+    EXPECT_EQ(nj["neighbourhood"]["resolution"], 4);
+    EXPECT_NEAR(nj["neighbourhood"]["size"].get<double>(), 8.0, 1e-6) << "four times the pit's width";
+    EXPECT_NEAR(nj["neighbourhood"]["plane_y"].get<double>(), 0.0, 1e-6) << "at its lowest vertex";
+    EXPECT_EQ(std::filesystem::file_size(nb), std::filesystem::file_size(out) + 4 + 16 + 12 * 4 * 4 * 9) << "4 + 16 + 12 res² n² bytes more";
+    EXPECT_NE(run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --neighbourhood 1").out.find("--neighbourhood: expected 0 (none) or 2 to 1024"),
+              std::string::npos);
     const Result badLobes = run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --lobes 9");
     EXPECT_EQ(badLobes.exitCode, 1);
     EXPECT_NE(badLobes.out.find("--lobes: expected 0 (none) to 8, got 9"), std::string::npos) << badLobes.out;

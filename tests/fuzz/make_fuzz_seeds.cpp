@@ -7,6 +7,7 @@
 #include <nimbus/fields/shapes.h>
 #include <nimbus/image/image.h>
 #include <nimbus/prt/lobe_fit.h>
+#include <nimbus/prt/neighbourhood_bake.h>
 #include <nimbus/prt/transfer.h>
 #include <nimbus/scene/ray_tracer.h>
 
@@ -108,8 +109,9 @@ int main(int argc, char** argv) {
         }
         put(dir / "medium" / ("seed" + std::to_string(count++)), b);
     }
-    // PRT transfer files: each kind and orders 1, 3 and 6 of a small sphere (order 6 with LDPRT
-    // lobes), a version 1 file (no triangles), and cut copies.
+    // PRT transfer files: each kind and orders 1, 3 and 6 of a small sphere (3 and 6 with a
+    // neighbourhood transfer, 6 with LDPRT lobes too), a version 1 file (no triangles), and cut
+    // copies.
     {
         nimbus::scene::Scene object;
         object.materials.push_back(nimbus::scene::Material{"object", glm::dvec3(0.6), glm::dvec3(0.0), nullptr, ""});
@@ -126,6 +128,12 @@ int main(int argc, char** argv) {
             o.directions = 16;
             nimbus::prt::TransferField field = nimbus::prt::computeTransfer(tracer, o);
             if (order == 6) field.lobes = nimbus::prt::fitLobes(field, 2); // a lobe section
+            if (order >= 3) { // a neighbourhood section (after the lobes at order 6)
+                nimbus::prt::NeighbourhoodOptions no;
+                no.resolution = 3;
+                no.directions = 16;
+                field.neighbourhood = nimbus::prt::computeNeighbourhood(field, no);
+            }
             const std::vector<std::uint8_t> bytes = nimbus::prt::serializeTransferFile(field);
             put(dir / "prt" / ("order" + std::to_string(order) + ".nprt"), bytes);
             for (const std::size_t cut : {std::size_t(8), std::size_t(56), bytes.size() / 2})

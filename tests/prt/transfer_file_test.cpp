@@ -11,6 +11,7 @@
 #include <nimbus/core/error.h>
 #include <nimbus/fields/shapes.h>
 #include <nimbus/prt/lobe_fit.h>
+#include <nimbus/prt/neighbourhood_bake.h>
 #include <nimbus/prt/transfer.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/convolution.h>
@@ -78,7 +79,8 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
     EXPECT_NE(with(12, 48).find("header: size: expected 56 for version 2, got 48"), std::string::npos);
     EXPECT_NE(with(16, 9).find("header: order: expected 1 to 8, got 9"), std::string::npos);
     EXPECT_NE(with(20, 3).find("header: kind: expected 0 (unshadowed), 1 (shadowed) or 2 (interreflected), got 3"), std::string::npos);
-    EXPECT_NE(with(36, 5).find("header: flags: unknown bits 4"), std::string::npos);
+    EXPECT_NE(with(36, 9).find("header: flags: unknown bits 8"), std::string::npos);
+    EXPECT_NE(with(36, 4).find("with a neighbourhood transfer"), std::string::npos) << "the neighbourhood flag without its section";
     EXPECT_NE(with(36, 2).find("size: expected at least"), std::string::npos) << "the lobe flag without a lobe section";
     EXPECT_NE(with(16, 4).find("size: expected"), std::string::npos) << "order 4 wants more bytes";
     std::vector<std::uint8_t> truncated(good.begin(), good.end() - 9);
@@ -134,6 +136,33 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
               std::string::npos);
     withLobes.lobes.axes.pop_back();
     EXPECT_THROW(prt::serializeTransferFile(withLobes), InvalidArgument);
+
+    // A neighbourhood transfer round-trips after the lobes, and its fields are checked.
+    prt::TransferField both = f;
+    both.lobes = prt::fitLobes(f, 2);
+    prt::NeighbourhoodOptions no;
+    no.resolution = 4;
+    no.directions = 64;
+    both.neighbourhood = prt::computeNeighbourhood(f, no);
+    const std::vector<std::uint8_t> nbBytes = prt::serializeTransferFile(both);
+    const prt::TransferField nb = prt::parseTransferFile(nbBytes, "nb.nprt");
+    EXPECT_EQ(nb.neighbourhood.resolution, 4);
+    EXPECT_EQ(nb.neighbourhood.transfer, both.neighbourhood.transfer);
+    EXPECT_EQ(nb.neighbourhood.size, both.neighbourhood.size);
+    EXPECT_EQ(nb.neighbourhood.planeY, both.neighbourhood.planeY);
+    EXPECT_EQ(nb.lobes.coefficients, both.lobes.coefficients);
+    const std::size_t nbAt = nbBytes.size() - 8 - 4 * 16 * 9 * 3 - 20;
+    const auto nbWith = [&](std::size_t at, std::uint32_t value) {
+        std::vector<std::uint8_t> b = nbBytes;
+        for (int k = 0; k < 4; ++k) b[at + std::size_t(k)] = std::uint8_t(value >> (8 * k));
+        rechecksum(b);
+        return error(b);
+    };
+    EXPECT_NE(nbWith(nbAt, 1).find("neighbourhood: resolution: expected 2 to 1024, got 1"), std::string::npos) << nbWith(nbAt, 1);
+    EXPECT_NE(nbWith(nbAt + 16, std::bit_cast<std::uint32_t>(-1.0f)).find("neighbourhood: size: expected a finite number > 0"), std::string::npos);
+    EXPECT_NE(nbWith(nbAt + 20, std::bit_cast<std::uint32_t>(3e6f)).find("neighbourhood: transfer: value 0"), std::string::npos);
+    both.neighbourhood.transfer.pop_back();
+    EXPECT_THROW(prt::serializeTransferFile(both), InvalidArgument);
 
     f.triangles.front().y = std::uint32_t(f.vertexCount());
     EXPECT_THROW(prt::serializeTransferFile(f), InvalidArgument);

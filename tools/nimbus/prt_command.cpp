@@ -1,6 +1,6 @@
 // `nimbus prt bake MESH -o OUT.nprt [--order N] [--transfer unshadowed|shadowed|interreflected]
-//      [--lobes K] [--directions N] [--bounces N] [--tolerance T] [--albedo R,G,B] [--seed N]
-//      [--threads N] [--json]`
+//      [--lobes K] [--neighbourhood RES] [--directions N] [--bounces N] [--tolerance T]
+//      [--albedo R,G,B] [--seed N] [--threads N] [--json]`
 // `nimbus prt render SCENE --probes FILE.nprobe --object OUT.nprt --path x,y,z[;x,y,z…]
 //      -o IMAGE [--frames N] [--scale S] [--spin DEG] [--points 1|8] [--shading prt|plain]
 //      [--size WxH] [--camera …] [--exposure E] [--threads N] [--json]`
@@ -16,6 +16,7 @@
 #include <nimbus/core/frame.h>
 #include <nimbus/image/image.h>
 #include <nimbus/prt/lobe_fit.h>
+#include <nimbus/prt/neighbourhood_bake.h>
 #include <nimbus/prt/probe_lighting.h>
 #include <nimbus/prt/transfer.h>
 #include <nimbus/runtime/probe_volume.h>
@@ -43,8 +44,8 @@ namespace {
 
 struct PrtBakeArgs {
     std::string mesh, output, transfer = "shadowed", albedo = "0.8,0.8,0.8";
-    int order = 3, directions = 1024, bounces = 64, threads = 0, lobes = 0;
-    double tolerance = 1e-4;
+    int order = 3, directions = 1024, bounces = 64, threads = 0, lobes = 0, neighbourhood = 0;
+    double tolerance = 1e-4, neighbourhoodSize = 0.0;
     std::uint64_t seed = 1;
     bool json = false;
 };
@@ -60,6 +61,10 @@ void bakeTransfer(const PrtBakeArgs& a) {
     const std::filesystem::path out = outputs.add(a.output, "--output");
     const auto limit = threadLimit(a.threads);
     if (a.lobes < 0 || a.lobes > prt::kMaxLobes) throw InvalidArgument("--lobes: expected 0 (none) to " + std::to_string(prt::kMaxLobes) + ", got " + std::to_string(a.lobes));
+    if (a.neighbourhood != 0 && (a.neighbourhood < 2 || a.neighbourhood > 1024))
+        throw InvalidArgument("--neighbourhood: expected 0 (none) or 2 to 1024 points a side, got " + std::to_string(a.neighbourhood));
+    if (!(a.neighbourhoodSize >= 0.0 && a.neighbourhoodSize < 1e7))
+        throw InvalidArgument("--neighbourhood-size: expected a length >= 0 (0: four times the object's width)");
     const glm::dvec3 albedo = parsePoint(a.albedo, "--albedo");
     for (int c = 0; c < 3; ++c)
         if (!(albedo[c] >= 0.0 && albedo[c] < 1.0)) throw InvalidArgument("--albedo: expected each channel in [0, 1), got '" + a.albedo + "'");
@@ -82,6 +87,17 @@ void bakeTransfer(const PrtBakeArgs& a) {
     prt::TransferField f = prt::computeTransfer(tracer, o);
     prt::LobeFitReport lobes;
     if (a.lobes > 0) f.lobes = prt::fitLobes(f, a.lobes, &lobes);
+    double neighbourhoodSeconds = 0.0;
+    if (a.neighbourhood > 0) {
+        const auto t0 = std::chrono::steady_clock::now();
+        prt::NeighbourhoodOptions no;
+        no.resolution = a.neighbourhood;
+        no.size = a.neighbourhoodSize;
+        no.directions = a.directions;
+        no.seed = a.seed;
+        f.neighbourhood = prt::computeNeighbourhood(f, no);
+        neighbourhoodSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    }
     std::size_t bytes = 0;
     outputs.write(out, [&](const std::filesystem::path& p) { bytes = prt::writeTransferFile(p, f); });
     outputs.commitAll();
@@ -96,6 +112,9 @@ void bakeTransfer(const PrtBakeArgs& a) {
         if (a.lobes > 0)
             j["lobes"] = {{"count", a.lobes}, {"fit_error_mean", lobes.meanError}, {"fit_error_p95", lobes.p95Error}, {"fit_error_max", lobes.maxError},
                           {"seconds", lobes.seconds}};
+        if (a.neighbourhood > 0)
+            j["neighbourhood"] = {{"resolution", f.neighbourhood.resolution}, {"size", f.neighbourhood.size}, {"plane_y", f.neighbourhood.planeY},
+                                  {"seconds", neighbourhoodSeconds}};
         std::printf("%s\n", j.dump(2).c_str());
     } else {
         std::printf("prt: %s: %zu vertices, %zu triangles; %s transfer at order %d, %d directions a vertex: %.2f s\n", a.mesh.c_str(), f.vertexCount(),
@@ -106,6 +125,9 @@ void bakeTransfer(const PrtBakeArgs& a) {
         if (a.lobes > 0)
             std::printf("prt: %d zonal lobes a vertex (LDPRT): fit error %.2f%% mean, %.2f%% p95, %.2f%% max of the transfer, %.2f s\n", a.lobes,
                         100 * lobes.meanError, 100 * lobes.p95Error, 100 * lobes.maxError, lobes.seconds);
+        if (a.neighbourhood > 0)
+            std::printf("prt: neighbourhood transfer on %d x %d points of a %.4g-wide plane at y = %.4g: %.2f s\n", f.neighbourhood.resolution,
+                        f.neighbourhood.resolution, double(f.neighbourhood.size), double(f.neighbourhood.planeY), neighbourhoodSeconds);
         std::printf("prt: %zu bytes -> %s\n", bytes, a.output.c_str());
     }
     if (interreflected && !f.converged)
@@ -149,7 +171,8 @@ glm::dvec3 alongPath(const std::vector<glm::dvec3>& points, double s) {
 // probe runtime (albedo / π × irradiance, as the viewer does), the object by its transfer
 // under the probes' lighting (or, with --shading plain, by the probes' irradiance at each
 // vertex normal: what a dynamic object gets without PRT), its vertices' radiance
-// interpolated over its triangles. The object does not shadow the scene here.
+// interpolated over its triangles. With a neighbourhood transfer in the file, the floor under
+// the object takes its shadow and bounce; the object shadows nothing else.
 void renderPrt(const PrtRenderArgs& a) {
     const auto [w, h] = parseImageSize(a.size);
     const std::vector<glm::dvec3> path = parsePath(a.path);
@@ -172,14 +195,7 @@ void renderPrt(const PrtRenderArgs& a) {
     if (field.triangles.empty()) throw FileError(a.object + ": triangles: expected the object's triangles (a version 2 file; rebake it with nimbus prt bake)");
     const scene::RayTracer tracer(sc);
     // The object in its own frame, traced with rays carried into it: one BVH for every frame.
-    scene::Scene objectScene;
-    objectScene.materials.push_back(scene::Material{"object", glm::dvec3(0.8), glm::dvec3(0.0), nullptr, ""});
-    scene::Mesh mesh;
-    mesh.name = "object";
-    mesh.positions = field.positions;
-    mesh.triangles = field.triangles;
-    mesh.materials.assign(mesh.triangles.size(), 0);
-    objectScene.meshes.push_back(std::move(mesh));
+    const scene::Scene objectScene = prt::objectScene(field);
     const scene::RayTracer objectTracer(objectScene);
     const prt::PackedTransfer packed = prt::packTransfer(field); // the layout an engine shades from
     const glm::dvec3 lo(packed.boxLo), hi(packed.boxHi);
@@ -242,6 +258,14 @@ void renderPrt(const PrtRenderArgs& a) {
                 radiance[v] = field.albedo[v] / float(kPi) * glm::vec3(soa[6][v], soa[7][v], soa[8][v]);
         }
         const prt::ObjectLighting lighting = plain ? prt::ObjectLighting{} : prt::lightObject(probes, packed, pose, lo8);
+        // The neighbourhood transfer takes the lighting at the object's centre.
+        const bool neighbourhood = !plain && field.neighbourhood.resolution > 0;
+        std::vector<glm::vec3> centreLighting;
+        if (neighbourhood) {
+            prt::ProbeLightingOptions one = lo8;
+            one.samplePoints = 1;
+            centreLighting = lighting.sh.size() == 1 ? lighting.sh.front() : prt::lightObject(probes, packed, pose, one).sh.front();
+        }
         const auto t1 = std::chrono::steady_clock::now();
         if (!plain) prt::shade(packed, lighting, radiance);
         const auto t2 = std::chrono::steady_clock::now();
@@ -275,8 +299,15 @@ void renderPrt(const PrtRenderArgs& a) {
                         } else {
                             glm::dvec3 n = hit.shadingNormal;
                             if (glm::dot(n, d) > 0.0) n = -n;
-                            c = tracer.albedo(hit) / kPi * glm::dvec3(probes.irradiance(glm::vec3(hit.position), glm::vec3(n))) +
+                            const glm::dvec3 albedo = tracer.albedo(hit);
+                            c = albedo / kPi * glm::dvec3(probes.irradiance(glm::vec3(hit.position), glm::vec3(n))) +
                                 (hit.frontFace ? sc.materials[hit.material].emission : glm::dvec3(0.0));
+                            if (neighbourhood) { // a floor at the object's receiver plane: its shadow and bounce
+                                const glm::dvec3 q = toObject * (hit.position - pose.translation) / a.scale, m = toObject * n;
+                                const prt::NeighbourhoodTransfer& nb = field.neighbourhood;
+                                if (m.y > 0.9 && std::abs(q.y - double(nb.planeY)) < 0.02 * double(nb.size))
+                                    c = glm::max(c + albedo * glm::dvec3(prt::neighbourhoodRadiance(nb, glm::vec3(q), centreLighting)), glm::dvec3(0.0));
+                            }
                         }
                     } else {
                         c = sc.environment.eval(d);
@@ -344,6 +375,10 @@ void addPrtCommand(CLI::App& app) {
         ->capture_default_str()
         ->check(CLI::IsMember({"unshadowed", "shadowed", "interreflected"}));
     bake->add_option("--lobes", ba->lobes, "Also fit K zonal lobes a vertex for deformable shading (LDPRT), 1 to 8 (0: none)")->capture_default_str();
+    bake->add_option("--neighbourhood", ba->neighbourhood, "Also the neighbourhood transfer onto a plane under the object, RES x RES points (0: none)")
+        ->capture_default_str();
+    bake->add_option("--neighbourhood-size", ba->neighbourhoodSize, "The neighbourhood plane's side in the mesh's units (0: four times its width)")
+        ->capture_default_str();
     bake->add_option("--directions", ba->directions, "Directions a vertex (its hemisphere), 16 to 1048576")->capture_default_str();
     bake->add_option("--bounces", ba->bounces, "interreflected: the bounce cap (a warning when it stops the bake)")->capture_default_str();
     bake->add_option("--tolerance", ba->tolerance, "interreflected: a bounce's largest change, of the largest L0 transfer, that ends it")->capture_default_str();

@@ -202,4 +202,16 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
     return out;
 }
 
+scene::Scene objectScene(const TransferField& field) {
+    scene::Scene sc;
+    sc.materials.push_back(scene::Material{"object", glm::dvec3(0.5), glm::dvec3(0.0), nullptr, ""});
+    scene::Mesh mesh;
+    mesh.name = "object";
+    mesh.positions = field.positions;
+    mesh.triangles = field.triangles;
+    mesh.materials.assign(mesh.triangles.size(), 0);
+    sc.meshes.push_back(std::move(mesh));
+    return sc;
+}
+
 } // namespace nimbus::prt

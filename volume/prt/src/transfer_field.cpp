@@ -28,7 +28,8 @@ constexpr char kMagic[8] = {'N', 'I', 'M', 'B', 'U', 'S', 'P', 'T'};
 constexpr std::uint32_t kVersion = 2;
 constexpr std::uint32_t kHeaderBytesV1 = 48, kHeaderBytes = 56;
 constexpr std::uint32_t kFlagConverged = 1u << 0;
-constexpr std::uint32_t kFlagLobes = 1u << 1; // version 2: a lobe section follows the transfer
+constexpr std::uint32_t kFlagLobes = 1u << 1;         // version 2: a lobe section follows the transfer
+constexpr std::uint32_t kFlagNeighbourhood = 1u << 2; // version 2: a neighbourhood section follows (after the lobes)
 constexpr std::uint64_t kMaxVertices = 1ull << 28; // 268 M: far above any mesh an object is
 constexpr std::uint64_t kMaxTriangles = 1ull << 29;
 constexpr int kMaxFileBounces = 100000;
@@ -66,7 +67,16 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
     w.put(std::uint32_t(f.kind));
     w.put(std::uint64_t(v));
     w.put(std::uint32_t(f.bounces));
-    w.put(std::uint32_t((f.converged ? kFlagConverged : 0) | (lobeCount > 0 ? kFlagLobes : 0)));
+    const NeighbourhoodTransfer& nb = f.neighbourhood;
+    const bool hasNeighbourhood = nb.resolution > 0;
+    if (hasNeighbourhood &&
+        (nb.order != f.order || nb.resolution < 2 || nb.resolution > 1024 || !(nb.size > 0.0f) || !std::isfinite(nb.size) || !std::isfinite(nb.planeY) ||
+         !std::isfinite(nb.centreX) || !std::isfinite(nb.centreZ) ||
+         nb.transfer.size() != std::size_t(nb.resolution) * std::size_t(nb.resolution) * std::size_t(f.coefficientCount()) * 3))
+        NIMBUS_THROW(InvalidArgument("serializeTransferFile: the field's neighbourhood transfer disagrees with its order or sizes"));
+    for (const float t : nb.transfer)
+        if (!inRange(t, kMaxTransferValue)) NIMBUS_THROW(InvalidArgument("serializeTransferFile: a neighbourhood value is not a finite number of magnitude at most 1e6"));
+    w.put(std::uint32_t((f.converged ? kFlagConverged : 0) | (lobeCount > 0 ? kFlagLobes : 0) | (hasNeighbourhood ? kFlagNeighbourhood : 0)));
     w.put(f.lastChange);
     w.put(std::uint64_t(f.triangles.size()));
     for (const std::vector<glm::vec3>* a : {&f.positions, &f.normals, &f.albedo})
@@ -80,6 +90,11 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
         for (const glm::vec3& a : lobes.axes)
             for (int c = 0; c < 3; ++c) w.put(a[c]);
         for (const float g : lobes.coefficients) w.put(g);
+    }
+    if (hasNeighbourhood) {
+        w.put(std::uint32_t(nb.resolution));
+        for (const float x : {nb.planeY, nb.centreX, nb.centreZ, nb.size}) w.put(x);
+        for (const float t : nb.transfer) w.put(t);
     }
     w.appendChecksum();
     return w.take();
@@ -112,7 +127,7 @@ bool parseInto(CheckedReader& r, TransferField& f) {
     if (bounces > std::uint32_t(kMaxFileBounces)) return r.fail("header: bounces: expected at most 100000, got " + std::to_string(bounces));
     f.bounces = int(bounces);
     const std::uint32_t flags = r.get<std::uint32_t>("header");
-    const std::uint32_t known = version == 1 ? kFlagConverged : kFlagConverged | kFlagLobes;
+    const std::uint32_t known = version == 1 ? kFlagConverged : kFlagConverged | kFlagLobes | kFlagNeighbourhood;
     if (flags & ~known) return r.fail("header: flags: unknown bits " + std::to_string(flags & ~known));
     f.converged = flags & kFlagConverged;
     f.lastChange = r.get<double>("header");
@@ -131,12 +146,24 @@ bool parseInto(CheckedReader& r, TransferField& f) {
         lobeCount = count;
     }
     const std::size_t lobeBytes = lobeCount > 0 ? 4 + v * lobeCount * 12 + v * lobeCount * std::size_t(f.order) * 12 : 0;
+    // The neighbourhood's resolution sits right after the lobes.
+    std::size_t resolution = 0;
+    if (flags & kFlagNeighbourhood) {
+        const std::size_t at = base + lobeBytes;
+        if (bytes.size() < at + 4 + 8)
+            return r.fail("size: expected at least " + std::to_string(at + 12) + " bytes with a neighbourhood transfer, got " + std::to_string(bytes.size()));
+        std::uint32_t res = 0;
+        for (int b = 0; b < 4; ++b) res |= std::uint32_t(bytes[at + std::size_t(b)]) << (8 * b); // little-endian
+        if (res < 2 || res > 1024) return r.fail("neighbourhood: resolution: expected 2 to 1024, got " + std::to_string(res));
+        resolution = res;
+    }
+    const std::size_t neighbourhoodBytes = resolution > 0 ? 4 + 16 + resolution * resolution * n * 12 : 0;
     if (!r) return false;
-    const std::size_t want = base + lobeBytes + 8;
+    const std::size_t want = base + lobeBytes + neighbourhoodBytes + 8;
     if (bytes.size() != want)
         return r.fail("size: expected " + std::to_string(want) + " bytes for " + std::to_string(v) + " vertices and " + std::to_string(t) +
                       " triangles at order " + std::to_string(f.order) + (lobeCount > 0 ? " with " + std::to_string(lobeCount) + " lobes" : "") +
-                      ", got " + std::to_string(bytes.size()));
+                      (resolution > 0 ? " with a " + std::to_string(resolution) + "² neighbourhood transfer" : "") + ", got " + std::to_string(bytes.size()));
     if (!r.checksumMatches()) return r.fail("checksum: mismatch (the file is corrupted or truncated)");
     std::vector<float> values;
     const char* sections[3] = {"positions", "normals", "albedo"};
@@ -186,6 +213,23 @@ bool parseInto(CheckedReader& r, TransferField& f) {
         for (std::size_t i = 0; i < lobes.coefficients.size(); ++i)
             if (!inRange(lobes.coefficients[i], kMaxLobeCoefficient))
                 return r.fail("lobes: coefficients: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e9");
+    }
+    if (resolution > 0) {
+        NeighbourhoodTransfer& nb = f.neighbourhood;
+        (void)r.get<std::uint32_t>("neighbourhood");
+        nb.order = f.order;
+        nb.resolution = int(resolution);
+        nb.planeY = r.get<float>("neighbourhood");
+        nb.centreX = r.get<float>("neighbourhood");
+        nb.centreZ = r.get<float>("neighbourhood");
+        nb.size = r.get<float>("neighbourhood");
+        if (!std::isfinite(nb.planeY) || !std::isfinite(nb.centreX) || !std::isfinite(nb.centreZ))
+            return r.fail("neighbourhood: plane: expected finite numbers");
+        if (!(nb.size > 0.0f) || !std::isfinite(nb.size)) return r.fail("neighbourhood: size: expected a finite number > 0");
+        if (!r.floats(nb.transfer, resolution * resolution * n * 3, "neighbourhood: transfer")) return false;
+        for (std::size_t i = 0; i < nb.transfer.size(); ++i)
+            if (!inRange(nb.transfer[i], kMaxTransferValue))
+                return r.fail("neighbourhood: transfer: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e6");
     }
     return r.ok();
 }

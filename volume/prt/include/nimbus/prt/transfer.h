@@ -52,6 +52,11 @@ struct TransferOptions {
 /// of range (named TransferOptions::…) and for a scene with no triangle.
 TransferField computeTransfer(const scene::RayTracer& object, const TransferOptions& options = {});
 
+/// The field's mesh as a scene of one mesh in the field's own vertex and triangle numbering (a
+/// hit's primitive is an index into field.triangles), with one grey material: what rays against
+/// the object alone trace (nimbus prt render, the neighbourhood transfer).
+scene::Scene objectScene(const TransferField& field);
+
 /// Writes the field as a .nprt file (transfer_field.h) atomically: a temporary file in the
 /// same folder, renamed; never a file the reader would refuse (FileError, nothing written).
 /// Returns the file's size in bytes.

@@ -4,6 +4,8 @@
 // to shade PRT objects, free of Embree like the probe runtime.
 #pragma once
 
+#include <nimbus/prt/neighbourhood.h>
+
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 #include <glm/ext/vector_uint3.hpp>
@@ -55,6 +57,9 @@ struct TransferField {
     double seconds = 0.0;   ///< the precompute's (not stored in a file)
     /// Its lobes (nimbus/prt/lobes.h: fitLobes), if fitted: kept in the file when there.
     LobeTransfer lobes;
+    /// Its neighbourhood transfer onto a receiver plane (nimbus/prt/neighbourhood.h), if
+    /// computed (resolution > 0): kept in the file when there.
+    NeighbourhoodTransfer neighbourhood;
 
     int coefficientCount() const { return order * order; }
     std::size_t vertexCount() const { return positions.size(); }

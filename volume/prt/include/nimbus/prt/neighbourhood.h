@@ -1,0 +1,41 @@
+// nimbus/prt/neighbourhood.h — neighbourhood transfer (Sloan, Kautz & Snyder 2002, §6): what a
+// rigid object does to the light of a receiver plane under it — the shadow it casts and the
+// light it bounces down — as a transfer vector per point of a grid on the plane, in the
+// object's frame. GLM and the standard library (nimbus::prt_runtime); the precompute is
+// nimbus/prt/neighbourhood_bake.h (nimbus::prt). docs/prt.md, "Neighbourhood transfer".
+//
+// Convention. The plane is y = planeY of the object's frame, facing +Y (a floor under an
+// upright object; it turns with the object, so it suits objects that turn about their up axis
+// only), a square of side `size` centred under the object, sampled at resolution² points (cell
+// centres). At a point x, per unit albedo of the receiver and for the lighting L (SH in the
+// object's frame, as the object's own transfer takes it), the change of the receiver's exit
+// radiance is ΔL_out,c(x) = Σ_k N_k,c(x) L_k,c with
+//     N_k(x) = 1/π ∫ max(ω·y, 0) (1 − V(x, ω)) [T_k(hit(x, ω)) − Y_k(ω)] dω,
+// V the object's visibility from x, T(hit) the object's transfer where the ray lands (a back
+// face: 0). So −Y removes the light the object blocks, T adds what its surface sends instead.
+#pragma once
+
+#include <glm/vec3.hpp>
+
+#include <span>
+#include <vector>
+
+namespace nimbus::prt {
+
+struct NeighbourhoodTransfer {
+    int order = 3;
+    int resolution = 0;              ///< 0: none (a field without neighbourhood transfer)
+    float planeY = 0.0f;             ///< the plane's height, object frame
+    float centreX = 0.0f, centreZ = 0.0f;
+    float size = 1.0f;               ///< the square's side [object units]
+    /// Point (i, j) (x fastest), coefficient k, channel c at ((j · res + i) · n² + k) · 3 + c.
+    std::vector<float> transfer;
+    int coefficientCount() const { return order * order; }
+};
+
+/// ΔL_out per unit receiver albedo at `pointObject` (object frame; its y is ignored), bilinear
+/// between the grid's points, zero beyond the square; `lighting` the object-frame SH (at least
+/// order² RGB).
+glm::vec3 neighbourhoodRadiance(const NeighbourhoodTransfer& t, const glm::vec3& pointObject, std::span<const glm::vec3> lighting);
+
+} // namespace nimbus::prt
