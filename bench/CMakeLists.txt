@@ -57,6 +57,6 @@ nimbus_target_warnings(bench_fields)
 
 # How well a PRT object placed in a bake is lit, against the path tracer (docs/benchmarks.md, "PRT").
 add_executable(study_prt study_prt.cpp)
-target_link_libraries(study_prt PRIVATE nimbus::prt nimbus::prt_runtime nimbus::runtime nimbus::reference nimbus::scene nimbus::sh TBB::tbb)
+target_link_libraries(study_prt PRIVATE nimbus::prt nimbus::prt_runtime nimbus::runtime nimbus::reference nimbus::fields nimbus::scene nimbus::sh TBB::tbb)
 target_compile_definitions(study_prt PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 nimbus_target_warnings(study_prt)

@@ -21,6 +21,7 @@
 // lobes' alone; then the ground around the object at N receivers (default 400; 0: none):
 // probes only, with the neighbourhood transfer, and with the lights' ray-traced shadows)
 #include <nimbus/core/random.h>
+#include <nimbus/fields/shadow_field.h>
 #include <nimbus/lattice/runtime_light.h>
 #include <nimbus/prt/lobe_fit.h>
 #include <nimbus/prt/neighbourhood_bake.h>
@@ -437,20 +438,45 @@ int main(int argc, char** argv) {
                     engine.push_back(alb[i] / std::numbers::pi * (bakedE + lights));
                     engineNb.push_back(std::max(0.0, alb[i] / std::numbers::pi * (bakedE + lights) + alb[i] * dBaked));
                     engineSplit.push_back(std::max(0.0, alb[i] / std::numbers::pi * (bakedE + lights) + alb[i] * dSplit));
-                    if (std::getenv("STUDY_PRT_DEBUG") && i < 20)
-                        std::printf("r %zu at (%.2f %.2f) ref %.2f engine %.2f +nb %.2f  dBaked %.3f plainE %.1f bakedE %.1f lights %.1f\n", i, double(q.x), double(q.z), ref.back(),
-                                    engine.back(), engineNb.back(), alb[i] * dBaked, plainE, bakedE, lights);
+                }
+                // Shadow fields (Zhou et al. 2005, volume/fields): the bunny's object occlusion field
+                // (order 4, 16 shells) blocks the scene's distant light (sky and sun; the level's
+                // lamps are indoors); no bounce. Added to the probes as the change it makes.
+                const auto tf = std::chrono::steady_clock::now();
+                fields::OcclusionFieldOptions fo;
+                const fields::OcclusionField occluder = fields::OcclusionField::bake(imported.mesh, fo);
+                const double fieldSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tf).count();
+                fields::Placement pl;
+                pl.rotation = pose.rotation;
+                pl.translation = pose.translation;
+                pl.scale = pose.scale;
+                scene::Scene skyOnly = sc;
+                skyOnly.lights.clear();
+                const sh::RadianceSH distant = fields::distantLightSH(sc, fo.order), sky = fields::distantLightSH(skyOnly, fo.order);
+                const fields::ShadowScene blocked(fo.order, {{&occluder, pl}}, {}, distant), open(fo.order, {}, {}, distant);
+                const fields::ShadowScene skyBlocked(fo.order, {{&occluder, pl}}, {}, sky), skyOpen(fo.order, {}, {}, sky);
+                std::vector<double> withField, engineField;
+                for (std::size_t i = 0; i < pts.size(); ++i) {
+                    const glm::dvec3 p = pts[i], n = nrm[i];
+                    const double dE = luminance(blocked.irradiance(p, n, fields::ShadowMethod::Product) - open.irradiance(p, n, fields::ShadowMethod::Product));
+                    const double dSky =
+                        luminance(skyBlocked.irradiance(p, n, fields::ShadowMethod::Product) - skyOpen.irradiance(p, n, fields::ShadowMethod::Product));
+                    withField.push_back(std::max(0.0, probesOnly[i] + alb[i] / std::numbers::pi * dE));
+                    engineField.push_back(std::max(0.0, engine[i] + alb[i] / std::numbers::pi * dSky));
                 }
                 const std::vector<char> none(pts.size(), 0);
-                std::printf("\nstudy_prt: the ground around the object: %zu receivers on its %.3g m plane (neighbourhood transfer %d² points, %.2f s)\n\n", pts.size(),
-                            scale * double(nb.size), nb.resolution, nbSeconds);
+                std::printf("\nstudy_prt: the ground around the object: %zu receivers on its %.3g m plane (neighbourhood transfer %d² points, %.2f s; "
+                            "occlusion field, order %d, %.2f s)\n\n",
+                            pts.size(), scale * double(nb.size), nb.resolution, nbSeconds, fo.order, fieldSeconds);
                 std::printf("| receiver lighting | mean error | p95 error |\n|---|---|---|\n");
                 const std::pair<const char*, const std::vector<double>*> rows[] = {
                     {"probes only (the object leaves no trace)", &probesOnly},
                     {"probes + neighbourhood transfer (the sun in it)", &withNb},
                     {"baked layer + the lights with ray-traced shadows", &engine},
                     {"baked layer + neighbourhood transfer of it + the lights with ray-traced shadows", &engineNb},
-                    {"baked layer + the sky it hides and all it bounces + the lights with ray-traced shadows", &engineSplit}};
+                    {"baked layer + the sky it hides and all it bounces + the lights with ray-traced shadows", &engineSplit},
+                    {"probes + shadow field (the sky and sun it hides, no bounce)", &withField},
+                    {"baked layer + shadow field of the sky + the lights with ray-traced shadows", &engineField}};
                 for (const auto& [name, values] : rows) {
                     const Errors e = errorsOf(*values, ref, none);
                     std::printf("| %s | %.1f%% | %.1f%% |\n", name, 100 * e.mean, 100 * e.p95);

@@ -57,10 +57,6 @@ void checkPose(const ObjectPose& pose) {
         if (!std::isfinite(pose.translation[k])) NIMBUS_THROW(InvalidArgument("lightObject: pose: translation: expected finite numbers"));
 }
 
-} // namespace
-
-namespace {
-
 ObjectLighting lightBox(const runtime::ProbeVolume& probes, int order, const glm::vec3& boxLo, const glm::vec3& boxHi, const ObjectPose& pose,
                         const ProbeLightingOptions& o) {
     if (o.samplePoints != 1 && o.samplePoints != 8)
