@@ -209,11 +209,8 @@ int main(int argc, char** argv) {
         const prt::TransferField& f0 = runs.front().field;
 
         // The pose: the box's centre at --at, turned --spin degrees about +Y.
-        glm::dvec3 lo(f0.positions.front()), hi = lo;
-        for (const glm::vec3& p : f0.positions) {
-            lo = glm::min(lo, glm::dvec3(p));
-            hi = glm::max(hi, glm::dvec3(p));
-        }
+        const prt::VertexBounds box = prt::vertexBounds(f0.positions);
+        const glm::dvec3 lo(box.lo), hi(box.hi);
         prt::ObjectPose pose;
         pose.rotation = sh::rotationAboutAxis({0.0, 1.0, 0.0}, spin * std::numbers::pi / 180.0);
         pose.scale = scale;

@@ -27,7 +27,6 @@ constexpr double kLastStep = 1e-5;  // [rad] where it stops
 // Rec. 709 luminance weights: the axes are fitted to the luminance transfer.
 constexpr double kLuma[3] = {0.2126, 0.7152, 0.0722};
 
-double bandScale(int l) { return std::sqrt(4.0 * kPi / (2.0 * l + 1.0)); }
 
 // Σ_l (c_l T_l(s))²: the energy one lobe at s takes from a transfer T (n² values), with y the
 // basis at s. A single lobe's best zonal coefficients are g_l = c_l Σ_m T_lm Y_lm(s).
@@ -36,7 +35,7 @@ double capturedEnergy(const double* t, const double* y, int order) {
     for (int l = 0; l < order; ++l) {
         double d = 0.0;
         for (int m = -l; m <= l; ++m) d += t[l * (l + 1) + m] * y[l * (l + 1) + m];
-        e += bandScale(l) * bandScale(l) * d * d;
+        e += zonalScale(l) * zonalScale(l) * d * d;
     }
     return e;
 }
@@ -45,7 +44,7 @@ double capturedEnergy(const double* t, const double* y, int order) {
 // the normal equations with a small ridge (band 0's columns are all alike). K ≤ kMaxLobes.
 void solveBand(int l, int lobes, const std::vector<std::vector<double>>& basis, const double* t, double* g) {
     double a[kMaxLobes][kMaxLobes] = {}, b[kMaxLobes] = {};
-    const double c = bandScale(l);
+    const double c = zonalScale(l);
     for (int i = 0; i < lobes; ++i) {
         for (int j = 0; j < lobes; ++j) {
             double d = 0.0;
@@ -156,7 +155,7 @@ LobeTransfer fitLobes(const TransferField& f, int lobes, LobeFitReport* report) 
                     solveBand(l, j + 1, basis, lum.data(), g);
                     for (int i = 0; i <= j; ++i)
                         for (int m = -l; m <= l; ++m)
-                            residual[std::size_t(l * (l + 1) + m)] -= g[i] * bandScale(l) * basis[std::size_t(i)][std::size_t(l * (l + 1) + m)];
+                            residual[std::size_t(l * (l + 1) + m)] -= g[i] * zonalScale(l) * basis[std::size_t(i)][std::size_t(l * (l + 1) + m)];
                 }
             }
             double res2 = 0.0;

@@ -1,7 +1,6 @@
 // Local, deformable PRT: a vertex's zonal lobes as SH, and shading them (nimbus/prt/lobes.h).
 #include <nimbus/prt/lobes.h>
 
-#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/frame.h>
 #include <nimbus/sh/basis.h>
@@ -13,12 +12,6 @@
 #include <string>
 
 namespace nimbus::prt {
-
-namespace {
-
-double bandScale(int l) { return std::sqrt(4.0 * kPi / (2.0 * l + 1.0)); }
-
-} // namespace
 
 void lobeTransferSH(const LobeTransfer& t, std::size_t v, const glm::mat3* frame, std::span<float> out) {
     const int order = t.order, n = order * order, K = t.lobes;
@@ -33,7 +26,7 @@ void lobeTransferSH(const LobeTransfer& t, std::size_t v, const glm::mat3* frame
         for (int l = 0; l < order; ++l)
             for (int c = 0; c < 3; ++c) {
                 const double g = double(t.coefficients[((v * std::size_t(K) + std::size_t(j)) * std::size_t(order) + std::size_t(l)) * 3 + std::size_t(c)]);
-                for (int m = -l; m <= l; ++m) out[std::size_t((l * (l + 1) + m) * 3 + c)] += float(g * bandScale(l) * y[std::size_t(l * (l + 1) + m)]);
+                for (int m = -l; m <= l; ++m) out[std::size_t((l * (l + 1) + m) * 3 + c)] += float(g * zonalScale(l) * y[std::size_t(l * (l + 1) + m)]);
             }
     }
 }
@@ -45,7 +38,7 @@ void shadeLobes(const LobeTransfer& t, std::span<const glm::mat3> frames, std::s
     if (!frames.empty() && frames.size() != V) NIMBUS_THROW(InvalidArgument("prt::shadeLobes: frames: expected one a vertex or none"));
     if (out.size() < V) NIMBUS_THROW(InvalidArgument("prt::shadeLobes: out: expected room for " + std::to_string(V) + " vertices"));
     float scale[kMaxTransferOrder];
-    for (int l = 0; l < order; ++l) scale[l] = float(bandScale(l));
+    for (int l = 0; l < order; ++l) scale[l] = float(zonalScale(l));
     // The basis at each lobe's turned axis: hard-coded float polynomials to order 5 (within
     // 2e-6 of the double recurrence, sh/basis.h), the recurrence above.
     const bool fast = order <= sh::kMaxFastOrder;

@@ -28,11 +28,8 @@ NeighbourhoodTransfer computeNeighbourhood(const TransferField& f, const Neighbo
     if (!(o.planeOffset >= 0.0) || !std::isfinite(o.planeOffset)) throw InvalidArgument("computeNeighbourhood: plane offset: expected a finite number >= 0");
     if (f.triangles.empty()) throw InvalidArgument("computeNeighbourhood: the object has no triangles (a version 1 .nprt file?)");
     const int n = f.coefficientCount();
-    glm::dvec3 lo(f.positions.front()), hi = lo;
-    for (const glm::vec3& p : f.positions) {
-        lo = glm::min(lo, glm::dvec3(p));
-        hi = glm::max(hi, glm::dvec3(p));
-    }
+    const VertexBounds box = vertexBounds(f.positions);
+    const glm::dvec3 lo(box.lo), hi(box.hi);
     NeighbourhoodTransfer out;
     out.order = f.order;
     out.resolution = o.resolution;

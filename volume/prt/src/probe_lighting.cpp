@@ -1,6 +1,8 @@
 // A PRT object lit by a bake (nimbus/prt/probe_lighting.h).
 #include <nimbus/prt/probe_lighting.h>
 
+#include "packed_blocks.h"
+
 #include <nimbus/core/cpu_dispatch.h>
 #include <nimbus/core/error.h>
 #include <nimbus/lattice/runtime_light.h>
@@ -124,12 +126,8 @@ void shadeBlocksBlended(const float* data, std::size_t blocks, std::size_t n, co
 
 ObjectLighting lightObject(const runtime::ProbeVolume& probes, const TransferField& field, const ObjectPose& pose, const ProbeLightingOptions& o) {
     if (field.vertexCount() == 0) NIMBUS_THROW(InvalidArgument("lightObject: the transfer field has no vertex"));
-    glm::vec3 lo = field.positions.front(), hi = lo;
-    for (const glm::vec3& p : field.positions) {
-        lo = glm::min(lo, p);
-        hi = glm::max(hi, p);
-    }
-    return lightBox(probes, field.order, lo, hi, pose, o);
+    const VertexBounds box = vertexBounds(field.positions);
+    return lightBox(probes, field.order, box.lo, box.hi, pose, o);
 }
 
 ObjectLighting lightObject(const runtime::ProbeVolume& probes, const PackedTransfer& packed, const ObjectPose& pose, const ProbeLightingOptions& o) {
@@ -153,16 +151,9 @@ void shade(const PackedTransfer& p, const ObjectLighting& L, std::span<glm::vec3
     }
     const float* lighting[8];
     for (std::size_t c = 0; c < 8; ++c) lighting[c] = &L.sh[c][0].x;
-    const std::size_t whole = v / kShadeBlock;
-    shadeBlocksBlended(p.data.data(), whole, n, lighting, weights.data(), &out[0].x);
-    if (whole < blocks) {
-        float rgb[3 * kShadeBlock];
-        shadeBlocksBlended(p.data.data() + whole * n * 3 * kShadeBlock, 1, n, lighting, weights.data() + whole * 8 * kShadeBlock, rgb);
-        for (std::size_t i = whole * kShadeBlock; i < v; ++i) {
-            const std::size_t lane = i - whole * kShadeBlock;
-            out[i] = glm::vec3(rgb[3 * lane], rgb[3 * lane + 1], rgb[3 * lane + 2]);
-        }
-    }
+    detail::forEachBlockRun(v, out, [&](std::size_t first, std::size_t count, float* rgb) {
+        shadeBlocksBlended(p.data.data() + first * n * 3 * kShadeBlock, count, n, lighting, weights.data() + first * 8 * kShadeBlock, rgb);
+    });
 }
 
 void shade(const TransferField& f, const ObjectLighting& L, std::span<glm::vec3> out) {

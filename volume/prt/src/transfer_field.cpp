@@ -1,6 +1,8 @@
 // The .nprt file and shading (nimbus/prt/transfer_field.h).
 #include <nimbus/prt/transfer_field.h>
 
+#include "packed_blocks.h"
+
 #include <nimbus/core/binary_io.h>
 #include <nimbus/core/cpu_dispatch.h>
 #include <nimbus/core/error.h>
@@ -137,11 +139,16 @@ bool parseInto(CheckedReader& r, TransferField& f) {
     const std::size_t v = std::size_t(vertices), n = std::size_t(f.coefficientCount()), t = std::size_t(triangles);
     // With lobes, their count sits right after the transfer; the size check needs it first.
     const std::size_t base = headerBytes + v * 4 * (9 + 3 * n) + 12 * t;
+    // A section's u32 at `at`, read ahead of its place (little-endian), once `at` is in the file.
+    const auto peek = [&](std::size_t at) {
+        std::uint32_t x = 0;
+        for (int b = 0; b < 4; ++b) x |= std::uint32_t(bytes[at + std::size_t(b)]) << (8 * b);
+        return x;
+    };
     std::size_t lobeCount = 0;
     if (flags & kFlagLobes) {
         if (bytes.size() < base + 4 + 8) return r.fail("size: expected at least " + std::to_string(base + 12) + " bytes with lobes, got " + std::to_string(bytes.size()));
-        std::uint32_t count = 0;
-        for (int b = 0; b < 4; ++b) count |= std::uint32_t(bytes[base + std::size_t(b)]) << (8 * b); // little-endian
+        const std::uint32_t count = peek(base);
         if (count < 1 || count > std::uint32_t(kMaxLobes)) return r.fail("lobes: count: expected 1 to " + std::to_string(kMaxLobes) + ", got " + std::to_string(count));
         lobeCount = count;
     }
@@ -152,8 +159,7 @@ bool parseInto(CheckedReader& r, TransferField& f) {
         const std::size_t at = base + lobeBytes;
         if (bytes.size() < at + 4 + 8)
             return r.fail("size: expected at least " + std::to_string(at + 12) + " bytes with a neighbourhood transfer, got " + std::to_string(bytes.size()));
-        std::uint32_t res = 0;
-        for (int b = 0; b < 4; ++b) res |= std::uint32_t(bytes[at + std::size_t(b)]) << (8 * b); // little-endian
+        const std::uint32_t res = peek(at);
         if (res < 2 || res > 1024) return r.fail("neighbourhood: resolution: expected 2 to 1024, got " + std::to_string(res));
         resolution = res;
     }
@@ -269,6 +275,17 @@ std::vector<glm::vec3> lightingInObjectFrame(std::span<const glm::vec3> world, c
     return result;
 }
 
+VertexBounds vertexBounds(std::span<const glm::vec3> positions) {
+    VertexBounds b;
+    if (positions.empty()) return b;
+    b.lo = b.hi = positions.front();
+    for (const glm::vec3& p : positions) {
+        b.lo = glm::min(b.lo, p);
+        b.hi = glm::max(b.hi, p);
+    }
+    return b;
+}
+
 PackedTransfer packTransfer(const TransferField& f) {
     const std::size_t n = std::size_t(f.coefficientCount()), v = f.vertexCount();
     if (f.transfer.size() != v * n * 3) NIMBUS_THROW(InvalidArgument("packTransfer: the field's transfer disagrees with its " + std::to_string(v) + " vertices"));
@@ -276,11 +293,9 @@ PackedTransfer packTransfer(const TransferField& f) {
     p.order = f.order;
     p.vertices = v;
     p.positions = f.positions;
-    if (v > 0) p.boxLo = p.boxHi = f.positions.front();
-    for (const glm::vec3& q : f.positions) {
-        p.boxLo = glm::min(p.boxLo, q);
-        p.boxHi = glm::max(p.boxHi, q);
-    }
+    const VertexBounds box = vertexBounds(f.positions);
+    p.boxLo = box.lo;
+    p.boxHi = box.hi;
     const std::size_t blocks = (v + kShadeBlock - 1) / kShadeBlock;
     p.data.assign(blocks * n * 3 * kShadeBlock, 0.0f);
     for (std::size_t i = 0; i < v; ++i) {
@@ -323,18 +338,9 @@ void shade(const PackedTransfer& p, std::span<const glm::vec3> lighting, std::sp
     const std::size_t n = std::size_t(p.coefficientCount()), v = p.vertices;
     if (lighting.size() < n) NIMBUS_THROW(InvalidArgument("prt::shade: lighting: expected at least " + std::to_string(n) + " coefficients, got " + std::to_string(lighting.size())));
     if (out.size() < v) NIMBUS_THROW(InvalidArgument("prt::shade: out: expected room for " + std::to_string(v) + " vertices"));
-    if (v == 0) return;
-    const std::size_t whole = v / kShadeBlock;
-    static_assert(sizeof(glm::vec3) == 3 * sizeof(float), "glm::vec3 is three packed floats");
-    shadeBlocks(p.data.data(), whole, n, &lighting[0].x, &out[0].x);
-    if (whole * kShadeBlock < v) { // the padded last block, through a scratch block
-        float rgb[3 * kShadeBlock];
-        shadeBlocks(p.data.data() + whole * n * 3 * kShadeBlock, 1, n, &lighting[0].x, rgb);
-        for (std::size_t i = whole * kShadeBlock; i < v; ++i) {
-            const std::size_t lane = i - whole * kShadeBlock;
-            out[i] = glm::vec3(rgb[3 * lane], rgb[3 * lane + 1], rgb[3 * lane + 2]);
-        }
-    }
+    detail::forEachBlockRun(v, out, [&](std::size_t first, std::size_t blocks, float* rgb) {
+        shadeBlocks(p.data.data() + first * n * 3 * kShadeBlock, blocks, n, &lighting[0].x, rgb);
+    });
 }
 
 void shade(const TransferField& f, std::span<const glm::vec3> lighting, std::span<glm::vec3> out) {

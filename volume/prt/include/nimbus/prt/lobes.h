@@ -16,15 +16,21 @@
 // in the lighting's frame); the axes turn with it.
 #pragma once
 
+#include <nimbus/core/constants.h>
 #include <nimbus/prt/transfer_field.h>
 
 #include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
 
+#include <cmath>
 #include <span>
 #include <vector>
 
 namespace nimbus::prt {
+
+/// √(4π/(2l+1)): a zonal coefficient of band l turned to axis s has SH coefficients
+/// zonalScale(l) · g_l · Y_lm(s).
+inline double zonalScale(int l) { return std::sqrt(4.0 * kPi / (2.0 * l + 1.0)); }
 
 /// The SH transfer a vertex's lobes stand for (order² RGB, in the frame `frame`, its rest frame
 /// when null): what the fit error is measured on.

@@ -66,6 +66,12 @@ struct TransferField {
     const float* of(std::size_t vertex) const { return transfer.data() + vertex * std::size_t(coefficientCount()) * 3; }
 };
 
+/// The bounding box of an object's vertices (object frame); both zero without vertices.
+struct VertexBounds {
+    glm::vec3 lo{0.0f}, hi{0.0f};
+};
+VertexBounds vertexBounds(std::span<const glm::vec3> positions);
+
 /// The transfer laid out for shading at memory speed (what an engine keeps at runtime): blocks
 /// of kShadeBlock vertices, within a block coefficient-major, then channel, then vertex
 /// (structure of arrays), so that a block's exit radiance is 3n² vector multiply-adds with the
