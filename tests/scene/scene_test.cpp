@@ -203,6 +203,14 @@ TEST_F(SceneFiles, NothingToLightIt) {
     EXPECT_ERROR(withLight(R"("environment": {"type": "none"})"), "nothing lights the scene");
     EXPECT_ERROR(withLight(R"("lights": [{"type": "point", "position": [0, 1, 0], "intensity": [0, 0, 0]}])"),
                  "nothing lights the scene");
+    // An object's precompute needs only its geometry and materials: the same unlit scene loads
+    // for it, and is still checked otherwise.
+    const scene::Scene object = scene::loadScene(write(withLight(R"("environment": {"type": "none"})")), scene::SceneUse::Geometry);
+    ASSERT_EQ(object.meshes.size(), 1u);
+    EXPECT_EQ(object.meshes[0].triangles.size(), 2u);
+    EXPECT_THROW(scene::loadScene(write(R"({"materials": {"w": {"albedo": [1.5, 0.5, 0.5]}}, "meshes": [{"file": "quad.obj", "material": "w"}]})"),
+                                  scene::SceneUse::Geometry),
+                 FileError);
 }
 
 TEST_F(SceneFiles, NonInvertibleTransform) {
@@ -368,6 +376,10 @@ TEST_F(SceneFiles, AlbedoTextureLookup) {
     EXPECT_NEAR(tracer.albedo(h).x, 0.4, 1e-6);
     const scene::Hit h2 = tracer.intersect({glm::vec3(0.25f, 0.75f, 1.0f), glm::vec3(0, 0, -1)});
     EXPECT_NEAR(tracer.albedo(h2).x, 0.1, 1e-6);
+    // Material::albedoAt is the same lookup, wrapping: u + 1 and v - 2 are the same texel.
+    EXPECT_NEAR(s.materials[0].albedoAt({1.75, -1.75}).x, 0.4, 1e-6);
+    EXPECT_NEAR(s.materials[0].albedoAt({0.25, 0.75}).x, 0.1, 1e-6);
+    EXPECT_NEAR(s.materials[0].albedoAt({0.75, 0.75}).x, 0.2, 1e-6);
     // From behind: the same triangle, a back face.
     const scene::Hit back = tracer.intersect({glm::vec3(0.5f, 0.5f, -1.0f), glm::vec3(0, 0, 1)});
     EXPECT_FALSE(back.frontFace);

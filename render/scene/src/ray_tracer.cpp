@@ -290,16 +290,7 @@ glm::dvec3 RayTracer::offsetFrom(const glm::dvec3& p, const glm::dvec3& n, const
     return p + (glm::dot(n, dir) >= 0.0 ? mEpsilon : -mEpsilon) * n;
 }
 
-glm::dvec3 RayTracer::albedo(const Hit& hit) const {
-    const Material& m = mScene.materials[hit.material];
-    if (!m.albedoTexture) return m.albedo;
-    const image::Image& tex = *m.albedoTexture;
-    const double fu = hit.uv.x - std::floor(hit.uv.x), fv = 1.0 - (hit.uv.y - std::floor(hit.uv.y)); // v up
-    const int x = std::min(tex.width - 1, int(fu * tex.width));
-    const int y = std::min(tex.height - 1, std::max(0, int(fv * tex.height)));
-    const float* px = tex.pixel(x, y);
-    return m.albedo * glm::dvec3(px[0], px[1], px[2]);
-}
+glm::dvec3 RayTracer::albedo(const Hit& hit) const { return mScene.materials[hit.material].albedoAt(hit.uv); }
 
 glm::dvec3 RayTracer::areaLightRadiance(std::uint32_t light, bool frontFace) const {
     const Light& l = mScene.lights[light];

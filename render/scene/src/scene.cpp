@@ -11,6 +11,16 @@
 
 namespace nimbus::scene {
 
+glm::dvec3 Material::albedoAt(const glm::dvec2& uv) const {
+    if (!albedoTexture) return albedo;
+    const image::Image& tex = *albedoTexture;
+    const double fu = uv.x - std::floor(uv.x), fv = 1.0 - (uv.y - std::floor(uv.y)); // v up
+    const int x = std::min(tex.width - 1, std::max(0, int(fu * tex.width)));
+    const int y = std::min(tex.height - 1, std::max(0, int(fv * tex.height)));
+    const float* px = tex.pixel(x, y);
+    return albedo * glm::dvec3(px[0], px[1], px[2]);
+}
+
 double Light::spotFalloff(const glm::dvec3& dirFromLight) const {
     const double c = glm::dot(glm::normalize(dirFromLight), direction);
     const double cosOuter = std::cos(outerAngle), cosInner = std::cos(innerAngle);

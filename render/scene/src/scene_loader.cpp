@@ -444,7 +444,7 @@ void requireFloatExtent(const Scene& scene, const Reader& rd) {
 
 } // namespace
 
-Scene loadScene(const std::filesystem::path& file) {
+Scene loadScene(const std::filesystem::path& file, SceneUse use) {
     const std::string name = file.string();
     const std::string text = readJsonText(file, "a scene JSON file");
     json j;
@@ -552,7 +552,7 @@ Scene loadScene(const std::filesystem::path& file) {
         }
     }
     requireFloatExtent(scene, rd);
-    scene.requireSomethingLit();
+    if (use == SceneUse::Lit) scene.requireSomethingLit();
     return scene;
 }
 

@@ -42,6 +42,9 @@ struct Material {
     std::string albedoTexturePath;
 
     bool emissive() const { return emission.x > 0.0 || emission.y > 0.0 || emission.z > 0.0; }
+    /// The albedo at texture coordinates `uv` (wrapping, v up): `albedo` times the texture's
+    /// nearest texel, or `albedo` where there is no texture.
+    glm::dvec3 albedoAt(const glm::dvec2& uv) const;
 };
 
 struct Mesh {
@@ -133,9 +136,14 @@ public:
     void requireSomethingLit() const;
 };
 
+/// What loadScene requires of a scene beyond a valid file: `Lit` (the default) that something
+/// lights it (Scene::requireSomethingLit), as a bake or a render needs; `Geometry` only its
+/// meshes and materials, as an object's precompute (`nimbus prt bake`) needs.
+enum class SceneUse { Lit, Geometry };
+
 /// Reads and validates a scene JSON file (docs/scene-format.md). Paths inside it are
 /// relative to the file's folder.
-Scene loadScene(const std::filesystem::path& file);
+Scene loadScene(const std::filesystem::path& file, SceneUse use = SceneUse::Lit);
 
 /// Loads triangles from a mesh file Assimp reads (OBJ, PLY, OFF, glTF 2.0, IFC, …), applies
 /// `worldFromObject`, drops degenerate triangles and records the per-triangle material
