@@ -7,6 +7,7 @@
 #include <nimbus/core/constants.h>
 #include <nimbus/image/image.h>
 #include <nimbus/lattice/probe_field.h>
+#include <nimbus/prt/transfer_field.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -461,6 +462,59 @@ TEST_F(Cli, PrtBakeWritesATransferFile) {
     EXPECT_NE(missing.out.find("none.obj"), std::string::npos) << missing.out;
     EXPECT_FALSE(std::filesystem::exists(dir / "x.nprt"));
     EXPECT_NE(run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --transfer glossy").exitCode, 0);
+}
+
+// `nimbus prt bake SCENE.json`: the object is the scene's meshes (or those --mesh names) with
+// its materials' albedo, textured where a material has a texture; no light is needed. The
+// albedo is stored as float32 of the material's double (1e-6 is float rounding of values < 1).
+TEST_F(Cli, PrtBakeTakesItsAlbedoFromTheSceneMaterials) {
+    std::ofstream(dir / "quad.obj") << "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nvt 0.25 0\nvt 0.75 0\nvt 0.75 1\nvt 0.25 1\nf 1/1 4/4 3/3 2/2\n";
+    std::ofstream(dir / "tri.obj") << "v 0 2 0\nv 0 2 1\nv 1 2 0\nf 1 2 3\n";
+    nimbus::image::Image tex(2, 1); // u < 0.5: the left texel (0.25), else the right (1)
+    for (int k = 0; k < 3; ++k) {
+        tex.pixel(0, 0)[k] = 0.25f;
+        tex.pixel(1, 0)[k] = 1.0f;
+    }
+    nimbus::image::writeImage(dir / "tex.exr", tex);
+    std::ofstream(dir / "object.json") << R"({"materials": {"painted": {"albedo": [0.8, 0.4, 0.2], "albedo_texture": "tex.exr"},
+                                                            "green": {"albedo": [0.1, 0.7, 0.1]}},
+        "meshes": [{"name": "quad", "file": "quad.obj", "material": "painted"}, {"name": "tri", "file": "tri.obj", "material": "green"}],
+        "environment": {"type": "none"}})";
+    const std::string scene = (dir / "object.json").string(), out = (dir / "object.nprt").string();
+    const auto albedoOf = [](const std::string& file) {
+        std::ifstream in(file, std::ios::binary);
+        const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+        return nimbus::prt::parseTransferFile({reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size()}, file);
+    };
+    const Result all = run("prt bake " + scene + " -o " + out + " --directions 64 --json");
+    ASSERT_EQ(all.exitCode, 0) << all.out;
+    EXPECT_EQ(nlohmann::json::parse(all.out)["triangles"], 3);
+    const nimbus::prt::TransferField f = albedoOf(out);
+    ASSERT_GE(f.vertexCount(), 7u);
+    for (std::size_t v = 0; v < f.vertexCount(); ++v) {
+        const glm::vec3 p = f.positions[v], a = f.albedo[v];
+        const glm::dvec3 expected = p.y > 1.0f ? glm::dvec3(0.1, 0.7, 0.1) : glm::dvec3(0.8, 0.4, 0.2) * (p.x < 0.5f ? 0.25 : 1.0);
+        for (int c = 0; c < 3; ++c) EXPECT_NEAR(a[c], expected[c], 1e-6) << "vertex " << v << " at (" << p.x << ", " << p.y << ", " << p.z << ")";
+    }
+    // --mesh keeps only the named meshes.
+    const std::string tri = (dir / "tri.nprt").string();
+    ASSERT_EQ(run("prt bake " + scene + " -o " + tri + " --mesh tri --directions 64").exitCode, 0);
+    const nimbus::prt::TransferField t = albedoOf(tri);
+    ASSERT_EQ(t.vertexCount(), 3u);
+    for (std::size_t v = 0; v < 3; ++v) EXPECT_NEAR(t.albedo[v].y, 0.7, 1e-6);
+    // Refused by name, nothing written: an albedo the materials already give, an unknown mesh,
+    // --mesh of a mesh file.
+    const std::string x = (dir / "x.nprt").string();
+    const Result albedo = run("prt bake " + scene + " -o " + x + " --albedo 0.5,0.5,0.5");
+    EXPECT_EQ(albedo.exitCode, 1);
+    EXPECT_NE(albedo.out.find("--albedo: " + scene + " is a scene"), std::string::npos) << albedo.out;
+    const Result unknown = run("prt bake " + scene + " -o " + x + " --mesh quad --mesh bunny");
+    EXPECT_EQ(unknown.exitCode, 1);
+    EXPECT_NE(unknown.out.find("no mesh named 'bunny' (it has: quad, tri)"), std::string::npos) << unknown.out;
+    const Result notScene = run("prt bake " + (dir / "tri.obj").string() + " -o " + x + " --mesh tri");
+    EXPECT_EQ(notScene.exitCode, 1);
+    EXPECT_NE(notScene.out.find("--mesh: selects meshes of a scene JSON"), std::string::npos) << notScene.out;
+    EXPECT_FALSE(std::filesystem::exists(x));
 }
 
 // `nimbus prt render` (docs/prt.md): a convex object in the furnace, whose radiance is 2

@@ -1,11 +1,12 @@
-// `nimbus prt bake MESH -o OUT.nprt [--order N] [--transfer unshadowed|shadowed|interreflected]
+// `nimbus prt bake MESH|SCENE.json -o OUT.nprt [--order N] [--transfer unshadowed|shadowed|interreflected]
 //      [--lobes K] [--neighbourhood RES] [--directions N] [--bounces N] [--tolerance T]
-//      [--albedo R,G,B] [--seed N] [--threads N] [--json]`
+//      [--albedo R,G,B | --mesh NAME…] [--seed N] [--threads N] [--json]`
 // `nimbus prt render SCENE --probes FILE.nprobe --object OUT.nprt --path x,y,z[;x,y,z…]
 //      -o IMAGE [--frames N] [--scale S] [--spin DEG] [--points 1|8] [--shading prt|plain]
 //      [--size WxH] [--camera …] [--exposure E] [--threads N] [--json]`
 // Precomputed radiance transfer of a rigid object (nimbus::prt, docs/prt.md): each vertex's
-// transfer vector in the mesh's own frame, written as a .nprt file; and the object moved along
+// transfer vector in the mesh's own frame (a scene's frame, with its materials' albedo, when
+// the object is a scene JSON), written as a .nprt file; and the object moved along
 // a path through a bake, lit by its probes, ray-cast into frames.
 #include "commands.h"
 
@@ -31,12 +32,15 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <numbers>
 #include <string>
+#include <vector>
 
 namespace nimbus::tools {
 
@@ -44,6 +48,8 @@ namespace {
 
 struct PrtBakeArgs {
     std::string mesh, output, transfer = "shadowed", albedo = "0.8,0.8,0.8";
+    std::vector<std::string> meshNames; ///< --mesh: of a scene JSON, the meshes that are the object
+    bool albedoGiven = false;
     int order = 3, directions = 1024, bounces = 64, threads = 0, lobes = 0, neighbourhood = 0;
     double tolerance = 1e-4, neighbourhoodSize = 0.0;
     std::uint64_t seed = 1;
@@ -55,6 +61,47 @@ const FlagNames kPrtFlags = {{"TransferOptions::order", "--order"},
                              {"TransferOptions::maxBounces", "--bounces"},
                              {"TransferOptions::tolerance", "--tolerance"}};
 
+bool isSceneFile(const std::string& path) {
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return ext == ".json";
+}
+
+// The object whose transfer `prt bake` computes, with its albedo: a scene JSON's meshes (all,
+// or those --mesh names) with the scene's materials, in the scene's frame; or a mesh file in
+// its own frame with the one material --albedo gives.
+scene::Scene objectForTransfer(const PrtBakeArgs& a) {
+    scene::Scene sc;
+    if (isSceneFile(a.mesh)) {
+        if (a.albedoGiven) throw InvalidArgument("--albedo: " + a.mesh + " is a scene: its materials give the object's albedo (drop --albedo, or edit the materials)");
+        sc = scene::loadScene(a.mesh, scene::SceneUse::Geometry);
+        if (!a.meshNames.empty()) { // every mesh a --mesh names, in the scene's order
+            for (const std::string& name : a.meshNames)
+                if (std::none_of(sc.meshes.begin(), sc.meshes.end(), [&](const scene::Mesh& m) { return m.name == name; })) {
+                    std::string names;
+                    for (const scene::Mesh& m : sc.meshes) names += (names.empty() ? "" : ", ") + m.name;
+                    throw InvalidArgument("--mesh: " + a.mesh + " has no mesh named '" + name + "' (it has: " + (names.empty() ? "none" : names) + ")");
+                }
+            std::erase_if(sc.meshes, [&](const scene::Mesh& m) { return std::find(a.meshNames.begin(), a.meshNames.end(), m.name) == a.meshNames.end(); });
+        }
+        if (sc.meshes.empty()) throw FileError(a.mesh + ": /meshes: expected the object's meshes, got none");
+        sc.lights.clear(); // the object alone: its area lights are not part of it
+        return sc;
+    }
+    if (!a.meshNames.empty()) throw InvalidArgument("--mesh: selects meshes of a scene JSON; " + a.mesh + " is a mesh file");
+    const glm::dvec3 albedo = parsePoint(a.albedo, "--albedo");
+    for (int c = 0; c < 3; ++c)
+        if (!(albedo[c] >= 0.0 && albedo[c] < 1.0)) throw InvalidArgument("--albedo: expected each channel in [0, 1), got '" + a.albedo + "'");
+    scene::Material m;
+    m.name = "object";
+    m.albedo = albedo;
+    sc.materials.push_back(m);
+    scene::ImportedMesh imported = scene::importMesh(a.mesh, glm::dmat4(1.0));
+    imported.mesh.materials.assign(imported.mesh.triangles.size(), 0);
+    sc.meshes.push_back(std::move(imported.mesh));
+    return sc;
+}
+
 void bakeTransfer(const PrtBakeArgs& a) {
     AtomicOutputSet outputs; // checked before any work
     outputs.addInput(a.mesh);
@@ -65,17 +112,7 @@ void bakeTransfer(const PrtBakeArgs& a) {
         throw InvalidArgument("--neighbourhood: expected 0 (none) or 2 to 1024 points a side, got " + std::to_string(a.neighbourhood));
     if (!(a.neighbourhoodSize >= 0.0 && a.neighbourhoodSize < 1e7))
         throw InvalidArgument("--neighbourhood-size: expected a length >= 0 (0: four times the object's width)");
-    const glm::dvec3 albedo = parsePoint(a.albedo, "--albedo");
-    for (int c = 0; c < 3; ++c)
-        if (!(albedo[c] >= 0.0 && albedo[c] < 1.0)) throw InvalidArgument("--albedo: expected each channel in [0, 1), got '" + a.albedo + "'");
-    scene::Scene sc;
-    scene::Material m;
-    m.name = "object";
-    m.albedo = albedo;
-    sc.materials.push_back(m);
-    scene::ImportedMesh imported = scene::importMesh(a.mesh, glm::dmat4(1.0));
-    imported.mesh.materials.assign(imported.mesh.triangles.size(), 0);
-    sc.meshes.push_back(std::move(imported.mesh));
+    const scene::Scene sc = objectForTransfer(a);
     const scene::RayTracer tracer(sc);
     prt::TransferOptions o;
     o.order = a.order;
@@ -104,7 +141,7 @@ void bakeTransfer(const PrtBakeArgs& a) {
     const bool interreflected = o.kind == prt::TransferKind::Interreflected;
     if (a.json) {
         nlohmann::json j{{"mesh", a.mesh},        {"output", a.output},          {"order", f.order},
-                         {"transfer", prt::transferKindName(f.kind)}, {"vertices", f.vertexCount()}, {"triangles", sc.meshes[0].triangles.size()},
+                         {"transfer", prt::transferKindName(f.kind)}, {"vertices", f.vertexCount()}, {"triangles", f.triangles.size()},
                          {"directions", o.directions}, {"seconds", f.seconds},   {"bytes", bytes},
                          {"bytes_per_vertex", f.vertexCount() ? double(bytes) / double(f.vertexCount()) : 0.0}};
         if (interreflected)
@@ -118,7 +155,7 @@ void bakeTransfer(const PrtBakeArgs& a) {
         std::printf("%s\n", j.dump(2).c_str());
     } else {
         std::printf("prt: %s: %zu vertices, %zu triangles; %s transfer at order %d, %d directions a vertex: %.2f s\n", a.mesh.c_str(), f.vertexCount(),
-                    sc.meshes[0].triangles.size(), prt::transferKindName(f.kind), f.order, o.directions, f.seconds);
+                    f.triangles.size(), prt::transferKindName(f.kind), f.order, o.directions, f.seconds);
         if (interreflected)
             std::printf("prt: interreflection: %d bounces, %s (last change %.2e of the largest L0 transfer, tolerance %.2e)\n", f.bounces,
                         f.converged ? "converged" : "stopped at the --bounces cap", f.lastChange, o.tolerance);
@@ -368,7 +405,10 @@ void addPrtCommand(CLI::App& app) {
     cmd->require_subcommand(1);
     auto ba = std::make_shared<PrtBakeArgs>();
     CLI::App* bake = cmd->add_subcommand("bake", "Precompute the per-vertex transfer of a mesh (in its own frame) into a .nprt file");
-    bake->add_option("mesh", ba->mesh, "Object mesh (any format Assimp reads: OBJ, PLY, OFF, glTF, ...)")->required();
+    bake->add_option("mesh", ba->mesh,
+                     "Object: a mesh (any format Assimp reads: OBJ, PLY, OFF, glTF, ...), or a scene JSON whose meshes and materials it is")
+        ->required();
+    bake->add_option("--mesh", ba->meshNames, "Of a scene JSON: the mesh (by name) that is the object; repeat for several (default: all)");
     bake->add_option("-o,--output", ba->output, "Output transfer file (.nprt)")->required();
     bake->add_option("--order", ba->order, "SH order, 1 to 8 (3 to 6 usual)")->capture_default_str();
     bake->add_option("--transfer", ba->transfer, "unshadowed, shadowed (the object's own shadows) or interreflected (and its bounces)")
@@ -382,11 +422,16 @@ void addPrtCommand(CLI::App& app) {
     bake->add_option("--directions", ba->directions, "Directions a vertex (its hemisphere), 16 to 1048576")->capture_default_str();
     bake->add_option("--bounces", ba->bounces, "interreflected: the bounce cap (a warning when it stops the bake)")->capture_default_str();
     bake->add_option("--tolerance", ba->tolerance, "interreflected: a bounce's largest change, of the largest L0 transfer, that ends it")->capture_default_str();
-    bake->add_option("--albedo", ba->albedo, "The object's diffuse albedo, R,G,B each in [0, 1)")->capture_default_str();
+    CLI::Option* albedo =
+        bake->add_option("--albedo", ba->albedo, "Of a mesh file: its diffuse albedo, R,G,B each in [0, 1) (a scene's materials give their own)")
+            ->capture_default_str();
     bake->add_option("--seed", ba->seed, "Seed of the per-vertex turn of the directions")->capture_default_str();
     bake->add_option("--threads", ba->threads, "Worker threads (0: all cores)")->capture_default_str();
     bake->add_flag("--json", ba->json, "Print the report as JSON");
-    bake->callback([ba] { withFlagNames(kPrtFlags, [&] { bakeTransfer(*ba); }); });
+    bake->callback([ba, albedo] {
+        ba->albedoGiven = albedo->count() > 0;
+        withFlagNames(kPrtFlags, [&] { bakeTransfer(*ba); });
+    });
 
     auto ra = std::make_shared<PrtRenderArgs>();
     CLI::App* ren = cmd->add_subcommand("render", "Move a PRT object along a path through a bake, lit by its probes, into frames");

@@ -56,7 +56,8 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
     const int n = o.order * o.order;
 
     // Every mesh's vertices and triangles, in one numbering; each vertex's normal (the mesh's
-    // or its triangles' area-weighted) and albedo (its triangles' area-weighted mean).
+    // or its triangles' area-weighted) and albedo (its triangles' area-weighted mean, each
+    // triangle's material's albedo, times its texture at the vertex where it has one).
     std::vector<glm::uvec3>& triangles = out.triangles;
     std::vector<glm::dvec3> normalSum, albedoSum, centroidSum;
     std::vector<double> areaSum;
@@ -80,8 +81,11 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
             const glm::dvec3 a(out.positions[tri.x]), b(out.positions[tri.y]), c(out.positions[tri.z]);
             const glm::dvec3 cr = glm::cross(b - a, c - a); // |cr| = twice the area
             const double area = 0.5 * glm::length(cr);
-            const glm::dvec3 albedo = m.materials.empty() ? glm::dvec3(0.0) : sc.materials.at(m.materials[t]).albedo;
+            const scene::Material* material = m.materials.empty() ? nullptr : &sc.materials.at(m.materials[t]);
+            const bool textured = material && material->albedoTexture && m.uvs.size() == m.positions.size();
             for (int k = 0; k < 3; ++k) {
+                // A textured material's albedo at this corner's texture coordinates.
+                const glm::dvec3 albedo = !material ? glm::dvec3(0.0) : textured ? material->albedoAt(glm::dvec2(m.uvs[m.triangles[t][k]])) : material->albedo;
                 normalSum[tri[k]] += cr;
                 albedoSum[tri[k]] += area * albedo;
                 centroidSum[tri[k]] += area * (a + b + c) / 3.0;

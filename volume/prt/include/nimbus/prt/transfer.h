@@ -28,7 +28,8 @@
 // The object is every mesh of the tracer's scene (its area lights, if any, are ignored as
 // occluders: the tracer should hold the object alone). Vertex normals are the mesh's, or
 // the area-weighted normals of its triangles where it has none; a vertex's albedo is the
-// area-weighted mean of its triangles' materials' albedo.
+// area-weighted mean of its triangles' materials' albedo (times the albedo texture at the
+// vertex's texture coordinates, where a material has one).
 #pragma once
 
 #include <nimbus/prt/transfer_field.h>
