@@ -5,6 +5,8 @@
 #include <nimbus/core/error.h>
 #include <nimbus/core/frame.h>
 #include <nimbus/prt/lobe_fit.h>
+#include <nimbus/sh/basis.h>
+#include <nimbus/sh/convolution.h>
 #include <nimbus/sh/rotation.h>
 
 #include <gtest/gtest.h>
@@ -120,4 +122,97 @@ TEST(PrtLobes, TurnedFramesShadeAsTheLightingTurnedBack) {
     EXPECT_THROW(prt::fitLobes(f, prt::kMaxLobes + 1), InvalidArgument);
     frames.pop_back();
     EXPECT_THROW(prt::shadeLobes(t, frames, l, turned), InvalidArgument);
+}
+
+// A real deformation: a corrugated sheet (ridges 0.25 apart, slopes up to 2, so each furrow is
+// shadowed by its ridges) bent smoothly over a cylinder through 90°. LDPRT shades the bent
+// sheet from its rest-pose lobes turned by each vertex's frame (the bend's local rotation);
+// the truth is the transfer recomputed on the bent mesh. The lobes turned with the frames must
+// stay within the fit's own error of that truth, and do far better than the rest-pose lobes
+// left unturned (what an object without LDPRT shows when it bends).
+// kBend: bending a convex sheet changes what a furrow sees only at the far ends of its view
+// (the next ridges tilt a little away): measured 0.6% of the mean radiance on top of the fit
+// error (1.2%; 2 lobes, order 4, shadowed, 256 directions), against 15.8% for the unturned
+// lobes; 2% leaves room for the direction pattern, which turns with the frames differently from
+// the recomputed one's.
+TEST(PrtLobes, LobesTurnedWithABendFollowTheBentSheetsTransfer) {
+    constexpr double kBend = 0.02;
+    constexpr int kNx = 96, kNz = 12;
+    constexpr double kHalfLength = 2.0, kHalfWidth = 0.3, kBendRadius = 2.0 * kHalfLength / (0.5 * kPi);
+    const auto height = [](double x) { return 0.08 * std::sin(2.0 * kPi * x / 0.25); };
+    const auto bendAngle = [&](double x) { return x / kBendRadius; };
+    // The bend: (x, y, z) → radius R + y at angle x / R about the axis (0, −R, z); its local
+    // rotation turns +Y to the radial direction.
+    const auto bend = [&](const glm::vec3& p) {
+        const double a = bendAngle(double(p.x)), r = kBendRadius + double(p.y);
+        return glm::vec3(float(r * std::sin(a)), float(r * std::cos(a) - kBendRadius), p.z);
+    };
+    const auto bendRotation = [&](double x) {
+        const double a = bendAngle(x), c = std::cos(a), s = std::sin(a);
+        return glm::dmat3(glm::dvec3(c, -s, 0.0), glm::dvec3(s, c, 0.0), glm::dvec3(0.0, 0.0, 1.0)); // columns: x, y, z turned
+    };
+    scene::Mesh sheet;
+    sheet.name = "sheet";
+    for (int i = 0; i <= kNx; ++i)
+        for (int k = 0; k <= kNz; ++k) {
+            const double x = -kHalfLength + 2.0 * kHalfLength * i / kNx, z = -kHalfWidth + 2.0 * kHalfWidth * k / kNz;
+            sheet.positions.push_back(glm::vec3(float(x), float(height(x)), float(z)));
+        }
+    const auto at = [](int i, int k) { return std::uint32_t(i * (kNz + 1) + k); };
+    for (int i = 0; i < kNx; ++i)
+        for (int k = 0; k < kNz; ++k) { // facing +Y
+            sheet.triangles.push_back({at(i, k), at(i, k + 1), at(i + 1, k)});
+            sheet.triangles.push_back({at(i + 1, k), at(i, k + 1), at(i + 1, k + 1)});
+        }
+    sheet.materials.assign(sheet.triangles.size(), 0);
+    scene::Mesh bent = sheet;
+    for (glm::vec3& p : bent.positions) p = bend(p);
+
+    prt::TransferOptions o;
+    o.order = 4;
+    o.kind = prt::TransferKind::Shadowed;
+    o.directions = 256;
+    const auto transferOf = [&](const scene::Mesh& m) {
+        scene::Scene sc;
+        sc.materials.push_back(test::material("object", glm::dvec3(0.7)));
+        sc.meshes.push_back(m);
+        return prt::computeTransfer(scene::RayTracer(sc), o);
+    };
+    const prt::TransferField rest = transferOf(sheet), truth = transferOf(bent);
+    prt::LobeFitReport rep;
+    const prt::LobeTransfer lobes = prt::fitLobes(rest, 2, &rep);
+    std::vector<glm::mat3> frames;
+    for (std::size_t v = 0; v < lobes.vertexCount(); ++v)
+        frames.push_back(glm::mat3(bendRotation(double(sheet.positions[v].x)) * Frame::fromZ(glm::normalize(glm::dvec3(lobes.normals[v]))).matrix()));
+
+    // A sky lit from one side (a cosine lobe about (1, 1, 0)/√2, a tenth of it as ambient):
+    // where the bend turns a vertex matters.
+    std::vector<glm::vec3> l(16);
+    const std::vector<double> y = sh::evalBasis(4, glm::normalize(glm::dvec3(1.0, 1.0, 0.0)));
+    for (int band = 0, k = 0; band < 4; ++band)
+        for (int m = -band; m <= band; ++m, ++k) l[std::size_t(k)] = glm::vec3(float(sh::clampedCosineCoefficient(band) / kPi * y[std::size_t(k)]));
+    l[0] += glm::vec3(float(0.1 * std::sqrt(4.0 * kPi)));
+    const std::size_t n = rest.vertexCount();
+    std::vector<glm::vec3> restFull(n), restLobes(n), truthFull(n), turned(n), unturned(n);
+    prt::shade(rest, l, restFull);
+    prt::shadeLobes(lobes, {}, l, restLobes);
+    prt::shade(truth, l, truthFull);
+    prt::shadeLobes(lobes, frames, l, turned);
+    prt::shadeLobes(lobes, {}, l, unturned);
+    // Mean absolute difference of the luminance, of the mean luminance of the reference.
+    const auto error = [&](const std::vector<glm::vec3>& got, const std::vector<glm::vec3>& want) {
+        double diff = 0.0, sum = 0.0;
+        for (std::size_t v = 0; v < n; ++v) {
+            const auto lum = [](const glm::vec3& c) { return 0.2126 * double(c.x) + 0.7152 * double(c.y) + 0.0722 * double(c.z); };
+            diff += std::abs(lum(got[v]) - lum(want[v]));
+            sum += std::abs(lum(want[v]));
+        }
+        return diff / sum;
+    };
+    const double fit = error(restLobes, restFull), followed = error(turned, truthFull), ignored = error(unturned, truthFull);
+    std::printf("[ measure  ] bent sheet, 2 lobes, order 4: fit %.4f at rest; bent: lobes turned %.4f, unturned %.4f (of the mean radiance)\n", fit,
+                followed, ignored);
+    EXPECT_LT(fit, 0.1) << "two lobes hold a furrow's shadowed transfer";
+    EXPECT_LT(followed, fit + kBend);
+    EXPECT_LT(followed, 0.25 * ignored) << "turning the lobes with the bend is what LDPRT is for";
 }
