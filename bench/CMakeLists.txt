@@ -19,6 +19,11 @@ target_link_libraries(bench_prt PRIVATE nimbus::prt_runtime nimbus::runtime benc
 target_include_directories(bench_prt PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
 nimbus_target_warnings(bench_prt)
 
+add_executable(bench_prt_bake bench_prt_bake.cpp)
+target_link_libraries(bench_prt_bake PRIVATE nimbus::prt nimbus::scene embree TBB::tbb benchmark::benchmark)
+target_compile_definitions(bench_prt_bake PRIVATE NIMBUS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+nimbus_target_warnings(bench_prt_bake)
+
 add_executable(bench_runtime bench_runtime.cpp)
 target_link_libraries(bench_runtime PRIVATE nimbus::runtime benchmark::benchmark)
 target_include_directories(bench_runtime PRIVATE ${PROJECT_SOURCE_DIR}/tests/support)
