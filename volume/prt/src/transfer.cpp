@@ -7,6 +7,7 @@
 #include <nimbus/core/random.h>
 #include <nimbus/core/sampling.h>
 #include <nimbus/sh/basis.h>
+#include <nimbus/sh/rotation.h>
 
 #include <glm/geometric.hpp>
 
@@ -43,6 +44,18 @@ struct SelfHit {
     float u, v;
     float weight;
 };
+
+// Note [Local accumulation]
+// A vertex's directions are the same Fibonacci hemisphere about +Z for every vertex, carried
+// to the vertex by one rotation Q (its normal's frame, turned about the normal). Since
+// Y_k(Q d) = Σ_j D(Q)_kj Y_j(d) (D the SH rotation of nimbus/sh/rotation.h), the sum
+//     t_k = Σ_{i visible} w_i Y_k(Q d_i) = Σ_j D(Q)_kj Σ_{i visible} w_i Y_j(d_i)
+// needs the basis only at the fixed local directions, evaluated once (w_i = 2π/N · cos θ_i,
+// folded in), and one rotation per vertex (ZyzRotator: O(n³), no basis evaluation) instead
+// of the basis at every direction of every vertex. The unshadowed sum is the same for every
+// vertex; the shadowed one keeps the visible directions' rows. Measured (bench_prt_bake,
+// docs/prt.md "Speed"): the unshadowed order-6 bunny went from 2.09 s to 11 ms on 2 cores,
+// and the shadowed one from 0.76× to 1.07× the speed of raw Embree on its rays.
 
 } // namespace
 
@@ -105,37 +118,48 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
         out.albedo[v] = areaSum[v] > 0.0 ? glm::vec3(albedoSum[v] / areaSum[v]) : glm::vec3(0.0f);
     }
 
-    // The hemisphere's directions about +Z, turned per vertex; their basis values per vertex.
+    // The hemisphere's directions about +Z and, once for every vertex, their weighted basis
+    // values there (Note [Local accumulation]).
     std::vector<glm::dvec3> local;
     fibonacciCapDirections(o.directions, 0.0, 0.0, local);
     const double solidAngle = 2.0 * kPi / double(o.directions);
-    out.transfer.assign(vertices * std::size_t(n) * 3, 0.0f);
+    const std::size_t coefficients = std::size_t(n);
+    std::vector<double> weightedBasis(local.size() * coefficients), unshadowedLocal(coefficients, 0.0);
+    for (std::size_t i = 0; i < local.size(); ++i) {
+        const std::span<double> y(weightedBasis.data() + i * coefficients, coefficients);
+        sh::evalBasis(o.order, local[i], y);
+        for (double& c : y) c *= solidAngle * local[i].z;
+        for (std::size_t k = 0; k < coefficients; ++k) unshadowedLocal[k] += y[k];
+    }
+    const sh::ZyzRotator rotator(o.order);
+    out.transfer.assign(vertices * coefficients * 3, 0.0f);
     const bool shadowed = o.kind != TransferKind::Unshadowed, bounces = o.kind == TransferKind::Interreflected && o.maxBounces > 0;
     std::vector<std::vector<SelfHit>> hits(bounces ? vertices : 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vertices, 64), [&](const tbb::blocked_range<std::size_t>& range) {
-        const std::size_t coefficients = std::size_t(n);
-        std::vector<double> y(coefficients), t(coefficients);
+        std::vector<double> tLocal(coefficients), t(coefficients);
         for (std::size_t v = range.begin(); v != range.end(); ++v) {
             const glm::dvec3 nv(out.normals[v]);
             if (glm::length(nv) == 0.0) continue; // no triangle: no transfer
-            const Frame frame = Frame::fromZ(nv);
             const double turn = 2.0 * kPi * SplitMix64(streamSeed(o.seed, v)).uniform();
             const double ct = std::cos(turn), st = std::sin(turn);
-            std::fill(t.begin(), t.end(), 0.0);
-            // The rays start a thousandth of the way to the centroid of the vertex's triangles:
-            // off the plane of a triangle that meets the vertex at a crease (an inside corner,
-            // welded or not), which would otherwise block every direction at t = 0, while the
-            // directions into that triangle stay blocked. Where the centroid lies below the
-            // tangent plane (a convex vertex), the step keeps to the plane, so that it never
-            // goes under the surface.
-            glm::dvec3 nudge = kCentroidNudge * (centroidSum[v] / areaSum[v] - glm::dvec3(out.positions[v]));
-            const double below = glm::dot(nudge, nv);
-            if (below < 0.0) nudge -= below * nv;
-            const glm::dvec3 p = glm::dvec3(out.positions[v]) + nudge;
-            for (const glm::dvec3& d : local) {
-                const glm::dvec3 dir = glm::normalize(frame.toWorld({ct * d.x - st * d.y, st * d.x + ct * d.y, d.z}));
-                const double cosine = d.z;
-                if (shadowed) {
+            // The vertex's frame, turned about its normal: local direction d goes to toWorld · d.
+            const glm::dmat3 toWorld = Frame::fromZ(nv).matrix() * glm::dmat3(glm::dvec3(ct, st, 0.0), glm::dvec3(-st, ct, 0.0), glm::dvec3(0.0, 0.0, 1.0));
+            if (!shadowed) {
+                std::copy(unshadowedLocal.begin(), unshadowedLocal.end(), tLocal.begin());
+            } else {
+                std::fill(tLocal.begin(), tLocal.end(), 0.0);
+                // The rays start a thousandth of the way to the centroid of the vertex's
+                // triangles: off the plane of a triangle that meets the vertex at a crease (an
+                // inside corner, welded or not), which would otherwise block every direction at
+                // t = 0, while the directions into that triangle stay blocked. Where the
+                // centroid lies below the tangent plane (a convex vertex), the step keeps to the
+                // plane, so that it never goes under the surface.
+                glm::dvec3 nudge = kCentroidNudge * (centroidSum[v] / areaSum[v] - glm::dvec3(out.positions[v]));
+                const double below = glm::dot(nudge, nv);
+                if (below < 0.0) nudge -= below * nv;
+                const glm::dvec3 p = glm::dvec3(out.positions[v]) + nudge;
+                for (std::size_t i = 0; i < local.size(); ++i) {
+                    const glm::dvec3 dir = glm::normalize(toWorld * local[i]);
                     scene::Ray ray;
                     ray.origin = glm::vec3(object.offsetFrom(p, nv, dir));
                     ray.direction = glm::vec3(dir);
@@ -145,19 +169,20 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
                         if (rec.hit()) {
                             const scene::Hit h = object.resolve(ray, rec);
                             if (h.kind == scene::HitKind::Surface && h.frontFace)
-                                hits[v].push_back({firstTriangle[h.mesh] + h.triangle, rec.u, rec.v, float(solidAngle * cosine / kPi)});
+                                hits[v].push_back({firstTriangle[h.mesh] + h.triangle, rec.u, rec.v, float(solidAngle * local[i].z / kPi)});
                             continue;
                         }
                     } else if (object.occluded(ray)) {
                         continue;
                     }
+                    const double* y = weightedBasis.data() + i * coefficients;
+                    for (std::size_t k = 0; k < coefficients; ++k) tLocal[k] += y[k];
                 }
-                sh::evalBasis(o.order, dir, y);
-                for (int k = 0; k < n; ++k) t[std::size_t(k)] += solidAngle * cosine * y[std::size_t(k)];
             }
+            rotator.apply(toWorld, tLocal, t);
             const glm::dvec3 rho(out.albedo[v]);
-            for (int k = 0; k < n; ++k)
-                for (int c = 0; c < 3; ++c) out.transfer[(v * std::size_t(n) + std::size_t(k)) * 3 + std::size_t(c)] = float(rho[c] / kPi * t[std::size_t(k)]);
+            for (std::size_t k = 0; k < coefficients; ++k)
+                for (int c = 0; c < 3; ++c) out.transfer[(v * coefficients + k) * 3 + std::size_t(c)] = float(rho[c] / kPi * t[k]);
         }
     });
 
