@@ -37,13 +37,34 @@ void validate(const TransferOptions& o) {
 
 constexpr double kCentroidNudge = 1e-3;
 
-// A ray of the object's own surface: where it lands, by global triangle, with its
-// barycentric weights, and the weight 2 cos θ / N it carries back to the vertex.
-struct SelfHit {
-    std::uint32_t triangle;
-    float u, v;
+// What a vertex's rays that land on the object's own front faces bring back: for each
+// vertex they reach (a hit's triangle corners, by barycentric weight), the summed weight
+// 2 cos θ / N · barycentric of every such hit; sorted by vertex, each vertex once.
+struct Reach {
+    std::uint32_t vertex;
     float weight;
 };
+
+// A ray's hit before merging: a vertex of the triangle it landed on, and its share of the
+// ray's weight.
+struct CornerShare {
+    std::uint32_t vertex;
+    double weight;
+};
+
+// Sums the shares by vertex, in the order of the vertices (deterministic).
+std::vector<Reach> mergeShares(std::vector<CornerShare>& shares) {
+    std::stable_sort(shares.begin(), shares.end(), [](const CornerShare& a, const CornerShare& b) { return a.vertex < b.vertex; });
+    std::vector<Reach> merged;
+    for (std::size_t i = 0; i < shares.size();) {
+        double w = 0.0;
+        std::size_t j = i;
+        for (; j < shares.size() && shares[j].vertex == shares[i].vertex; ++j) w += shares[j].weight;
+        if (w > 0.0) merged.push_back({shares[i].vertex, float(w)});
+        i = j;
+    }
+    return merged;
+}
 
 // Note [Local accumulation]
 // A vertex's directions are the same Fibonacci hemisphere about +Z for every vertex, carried
@@ -134,9 +155,10 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
     const sh::ZyzRotator rotator(o.order);
     out.transfer.assign(vertices * coefficients * 3, 0.0f);
     const bool shadowed = o.kind != TransferKind::Unshadowed, bounces = o.kind == TransferKind::Interreflected && o.maxBounces > 0;
-    std::vector<std::vector<SelfHit>> hits(bounces ? vertices : 0);
+    std::vector<std::vector<Reach>> reach(bounces ? vertices : 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vertices, 64), [&](const tbb::blocked_range<std::size_t>& range) {
         std::vector<double> tLocal(coefficients), t(coefficients);
+        std::vector<CornerShare> shares;
         for (std::size_t v = range.begin(); v != range.end(); ++v) {
             const glm::dvec3 nv(out.normals[v]);
             if (glm::length(nv) == 0.0) continue; // no triangle: no transfer
@@ -158,6 +180,7 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
                 const double below = glm::dot(nudge, nv);
                 if (below < 0.0) nudge -= below * nv;
                 const glm::dvec3 p = glm::dvec3(out.positions[v]) + nudge;
+                shares.clear();
                 for (std::size_t i = 0; i < local.size(); ++i) {
                     const glm::dvec3 dir = glm::normalize(toWorld * local[i]);
                     scene::Ray ray;
@@ -168,8 +191,13 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
                         object.intersect(std::span<const scene::Ray>(&ray, 1), std::span<scene::HitRecord>(&rec, 1));
                         if (rec.hit()) {
                             const scene::Hit h = object.resolve(ray, rec);
-                            if (h.kind == scene::HitKind::Surface && h.frontFace)
-                                hits[v].push_back({firstTriangle[h.mesh] + h.triangle, rec.u, rec.v, float(solidAngle * local[i].z / kPi)});
+                            if (h.kind == scene::HitKind::Surface && h.frontFace) {
+                                const glm::uvec3 tri = triangles[firstTriangle[h.mesh] + h.triangle];
+                                const double w = solidAngle * local[i].z / kPi, bu = double(rec.u), bv = double(rec.v);
+                                shares.push_back({tri.x, w * (1.0 - bu - bv)});
+                                shares.push_back({tri.y, w * bu});
+                                shares.push_back({tri.z, w * bv});
+                            }
                             continue;
                         }
                     } else if (object.occluded(ray)) {
@@ -178,6 +206,7 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
                     const double* y = weightedBasis.data() + i * coefficients;
                     for (std::size_t k = 0; k < coefficients; ++k) tLocal[k] += y[k];
                 }
+                if (bounces) reach[v] = mergeShares(shares);
             }
             rotator.apply(toWorld, tLocal, t);
             const glm::dvec3 rho(out.albedo[v]);
@@ -186,8 +215,10 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
         }
     });
 
-    // Interreflection: T_b = T_0 + ρ Σ_hits w T_{b−1}(hit), Jacobi style (every vertex from the
-    // previous bounce), until the largest change is below the tolerance of the largest L0.
+    // Interreflection: T_b = T_0 + ρ Σ_reached w T_{b−1}(vertex), Jacobi style (every vertex
+    // from the previous bounce), until the largest change is below the tolerance of the
+    // largest L0. A hit's transfer is the barycentric blend of its triangle's vertices', so the
+    // hits fold into one weight per vertex reached (Reach), summed once.
     if (bounces) {
         const std::vector<float> direct = out.transfer;
         std::vector<float> previous = out.transfer, next(out.transfer.size());
@@ -200,13 +231,10 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
                 std::vector<double> sum(std::size_t(n) * 3);
                 for (std::size_t v = range.begin(); v != range.end(); ++v) {
                     std::fill(sum.begin(), sum.end(), 0.0);
-                    for (const SelfHit& h : hits[v]) {
-                        const glm::uvec3 tri = triangles[h.triangle];
-                        const double hw = double(h.weight), w[3] = {hw * (1.0 - double(h.u) - double(h.v)), hw * double(h.u), hw * double(h.v)};
-                        for (int corner = 0; corner < 3; ++corner) {
-                            const float* src = previous.data() + std::size_t(tri[corner]) * std::size_t(n) * 3;
-                            for (std::size_t j = 0; j < sum.size(); ++j) sum[j] += w[corner] * double(src[j]);
-                        }
+                    for (const Reach& r : reach[v]) {
+                        const double w = double(r.weight);
+                        const float* src = previous.data() + std::size_t(r.vertex) * std::size_t(n) * 3;
+                        for (std::size_t j = 0; j < sum.size(); ++j) sum[j] += w * double(src[j]);
                     }
                     const glm::dvec3 rho(out.albedo[v]);
                     for (std::size_t j = 0; j < sum.size(); ++j) {
