@@ -1,5 +1,7 @@
 #include <nimbus/prt/transfer.h>
 
+#include "ray_origin.h"
+
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/format.h>
@@ -34,8 +36,6 @@ void validate(const TransferOptions& o) {
     if (!(o.tolerance >= 0.0) || !std::isfinite(o.tolerance))
         throw InvalidArgument("TransferOptions::tolerance: expected a finite number >= 0, got " + formatNumber(o.tolerance));
 }
-
-constexpr double kCentroidNudge = 1e-3;
 
 // What a vertex's rays that land on the object's own front faces bring back: for each
 // vertex they reach (a hit's triangle corners, by barycentric weight), the summed weight
@@ -170,16 +170,7 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
                 std::copy(unshadowedLocal.begin(), unshadowedLocal.end(), tLocal.begin());
             } else {
                 std::fill(tLocal.begin(), tLocal.end(), 0.0);
-                // The rays start a thousandth of the way to the centroid of the vertex's
-                // triangles: off the plane of a triangle that meets the vertex at a crease (an
-                // inside corner, welded or not), which would otherwise block every direction at
-                // t = 0, while the directions into that triangle stay blocked. Where the
-                // centroid lies below the tangent plane (a convex vertex), the step keeps to the
-                // plane, so that it never goes under the surface.
-                glm::dvec3 nudge = kCentroidNudge * (centroidSum[v] / areaSum[v] - glm::dvec3(out.positions[v]));
-                const double below = glm::dot(nudge, nv);
-                if (below < 0.0) nudge -= below * nv;
-                const glm::dvec3 p = glm::dvec3(out.positions[v]) + nudge;
+                const glm::dvec3 p = rayOrigin(glm::dvec3(out.positions[v]), centroidSum[v] / areaSum[v], nv);
                 shares.clear();
                 for (std::size_t i = 0; i < local.size(); ++i) {
                     const glm::dvec3 dir = glm::normalize(toWorld * local[i]);

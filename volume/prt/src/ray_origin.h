@@ -1,0 +1,44 @@
+// Where a vertex's precompute rays start (nimbus::prt internal: the transfer and the ground
+// coupling cast from the same points).
+#pragma once
+
+#include <glm/geometric.hpp>
+#include <glm/vec3.hpp>
+
+#include <cstddef>
+#include <span>
+#include <vector>
+
+namespace nimbus::prt {
+
+inline constexpr double kCentroidNudge = 1e-3;
+
+/// Each vertex's area-weighted centroid of its triangles (the vertex itself where it has none).
+inline std::vector<glm::dvec3> vertexCentroids(std::span<const glm::vec3> positions, std::span<const glm::uvec3> triangles) {
+    std::vector<glm::dvec3> sum(positions.size(), glm::dvec3(0.0));
+    std::vector<double> area(positions.size(), 0.0);
+    for (const glm::uvec3& t : triangles) {
+        const glm::dvec3 a(positions[t.x]), b(positions[t.y]), c(positions[t.z]);
+        const double A = 0.5 * glm::length(glm::cross(b - a, c - a));
+        for (int k = 0; k < 3; ++k) {
+            sum[t[k]] += A * (a + b + c) / 3.0;
+            area[t[k]] += A;
+        }
+    }
+    for (std::size_t v = 0; v < sum.size(); ++v) sum[v] = area[v] > 0.0 ? sum[v] / area[v] : glm::dvec3(positions[v]);
+    return sum;
+}
+
+/// A vertex's rays start a thousandth of the way to the centroid of its triangles: off the
+/// plane of a triangle that meets the vertex at a crease (an inside corner, welded or not),
+/// which would otherwise block every direction at t = 0, while the directions into that
+/// triangle stay blocked. Where the centroid lies below the tangent plane (a convex vertex),
+/// the step keeps to the plane, so that it never goes under the surface.
+inline glm::dvec3 rayOrigin(const glm::dvec3& position, const glm::dvec3& centroid, const glm::dvec3& normal) {
+    glm::dvec3 nudge = kCentroidNudge * (centroid - position);
+    const double below = glm::dot(nudge, normal);
+    if (below < 0.0) nudge -= below * normal;
+    return position + nudge;
+}
+
+} // namespace nimbus::prt
