@@ -18,7 +18,9 @@
 // seconds, runtime milliseconds a frame for every vertex (lighting and shading, medians of 21),
 // bytes per vertex of the .nprt file; then LDPRT, the interreflected transfer fitted with 1, 2
 // and 4 zonal lobes, shaded at rest: its fit error, error, fit seconds, shading and bytes, the
-// lobes' alone; then the ground around the object at N receivers (default 400; 0: none):
+// lobes' alone; then, on a floor at the object's plane, the interreflected rows with the ground
+// coupling (nimbus/prt/neighbourhood.h); then the ground around the object at N receivers
+// (default 400; 0: none):
 // probes only, with the neighbourhood transfer, and with the lights' ray-traced shadows)
 #include <nimbus/core/random.h>
 #include <nimbus/fields/shadow_field.h>
@@ -339,6 +341,12 @@ int main(int argc, char** argv) {
                 dump.push_back(value);
                 dumpNames.push_back(std::string(prt::transferKindName(r.kind)) + "_" + std::to_string(r.order) + (points == 0 ? "_engine" : "_" + std::to_string(points)));
             }
+        // One lighting point, the object's centre: all of it, or (engine) the baked layer only.
+        const auto centreLighting = [&](const prt::TransferField& field, bool engine) {
+            prt::ProbeLightingOptions lo1;
+            if (engine) lo1.sample.layer = runtime::Layer::Baked;
+            return prt::lightObject(probes, field, pose, lo1);
+        };
         // LDPRT: the interreflected transfer as K zonal lobes, shaded at rest (as a deformable
         // object's undeformed pose), with the lighting as the PRT rows, and as the engine rows.
         for (const Run& r : runs) {
@@ -348,9 +356,7 @@ int main(int argc, char** argv) {
                 const prt::LobeTransfer lobes = prt::fitLobes(r.field, k, &fit);
                 for (const bool engine : {false, true}) {
                     if (engine && probes.runtimeLights().empty()) continue;
-                    prt::ProbeLightingOptions lo1;
-                    if (engine) lo1.sample.layer = runtime::Layer::Baked;
-                    const prt::ObjectLighting lighting = prt::lightObject(probes, r.field, pose, lo1);
+                    const prt::ObjectLighting lighting = centreLighting(r.field, engine);
                     std::vector<glm::vec3> out(r.field.vertexCount());
                     const double shadeMs = medianMs(5, [&] { prt::shadeLobes(lobes, {}, lighting.sh.front(), out); });
                     std::vector<double> value;
@@ -362,6 +368,51 @@ int main(int argc, char** argv) {
                                 100 * e.freeP95, r.field.seconds, fit.seconds, shadeMs, bytes);
                     dump.push_back(value);
                     dumpNames.push_back("ldprt_" + std::to_string(r.order) + "_" + std::to_string(k) + (engine ? "_engine" : ""));
+                }
+            }
+        }
+        // Ground coupling (nimbus/prt/neighbourhood.h): the vertices that see the ground see the
+        // object's own shadow and bounce on it, the floor's albedo the one under the object.
+        {
+            scene::Ray down;
+            down.origin = glm::vec3(pose.toWorld(0.5 * (lo + hi)));
+            down.direction = glm::vec3(0.0f, -1.0f, 0.0f);
+            const scene::Hit g = sceneTracer.intersect(down);
+            const bool floorUnder = g.hit() && g.kind == scene::HitKind::Surface && g.frontFace && g.geometricNormal.y > 0.9;
+            const glm::vec3 groundAlbedo = floorUnder ? glm::vec3(sceneTracer.albedo(g)) : glm::vec3(0.0f);
+            for (const Run& r : runs) {
+                if (r.kind != prt::TransferKind::Interreflected) continue;
+                // As nimbus prt render: only on a floor at the object's receiver plane.
+                const double planeWorld = pose.toWorld(glm::dvec3(0.0, double(prt::vertexBounds(r.field.positions).lo.y), 0.0)).y;
+                if (!floorUnder || std::abs(g.position.y - planeWorld) > 0.02 * scale * 4.0 * std::max(hi.x - lo.x, hi.z - lo.z)) {
+                    std::printf("| PRT + ground coupling | %d | interreflected | — | not on a floor: no coupling | | | | | | | |\n", r.order);
+                    continue;
+                }
+                prt::NeighbourhoodOptions no;
+                no.resolution = 64;
+                no.directions = directions;
+                no.groundCoupling = true;
+                const auto tg = std::chrono::steady_clock::now();
+                const prt::NeighbourhoodTransfer nb = prt::computeNeighbourhood(r.field, no);
+                const double gSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tg).count();
+                const std::vector<glm::vec3> Lall = centreLighting(r.field, false).sh.front();
+                for (const bool engine : {false, true}) {
+                    if (engine && probes.runtimeLights().empty()) continue;
+                    const prt::ObjectLighting lighting = centreLighting(r.field, engine);
+                    std::vector<glm::vec3> out(r.field.vertexCount());
+                    const double shadeMs = medianMs(21, [&] {
+                        prt::shade(r.field, lighting.sh.front(), out);
+                        prt::shadeGround(nb, Lall, groundAlbedo, out);
+                    });
+                    std::vector<double> value;
+                    for (std::size_t i = 0; i < chosen.size(); ++i) value.push_back(luminance(glm::dvec3(out[chosen[i]])) + (engine ? engineDirect[i] : 0.0));
+                    const Errors e = errorsOf(value, reference, contact);
+                    std::printf("| PRT + ground coupling (floor albedo %.2f)%s | %d | interreflected | 1 | %.1f%% | %.1f%% | %.1f%% | %.1f%% | %.2f + %.2f | — | %.3f | %.0f |\n",
+                                luminance(glm::dvec3(groundAlbedo)), engine ? " of the baked layer + the lights with ray-traced shadows" : "", r.order, 100 * e.mean,
+                                100 * e.p95, 100 * e.freeMean, 100 * e.freeP95, r.field.seconds, gSeconds, shadeMs,
+                                4.0 * (9 + 6 * r.order * r.order) + 12.0 * double(r.field.triangles.size()) / double(r.field.vertexCount()));
+                    dump.push_back(value);
+                    dumpNames.push_back("ground_" + std::to_string(r.order) + (engine ? "_engine" : ""));
                 }
             }
         }

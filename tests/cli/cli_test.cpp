@@ -445,6 +445,16 @@ TEST_F(Cli, PrtBakeWritesATransferFile) {
     EXPECT_NEAR(nj["neighbourhood"]["size"].get<double>(), 8.0, 1e-6) << "four times the pit's width";
     EXPECT_NEAR(nj["neighbourhood"]["plane_y"].get<double>(), 0.0, 1e-6) << "at its lowest vertex";
     EXPECT_EQ(std::filesystem::file_size(nb), std::filesystem::file_size(out) + 4 + 16 + 12 * 4 * 4 * 9) << "4 + 16 + 12 res² n² bytes more";
+    EXPECT_FALSE(nj["neighbourhood"]["ground"].get<bool>());
+    // --ground: the neighbourhood's ground coupling too, 12 n² bytes a vertex more.
+    const std::string coupled = (dir / "coupled.nprt").string();
+    const Result groundRun = run("prt bake " + mesh + " -o " + coupled + " --transfer interreflected --directions 256 --neighbourhood 4 --ground --json");
+    ASSERT_EQ(groundRun.exitCode, 0) << groundRun.out;
+    EXPECT_TRUE(nlohmann::json::parse(groundRun.out)["neighbourhood"]["ground"].get<bool>());
+    EXPECT_EQ(std::filesystem::file_size(coupled), std::filesystem::file_size(nb) + 12 * 9 * 9);
+    const Result groundAlone = run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --ground");
+    EXPECT_EQ(groundAlone.exitCode, 1);
+    EXPECT_NE(groundAlone.out.find("--ground: couples the object to its neighbourhood plane; give --neighbourhood RES too"), std::string::npos) << groundAlone.out;
     EXPECT_NE(run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --neighbourhood 1").out.find("--neighbourhood: expected 0 (none) or 2 to 1024"),
               std::string::npos);
     const Result badLobes = run("prt bake " + mesh + " -o " + (dir / "x.nprt").string() + " --lobes 9");

@@ -1,11 +1,12 @@
 // libFuzzer target for the .nprt loader (nimbus/prt/transfer_field.h). A field that parses
 // is packed and shaded under a lighting turned into its frame (and its LDPRT lobes, if any, at
-// rest, and its neighbourhood transfer on its plane), and must give finite values;
-// rejection must be a nimbus::Error. As for the other checksummed formats, each input is also
+// rest, its neighbourhood transfer on its plane, its ground coupling), and must give finite
+// values; rejection must be a nimbus::Error. As for the other checksummed formats, each input is also
 // tried with its checksum repaired, which lets mutations reach the structural checks behind it.
 #include <nimbus/core/checksum.h>
 #include <nimbus/core/error.h>
 #include <nimbus/prt/lobes.h>
+#include <nimbus/prt/neighbourhood.h>
 #include <nimbus/prt/transfer_field.h>
 #include <nimbus/sh/rotation.h>
 
@@ -38,6 +39,11 @@ void tryParse(const std::vector<std::uint8_t>& bytes) {
                 const glm::vec3 e = nimbus::prt::neighbourhoodRadiance(f.neighbourhood, glm::vec3(f.neighbourhood.centreX + x * f.neighbourhood.size, 0.0f, f.neighbourhood.centreZ), lighting);
                 if (!std::isfinite(e.x) || !std::isfinite(e.y) || !std::isfinite(e.z)) std::abort();
             }
+        if (!f.neighbourhood.ground.empty()) { // its ground coupling, on a light floor
+            nimbus::prt::shadeGround(f.neighbourhood, lighting, glm::vec3(0.9f, 0.5f, 0.1f), a);
+            for (const glm::vec3& e : a)
+                if (!std::isfinite(e.x) || !std::isfinite(e.y) || !std::isfinite(e.z)) std::abort();
+        }
         for (const glm::uvec3& t : f.triangles)
             if (t.x >= f.vertexCount() || t.y >= f.vertexCount() || t.z >= f.vertexCount()) std::abort();
     } catch (const nimbus::Error&) {

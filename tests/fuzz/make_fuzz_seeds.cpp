@@ -132,6 +132,7 @@ int main(int argc, char** argv) {
                 nimbus::prt::NeighbourhoodOptions no;
                 no.resolution = 3;
                 no.directions = 16;
+                no.groundCoupling = order == 6; // and its ground coupling
                 field.neighbourhood = nimbus::prt::computeNeighbourhood(field, no);
             }
             const std::vector<std::uint8_t> bytes = nimbus::prt::serializeTransferFile(field);

@@ -4,6 +4,7 @@
 
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/frame.h>
 #include <nimbus/core/sampling.h>
 #include <nimbus/lattice/runtime_light.h>
 #include <nimbus/prt/neighbourhood_bake.h>
@@ -17,6 +18,29 @@
 #include <vector>
 
 using namespace nimbus;
+
+namespace {
+
+// The tests' setting: a unit sphere at the origin, its plane 0.5 below it (y = −1.5), 8 wide
+// (four times the sphere's width), on 33² points, 4,096 directions a point.
+prt::NeighbourhoodOptions overThePlane(bool upperLightOnly, bool groundCoupling = false) {
+    prt::NeighbourhoodOptions o;
+    o.resolution = 33;
+    o.planeOffset = 0.5;
+    o.directions = 4096;
+    o.upperLightOnly = upperLightOnly;
+    o.groundCoupling = groundCoupling;
+    return o;
+}
+
+// A uniform sky of radiance 1 at order 3.
+std::vector<glm::vec3> uniformSky() {
+    std::vector<glm::vec3> sky(9, glm::vec3(0.0f));
+    sky[0] = glm::vec3(float(std::sqrt(4.0 * kPi)));
+    return sky;
+}
+
+} // namespace
 
 // Under a uniform sky of radiance L, a sphere of albedo ρ (unshadowed: it sends ρ L everywhere)
 // over the plane takes from a receiver point the sky it hides and gives back ρ L over the same
@@ -32,16 +56,11 @@ TEST(PrtNeighbourhood, ASphereOverThePlaneMatchesItsClosedForm) {
     constexpr double kCap = 0.02;
     for (const double rho : {0.0, 0.6}) {
         const prt::TransferField sphere = test::sphereTransfer(3, prt::TransferKind::Unshadowed, glm::dvec3(rho), 3);
-        prt::NeighbourhoodOptions o;
-        o.resolution = 33;
-        o.planeOffset = 0.5;
-        o.directions = 4096;
-        o.upperLightOnly = false; // the object lit by the whole sky, as the closed form
-        const prt::NeighbourhoodTransfer t = prt::computeNeighbourhood(sphere, o);
+        // The object lit by the whole sky, as the closed form.
+        const prt::NeighbourhoodTransfer t = prt::computeNeighbourhood(sphere, overThePlane(false));
         EXPECT_NEAR(double(t.planeY), -1.5, 1e-3);
         EXPECT_NEAR(double(t.size), 8.0, 1e-3);
-        std::vector<glm::vec3> sky(9, glm::vec3(0.0f));
-        sky[0] = glm::vec3(float(std::sqrt(4.0 * kPi)));
+        const std::vector<glm::vec3> sky = uniformSky();
         const double kCentre = 1.0 / 2.25; // sin²σ under the centre, 1.5 below a unit sphere: the largest effect
         for (const double r : {0.0, 0.97, 1.94, 2.91}) { // on cell centres (8 / 33 apart)
             const glm::dvec3 toCentre = glm::dvec3(0.0) - glm::dvec3(r, double(t.planeY), 0.0);
@@ -65,13 +84,8 @@ TEST(PrtNeighbourhood, ASphereOverThePlaneMatchesItsClosedForm) {
 TEST(PrtNeighbourhood, TheBounceIsOfTheLightFromAbove) {
     constexpr double kCap = 0.02, rho = 0.6;
     const prt::TransferField sphere = test::sphereTransfer(3, prt::TransferKind::Unshadowed, glm::dvec3(rho), 3);
-    prt::NeighbourhoodOptions o;
-    o.resolution = 33;
-    o.planeOffset = 0.5;
-    o.directions = 4096;
-    const prt::NeighbourhoodTransfer t = prt::computeNeighbourhood(sphere, o);
-    std::vector<glm::vec3> sky(9, glm::vec3(0.0f));
-    sky[0] = glm::vec3(float(std::sqrt(4.0 * kPi)));
+    const prt::NeighbourhoodTransfer t = prt::computeNeighbourhood(sphere, overThePlane(true));
+    const std::vector<glm::vec3> sky = uniformSky();
     std::vector<glm::dvec3> dirs;
     fibonacciCapDirections(1 << 20, 0.0, 0.0, dirs);
     for (const double r : {0.0, 0.97, 1.94}) {
@@ -89,6 +103,66 @@ TEST(PrtNeighbourhood, TheBounceIsOfTheLightFromAbove) {
         std::printf("[ measure  ] light from above, r %.2f: %.5f, reference %.5f\n", r, got, want);
         EXPECT_NEAR(got, want, kCap / 2.25) << "r = " << r;
     }
+}
+
+// Ground coupling: a vertex of the sphere that sees the plane sees its change there, the
+// closed form above: G·L = ρ_v/π ∫ cos θ ΔL_out(q(ω)) dω over the directions that reach the
+// square, ΔL_out = −(1 − ρ) L F/π. Integrated here over 2¹⁶ directions with Snyder's F, for the
+// lowest vertex (facing the plane, every downward ray reaches it), one on the equator (half of
+// them) and the highest (none: exactly zero), against shadeGround of the precomputed G.
+// kGround: the grid's F carries kCap (2% of the largest effect) and its bilinear steps; the
+// vertex's 4,096 directions another 1%: 3% of the largest effect the lowest vertex sees.
+TEST(PrtNeighbourhood, GroundCouplingIsTheShadowTheVerticesSee) {
+    constexpr double kGround = 0.03, rho = 0.5;
+    const prt::TransferField sphere = test::sphereTransfer(3, prt::TransferKind::Unshadowed, glm::dvec3(rho), 3);
+    const prt::NeighbourhoodTransfer t = prt::computeNeighbourhood(sphere, overThePlane(false, true));
+    ASSERT_EQ(t.ground.size(), sphere.vertexCount() * 9 * 3);
+    const std::vector<glm::vec3> sky = uniformSky();
+    constexpr float kBase = 10.0f; // shadeGround clamps at zero: shade from a positive radiance
+    std::vector<glm::vec3> out(sphere.vertexCount(), glm::vec3(kBase));
+    prt::shadeGround(t, sky, glm::vec3(1.0f, 0.5f, 0.0f), out);
+    std::size_t lowest = 0, highest = 0, equator = 0;
+    for (std::size_t v = 0; v < sphere.vertexCount(); ++v) {
+        if (sphere.positions[v].y < sphere.positions[lowest].y) lowest = v;
+        if (sphere.positions[v].y > sphere.positions[highest].y) highest = v;
+        if (std::abs(sphere.positions[v].y) < std::abs(sphere.positions[equator].y)) equator = v;
+    }
+    std::vector<glm::dvec3> dirs;
+    fibonacciCapDirections(1 << 16, 0.0, 0.0, dirs);
+    double largest = 0.0;
+    for (const std::size_t v : {lowest, equator, highest}) {
+        const glm::dvec3 p(sphere.positions[v]), n(sphere.normals[v]);
+        const Frame frame = Frame::fromZ(n);
+        double sum = 0.0;
+        for (const glm::dvec3& d : dirs) {
+            const glm::dvec3 dir = frame.toWorld(d);
+            if (dir.y >= 0.0) continue;
+            const glm::dvec3 q = p + (double(t.planeY) - p.y) / dir.y * dir;
+            if (std::abs(q.x) > 4.0 || std::abs(q.z) > 4.0) continue; // beyond the square
+            const glm::dvec3 toCentre = -q;
+            const double dist = glm::length(toCentre);
+            const double F = double(lattice::detail::sphereIrradianceFactor(float(toCentre.y / dist), float(1.0 / (dist * dist))));
+            sum += d.z * -(1.0 - rho) * F / kPi;
+        }
+        const double want = rho / kPi * sum * 2.0 * kPi / double(dirs.size());
+        if (v == lowest) largest = std::abs(want);
+        const double got = double(out[v].x) - double(kBase);
+        std::printf("[ measure  ] ground coupling, vertex at y = %.3f: %.5f, reference %.5f\n", double(p.y), got, want);
+        EXPECT_NEAR(got, want, kGround * largest) << "vertex at y = " << p.y;
+        EXPECT_NEAR(double(out[v].y) - double(kBase), 0.5 * got, 1e-5) << "the ground's albedo per channel";
+        EXPECT_EQ(out[v].z, kBase) << "a black ground changes nothing";
+    }
+    EXPECT_EQ(out[highest].x, kBase) << "the highest vertex sees no ground";
+    EXPECT_LT(double(out[lowest].x) - double(kBase), -0.5 * largest) << "the lowest sees its own shadow";
+    // Clamped at zero; refused without a coupling or with the wrong vertex count.
+    std::vector<glm::vec3> dark(sphere.vertexCount(), glm::vec3(0.0f));
+    prt::shadeGround(t, sky, glm::vec3(1.0f), dark);
+    EXPECT_EQ(dark[lowest], glm::vec3(0.0f));
+    dark.pop_back();
+    EXPECT_THROW(prt::shadeGround(t, sky, glm::vec3(1.0f), dark), InvalidArgument);
+    prt::NeighbourhoodTransfer without = t;
+    without.ground.clear();
+    EXPECT_THROW(prt::shadeGround(without, sky, glm::vec3(1.0f), out), InvalidArgument);
 }
 
 TEST(PrtNeighbourhood, BadOptionsAreRefusedByName) {

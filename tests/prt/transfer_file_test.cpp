@@ -79,7 +79,8 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
     EXPECT_NE(with(12, 48).find("header: size: expected 56 for version 2, got 48"), std::string::npos);
     EXPECT_NE(with(16, 9).find("header: order: expected 1 to 8, got 9"), std::string::npos);
     EXPECT_NE(with(20, 3).find("header: kind: expected 0 (unshadowed), 1 (shadowed) or 2 (interreflected), got 3"), std::string::npos);
-    EXPECT_NE(with(36, 9).find("header: flags: unknown bits 8"), std::string::npos);
+    EXPECT_NE(with(36, 17).find("header: flags: unknown bits 16"), std::string::npos);
+    EXPECT_NE(with(36, 9).find("header: flags: a ground coupling (bit 3) needs the neighbourhood transfer (bit 2)"), std::string::npos);
     EXPECT_NE(with(36, 4).find("with a neighbourhood transfer"), std::string::npos) << "the neighbourhood flag without its section";
     EXPECT_NE(with(36, 2).find("size: expected at least"), std::string::npos) << "the lobe flag without a lobe section";
     EXPECT_NE(with(16, 4).find("size: expected"), std::string::npos) << "order 4 wants more bytes";
@@ -161,6 +162,25 @@ TEST(PrtFile, RoundTripsAndRefusesBadInputByName) {
     EXPECT_NE(nbWith(nbAt, 1).find("neighbourhood: resolution: expected 2 to 1024, got 1"), std::string::npos) << nbWith(nbAt, 1);
     EXPECT_NE(nbWith(nbAt + 16, std::bit_cast<std::uint32_t>(-1.0f)).find("neighbourhood: size: expected a finite number > 0"), std::string::npos);
     EXPECT_NE(nbWith(nbAt + 20, std::bit_cast<std::uint32_t>(3e6f)).find("neighbourhood: transfer: value 0"), std::string::npos);
+    // Its ground coupling round-trips after it, checked the same way.
+    prt::TransferField coupled = both;
+    no.groundCoupling = true;
+    coupled.neighbourhood = prt::computeNeighbourhood(f, no);
+    const std::vector<std::uint8_t> gBytes = prt::serializeTransferFile(coupled);
+    EXPECT_EQ(gBytes.size(), nbBytes.size() + 12 * 9 * f.vertexCount()) << "12 n² V bytes more";
+    const prt::TransferField gf = prt::parseTransferFile(gBytes, "ground.nprt");
+    EXPECT_EQ(gf.neighbourhood.ground, coupled.neighbourhood.ground);
+    EXPECT_EQ(gf.neighbourhood.transfer, coupled.neighbourhood.transfer);
+    std::vector<std::uint8_t> badGround = gBytes;
+    const std::uint32_t inf = std::bit_cast<std::uint32_t>(std::numeric_limits<float>::infinity());
+    for (int k = 0; k < 4; ++k) badGround[badGround.size() - 12 + std::size_t(k)] = std::uint8_t(inf >> (8 * k));
+    rechecksum(badGround);
+    EXPECT_NE(error(badGround).find("neighbourhood: ground coupling: value"), std::string::npos) << error(badGround);
+    std::vector<std::uint8_t> cut(gBytes.begin(), gBytes.end() - 12);
+    rechecksum(cut);
+    EXPECT_NE(error(cut).find("and its ground coupling"), std::string::npos) << error(cut);
+    coupled.neighbourhood.ground.pop_back();
+    EXPECT_THROW(prt::serializeTransferFile(coupled), InvalidArgument);
     both.neighbourhood.transfer.pop_back();
     EXPECT_THROW(prt::serializeTransferFile(both), InvalidArgument);
 

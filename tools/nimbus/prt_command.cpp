@@ -1,5 +1,5 @@
 // `nimbus prt bake MESH|SCENE.json -o OUT.nprt [--order N] [--transfer unshadowed|shadowed|interreflected]
-//      [--lobes K] [--neighbourhood RES] [--directions N] [--bounces N] [--tolerance T]
+//      [--lobes K] [--neighbourhood RES [--ground]] [--directions N] [--bounces N] [--tolerance T]
 //      [--albedo R,G,B | --mesh NAME…] [--seed N] [--threads N] [--json]`
 // `nimbus prt render SCENE --probes FILE.nprobe --object OUT.nprt --path x,y,z[;x,y,z…]
 //      -o IMAGE [--frames N] [--scale S] [--spin DEG] [--points 1|8] [--shading prt|plain]
@@ -50,6 +50,7 @@ struct PrtBakeArgs {
     std::string mesh, output, transfer = "shadowed", albedo = "0.8,0.8,0.8";
     std::vector<std::string> meshNames; ///< --mesh: of a scene JSON, the meshes that are the object
     bool albedoGiven = false;
+    bool ground = false; ///< --ground: the neighbourhood's ground coupling too
     int order = 3, directions = 1024, bounces = 64, threads = 0, lobes = 0, neighbourhood = 0;
     double tolerance = 1e-4, neighbourhoodSize = 0.0;
     std::uint64_t seed = 1;
@@ -112,6 +113,7 @@ void bakeTransfer(const PrtBakeArgs& a) {
         throw InvalidArgument("--neighbourhood: expected 0 (none) or 2 to 1024 points a side, got " + std::to_string(a.neighbourhood));
     if (!(a.neighbourhoodSize >= 0.0 && a.neighbourhoodSize < 1e7))
         throw InvalidArgument("--neighbourhood-size: expected a length >= 0 (0: four times the object's width)");
+    if (a.ground && a.neighbourhood == 0) throw InvalidArgument("--ground: couples the object to its neighbourhood plane; give --neighbourhood RES too");
     const scene::Scene sc = objectForTransfer(a);
     const scene::RayTracer tracer(sc);
     prt::TransferOptions o;
@@ -132,6 +134,7 @@ void bakeTransfer(const PrtBakeArgs& a) {
         no.size = a.neighbourhoodSize;
         no.directions = a.directions;
         no.seed = a.seed;
+        no.groundCoupling = a.ground;
         f.neighbourhood = prt::computeNeighbourhood(f, no);
         neighbourhoodSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
@@ -151,7 +154,7 @@ void bakeTransfer(const PrtBakeArgs& a) {
                           {"seconds", lobes.seconds}};
         if (a.neighbourhood > 0)
             j["neighbourhood"] = {{"resolution", f.neighbourhood.resolution}, {"size", f.neighbourhood.size}, {"plane_y", f.neighbourhood.planeY},
-                                  {"seconds", neighbourhoodSeconds}};
+                                  {"ground", !f.neighbourhood.ground.empty()}, {"seconds", neighbourhoodSeconds}};
         std::printf("%s\n", j.dump(2).c_str());
     } else {
         std::printf("prt: %s: %zu vertices, %zu triangles; %s transfer at order %d, %d directions a vertex: %.2f s\n", a.mesh.c_str(), f.vertexCount(),
@@ -163,8 +166,9 @@ void bakeTransfer(const PrtBakeArgs& a) {
             std::printf("prt: %d zonal lobes a vertex (LDPRT): fit error %.2f%% mean, %.2f%% p95, %.2f%% max of the transfer, %.2f s\n", a.lobes,
                         100 * lobes.meanError, 100 * lobes.p95Error, 100 * lobes.maxError, lobes.seconds);
         if (a.neighbourhood > 0)
-            std::printf("prt: neighbourhood transfer on %d x %d points of a %.4g-wide plane at y = %.4g: %.2f s\n", f.neighbourhood.resolution,
-                        f.neighbourhood.resolution, double(f.neighbourhood.size), double(f.neighbourhood.planeY), neighbourhoodSeconds);
+            std::printf("prt: neighbourhood transfer on %d x %d points of a %.4g-wide plane at y = %.4g%s: %.2f s\n", f.neighbourhood.resolution,
+                        f.neighbourhood.resolution, double(f.neighbourhood.size), double(f.neighbourhood.planeY),
+                        f.neighbourhood.ground.empty() ? "" : ", with its ground coupling", neighbourhoodSeconds);
         std::printf("prt: %zu bytes -> %s\n", bytes, a.output.c_str());
     }
     if (interreflected && !f.converged)
@@ -209,7 +213,8 @@ glm::dvec3 alongPath(const std::vector<glm::dvec3>& points, double s) {
 // under the probes' lighting (or, with --shading plain, by the probes' irradiance at each
 // vertex normal: what a dynamic object gets without PRT), its vertices' radiance
 // interpolated over its triangles. With a neighbourhood transfer in the file, the floor under
-// the object takes its shadow and bounce; the object shadows nothing else.
+// the object takes its shadow and bounce (and, with its ground coupling, the object's vertices
+// see that floor's change while it stands on it); the object shadows nothing else.
 void renderPrt(const PrtRenderArgs& a) {
     const auto [w, h] = parseImageSize(a.size);
     const std::vector<glm::dvec3> path = parsePath(a.path);
@@ -305,6 +310,19 @@ void renderPrt(const PrtRenderArgs& a) {
         }
         const auto t1 = std::chrono::steady_clock::now();
         if (!plain) prt::shade(packed, lighting, radiance);
+        if (neighbourhood && !field.neighbourhood.ground.empty()) {
+            // Standing on a floor at its receiver plane (the surface under its centre, facing
+            // up, at the plane's height): its vertices see their shadow and bounce on it.
+            const prt::NeighbourhoodTransfer& nb = field.neighbourhood;
+            scene::Ray down;
+            down.origin = glm::vec3(pose.toWorld(centre));
+            down.direction = glm::vec3(0.0f, -1.0f, 0.0f);
+            const scene::Hit floor = tracer.intersect(down);
+            if (floor.hit() && floor.kind == scene::HitKind::Surface && floor.frontFace && floor.geometricNormal.y > 0.9) {
+                const glm::dvec3 q = glm::transpose(pose.rotation) * (floor.position - pose.translation) / a.scale;
+                if (std::abs(q.y - double(nb.planeY)) < 0.02 * double(nb.size)) prt::shadeGround(nb, centreLighting, glm::vec3(tracer.albedo(floor)), radiance);
+            }
+        }
         const auto t2 = std::chrono::steady_clock::now();
         // The camera rays carried into the object's frame: o' = Rᵀ(o − t)/s, d' = Rᵀd (unit),
         // so that a hit at t' there is s·t' along the ray in the world.
@@ -419,6 +437,8 @@ void addPrtCommand(CLI::App& app) {
         ->capture_default_str();
     bake->add_option("--neighbourhood-size", ba->neighbourhoodSize, "The neighbourhood plane's side in the mesh's units (0: four times its width)")
         ->capture_default_str();
+    bake->add_flag("--ground", ba->ground,
+                   "With --neighbourhood: also how the object's shadow and bounce on that plane light the object's own vertices that see it (its contact)");
     bake->add_option("--directions", ba->directions, "Directions a vertex (its hemisphere), 16 to 1048576")->capture_default_str();
     bake->add_option("--bounces", ba->bounces, "interreflected: the bounce cap (a warning when it stops the bake)")->capture_default_str();
     bake->add_option("--tolerance", ba->tolerance, "interreflected: a bounce's largest change, of the largest L0 transfer, that ends it")->capture_default_str();

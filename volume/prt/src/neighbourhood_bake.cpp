@@ -3,8 +3,11 @@
 
 #include <nimbus/prt/transfer.h>
 
+#include "ray_origin.h"
+
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/frame.h>
 #include <nimbus/core/random.h>
 #include <nimbus/core/sampling.h>
 #include <nimbus/scene/ray_tracer.h>
@@ -20,6 +23,54 @@
 #include <string>
 
 namespace nimbus::prt {
+
+namespace {
+
+// The ground coupling G of every vertex (nimbus/prt/neighbourhood.h): each vertex's hemisphere
+// (the transfer's pattern, turned per vertex), the rays that go down and reach the plane
+// without meeting the object, N where they land.
+std::vector<float> groundCoupling(const TransferField& f, const NeighbourhoodTransfer& nb, const scene::RayTracer& tracer,
+                                  const std::vector<glm::dvec3>& hemisphere, std::uint64_t seed) {
+    const std::size_t n = std::size_t(f.coefficientCount()), vertices = f.vertexCount();
+    const double solidAngle = 2.0 * kPi / double(hemisphere.size());
+    const std::vector<glm::dvec3> centroids = vertexCentroids(f.positions, f.triangles);
+    std::vector<float> ground(vertices * n * 3, 0.0f);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vertices, 64), [&](const tbb::blocked_range<std::size_t>& range) {
+        std::vector<glm::vec3> at(n);
+        std::vector<double> acc(n * 3);
+        for (std::size_t v = range.begin(); v != range.end(); ++v) {
+            const glm::dvec3 normal(f.normals[v]);
+            if (glm::length(normal) == 0.0) continue;
+            const double turn = 2.0 * kPi * SplitMix64(streamSeed(seed, v)).uniform();
+            const double ct = std::cos(turn), st = std::sin(turn);
+            const glm::dmat3 toWorld = Frame::fromZ(normal).matrix() * glm::dmat3(glm::dvec3(ct, st, 0.0), glm::dvec3(-st, ct, 0.0), glm::dvec3(0.0, 0.0, 1.0));
+            const glm::dvec3 p = rayOrigin(glm::dvec3(f.positions[v]), centroids[v], normal);
+            std::fill(acc.begin(), acc.end(), 0.0);
+            for (const glm::dvec3& d : hemisphere) {
+                const glm::dvec3 dir = glm::normalize(toWorld * d);
+                if (!(dir.y < 0.0)) continue; // up or level: not towards the ground
+                const double t = std::max(0.0, (double(nb.planeY) - p.y) / dir.y);
+                if (t > 0.0) {
+                    scene::Ray ray;
+                    ray.origin = glm::vec3(tracer.offsetFrom(p, normal, dir));
+                    ray.direction = glm::vec3(dir);
+                    ray.tfar = float(t);
+                    if (tracer.occluded(ray)) continue; // the object is in the way
+                }
+                if (!neighbourhoodTransferAt(nb, glm::vec3(p + t * dir), at)) continue; // beyond the square: no change
+                const double w = solidAngle * d.z;
+                for (std::size_t k = 0; k < n; ++k)
+                    for (int c = 0; c < 3; ++c) acc[3 * k + std::size_t(c)] += w * double(at[k][c]);
+            }
+            const glm::dvec3 rho(f.albedo[v]);
+            for (std::size_t k = 0; k < n; ++k)
+                for (int c = 0; c < 3; ++c) ground[(v * n + k) * 3 + std::size_t(c)] = float(rho[c] / kPi * acc[3 * k + std::size_t(c)]);
+        }
+    });
+    return ground;
+}
+
+} // namespace
 
 NeighbourhoodTransfer computeNeighbourhood(const TransferField& f, const NeighbourhoodOptions& o) {
     if (o.resolution < 2 || o.resolution > 1024) throw InvalidArgument("computeNeighbourhood: resolution: expected 2 to 1024, got " + std::to_string(o.resolution));
@@ -119,6 +170,7 @@ NeighbourhoodTransfer computeNeighbourhood(const TransferField& f, const Neighbo
             for (int k = 0; k < 3 * n; ++k) out.transfer[p * std::size_t(n) * 3 + std::size_t(k)] = float(acc[std::size_t(k)]);
         }
     });
+    if (o.groundCoupling) out.ground = groundCoupling(f, out, tracer, hemisphere, o.seed);
     return out;
 }
 

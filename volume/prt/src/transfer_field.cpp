@@ -32,6 +32,7 @@ constexpr std::uint32_t kHeaderBytesV1 = 48, kHeaderBytes = 56;
 constexpr std::uint32_t kFlagConverged = 1u << 0;
 constexpr std::uint32_t kFlagLobes = 1u << 1;         // version 2: a lobe section follows the transfer
 constexpr std::uint32_t kFlagNeighbourhood = 1u << 2; // version 2: a neighbourhood section follows (after the lobes)
+constexpr std::uint32_t kFlagGround = 1u << 3;        // version 2: the neighbourhood's ground coupling follows it
 constexpr std::uint64_t kMaxVertices = 1ull << 28; // 268 M: far above any mesh an object is
 constexpr std::uint64_t kMaxTriangles = 1ull << 29;
 constexpr int kMaxFileBounces = 100000;
@@ -78,7 +79,13 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
         NIMBUS_THROW(InvalidArgument("serializeTransferFile: the field's neighbourhood transfer disagrees with its order or sizes"));
     for (const float t : nb.transfer)
         if (!inRange(t, kMaxTransferValue)) NIMBUS_THROW(InvalidArgument("serializeTransferFile: a neighbourhood value is not a finite number of magnitude at most 1e6"));
-    w.put(std::uint32_t((f.converged ? kFlagConverged : 0) | (lobeCount > 0 ? kFlagLobes : 0) | (hasNeighbourhood ? kFlagNeighbourhood : 0)));
+    const bool hasGround = hasNeighbourhood && !nb.ground.empty();
+    if (!nb.ground.empty() && (!hasNeighbourhood || nb.ground.size() != v * std::size_t(f.coefficientCount()) * 3))
+        NIMBUS_THROW(InvalidArgument("serializeTransferFile: the field's ground coupling disagrees with its neighbourhood transfer or its " + std::to_string(v) + " vertices"));
+    for (const float g : nb.ground)
+        if (!inRange(g, kMaxTransferValue)) NIMBUS_THROW(InvalidArgument("serializeTransferFile: a ground coupling value is not a finite number of magnitude at most 1e6"));
+    w.put(std::uint32_t((f.converged ? kFlagConverged : 0) | (lobeCount > 0 ? kFlagLobes : 0) | (hasNeighbourhood ? kFlagNeighbourhood : 0) |
+                        (hasGround ? kFlagGround : 0)));
     w.put(f.lastChange);
     w.put(std::uint64_t(f.triangles.size()));
     for (const std::vector<glm::vec3>* a : {&f.positions, &f.normals, &f.albedo})
@@ -97,6 +104,7 @@ std::vector<std::uint8_t> serializeTransferFile(const TransferField& f) {
         w.put(std::uint32_t(nb.resolution));
         for (const float x : {nb.planeY, nb.centreX, nb.centreZ, nb.size}) w.put(x);
         for (const float t : nb.transfer) w.put(t);
+        for (const float g : nb.ground) w.put(g);
     }
     w.appendChecksum();
     return w.take();
@@ -129,8 +137,9 @@ bool parseInto(CheckedReader& r, TransferField& f) {
     if (bounces > std::uint32_t(kMaxFileBounces)) return r.fail("header: bounces: expected at most 100000, got " + std::to_string(bounces));
     f.bounces = int(bounces);
     const std::uint32_t flags = r.get<std::uint32_t>("header");
-    const std::uint32_t known = version == 1 ? kFlagConverged : kFlagConverged | kFlagLobes | kFlagNeighbourhood;
+    const std::uint32_t known = version == 1 ? kFlagConverged : kFlagConverged | kFlagLobes | kFlagNeighbourhood | kFlagGround;
     if (flags & ~known) return r.fail("header: flags: unknown bits " + std::to_string(flags & ~known));
+    if ((flags & kFlagGround) && !(flags & kFlagNeighbourhood)) return r.fail("header: flags: a ground coupling (bit 3) needs the neighbourhood transfer (bit 2)");
     f.converged = flags & kFlagConverged;
     f.lastChange = r.get<double>("header");
     if (!(f.lastChange >= 0.0) || !std::isfinite(f.lastChange)) return r.fail("header: last change: expected a finite number >= 0");
@@ -163,13 +172,14 @@ bool parseInto(CheckedReader& r, TransferField& f) {
         if (res < 2 || res > 1024) return r.fail("neighbourhood: resolution: expected 2 to 1024, got " + std::to_string(res));
         resolution = res;
     }
-    const std::size_t neighbourhoodBytes = resolution > 0 ? 4 + 16 + resolution * resolution * n * 12 : 0;
+    const std::size_t neighbourhoodBytes = resolution > 0 ? 4 + 16 + resolution * resolution * n * 12 + (flags & kFlagGround ? v * n * 12 : 0) : 0;
     if (!r) return false;
     const std::size_t want = base + lobeBytes + neighbourhoodBytes + 8;
     if (bytes.size() != want)
         return r.fail("size: expected " + std::to_string(want) + " bytes for " + std::to_string(v) + " vertices and " + std::to_string(t) +
                       " triangles at order " + std::to_string(f.order) + (lobeCount > 0 ? " with " + std::to_string(lobeCount) + " lobes" : "") +
-                      (resolution > 0 ? " with a " + std::to_string(resolution) + "² neighbourhood transfer" : "") + ", got " + std::to_string(bytes.size()));
+                      (resolution > 0 ? " with a " + std::to_string(resolution) + "² neighbourhood transfer" : "") +
+                      (flags & kFlagGround ? " and its ground coupling" : "") + ", got " + std::to_string(bytes.size()));
     if (!r.checksumMatches()) return r.fail("checksum: mismatch (the file is corrupted or truncated)");
     std::vector<float> values;
     const char* sections[3] = {"positions", "normals", "albedo"};
@@ -236,6 +246,12 @@ bool parseInto(CheckedReader& r, TransferField& f) {
         for (std::size_t i = 0; i < nb.transfer.size(); ++i)
             if (!inRange(nb.transfer[i], kMaxTransferValue))
                 return r.fail("neighbourhood: transfer: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e6");
+        if (flags & kFlagGround) {
+            if (!r.floats(nb.ground, v * n * 3, "neighbourhood: ground coupling")) return false;
+            for (std::size_t i = 0; i < nb.ground.size(); ++i)
+                if (!inRange(nb.ground[i], kMaxTransferValue))
+                    return r.fail("neighbourhood: ground coupling: value " + std::to_string(i) + ": expected a finite number of magnitude at most 1e6");
+        }
     }
     return r.ok();
 }

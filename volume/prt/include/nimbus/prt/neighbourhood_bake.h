@@ -19,6 +19,9 @@ struct NeighbourhoodOptions {
     /// [Bounce from above] in neighbourhood_bake.cpp: the ground it stands on is in its shadow).
     /// Off: to its whole lighting, as its own transfer takes it.
     bool upperLightOnly = true;
+    /// Also the ground coupling (NeighbourhoodTransfer::ground): how the change on the plane
+    /// changes the object's own vertices that see it. The same directions a vertex.
+    bool groundCoupling = false;
 };
 
 /// The neighbourhood transfer of `object` (its transfer field: positions, triangles and the
