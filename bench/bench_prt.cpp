@@ -9,7 +9,8 @@
 // BM_PrtShade is the per-vertex reference (TransferField), BM_PrtShadePacked the runtime's
 // vectorised path, BM_PrtShadePackedBlended the same with eight lighting points blended at each
 // vertex. BM_PrtLightObject is the rest of a frame: the probe lookups and the SH rotation (1 or
-// 8 points).
+// 8 points). BM_LdprtShade / BM_LdprtShadePacked: deformed LDPRT shading, the per-vertex reference
+// and the packed path, on the same lobes and frames.
 #include "machine_limits.h"
 #include "probe_builders.h"
 
@@ -134,30 +135,57 @@ BENCHMARK(BM_PrtLightObject)->ArgNames({"order", "points"})->Args({3, 1})->Args(
 
 // LDPRT: K zonal lobes a vertex turned by each vertex's deformed frame (a basis evaluation a
 // lobe, then a dot product a band), against the rigid packed shading above.
-void BM_LdprtShade(benchmark::State& state) {
-    const int order = int(state.range(0)), lobes = int(state.range(1));
+// Random lobes and turned frames for 35,000 vertices (a deforming object's frame).
+struct LdprtCase {
+    prt::LobeTransfer lobes;
+    std::vector<glm::mat3> frames;
+};
+const LdprtCase& ldprtCase(int order, int lobes) {
+    static std::map<int, LdprtCase> cache;
+    auto it = cache.find(order * 16 + lobes);
+    if (it != cache.end()) return it->second;
     SplitMix64 rng{std::uint64_t(order * 16 + lobes)};
-    prt::LobeTransfer t;
+    LdprtCase c;
+    prt::LobeTransfer& t = c.lobes;
     t.order = order;
     t.lobes = lobes;
-    std::vector<glm::mat3> frames;
     for (std::size_t v = 0; v < kVertices; ++v) {
         t.normals.push_back(test::randomDirection(rng));
         for (int j = 0; j < lobes; ++j) t.axes.push_back(test::randomDirection(rng));
         const glm::vec3 a = test::randomDirection(rng), b = glm::normalize(glm::cross(a, test::randomDirection(rng)));
-        frames.emplace_back(b, glm::cross(a, b), a);
+        c.frames.emplace_back(b, glm::cross(a, b), a);
     }
     t.coefficients.resize(kVertices * std::size_t(lobes * order) * 3);
     for (float& g : t.coefficients) g = float(rng.uniform() - 0.3);
-    const std::vector<glm::vec3> l = lighting(order);
+    return cache.emplace(order * 16 + lobes, std::move(c)).first->second;
+}
+
+// LDPRT shading, the per-vertex reference (LobeTransfer).
+void BM_LdprtShade(benchmark::State& state) {
+    const LdprtCase& c = ldprtCase(int(state.range(0)), int(state.range(1)));
+    const std::vector<glm::vec3> l = lighting(c.lobes.order);
     std::vector<glm::vec3> out(kVertices);
     for (auto _ : state) {
-        prt::shadeLobes(t, frames, l, out);
+        prt::shadeLobes(c.lobes, c.frames, l, out);
         benchmark::DoNotOptimize(out.data());
     }
     state.SetItemsProcessed(state.iterations() * std::int64_t(kVertices));
 }
 BENCHMARK(BM_LdprtShade)->ArgNames({"order", "lobes"})->Args({3, 1})->Args({3, 2})->Args({3, 4})->Args({6, 1})->Args({6, 4})->Unit(benchmark::kMicrosecond);
+
+// The runtime's path: the packed lobes (Note [Packed lobes]) on the same vertices and frames.
+void BM_LdprtShadePacked(benchmark::State& state) {
+    const LdprtCase& c = ldprtCase(int(state.range(0)), int(state.range(1)));
+    const prt::PackedLobes p = prt::packLobes(c.lobes);
+    const std::vector<glm::vec3> l = lighting(c.lobes.order);
+    std::vector<glm::vec3> out(kVertices);
+    for (auto _ : state) {
+        prt::shadeLobes(p, c.frames, l, out);
+        benchmark::DoNotOptimize(out.data());
+    }
+    state.SetItemsProcessed(state.iterations() * std::int64_t(kVertices));
+}
+BENCHMARK(BM_LdprtShadePacked)->ArgNames({"order", "lobes"})->Args({3, 1})->Args({3, 2})->Args({3, 4})->Args({6, 1})->Args({6, 4})->Unit(benchmark::kMicrosecond);
 
 BENCHMARK(bench::BM_MemoryBandwidth)->Unit(benchmark::kMillisecond);
 

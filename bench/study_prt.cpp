@@ -358,7 +358,8 @@ int main(int argc, char** argv) {
                     if (engine && probes.runtimeLights().empty()) continue;
                     const prt::ObjectLighting lighting = centreLighting(r.field, engine);
                     std::vector<glm::vec3> out(r.field.vertexCount());
-                    const double shadeMs = medianMs(5, [&] { prt::shadeLobes(lobes, {}, lighting.sh.front(), out); });
+                    const prt::PackedLobes packedLobes = prt::packLobes(lobes); // the runtime's layout
+                    const double shadeMs = medianMs(5, [&] { prt::shadeLobes(packedLobes, {}, lighting.sh.front(), out); });
                     std::vector<double> value;
                     for (std::size_t i = 0; i < chosen.size(); ++i) value.push_back(luminance(glm::dvec3(out[chosen[i]])) + (engine ? engineDirect[i] : 0.0));
                     const Errors e = errorsOf(value, reference, contact);

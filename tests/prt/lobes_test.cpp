@@ -216,3 +216,38 @@ TEST(PrtLobes, LobesTurnedWithABendFollowTheBentSheetsTransfer) {
     EXPECT_LT(followed, fit + kBend);
     EXPECT_LT(followed, 0.25 * ignored) << "turning the lobes with the bend is what LDPRT is for";
 }
+
+// The packed layout shades as the per-vertex reference: at rest and under turned frames, at
+// orders with the hard-coded basis (3, 5) and the lanes' recurrence (6, 8), with a last block that is
+// not full and a vertex without a normal (which gives zero).
+// kFloat: both sum the same float products in a different order (and the reference turns the
+// axis in a different association): 1e-5 of the radiance's scale.
+TEST(PrtLobes, PackedLobesShadeAsTheReference) {
+    constexpr double kFloat = 1e-5;
+    for (const int order : {3, 5, 6, 8}) {
+        prt::TransferField f = test::sphereTransfer(order, prt::TransferKind::Unshadowed, glm::dvec3(0.7, 0.5, 0.3), 1); // 42 vertices
+        prt::LobeTransfer t = prt::fitLobes(f, 3);
+        t.normals[5] = glm::vec3(0.0f);
+        const prt::PackedLobes p = prt::packLobes(t);
+        ASSERT_EQ(p.vertices, f.vertexCount());
+        const glm::dmat3 R = sh::rotationAboutAxis(glm::normalize(glm::dvec3(-0.3, 0.8, 0.2)), 0.9);
+        std::vector<glm::mat3> frames;
+        for (std::size_t v = 0; v < t.vertexCount(); ++v)
+            frames.push_back(glm::mat3(R * Frame::fromZ(glm::normalize(glm::dvec3(f.normals[v]))).matrix()));
+        const std::vector<glm::vec3> l = someLighting(order);
+        for (const bool turned : {false, true}) {
+            std::vector<glm::vec3> want(t.vertexCount()), got(t.vertexCount(), glm::vec3(-1.0f));
+            prt::shadeLobes(t, turned ? std::span<const glm::mat3>(frames) : std::span<const glm::mat3>(), l, want);
+            prt::shadeLobes(p, turned ? std::span<const glm::mat3>(frames) : std::span<const glm::mat3>(), l, got);
+            double scale = 0.0;
+            for (const glm::vec3& w : want) scale = std::max(scale, double(std::abs(w.x)));
+            for (std::size_t v = 0; v < want.size(); ++v)
+                for (int c = 0; c < 3; ++c)
+                    ASSERT_NEAR(got[v][c], want[v][c], kFloat * scale) << "order " << order << (turned ? ", turned" : ", at rest") << ", vertex " << v;
+            EXPECT_EQ(got[5], glm::vec3(0.0f)) << "no normal: no light";
+        }
+    }
+    prt::LobeTransfer bad = prt::fitLobes(test::sphereTransfer(3, prt::TransferKind::Unshadowed, glm::dvec3(0.5), 0), 1);
+    bad.axes.pop_back();
+    EXPECT_THROW(prt::packLobes(bad), InvalidArgument);
+}

@@ -41,4 +41,23 @@ void lobeTransferSH(const LobeTransfer& t, std::size_t vertex, const glm::mat3* 
 /// empty for the rest pose (the object frame). Throws InvalidArgument for sizes that disagree.
 void shadeLobes(const LobeTransfer& t, std::span<const glm::mat3> frames, std::span<const glm::vec3> lighting, std::span<glm::vec3> out);
 
+/// The lobes in the runtime's layout (Note [Packed lobes] in lobes.cpp): blocks of kShadeBlock
+/// vertices, each lobe's axis and zonal coefficients lane by lane, shaded many vertices at once.
+struct PackedLobes {
+    int order = 0, lobes = 0;
+    std::size_t vertices = 0;
+    /// Block b, lobe j, row r (axis x, y, z, then band l channel c at 3 + 3l + c), lane i at
+    /// ((b · lobes + j) · (3 + 3 · order) + r) · kShadeBlock + i. A vertex without a normal has
+    /// the axis +Z and zero coefficients.
+    std::vector<float> data;
+    /// Each vertex's rest frame, Frame::fromZ of its rest normal (identity without a normal).
+    std::vector<glm::mat3> restFrames;
+};
+/// Throws InvalidArgument for lobes whose sizes disagree.
+PackedLobes packLobes(const LobeTransfer& t);
+
+/// shadeLobes on the packed layout: the same values to float rounding (tests), several times
+/// faster (bench_prt, BM_LdprtShadePacked).
+void shadeLobes(const PackedLobes& p, std::span<const glm::mat3> frames, std::span<const glm::vec3> lighting, std::span<glm::vec3> out);
+
 } // namespace nimbus::prt
