@@ -112,20 +112,19 @@ namespace {
 struct Lanes {
     float v[kShadeBlock];
 };
-inline Lanes operator+(const Lanes& a, const Lanes& b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] + b.v[i]; return r; }
-inline Lanes operator-(const Lanes& a, const Lanes& b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] - b.v[i]; return r; }
-inline Lanes operator*(const Lanes& a, const Lanes& b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] * b.v[i]; return r; }
-inline Lanes operator+(const Lanes& a, float b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] + b; return r; }
-inline Lanes operator-(const Lanes& a, float b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] - b; return r; }
-inline Lanes operator*(float a, const Lanes& b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a * b.v[i]; return r; }
-inline Lanes operator*(const Lanes& a, float b) { return b * a; }
+[[gnu::always_inline]] inline Lanes operator+(const Lanes& a, const Lanes& b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] + b.v[i]; return r; }
+[[gnu::always_inline]] inline Lanes operator-(const Lanes& a, const Lanes& b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] - b.v[i]; return r; }
+[[gnu::always_inline]] inline Lanes operator*(const Lanes& a, const Lanes& b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] * b.v[i]; return r; }
+[[gnu::always_inline]] inline Lanes operator+(const Lanes& a, float b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] + b; return r; }
+[[gnu::always_inline]] inline Lanes operator-(const Lanes& a, float b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a.v[i] - b; return r; }
+[[gnu::always_inline]] inline Lanes operator*(float a, const Lanes& b) { Lanes r; for (std::size_t i = 0; i < kShadeBlock; ++i) r.v[i] = a * b.v[i]; return r; }
 
 // The real SH basis (Condon–Shortley phase, nimbus/sh/basis.h) on every lane, for orders the
 // hard-coded polynomials do not reach: Y_lm = K_lm P̃_l^|m|(z) C_m or S_|m|, with C_m + i S_m =
 // (x + i y)^m and P̃ the associated Legendre function over sin^|m| θ, both by their recurrences
 // (polynomials in x, y, z: no trigonometry, no square root).
 template <int Order>
-void laneBasis(const Lanes& x, const Lanes& y, const Lanes& z, Lanes* out) {
+[[gnu::always_inline]] inline void laneBasis(const Lanes& x, const Lanes& y, const Lanes& z, Lanes* out) {
     static const auto K = [] { // K_lm, m ≥ 0, with the √2 of m > 0
         std::array<float, Order * Order> k{};
         for (int l = 0; l < Order; ++l)
@@ -172,7 +171,8 @@ void laneBasis(const Lanes& x, const Lanes& y, const Lanes& z, Lanes* out) {
 }
 
 template <int Order>
-NIMBUS_CPU_CLONES void lobeBlocks(const PackedLobes& p, std::size_t first, std::size_t blocks, const glm::mat3* frames, const float* lighting, float* rgb) {
+[[gnu::always_inline]] inline void lobeBlocksOf(const PackedLobes& p, std::size_t first, std::size_t blocks, const glm::mat3* frames, const float* lighting,
+                                                float* rgb) {
     constexpr int n = Order * Order;
     constexpr std::size_t L = kShadeBlock, rows = 3 + 3 * Order;
     const std::size_t K = std::size_t(p.lobes);
@@ -219,9 +219,21 @@ NIMBUS_CPU_CLONES void lobeBlocks(const PackedLobes& p, std::size_t first, std::
     }
 }
 
-using LobeKernel = void (*)(const PackedLobes&, std::size_t, std::size_t, const glm::mat3*, const float*, float*);
-constexpr LobeKernel kLobeKernels[kMaxTransferOrder] = {lobeBlocks<1>, lobeBlocks<2>, lobeBlocks<3>, lobeBlocks<4>,
-                                                       lobeBlocks<5>, lobeBlocks<6>, lobeBlocks<7>, lobeBlocks<8>};
+// One function for the CPU clones (compilers do not clone templates), every order inlined in it.
+NIMBUS_CPU_CLONES
+void lobeBlocks(const PackedLobes& p, std::size_t first, std::size_t blocks, const glm::mat3* frames, const float* lighting, float* rgb) {
+    static_assert(kMaxTransferOrder == 8, "an instance a transfer order");
+    switch (p.order) {
+    case 1: lobeBlocksOf<1>(p, first, blocks, frames, lighting, rgb); break;
+    case 2: lobeBlocksOf<2>(p, first, blocks, frames, lighting, rgb); break;
+    case 3: lobeBlocksOf<3>(p, first, blocks, frames, lighting, rgb); break;
+    case 4: lobeBlocksOf<4>(p, first, blocks, frames, lighting, rgb); break;
+    case 5: lobeBlocksOf<5>(p, first, blocks, frames, lighting, rgb); break;
+    case 6: lobeBlocksOf<6>(p, first, blocks, frames, lighting, rgb); break;
+    case 7: lobeBlocksOf<7>(p, first, blocks, frames, lighting, rgb); break;
+    default: lobeBlocksOf<8>(p, first, blocks, frames, lighting, rgb); break;
+    }
+}
 
 } // namespace
 
@@ -236,7 +248,7 @@ void shadeLobes(const PackedLobes& p, std::span<const glm::mat3> frames, std::sp
         for (int m = -l; m <= l; ++m)
             for (int c = 0; c < 3; ++c) scaled[3 * (l * (l + 1) + m) + c] = float(zonalScale(l)) * lighting[std::size_t(l * (l + 1) + m)][c];
     const glm::mat3* F = frames.empty() ? p.restFrames.data() : frames.data();
-    detail::forEachBlockRun(V, out, [&](std::size_t first, std::size_t blocks, float* rgb) { kLobeKernels[p.order - 1](p, first, blocks, F, scaled, rgb); });
+    detail::forEachBlockRun(V, out, [&](std::size_t first, std::size_t blocks, float* rgb) { lobeBlocks(p, first, blocks, F, scaled, rgb); });
 }
 
 } // namespace nimbus::prt
