@@ -573,6 +573,19 @@ TEST_F(Cli, PrtRenderLightsAnObjectByTheProbes) {
     ASSERT_EQ(plain.exitCode, 0) << plain.out;
     EXPECT_NEAR(nimbus::image::readImage(dir / "p_0000.pfm").rgb[3 * (16 * 32 + 16)], 1.6, kFurnace * 2.0);
 
+    // With a ground coupling in the file it is applied while the object stands on the floor at
+    // its plane (frame 0: its lowest vertex, 0.2 below its centre, 1 mm over the floor at −1),
+    // not when it floats (frame 1), and reported.
+    const std::string coupled = (dir / "octa_ground.nprt").string();
+    ASSERT_EQ(run("prt bake " + (dir / "octa.obj").string() + " -o " + coupled + " --directions 256 --albedo 0.8,0.6,0.4 --neighbourhood 4 --ground").exitCode, 0);
+    const Result g = run("prt render " + furnace + " --probes " + probes + " --object " + coupled +
+                         " --path 0,-0.799,0\\;0,0,0 --frames 2 --scale 0.2 --size 16x16 -o " + (dir / "g.pfm").string() + " --json");
+    ASSERT_EQ(g.exitCode, 0) << g.out;
+    const nlohmann::json gj = nlohmann::json::parse(g.out);
+    EXPECT_TRUE(gj["frames"][0]["ground_coupling"].get<bool>()) << "on the floor";
+    EXPECT_FALSE(gj["frames"][1]["ground_coupling"].get<bool>()) << "in the air";
+    EXPECT_FALSE(j["frames"][0]["ground_coupling"].get<bool>()) << "a file without a coupling";
+
     const std::string x = " -o " + (dir / "x.pfm").string();
     Result bad = run("prt render " + furnace + common + x + " --points 3");
     EXPECT_NE(bad.exitCode, 0);

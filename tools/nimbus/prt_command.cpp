@@ -310,6 +310,7 @@ void renderPrt(const PrtRenderArgs& a) {
         }
         const auto t1 = std::chrono::steady_clock::now();
         if (!plain) prt::shade(packed, lighting, radiance);
+        bool groundCoupled = false;
         if (neighbourhood && !field.neighbourhood.ground.empty()) {
             // Standing on a floor at its receiver plane (the surface under its centre, facing
             // up, at the plane's height): its vertices see their shadow and bounce on it.
@@ -320,7 +321,8 @@ void renderPrt(const PrtRenderArgs& a) {
             const scene::Hit floor = tracer.intersect(down);
             if (floor.hit() && floor.kind == scene::HitKind::Surface && floor.frontFace && floor.geometricNormal.y > 0.9) {
                 const glm::dvec3 q = glm::transpose(pose.rotation) * (floor.position - pose.translation) / a.scale;
-                if (std::abs(q.y - double(nb.planeY)) < 0.02 * double(nb.size)) prt::shadeGround(nb, centreLighting, glm::vec3(tracer.albedo(floor)), radiance);
+                groundCoupled = std::abs(q.y - double(nb.planeY)) < 0.02 * double(nb.size);
+                if (groundCoupled) prt::shadeGround(nb, centreLighting, glm::vec3(tracer.albedo(floor)), radiance);
             }
         }
         const auto t2 = std::chrono::steady_clock::now();
@@ -386,6 +388,7 @@ void renderPrt(const PrtRenderArgs& a) {
                           {"position", {where.x, where.y, where.z}},
                           {"lighting_ms", lightingMs},
                           {"shade_ms", shadeMs},
+                          {"ground_coupling", groundCoupled},
                           {"object_ms", lightingMs + shadeMs},
                           {"trace_ms", ms(t3 - t2)},
                           {"pixels_ms", ms(t4 - t3)},
