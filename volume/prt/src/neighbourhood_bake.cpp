@@ -41,9 +41,7 @@ std::vector<float> groundCoupling(const TransferField& f, const NeighbourhoodTra
         for (std::size_t v = range.begin(); v != range.end(); ++v) {
             const glm::dvec3 normal(f.normals[v]);
             if (glm::length(normal) == 0.0) continue;
-            const double turn = 2.0 * kPi * SplitMix64(streamSeed(seed, v)).uniform();
-            const double ct = std::cos(turn), st = std::sin(turn);
-            const glm::dmat3 toWorld = Frame::fromZ(normal).matrix() * glm::dmat3(glm::dvec3(ct, st, 0.0), glm::dvec3(-st, ct, 0.0), glm::dvec3(0.0, 0.0, 1.0));
+            const glm::dmat3 toWorld = vertexDirections(normal, seed, v);
             const glm::dvec3 p = rayOrigin(glm::dvec3(f.positions[v]), centroids[v], normal);
             std::fill(acc.begin(), acc.end(), 0.0);
             for (const glm::dvec3& d : hemisphere) {

@@ -1,9 +1,17 @@
-// Where a vertex's precompute rays start (nimbus::prt internal: the transfer and the ground
-// coupling cast from the same points).
+// Where a vertex's precompute rays start and which way they go (nimbus::prt internal: the
+// transfer and the ground coupling cast the same rays).
 #pragma once
 
+#include <nimbus/core/constants.h>
+#include <nimbus/core/frame.h>
+#include <nimbus/core/random.h>
+
 #include <glm/geometric.hpp>
+#include <glm/mat3x3.hpp>
 #include <glm/vec3.hpp>
+
+#include <cmath>
+#include <cstdint>
 
 #include <cstddef>
 #include <span>
@@ -39,6 +47,15 @@ inline glm::dvec3 rayOrigin(const glm::dvec3& position, const glm::dvec3& centro
     const double below = glm::dot(nudge, normal);
     if (below < 0.0) nudge -= below * normal;
     return position + nudge;
+}
+
+/// The rotation that carries a vertex's hemisphere of directions about +Z to the vertex: its
+/// normal's frame (Frame::fromZ), turned about the normal by an angle drawn from the seed and
+/// the vertex's index, so that neighbouring vertices do not share one pattern.
+inline glm::dmat3 vertexDirections(const glm::dvec3& normal, std::uint64_t seed, std::size_t vertex) {
+    const double turn = 2.0 * kPi * SplitMix64(streamSeed(seed, vertex)).uniform();
+    const double ct = std::cos(turn), st = std::sin(turn);
+    return Frame::fromZ(normal).matrix() * glm::dmat3(glm::dvec3(ct, st, 0.0), glm::dvec3(-st, ct, 0.0), glm::dvec3(0.0, 0.0, 1.0));
 }
 
 } // namespace nimbus::prt

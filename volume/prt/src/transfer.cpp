@@ -162,10 +162,7 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
         for (std::size_t v = range.begin(); v != range.end(); ++v) {
             const glm::dvec3 nv(out.normals[v]);
             if (glm::length(nv) == 0.0) continue; // no triangle: no transfer
-            const double turn = 2.0 * kPi * SplitMix64(streamSeed(o.seed, v)).uniform();
-            const double ct = std::cos(turn), st = std::sin(turn);
-            // The vertex's frame, turned about its normal: local direction d goes to toWorld · d.
-            const glm::dmat3 toWorld = Frame::fromZ(nv).matrix() * glm::dmat3(glm::dvec3(ct, st, 0.0), glm::dvec3(-st, ct, 0.0), glm::dvec3(0.0, 0.0, 1.0));
+            const glm::dmat3 toWorld = vertexDirections(nv, o.seed, v); // local direction d goes to toWorld · d
             if (!shadowed) {
                 std::copy(unshadowedLocal.begin(), unshadowedLocal.end(), tLocal.begin());
             } else {

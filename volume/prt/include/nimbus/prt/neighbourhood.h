@@ -55,10 +55,10 @@ glm::vec3 neighbourhoodRadiance(const NeighbourhoodTransfer& t, const glm::vec3&
 bool neighbourhoodTransferAt(const NeighbourhoodTransfer& t, const glm::vec3& pointObject, std::span<glm::vec3> out);
 
 /// Adds the ground coupling to each vertex's exit radiance: out_v ← max(out_v + groundAlbedo ⊙
-/// Σ_k G_v,k L_k, 0) (a shadow takes away no more light than there is), with `lighting` the object-frame SH (at least order² RGB; the lighting the
-/// neighbourhood transfer takes, the whole of it) and `groundAlbedo` the floor's under the
-/// object. Throws InvalidArgument when the transfer has no coupling or `out` has not one
-/// value a vertex.
+/// Σ_k G_v,k L_k, 0) (a shadow takes away no more light than there is), with `lighting` the
+/// object-frame SH (at least order² RGB; the lighting the neighbourhood transfer takes, the
+/// whole of it) and `groundAlbedo` the floor's under the object. Throws InvalidArgument when
+/// the transfer has no coupling or `out` has not one value a vertex.
 void shadeGround(const NeighbourhoodTransfer& t, std::span<const glm::vec3> lighting, const glm::vec3& groundAlbedo, std::span<glm::vec3> out);
 
 } // namespace nimbus::prt

@@ -20,7 +20,7 @@ struct NeighbourhoodOptions {
     /// Off: to its whole lighting, as its own transfer takes it.
     bool upperLightOnly = true;
     /// Also the ground coupling (NeighbourhoodTransfer::ground): how the change on the plane
-    /// changes the object's own vertices that see it. The same directions a vertex.
+    /// changes the object's own vertices that see it, `directions` rays a vertex.
     bool groundCoupling = false;
 };
 
