@@ -290,6 +290,17 @@ TEST(Prt, TransferDoesNotDependOnScaleAndOneTriangleWorks) {
         EXPECT_EQ(f.normals[v], glm::vec3(0, 1, 0));
         EXPECT_NEAR(double(f.of(v)[0]), 0.5 * kY00, 1e-4) << "ρ Y₀₀: the whole hemisphere, nothing blocks it";
     }
+    // Order 8 with 2¹⁸ directions: a basis table of 128 MiB, above the precompute's 64 MiB, so
+    // each direction's basis is evaluated where it is needed. The lone triangle's vertices see
+    // their whole hemisphere: the clamped cosine's SH about +Y, ρ/π Â_l Y_k(+Y), to the
+    // quadrature of 2¹⁸ directions (kFine: 1e-5 of ρ).
+    constexpr double kFine = 1e-5;
+    const prt::TransferField fine = prt::computeTransfer(t1, options(8, 1 << 18, prt::TransferKind::Shadowed));
+    const std::vector<double> y = sh::evalBasis(8, glm::dvec3(0.0, 1.0, 0.0));
+    for (std::size_t v = 0; v < 3; ++v)
+        for (int k = 0; k < 64; ++k)
+            ASSERT_NEAR(double(fine.of(v)[3 * k]), 0.5 / kPi * sh::clampedCosineCoefficient(sh::bandOf(k)) * y[std::size_t(k)], kFine * 0.5)
+                << "vertex " << v << ", coefficient " << k;
 }
 
 // Options out of range and an object without triangles are refused by name.

@@ -74,7 +74,9 @@ std::vector<Reach> mergeShares(std::vector<CornerShare>& shares) {
 // needs the basis only at the fixed local directions, evaluated once (w_i = 2π/N · cos θ_i,
 // folded in), and one rotation per vertex (ZyzRotator: O(n³), no basis evaluation) instead
 // of the basis at every direction of every vertex. The unshadowed sum is the same for every
-// vertex; the shadowed one keeps the visible directions' rows. Measured (bench_prt_bake,
+// vertex; the shadowed one keeps the visible directions' rows. The rows are a table of 8 n² N
+// bytes up to 64 MiB (past it, e.g. order 8 with 2¹⁸ directions, each row is evaluated where
+// it is needed, the same values). Measured (bench_prt_bake,
 // docs/prt.md "Speed"): the unshadowed order-6 bunny went from 2.09 s to 11 ms on 2 cores,
 // and the shadowed one from 0.76× to 1.07× the speed of raw Embree on its rays.
 
@@ -145,11 +147,20 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
     fibonacciCapDirections(o.directions, 0.0, 0.0, local);
     const double solidAngle = 2.0 * kPi / double(o.directions);
     const std::size_t coefficients = std::size_t(n);
-    std::vector<double> weightedBasis(local.size() * coefficients), unshadowedLocal(coefficients, 0.0);
-    for (std::size_t i = 0; i < local.size(); ++i) {
-        const std::span<double> y(weightedBasis.data() + i * coefficients, coefficients);
+    // Direction i's row w_i Y(d_i), into `scratch`; the table holds every row when it fits in
+    // kBasisTableBytes (295 KB at order 6 with 1,024 directions), else each is evaluated where
+    // it is needed: the same values either way.
+    constexpr std::size_t kBasisTableBytes = std::size_t(64) << 20;
+    const auto evalRow = [&](std::size_t i, double* row) {
+        const std::span<double> y(row, coefficients);
         sh::evalBasis(o.order, local[i], y);
         for (double& c : y) c *= solidAngle * local[i].z;
+    };
+    const bool tabled = local.size() * coefficients * sizeof(double) <= kBasisTableBytes;
+    std::vector<double> weightedBasis(tabled ? local.size() * coefficients : 0), unshadowedLocal(coefficients, 0.0), row(coefficients);
+    for (std::size_t i = 0; i < local.size(); ++i) {
+        double* y = tabled ? weightedBasis.data() + i * coefficients : row.data();
+        evalRow(i, y);
         for (std::size_t k = 0; k < coefficients; ++k) unshadowedLocal[k] += y[k];
     }
     const sh::ZyzRotator rotator(o.order);
@@ -157,7 +168,7 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
     const bool shadowed = o.kind != TransferKind::Unshadowed, bounces = o.kind == TransferKind::Interreflected && o.maxBounces > 0;
     std::vector<std::vector<Reach>> reach(bounces ? vertices : 0);
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, vertices, 64), [&](const tbb::blocked_range<std::size_t>& range) {
-        std::vector<double> tLocal(coefficients), t(coefficients);
+        std::vector<double> tLocal(coefficients), t(coefficients), scratch(tabled ? 0 : coefficients);
         std::vector<CornerShare> shares;
         for (std::size_t v = range.begin(); v != range.end(); ++v) {
             const glm::dvec3 nv(out.normals[v]);
@@ -191,7 +202,7 @@ TransferField computeTransfer(const scene::RayTracer& object, const TransferOpti
                     } else if (object.occluded(ray)) {
                         continue;
                     }
-                    const double* y = weightedBasis.data() + i * coefficients;
+                    const double* y = tabled ? weightedBasis.data() + i * coefficients : (evalRow(i, scratch.data()), scratch.data());
                     for (std::size_t k = 0; k < coefficients; ++k) tLocal[k] += y[k];
                 }
                 if (bounces) reach[v] = mergeShares(shares);
