@@ -397,6 +397,15 @@ TEST_F(Cli, CloudRefusesClearly) {
     const Result badAlbedo = run("cloud precompute -o " + (dir / "o.vdb").string() + " --albedo 1.5");
     EXPECT_EQ(badAlbedo.exitCode, 1);
     EXPECT_NE(badAlbedo.out.find("--albedo"), std::string::npos);
+    // Albedo 0 is valid: nothing scatters, and the summary says so (it once printed 2⁶⁴ − 1
+    // bounces); the JSON's bounces are an empty list.
+    const Result black = run("cloud precompute -o " + (dir / "black.vdb").string() + " --albedo 0 --resolution 16");
+    EXPECT_EQ(black.exitCode, 0) << black.out;
+    EXPECT_NE(black.out.find("nothing scatters (albedo 0,"), std::string::npos) << black.out;
+    EXPECT_EQ(black.out.find("18446744073709551615"), std::string::npos) << black.out;
+    const Result blackJson = run("cloud precompute -o " + (dir / "black.vdb").string() + " --albedo 0 --resolution 16 --json");
+    ASSERT_EQ(blackJson.exitCode, 0) << blackJson.out;
+    EXPECT_TRUE(nlohmann::json::parse(blackJson.out)["bounces"].empty());
     const Result notTransfer = run("cloud render " + (dir / "none.vdb").string() + " -o " + (dir / "x.png").string());
     EXPECT_EQ(notTransfer.exitCode, 1);
     EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));

@@ -105,8 +105,12 @@ void runPrecompute(const PrecomputeArgs& a) {
         j["directions"] = rep.directions;
         j["converged"] = rep.converged;
         j["seconds"] = rep.seconds;
+        j["bounces"] = nlohmann::json::array(); // the direct transfer, then each bounce (none when nothing scatters)
         for (const auto& b : rep.bounces) j["bounces"].push_back({{"bounce", b.bounce}, {"added", b.added}, {"seconds", b.seconds}});
         std::printf("%s\n", j.dump(2).c_str());
+    } else if (rep.bounces.empty()) { // albedo 0 or no density: a zero transfer, nothing to iterate
+        std::printf("cloud: order %d: nothing scatters (albedo %.4g, %zu voxels with density): a zero transfer, %.2f s -> %s\n", a.order, m.albedo,
+                    rep.activeVoxels, rep.seconds, a.output.c_str());
     } else {
         std::printf("cloud: order %d, %d directions, %zu bounces%s, %.2f s -> %s\n", a.order, rep.directions, rep.bounces.size() - 1,
                     rep.converged ? " (converged)" : " (not converged: raise --bounces)", rep.seconds, a.output.c_str());
