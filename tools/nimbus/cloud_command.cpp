@@ -183,7 +183,9 @@ void runRender(const RenderArgs& a) {
     parseCamera(a.camera, cam.eye, cam.target, cam.fovDegrees);
     nlohmann::json frames = nlohmann::json::array();
     std::string lines;
-    std::vector<float> radiance;
+    // The radiance of every voxel, allocated and touched before any timing: relight_ms is the
+    // dot products alone, the same on the first frame as on the others.
+    std::vector<float> radiance(f.medium.voxelCount() * 3, 0.0f);
     for (int frame = 0; frame < a.frames; ++frame) {
         // The animation orbits the lighting (its sun, its sky) about +Y once over the frames.
         const sh::RadianceSH lit =
