@@ -383,12 +383,6 @@ int main(int argc, char** argv) {
             const glm::vec3 groundAlbedo = floorUnder ? glm::vec3(sceneTracer.albedo(g)) : glm::vec3(0.0f);
             for (const Run& r : runs) {
                 if (r.kind != prt::TransferKind::Interreflected) continue;
-                // As nimbus prt render: only on a floor at the object's receiver plane.
-                const double planeWorld = pose.toWorld(glm::dvec3(0.0, double(prt::vertexBounds(r.field.positions).lo.y), 0.0)).y;
-                if (!floorUnder || std::abs(g.position.y - planeWorld) > 0.02 * scale * 4.0 * std::max(hi.x - lo.x, hi.z - lo.z)) {
-                    std::printf("| PRT + ground coupling | %d | interreflected | — | not on a floor: no coupling | | | | | | | |\n", r.order);
-                    continue;
-                }
                 prt::NeighbourhoodOptions no;
                 no.resolution = 64;
                 no.directions = directions;
@@ -396,6 +390,11 @@ int main(int argc, char** argv) {
                 const auto tg = std::chrono::steady_clock::now();
                 const prt::NeighbourhoodTransfer nb = prt::computeNeighbourhood(r.field, no);
                 const double gSeconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tg).count();
+                // As nimbus prt render: only on a floor at the object's receiver plane.
+                if (!floorUnder || !prt::onPlane(nb, glm::vec3(glm::transpose(pose.rotation) * (g.position - pose.translation) / scale))) {
+                    std::printf("| PRT + ground coupling | %d | interreflected | — | not on a floor: no coupling | | | | | | | |\n", r.order);
+                    continue;
+                }
                 const std::vector<glm::vec3> Lall = centreLighting(r.field, false).sh.front();
                 for (const bool engine : {false, true}) {
                     if (engine && probes.runtimeLights().empty()) continue;

@@ -320,8 +320,7 @@ void renderPrt(const PrtRenderArgs& a) {
             down.direction = glm::vec3(0.0f, -1.0f, 0.0f);
             const scene::Hit floor = tracer.intersect(down);
             if (floor.hit() && floor.kind == scene::HitKind::Surface && floor.frontFace && floor.geometricNormal.y > 0.9) {
-                const glm::dvec3 q = glm::transpose(pose.rotation) * (floor.position - pose.translation) / a.scale;
-                groundCoupled = std::abs(q.y - double(nb.planeY)) < 0.02 * double(nb.size);
+                groundCoupled = prt::onPlane(nb, glm::vec3(glm::transpose(pose.rotation) * (floor.position - pose.translation) / a.scale));
                 if (groundCoupled) prt::shadeGround(nb, centreLighting, glm::vec3(tracer.albedo(floor)), radiance);
             }
         }
@@ -362,7 +361,7 @@ void renderPrt(const PrtRenderArgs& a) {
                             if (neighbourhood) { // a floor at the object's receiver plane: its shadow and bounce
                                 const glm::dvec3 q = toObject * (hit.position - pose.translation) / a.scale, m = toObject * n;
                                 const prt::NeighbourhoodTransfer& nb = field.neighbourhood;
-                                if (m.y > 0.9 && std::abs(q.y - double(nb.planeY)) < 0.02 * double(nb.size))
+                                if (m.y > 0.9 && prt::onPlane(nb, glm::vec3(q)))
                                     c = glm::max(c + albedo * glm::dvec3(prt::neighbourhoodRadiance(nb, glm::vec3(q), centreLighting)), glm::dvec3(0.0));
                             }
                         }

@@ -50,6 +50,13 @@ struct NeighbourhoodTransfer {
 /// order² RGB).
 glm::vec3 neighbourhoodRadiance(const NeighbourhoodTransfer& t, const glm::vec3& pointObject, std::span<const glm::vec3> lighting);
 
+/// Whether `pointObject` (object frame) lies on the plane, to 2% of the square's size: a floor
+/// the object stands on, whose change the neighbourhood transfer (and its ground coupling) is.
+inline bool onPlane(const NeighbourhoodTransfer& t, const glm::vec3& pointObject) {
+    const float d = pointObject.y - t.planeY;
+    return d < 0.02f * t.size && -d < 0.02f * t.size;
+}
+
 /// N(x) itself at `pointObject`: order² RGB coefficients into `out` (at least that long),
 /// bilinear as neighbourhoodRadiance, zero beyond the square. Returns false (and zeros) there.
 bool neighbourhoodTransferAt(const NeighbourhoodTransfer& t, const glm::vec3& pointObject, std::span<glm::vec3> out);
