@@ -19,43 +19,41 @@ namespace nimbus::cloud {
 
 namespace {
 
+// Delta tracking through the effective medium, shared by the two references below.
+struct Tracker {
+    const Medium& m;
+    const sh::RadianceSH& lighting;
+    double majorant = 0.0;
+    int maxScatterings = -1;
 
-} // namespace
-
-ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, const sh::RadianceSH& lighting, std::uint64_t samples,
-                                   std::uint64_t seed, int maxScatterings) {
-    validate(input, "reference medium");
-    if (samples == 0) throw InvalidArgument("referenceScattered: samples: expected > 0");
-    const Medium m = effectiveMedium(input);
-    float maxDensity = 0.0f;
-    for (float d : m.density) maxDensity = std::max(maxDensity, d);
-    const double majorant = m.extinction(maxDensity);
-    sh::requireOrder(lighting.order(), kMaxFileOrder, "referenceScattered: lighting"); // the stack buffer below
-    const int order = lighting.order(), n = order * order;
-    auto environment = [&](const glm::dvec3& dir) {
+    glm::dvec3 environment(const glm::dvec3& dir) const {
+        const int order = lighting.order(), n = order * order;
         double y[kMaxFileOrder * kMaxFileOrder];
         sh::evalBasis(order, dir, std::span<double>(y, std::size_t(n)));
         glm::dvec3 L(0.0);
         for (int k = 0; k < n; ++k) L += lighting[k] * y[k];
         return L;
-    };
-    // Radiance arriving at p from direction d (the path travels along d, against the light).
-    auto incoming = [&](glm::dvec3 p, glm::dvec3 d, SplitMix64& rng) {
-        int scatterings = 0;
+    }
+
+    // Radiance arriving at p from direction d (the path travels along d, against the light),
+    // `scatterings` scatterings already made; without `background`, a path that leaves the
+    // medium before its first collision brings nothing (the scattered part only).
+    glm::dvec3 incoming(glm::dvec3 p, glm::dvec3 d, SplitMix64& rng, int scatterings, bool background) const {
         for (int guard = 0; guard < 100000; ++guard) {
             double tEnter = 0.0, tExit = 0.0;
-            if (majorant <= 0.0 || !clipToMedium(m, p, d, tEnter, tExit)) return environment(d);
-            double t = 0.0;
             bool collided = false;
-            while (true) {
-                t += -std::log(1.0 - rng.uniform()) / majorant;
-                if (t >= tExit) break;
-                if (rng.uniform() * majorant < extinctionAt(m, p + t * d)) {
-                    collided = true;
-                    break;
+            double t = 0.0;
+            if (majorant > 0.0 && clipToMedium(m, p, d, tEnter, tExit)) {
+                while (true) {
+                    t += -std::log(1.0 - rng.uniform()) / majorant;
+                    if (t >= tExit) break;
+                    if (rng.uniform() * majorant < extinctionAt(m, p + t * d)) {
+                        collided = true;
+                        break;
+                    }
                 }
             }
-            if (!collided) return environment(d);
+            if (!collided) return background || guard > 0 ? environment(d) : glm::dvec3(0.0);
             if (maxScatterings >= 0 && scatterings >= maxScatterings) return glm::dvec3(0.0);
             if (rng.uniform() >= m.albedo) return glm::dvec3(0.0); // absorbed
             ++scatterings;
@@ -63,7 +61,20 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
             d = uniformSphereDirection(rng);
         }
         return glm::dvec3(0.0);
-    };
+    }
+};
+
+Tracker makeTracker(const Medium& m, const sh::RadianceSH& lighting, int maxScatterings) {
+    float maxDensity = 0.0f;
+    for (float d : m.density) maxDensity = std::max(maxDensity, d);
+    sh::requireOrder(lighting.order(), kMaxFileOrder, "cloud reference: lighting"); // the stack buffer of environment()
+    return Tracker{m, lighting, m.extinction(maxDensity), maxScatterings};
+}
+
+// Mean and standard error of `samples` draws of f(rng), in blocks of 256 with one stream
+// each: deterministic for a seed, whatever the thread count.
+template <class Draw>
+ScatterEstimate estimate(std::uint64_t samples, std::uint64_t seed, Draw&& draw) {
     constexpr std::uint64_t kBlock = 256;
     const std::uint64_t blocks = (samples + kBlock - 1) / kBlock;
     std::vector<glm::dvec3> sum(blocks), sum2(blocks);
@@ -71,7 +82,7 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
         SplitMix64 rng(streamSeed(seed, b));
         const std::uint64_t end = std::min(samples, (b + 1) * kBlock);
         for (std::uint64_t s = b * kBlock; s < end; ++s) {
-            const glm::dvec3 v = m.albedo * incoming(x, uniformSphereDirection(rng), rng);
+            const glm::dvec3 v = draw(rng);
             sum[b] += v;
             sum2[b] += v * v;
         }
@@ -86,6 +97,33 @@ ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, con
     e.mean = s / N;
     e.standardError = glm::sqrt(glm::max(s2 / N - e.mean * e.mean, glm::dvec3(0.0)) / N);
     return e;
+}
+
+} // namespace
+
+ScatterEstimate referenceScattered(const Medium& input, const glm::dvec3& x, const sh::RadianceSH& lighting, std::uint64_t samples,
+                                   std::uint64_t seed, int maxScatterings) {
+    validate(input, "reference medium");
+    if (samples == 0) throw InvalidArgument("referenceScattered: samples: expected > 0");
+    const Medium m = effectiveMedium(input);
+    const Tracker tracker = makeTracker(m, lighting, maxScatterings);
+    // J(x) = a ∫ L(x, ω) dω / 4π: the radiance arriving from a uniform direction, background
+    // included (the light reaching x unscattered is J's direct part).
+    return estimate(samples, seed, [&](SplitMix64& rng) {
+        return m.albedo * tracker.incoming(x, uniformSphereDirection(rng), rng, 0, true);
+    });
+}
+
+ScatterEstimate referenceRadiance(const Medium& input, const glm::dvec3& origin, const glm::dvec3& dir, const sh::RadianceSH& lighting,
+                                  std::uint64_t samples, std::uint64_t seed) {
+    validate(input, "reference medium");
+    if (samples == 0) throw InvalidArgument("referenceRadiance: samples: expected > 0");
+    const Medium m = effectiveMedium(input);
+    const Tracker tracker = makeTracker(m, lighting, -1);
+    const glm::dvec3 d = glm::normalize(dir);
+    // The camera ray's first collision, then what it scatters towards the eye; a ray that
+    // leaves unscattered brings nothing (the background is not the cloud's light).
+    return estimate(samples, seed, [&](SplitMix64& rng) { return tracker.incoming(origin, d, rng, 0, false); });
 }
 
 } // namespace nimbus::cloud

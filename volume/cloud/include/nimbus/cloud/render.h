@@ -51,6 +51,13 @@ struct ScatterEstimate {
 ScatterEstimate referenceScattered(const Medium& medium, const glm::dvec3& pointWS, const sh::RadianceSH& lighting,
                                    std::uint64_t samples, std::uint64_t seed, int maxScatterings = -1);
 
+/// Brute-force reference for what a camera sees of the cloud: the radiance the medium
+/// scatters towards `origin` along the ray origin + t·dir (t ≥ 0), background excluded —
+/// delta tracking to the first collision, then the same random walk as referenceScattered().
+/// renderCloud() without `background` estimates the same quantity.
+ScatterEstimate referenceRadiance(const Medium& medium, const glm::dvec3& origin, const glm::dvec3& dir, const sh::RadianceSH& lighting,
+                                  std::uint64_t samples, std::uint64_t seed);
+
 /// The ray o + t d, t ≥ 0, inside the medium's box (voxel centres ± half a voxel): [t0, t1].
 bool clipToMedium(const Medium& medium, const glm::dvec3& origin, const glm::dvec3& dir, double& t0, double& t1);
 
