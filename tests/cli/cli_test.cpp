@@ -353,12 +353,24 @@ TEST_F(Cli, SampleProbeFile) {
 // the JSON report, the frames' timings, images that are not blank, and deterministic output.
 TEST_F(Cli, CloudPrecomputeAndRender) {
     const std::string vdb = (dir / "c.vdb").string();
-    const Result pre = run("cloud precompute -o " + vdb + " --resolution 24 --order 3 --bounces 3 --json");
+    const Result pre = run("cloud precompute -o " + vdb + " --resolution 24 --order 3 --bounces 3 --density-scale 1 --json"); // 0.4 optical depths per voxel
     ASSERT_EQ(pre.exitCode, 0) << pre.out;
     const nlohmann::json j = nlohmann::json::parse(pre.out);
     EXPECT_EQ(j["order"], 3);
     EXPECT_EQ(j["bounces"].size(), 4u); // direct + 3
+    EXPECT_EQ(j["refine"], 1);
     EXPECT_GT(j["active_voxels"].get<int>(), 100);
+    // Thick voxels are warned about, and --refine auto subdivides them.
+    const Result thick = run("cloud precompute -o " + (dir / "thick.vdb").string() + " --resolution 12 --order 1 --density-scale 4");
+    ASSERT_EQ(thick.exitCode, 0) << thick.out;
+    EXPECT_NE(thick.out.find("optical depths thick"), std::string::npos) << thick.out;
+    const Result refined = run("cloud precompute -o " + (dir / "thick.vdb").string() + " --resolution 12 --order 1 --density-scale 4 --refine auto --json");
+    ASSERT_EQ(refined.exitCode, 0) << refined.out;
+    const nlohmann::json jr = nlohmann::json::parse(refined.out);
+    EXPECT_GT(jr["refine"].get<int>(), 1);
+    EXPECT_LE(jr["max_voxel_optical_depth"].get<double>(), 0.75); // kThickVoxel
+    EXPECT_NE(run("cloud precompute -o " + (dir / "thick.vdb").string() + " --refine 2").out.find("--refine: expected an odd factor 1 to 15 or 'auto'"),
+              std::string::npos);
     std::ofstream(dir / "sky.json") << R"({"coefficients": [[3.5449, 3.5449, 3.5449]]})"; // radiance 1
     const Result ren = run("cloud render " + vdb + " --sh " + (dir / "sky.json").string() + " -o " + (dir / "c.exr").string() +
                            " --size 64x48 --frames 2 --json");
@@ -377,7 +389,7 @@ TEST_F(Cli, CloudPrecomputeAndRender) {
     EXPECT_LE(maxV, 1.0001); // under radiance 1 and albedo 0.9 nothing brighter than the sky
     // Same inputs, same transfer file contents.
     const std::string vdb2 = (dir / "c2.vdb").string();
-    ASSERT_EQ(run("cloud precompute -o " + vdb2 + " --resolution 24 --order 3 --bounces 3 --threads 1").exitCode, 0);
+    ASSERT_EQ(run("cloud precompute -o " + vdb2 + " --resolution 24 --order 3 --bounces 3 --density-scale 1 --threads 1").exitCode, 0);
     ASSERT_EQ(run("cloud render " + vdb2 + " --sh " + (dir / "sky.json").string() + " -o " + (dir / "d.exr").string() + " --size 64x48").exitCode, 0);
     EXPECT_EQ(nimbus::image::readImage(dir / "d.exr").rgb, nimbus::image::readImage(dir / "c_0000.exr").rgb);
     // Lit by a scene's emitters seen from where the cloud sits in it (the courtyard's sky).

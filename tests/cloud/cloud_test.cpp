@@ -9,6 +9,7 @@
 #include <nimbus/cloud/transfer.h>
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/frame.h>
 #include <nimbus/core/random.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/projection.h>
@@ -148,6 +149,51 @@ TEST(CloudTransfer, MultipleScatteringMatchesDeltaTracking) {
         const double got = J[3 * m.index(p)];
         std::printf("J at y = %.2f: PRT %.4f, delta tracking %.4f +- %.4f\n", m.position(p).y, got, ref.mean.x, ref.standardError.x);
         EXPECT_NEAR(got, ref.mean.x, 3 * ref.standardError.x + kDiscretization * ref.mean.x) << p.y;
+    }
+}
+
+// Thick voxels (issue 19): what a camera sees of a sphere 7 voxels across at 0.1, 1, 3 and 10
+// optical depths per voxel (albedo 0.9, uniform radiance 1), the sum over 8 × 8 pixels of
+// renderCloud() against referenceRadiance() through the same medium, with
+// TransferOptions::refine = 0 (automatic, factors 1, 3, 5 and 7): within kRefined (measured
+// −0.8%, −1.4%, −3.5% and −8.9%, converging slowly with the factor; unrefined it is −3%, −18% and −51% at 1, 3 and 10, so the
+// test fails without the refinement at 3 and 10). The issue's 2% is not yet met at 3 and 10.
+TEST(CloudTransfer, ThickVoxelsAgainstDeltaTracking) {
+    struct Case {
+        double tauPerVoxel, kRefined;
+    };
+    const sh::RadianceSH light = uniformLight(1, 1.0);
+    for (const Case c : {Case{0.1, 0.03}, Case{1.0, 0.03}, Case{3.0, 0.05}, Case{10.0, 0.12}}) {
+        cloud::TransferOptions o;
+        o.order = 1;
+        o.tolerance = 1e-4;
+        o.refine = 0; // automatic
+        cloud::TransferReport rep;
+        cloud::Medium m = cloud::homogeneousSphere(7, 1.0, 1.0, 0.9);
+        m.densityScale = c.tauPerVoxel / m.voxelSize;
+        std::vector<float> J;
+        const cloud::TransferField fine = cloud::precomputeTransfer(m, o, rep);
+        EXPECT_LE(rep.maxVoxelOpticalDepth, std::max(cloud::kThickVoxel, c.tauPerVoxel / cloud::kMaxAutomaticRefinement) * (1 + 1e-6)); // float densities
+        cloud::relight(fine, light, J);
+        cloud::Camera cam;
+        cam.eye = {0.3, 0.5, 4.0};
+        cam.fovDegrees = 35.0;
+        cam.width = cam.height = 8;
+        const std::vector<float> image = cloud::renderCloud(fine.medium, J, nullptr, cam);
+        const ViewFrame view = lookAt(cam.eye, cam.target, "thick voxels"); // renderCloud's frame
+        const double tanHalf = std::tan(0.5 * cam.fovDegrees * kPi / 180.0);
+        double got = 0.0, want = 0.0, var = 0.0;
+        for (int row = 0; row < cam.height; ++row)
+            for (int col = 0; col < cam.width; ++col) {
+                const double sx = (2.0 * (col + 0.5) / cam.width - 1.0) * tanHalf, sy = (1.0 - 2.0 * (row + 0.5) / cam.height) * tanHalf;
+                const cloud::ScatterEstimate e =
+                    cloud::referenceRadiance(m, cam.eye, glm::normalize(view.forward + sx * view.right + sy * view.up), light, 1500, 100 + std::uint64_t(row * 8 + col));
+                want += e.mean.x;
+                var += e.standardError.x * e.standardError.x;
+                got += double(image[(std::size_t(row) * 8 + std::size_t(col)) * 3]);
+            }
+        std::printf("%4.1f optical depths per voxel: refined %dx, seen %+.4f (+- %.4f) of the reference\n", c.tauPerVoxel, rep.refine, got / want - 1.0, std::sqrt(var) / want);
+        EXPECT_NEAR(got / want, 1.0, c.kRefined + 3 * std::sqrt(var) / want) << "optical depth per voxel " << c.tauPerVoxel;
     }
 }
 

@@ -1,5 +1,5 @@
 // `nimbus cloud precompute [IN.vdb] -o OUT.vdb [--grid NAME] [--order N] [--bounces K]
-//      [--albedo A] [--density-scale S] [--g G] [--tolerance T] [--directions D]
+//      [--albedo A] [--density-scale S] [--g G] [--tolerance T] [--directions D] [--refine N|auto]
 //      [--resolution R] [--seed N] [--threads N] [--json]`
 // `nimbus cloud render OUT.vdb [--env IMAGE | --scene SCENE [--light-at x,y,z] | --sh FILE] [--camera …]
 //      -o IMAGE [--size WxH] [--frames N] [--exposure E] [--background] [--json]`
@@ -28,6 +28,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <memory>
 #include <optional>
@@ -41,6 +42,7 @@ namespace {
 struct PrecomputeArgs {
     std::string input, output, grid = "density";
     int order = 4, bounces = 16, directions = 0, resolution = 64, threads = 0;
+    std::string refine = "1"; // a factor, or "auto"
     double albedo = 0.9, g = 0.0, tolerance = 1e-3;
     std::optional<double> densityScale; // unset: 1 for files, 2 for the procedural cloud
     std::uint64_t seed = 1;
@@ -60,6 +62,13 @@ const FlagNames kCloudFlags = {{"loadMedium's gridName", "--grid"},      {"cloud
                                {"cloud transfer: tolerance", "--tolerance"}, {"proceduralCloud: resolution", "--resolution"},
                                {"renderCloud: camera", "--camera"}};
 
+// Two significant digits, for the warnings' estimates.
+std::string twoDigits(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.2g", v);
+    return buf;
+}
+
 void runPrecompute(const PrecomputeArgs& a) {
     if (a.order < 1 || a.order > kMaxFileOrder)
         throw InvalidArgument("--order: expected 1 to " + std::to_string(kMaxFileOrder) + ", got " + std::to_string(a.order));
@@ -71,6 +80,14 @@ void runPrecompute(const PrecomputeArgs& a) {
     if (!(a.tolerance >= 0.0 && a.tolerance < 1.0)) throw InvalidArgument("--tolerance: expected a fraction in [0, 1)");
     if (a.directions < 0 || a.directions > 65536) throw InvalidArgument("--directions: expected 0 (automatic) to 65536, got " + std::to_string(a.directions));
     if (a.resolution < 8 || a.resolution > 1024) throw InvalidArgument("--resolution: expected 8 to 1024 voxels, got " + std::to_string(a.resolution));
+    int refine = 0;
+    if (a.refine != "auto") {
+        char* end = nullptr;
+        const long v = std::strtol(a.refine.c_str(), &end, 10);
+        if (a.refine.empty() || *end != '\0' || v < 1 || v > 15 || v % 2 == 0)
+            throw InvalidArgument("--refine: expected an odd factor 1 to 15 or 'auto', got '" + a.refine + "'");
+        refine = int(v);
+    }
     AtomicOutputSet outputs; // checked before any work
     outputs.addInput(a.input);
     const std::filesystem::path out = outputs.add(a.output, "--output");
@@ -85,6 +102,7 @@ void runPrecompute(const PrecomputeArgs& a) {
     o.maxBounces = a.bounces;
     o.tolerance = a.tolerance;
     o.directions = a.directions;
+    o.refine = refine;
     cloud::TransferReport rep;
     const std::string source = a.input.empty() ? "procedural cloud (" + std::to_string(a.resolution) + " voxels across)" : a.input;
     if (!a.json)
@@ -94,6 +112,11 @@ void runPrecompute(const PrecomputeArgs& a) {
         if (!a.json)
             std::printf("  %s %2d: adds %8.4f%% of the transfer, %.2f s\n", b.bounce == 0 ? "direct" : "bounce", b.bounce, 100 * b.added, b.seconds);
     });
+    // To stderr, so that --json stays one document.
+    if (!rep.bounces.empty() && rep.refine == 1 && rep.maxVoxelOpticalDepth > cloud::kThickVoxel)
+        std::fprintf(stderr, "cloud precompute: warning: voxels up to %s optical depths thick; one value per voxel cannot hold their lit skin, "
+                             "so the cloud renders too dark (docs/cloud.md, \"Thick voxels\"): --refine auto would use %dx finer voxels\n",
+                     twoDigits(rep.maxVoxelOpticalDepth).c_str(), cloud::automaticRefinement(cloud::effectiveMedium(m)));
     outputs.write(out, [&](const std::filesystem::path& p) { cloud::writeTransfer(p, f); });
     outputs.commitAll();
     if (a.json) {
@@ -103,6 +126,8 @@ void runPrecompute(const PrecomputeArgs& a) {
         j["active_voxels"] = rep.activeVoxels;
         j["order"] = a.order;
         j["directions"] = rep.directions;
+        j["refine"] = rep.refine;
+        j["max_voxel_optical_depth"] = rep.maxVoxelOpticalDepth;
         j["converged"] = rep.converged;
         j["seconds"] = rep.seconds;
         j["bounces"] = nlohmann::json::array(); // the direct transfer, then each bounce (none when nothing scatters)
@@ -224,6 +249,7 @@ void addCloudCommand(CLI::App& app) {
     pre->add_option("--grid", pa->grid, "Density grid name")->capture_default_str();
     pre->add_option("--order", pa->order, "SH order (3 to 6 typical; 1 to 8)")->capture_default_str();
     pre->add_option("--bounces", pa->bounces, "Maximum scattering bounces after the direct transfer")->capture_default_str();
+    pre->add_option("--refine", pa->refine, "Precompute on voxels this many times finer (odd, 1 to 15), or 'auto' for thick media")->capture_default_str();
     pre->add_option("--albedo", pa->albedo, "Single-scattering albedo")->capture_default_str();
     pre->add_option("--density-scale", pa->densityScale, "Extinction per unit density [1/m] (default: 1 for files, 2 for the procedural cloud)");
     pre->add_option("--g", pa->g, "Henyey-Greenstein asymmetry (similarity relation)")->capture_default_str();

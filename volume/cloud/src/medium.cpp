@@ -6,6 +6,8 @@
 #include <nimbus/core/library_error.h>
 #include <nimbus/core/random.h>
 
+#include <tbb/parallel_for.h>
+
 #include <openvdb/io/Stream.h>
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/Composite.h>
@@ -162,6 +164,65 @@ void validate(const Medium& m, const std::string& what) {
     for (std::size_t i = 0; i < m.density.size(); ++i)
         if (!std::isfinite(m.density[i]) || m.density[i] < 0.0f)
             throw InvalidArgument(what + ": density[" + std::to_string(i) + "]: expected a finite value >= 0");
+}
+
+double maxVoxelOpticalDepth(const Medium& m) {
+    float maxDensity = 0.0f;
+    for (float d : m.density) maxDensity = std::max(maxDensity, d);
+    return m.extinction(maxDensity) * m.voxelSize;
+}
+
+Medium refineMedium(const Medium& m, int factor) {
+    validate(m, "refineMedium: medium");
+    if (factor < 1 || factor > 15 || factor % 2 == 0)
+        throw InvalidArgument("refineMedium: factor: expected an odd factor 1 to 15, got " + std::to_string(factor));
+    if (factor == 1) return m;
+    const double fine = double(m.voxelCount()) * double(factor) * double(factor) * double(factor);
+    if (!(fine <= double(kMaxMediumVoxels)))
+        throw InvalidArgument("refineMedium: " + std::to_string(factor) + "x finer would be " + formatNumber(fine) +
+                              " voxels; expected at most " + std::to_string(kMaxMediumVoxels));
+    Medium f = m;
+    f.dims = m.dims * factor;
+    f.voxelSize = m.voxelSize / factor;
+    f.origin = m.origin - 0.5 * m.voxelSize + 0.5 * f.voxelSize;
+    f.density.assign(f.voxelCount(), 0.0f);
+    // Trilinear weights along one axis: fine index i samples coarse cells lo[i], lo[i] + 1. An
+    // odd factor puts a fine centre on every coarse centre, where the trilinear medium has its
+    // kinks, so that the fine grid's trilinear medium is the coarse one exactly (inside the
+    // outermost centres).
+    auto axis = [&](int a, std::vector<int>& lo, std::vector<float>& t) {
+        const int n = f.dims[a];
+        lo.resize(std::size_t(n));
+        t.resize(std::size_t(n));
+        for (int i = 0; i < n; ++i) {
+            const double g = (double(i) + 0.5) / factor - 0.5; // coarse index coordinate of the fine centre
+            const int b = int(std::floor(g));
+            lo[std::size_t(i)] = b;
+            t[std::size_t(i)] = float(g - b);
+        }
+    };
+    std::vector<int> lx, ly, lz;
+    std::vector<float> tx, ty, tz;
+    axis(0, lx, tx);
+    axis(1, ly, ty);
+    axis(2, lz, tz);
+    auto at = [&](int x, int y, int z) {
+        return x < 0 || y < 0 || z < 0 || x >= m.dims.x || y >= m.dims.y || z >= m.dims.z ? 0.0f : m.density[m.index({x, y, z})];
+    };
+    tbb::parallel_for(0, f.dims.z, [&](int k) {
+        for (int j = 0; j < f.dims.y; ++j)
+            for (int i = 0; i < f.dims.x; ++i) {
+                const int x = lx[std::size_t(i)], y = ly[std::size_t(j)], z = lz[std::size_t(k)];
+                const float u = tx[std::size_t(i)], v = ty[std::size_t(j)], w = tz[std::size_t(k)];
+                float d = 0.0f;
+                for (int c = 0; c < 8; ++c) {
+                    const float wc = ((c & 1) ? u : 1.0f - u) * ((c & 2) ? v : 1.0f - v) * ((c & 4) ? w : 1.0f - w);
+                    if (wc != 0.0f) d += wc * at(x + (c & 1), y + ((c >> 1) & 1), z + (c >> 2));
+                }
+                f.density[f.index({i, j, k})] = d;
+            }
+    });
+    return f;
 }
 
 Medium effectiveMedium(const Medium& m) {

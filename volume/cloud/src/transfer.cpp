@@ -31,16 +31,24 @@ namespace {
 // Note [Sweeps]
 // Quantities along rays towards a direction ω (where the light comes from) obey one-step
 // recurrences from x to the upstream point u = x + Δω:
-//     Tr(x) = e^{−τ} Tr(u),          G(x) = (1 − e^{−τ}) S̄ + e^{−τ} G(u),
-// with τ = ½ (σ(x) + σ(u)) Δ the step's optical depth (trapezoid) and S̄ = (σ(x) S(x) +
-// σ(u) S(u)) / (σ(x) + σ(u)) the step's extinction-weighted source, so that G(x) =
-// ∫₀^∞ Tr σ S ds to second order in the voxel size. Choosing Δ = h / |ω_m| along the major
-// axis m of ω puts u exactly on the next layer along m; its values come from bilinear
-// interpolation in that layer, computed just before (the sweep runs against the light).
-// Outside the box σ = 0, Tr = 1 and G = 0. Every step is a convex combination, so
-// 0 ≤ Tr ≤ 1 and G ≤ max S whatever the optical depth: no overflow at 1e4 per voxel, no
-// energy created. Bilinear interpolation blurs sharp shadows over a few voxels (numerical
-// diffusion), which the tests bound against closed forms.
+//     Tr(x) = e^{−τ} Tr(u),          G(x) = w_x S(x) + w_u S(u) + e^{−τ} G(u),
+// with τ = ½ (σ(x) + σ(u)) Δ the step's optical depth (trapezoid), so that G(x) =
+// ∫₀^∞ Tr σ S ds. The weights are those of a source linear in optical depth along the step
+// (short characteristics, Olson & Kunasz 1987):
+//     w_u = (1 − e^{−τ})/τ − e^{−τ},   w_x = (1 − e^{−τ}) − w_u,
+// which tend to the trapezoid's τ/2 each for τ ≪ 1 and weight the near end more as the step
+// thickens (w_u ≈ 0.26, w_x ≈ 0.70 at τ = 3.3, where equal weights are 0.48; on a sphere at
+// 1, 3 and 10 optical depths per voxel they took the rendered image from 8%, 40% and 78% too
+// dark to 5%, 24% and 55%, docs/cloud.md "Thick voxels"). S(u) is the extinction-weighted source upstream; where one end has
+// no extinction its source is undefined and the other end's is used. Choosing Δ = h / |ω_m|
+// along the major axis m of ω puts u exactly on the next layer along m; its values come from
+// bilinear interpolation in that layer, computed just before (the sweep runs against the
+// light). Outside the box σ = 0, Tr = 1 and G = 0. Every step is a convex combination
+// (w_x, w_u ≥ 0, w_x + w_u + e^{−τ} = 1), so 0 ≤ Tr ≤ 1 and G ≤ max S whatever the optical
+// depth: no overflow at 1e4 per voxel, no energy created. Bilinear interpolation blurs sharp
+// shadows over a few voxels (numerical diffusion), which the tests bound against closed forms.
+// One value per voxel cannot hold the lit skin of a voxel several optical depths thick: see
+// TransferOptions::refine.
 struct Sweep {
     int major = 0, b = 1, c = 2; // axes: major, then the two others
     int sign = 1;                // of ω along the major axis
@@ -145,9 +153,15 @@ void runSweep(const Medium& m, const std::vector<float>& sigma, const Sweep& s, 
                         for (int q = 0; q < 4; ++q) tu += w4[q] * prev[n4[q]];
                         out[0] = e * tu;
                     } else {
-                        // out = (1 − e) S̄ + e G(u), S̄ = (σx Sx + Σ w σ S) / (σx + su).
-                        const float total = sx + su, inv = total > 0.0f ? (1.0f - e) / total : 0.0f;
-                        const float a0 = inv * sx;
+                        // Short characteristics, source linear in optical depth (Note [Sweeps]):
+                        // out = wx Sx + wu S(u) + e G(u), S(u) = Σ w σ S / su.
+                        const float tau = 0.5f * (sx + su) * s.step;
+                        float wu = tau < 0.05f ? tau * (0.5f - tau * (1.0f / 3.0f - tau * 0.125f)) : (1.0f - e) / tau - e;
+                        float wx = (1.0f - e) - wu;
+                        if (su <= 0.0f) wx += wu, wu = 0.0f;       // nothing upstream: the source is Sx's
+                        if (sx <= 0.0f) wu += wx, wx = 0.0f;       // nothing here: S(u)'s
+                        const float a0 = wx;
+                        const float inv = su > 0.0f ? wu / su : 0.0f;
                         float bq[4], cq[4];
                         for (int q = 0; q < 4; ++q) {
                             bq[q] = inv * w4[q] * prevSigma[n4[q]];
@@ -188,6 +202,14 @@ double bandZeroSum(const std::vector<float>& t, int n) {
 
 } // namespace
 
+int automaticRefinement(const Medium& m) {
+    const double tau = maxVoxelOpticalDepth(m);
+    int s = std::clamp(int(std::ceil(tau / kThickVoxel)), 1, kMaxAutomaticRefinement);
+    s |= 1; // odd: refineMedium()
+    while (s > 1 && double(m.voxelCount()) * s * s * s > double(kMaxMediumVoxels)) s -= 2;
+    return s;
+}
+
 TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, TransferReport& report, const BounceCallback& onBounce) {
     validate(input, "cloud medium");
     if (o.order < 1 || o.order > kMaxFileOrder)
@@ -195,8 +217,12 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
     if (o.maxBounces < 0) throw InvalidArgument("cloud transfer: bounces: expected >= 0");
     if (!(o.tolerance >= 0.0)) throw InvalidArgument("cloud transfer: tolerance: expected >= 0");
     if (o.directions < 0) throw InvalidArgument("cloud transfer: directions: expected >= 0");
+    if (o.refine < 0 || o.refine > 15 || (o.refine > 0 && o.refine % 2 == 0))
+        throw InvalidArgument("cloud transfer: refine: expected 0 (automatic) or an odd factor 1 to 15, got " + std::to_string(o.refine));
     const auto start = std::chrono::steady_clock::now();
-    const Medium m = effectiveMedium(input);
+    const Medium coarse = effectiveMedium(input);
+    const int refine = o.refine == 0 ? automaticRefinement(coarse) : o.refine;
+    const Medium m = refineMedium(coarse, refine);
     const int n = o.order * o.order;
     const int D = o.directions > 0 ? o.directions : std::max(64, 4 * n);
 
@@ -212,6 +238,8 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
     std::vector<float> sigma(m.voxelCount());
     for (std::size_t i = 0; i < sigma.size(); ++i) sigma[i] = float(m.extinction(i));
     report = {};
+    report.refine = refine;
+    report.maxVoxelOpticalDepth = maxVoxelOpticalDepth(m);
     report.activeVoxels = field.active.size();
     report.boxVoxels = m.voxelCount();
     report.directions = D;

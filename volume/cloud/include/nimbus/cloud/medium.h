@@ -79,6 +79,17 @@ Medium proceduralCloud(const ProceduralOptions& options = {});
 /// (8³ subsamples), so the voxelised sphere has the right volume. For tests and benchmarks.
 Medium homogeneousSphere(int resolution, double radius, double sigma, double albedo);
 
+/// The densest voxel's optical depth across one voxel, σ_t,max · h (of the medium as given).
+double maxVoxelOpticalDepth(const Medium& medium);
+
+/// The same continuous medium on a grid `factor` times finer per axis: each fine voxel takes
+/// the trilinear density at its centre, the box keeps its extent (centres ± half a voxel).
+/// The factor is odd, so that a fine centre sits on every coarse one and the fine trilinear
+/// medium is the coarse one (an even factor smooths the kinks at the coarse centres: 2× made a
+/// sharp-edged sphere 2.5% more opaque). Throws nimbus::InvalidArgument when the factor is not
+/// odd and 1 to 15, or the fine box would exceed kMaxMediumVoxels.
+Medium refineMedium(const Medium& medium, int factor);
+
 /// The isotropic medium equivalent to `m` under the similarity relation: σ_t' = σ_t (1 − a g),
 /// a' = a (1 − g) / (1 − a g), g' = 0.
 Medium effectiveMedium(const Medium& m);

@@ -38,7 +38,22 @@ struct TransferOptions {
     /// exactly what the next scatters, and no energy is created (the volume furnace holds to
     /// float rounding); a different set would be off by its quadrature error.
     int directions = 0;
+    /// Precompute (and store) on a grid this many times finer per axis than the medium's:
+    /// refineMedium(), an odd factor. 1 = the medium's own voxels; 0 = automatic, the smallest
+    /// odd factor that brings the densest voxel to at most kThickVoxel optical depths (capped at
+    /// kMaxAutomaticRefinement and by kMaxMediumVoxels). One value of J per voxel cannot hold the lit skin of a voxel several
+    /// optical depths thick, where the camera sees the cloud: measured on a sphere (docs/cloud.md,
+    /// "Thick voxels"), the render is 3%, 18% and 51% too dark at 1, 3 and 10 optical depths per
+    /// voxel unrefined. Memory and time grow with the cube of the factor.
+    int refine = 1;
 };
+
+/// The optical depth per voxel above which refine = 0 subdivides, and its largest factor.
+inline constexpr double kThickVoxel = 0.75;
+inline constexpr int kMaxAutomaticRefinement = 7;
+/// The factor TransferOptions::refine = 0 chooses for a medium (as precomputed, after the
+/// similarity relation).
+int automaticRefinement(const Medium& medium);
 
 struct BounceReport {
     int bounce = 0;       ///< 0 = direct transfer
@@ -52,6 +67,8 @@ struct TransferReport {
     std::size_t activeVoxels = 0;
     std::size_t boxVoxels = 0;
     int directions = 0;
+    int refine = 1;                    ///< the factor used
+    double maxVoxelOpticalDepth = 0.0; ///< densest voxel of the grid precomputed (after refining)
     double seconds = 0.0;
 };
 
