@@ -353,13 +353,22 @@ TEST_F(Cli, SampleProbeFile) {
 // the JSON report, the frames' timings, images that are not blank, and deterministic output.
 TEST_F(Cli, CloudPrecomputeAndRender) {
     const std::string vdb = (dir / "c.vdb").string();
-    const Result pre = run("cloud precompute -o " + vdb + " --resolution 24 --order 3 --bounces 3 --density-scale 1 --json"); // 0.4 optical depths per voxel
+    const Result pre = run("cloud precompute -o " + vdb + " --resolution 24 --order 3 --density-scale 1 --json"); // 0.4 optical depths per voxel
     ASSERT_EQ(pre.exitCode, 0) << pre.out;
     const nlohmann::json j = nlohmann::json::parse(pre.out);
     EXPECT_EQ(j["order"], 3);
-    EXPECT_EQ(j["bounces"].size(), 4u); // direct + 3
+    // The bounces run to the tolerance (0.1% of the series estimated still to come), not to the cap.
+    EXPECT_TRUE(j["converged"].get<bool>());
+    ASSERT_GE(j["bounces"].size(), 3u);
+    EXPECT_TRUE(j["bounces"][0]["remaining"].is_null()); // the direct transfer: nothing estimated
+    EXPECT_LT(j["bounces"].back()["remaining"].get<double>(), 1e-3);
+    EXPECT_GE(j["bounces"][j["bounces"].size() - 2]["remaining"].get<double>(), 1e-3);
     EXPECT_EQ(j["refine"], 1);
     EXPECT_GT(j["active_voxels"].get<int>(), 100);
+    // The cap is a safety net, and hitting it is said.
+    const Result capped = run("cloud precompute -o " + (dir / "capped.vdb").string() + " --resolution 16 --order 2 --bounces 2");
+    ASSERT_EQ(capped.exitCode, 0) << capped.out;
+    EXPECT_NE(capped.out.find("warning: stopped at the --bounces cap (2) with about"), std::string::npos) << capped.out;
     // Thick voxels are warned about, and --refine auto subdivides them.
     const Result thick = run("cloud precompute -o " + (dir / "thick.vdb").string() + " --resolution 12 --order 1 --density-scale 4");
     ASSERT_EQ(thick.exitCode, 0) << thick.out;
@@ -389,7 +398,7 @@ TEST_F(Cli, CloudPrecomputeAndRender) {
     EXPECT_LE(maxV, 1.0001); // under radiance 1 and albedo 0.9 nothing brighter than the sky
     // Same inputs, same transfer file contents.
     const std::string vdb2 = (dir / "c2.vdb").string();
-    ASSERT_EQ(run("cloud precompute -o " + vdb2 + " --resolution 24 --order 3 --bounces 3 --density-scale 1 --threads 1").exitCode, 0);
+    ASSERT_EQ(run("cloud precompute -o " + vdb2 + " --resolution 24 --order 3 --density-scale 1 --threads 1").exitCode, 0);
     ASSERT_EQ(run("cloud render " + vdb2 + " --sh " + (dir / "sky.json").string() + " -o " + (dir / "d.exr").string() + " --size 64x48").exitCode, 0);
     EXPECT_EQ(nimbus::image::readImage(dir / "d.exr").rgb, nimbus::image::readImage(dir / "c_0000.exr").rgb);
     // Lit by a scene's emitters seen from where the cloud sits in it (the courtyard's sky).

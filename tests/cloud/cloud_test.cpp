@@ -98,7 +98,7 @@ TEST(CloudTransfer, DirectMatchesTheSphereClosedForm) {
 
 // The volume furnace: albedo 1 under uniform radiance 1 scatters radiance 1 everywhere, at
 // any optical depth (σR = 2 here: paths scatter several times). Converged to 1e-4, the
-// interior must read 1 within kFurnace = 0.5% (measured 0.05% after 23 bounces: the sweeps
+// interior must read 1 within kFurnace = 0.5% (measured 0.02% after 25 bounces: the sweeps
 // conserve energy exactly, so what remains is the truncated tail of the series), and nowhere
 // more than 1 + 1e-4 (no energy created).
 TEST(CloudTransfer, FurnaceConvergesToTheLighting) {
@@ -124,6 +124,45 @@ TEST(CloudTransfer, FurnaceConvergesToTheLighting) {
     EXPECT_LE(maxJ, 1.0 + 1e-4);
     // Each bounce adds less than the one before (albedo 1: geometric decay by escape).
     for (std::size_t b = 2; b < rep.bounces.size(); ++b) EXPECT_LT(rep.bounces[b].added, rep.bounces[b - 1].added);
+}
+
+// Bounces run to the tolerance, not to the cap (issue 19): at albedo 0.99 a bounce shrinks the
+// next only slowly, so stopping when one bounce adds less than the tolerance leaves several
+// times the tolerance behind. With the default options the transfer (band 0, summed over
+// voxels) is within kTail = 2 × the tolerance of the series run to 1e-7 (measured 0.09%: the
+// geometric tail estimate), where the old stop was more than 2 × kTail short (measured 0.53%);
+// a cap of 16 leaves `converged` false.
+TEST(CloudTransfer, BouncesRunToTheToleranceNotTheCap) {
+    const cloud::Medium m = cloud::homogeneousSphere(13, 1.0, 4.0, 0.99);
+    auto bandZero = [](const cloud::TransferField& f) {
+        double s = 0.0;
+        for (std::size_t a = 0; a < f.active.size(); ++a) s += double(f.value(a, 0));
+        return s;
+    };
+    cloud::TransferOptions o;
+    o.order = 1;
+    const double kTail = 2 * o.tolerance;
+    cloud::TransferReport rep;
+    const double byDefault = bandZero(cloud::precomputeTransfer(m, o, rep));
+    EXPECT_TRUE(rep.converged);
+    EXPECT_LT(rep.bounces.back().remaining, o.tolerance);
+    std::size_t oldStop = 0; // the first bounce that added less than the tolerance
+    while (oldStop < rep.bounces.size() && rep.bounces[oldStop].added >= o.tolerance) ++oldStop;
+    EXPECT_LT(oldStop + 5, rep.bounces.size()) << "the tail estimate should run well past the old stop";
+    o.tolerance = 1e-7;
+    const double full = bandZero(cloud::precomputeTransfer(m, o, rep));
+    o.tolerance = 0.0;
+    o.maxBounces = int(oldStop);
+    const double old = bandZero(cloud::precomputeTransfer(m, o, rep));
+    std::printf("albedo 0.99: the default stop is %.3f%% short of the full series, the old one %.3f%%\n", 100 * (1 - byDefault / full),
+                100 * (1 - old / full));
+    EXPECT_NEAR(byDefault / full, 1.0, kTail);
+    EXPECT_GT(1 - old / full, 2 * kTail);
+    o.tolerance = 1e-3;
+    o.maxBounces = 16;
+    cloud::precomputeTransfer(m, o, rep);
+    EXPECT_FALSE(rep.converged);
+    EXPECT_GT(rep.bounces.back().remaining, o.tolerance);
 }
 
 // Multiple scattering against the delta-tracking reference (albedo 0.9, σR = 2), at the

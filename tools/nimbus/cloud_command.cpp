@@ -41,7 +41,7 @@ namespace {
 
 struct PrecomputeArgs {
     std::string input, output, grid = "density";
-    int order = 4, bounces = 16, directions = 0, resolution = 64, threads = 0;
+    int order = 4, bounces = 256, directions = 0, resolution = 64, threads = 0;
     std::string refine = "1"; // a factor, or "auto"
     double albedo = 0.9, g = 0.0, tolerance = 1e-3;
     std::optional<double> densityScale; // unset: 1 for files, 2 for the procedural cloud
@@ -110,9 +110,14 @@ void runPrecompute(const PrecomputeArgs& a) {
                     m.voxelSize, m.activeCount());
     const cloud::TransferField f = cloud::precomputeTransfer(m, o, rep, [&](const cloud::BounceReport& b) {
         if (!a.json)
-            std::printf("  %s %2d: adds %8.4f%% of the transfer, %.2f s\n", b.bounce == 0 ? "direct" : "bounce", b.bounce, 100 * b.added, b.seconds);
+            std::printf("  %s %2d: adds %8.4f%% of the transfer%s, %.2f s\n", b.bounce == 0 ? "direct" : "bounce", b.bounce, 100 * b.added,
+                        b.bounce == 0 || !std::isfinite(b.remaining) ? "" : (", rest ~" + twoDigits(100 * b.remaining) + "%").c_str(), b.seconds);
     });
-    // To stderr, so that --json stays one document.
+    // Both warnings go to stderr, so that --json stays one document.
+    if (!rep.bounces.empty() && !rep.converged)
+        std::fprintf(stderr, "cloud precompute: warning: stopped at the --bounces cap (%d) with about %s%% of the transfer still to come; "
+                             "raise --bounces\n",
+                     a.bounces, std::isfinite(rep.bounces.back().remaining) ? twoDigits(100 * rep.bounces.back().remaining).c_str() : "an unknown");
     if (!rep.bounces.empty() && rep.refine == 1 && rep.maxVoxelOpticalDepth > cloud::kThickVoxel)
         std::fprintf(stderr, "cloud precompute: warning: voxels up to %s optical depths thick; one value per voxel cannot hold their lit skin, "
                              "so the cloud renders too dark (docs/cloud.md, \"Thick voxels\"): --refine auto would use %dx finer voxels\n",
@@ -131,14 +136,18 @@ void runPrecompute(const PrecomputeArgs& a) {
         j["converged"] = rep.converged;
         j["seconds"] = rep.seconds;
         j["bounces"] = nlohmann::json::array(); // the direct transfer, then each bounce (none when nothing scatters)
-        for (const auto& b : rep.bounces) j["bounces"].push_back({{"bounce", b.bounce}, {"added", b.added}, {"seconds", b.seconds}});
+        for (const auto& b : rep.bounces) {
+            nlohmann::json e = {{"bounce", b.bounce}, {"added", b.added}, {"seconds", b.seconds}};
+            e["remaining"] = std::isfinite(b.remaining) ? nlohmann::json(b.remaining) : nlohmann::json(); // null: not estimated
+            j["bounces"].push_back(e);
+        }
         std::printf("%s\n", j.dump(2).c_str());
     } else if (rep.bounces.empty()) { // albedo 0 or no density: a zero transfer, nothing to iterate
         std::printf("cloud: order %d: nothing scatters (albedo %.4g, %zu voxels with density): a zero transfer, %.2f s -> %s\n", a.order, m.albedo,
                     rep.activeVoxels, rep.seconds, a.output.c_str());
     } else {
         std::printf("cloud: order %d, %d directions, %zu bounces%s, %.2f s -> %s\n", a.order, rep.directions, rep.bounces.size() - 1,
-                    rep.converged ? " (converged)" : " (not converged: raise --bounces)", rep.seconds, a.output.c_str());
+                    rep.converged ? " (converged)" : " (not converged)", rep.seconds, a.output.c_str());
     }
 }
 
@@ -248,12 +257,12 @@ void addCloudCommand(CLI::App& app) {
     pre->add_option("-o,--output", pa->output, "Output .vdb (density and transfer_NN grids)")->required();
     pre->add_option("--grid", pa->grid, "Density grid name")->capture_default_str();
     pre->add_option("--order", pa->order, "SH order (3 to 6 typical; 1 to 8)")->capture_default_str();
-    pre->add_option("--bounces", pa->bounces, "Maximum scattering bounces after the direct transfer")->capture_default_str();
+    pre->add_option("--bounces", pa->bounces, "Safety cap on scattering bounces (the iteration stops at --tolerance)")->capture_default_str();
     pre->add_option("--refine", pa->refine, "Precompute on voxels this many times finer (odd, 1 to 15), or 'auto' for thick media")->capture_default_str();
     pre->add_option("--albedo", pa->albedo, "Single-scattering albedo")->capture_default_str();
     pre->add_option("--density-scale", pa->densityScale, "Extinction per unit density [1/m] (default: 1 for files, 2 for the procedural cloud)");
     pre->add_option("--g", pa->g, "Henyey-Greenstein asymmetry (similarity relation)")->capture_default_str();
-    pre->add_option("--tolerance", pa->tolerance, "Stop when a bounce adds less than this fraction")->capture_default_str();
+    pre->add_option("--tolerance", pa->tolerance, "Stop when the estimated rest of the bounces is below this fraction")->capture_default_str();
     pre->add_option("--directions", pa->directions, "Sweep directions (0: max(64, 4 n^2))")->capture_default_str();
     pre->add_option("--resolution", pa->resolution, "Procedural cloud: voxels along its longest axis (8 to 1024)")->capture_default_str();
     pre->add_option("--seed", pa->seed, "Procedural cloud: seed")->capture_default_str();

@@ -23,6 +23,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 namespace nimbus::cloud {
 
@@ -269,14 +270,14 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
                 for (int k = 0; k < n; ++k) t[k] += y[std::size_t(k)] * tr[0];
             });
         }
-        BounceReport b{0, 1.0, std::chrono::duration<double>(now() - t0).count()};
+        BounceReport b{0, 1.0, std::numeric_limits<double>::infinity(), std::chrono::duration<double>(now() - t0).count()};
         report.bounces.push_back(b);
         if (onBounce) onBounce(b);
     }
 
     // Bounces: the source is the last bounce's transfer, dense.
     std::vector<float> last = work;
-    double total = bandZeroSum(work, n);
+    double total = bandZeroSum(work, n), previous = total;
     const float cb = float(m.albedo / D);
     const std::vector<glm::dvec3> bounceDirs = sh::fibonacciSphere(D);
     for (int bounce = 1; bounce <= o.maxBounces; ++bounce) {
@@ -294,12 +295,17 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
         const double added = bandZeroSum(next, n);
         for (std::size_t i = 0; i < next.size(); ++i) work[i] += next[i];
         total += added;
-        BounceReport b{bounce, total > 0.0 ? added / total : 0.0, std::chrono::duration<double>(now() - t0).count()};
+        // The rest of the series, if it shrinks geometrically as the last two bounces did.
+        const double r = previous > 0.0 ? added / previous : 1.0;
+        const double remaining = added <= 0.0 ? 0.0 : (r < 1.0 ? added * r / (1.0 - r) : std::numeric_limits<double>::infinity());
+        previous = added;
+        BounceReport b{bounce, total > 0.0 ? added / total : 0.0, total > 0.0 ? remaining / total : 0.0,
+                       std::chrono::duration<double>(now() - t0).count()};
         report.bounces.push_back(b);
         if (onBounce) onBounce(b);
         field.bounces = bounce;
         last = std::move(next);
-        if (b.added < o.tolerance) {
+        if (b.remaining < o.tolerance) {
             field.converged = true;
             break;
         }

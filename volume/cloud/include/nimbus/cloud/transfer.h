@@ -13,8 +13,8 @@
 // Both integrals run as sweeps (Note [Sweeps] in transfer.cpp): for each of D directions,
 // layer by layer through the box against the light, each voxel taking its upstream value by
 // bilinear interpolation in the layer before, with the exact exponential of each step's
-// optical depth (stable from optical depth 0 to ∞). A bounce stops the iteration once it adds
-// less than `tolerance` of the transfer so far (band 0, summed over voxels).
+// optical depth (stable from optical depth 0 to ∞). The bounces stop once the estimated rest
+// of the series is less than `tolerance` of the transfer so far (band 0, summed over voxels).
 //
 // Thread-safety: precomputeTransfer() runs on the caller's TBB arena; results are
 // bit-identical whatever the thread count.
@@ -31,8 +31,15 @@ namespace nimbus::cloud {
 
 struct TransferOptions {
     int order = 4;             ///< SH order n (n² coefficients); 1 to 8
-    int maxBounces = 16;       ///< scattering bounces after the direct transfer
-    double tolerance = 1e-3;   ///< stop when a bounce adds less than this fraction
+    /// A safety net on the scattering bounces after the direct transfer: the iteration stops at
+    /// `tolerance`, and reaching this cap first leaves the report's `converged` false.
+    int maxBounces = 256;
+    /// Stop once the rest of the series is estimated below this fraction of the transfer so
+    /// far. The estimate is the geometric tail of the last two bounces, added · r / (1 − r)
+    /// with r = added_b / added_{b−1}: at albedo 0.99 bounces shrink slowly, and stopping when
+    /// one bounce adds less than the tolerance left 5× the tolerance behind on a test sphere
+    /// (0.53% against 0.09% now: CloudTransfer.BouncesRunToTheToleranceNotTheCap).
+    double tolerance = 1e-3;
     /// Directions of the sweeps (a Fibonacci set, equal weights); 0 = max(64, 4 n²). Direct
     /// and bounce sweeps use the same set: then light that does not escape in one bounce is
     /// exactly what the next scatters, and no energy is created (the volume furnace holds to
@@ -58,6 +65,7 @@ int automaticRefinement(const Medium& medium);
 struct BounceReport {
     int bounce = 0;       ///< 0 = direct transfer
     double added = 0.0;   ///< this bounce's band-0 transfer over all voxels / the total so far
+    double remaining = 0.0; ///< the estimated rest of the series / the total so far (∞ when not shrinking)
     double seconds = 0.0;
 };
 
