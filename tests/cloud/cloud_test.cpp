@@ -236,8 +236,8 @@ TEST(CloudTransfer, ThickVoxelsAgainstDeltaTracking) {
     }
 }
 
-// Extremes: optical depth per voxel from 1e-4 to 1e4, albedo 0 and 0.999, empty voxels in
-// the box, order 6. Every coefficient finite; under uniform radiance 1, J ≤ albedo · 1
+// Extremes: optical depth per voxel from 1e-4 to 1e4, albedo 0 and 0.999, empty voxels and
+// voxels of denormal extinction in the box, order 6. Every coefficient finite; under uniform radiance 1, J ≤ albedo · 1
 // (scattered ≤ incident); the optically thin medium scatters nearly all of it (J ≈ a).
 TEST(CloudTransfer, StableAtTheExtremes) {
     for (const double tauPerVoxel : {1e-4, 1.0, 1e4})
@@ -245,6 +245,8 @@ TEST(CloudTransfer, StableAtTheExtremes) {
             cloud::Medium m = cloud::homogeneousSphere(12, 1.0, 1.0, albedo);
             m.densityScale = tauPerVoxel / m.voxelSize;
             for (std::size_t i = 0; i < m.density.size(); i += 7) m.density[i] = 0.0f; // holes
+            // … beside denormal extinction (the Disney cloud's wisps: a step once divided by it, NaN)
+            for (std::size_t i = 3; i < m.density.size(); i += 7) m.density[i] = std::min(m.density[i], 1e-38f / float(m.densityScale));
             cloud::TransferOptions o;
             o.order = 6;
             o.maxBounces = 3;

@@ -60,7 +60,8 @@ struct RenderArgs {
 const FlagNames kCloudFlags = {{"loadMedium's gridName", "--grid"},      {"cloud transfer: order", "--order"},
                                {"cloud transfer: bounces", "--bounces"},   {"cloud transfer: directions", "--directions"},
                                {"cloud transfer: tolerance", "--tolerance"}, {"proceduralCloud: resolution", "--resolution"},
-                               {"renderCloud: camera", "--camera"}};
+                               {"renderCloud: camera", "--camera"},        {"cloud transfer: refine", "--refine"},
+                               {"refineMedium", "--refine"}};
 
 // Two significant digits, for the warnings' estimates.
 std::string twoDigits(double v) {

@@ -162,10 +162,11 @@ void runSweep(const Medium& m, const std::vector<float>& sigma, const Sweep& s, 
                         if (su <= 0.0f) wx += wu, wu = 0.0f;       // nothing upstream: the source is Sx's
                         if (sx <= 0.0f) wu += wx, wx = 0.0f;       // nothing here: S(u)'s
                         const float a0 = wx;
-                        const float inv = su > 0.0f ? wu / su : 0.0f;
                         float bq[4], cq[4];
                         for (int q = 0; q < 4; ++q) {
-                            bq[q] = inv * w4[q] * prevSigma[n4[q]];
+                            // Each neighbour's share of su, at most 1: wu / su itself overflows when
+                            // su is denormal, and ∞ · 0 at an empty neighbour is NaN.
+                            bq[q] = su > 0.0f ? wu * (w4[q] * prevSigma[n4[q]] / su) : 0.0f;
                             cq[q] = e * w4[q];
                         }
                         const float* sxv = source->data() + vi * std::size_t(C);
