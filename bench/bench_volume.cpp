@@ -6,7 +6,9 @@
 //     (BM_ReadTransfer); a relight is bandwidth-bound;
 //   * precompute time against resolution (the procedural cloud at 64³ and 128³, the Disney
 //     cloud at 1/16 when ../shared/data has it), per bounce and for the direct transfer;
-//   * render time of a 512² frame.
+//   * render time of a 512² frame; the ray march over the Disney cloud at 128² and 1920×1080,
+//     with and without skipping empty bricks, against OpenVDB's VolumeRayIntersector finding
+//     the same rays' active intervals (BM_VdbIntervalsDisney).
 // With --study it prints instead the accuracy tables of docs/benchmarks.md: the transfer
 // against the delta-tracking reference by SH order and by bounce count.
 // Run: build/bin/bench_volume --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
@@ -21,7 +23,10 @@
 #include <nimbus/core/random.h>
 
 #include <benchmark/benchmark.h>
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/RayIntersector.h>
 #include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
 
 #include <glm/geometric.hpp>
 
@@ -30,6 +35,7 @@
 #include <cstdio>
 #include <cstring>
 #include <numbers>
+#include <optional>
 #include <vector>
 
 using namespace nimbus;
@@ -138,6 +144,84 @@ void BM_Render512(benchmark::State& state) {
     for (auto _ : state) benchmark::DoNotOptimize(cloud::renderCloud(f.medium, radiance, nullptr, cam).data());
 }
 BENCHMARK(BM_Render512)->Unit(benchmark::kMillisecond);
+
+// The ray march over the Disney cloud at 1/16 (density scale 1, the CLI's default for files),
+// with and without skipping empty bricks (the same image), against OpenVDB's hierarchical DDA
+// (tools::VolumeRayIntersector) over the same density grid: it only finds each camera ray's
+// intervals of active voxels, the empty-space skipping alone, without shading them.
+// Counter: pixels_per_s (2 threads). Arguments: width, height.
+const cloud::Medium* disneyCloud() {
+    static const std::optional<cloud::Medium> m = []() -> std::optional<cloud::Medium> {
+        const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb");
+        if (!file) return std::nullopt;
+        cloud::Medium c = cloud::loadMedium(*file);
+        c.densityScale = 1.0;
+        return c;
+    }();
+    return m ? &*m : nullptr;
+}
+
+void marchDisney(benchmark::State& state, bool skip) {
+    const cloud::Medium* m = disneyCloud();
+    if (!m) {
+        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
+        return;
+    }
+    const std::vector<float> radiance(m->voxelCount() * 3, 1.0f); // the march's cost does not depend on J
+    const cloud::Camera cam = cloud::defaultCamera(*m, int(state.range(0)), int(state.range(1)));
+    cloud::MarchOptions o;
+    o.skipEmpty = skip;
+    for (auto _ : state) benchmark::DoNotOptimize(cloud::renderCloud(*m, radiance, nullptr, cam, o).data());
+    state.counters["pixels_per_s"] = benchmark::Counter(double(cam.width) * cam.height, benchmark::Counter::kIsIterationInvariantRate);
+}
+void BM_MarchDisney(benchmark::State& state) { marchDisney(state, true); }
+void BM_MarchDisneyNoSkip(benchmark::State& state) { marchDisney(state, false); }
+BENCHMARK(BM_MarchDisney)->Args({128, 128})->Args({1920, 1080})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_MarchDisneyNoSkip)->Args({128, 128})->Args({1920, 1080})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+void BM_VdbIntervalsDisney(benchmark::State& state) {
+    const cloud::Medium* m = disneyCloud();
+    if (!m) {
+        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
+        return;
+    }
+    openvdb::initialize();
+    openvdb::FloatGrid::Ptr grid = openvdb::FloatGrid::create(0.0f);
+    openvdb::math::Transform::Ptr xform = openvdb::math::Transform::createLinearTransform(m->voxelSize);
+    xform->postTranslate(openvdb::Vec3d(m->origin.x, m->origin.y, m->origin.z));
+    grid->setTransform(xform);
+    {
+        auto acc = grid->getAccessor();
+        for (std::size_t i = 0; i < m->voxelCount(); ++i)
+            if (m->density[i] > 0.0f) {
+                const glm::ivec3 p = m->coord(i);
+                acc.setValue(openvdb::Coord(p.x, p.y, p.z), m->density[i]);
+            }
+    }
+    const cloud::Camera cam = cloud::defaultCamera(*m, int(state.range(0)), int(state.range(1)));
+    const glm::dvec3 fwd = glm::normalize(cam.target - cam.eye), right = glm::normalize(glm::cross(fwd, glm::dvec3(0, 1, 0))),
+                     up = glm::cross(right, fwd);
+    const double tanHalf = std::tan(0.5 * cam.fovDegrees * std::numbers::pi / 180.0), aspect = double(cam.width) / cam.height;
+    for (auto _ : state) {
+        std::vector<double> length(std::size_t(cam.height), 0.0);
+        tbb::parallel_for(0, cam.height, [&](int row) {
+            openvdb::tools::VolumeRayIntersector<openvdb::FloatGrid> intersector(*grid);
+            double sum = 0.0;
+            for (int col = 0; col < cam.width; ++col) {
+                const double sx = (2.0 * (col + 0.5) / cam.width - 1.0) * tanHalf * aspect, sy = (1.0 - 2.0 * (row + 0.5) / cam.height) * tanHalf;
+                const glm::dvec3 d = glm::normalize(fwd + sx * right + sy * up);
+                const openvdb::math::Ray<double> ray(openvdb::Vec3d(cam.eye.x, cam.eye.y, cam.eye.z), openvdb::Vec3d(d.x, d.y, d.z));
+                if (!intersector.setWorldRay(ray)) continue;
+                double t0 = 0.0, t1 = 0.0;
+                while (intersector.march(t0, t1)) sum += t1 - t0;
+            }
+            length[std::size_t(row)] = sum;
+        });
+        benchmark::DoNotOptimize(length.data());
+    }
+    state.counters["pixels_per_s"] = benchmark::Counter(double(cam.width) * cam.height, benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_VdbIntervalsDisney)->Args({128, 128})->Args({1920, 1080})->Unit(benchmark::kMillisecond)->UseRealTime();
 
 // The accuracy tables: J at points of a medium, PRT against the delta-tracking reference
 // under sky + sun given at order 8 (the "true" lighting; PRT sees its truncation).

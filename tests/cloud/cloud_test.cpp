@@ -522,3 +522,47 @@ TEST(CloudTransfer, RelightMatchesThePlainSum) {
     expectRelightIsThePlainSum({11, 7, 5}, 6, 12);
     expectRelightIsThePlainSum({100, 100, 90}, 1, 13); // 10.8 MB of output: streamed stores
 }
+
+// The march's empty-space skipping (Note [Empty space] in render.cpp) evaluates the same
+// samples wherever they can read extinction, so the image is the same bit for bit: from
+// outside, from a grazing corner, and from inside the box.
+TEST(CloudRender, SkippingEmptySpaceKeepsTheImage) {
+    cloud::TransferOptions o;
+    o.order = 2;
+    o.maxBounces = 1;
+    cloud::TransferReport rep;
+    const cloud::TransferField f = cloud::precomputeTransfer(cloud::proceduralCloud({40, 10.0, 3}), o, rep);
+    std::vector<float> J;
+    cloud::relight(f, cloud::builtInSky(2), J);
+    cloud::Camera outside = cloud::defaultCamera(f.medium, 64, 48), corner = outside, inside = outside;
+    corner.eye = f.medium.position(f.medium.dims) + glm::dvec3(3.0, 0.5, 2.0);
+    inside.eye = f.medium.centre() + glm::dvec3(0.5, 0.3, 0.0);
+    inside.fovDegrees = 90.0;
+    std::size_t lit = 0;
+    for (const cloud::Camera& cam : {outside, corner, inside}) {
+        cloud::MarchOptions skip, full;
+        full.skipEmpty = false;
+        const std::vector<float> a = cloud::renderCloud(f.medium, J, nullptr, cam, skip), b = cloud::renderCloud(f.medium, J, nullptr, cam, full);
+        EXPECT_EQ(a, b);
+        for (float v : a) lit += v > 0.0f;
+    }
+    EXPECT_GT(lit, 1000u); // the cameras see the cloud
+    // Single voxels on either side of brick faces (8 voxels), and at the box's corners, where
+    // a brick off by one voxel would skip samples that read them.
+    cloud::Medium dots;
+    dots.dims = glm::ivec3(24);
+    dots.density.assign(dots.voxelCount(), 0.0f);
+    for (const glm::ivec3 v : {glm::ivec3(7, 9, 15), glm::ivec3(8, 8, 8), glm::ivec3(16, 3, 0), glm::ivec3(0), glm::ivec3(23), glm::ivec3(15, 16, 7)})
+        dots.density[dots.index(v)] = 1.0f;
+    const std::vector<float> white(dots.voxelCount() * 3, 1.0f);
+    for (const glm::dvec3 eye : {glm::dvec3(11.5, 11.5, 60.0), glm::dvec3(-20.0, 30.0, 40.0), glm::dvec3(50.0, -3.0, 11.0)}) {
+        cloud::Camera cam;
+        cam.eye = eye;
+        cam.target = glm::dvec3(11.5);
+        cam.width = cam.height = 160;
+        cloud::MarchOptions skip, full;
+        full.skipEmpty = false;
+        const std::vector<float> a = cloud::renderCloud(dots, white, nullptr, cam, skip), b = cloud::renderCloud(dots, white, nullptr, cam, full);
+        EXPECT_EQ(a, b);
+    }
+}

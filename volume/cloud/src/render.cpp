@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 
 namespace nimbus::cloud {
@@ -33,6 +34,54 @@ void sampleTrilinear(const Medium& m, const std::vector<float>& grid, int channe
         for (int ch = 0; ch < channels; ++ch) out[ch] += w * v[ch];
     }
 }
+
+// Note [Empty space]
+// The march skips bricks of kBrick³ voxels whose samples would all read zero extinction: a
+// sample at voxel coordinate g = (p − origin)/h reads voxels ⌊g⌋ and ⌊g⌋ + 1 per axis, so
+// brick b (of g + 1, so that the box's half-voxel border before voxel 0 is brick 0) is empty
+// when voxels b·kBrick − 1 … (b + 1)·kBrick − 1 all have σ = 0. The march keeps its lattice of
+// samples t₀ + (k + ½)Δ and moves on to the first sample at or past the brick's exit, so it
+// evaluates the same samples as without skipping except ones that read zero, and the image is
+// bit-identical (tested).
+class Occupancy {
+public:
+    static constexpr int kBrick = 8;
+    Occupancy() = default;
+    Occupancy(const Medium& m, const std::vector<float>& grid) {
+        dims_ = (m.dims + 1) / kBrick + 1; // bricks of g + 1 ∈ [½, dims + ½]
+        occupied_.assign(std::size_t(dims_.x) * std::size_t(dims_.y) * std::size_t(dims_.z), 0);
+        for (std::size_t i = 0; i < m.voxelCount(); ++i) {
+            if (grid[4 * i] <= 0.0f) continue;
+            // Voxel v is read by samples with ⌊g⌋ ∈ {v − 1, v}: g + 1 ∈ [v, v + 2).
+            const glm::ivec3 v = m.coord(i);
+            const glm::ivec3 lo = v / kBrick, hi = glm::min((v + 1) / kBrick, dims_ - 1);
+            for (int z = lo.z; z <= hi.z; ++z)
+                for (int y = lo.y; y <= hi.y; ++y)
+                    for (int x = lo.x; x <= hi.x; ++x) occupied_[brickIndex({x, y, z})] = 1;
+        }
+    }
+    /// t of the exit of p's brick along d when the brick is empty, else t (p = eye + t d).
+    double emptyUntil(const Medium& m, const glm::dvec3& p, const glm::dvec3& d, double t) const {
+        const glm::dvec3 g1 = (p - m.origin) / m.voxelSize + 1.0;
+        const glm::ivec3 b = glm::clamp(glm::ivec3(glm::floor(g1 / double(kBrick))), glm::ivec3(0), dims_ - 1);
+        if (occupied_[brickIndex(b)]) return t;
+        double exit = 1e300;
+        for (int a = 0; a < 3; ++a) {
+            const double da = d[a] / m.voxelSize;
+            if (da == 0.0) continue;
+            const double face = double(da > 0.0 ? b[a] + 1 : b[a]) * kBrick;
+            exit = std::min(exit, (face - g1[a]) / da);
+        }
+        return t + std::max(exit, 0.0);
+    }
+
+private:
+    std::size_t brickIndex(const glm::ivec3& b) const {
+        return std::size_t(b.x) + std::size_t(dims_.x) * (std::size_t(b.y) + std::size_t(dims_.y) * std::size_t(b.z));
+    }
+    glm::ivec3 dims_{0};
+    std::vector<std::uint8_t> occupied_;
+};
 
 } // namespace
 
@@ -90,6 +139,7 @@ std::vector<float> renderCloud(const Medium& m, const std::vector<float>& radian
         grid[4 * i] = s;
         for (int ch = 0; ch < 3; ++ch) grid[4 * i + 1 + std::size_t(ch)] = s * radiance[3 * i + std::size_t(ch)];
     }
+    const Occupancy occupancy = o.skipEmpty ? Occupancy(m, grid) : Occupancy();
     const ViewFrame view = lookAt(cam.eye, cam.target, "renderCloud");
     const glm::dvec3 fwd = view.forward, right = view.right, up = view.up;
     const double tanHalf = std::tan(0.5 * cam.fovDegrees * 3.14159265358979 / 180.0);
@@ -108,9 +158,21 @@ std::vector<float> renderCloud(const Medium& m, const std::vector<float>& radian
                 double T = 1.0;
                 double t0, t1;
                 if (clipToMedium(m, cam.eye, d, t0, t1)) {
-                    for (double t = t0 + 0.5 * step; t < t1 && T > 1e-4; t += step) {
+                    const double first = t0 + 0.5 * step;
+                    for (std::int64_t k = 0;; ++k) {
+                        const double t = first + double(k) * step;
+                        if (!(t < t1 && T > 1e-4)) break;
+                        const glm::dvec3 p = cam.eye + t * d;
+                        if (o.skipEmpty) {
+                            // Note [Empty space]: jump to the first sample past the empty brick.
+                            const double exit = occupancy.emptyUntil(m, p, d, t);
+                            if (exit > t) {
+                                k = std::max(k, std::int64_t(std::ceil((exit - first) / step - 1e-6)) - 1);
+                                continue;
+                            }
+                        }
                         float v[4];
-                        sampleTrilinear(m, grid, 4, cam.eye + t * d, v);
+                        sampleTrilinear(m, grid, 4, p, v);
                         if (v[0] <= 0.0f) continue;
                         const double e = std::exp(-double(v[0]) * step);
                         for (int ch = 0; ch < 3; ++ch) L[ch] += T * (1.0 - e) * double(v[1 + ch]) / double(v[0]);

@@ -29,6 +29,9 @@ Camera defaultCamera(const Medium& medium, int width, int height);
 
 struct MarchOptions {
     double stepVoxels = 0.5; ///< march step in voxels
+    /// Skip bricks of 8³ voxels with no extinction (the same image, bit for bit: Note [Empty
+    /// space] in render.cpp). The march also stops once the transmittance is below 1e-4.
+    bool skipEmpty = true;
 };
 
 /// Renders width × height linear RGB (row 0 at the top). `radiance` holds J (3 floats per
