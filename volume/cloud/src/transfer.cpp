@@ -88,6 +88,25 @@ Sweep makeSweep(const glm::dvec3& w, double h) {
 // whose upstream rows (in the previous layer) hold only outside values (Tr = 1, G = 0, σ = 0)
 // holds only outside values too, and is not computed. atBoundary[] flags such rows (padded
 // row index; the border rows are always flagged), per layer buffer.
+// One voxel's gather over C channels. The layer buffers it reads (prev) and writes (cur) are
+// distinct arrays, which __restrict tells the compiler, so the channel loop vectorises
+// without the run-time overlap checks it otherwise adds per voxel.
+inline void gatherStep(int C, float a0, const float* bq, const float* cq, const float* __restrict sxv, const float* __restrict s0,
+                       const float* __restrict s1, const float* __restrict s2, const float* __restrict s3, const float* __restrict g0,
+                       const float* __restrict g1, const float* __restrict g2, const float* __restrict g3, float* __restrict srcOut,
+                       float* __restrict out) {
+    const float b0 = bq[0], b1 = bq[1], b2 = bq[2], b3 = bq[3], c0 = cq[0], c1 = cq[1], c2 = cq[2], c3 = cq[3];
+    for (int k = 0; k < C; ++k) {
+        srcOut[k] = sxv[k];
+        out[k] = a0 * sxv[k] + b0 * s0[k] + b1 * s1[k] + b2 * s2[k] + b3 * s3[k] + c0 * g0[k] + c1 * g1[k] + c2 * g2[k] + c3 * g3[k];
+    }
+}
+
+// t += c · g over n channels; the sweep's layer buffer g is not the accumulator t.
+inline void addScaled(int n, float c, const float* __restrict g, float* __restrict t) {
+    for (int k = 0; k < n; ++k) t[k] += c * g[k];
+}
+
 template <class Visit>
 void runSweep(const Medium& m, const std::vector<float>& sigma, const Sweep& s, int C, const std::vector<float>* source, Visit&& visit) {
     const glm::ivec3 d = m.dims;
@@ -179,11 +198,7 @@ void runSweep(const Medium& m, const std::vector<float>& sigma, const Sweep& s, 
                         const float* s1 = &prevSrc[n4[1] * std::size_t(C)];
                         const float* s2 = &prevSrc[n4[2] * std::size_t(C)];
                         const float* s3 = &prevSrc[n4[3] * std::size_t(C)];
-                        for (int k = 0; k < C; ++k) {
-                            srcOut[k] = sxv[k];
-                            out[k] = a0 * sxv[k] + bq[0] * s0[k] + bq[1] * s1[k] + bq[2] * s2[k] + bq[3] * s3[k] + cq[0] * g0[k] +
-                                     cq[1] * g1[k] + cq[2] * g2[k] + cq[3] * g3[k];
-                        }
+                        gatherStep(C, a0, bq, cq, sxv, s0, s1, s2, s3, g0, g1, g2, g3, srcOut, out);
                     }
                     visit(vi, out);
                 }
@@ -267,8 +282,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
             for (int k = 0; k < n; ++k) y[std::size_t(k)] = c * float(yd[std::size_t(k)]);
             runSweep(m, sigma, makeSweep(w, m.voxelSize), 0, nullptr, [&](std::size_t vi, const float* tr) {
                 if (slot[vi] < 0) return;
-                float* t = work.data() + std::size_t(slot[vi]) * std::size_t(n);
-                for (int k = 0; k < n; ++k) t[k] += y[std::size_t(k)] * tr[0];
+                addScaled(n, tr[0], y.data(), work.data() + std::size_t(slot[vi]) * std::size_t(n));
             });
         }
         BounceReport b{0, 1.0, std::numeric_limits<double>::infinity(), std::chrono::duration<double>(now() - t0).count()};
@@ -290,8 +304,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
         for (const glm::dvec3& w : bounceDirs)
             runSweep(m, sigma, makeSweep(w, m.voxelSize), n, &dense, [&](std::size_t vi, const float* g) {
                 if (slot[vi] < 0) return;
-                float* t = next.data() + std::size_t(slot[vi]) * std::size_t(n);
-                for (int k = 0; k < n; ++k) t[k] += cb * g[k];
+                addScaled(n, cb, g, next.data() + std::size_t(slot[vi]) * std::size_t(n));
             });
         const double added = bandZeroSum(next, n);
         for (std::size_t i = 0; i < next.size(); ++i) work[i] += next[i];
