@@ -267,6 +267,45 @@ TEST(CloudTransfer, StableAtTheExtremes) {
         }
 }
 
+// Two blobs with an empty gap between them: the sweeps skip rows that feed no voxel with
+// extinction (Note [Rows downstream] in transfer.cpp), but the gap's rows carry the first
+// blob's shadow and light to the second and must be computed. A density too small to change
+// any float (1e-30) on the box's planes x = 0, y = 0 and z = 0, away from the blobs, puts
+// extinction in every row of every sweep, so that none is skipped; the second blob's transfer
+// must not change (kSame = 1e-6 of its band 0: float rounding only).
+TEST(CloudTransfer, EmptyGapsStillCarryShadowsAndLight) {
+    constexpr double kSame = 1e-6;
+    cloud::Medium gap;
+    gap.dims = {24, 10, 10};
+    gap.voxelSize = 0.1;
+    gap.densityScale = 10.0;
+    gap.albedo = 0.9;
+    gap.density.assign(gap.voxelCount(), 0.0f);
+    cloud::Medium filled = gap;
+    for (std::size_t i = 0; i < gap.voxelCount(); ++i) {
+        const glm::ivec3 p = gap.coord(i);
+        const bool inner = p.y >= 2 && p.y < 8 && p.z >= 2 && p.z < 8;
+        const bool blob = inner && ((p.x >= 3 && p.x < 9) || (p.x >= 15 && p.x < 22));
+        gap.density[i] = blob ? 1.0f : 0.0f;
+        filled.density[i] = blob ? 1.0f : (p.x == 0 || p.y == 0 || p.z == 0 ? 1e-30f : 0.0f);
+    }
+    cloud::TransferOptions o;
+    o.order = 2;
+    o.maxBounces = 1;
+    cloud::TransferReport rep;
+    const cloud::TransferField a = cloud::precomputeTransfer(gap, o, rep), b = cloud::precomputeTransfer(filled, o, rep);
+    double worst = 0.0, scale = 0.0;
+    for (int x = 15; x < 22; ++x)
+        for (int y = 2; y < 8; ++y) {
+            const std::vector<float> ta = transferAt(a, {x, y, 5}), tb = transferAt(b, {x, y, 5});
+            ASSERT_EQ(ta.size(), tb.size());
+            ASSERT_FALSE(ta.empty());
+            scale = std::max(scale, double(tb[0]));
+            for (std::size_t k = 0; k < ta.size(); ++k) worst = std::max(worst, std::abs(double(ta[k]) - double(tb[k])));
+        }
+    EXPECT_LE(worst, kSame * scale);
+}
+
 TEST(CloudTransfer, BitIdenticalForAnyThreadCount) {
     const cloud::Medium m = cloud::proceduralCloud({24, 10.0, 5});
     cloud::TransferOptions o;

@@ -107,10 +107,50 @@ inline void addScaled(int n, float c, const float* __restrict g, float* __restri
     for (int k = 0; k < n; ++k) t[k] += c * g[k];
 }
 
+// Per major axis a (rows along (a + 1) % 3, indexed by layer along a and row along
+// (a + 2) % 3): whether the row holds a voxel with extinction. Note [Rows downstream].
+struct RowMasks {
+    std::vector<char> active[3];
+};
+
+RowMasks rowMasks(const Medium& m, const std::vector<float>& sigma) {
+    RowMasks r;
+    for (int a = 0; a < 3; ++a) {
+        const int c = (a + 2) % 3;
+        r.active[a].assign(std::size_t(m.dims[a]) * std::size_t(m.dims[c]), 0);
+        for (std::size_t i = 0; i < sigma.size(); ++i)
+            if (sigma[i] > 0.0f) {
+                const glm::ivec3 p = m.coord(i);
+                r.active[a][std::size_t(p[a]) * std::size_t(m.dims[c]) + std::size_t(p[c])] = 1;
+            }
+    }
+    return r;
+}
+
+// Note [Rows downstream]
+// Only rows that hold a voxel with extinction, or that a needed row of the next layer reads
+// (row c' reads rows c' + oc and c' + oc + 1 of the layer before), are computed: a backward
+// pass over the layers marks them. Rows beside or past the cloud that feed no voxel of it are
+// skipped; what the visits see is unchanged, since every value a needed row reads is computed
+// as before. A skipped row keeps stale, finite values that nothing reads with a non-zero weight.
 template <class Visit>
-void runSweep(const Medium& m, const std::vector<float>& sigma, const Sweep& s, int C, const std::vector<float>* source, Visit&& visit) {
+void runSweep(const Medium& m, const std::vector<float>& sigma, const RowMasks& masks, const Sweep& s, int C, const std::vector<float>* source,
+              Visit&& visit) {
     const glm::ivec3 d = m.dims;
     const int nb = d[s.b], nc = d[s.c], layers = d[s.major];
+    std::vector<char> need(std::size_t(layers) * std::size_t(nc), 0); // [li · nc + ic], sweep order
+    for (int li = layers - 1; li >= 0; --li) {
+        const int layer = s.sign > 0 ? layers - 1 - li : li;
+        const char* active = masks.active[s.major].data() + std::size_t(layer) * std::size_t(nc);
+        char* here = need.data() + std::size_t(li) * std::size_t(nc);
+        const char* next = li + 1 < layers ? need.data() + std::size_t(li + 1) * std::size_t(nc) : nullptr;
+        for (int ic = 0; ic < nc; ++ic) {
+            char n = active[ic];
+            if (next && !n)
+                for (int r = ic - s.oc - 1; r <= ic - s.oc && !n; ++r) n = r >= 0 && r < nc && next[r];
+            here[ic] = n;
+        }
+    }
     const int width = C == 0 ? 1 : C;
     const std::size_t pitch = std::size_t(nb) + 2, cells = pitch * (std::size_t(nc) + 2);
     const float boundary = C == 0 ? 1.0f : 0.0f;
@@ -129,6 +169,7 @@ void runSweep(const Medium& m, const std::vector<float>& sigma, const Sweep& s, 
         const int layer = s.sign > 0 ? layers - 1 - li : li; // against the light
         tbb::parallel_for(tbb::blocked_range<int>(0, nc), [&](const tbb::blocked_range<int>& rows) {
             for (int ic = rows.begin(); ic < rows.end(); ++ic) {
+                if (!need[std::size_t(li) * std::size_t(nc) + std::size_t(ic)]) continue;
                 const std::size_t row = std::size_t(ic) + 1;
                 if (prevAtBoundary[std::size_t(std::ptrdiff_t(row) + s.oc)] && prevAtBoundary[std::size_t(std::ptrdiff_t(row) + s.oc + 1)]) {
                     bool empty = true;
@@ -254,6 +295,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
         }
     std::vector<float> sigma(m.voxelCount());
     for (std::size_t i = 0; i < sigma.size(); ++i) sigma[i] = float(m.extinction(i));
+    const RowMasks masks = rowMasks(m, sigma);
     report = {};
     report.refine = refine;
     report.maxVoxelOpticalDepth = maxVoxelOpticalDepth(m);
@@ -280,7 +322,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
         for (const glm::dvec3& w : sh::fibonacciSphere(D)) {
             sh::evalBasis(o.order, w, yd);
             for (int k = 0; k < n; ++k) y[std::size_t(k)] = c * float(yd[std::size_t(k)]);
-            runSweep(m, sigma, makeSweep(w, m.voxelSize), 0, nullptr, [&](std::size_t vi, const float* tr) {
+            runSweep(m, sigma, masks, makeSweep(w, m.voxelSize), 0, nullptr, [&](std::size_t vi, const float* tr) {
                 if (slot[vi] < 0) return;
                 addScaled(n, tr[0], y.data(), work.data() + std::size_t(slot[vi]) * std::size_t(n));
             });
@@ -302,7 +344,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
             std::copy_n(last.data() + a * std::size_t(n), n, dense.data() + std::size_t(field.active[a]) * std::size_t(n));
         std::vector<float> next(work.size(), 0.0f);
         for (const glm::dvec3& w : bounceDirs)
-            runSweep(m, sigma, makeSweep(w, m.voxelSize), n, &dense, [&](std::size_t vi, const float* g) {
+            runSweep(m, sigma, masks, makeSweep(w, m.voxelSize), n, &dense, [&](std::size_t vi, const float* g) {
                 if (slot[vi] < 0) return;
                 addScaled(n, cb, g, next.data() + std::size_t(slot[vi]) * std::size_t(n));
             });
