@@ -427,6 +427,14 @@ TEST_F(Cli, CloudRefusesClearly) {
     const Result blackJson = run("cloud precompute -o " + (dir / "black.vdb").string() + " --albedo 0 --resolution 16 --json");
     ASSERT_EQ(blackJson.exitCode, 0) << blackJson.out;
     EXPECT_TRUE(nlohmann::json::parse(blackJson.out)["bounces"].empty());
+    // Over the memory limit: refused before any allocation, by flag, with the estimate.
+    const Result big = run("cloud precompute -o " + (dir / "big.vdb").string() + " --resolution 64 --refine 3 --max-memory 16M");
+    EXPECT_EQ(big.exitCode, 1);
+    EXPECT_NE(big.out.find("--max-memory: the precompute needs about"), std::string::npos) << big.out;
+    EXPECT_NE(big.out.find("more than the limit of 16 MiB (order 4, refine 3)"), std::string::npos) << big.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "big.vdb"));
+    EXPECT_NE(run("cloud precompute -o " + (dir / "big.vdb").string() + " --max-memory lots").out.find("--max-memory: expected a size such as 512M"),
+              std::string::npos);
     const Result notTransfer = run("cloud render " + (dir / "none.vdb").string() + " -o " + (dir / "x.png").string());
     EXPECT_EQ(notTransfer.exitCode, 1);
     EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));

@@ -3,6 +3,7 @@
 //  [--max-memory SIZE] [--quality draft|default|high] [--levels N] [--target-error E]
 //  [--max-probes N] [--time-budget S] [--require-target] [--checkpoint DIR] [--vdb F] [--vtk F] [--report F.json]`
 #include "commands.h"
+#include "memory_size.h"
 #include "mpi_session.h"
 
 #include <nimbus/bake/bake.h>
@@ -53,31 +54,6 @@ struct BakeArgs {
 // The flag of the budget that stopped a level's refinement (LevelReport::budget).
 std::string budgetFlag(const std::string& budget) {
     return budget == "memory" ? "--max-memory" : budget == "time" ? "--time-budget" : "--max-probes";
-}
-
-// The default --max-memory: three quarters of this machine's physical memory.
-std::uint64_t defaultMaxMemory() {
-    const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
-    return pages > 0 && page > 0 ? std::uint64_t(pages) / 4 * 3 * std::uint64_t(page) : 0;
-}
-
-// `--max-memory SIZE`: 1 MiB to 1 EiB.
-std::uint64_t parseSize(const std::string& text) {
-    if (text.empty()) return defaultMaxMemory();
-    char* end = nullptr;
-    const double v = std::strtod(text.c_str(), &end);
-    std::string unit(end);
-    for (auto& c : unit) c = char(std::toupper(static_cast<unsigned char>(c)));
-    double mul = 1.0;
-    if (unit == "" || unit == "B") mul = 1.0;
-    else if (unit == "K" || unit == "KB" || unit == "KIB") mul = 1024.0;
-    else if (unit == "M" || unit == "MB" || unit == "MIB") mul = 1024.0 * 1024.0;
-    else if (unit == "G" || unit == "GB" || unit == "GIB") mul = 1024.0 * 1024.0 * 1024.0;
-    else throw InvalidArgument("--max-memory: expected a size such as 512M or 8G, got '" + text + "'");
-    const double bytes = v * mul;
-    if (!(bytes >= 1024.0 * 1024.0 && bytes <= 0x1p60))
-        throw InvalidArgument("--max-memory: expected a size from 1M to 1073741824G, got '" + text + "'");
-    return std::uint64_t(bytes);
 }
 
 std::string mib(std::uint64_t bytes) {

@@ -1,11 +1,12 @@
 // `nimbus cloud precompute [IN.vdb] -o OUT.vdb [--grid NAME] [--order N] [--bounces K]
-//      [--albedo A] [--density-scale S] [--g G] [--tolerance T] [--directions D] [--refine N|auto]
+//      [--albedo A] [--density-scale S] [--g G] [--tolerance T] [--directions D] [--refine N|auto] [--max-memory SIZE]
 //      [--resolution R] [--seed N] [--threads N] [--json]`
 // `nimbus cloud render OUT.vdb [--env IMAGE | --scene SCENE [--light-at x,y,z] | --sh FILE] [--camera …]
 //      -o IMAGE [--size WxH] [--frames N] [--exposure E] [--background] [--json]`
 // Diffuse cloud PRT (nimbus::cloud, docs/cloud.md): precompute the transfer of an OpenVDB
 // density grid (or of the built-in procedural cloud), then relight and ray-march it.
 #include "commands.h"
+#include "memory_size.h"
 
 #include <nimbus/cloud/medium.h>
 #include <nimbus/cloud/render.h>
@@ -43,6 +44,7 @@ struct PrecomputeArgs {
     std::string input, output, grid = "density";
     int order = 4, bounces = 256, directions = 0, resolution = 64, threads = 0;
     std::string refine = "1"; // a factor, or "auto"
+    std::string maxMemory;    // empty: 3/4 of this machine's memory
     double albedo = 0.9, g = 0.0, tolerance = 1e-3;
     std::optional<double> densityScale; // unset: 1 for files, 2 for the procedural cloud
     std::uint64_t seed = 1;
@@ -60,7 +62,7 @@ struct RenderArgs {
 const FlagNames kCloudFlags = {{"loadMedium's gridName", "--grid"},      {"cloud transfer: order", "--order"},
                                {"cloud transfer: bounces", "--bounces"},   {"cloud transfer: directions", "--directions"},
                                {"cloud transfer: tolerance", "--tolerance"}, {"proceduralCloud: resolution", "--resolution"},
-                               {"renderCloud: camera", "--camera"},        {"cloud transfer: refine", "--refine"},
+                               {"renderCloud: camera", "--camera"},        {"cloud transfer: refine", "--refine"}, {"cloud transfer: maxMemory", "--max-memory"},
                                {"refineMedium", "--refine"}};
 
 // Two significant digits, for the warnings' estimates.
@@ -89,6 +91,7 @@ void runPrecompute(const PrecomputeArgs& a) {
             throw InvalidArgument("--refine: expected an odd factor 1 to 15 or 'auto', got '" + a.refine + "'");
         refine = int(v);
     }
+    const std::uint64_t maxMemory = parseSize(a.maxMemory);
     AtomicOutputSet outputs; // checked before any work
     outputs.addInput(a.input);
     const std::filesystem::path out = outputs.add(a.output, "--output");
@@ -104,6 +107,7 @@ void runPrecompute(const PrecomputeArgs& a) {
     o.tolerance = a.tolerance;
     o.directions = a.directions;
     o.refine = refine;
+    o.maxMemory = maxMemory;
     cloud::TransferReport rep;
     const std::string source = a.input.empty() ? "procedural cloud (" + std::to_string(a.resolution) + " voxels across)" : a.input;
     if (!a.json)
@@ -260,6 +264,7 @@ void addCloudCommand(CLI::App& app) {
     pre->add_option("--order", pa->order, "SH order (3 to 6 typical; 1 to 8)")->capture_default_str();
     pre->add_option("--bounces", pa->bounces, "Safety cap on scattering bounces (the iteration stops at --tolerance)")->capture_default_str();
     pre->add_option("--refine", pa->refine, "Precompute on voxels this many times finer (odd, 1 to 15), or 'auto' for thick media")->capture_default_str();
+    pre->add_option("--max-memory", pa->maxMemory, "Refuse to precompute above this memory estimate, e.g. 8G (default: 3/4 of this machine's memory)");
     pre->add_option("--albedo", pa->albedo, "Single-scattering albedo")->capture_default_str();
     pre->add_option("--density-scale", pa->densityScale, "Extinction per unit density [1/m] (default: 1 for files, 2 for the procedural cloud)");
     pre->add_option("--g", pa->g, "Henyey-Greenstein asymmetry (similarity relation)")->capture_default_str();

@@ -268,6 +268,19 @@ int automaticRefinement(const Medium& m) {
     return s;
 }
 
+std::uint64_t transferMemory(const Medium& input, const TransferOptions& o) {
+    const Medium m = effectiveMedium(input);
+    const int refine = o.refine == 0 ? automaticRefinement(m) : std::max(1, o.refine);
+    const double s3 = double(refine) * refine * refine;
+    const double box = double(m.voxelCount()) * s3;
+    // Active voxels after refining: the coarse ones times s³, plus the fine voxels of the ramp
+    // around them (bounded by the box).
+    const double active = std::min(box, double(m.activeCount()) * s3 * 1.3);
+    const double n = double(o.order) * o.order;
+    const double bytes = box * (4.0 * 4.0 + 4.0 * n) + active * (4.0 * 4.0 * n + 8.0);
+    return bytes >= 1.8e19 ? std::numeric_limits<std::uint64_t>::max() : std::uint64_t(bytes);
+}
+
 TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, TransferReport& report, const BounceCallback& onBounce) {
     validate(input, "cloud medium");
     if (o.order < 1 || o.order > kMaxFileOrder)
@@ -277,6 +290,16 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
     if (o.directions < 0) throw InvalidArgument("cloud transfer: directions: expected >= 0");
     if (o.refine < 0 || o.refine > 15 || (o.refine > 0 && o.refine % 2 == 0))
         throw InvalidArgument("cloud transfer: refine: expected 0 (automatic) or an odd factor 1 to 15, got " + std::to_string(o.refine));
+    if (o.maxMemory > 0) {
+        const std::uint64_t need = transferMemory(input, o);
+        if (need > o.maxMemory) {
+            char buf[160];
+            std::snprintf(buf, sizeof buf, "cloud transfer: maxMemory: the precompute needs about %.0f MiB, more than the limit of %.0f MiB",
+                          double(need) / 1048576.0, double(o.maxMemory) / 1048576.0);
+            throw InvalidArgument(std::string(buf) + " (order " + std::to_string(o.order) + ", refine " +
+                                  std::to_string(o.refine == 0 ? automaticRefinement(effectiveMedium(input)) : o.refine) + ")");
+        }
+    }
     const auto start = std::chrono::steady_clock::now();
     const Medium coarse = effectiveMedium(input);
     const int refine = o.refine == 0 ? automaticRefinement(coarse) : o.refine;

@@ -23,6 +23,7 @@
 #include <nimbus/cloud/medium.h>
 #include <nimbus/sh/coeffs.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <vector>
@@ -53,7 +54,16 @@ struct TransferOptions {
     /// "Thick voxels"), the render is 3%, 18% and 51% too dark at 1, 3 and 10 optical depths per
     /// voxel unrefined. Memory and time grow with the cube of the factor.
     int refine = 1;
+    /// Refuse (nimbus::InvalidArgument, before allocating) when transferMemory() exceeds this
+    /// many bytes; 0 = no limit.
+    std::uint64_t maxMemory = 0;
 };
+
+/// The precompute's peak memory [bytes] for a medium and options: per box voxel its extinction,
+/// slot, refined density and one bounce's dense source (n² floats); per active voxel the
+/// transfer so far, the last and the next bounce and the packed field (4 × n² floats). Checked
+/// against the peak resident size on the Disney cloud (docs/cloud.md, "Memory").
+std::uint64_t transferMemory(const Medium& medium, const TransferOptions& options);
 
 /// The optical depth per voxel above which refine = 0 subdivides, and its largest factor.
 inline constexpr double kThickVoxel = 0.75;
