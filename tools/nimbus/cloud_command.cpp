@@ -120,9 +120,10 @@ void runPrecompute(const PrecomputeArgs& a) {
     });
     // Both warnings go to stderr, so that --json stays one document.
     if (!rep.bounces.empty() && !rep.converged)
-        std::fprintf(stderr, "cloud precompute: warning: stopped at the --bounces cap (%d) with about %s%% of the transfer still to come; "
-                             "raise --bounces\n",
-                     a.bounces, std::isfinite(rep.bounces.back().remaining) ? twoDigits(100 * rep.bounces.back().remaining).c_str() : "an unknown");
+        std::fprintf(stderr, "cloud precompute: warning: stopped at the --bounces cap (%d) with %s of the transfer still to come; raise --bounces\n",
+                     a.bounces,
+                     std::isfinite(rep.bounces.back().remaining) ? ("about " + twoDigits(100 * rep.bounces.back().remaining) + "%").c_str()
+                                                                  : "an unknown share");
     if (!rep.bounces.empty() && rep.refine == 1 && rep.maxVoxelOpticalDepth > cloud::kThickVoxel)
         std::fprintf(stderr, "cloud precompute: warning: voxels up to %s optical depths thick; one value per voxel cannot hold their lit skin, "
                              "so the cloud renders too dark (docs/cloud.md, \"Thick voxels\"): --refine auto would use %dx finer voxels\n",

@@ -40,8 +40,9 @@ namespace {
 // which tend to the trapezoid's τ/2 each for τ ≪ 1 and weight the near end more as the step
 // thickens (w_u ≈ 0.26, w_x ≈ 0.70 at τ = 3.3, where equal weights are 0.48; on a sphere at
 // 1, 3 and 10 optical depths per voxel they took the rendered image from 8%, 40% and 78% too
-// dark to 5%, 24% and 55%, docs/cloud.md "Thick voxels"). S(u) is the extinction-weighted source upstream; where one end has
-// no extinction its source is undefined and the other end's is used. Choosing Δ = h / |ω_m|
+// dark to 5%, 24% and 55%, docs/cloud.md "Thick voxels"). S(u) is the extinction-weighted
+// source upstream; where one end has no extinction its source is undefined and the other
+// end's is used. Choosing Δ = h / |ω_m|
 // along the major axis m of ω puts u exactly on the next layer along m; its values come from
 // bilinear interpolation in that layer, computed just before (the sweep runs against the
 // light). Outside the box σ = 0, Tr = 1 and G = 0. Every step is a convex combination
@@ -78,16 +79,6 @@ Sweep makeSweep(const glm::dvec3& w, double h) {
     return s;
 }
 
-// Runs one sweep with C channels (C = 0: transmittance, 1 value per voxel; C > 0: the gather
-// of `source`, C values per voxel, voxel-major, dense). Calls visit(denseIndex, values) once
-// per voxel, from parallel rows of one layer at a time (distinct voxels). The layer buffers
-// carry a border of outside values (σ = 0, Tr = 1, G = 0), so the inner loops need no bounds
-// tests and vectorise over the channels.
-//
-// Empty space upstream of the cloud costs one density test per voxel: a row with no density
-// whose upstream rows (in the previous layer) hold only outside values (Tr = 1, G = 0, σ = 0)
-// holds only outside values too, and is not computed. atBoundary[] flags such rows (padded
-// row index; the border rows are always flagged), per layer buffer.
 // One voxel's gather over C channels. The layer buffers it reads (prev) and writes (cur) are
 // distinct arrays, which __restrict tells the compiler, so the channel loop vectorises
 // without the run-time overlap checks it otherwise adds per voxel.
@@ -132,7 +123,18 @@ RowMasks rowMasks(const Medium& m, const std::vector<float>& sigma) {
 // (row c' reads rows c' + oc and c' + oc + 1 of the layer before), are computed: a backward
 // pass over the layers marks them. Rows beside or past the cloud that feed no voxel of it are
 // skipped; what the visits see is unchanged, since every value a needed row reads is computed
-// as before. A skipped row keeps stale, finite values that nothing reads with a non-zero weight.
+// as before. A skipped row keeps stale values, which no needed row reads.
+
+// Runs one sweep with C channels (C = 0: transmittance, 1 value per voxel; C > 0: the gather
+// of `source`, C values per voxel, voxel-major, dense). Calls visit(denseIndex, values) once
+// per voxel of a needed row, from parallel rows of one layer at a time (distinct voxels). The layer buffers
+// carry a border of outside values (σ = 0, Tr = 1, G = 0), so the inner loops need no bounds
+// tests and vectorise over the channels.
+//
+// Empty space upstream of the cloud costs one density test per voxel: a row with no density
+// whose upstream rows (in the previous layer) hold only outside values (Tr = 1, G = 0, σ = 0)
+// holds only outside values too, and is not computed. atBoundary[] flags such rows (padded
+// row index; the border rows are always flagged), per layer buffer.
 template <class Visit>
 void runSweep(const Medium& m, const std::vector<float>& sigma, const RowMasks& masks, const Sweep& s, int C, const std::vector<float>* source,
               Visit&& visit) {
