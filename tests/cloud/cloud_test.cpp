@@ -11,6 +11,7 @@
 #include <nimbus/core/error.h>
 #include <nimbus/core/frame.h>
 #include <nimbus/core/random.h>
+#include <nimbus/core/sampling.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/projection.h>
 
@@ -603,5 +604,32 @@ TEST(CloudRender, SkippingEmptySpaceKeepsTheImage) {
         full.skipEmpty = false;
         const std::vector<float> a = cloud::renderCloud(dots, white, nullptr, cam, skip), b = cloud::renderCloud(dots, white, nullptr, cam, full);
         EXPECT_EQ(a, b);
+    }
+}
+
+// The forward-scattering reference against single scattering's closed form: an optically thin
+// sphere (σR = 5e-3, so attenuation along the view and towards the sun and multiple
+// scattering are each under 1%), albedo 1, a delta sun behind, beside and in front of it as
+// seen from the camera, no sky. The radiance seen through the centre is E · p_HG(μ) · ∫σ ds
+// within kThin = 2% plus 3 standard errors (4 M paths, about 40,000 of which collide).
+TEST(CloudReference, HenyeyGreensteinSunMatchesSingleScattering) {
+    constexpr double kThin = 0.02;
+    cloud::Medium m = cloud::homogeneousSphere(17, 1.0, 5e-3, 1.0);
+    const glm::dvec3 eye(0.0, 0.0, 5.0), d(0.0, 0.0, -1.0);
+    double tau = 0.0; // ∫σ ds through the centre, of the voxelised sphere
+    for (int i = 0; i < 20000; ++i) tau += cloud::extinctionAt(m, eye + (3.0 + (i + 0.5) * 4.0 / 20000) * d) * 4.0 / 20000;
+    const sh::RadianceSH noSky(1);
+    for (const double g : {0.0, 0.5, 0.85}) {
+        m.g = g;
+        for (const glm::dvec3 toSun : {glm::dvec3(0, 0, -1), glm::dvec3(1, 0, 0), glm::dvec3(0, 0, 1)}) {
+            cloud::DeltaSun sun;
+            sun.direction = toSun;
+            sun.irradiance = glm::dvec3(1.0);
+            const cloud::ScatterEstimate e = cloud::referenceRadianceHG(m, eye, d, noSky, sun, 4000000, 3);
+            const double want = henyeyGreenstein(glm::dot(toSun, d), g) * tau;
+            std::printf("g %.2f, mu %+.0f: reference %.5g +- %.2g, single scattering %.5g (%+.2f%%)\n", g, glm::dot(toSun, d), e.mean.x,
+                        e.standardError.x, want, 100 * (e.mean.x / want - 1));
+            EXPECT_NEAR(e.mean.x, want, kThin * want + 3 * e.standardError.x) << "g " << g << " sun " << toSun.x << "," << toSun.z;
+        }
     }
 }

@@ -126,4 +126,53 @@ ScatterEstimate referenceRadiance(const Medium& input, const glm::dvec3& origin,
     return estimate(samples, seed, [&](SplitMix64& rng) { return tracker.incoming(origin, d, rng, 0, false); });
 }
 
+ScatterEstimate referenceRadianceHG(const Medium& m, const glm::dvec3& origin, const glm::dvec3& dir, const sh::RadianceSH& sky,
+                                    const DeltaSun& sun, std::uint64_t samples, std::uint64_t seed) {
+    validate(m, "reference medium");
+    if (samples == 0) throw InvalidArgument("referenceRadianceHG: samples: expected > 0");
+    const Tracker tracker = makeTracker(m, sky, -1);
+    const double majorant = tracker.majorant;
+    const glm::dvec3 toSun = glm::normalize(sun.direction), d0 = glm::normalize(dir);
+    // Transmittance from p towards the sun, by ratio tracking against the majorant (unbiased).
+    auto sunTransmittance = [&](const glm::dvec3& p, SplitMix64& rng) {
+        double t0 = 0.0, t1 = 0.0;
+        if (!clipToMedium(m, p, toSun, t0, t1)) return 1.0;
+        double T = 1.0, t = 0.0;
+        while (true) {
+            t += -std::log(1.0 - rng.uniform()) / majorant;
+            if (t >= t1) return T;
+            T *= 1.0 - extinctionAt(m, p + t * toSun) / majorant;
+        }
+    };
+    return estimate(samples, seed, [&](SplitMix64& rng) {
+        glm::dvec3 L(0.0), p = origin, d = d0;
+        for (int scatterings = 0; scatterings < 100000; ++scatterings) {
+            double tEnter = 0.0, tExit = 0.0;
+            bool collided = false;
+            double t = 0.0;
+            if (majorant > 0.0 && clipToMedium(m, p, d, tEnter, tExit)) {
+                while (true) {
+                    t += -std::log(1.0 - rng.uniform()) / majorant;
+                    if (t >= tExit) break;
+                    if (rng.uniform() * majorant < extinctionAt(m, p + t * d)) {
+                        collided = true;
+                        break;
+                    }
+                }
+            }
+            if (!collided) {
+                if (scatterings > 0) L += tracker.environment(d);
+                break;
+            }
+            if (rng.uniform() >= m.albedo) break; // absorbed
+            p += t * d;
+            // The sun's light, travelling along −toSun, scattered into −d (towards the eye):
+            // the scattering angle's cosine is dot(toSun, d).
+            L += sun.irradiance * henyeyGreenstein(glm::dot(toSun, d), m.g) * sunTransmittance(p, rng);
+            d = henyeyGreensteinDirection(d, m.g, rng);
+        }
+        return L;
+    });
+}
+
 } // namespace nimbus::cloud

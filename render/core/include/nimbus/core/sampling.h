@@ -56,6 +56,30 @@ inline glm::dvec3 uniformConeDirection(const glm::dvec3& axis, double cosMax, Sp
     return glm::normalize(sinT * std::cos(phi) * f.x + sinT * std::sin(phi) * f.y + cosT * axis);
 }
 
+/// The Henyey–Greenstein phase function of asymmetry g ∈ (−1, 1) at the cosine μ of the
+/// scattering angle (between the light's direction of travel before and after): (1 − g²) /
+/// (4π (1 + g² − 2gμ)^{3/2}), normalised over the sphere.
+inline double henyeyGreenstein(double mu, double g) {
+    const double d = 1.0 + g * g - 2.0 * g * mu;
+    return (1.0 - g * g) / (4.0 * kPi * d * std::sqrt(d));
+}
+
+/// A direction drawn from the Henyey–Greenstein lobe about the unit `axis` (density
+/// henyeyGreenstein(dot(result, axis), g)), by inverting its cumulative distribution in μ.
+inline glm::dvec3 henyeyGreensteinDirection(const glm::dvec3& axis, double g, SplitMix64& rng) {
+    const double u = rng.uniform(), v = rng.uniform();
+    double mu;
+    if (std::abs(g) < 1e-3) {
+        mu = 1.0 - 2.0 * u;
+    } else {
+        const double q = (1.0 - g * g) / (1.0 - g + 2.0 * g * u);
+        mu = std::clamp((1.0 + g * g - q * q) / (2.0 * g), -1.0, 1.0);
+    }
+    const double sinT = std::sqrt(std::max(0.0, 1.0 - mu * mu)), phi = 2.0 * kPi * v;
+    const Frame f = Frame::fromZ(axis);
+    return glm::normalize(sinT * std::cos(phi) * f.x + sinT * std::sin(phi) * f.y + mu * axis);
+}
+
 /// A Fibonacci lattice of n directions on the cap of half-angle β around +Z
 /// (cos β = cosBeta), rotated by `spin` about the axis: low discrepancy with equal solid
 /// angle per direction.

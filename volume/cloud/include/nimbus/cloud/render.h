@@ -61,6 +61,23 @@ ScatterEstimate referenceScattered(const Medium& medium, const glm::dvec3& point
 ScatterEstimate referenceRadiance(const Medium& medium, const glm::dvec3& origin, const glm::dvec3& dir, const sh::RadianceSH& lighting,
                                   std::uint64_t samples, std::uint64_t seed);
 
+/// A distant light of zero extent: irradiance [W/m²] on a plane facing it, arriving from the
+/// unit `direction` (towards the light).
+struct DeltaSun {
+    glm::dvec3 direction{0.0, 1.0, 0.0};
+    glm::dvec3 irradiance{0.0};
+};
+
+/// The reference for forward scattering: what a camera ray sees of the medium as it is, with
+/// its Henyey–Greenstein phase (medium.g, not the similarity relation), lit by the distant
+/// radiance SH `sky` (as referenceScattered() evaluates it) and a delta `sun`. Delta tracking
+/// with survival = albedo; at each collision the sun's contribution by next-event estimation
+/// (the phase at the scattering angle and the ratio-tracked transmittance towards the sun),
+/// then a direction drawn from the phase. The background and the sun seen directly are
+/// excluded. Deterministic for a seed, whatever the thread count.
+ScatterEstimate referenceRadianceHG(const Medium& medium, const glm::dvec3& origin, const glm::dvec3& dir, const sh::RadianceSH& sky,
+                                    const DeltaSun& sun, std::uint64_t samples, std::uint64_t seed);
+
 /// The ray o + t d, t ≥ 0, inside the medium's box (voxel centres ± half a voxel): [t0, t1].
 bool clipToMedium(const Medium& medium, const glm::dvec3& origin, const glm::dvec3& dir, double& t0, double& t1);
 
