@@ -35,24 +35,26 @@ struct Tracker {
         return L;
     }
 
+    // Delta tracking from p along d against the majorant: true with the distance t of the first
+    // real collision, false when the path leaves the medium first.
+    bool collide(const glm::dvec3& p, const glm::dvec3& d, SplitMix64& rng, double& t) const {
+        double tEnter = 0.0, tExit = 0.0;
+        t = 0.0;
+        if (!(majorant > 0.0) || !clipToMedium(m, p, d, tEnter, tExit)) return false;
+        while (true) {
+            t += -std::log(1.0 - rng.uniform()) / majorant;
+            if (t >= tExit) return false;
+            if (rng.uniform() * majorant < extinctionAt(m, p + t * d)) return true;
+        }
+    }
+
     // Radiance arriving at p from direction d (the path travels along d, against the light),
     // `scatterings` scatterings already made; without `background`, a path that leaves the
     // medium before its first collision brings nothing (the scattered part only).
     glm::dvec3 incoming(glm::dvec3 p, glm::dvec3 d, SplitMix64& rng, int scatterings, bool background) const {
         for (int guard = 0; guard < 100000; ++guard) {
-            double tEnter = 0.0, tExit = 0.0;
-            bool collided = false;
             double t = 0.0;
-            if (majorant > 0.0 && clipToMedium(m, p, d, tEnter, tExit)) {
-                while (true) {
-                    t += -std::log(1.0 - rng.uniform()) / majorant;
-                    if (t >= tExit) break;
-                    if (rng.uniform() * majorant < extinctionAt(m, p + t * d)) {
-                        collided = true;
-                        break;
-                    }
-                }
-            }
+            const bool collided = collide(p, d, rng, t);
             if (!collided) return background || guard > 0 ? environment(d) : glm::dvec3(0.0);
             if (maxScatterings >= 0 && scatterings >= maxScatterings) return glm::dvec3(0.0);
             if (rng.uniform() >= m.albedo) return glm::dvec3(0.0); // absorbed
@@ -147,19 +149,8 @@ ScatterEstimate referenceRadianceHG(const Medium& m, const glm::dvec3& origin, c
     return estimate(samples, seed, [&](SplitMix64& rng) {
         glm::dvec3 L(0.0), p = origin, d = d0;
         for (int scatterings = 0; scatterings < 100000; ++scatterings) {
-            double tEnter = 0.0, tExit = 0.0;
-            bool collided = false;
             double t = 0.0;
-            if (majorant > 0.0 && clipToMedium(m, p, d, tEnter, tExit)) {
-                while (true) {
-                    t += -std::log(1.0 - rng.uniform()) / majorant;
-                    if (t >= tExit) break;
-                    if (rng.uniform() * majorant < extinctionAt(m, p + t * d)) {
-                        collided = true;
-                        break;
-                    }
-                }
-            }
+            const bool collided = tracker.collide(p, d, rng, t);
             if (!collided) {
                 if (scatterings > 0) L += tracker.environment(d);
                 break;
