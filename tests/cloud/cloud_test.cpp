@@ -341,7 +341,8 @@ TEST(CloudMedium, ProceduralCloudIsDeterministicAndPlausible) {
 
 TEST(CloudFile, RoundTripsThroughVdb) {
     const auto dir = test::scratchDir("cloud_vdb");
-    const cloud::Medium m = cloud::proceduralCloud({20, 10.0, 2});
+    cloud::Medium m = cloud::proceduralCloud({20, 10.0, 2});
+    m.g = 0.6; // kept for the sun's single scattering (Note [Forward scattering])
     cloud::TransferOptions o;
     o.order = 3;
     o.maxBounces = 1;
@@ -362,6 +363,11 @@ TEST(CloudFile, RoundTripsThroughVdb) {
     EXPECT_EQ(g.transfer, f.transfer);
     EXPECT_NEAR(g.medium.albedo, f.medium.albedo, 1e-12);
     EXPECT_EQ(g.medium.dims, f.medium.dims);
+    EXPECT_EQ(g.g, 0.6);
+    // The true medium is recovered from the similarity-scaled one.
+    const cloud::SunScattering ss = cloud::sunScattering(g, cloud::builtInSun());
+    EXPECT_NEAR(ss.albedo, m.albedo, 1e-12);
+    EXPECT_NEAR(ss.extinctionScale, 1.0 / (1.0 - m.albedo * m.g), 1e-12);
     // A density-only file is not a transfer file.
     openvdb::initialize();
     openvdb::FloatGrid::Ptr d = openvdb::FloatGrid::create(0.0f);
@@ -632,4 +638,134 @@ TEST(CloudReference, HenyeyGreensteinSunMatchesSingleScattering) {
             EXPECT_NEAR(e.mean.x, want, kThin * want + 3 * e.standardError.x) << "g " << g << " sun " << toSun.x << "," << toSun.z;
         }
     }
+}
+
+namespace {
+
+struct SunCase {
+    double mu;                   // ω_sun · the view axis: +1 behind the cloud, 0 beside, −1 in front
+    double corrected, similarity; // each render's image sum / the reference's − 1
+    double standardError;        // the reference's, relative
+};
+
+// A sphere 17 voxels across (albedo 0.9, σR = sigmaR, asymmetry g) lit by a delta sun of
+// irradiance 1 alone, behind, beside and in front of it as the camera sees it; the sum over
+// 8 × 8 pixels of renderCloud(), similarity only and with the sun's single scattering
+// corrected, against referenceRadianceHG() (`paths` a pixel).
+std::vector<SunCase> sunCases(double sigmaR, double g, std::uint64_t paths) {
+    cloud::Medium m = cloud::homogeneousSphere(17, 1.0, sigmaR, 0.9);
+    m.g = g;
+    cloud::TransferOptions o;
+    o.order = 4;
+    o.tolerance = 1e-4;
+    cloud::TransferReport rep;
+    const cloud::TransferField field = cloud::precomputeTransfer(m, o, rep);
+    cloud::Camera cam;
+    cam.eye = {0.3, 0.5, 4.0};
+    cam.fovDegrees = 35.0;
+    cam.width = cam.height = 8;
+    const ViewFrame view = lookAt(cam.eye, cam.target, "sun cases"); // renderCloud's frame
+    const double tanHalf = std::tan(0.5 * cam.fovDegrees * kPi / 180.0);
+    const glm::dvec3 side = glm::normalize(glm::cross(view.forward, glm::dvec3(0, 1, 0)));
+    const sh::RadianceSH noSky(1);
+    std::vector<SunCase> out;
+    for (const glm::dvec3& toSun : {view.forward, side, -view.forward}) {
+        const cloud::DeltaSun sun{toSun, glm::dvec3(1.0)};
+        std::vector<float> J;
+        cloud::relight(field, cloud::sunSH(sun, o.order), J);
+        const cloud::SunScattering ss = cloud::sunScattering(field, sun);
+        const std::vector<float> plain = cloud::renderCloud(field.medium, J, nullptr, cam);
+        const std::vector<float> corrected = cloud::renderCloud(field.medium, J, nullptr, cam, {}, &ss);
+        double a = 0.0, b = 0.0, want = 0.0, var = 0.0;
+        for (int row = 0; row < cam.height; ++row)
+            for (int col = 0; col < cam.width; ++col) {
+                const double sx = (2.0 * (col + 0.5) / cam.width - 1.0) * tanHalf, sy = (1.0 - 2.0 * (row + 0.5) / cam.height) * tanHalf;
+                const glm::dvec3 d = glm::normalize(view.forward + sx * view.right + sy * view.up);
+                const cloud::ScatterEstimate e = cloud::referenceRadianceHG(m, cam.eye, d, noSky, sun, paths, 7 + std::uint64_t(row * 8 + col));
+                want += e.mean.x;
+                var += e.standardError.x * e.standardError.x;
+                const std::size_t px = (std::size_t(row) * 8 + std::size_t(col)) * 3;
+                a += double(corrected[px]);
+                b += double(plain[px]);
+            }
+        out.push_back({glm::dot(toSun, view.forward), a / want - 1.0, b / want - 1.0, std::sqrt(var) / want});
+        std::printf("sigmaR %.2f, g %.2f, sun %+.0f: corrected %+7.2f%%, similarity only %+7.2f%% (reference +- %.2f%%)\n", sigmaR, g,
+                    out.back().mu, 100 * out.back().corrected, 100 * out.back().similarity, 100 * out.back().standardError);
+    }
+    return out;
+}
+
+} // namespace
+
+// Forward scattering (issue 19; Note [Forward scattering] in render.h). In an optically thin
+// sphere (σR = 0.05) single scattering is nearly all the light: with the sun behind or beside,
+// the corrected render is within kThinSingle = 3% (plus 3 standard errors) of the reference at
+// g = 0, 0.5 and 0.85 (measured −1.5% … +1%; the similarity relation alone is 91% and 99.6% too
+// dark with the sun behind at g = 0.5 and 0.85). With the sun in front, the similarity's isotropic
+// scattering of the light it counts as unscattered but has scattered forward remains, against a
+// backscatter p_HG(−1) 3.4× below isotropic at g = 0.85: kThinBack = 25% (measured +18%, where
+// similarity alone is +249%). At σR = 1 (where multiple scattering is most of the light) the
+// correction is never worse than the similarity relation alone by more than 3 standard errors, and
+// with the sun behind it is within kThickForward = 40% at g = 0.5 and 0.85 (measured −15% and −30%,
+// against −82% and −99%): what remains is light scattered forward and then towards the eye, which
+// keeps the similarity's isotropic phase.
+TEST(CloudRender, SunSingleScatteringAgainstTheHenyeyGreensteinReference) {
+    constexpr double kThinSingle = 0.03, kThinBack = 0.25, kThickForward = 0.40;
+    for (const double g : {0.0, 0.5, 0.85}) {
+        for (const SunCase& c : sunCases(0.05, g, 3000)) {
+            const double tol = (c.mu < -0.5 ? kThinBack : kThinSingle) + 3 * c.standardError;
+            EXPECT_NEAR(c.corrected, 0.0, tol) << "thin, g " << g << ", sun " << c.mu;
+        }
+        for (const SunCase& c : sunCases(1.0, g, 3000)) {
+            EXPECT_LE(std::abs(c.corrected), std::abs(c.similarity) + 3 * c.standardError) << "sigmaR 1, g " << g << ", sun " << c.mu;
+            if (c.mu > 0.5 && g > 0.0) {
+                EXPECT_LT(std::abs(c.corrected), kThickForward) << "sigmaR 1, g " << g << ", behind";
+            }
+        }
+    }
+}
+
+// The sun's correction vanishes for an isotropic medium (p_HG = 1/4π): the image is the
+// similarity render's, to rounding, wherever that is not negative (the SH sun rings below zero,
+// which the corrected render clamps).
+TEST(CloudRender, SunCorrectionVanishesWhenIsotropic) {
+    const cloud::Medium m = cloud::homogeneousSphere(13, 1.0, 2.0, 0.8);
+    cloud::TransferOptions o;
+    o.order = 3;
+    cloud::TransferReport rep;
+    const cloud::TransferField field = cloud::precomputeTransfer(m, o, rep);
+    const cloud::DeltaSun sun{glm::normalize(glm::dvec3(0.3, 1.0, 0.2)), glm::dvec3(2.0, 1.5, 1.0)};
+    std::vector<float> J;
+    cloud::relight(field, cloud::builtInSky(3), J);
+    const cloud::SunScattering ss = cloud::sunScattering(field, sun);
+    EXPECT_DOUBLE_EQ(ss.extinctionScale, 1.0);
+    const cloud::Camera cam = cloud::defaultCamera(field.medium, 24, 24);
+    const std::vector<float> a = cloud::renderCloud(field.medium, J, nullptr, cam), b = cloud::renderCloud(field.medium, J, nullptr, cam, {}, &ss);
+    for (std::size_t i = 0; i < a.size(); ++i) EXPECT_FLOAT_EQ(b[i], std::max(a[i], 0.0f)) << i;
+}
+
+// findSun(): a lat-long sky with a bright disc gives the disc as a delta sun (its direction to
+// a pixel, its irradiance Σ L dω to float rounding); without one (an overcast sky, or a disc
+// too faint to carry kSunShare of the light) there is no sun.
+TEST(CloudRender, FindsTheSunOfAnEnvironment) {
+    const int w = 256, h = 128;
+    const glm::dvec3 toSun = glm::normalize(glm::dvec3(0.5, 0.6, -0.3));
+    auto sky = [&](double sunRadiance) {
+        std::vector<float> rgb(std::size_t(w) * std::size_t(h) * 3, 0.2f);
+        double e = 0.0;
+        for (int row = 0; row < h; ++row)
+            for (int col = 0; col < w; ++col)
+                if (glm::dot(sh::latLongPixelDirection(col, row, w, h), toSun) > std::cos(0.03)) {
+                    for (int ch = 0; ch < 3; ++ch) rgb[(std::size_t(row) * w + std::size_t(col)) * 3 + std::size_t(ch)] = float(sunRadiance);
+                    e += sunRadiance * 2.0 * kPi / w * (std::cos(kPi * row / h) - std::cos(kPi * (row + 1) / h));
+                }
+        return std::make_pair(rgb, e);
+    };
+    const auto [bright, e] = sky(2000.0);
+    const std::optional<cloud::DeltaSun> sun = cloud::findSun({w, h, bright});
+    ASSERT_TRUE(sun.has_value());
+    EXPECT_GT(glm::dot(sun->direction, toSun), std::cos(kPi / h)); // within a pixel
+    EXPECT_NEAR(sun->irradiance.x, e, 1e-5 * e);
+    EXPECT_FALSE(cloud::findSun({w, h, sky(0.2).first}).has_value()); // uniform
+    EXPECT_FALSE(cloud::findSun({w, h, sky(5.0).first}).has_value()); // a faint disc
 }

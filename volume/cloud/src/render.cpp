@@ -1,7 +1,9 @@
 #include <nimbus/cloud/render.h>
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
 #include <nimbus/core/frame.h>
+#include <nimbus/core/sampling.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/rotation.h>
 
@@ -47,11 +49,11 @@ class Occupancy {
 public:
     static constexpr int kBrick = 8;
     Occupancy() = default;
-    Occupancy(const Medium& m, const std::vector<float>& grid) {
+    Occupancy(const Medium& m, const std::vector<float>& grid, int channels) {
         dims_ = (m.dims + 1) / kBrick + 1; // bricks of g + 1 ∈ [½, dims + ½]
         occupied_.assign(std::size_t(dims_.x) * std::size_t(dims_.y) * std::size_t(dims_.z), 0);
         for (std::size_t i = 0; i < m.voxelCount(); ++i) {
-            if (grid[4 * i] <= 0.0f) continue;
+            if (grid[std::size_t(channels) * i] <= 0.0f) continue;
             // Voxel v is read by samples with ⌊g⌋ ∈ {v − 1, v}: g + 1 ∈ [v, v + 2).
             const glm::ivec3 v = m.coord(i);
             const glm::ivec3 lo = v / kBrick, hi = glm::min((v + 1) / kBrick, dims_ - 1);
@@ -108,11 +110,61 @@ double extinctionAt(const Medium& m, const glm::dvec3& p) {
     return m.extinction(d);
 }
 
-sh::RadianceSH builtInSky(int order) {
+DeltaSun builtInSun() { return {glm::normalize(glm::dvec3(0.6, 0.64, 0.48)), glm::dvec3(5.0, 4.8, 4.4)}; }
+
+sh::RadianceSH sunSH(const DeltaSun& sun, int order) {
+    sh::RadianceSH s(order);
+    std::vector<double> y(std::size_t(order * order));
+    sh::evalBasis(order, glm::normalize(sun.direction), y);
+    for (int k = 0; k < order * order; ++k) s[k] = sun.irradiance * y[std::size_t(k)];
+    return s;
+}
+
+std::optional<DeltaSun> findSun(const sh::RgbImageView& img) {
+    sh::requireValidImage(img, "cloud findSun");
+    const int w = img.width, h = img.height;
+    auto luminance = [](const glm::dvec3& c) { return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z; };
+    std::vector<double> rowOmega(static_cast<std::size_t>(h));
+    for (int row = 0; row < h; ++row) rowOmega[std::size_t(row)] = 2.0 * kPi / w * (std::cos(kPi * row / h) - std::cos(kPi * (row + 1) / h));
+    double total = 0.0, peak = 0.0;
+    int peakCol = 0, peakRow = 0;
+    for (int row = 0; row < h; ++row)
+        for (int col = 0; col < w; ++col) {
+            const double y = luminance(img.pixel(col, row));
+            total += std::max(y, 0.0) * rowOmega[std::size_t(row)];
+            if (y > peak) peak = y, peakCol = col, peakRow = row;
+        }
+    if (!(peak > 0.0)) return std::nullopt;
+    const glm::dvec3 axis = sh::latLongPixelDirection(peakCol, peakRow, w, h);
+    const double cosCone = std::cos(kSunCone);
+    // The rows the cone can reach, then every pixel of them within it.
+    const double theta = std::acos(std::clamp(axis.y, -1.0, 1.0));
+    const int r0 = std::max(0, int(std::floor((theta - kSunCone) / kPi * h)) - 1), r1 = std::min(h - 1, int(std::ceil((theta + kSunCone) / kPi * h)) + 1);
+    glm::dvec3 irradiance(0.0), weighted(0.0);
+    double power = 0.0;
+    for (int row = r0; row <= r1; ++row)
+        for (int col = 0; col < w; ++col) {
+            const glm::dvec3 d = sh::latLongPixelDirection(col, row, w, h);
+            if (glm::dot(d, axis) < cosCone) continue;
+            const glm::dvec3 c = img.pixel(col, row);
+            const double y = luminance(c);
+            if (y < kSunPeakShare * peak) continue;
+            const double omega = rowOmega[std::size_t(row)];
+            irradiance += c * omega;
+            weighted += d * (y * omega);
+            power += y * omega;
+        }
+    if (!(power >= kSunShare * total) || glm::length(weighted) == 0.0) return std::nullopt;
+    return DeltaSun{glm::normalize(weighted), glm::max(irradiance, glm::dvec3(0.0))};
+}
+
+sh::RadianceSH builtInSky(int order, bool withSun) {
     sh::RadianceSH s(order);
     s[0] = glm::dvec3(0.3, 0.4, 0.6) * std::sqrt(4 * std::numbers::pi);
-    const std::vector<double> sun = sh::discSH(order, glm::normalize(glm::dvec3(0.6, 0.64, 0.48)), 0.00465);
-    for (int k = 0; k < order * order; ++k) s[k] += glm::dvec3(5.0, 4.8, 4.4) * sun[std::size_t(k)];
+    if (!withSun) return s;
+    const DeltaSun sun = builtInSun();
+    const std::vector<double> disc = sh::discSH(order, sun.direction, 0.00465);
+    for (int k = 0; k < order * order; ++k) s[k] += sun.irradiance * disc[std::size_t(k)];
     return s;
 }
 
@@ -128,18 +180,27 @@ Camera defaultCamera(const Medium& m, int width, int height) {
 }
 
 std::vector<float> renderCloud(const Medium& m, const std::vector<float>& radiance, const sh::RadianceSH* background, const Camera& cam,
-                               const MarchOptions& o) {
+                               const MarchOptions& o, const SunScattering* sun) {
     if (radiance.size() != m.voxelCount() * 3)
         throw InvalidArgument("renderCloud: radiance: expected 3 floats per voxel (" + std::to_string(m.voxelCount() * 3) + ")");
     if (cam.width < 1 || cam.height < 1) throw InvalidArgument("renderCloud: camera: expected a positive image size");
-    // σ and σJ, premultiplied (Note in render.h).
-    std::vector<float> grid(m.voxelCount() * 4);
+    if (sun && sun->opticalDepth.size() != m.voxelCount())
+        throw InvalidArgument("renderCloud: sun: expected an optical depth per voxel (" + std::to_string(m.voxelCount()) + ")");
+    // σ and σJ, premultiplied (Note in render.h), and σ τ_sun with a sun (Note [Forward scattering]).
+    const int channels = sun ? 5 : 4;
+    std::vector<float> grid(m.voxelCount() * std::size_t(channels));
     for (std::size_t i = 0; i < m.voxelCount(); ++i) {
         const float s = float(m.extinction(i));
-        grid[4 * i] = s;
-        for (int ch = 0; ch < 3; ++ch) grid[4 * i + 1 + std::size_t(ch)] = s * radiance[3 * i + std::size_t(ch)];
+        float* g = grid.data() + i * std::size_t(channels);
+        g[0] = s;
+        for (int ch = 0; ch < 3; ++ch) g[1 + ch] = s * radiance[3 * i + std::size_t(ch)];
+        if (sun) g[4] = s * sun->opticalDepth[i];
     }
-    const Occupancy occupancy = o.skipEmpty ? Occupancy(m, grid) : Occupancy();
+    const Occupancy occupancy = o.skipEmpty ? Occupancy(m, grid, channels) : Occupancy();
+    // The sun's phase towards the eye depends on the ray's direction only: E p_HG(ω_sun · d).
+    const glm::dvec3 toSun = sun ? glm::normalize(sun->sun.direction) : glm::dvec3(0.0);
+    const double sunScale = sun ? sun->extinctionScale : 1.0, sunAlbedo = sun ? sun->albedo : 0.0;
+    const double sunG = sun ? sun->g : 0.0;
     const ViewFrame view = lookAt(cam.eye, cam.target, "renderCloud");
     const glm::dvec3 fwd = view.forward, right = view.right, up = view.up;
     const double tanHalf = std::tan(0.5 * cam.fovDegrees * 3.14159265358979 / 180.0);
@@ -156,6 +217,9 @@ std::vector<float> renderCloud(const Medium& m, const std::vector<float>& radian
                 const glm::dvec3 d = glm::normalize(fwd + sx * right + sy * up);
                 glm::dvec3 L(0.0);
                 double T = 1.0;
+                // With a sun (Note [Forward scattering]): ∫ Tr σ_t e^{−τ_sun} ds in the true medium,
+                // the light that reaches the eye unscattered on both legs (per unit albedo and E).
+                double unscattered = 0.0, Ttrue = 1.0;
                 double t0, t1;
                 if (clipToMedium(m, cam.eye, d, t0, t1)) {
                     const double first = t0 + 0.5 * step;
@@ -171,13 +235,22 @@ std::vector<float> renderCloud(const Medium& m, const std::vector<float>& radian
                                 continue;
                             }
                         }
-                        float v[4];
-                        sampleTrilinear(m, grid, 4, p, v);
+                        float v[5];
+                        sampleTrilinear(m, grid, channels, p, v);
                         if (v[0] <= 0.0f) continue;
                         const double e = std::exp(-double(v[0]) * step);
                         for (int ch = 0; ch < 3; ++ch) L[ch] += T * (1.0 - e) * double(v[1 + ch]) / double(v[0]);
+                        if (sun) {
+                            const double et = std::exp(-double(v[0]) * sunScale * step);
+                            unscattered += Ttrue * (1.0 - et) * std::exp(-double(v[4]) / double(v[0]));
+                            Ttrue *= et;
+                        }
                         T *= e;
                     }
+                }
+                if (sun) {
+                    const double p = henyeyGreenstein(glm::dot(toSun, d), sunG) - (1.0 - sunG) / (4.0 * kPi);
+                    L = glm::max(L + unscattered * sunAlbedo * p * sun->sun.irradiance, glm::dvec3(0.0));
                 }
                 if (background) {
                     sh::evalBasis(order, d, y); // the light arriving from direction d

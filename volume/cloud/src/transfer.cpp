@@ -125,8 +125,9 @@ RowMasks rowMasks(const Medium& m, const std::vector<float>& sigma) {
 // skipped; what the visits see is unchanged, since every value a needed row reads is computed
 // as before. A skipped row keeps stale values, which no needed row reads.
 
-// Runs one sweep with C channels (C = 0: transmittance, 1 value per voxel; C > 0: the gather
-// of `source`, C values per voxel, voxel-major, dense). Calls visit(denseIndex, values) once
+// Runs one sweep with C channels (C = 0: transmittance, 1 value per voxel; C = kOpticalDepth:
+// the optical depth, 1 value per voxel, τ(x) = τ(u) + the step's; C > 0: the gather of
+// `source`, C values per voxel, voxel-major, dense). Calls visit(denseIndex, values) once
 // per voxel of a needed row, from parallel rows of one layer at a time (distinct voxels). The layer buffers
 // carry a border of outside values (σ = 0, Tr = 1, G = 0), so the inner loops need no bounds
 // tests and vectorise over the channels.
@@ -135,6 +136,8 @@ RowMasks rowMasks(const Medium& m, const std::vector<float>& sigma) {
 // whose upstream rows (in the previous layer) hold only outside values (Tr = 1, G = 0, σ = 0)
 // holds only outside values too, and is not computed. atBoundary[] flags such rows (padded
 // row index; the border rows are always flagged), per layer buffer.
+constexpr int kOpticalDepth = -1;
+
 template <class Visit>
 void runSweep(const Medium& m, const std::vector<float>& sigma, const RowMasks& masks, const Sweep& s, int C, const std::vector<float>* source,
               Visit&& visit) {
@@ -153,7 +156,7 @@ void runSweep(const Medium& m, const std::vector<float>& sigma, const RowMasks& 
             here[ic] = n;
         }
     }
-    const int width = C == 0 ? 1 : C;
+    const int width = C <= 0 ? 1 : C;
     const std::size_t pitch = std::size_t(nb) + 2, cells = pitch * (std::size_t(nc) + 2);
     const float boundary = C == 0 ? 1.0f : 0.0f;
     std::vector<float> prev(cells * std::size_t(width), boundary), cur(prev);
@@ -211,10 +214,10 @@ void runSweep(const Medium& m, const std::vector<float>& sigma, const RowMasks& 
                     }
                     const float e = std::exp(-0.5f * (sx + su) * s.step);
                     float* out = &cur[cell * std::size_t(width)];
-                    if (C == 0) {
+                    if (C <= 0) {
                         float tu = 0.0f;
                         for (int q = 0; q < 4; ++q) tu += w4[q] * prev[n4[q]];
-                        out[0] = e * tu;
+                        out[0] = C == 0 ? e * tu : tu + 0.5f * (sx + su) * s.step;
                     } else {
                         // Short characteristics, source linear in optical depth (Note [Sweeps]):
                         // out = wx Sx + wu S(u) + e G(u), S(u) = Σ w σ S / su.
@@ -311,6 +314,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
 
     TransferField field;
     field.medium = m;
+    field.g = input.g;
     field.order = o.order;
     std::vector<std::int32_t> slot(m.voxelCount(), -1);
     for (std::size_t i = 0; i < m.voxelCount(); ++i)
@@ -493,6 +497,28 @@ void relight(const TransferField& f, const sh::RadianceSH& lighting, std::vector
     });
 }
 
+SunScattering sunScattering(const TransferField& f, const DeltaSun& sun) {
+    const double len = glm::length(sun.direction);
+    if (!(len > 0.0 && std::isfinite(len))) throw InvalidArgument("cloud sun: direction: expected a finite non-zero vector");
+    for (int ch = 0; ch < 3; ++ch)
+        if (!(sun.irradiance[ch] >= 0.0 && sun.irradiance[ch] <= 1e30))
+            throw InvalidArgument("cloud sun: irradiance: expected finite values >= 0");
+    const Medium& m = f.medium;
+    SunScattering out;
+    out.sun = {sun.direction / len, sun.irradiance};
+    out.g = f.g;
+    // Undo the similarity relation (effectiveMedium()): a' = a (1 − g) / (1 − a g) gives
+    // a = a' / (1 − g + a' g), and σ_t = σ_t' / (1 − a g).
+    out.albedo = m.albedo / (1.0 - f.g + m.albedo * f.g);
+    out.extinctionScale = 1.0 / (1.0 - out.albedo * f.g);
+    std::vector<float> sigma(m.voxelCount());
+    for (std::size_t i = 0; i < sigma.size(); ++i) sigma[i] = float(m.extinction(i) * out.extinctionScale);
+    out.opticalDepth.assign(m.voxelCount(), 0.0f);
+    runSweep(m, sigma, rowMasks(m, sigma), makeSweep(out.sun.direction, m.voxelSize), kOpticalDepth, nullptr,
+             [&](std::size_t vi, const float* tau) { out.opticalDepth[vi] = tau[0]; });
+    return out;
+}
+
 namespace {
 
 std::string coeffName(int k) {
@@ -520,6 +546,7 @@ void writeTransfer(const std::filesystem::path& path, const TransferField& f) {
         g->insertMeta("nimbus_order", openvdb::Int32Metadata(f.order));
         g->insertMeta("nimbus_albedo", openvdb::DoubleMetadata(m.albedo));
         g->insertMeta("nimbus_density_scale", openvdb::DoubleMetadata(m.densityScale));
+        g->insertMeta("nimbus_g", openvdb::DoubleMetadata(f.g));
         g->insertMeta("nimbus_bounces", openvdb::Int32Metadata(f.bounces));
         g->insertMeta("nimbus_converged", openvdb::BoolMetadata(f.converged));
         grids.push_back(g);
@@ -576,6 +603,9 @@ TransferField readTransferGrids(const std::string& name, const Medium& m) {
     if (!(f.medium.densityScale >= 0.0 && f.medium.densityScale <= 1e6))
         throw FileError(name + ": metadata nimbus_density_scale: expected 0 to 1e6 per metre, got " + formatNumber(f.medium.densityScale));
     if (f.bounces < 0) throw FileError(name + ": metadata nimbus_bounces: expected 0 or more, got " + std::to_string(f.bounces));
+    // Files from before forward scattering have no asymmetry: they render as isotropic media.
+    if (const auto g = first->getMetadata<openvdb::DoubleMetadata>("nimbus_g")) f.g = g->value();
+    if (!(f.g > -1.0 && f.g < 1.0)) throw FileError(name + ": metadata nimbus_g: expected -1 < g < 1, got " + formatNumber(f.g));
     const int n = f.coefficientCount();
     for (std::size_t i = 0; i < m.voxelCount(); ++i)
         if (m.density[i] > 0.0f) f.active.push_back(std::uint32_t(i));

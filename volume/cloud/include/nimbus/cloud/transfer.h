@@ -21,6 +21,7 @@
 #pragma once
 
 #include <nimbus/cloud/medium.h>
+#include <nimbus/cloud/render.h>
 #include <nimbus/sh/coeffs.h>
 
 #include <cstdint>
@@ -102,6 +103,7 @@ struct TransferField {
     static constexpr std::size_t kBlock = 8;
     static constexpr std::uint32_t kScattered = 0xffffffffu;
     Medium medium;                   ///< as precomputed (isotropic: see effectiveMedium())
+    double g = 0.0;                  ///< the Henyey–Greenstein asymmetry before the similarity relation
     int order = 4;
     std::vector<std::uint32_t> active; ///< dense voxel index of each active voxel, ascending
     std::vector<float> transfer;       ///< see Layout
@@ -134,7 +136,7 @@ TransferField precomputeTransfer(const Medium& medium, const TransferOptions& op
 
 /// Writes the field as OpenVDB grids: `density` (float) and `transfer_00` … (one float grid
 /// per coefficient, active voxels only), with metadata nimbus_order, nimbus_albedo,
-/// nimbus_density_scale, nimbus_bounces, nimbus_converged. Atomic (temporary file, then
+/// nimbus_density_scale, nimbus_g, nimbus_bounces, nimbus_converged. Atomic (temporary file, then
 /// rename). Throws nimbus::FileError.
 void writeTransfer(const std::filesystem::path& file, const TransferField& field);
 /// Reads what writeTransfer() wrote; throws nimbus::FileError naming the file and the grid or
@@ -144,5 +146,13 @@ TransferField readTransfer(const std::filesystem::path& file);
 /// Relighting: J_rgb = Σ_k t_k L_k for every active voxel, into `radiance` (3 floats per
 /// voxel of the dense box; empty voxels untouched). `lighting` must have the field's order.
 void relight(const TransferField& field, const sh::RadianceSH& lighting, std::vector<float>& radiance);
+
+/// What renderCloud() needs to correct a delta sun's single scattering (Note [Forward
+/// scattering] in render.h): the medium's own albedo, asymmetry and extinction, recovered from
+/// the field's (similarity-scaled) albedo and g, and the true optical depth towards the sun of
+/// every voxel, by one sweep through the field's grid (Note [Sweeps] in transfer.cpp). Relit
+/// per frame as the sun moves: its cost is about one of the precompute's D direct sweeps.
+/// Throws nimbus::InvalidArgument for a zero or non-finite direction or a negative irradiance.
+SunScattering sunScattering(const TransferField& field, const DeltaSun& sun);
 
 } // namespace nimbus::cloud
