@@ -408,6 +408,26 @@ TEST_F(Cli, CloudPrecomputeAndRender) {
     double litSum = 0.0;
     for (float v : nimbus::image::readImage(dir / "s.exr").rgb) litSum += double(v);
     EXPECT_GT(litSum, 0.0);
+    // A forward-scattering cloud under the built-in sky: its sun's single scattering is corrected
+    // (Note [Forward scattering]) and timed, unless --sun none.
+    const std::string fwd = (dir / "g.vdb").string();
+    ASSERT_EQ(run("cloud precompute -o " + fwd + " --resolution 24 --order 3 --g 0.85").exitCode, 0);
+    auto render = [&](const std::string& sun, const std::string& out) {
+        const Result rs = run("cloud render " + fwd + " -o " + (dir / out).string() + " --size 32x24 --json --sun " + sun);
+        EXPECT_EQ(rs.exitCode, 0) << rs.out;
+        double total = 0.0;
+        for (float v : nimbus::image::readImage(dir / out).rgb) total += double(v);
+        return std::make_pair(nlohmann::json::parse(rs.out)["frames"][0], total);
+    };
+    const auto [autoFrame, autoSum] = render("auto", "sa.exr");
+    const auto [noneFrame, noneSum] = render("none", "sn.exr");
+    EXPECT_GE(autoFrame["sun_ms"].get<double>(), 0.0);
+    EXPECT_FALSE(noneFrame.contains("sun_ms"));
+    EXPECT_NE(autoSum, noneSum);
+    // An explicit sun is added to the lighting (and replaces the built-in sky's).
+    const auto [givenFrame, givenSum] = render("0.2,0.3,-1,50,48,44", "sg.exr");
+    EXPECT_GE(givenFrame["sun_ms"].get<double>(), 0.0);
+    EXPECT_GT(givenSum, autoSum);
 }
 
 TEST_F(Cli, CloudRefusesClearly) {
@@ -1346,6 +1366,9 @@ TEST_F(Cli, OptionRangesAreErrorsInEveryCommand) {
         {"cloud precompute -o " + (dir / "a.vdb").string() + " --directions 100000000", "--directions"},
         {"cloud precompute -o " + (dir / "a.vdb").string() + " --resolution 0", "--resolution"},
         {"cloud render " + vdb + " -o " + (dir / "a.png").string() + " --exposure nan", "--exposure"},
+        {"cloud render " + vdb + " -o " + (dir / "a.png").string() + " --sun 1,2", "--sun: expected auto, none, or x,y,z,r,g,b"},
+        {"cloud render " + vdb + " -o " + (dir / "a.png").string() + " --sun 0,0,0,1,1,1", "--sun: expected a non-zero direction"},
+        {"cloud render " + vdb + " -o " + (dir / "a.png").string() + " --sun 0,1,0,-1,1,1", "--sun: expected auto, none"},
         {"cloud render " + vdb + " -o " + (dir / "a.png").string() + " --light-at 1e39,0,0 --scene " + furnace, "--light-at"},
         {"scene probe " + furnace + " --at 0,0,0 --order 2 --reference -1", "--reference"},
     };

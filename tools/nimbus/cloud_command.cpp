@@ -2,7 +2,7 @@
 //      [--albedo A] [--density-scale S] [--g G] [--tolerance T] [--directions D] [--refine N|auto] [--max-memory SIZE]
 //      [--resolution R] [--seed N] [--threads N] [--json]`
 // `nimbus cloud render OUT.vdb [--env IMAGE | --scene SCENE [--light-at x,y,z] | --sh FILE] [--camera …]
-//      -o IMAGE [--size WxH] [--frames N] [--exposure E] [--background] [--json]`
+//      [--sun auto|none|x,y,z,r,g,b] -o IMAGE [--size WxH] [--frames N] [--exposure E] [--background] [--json]`
 // Diffuse cloud PRT (nimbus::cloud, docs/cloud.md): precompute the transfer of an OpenVDB
 // density grid (or of the built-in procedural cloud), then relight and ray-march it.
 #include "commands.h"
@@ -53,6 +53,7 @@ struct PrecomputeArgs {
 
 struct RenderArgs {
     std::string input, output, env, scene, shFile, camera, lightAt, size = "512x512";
+    std::string sun = "auto"; // auto, none, or x,y,z,r,g,b
     int frames = 1;
     double exposure = 1.0;
     bool json = false, background = false;
@@ -157,18 +158,30 @@ void runPrecompute(const PrecomputeArgs& a) {
     }
 }
 
-// The lighting SH at the transfer's order: from a lat-long image, a scene's emitters seen
-// from the cloud's centre, an SH file (nimbus sh project --json), or a built-in sky with a sun.
-sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
-    const int order = f.order;
-    const int given = int(!a.env.empty()) + int(!a.scene.empty()) + int(!a.shFile.empty());
-    if (given > 1) throw InvalidArgument("--env, --scene, --sh: expected at most one lighting source");
-    if (!a.env.empty()) {
-        const image::Image img = image::readImage(a.env);
-        if (img.width != 2 * img.height)
-            throw FileError(a.env + ": expected a lat-long (2:1) environment, got " + std::to_string(img.width) + " x " + std::to_string(img.height));
-        return sh::projectLatLong(order, sh::RgbImageView{img.width, img.height, img.rgb});
+struct Lighting {
+    sh::RadianceSH sh;
+    std::optional<cloud::DeltaSun> sun; ///< a sun within `sh`, whose single scattering the render corrects
+};
+
+// `--sun`: auto or none (nullopt), or a delta sun x,y,z,r,g,b.
+std::optional<cloud::DeltaSun> explicitSun(const std::string& text) {
+    if (text == "auto" || text == "none") return std::nullopt;
+    std::vector<double> v;
+    try {
+        v = parseNumbers(text, "--sun");
+    } catch (const InvalidArgument&) {
     }
+    if (v.size() != 6 || !(v[3] >= 0.0 && v[4] >= 0.0 && v[5] >= 0.0) || std::max({v[3], v[4], v[5]}) > kMaxRadiometricValue)
+        throw InvalidArgument("--sun: expected auto, none, or x,y,z,r,g,b (a direction towards the sun and its irradiance, >= 0), got '" + text + "'");
+    return cloud::DeltaSun{normalizeDirection({v[0], v[1], v[2]}, "--sun", text), {v[3], v[4], v[5]}};
+}
+
+// The lighting SH at the transfer's order: from a lat-long image, a scene's emitters seen
+// from the cloud's centre, an SH file (nimbus sh project --json), or a built-in sky with a
+// sun. Without a source, the built-in sky, whose sun an explicit --sun replaces.
+sh::RadianceSH lightingSH(const RenderArgs& a, const cloud::TransferField& f, const image::Image* env, bool replaceBuiltInSun) {
+    const int order = f.order;
+    if (env) return sh::projectLatLong(order, sh::RgbImageView{env->width, env->height, env->rgb});
     if (!a.scene.empty()) {
         const scene::Scene s = scene::loadScene(a.scene);
         const scene::RayTracer tracer(s);
@@ -205,20 +218,45 @@ sh::RadianceSH lighting(const RenderArgs& a, const cloud::TransferField& f) {
         }
         return out;
     }
-    return cloud::builtInSky(order);
+    return cloud::builtInSky(order, !replaceBuiltInSun);
+}
+
+// The lighting and its sun (--sun): auto takes the built-in sky's sun, or the sun of an --env
+// image if it has one (findSun()); none corrects no sun (the similarity relation alone); an
+// explicit sun is added to the lighting.
+Lighting lighting(const RenderArgs& a, const cloud::TransferField& f) {
+    const int given = int(!a.env.empty()) + int(!a.scene.empty()) + int(!a.shFile.empty());
+    if (given > 1) throw InvalidArgument("--env, --scene, --sh: expected at most one lighting source");
+    std::optional<image::Image> env;
+    if (!a.env.empty()) {
+        env = image::readImage(a.env);
+        if (env->width != 2 * env->height)
+            throw FileError(a.env + ": expected a lat-long (2:1) environment, got " + std::to_string(env->width) + " x " + std::to_string(env->height));
+    }
+    const std::optional<cloud::DeltaSun> sun = explicitSun(a.sun);
+    Lighting out{lightingSH(a, f, env ? &*env : nullptr, sun.has_value()), sun};
+    if (sun) {
+        const sh::RadianceSH s = cloud::sunSH(*sun, f.order);
+        for (int k = 0; k < f.order * f.order; ++k) out.sh[k] += s[k];
+    } else if (a.sun == "auto") {
+        if (env) out.sun = cloud::findSun(sh::RgbImageView{env->width, env->height, env->rgb});
+        else if (given == 0) out.sun = cloud::builtInSun();
+    }
+    return out;
 }
 
 void runRender(const RenderArgs& a) {
     if (a.frames < 1 || a.frames > 100000) throw InvalidArgument("--frames: expected 1 to 100000, got " + std::to_string(a.frames));
     if (!(a.exposure >= 0.0 && a.exposure <= 1e30)) throw InvalidArgument("--exposure: expected a finite factor >= 0, got " + formatNumber(a.exposure));
     const auto [w, h] = parseImageSize(a.size);
+    (void)explicitSun(a.sun); // a malformed --sun is refused before any work
     // Every frame's file checked before any work, and all committed together at the end.
     AtomicOutputSet outputs;
     for (const std::string& in : {a.input, a.env, a.scene, a.shFile}) outputs.addInput(in);
     std::vector<std::filesystem::path> frameFiles;
     for (int frame = 0; frame < a.frames; ++frame) frameFiles.push_back(outputs.add(frameName(a.output, frame, a.frames), "--output"));
     const cloud::TransferField f = cloud::readTransfer(a.input);
-    const sh::RadianceSH light = lighting(a, f);
+    const Lighting light = lighting(a, f);
     cloud::Camera cam = cloud::defaultCamera(f.medium, w, h);
     parseCamera(a.camera, cam.eye, cam.target, cam.fovDegrees);
     nlohmann::json frames = nlohmann::json::array();
@@ -228,22 +266,33 @@ void runRender(const RenderArgs& a) {
     std::vector<float> radiance(f.medium.voxelCount() * 3, 0.0f);
     for (int frame = 0; frame < a.frames; ++frame) {
         // The animation orbits the lighting (its sun, its sky) about +Y once over the frames.
-        const sh::RadianceSH lit =
-            sh::ShRotation(sh::rotationAboutAxis({0, 1, 0}, 2 * std::numbers::pi * frame / a.frames), f.order).apply(light);
+        const glm::dmat3 orbit = sh::rotationAboutAxis({0, 1, 0}, 2 * std::numbers::pi * frame / a.frames);
+        const sh::RadianceSH lit = sh::ShRotation(orbit, f.order).apply(light.sh);
         const auto t0 = std::chrono::steady_clock::now();
         cloud::relight(f, lit, radiance);
         const auto t1 = std::chrono::steady_clock::now();
-        image::Image img(w, h);
-        img.rgb = cloud::renderCloud(f.medium, radiance, a.background ? &lit : nullptr, cam);
-        for (float& v : img.rgb) v *= float(a.exposure);
+        // The sun's optical depths, swept again as it orbits (Note [Forward scattering]).
+        std::optional<cloud::SunScattering> sun;
+        if (light.sun) sun = cloud::sunScattering(f, {orbit * light.sun->direction, light.sun->irradiance});
         const auto t2 = std::chrono::steady_clock::now();
+        image::Image img(w, h);
+        img.rgb = cloud::renderCloud(f.medium, radiance, a.background ? &lit : nullptr, cam, {}, sun ? &*sun : nullptr);
+        for (float& v : img.rgb) v *= float(a.exposure);
+        const auto t3 = std::chrono::steady_clock::now();
         outputs.write(frameFiles[std::size_t(frame)], [&](const std::filesystem::path& p) { image::writeImage(p, img); });
         const double relightMs = 1e3 * std::chrono::duration<double>(t1 - t0).count();
-        const double renderMs = 1e3 * std::chrono::duration<double>(t2 - t1).count();
-        frames.push_back({{"relight_ms", relightMs}, {"render_ms", renderMs}});
+        const double sunMs = 1e3 * std::chrono::duration<double>(t2 - t1).count();
+        const double renderMs = 1e3 * std::chrono::duration<double>(t3 - t2).count();
+        nlohmann::json fj{{"relight_ms", relightMs}, {"render_ms", renderMs}};
+        if (sun) fj["sun_ms"] = sunMs;
+        frames.push_back(fj);
         char line[512];
-        std::snprintf(line, sizeof line, "frame %d: relight %.2f ms, render %.1f ms -> %s\n", frame, relightMs, renderMs,
-                      frameName(a.output, frame, a.frames).c_str());
+        if (sun)
+            std::snprintf(line, sizeof line, "frame %d: relight %.2f ms, sun %.1f ms, render %.1f ms -> %s\n", frame, relightMs, sunMs, renderMs,
+                          frameName(a.output, frame, a.frames).c_str());
+        else
+            std::snprintf(line, sizeof line, "frame %d: relight %.2f ms, render %.1f ms -> %s\n", frame, relightMs, renderMs,
+                          frameName(a.output, frame, a.frames).c_str());
         lines += line;
     }
     outputs.commitAll();
@@ -286,11 +335,15 @@ void addCloudCommand(CLI::App& app) {
     ren->add_option("--sh", ra->shFile, "Lighting SH as JSON (nimbus sh project --json)");
     ren->add_option("--light-at", ra->lightAt, "With --scene: where in the scene the cloud's lighting is sampled (default: the cloud's centre)");
     ren->add_option("--camera", ra->camera, "eye_x,eye_y,eye_z,target_x,target_y,target_z[,fov_degrees]");
+    ren->add_option("--sun", ra->sun,
+                    "The sun whose single scattering is rendered with the Henyey-Greenstein phase: auto (the built-in sky's, or the "
+                    "brightest light of an --env image), none (the similarity relation alone), or x,y,z,r,g,b added to the lighting")
+        ->capture_default_str();
     ren->add_option("--size", ra->size, "Image size WxH")->capture_default_str();
     ren->add_option("--frames", ra->frames, "Frames: the lighting orbits about +Y once")->capture_default_str();
     ren->add_option("--exposure", ra->exposure, "Multiplies the image")->capture_default_str();
     ren->add_flag("--background", ra->background, "Show the lighting (its SH, clamped at 0) behind the cloud instead of black");
-    ren->add_flag("--json", ra->json, R"(Print {"frames": [{"relight_ms": …, "render_ms": …}, …]})");
+    ren->add_flag("--json", ra->json, R"(Print {"frames": [{"relight_ms": …, "sun_ms": … (with a sun), "render_ms": …}, …]})");
     ren->callback([ra] { withFlagNames(kCloudFlags, [&] { runRender(*ra); }); });
 }
 
