@@ -98,32 +98,45 @@ inline void addScaled(int n, float c, const float* __restrict g, float* __restri
     for (int k = 0; k < n; ++k) t[k] += c * g[k];
 }
 
-// Per major axis a (rows along (a + 1) % 3, indexed by layer along a and row along
-// (a + 2) % 3): whether the row holds a voxel with extinction. Note [Rows downstream].
-struct RowMasks {
-    std::vector<char> active[3];
+// A run of voxels along a row, [lo, hi]; empty when lo > hi.
+struct Span {
+    int lo = std::numeric_limits<int>::max(), hi = std::numeric_limits<int>::min();
+    bool empty() const { return lo > hi; }
+    void add(int l, int h) {
+        lo = std::min(lo, l);
+        hi = std::max(hi, h);
+    }
 };
 
-RowMasks rowMasks(const Medium& m, const std::vector<float>& sigma) {
-    RowMasks r;
+// Per major axis a (rows along (a + 1) % 3, indexed by layer along a and row along
+// (a + 2) % 3): the span of the row's voxels with extinction. Note [Rows downstream].
+struct RowSpans {
+    std::vector<Span> active[3];
+};
+
+RowSpans rowSpans(const Medium& m, const std::vector<float>& sigma) {
+    RowSpans r;
     for (int a = 0; a < 3; ++a) {
-        const int c = (a + 2) % 3;
-        r.active[a].assign(std::size_t(m.dims[a]) * std::size_t(m.dims[c]), 0);
+        const int b = (a + 1) % 3, c = (a + 2) % 3;
+        r.active[a].assign(std::size_t(m.dims[a]) * std::size_t(m.dims[c]), Span{});
         for (std::size_t i = 0; i < sigma.size(); ++i)
             if (sigma[i] > 0.0f) {
                 const glm::ivec3 p = m.coord(i);
-                r.active[a][std::size_t(p[a]) * std::size_t(m.dims[c]) + std::size_t(p[c])] = 1;
+                r.active[a][std::size_t(p[a]) * std::size_t(m.dims[c]) + std::size_t(p[c])].add(p[b], p[b]);
             }
     }
     return r;
 }
 
 // Note [Rows downstream]
-// Only rows that hold a voxel with extinction, or that a needed row of the next layer reads
-// (row c' reads rows c' + oc and c' + oc + 1 of the layer before), are computed: a backward
-// pass over the layers marks them. Rows beside or past the cloud that feed no voxel of it are
-// skipped; what the visits see is unchanged, since every value a needed row reads is computed
-// as before. A skipped row keeps stale values, which no needed row reads.
+// Only the voxels that have extinction, or that a needed voxel of the next layer reads, are
+// computed, as one span per row: voxel (c', b') of a layer reads rows c' + oc, c' + oc + 1 and
+// columns b' + ob, b' + ob + 1 of the layer before, so a backward pass over the layers widens
+// each row's span of voxels with extinction by the spans of the next layer's rows that read it,
+// shifted by the offsets. Space beside or past the cloud that feeds no voxel of it is skipped;
+// what the visits see is unchanged, since every value a needed voxel reads is computed as
+// before. Voxels outside a row's span keep stale values, which no needed voxel reads (tested
+// bit for bit against computing every voxel).
 
 // Runs one sweep with C channels (C = 0: transmittance, 1 value per voxel; C = kOpticalDepth:
 // the optical depth, 1 value per voxel, τ(x) = τ(u) + the step's; C > 0: the gather of
@@ -132,27 +145,29 @@ RowMasks rowMasks(const Medium& m, const std::vector<float>& sigma) {
 // carry a border of outside values (σ = 0, Tr = 1, G = 0), so the inner loops need no bounds
 // tests and vectorise over the channels.
 //
-// Empty space upstream of the cloud costs one density test per voxel: a row with no density
+// Empty space upstream of the cloud costs one test per row: a row with no density
 // whose upstream rows (in the previous layer) hold only outside values (Tr = 1, G = 0, σ = 0)
 // holds only outside values too, and is not computed. atBoundary[] flags such rows (padded
 // row index; the border rows are always flagged), per layer buffer.
 constexpr int kOpticalDepth = -1;
 
 template <class Visit>
-void runSweep(const Medium& m, const std::vector<float>& sigma, const RowMasks& masks, const Sweep& s, int C, const std::vector<float>* source,
+void runSweep(const Medium& m, const std::vector<float>& sigma, const RowSpans& spans, const Sweep& s, int C, const std::vector<float>* source,
               Visit&& visit) {
     const glm::ivec3 d = m.dims;
     const int nb = d[s.b], nc = d[s.c], layers = d[s.major];
-    std::vector<char> need(std::size_t(layers) * std::size_t(nc), 0); // [li · nc + ic], sweep order
+    std::vector<Span> need(std::size_t(layers) * std::size_t(nc)); // [li · nc + ic], sweep order
     for (int li = layers - 1; li >= 0; --li) {
         const int layer = s.sign > 0 ? layers - 1 - li : li;
-        const char* active = masks.active[s.major].data() + std::size_t(layer) * std::size_t(nc);
-        char* here = need.data() + std::size_t(li) * std::size_t(nc);
-        const char* next = li + 1 < layers ? need.data() + std::size_t(li + 1) * std::size_t(nc) : nullptr;
+        const Span* active = spans.active[s.major].data() + std::size_t(layer) * std::size_t(nc);
+        Span* here = need.data() + std::size_t(li) * std::size_t(nc);
+        const Span* next = li + 1 < layers ? need.data() + std::size_t(li + 1) * std::size_t(nc) : nullptr;
         for (int ic = 0; ic < nc; ++ic) {
-            char n = active[ic];
-            if (next && !n)
-                for (int r = ic - s.oc - 1; r <= ic - s.oc && !n; ++r) n = r >= 0 && r < nc && next[r];
+            Span n = active[ic];
+            if (next)
+                for (int r = ic - s.oc - 1; r <= ic - s.oc; ++r)
+                    if (r >= 0 && r < nc && !next[r].empty()) n.add(next[r].lo + s.ob, next[r].hi + s.ob + 1);
+            if (!n.empty()) n = {std::max(n.lo, 0), std::min(n.hi, nb - 1)};
             here[ic] = n;
         }
     }
@@ -174,18 +189,11 @@ void runSweep(const Medium& m, const std::vector<float>& sigma, const RowMasks& 
         const int layer = s.sign > 0 ? layers - 1 - li : li; // against the light
         tbb::parallel_for(tbb::blocked_range<int>(0, nc), [&](const tbb::blocked_range<int>& rows) {
             for (int ic = rows.begin(); ic < rows.end(); ++ic) {
-                if (!need[std::size_t(li) * std::size_t(nc) + std::size_t(ic)]) continue;
+                const Span span = need[std::size_t(li) * std::size_t(nc) + std::size_t(ic)];
+                if (span.empty()) continue;
                 const std::size_t row = std::size_t(ic) + 1;
                 if (prevAtBoundary[std::size_t(std::ptrdiff_t(row) + s.oc)] && prevAtBoundary[std::size_t(std::ptrdiff_t(row) + s.oc + 1)]) {
-                    bool empty = true;
-                    glm::ivec3 p;
-                    p[s.major] = layer;
-                    p[s.c] = ic;
-                    for (int ib = 0; ib < nb && empty; ++ib) {
-                        p[s.b] = ib;
-                        empty = sigma[m.index(p)] == 0.0f;
-                    }
-                    if (empty) {
+                    if (spans.active[s.major][std::size_t(layer) * std::size_t(nc) + std::size_t(ic)].empty()) {
                         if (!curAtBoundary[row]) {
                             const std::size_t c0 = row * pitch + 1;
                             std::fill_n(cur.begin() + std::ptrdiff_t(c0 * std::size_t(width)), std::size_t(nb) * std::size_t(width), boundary);
@@ -197,7 +205,7 @@ void runSweep(const Medium& m, const std::vector<float>& sigma, const RowMasks& 
                     }
                 }
                 curAtBoundary[row] = 0;
-                for (int ib = 0; ib < nb; ++ib) {
+                for (int ib = span.lo; ib <= span.hi; ++ib) {
                     glm::ivec3 p;
                     p[s.major] = layer;
                     p[s.b] = ib;
@@ -324,7 +332,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
         }
     std::vector<float> sigma(m.voxelCount());
     for (std::size_t i = 0; i < sigma.size(); ++i) sigma[i] = float(m.extinction(i));
-    const RowMasks masks = rowMasks(m, sigma);
+    const RowSpans spans = rowSpans(m, sigma);
     report = {};
     report.refine = refine;
     report.maxVoxelOpticalDepth = maxVoxelOpticalDepth(m);
@@ -343,17 +351,34 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
     auto now = [] { return std::chrono::steady_clock::now(); };
     // Direct transfer: t⁰_k += (a/D) Y_k(ω) Tr(x, ω) per direction (equal-weight Fibonacci
     // quadrature, 4π/D each, times the phase 1/4π).
+    // The sweeps visit voxels in an order of their own, so each writes its transmittance to a
+    // slice of its own (trChunk, direction-major: one float per active voxel, a slice that stays
+    // in cache), and every kChunk directions one pass in voxel order adds them up, in the same
+    // order as direction by direction (the same sums, bit for bit).
     {
         const auto t0 = now();
         const float c = float(m.albedo / D);
+        constexpr int kChunk = 16;
+        const std::size_t N = field.active.size();
+        const std::vector<glm::dvec3> dirs = sh::fibonacciSphere(D);
         std::vector<double> yd(static_cast<std::size_t>(n));
-        std::vector<float> y(static_cast<std::size_t>(n));
-        for (const glm::dvec3& w : sh::fibonacciSphere(D)) {
-            sh::evalBasis(o.order, w, yd);
-            for (int k = 0; k < n; ++k) y[std::size_t(k)] = c * float(yd[std::size_t(k)]);
-            runSweep(m, sigma, masks, makeSweep(w, m.voxelSize), 0, nullptr, [&](std::size_t vi, const float* tr) {
-                if (slot[vi] < 0) return;
-                addScaled(n, tr[0], y.data(), work.data() + std::size_t(slot[vi]) * std::size_t(n));
+        std::vector<float> y(std::size_t(kChunk) * std::size_t(n));
+        std::vector<float> trChunk(std::size_t(kChunk) * N);
+        for (int first = 0; first < D; first += kChunk) {
+            const int count = std::min(kChunk, D - first);
+            for (int j = 0; j < count; ++j) {
+                const glm::dvec3& w = dirs[std::size_t(first + j)];
+                sh::evalBasis(o.order, w, yd);
+                for (int k = 0; k < n; ++k) y[std::size_t(j) * std::size_t(n) + std::size_t(k)] = c * float(yd[std::size_t(k)]);
+                float* slice = trChunk.data() + std::size_t(j) * N;
+                runSweep(m, sigma, spans, makeSweep(w, m.voxelSize), 0, nullptr, [&](std::size_t vi, const float* tr) {
+                    if (slot[vi] >= 0) slice[slot[vi]] = tr[0];
+                });
+            }
+            tbb::parallel_for(tbb::blocked_range<std::size_t>(0, N, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
+                for (std::size_t a = r.begin(); a < r.end(); ++a)
+                    for (int j = 0; j < count; ++j)
+                        addScaled(n, trChunk[std::size_t(j) * N + a], y.data() + std::size_t(j) * std::size_t(n), work.data() + a * std::size_t(n));
             });
         }
         BounceReport b{0, 1.0, std::numeric_limits<double>::infinity(), std::chrono::duration<double>(now() - t0).count()};
@@ -373,7 +398,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
             std::copy_n(last.data() + a * std::size_t(n), n, dense.data() + std::size_t(field.active[a]) * std::size_t(n));
         std::vector<float> next(work.size(), 0.0f);
         for (const glm::dvec3& w : bounceDirs)
-            runSweep(m, sigma, masks, makeSweep(w, m.voxelSize), n, &dense, [&](std::size_t vi, const float* g) {
+            runSweep(m, sigma, spans, makeSweep(w, m.voxelSize), n, &dense, [&](std::size_t vi, const float* g) {
                 if (slot[vi] < 0) return;
                 addScaled(n, cb, g, next.data() + std::size_t(slot[vi]) * std::size_t(n));
             });
@@ -514,7 +539,7 @@ SunScattering sunScattering(const TransferField& f, const DeltaSun& sun) {
     std::vector<float> sigma(m.voxelCount());
     for (std::size_t i = 0; i < sigma.size(); ++i) sigma[i] = float(m.extinction(i) * out.extinctionScale);
     out.opticalDepth.assign(m.voxelCount(), 0.0f);
-    runSweep(m, sigma, rowMasks(m, sigma), makeSweep(out.sun.direction, m.voxelSize), kOpticalDepth, nullptr,
+    runSweep(m, sigma, rowSpans(m, sigma), makeSweep(out.sun.direction, m.voxelSize), kOpticalDepth, nullptr,
              [&](std::size_t vi, const float* tau) { out.opticalDepth[vi] = tau[0]; });
     return out;
 }
