@@ -8,9 +8,12 @@
 //     cloud at 1/16 when ../shared/data has it), per bounce and for the direct transfer;
 //   * render time of a 512² frame; the ray march over the Disney cloud at 128² and 1920×1080,
 //     with and without skipping empty bricks, against OpenVDB's VolumeRayIntersector finding
-//     the same rays' active intervals (BM_VdbIntervalsDisney).
+//     the same rays' active intervals (BM_VdbIntervalsDisney), and with the sun's single
+//     scattering corrected (BM_MarchDisneySun); the per-frame sun sweep (BM_SunSweepDisney)
+//     against the memory bandwidth.
 // With --study it prints instead the accuracy tables of docs/benchmarks.md: the transfer
-// against the delta-tracking reference by SH order and by bounce count.
+// against the delta-tracking reference by SH order and by bounce count, and the forward
+// scattering table of docs/cloud.md.
 // Run: build/bin/bench_volume --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //      build/bin/bench_volume --study
 #include "bench_main.h"
@@ -20,6 +23,7 @@
 #include <nimbus/cloud/medium.h>
 #include <nimbus/cloud/render.h>
 #include <nimbus/cloud/transfer.h>
+#include <nimbus/core/frame.h>
 #include <nimbus/core/random.h>
 
 #include <benchmark/benchmark.h>
@@ -100,9 +104,10 @@ void BM_ReadTransfer(benchmark::State& state) {
 }
 BENCHMARK(BM_ReadTransfer)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond)->Iterations(10);
 
-void precompute(benchmark::State& state, const cloud::Medium& m, int bounces) {
+void precompute(benchmark::State& state, const cloud::Medium& m, int bounces, int sweepGroup = cloud::kMaxSweepGroup) {
     cloud::TransferOptions o;
     o.order = 4;
+    o.sweepGroup = sweepGroup;
     o.maxBounces = bounces;
     o.tolerance = 0.0; // a fixed number of bounces, for comparable timings
     cloud::TransferReport rep;
@@ -114,6 +119,8 @@ void precompute(benchmark::State& state, const cloud::Medium& m, int bounces) {
     state.counters["active_voxels"] = double(rep.activeVoxels);
     state.counters["direct_s"] = rep.bounces[0].seconds;
     state.counters["per_bounce_s"] = bounces > 0 ? rep.bounces[1].seconds : 0.0;
+    // A bounce's cost per active voxel and direction, to set beside the bytes it must move.
+    if (bounces > 0) state.counters["bounce_ns_per_voxel_direction"] = 1e9 * rep.bounces[1].seconds / (double(rep.activeVoxels) * rep.directions);
 }
 
 void BM_PrecomputeProcedural(benchmark::State& state) {
@@ -121,6 +128,8 @@ void BM_PrecomputeProcedural(benchmark::State& state) {
 }
 BENCHMARK(BM_PrecomputeProcedural)->Arg(64)->Arg(128)->Unit(benchmark::kSecond)->Iterations(1);
 
+// Argument: TransferOptions::sweepGroup; 1 sweeps one direction at a time, the baseline of
+// Note [Sweep groups] in the same run.
 void BM_PrecomputeDisney(benchmark::State& state) {
     const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb");
     if (!file) {
@@ -129,9 +138,9 @@ void BM_PrecomputeDisney(benchmark::State& state) {
     }
     cloud::Medium m = cloud::loadMedium(*file);
     m.densityScale = 0.05;
-    precompute(state, m, 2);
+    precompute(state, m, 2, int(state.range(0)));
 }
-BENCHMARK(BM_PrecomputeDisney)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_PrecomputeDisney)->ArgName("sweep_group")->Arg(1)->Arg(8)->Unit(benchmark::kSecond)->Iterations(1);
 
 void BM_Render512(benchmark::State& state) {
     cloud::TransferOptions o;
@@ -161,7 +170,15 @@ const cloud::Medium* disneyCloud() {
     return m ? &*m : nullptr;
 }
 
-void marchDisney(benchmark::State& state, bool skip) {
+// The Disney cloud as a field of g = 0.85, for the sun's single scattering.
+cloud::TransferField disneyField(const cloud::Medium& m) {
+    cloud::TransferField f;
+    f.medium = m;
+    f.g = 0.85;
+    return f;
+}
+
+void marchDisney(benchmark::State& state, bool skip, bool sun) {
     const cloud::Medium* m = disneyCloud();
     if (!m) {
         state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
@@ -171,13 +188,35 @@ void marchDisney(benchmark::State& state, bool skip) {
     const cloud::Camera cam = cloud::defaultCamera(*m, int(state.range(0)), int(state.range(1)));
     cloud::MarchOptions o;
     o.skipEmpty = skip;
-    for (auto _ : state) benchmark::DoNotOptimize(cloud::renderCloud(*m, radiance, nullptr, cam, o).data());
+    std::optional<cloud::SunScattering> ss;
+    if (sun) ss = cloud::sunScattering(disneyField(*m), cloud::builtInSun());
+    for (auto _ : state) benchmark::DoNotOptimize(cloud::renderCloud(*m, radiance, nullptr, cam, o, ss ? &*ss : nullptr).data());
     state.counters["pixels_per_s"] = benchmark::Counter(double(cam.width) * cam.height, benchmark::Counter::kIsIterationInvariantRate);
 }
-void BM_MarchDisney(benchmark::State& state) { marchDisney(state, true); }
-void BM_MarchDisneyNoSkip(benchmark::State& state) { marchDisney(state, false); }
+void BM_MarchDisney(benchmark::State& state) { marchDisney(state, true, false); }
+void BM_MarchDisneyNoSkip(benchmark::State& state) { marchDisney(state, false, false); }
+// With the sun's single scattering corrected (Note [Forward scattering]): a fifth channel and a
+// second transmittance per sample, against BM_MarchDisney.
+void BM_MarchDisneySun(benchmark::State& state) { marchDisney(state, true, true); }
 BENCHMARK(BM_MarchDisney)->Args({128, 128})->Args({1920, 1080})->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_MarchDisneyNoSkip)->Args({128, 128})->Args({1920, 1080})->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_MarchDisneySun)->Args({128, 128})->Args({1920, 1080})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// The per-frame sweep of the sun's optical depth over the Disney cloud's box (sunScattering()),
+// against BM_MemoryBandwidth: box_GBps counts 8 bytes a box voxel (its extinction read, its
+// optical depth written), the least a pass over the box moves.
+void BM_SunSweepDisney(benchmark::State& state) {
+    const cloud::Medium* m = disneyCloud();
+    if (!m) {
+        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
+        return;
+    }
+    const cloud::TransferField f = disneyField(*m);
+    for (auto _ : state) benchmark::DoNotOptimize(cloud::sunScattering(f, cloud::builtInSun()).opticalDepth.data());
+    state.counters["box_voxels_per_s"] = benchmark::Counter(double(m->voxelCount()), benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["box_GBps"] = benchmark::Counter(8e-9 * double(m->voxelCount()), benchmark::Counter::kIsIterationInvariantRate);
+}
+BENCHMARK(BM_SunSweepDisney)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_VdbIntervalsDisney(benchmark::State& state) {
     const cloud::Medium* m = disneyCloud();
@@ -222,6 +261,63 @@ void BM_VdbIntervalsDisney(benchmark::State& state) {
     state.counters["pixels_per_s"] = benchmark::Counter(double(cam.width) * cam.height, benchmark::Counter::kIsIterationInvariantRate);
 }
 BENCHMARK(BM_VdbIntervalsDisney)->Args({128, 128})->Args({1920, 1080})->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// Forward scattering (docs/cloud.md): the Disney cloud at 1/16 (density scale 0.05, albedo
+// 0.9, order 3) under the built-in sky and its sun, the camera on the line through the centre
+// towards the sun (sun behind the cloud, beside it, in front); the sum of a 16 × 16 image,
+// the similarity relation alone and with the sun's single scattering corrected, against
+// referenceRadianceHG() with the same sky and a delta sun (green channel).
+void forwardScatteringStudy() {
+    const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb");
+    if (!file) {
+        std::printf("\n(forward scattering skipped: ../shared/data/volumes/wdas_cloud not present)\n");
+        return;
+    }
+    std::printf("\nForward scattering, Disney cloud 1/16, density scale 0.05, albedo 0.9, order 3, 16 x 16 pixels\n\n");
+    std::printf("| g | sun | similarity alone | corrected | reference +- |\n|---|---|---|---|---|\n");
+    const cloud::DeltaSun sun = cloud::builtInSun();
+    const sh::RadianceSH sky = cloud::builtInSky(1, false);
+    for (const double g : {0.0, 0.5, 0.85}) {
+        cloud::Medium m = cloud::loadMedium(*file);
+        m.densityScale = 0.05;
+        m.albedo = 0.9;
+        m.g = g;
+        cloud::TransferOptions o;
+        o.order = 3;
+        cloud::TransferReport rep;
+        const cloud::TransferField f = cloud::precomputeTransfer(m, o, rep);
+        std::vector<float> J;
+        cloud::relight(f, cloud::builtInSky(3), J);
+        const cloud::SunScattering ss = cloud::sunScattering(f, sun);
+        const glm::dvec3 c = m.centre(), side = glm::normalize(glm::cross(sun.direction, glm::dvec3(0, 0, 1)));
+        const double R = 0.5 * glm::length(m.voxelSize * glm::dvec3(m.dims));
+        const char* names[] = {"behind", "beside", "in front"};
+        int which = 0;
+        for (const glm::dvec3& toEye : {-sun.direction, side, sun.direction}) {
+            cloud::Camera cam;
+            cam.width = cam.height = 16;
+            cam.target = c;
+            cam.eye = c + toEye * (R / std::tan(0.5 * cam.fovDegrees * std::numbers::pi / 180.0));
+            const std::vector<float> plain = cloud::renderCloud(f.medium, J, nullptr, cam), corrected = cloud::renderCloud(f.medium, J, nullptr, cam, {}, &ss);
+            const ViewFrame view = lookAt(cam.eye, cam.target, "forward scattering study"); // renderCloud's frame
+            const double tanHalf = std::tan(0.5 * cam.fovDegrees * std::numbers::pi / 180.0);
+            double a = 0.0, b = 0.0, want = 0.0, var = 0.0;
+            for (int row = 0; row < cam.height; ++row)
+                for (int col = 0; col < cam.width; ++col) {
+                    const double sx = (2.0 * (col + 0.5) / cam.width - 1.0) * tanHalf, sy = (1.0 - 2.0 * (row + 0.5) / cam.height) * tanHalf;
+                    const cloud::ScatterEstimate e =
+                        cloud::referenceRadianceHG(m, cam.eye, glm::normalize(view.forward + sx * view.right + sy * view.up), sky, sun, 200, 11 + std::uint64_t(row * 16 + col));
+                    want += e.mean.y;
+                    var += e.standardError.y * e.standardError.y;
+                    const std::size_t px = (std::size_t(row) * 16 + std::size_t(col)) * 3 + 1;
+                    a += double(plain[px]);
+                    b += double(corrected[px]);
+                }
+            std::printf("| %.2f | %s | %+.1f%% | %+.1f%% | %.1f%% |\n", g, names[which++], 100 * (a / want - 1), 100 * (b / want - 1), 100 * std::sqrt(var) / want);
+            std::fflush(stdout);
+        }
+    }
+}
 
 // The accuracy tables: J at points of a medium, PRT against the delta-tracking reference
 // under sky + sun given at order 8 (the "true" lighting; PRT sees its truncation).
@@ -293,6 +389,7 @@ void study() {
         std::printf("\n(reference noise %.1f%% mean relative standard error)\n", 100 * meanNoise);
         std::fflush(stdout);
     }
+    forwardScatteringStudy();
 }
 
 } // namespace

@@ -82,13 +82,11 @@ Sweep makeSweep(const glm::dvec3& w, double h) {
 // One voxel's gather over C channels. The layer buffers it reads (prev) and writes (cur) are
 // distinct arrays, which __restrict tells the compiler, so the channel loop vectorises
 // without the run-time overlap checks it otherwise adds per voxel.
-inline void gatherStep(int C, float a0, const float* bq, const float* cq, const float* __restrict sxv, const float* __restrict s0,
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void gatherStep(int C, float a0, const float* bq, const float* cq, const float* __restrict sxv, const float* __restrict s0,
                        const float* __restrict s1, const float* __restrict s2, const float* __restrict s3, const float* __restrict g0,
-                       const float* __restrict g1, const float* __restrict g2, const float* __restrict g3, float* __restrict srcOut,
-                       float* __restrict out) {
+                       const float* __restrict g1, const float* __restrict g2, const float* __restrict g3, float* __restrict out) {
     const float b0 = bq[0], b1 = bq[1], b2 = bq[2], b3 = bq[3], c0 = cq[0], c1 = cq[1], c2 = cq[2], c3 = cq[3];
     for (int k = 0; k < C; ++k) {
-        srcOut[k] = sxv[k];
         out[k] = a0 * sxv[k] + b0 * s0[k] + b1 * s1[k] + b2 * s2[k] + b3 * s3[k] + c0 * g0[k] + c1 * g1[k] + c2 * g2[k] + c3 * g3[k];
     }
 }
@@ -138,131 +136,202 @@ RowSpans rowSpans(const Medium& m, const std::vector<float>& sigma) {
 // before. Voxels outside a row's span keep stale values, which no needed voxel reads (tested
 // bit for bit against computing every voxel).
 
-// Runs one sweep with C channels (C = 0: transmittance, 1 value per voxel; C = kOpticalDepth:
-// the optical depth, 1 value per voxel, τ(x) = τ(u) + the step's; C > 0: the gather of
-// `source`, C values per voxel, voxel-major, dense). Calls visit(denseIndex, values) once
-// per voxel of a needed row, from parallel rows of one layer at a time (distinct voxels). The layer buffers
-// carry a border of outside values (σ = 0, Tr = 1, G = 0), so the inner loops need no bounds
-// tests and vectorise over the channels.
+// Runs a group of sweeps that share their major axis and sign, so that they visit the layers in
+// the same order and every cell of a layer is the same voxel for all of them (Note [Sweep
+// groups]), with C channels (C = 0: transmittance, 1 value per voxel; C = kOpticalDepth: the
+// optical depth, 1 value per voxel, τ(x) = τ(u) + the step's; C > 0: the gather of `source`, C
+// values per voxel, voxel-major, dense). Calls visit(denseIndex, outs) once per voxel that one
+// of them computes, from parallel rows of one layer at a time (distinct voxels); outs[j] is
+// sweep j's values there, or null where sweep j does not need the voxel (Note [Rows
+// downstream]; every voxel with extinction is needed by every sweep). The layer buffers carry
+// a border of outside values (σ = 0, Tr = 1, G = 0), so the inner loops need no bounds tests
+// and vectorise over the channels.
 //
-// Empty space upstream of the cloud costs one test per row: a row with no density
-// whose upstream rows (in the previous layer) hold only outside values (Tr = 1, G = 0, σ = 0)
-// holds only outside values too, and is not computed. atBoundary[] flags such rows (padded
-// row index; the border rows are always flagged), per layer buffer.
+// Empty space upstream of the cloud costs one test per row: a row with no density whose
+// upstream rows (in the previous layer) hold only outside values (Tr = 1, G = 0, σ = 0) holds
+// only outside values too, and is not computed. atBoundary[] flags such rows (padded row
+// index; the border rows are always flagged), per sweep and layer buffer.
 constexpr int kOpticalDepth = -1;
+constexpr std::size_t kMaxGroup = std::size_t(kMaxSweepGroup); // sweeps per group: the layer buffers grow with it
 
+// Note [Sweep groups]
+// A sweep reads per voxel its extinction and source (C floats, in the dense order: a cache
+// line per voxel, the sweep walking the box along a row that is strided in memory) and the
+// visit adds C floats into the voxel's transfer (another line). Sweeps along directions of
+// the same major axis and sign walk the voxels in the same order, so a group of them reads
+// each voxel's extinction and source once, keeps one copy of the layer's extinction and source
+// for all, and hands all its directions' values to one visit, which adds them while the
+// voxel's line is in cache. Each sweep keeps its own layer of values and its own spans.
 template <class Visit>
-void runSweep(const Medium& m, const std::vector<float>& sigma, const RowSpans& spans, const Sweep& s, int C, const std::vector<float>* source,
-              Visit&& visit) {
+void runSweeps(const Medium& m, const std::vector<float>& sigma, const RowSpans& spans, const std::vector<Sweep>& group, int C,
+               const std::vector<float>* source, Visit&& visit) {
+    const std::size_t G = group.size();
+    if (G == 0 || G > kMaxGroup) throw InternalError("runSweeps: expected 1 to 8 sweeps in a group");
+    const Sweep& s0 = group[0];
     const glm::ivec3 d = m.dims;
-    const int nb = d[s.b], nc = d[s.c], layers = d[s.major];
-    std::vector<Span> need(std::size_t(layers) * std::size_t(nc)); // [li · nc + ic], sweep order
-    for (int li = layers - 1; li >= 0; --li) {
-        const int layer = s.sign > 0 ? layers - 1 - li : li;
-        const Span* active = spans.active[s.major].data() + std::size_t(layer) * std::size_t(nc);
-        Span* here = need.data() + std::size_t(li) * std::size_t(nc);
-        const Span* next = li + 1 < layers ? need.data() + std::size_t(li + 1) * std::size_t(nc) : nullptr;
-        for (int ic = 0; ic < nc; ++ic) {
-            Span n = active[ic];
-            if (next)
-                for (int r = ic - s.oc - 1; r <= ic - s.oc; ++r)
-                    if (r >= 0 && r < nc && !next[r].empty()) n.add(next[r].lo + s.ob, next[r].hi + s.ob + 1);
-            if (!n.empty()) n = {std::max(n.lo, 0), std::min(n.hi, nb - 1)};
-            here[ic] = n;
-        }
-    }
+    const int nb = d[s0.b], nc = d[s0.c], layers = d[s0.major];
     const int width = C <= 0 ? 1 : C;
     const std::size_t pitch = std::size_t(nb) + 2, cells = pitch * (std::size_t(nc) + 2);
     const float boundary = C == 0 ? 1.0f : 0.0f;
-    std::vector<float> prev(cells * std::size_t(width), boundary), cur(prev);
-    std::vector<float> prevSigma(cells, 0.0f), curSigma(cells, 0.0f);
-    std::vector<float> prevSrc(C > 0 ? prev.size() : 0, 0.0f), curSrc(prevSrc.size(), 0.0f);
-    std::vector<char> prevAtBoundary(std::size_t(nc) + 2, 1), curAtBoundary(prevAtBoundary);
-    // Neighbour offsets (in padded cells) and bilinear weights, the same for every voxel.
-    std::ptrdiff_t off4[4];
-    float w4[4];
-    for (int q = 0; q < 4; ++q) {
-        off4[q] = std::ptrdiff_t(s.oc + (q >> 1)) * std::ptrdiff_t(pitch) + (s.ob + (q & 1));
-        w4[q] = ((q & 1) ? s.tb : 1.0f - s.tb) * ((q >> 1) ? s.tc : 1.0f - s.tc);
+    struct State {
+        std::vector<Span> need; // [li · nc + ic], sweep order
+        std::vector<float> prev, cur;
+        std::vector<char> prevAtBoundary, curAtBoundary;
+        std::ptrdiff_t off4[4];
+        float w4[4];
+    };
+    std::vector<State> st(G);
+    for (std::size_t j = 0; j < G; ++j) {
+        const Sweep& s = group[j];
+        if (s.major != s0.major || s.sign != s0.sign) throw InternalError("runSweeps: sweeps of a group must share their major axis and sign");
+        State& t = st[j];
+        t.need.assign(std::size_t(layers) * std::size_t(nc), Span{});
+        for (int li = layers - 1; li >= 0; --li) {
+            const int layer = s.sign > 0 ? layers - 1 - li : li;
+            const Span* active = spans.active[s.major].data() + std::size_t(layer) * std::size_t(nc);
+            Span* here = t.need.data() + std::size_t(li) * std::size_t(nc);
+            const Span* next = li + 1 < layers ? t.need.data() + std::size_t(li + 1) * std::size_t(nc) : nullptr;
+            for (int ic = 0; ic < nc; ++ic) {
+                Span n = active[ic];
+                if (next)
+                    for (int r = ic - s.oc - 1; r <= ic - s.oc; ++r)
+                        if (r >= 0 && r < nc && !next[r].empty()) n.add(next[r].lo + s.ob, next[r].hi + s.ob + 1);
+                if (!n.empty()) n = {std::max(n.lo, 0), std::min(n.hi, nb - 1)};
+                here[ic] = n;
+            }
+        }
+        t.prev.assign(cells * std::size_t(width), boundary);
+        t.cur = t.prev;
+        t.prevAtBoundary.assign(std::size_t(nc) + 2, 1);
+        t.curAtBoundary = t.prevAtBoundary;
+        // Neighbour offsets (in padded cells) and bilinear weights, the same for every voxel.
+        for (int q = 0; q < 4; ++q) {
+            t.off4[q] = std::ptrdiff_t(s.oc + (q >> 1)) * std::ptrdiff_t(pitch) + (s.ob + (q & 1));
+            t.w4[q] = ((q & 1) ? s.tb : 1.0f - s.tb) * ((q >> 1) ? s.tc : 1.0f - s.tc);
+        }
     }
+    // The layer's extinction and source, shared (zero outside the box); zero[] flags rows
+    // known to hold zeros.
+    std::vector<float> prevSigma(cells, 0.0f), curSigma(cells, 0.0f);
+    std::vector<float> prevSrc(C > 0 ? cells * std::size_t(C) : 0, 0.0f), curSrc(prevSrc.size(), 0.0f);
+    std::vector<char> prevZero(std::size_t(nc) + 2, 1), curZero(prevZero);
     for (int li = 0; li < layers; ++li) {
-        const int layer = s.sign > 0 ? layers - 1 - li : li; // against the light
+        const int layer = s0.sign > 0 ? layers - 1 - li : li; // against the light
         tbb::parallel_for(tbb::blocked_range<int>(0, nc), [&](const tbb::blocked_range<int>& rows) {
             for (int ic = rows.begin(); ic < rows.end(); ++ic) {
-                const Span span = need[std::size_t(li) * std::size_t(nc) + std::size_t(ic)];
-                if (span.empty()) continue;
                 const std::size_t row = std::size_t(ic) + 1;
-                if (prevAtBoundary[std::size_t(std::ptrdiff_t(row) + s.oc)] && prevAtBoundary[std::size_t(std::ptrdiff_t(row) + s.oc + 1)]) {
-                    if (spans.active[s.major][std::size_t(layer) * std::size_t(nc) + std::size_t(ic)].empty()) {
-                        if (!curAtBoundary[row]) {
-                            const std::size_t c0 = row * pitch + 1;
-                            std::fill_n(cur.begin() + std::ptrdiff_t(c0 * std::size_t(width)), std::size_t(nb) * std::size_t(width), boundary);
-                            std::fill_n(curSigma.begin() + std::ptrdiff_t(c0), nb, 0.0f);
-                            if (C > 0) std::fill_n(curSrc.begin() + std::ptrdiff_t(c0 * std::size_t(C)), std::size_t(nb) * std::size_t(C), 0.0f);
-                            curAtBoundary[row] = 1;
+                const bool hasDensity = !spans.active[s0.major][std::size_t(layer) * std::size_t(nc) + std::size_t(ic)].empty();
+                Span computed[kMaxGroup], hull;
+                bool needed = false;
+                for (std::size_t j = 0; j < G; ++j) {
+                    State& t = st[j];
+                    const Sweep& s = group[j];
+                    computed[j] = {};
+                    const Span span = t.need[std::size_t(li) * std::size_t(nc) + std::size_t(ic)];
+                    if (span.empty()) continue;
+                    needed = true;
+                    if (!hasDensity && t.prevAtBoundary[std::size_t(std::ptrdiff_t(row) + s.oc)] &&
+                        t.prevAtBoundary[std::size_t(std::ptrdiff_t(row) + s.oc + 1)]) {
+                        if (!t.curAtBoundary[row]) {
+                            std::fill_n(t.cur.begin() + std::ptrdiff_t((row * pitch + 1) * std::size_t(width)), std::size_t(nb) * std::size_t(width), boundary);
+                            t.curAtBoundary[row] = 1;
                         }
                         continue;
                     }
+                    t.curAtBoundary[row] = 0;
+                    computed[j] = span;
+                    hull.add(span.lo, span.hi);
                 }
-                curAtBoundary[row] = 0;
-                for (int ib = span.lo; ib <= span.hi; ++ib) {
+                if (!needed) continue;
+                if (!hasDensity && !curZero[row]) {
+                    const std::size_t c0 = row * pitch + 1;
+                    std::fill_n(curSigma.begin() + std::ptrdiff_t(c0), nb, 0.0f);
+                    if (C > 0) std::fill_n(curSrc.begin() + std::ptrdiff_t(c0 * std::size_t(C)), std::size_t(nb) * std::size_t(C), 0.0f);
+                }
+                curZero[row] = !hasDensity;
+                for (int ib = hull.lo; ib <= hull.hi; ++ib) {
                     glm::ivec3 p;
-                    p[s.major] = layer;
-                    p[s.b] = ib;
-                    p[s.c] = ic;
+                    p[s0.major] = layer;
+                    p[s0.b] = ib;
+                    p[s0.c] = ic;
                     const std::size_t vi = m.index(p);
-                    const std::size_t cell = (std::size_t(ic) + 1) * pitch + std::size_t(ib) + 1;
+                    const std::size_t cell = row * pitch + std::size_t(ib) + 1;
                     const float sx = sigma[vi];
                     curSigma[cell] = sx;
-                    std::size_t n4[4];
-                    float su = 0.0f;
-                    for (int q = 0; q < 4; ++q) {
-                        n4[q] = std::size_t(std::ptrdiff_t(cell) + off4[q]);
-                        su += w4[q] * prevSigma[n4[q]];
-                    }
-                    const float e = std::exp(-0.5f * (sx + su) * s.step);
-                    float* out = &cur[cell * std::size_t(width)];
-                    if (C <= 0) {
-                        float tu = 0.0f;
-                        for (int q = 0; q < 4; ++q) tu += w4[q] * prev[n4[q]];
-                        out[0] = C == 0 ? e * tu : tu + 0.5f * (sx + su) * s.step;
-                    } else {
-                        // Short characteristics, source linear in optical depth (Note [Sweeps]):
-                        // out = wx Sx + wu S(u) + e G(u), S(u) = Σ w σ S / su.
-                        const float tau = 0.5f * (sx + su) * s.step;
-                        float wu = tau < 0.05f ? tau * (0.5f - tau * (1.0f / 3.0f - tau * 0.125f)) : (1.0f - e) / tau - e;
-                        float wx = (1.0f - e) - wu;
-                        if (su <= 0.0f) wx += wu, wu = 0.0f;       // nothing upstream: the source is Sx's
-                        if (sx <= 0.0f) wu += wx, wx = 0.0f;       // nothing here: S(u)'s
-                        const float a0 = wx;
-                        float bq[4], cq[4];
+                    const float* sxv = C > 0 ? source->data() + vi * std::size_t(C) : nullptr;
+                    if (C > 0) std::copy_n(sxv, C, curSrc.begin() + std::ptrdiff_t(cell * std::size_t(C)));
+                    const float* outs[kMaxGroup];
+                    for (std::size_t j = 0; j < G; ++j) {
+                        outs[j] = nullptr;
+                        if (ib < computed[j].lo || ib > computed[j].hi) continue;
+                        State& t = st[j];
+                        const Sweep& s = group[j];
+                        std::size_t n4[4];
+                        float su = 0.0f;
                         for (int q = 0; q < 4; ++q) {
-                            // Each neighbour's share of su, at most 1: wu / su itself overflows when
-                            // su is denormal, and ∞ · 0 at an empty neighbour is NaN.
-                            bq[q] = su > 0.0f ? wu * (w4[q] * prevSigma[n4[q]] / su) : 0.0f;
-                            cq[q] = e * w4[q];
+                            n4[q] = std::size_t(std::ptrdiff_t(cell) + t.off4[q]);
+                            su += t.w4[q] * prevSigma[n4[q]];
                         }
-                        const float* sxv = source->data() + vi * std::size_t(C);
-                        float* srcOut = &curSrc[cell * std::size_t(C)];
-                        const float* g0 = &prev[n4[0] * std::size_t(C)];
-                        const float* g1 = &prev[n4[1] * std::size_t(C)];
-                        const float* g2 = &prev[n4[2] * std::size_t(C)];
-                        const float* g3 = &prev[n4[3] * std::size_t(C)];
-                        const float* s0 = &prevSrc[n4[0] * std::size_t(C)];
-                        const float* s1 = &prevSrc[n4[1] * std::size_t(C)];
-                        const float* s2 = &prevSrc[n4[2] * std::size_t(C)];
-                        const float* s3 = &prevSrc[n4[3] * std::size_t(C)];
-                        gatherStep(C, a0, bq, cq, sxv, s0, s1, s2, s3, g0, g1, g2, g3, srcOut, out);
+                        const float e = std::exp(-0.5f * (sx + su) * s.step);
+                        float* out = &t.cur[cell * std::size_t(width)];
+                        if (C <= 0) {
+                            float tu = 0.0f;
+                            for (int q = 0; q < 4; ++q) tu += t.w4[q] * t.prev[n4[q]];
+                            out[0] = C == 0 ? e * tu : tu + 0.5f * (sx + su) * s.step;
+                        } else {
+                            // Short characteristics, source linear in optical depth (Note [Sweeps]):
+                            // out = wx Sx + wu S(u) + e G(u), S(u) = Σ w σ S / su.
+                            const float tau = 0.5f * (sx + su) * s.step;
+                            float wu = tau < 0.05f ? tau * (0.5f - tau * (1.0f / 3.0f - tau * 0.125f)) : (1.0f - e) / tau - e;
+                            float wx = (1.0f - e) - wu;
+                            if (su <= 0.0f) wx += wu, wu = 0.0f; // nothing upstream: the source is Sx's
+                            if (sx <= 0.0f) wu += wx, wx = 0.0f; // nothing here: S(u)'s
+                            float bq[4], cq[4];
+                            for (int q = 0; q < 4; ++q) {
+                                // Each neighbour's share of su, at most 1: wu / su itself overflows when
+                                // su is denormal, and ∞ · 0 at an empty neighbour is NaN.
+                                bq[q] = su > 0.0f ? wu * (t.w4[q] * prevSigma[n4[q]] / su) : 0.0f;
+                                cq[q] = e * t.w4[q];
+                            }
+                            const std::size_t w = std::size_t(C);
+                            gatherStep(C, wx, bq, cq, sxv, &prevSrc[n4[0] * w], &prevSrc[n4[1] * w], &prevSrc[n4[2] * w], &prevSrc[n4[3] * w],
+                                       &t.prev[n4[0] * w], &t.prev[n4[1] * w], &t.prev[n4[2] * w], &t.prev[n4[3] * w], out);
+                        }
+                        outs[j] = out;
                     }
-                    visit(vi, out);
+                    visit(vi, outs);
                 }
             }
         });
-        std::swap(prev, cur);
+        for (State& t : st) {
+            std::swap(t.prev, t.cur);
+            std::swap(t.prevAtBoundary, t.curAtBoundary);
+        }
         std::swap(prevSigma, curSigma);
         std::swap(prevSrc, curSrc);
-        std::swap(prevAtBoundary, curAtBoundary);
+        std::swap(prevZero, curZero);
     }
+}
+
+// One sweep: visit(denseIndex, values).
+template <class Visit>
+void runSweep(const Medium& m, const std::vector<float>& sigma, const RowSpans& spans, const Sweep& s, int C, const std::vector<float>* source,
+              Visit&& visit) {
+    runSweeps(m, sigma, spans, std::vector<Sweep>{s}, C, source, [&](std::size_t vi, const float* const* outs) { visit(vi, outs[0]); });
+}
+
+// The directions grouped for runSweeps(): by major axis and sign, in their order, at most
+// `most` a group; each entry the directions' indices.
+std::vector<std::vector<int>> sweepGroups(const std::vector<glm::dvec3>& dirs, double h, std::size_t most) {
+    std::vector<std::vector<int>> bins(6), groups;
+    for (std::size_t i = 0; i < dirs.size(); ++i) {
+        const Sweep s = makeSweep(dirs[i], h);
+        bins[std::size_t(2 * s.major + (s.sign > 0 ? 1 : 0))].push_back(int(i));
+    }
+    for (const std::vector<int>& bin : bins)
+        for (std::size_t at = 0; at < bin.size(); at += most)
+            groups.emplace_back(bin.begin() + std::ptrdiff_t(at), bin.begin() + std::ptrdiff_t(std::min(bin.size(), at + most)));
+    return groups;
 }
 
 double bandZeroSum(const std::vector<float>& t, int n) {
@@ -290,7 +359,12 @@ std::uint64_t transferMemory(const Medium& input, const TransferOptions& o) {
     // around them (bounded by the box).
     const double active = std::min(box, double(m.activeCount()) * s3 * 1.3);
     const double n = double(o.order) * o.order;
-    const double bytes = box * (4.0 * 4.0 + 4.0 * n) + active * (4.0 * 4.0 * n + 8.0);
+    // The sweeps' layers: per cell of the largest face, two of n² floats per direction of a
+    // group and two shared (the source), and the shared extinction.
+    const glm::dvec3 d = glm::dvec3(m.dims) * double(refine) + 2.0;
+    const double face = std::max({d.x * d.y, d.y * d.z, d.z * d.x});
+    const double layers = face * (2.0 * n * (std::clamp(o.sweepGroup, 1, kMaxSweepGroup) + 1) + 2.0) * 4.0;
+    const double bytes = box * (4.0 * 4.0 + 4.0 * n) + active * (4.0 * 4.0 * n + 8.0) + layers;
     return bytes >= 1.8e19 ? std::numeric_limits<std::uint64_t>::max() : std::uint64_t(bytes);
 }
 
@@ -301,6 +375,8 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
     if (o.maxBounces < 0) throw InvalidArgument("cloud transfer: bounces: expected >= 0");
     if (!(o.tolerance >= 0.0)) throw InvalidArgument("cloud transfer: tolerance: expected >= 0");
     if (o.directions < 0) throw InvalidArgument("cloud transfer: directions: expected >= 0");
+    if (o.sweepGroup < 1 || o.sweepGroup > kMaxSweepGroup)
+        throw InvalidArgument("cloud transfer: sweepGroup: expected 1 to " + std::to_string(kMaxSweepGroup) + ", got " + std::to_string(o.sweepGroup));
     if (o.refine < 0 || o.refine > 15 || (o.refine > 0 && o.refine % 2 == 0))
         throw InvalidArgument("cloud transfer: refine: expected 0 (automatic) or an odd factor 1 to 15, got " + std::to_string(o.refine));
     if (o.maxMemory > 0) {
@@ -351,34 +427,35 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
     auto now = [] { return std::chrono::steady_clock::now(); };
     // Direct transfer: t⁰_k += (a/D) Y_k(ω) Tr(x, ω) per direction (equal-weight Fibonacci
     // quadrature, 4π/D each, times the phase 1/4π).
-    // The sweeps visit voxels in an order of their own, so each writes its transmittance to a
-    // slice of its own (trChunk, direction-major: one float per active voxel, a slice that stays
-    // in cache), and every kChunk directions one pass in voxel order adds them up, in the same
-    // order as direction by direction (the same sums, bit for bit).
+    // Each sweep writes its transmittance to a slice of its own (direction-major, one float per
+    // active voxel: a slice stays in cache, where the voxel's n² coefficients, in the sweep's
+    // order, would not), and after each group of sweeps (Note [Sweep groups]) one pass in voxel
+    // order adds them up.
+    const std::vector<glm::dvec3> dirs = sh::fibonacciSphere(D);
+    const std::vector<std::vector<int>> groups = sweepGroups(dirs, m.voxelSize, std::size_t(o.sweepGroup));
     {
         const auto t0 = now();
         const float c = float(m.albedo / D);
-        constexpr int kChunk = 16;
         const std::size_t N = field.active.size();
-        const std::vector<glm::dvec3> dirs = sh::fibonacciSphere(D);
         std::vector<double> yd(static_cast<std::size_t>(n));
-        std::vector<float> y(std::size_t(kChunk) * std::size_t(n));
-        std::vector<float> trChunk(std::size_t(kChunk) * N);
-        for (int first = 0; first < D; first += kChunk) {
-            const int count = std::min(kChunk, D - first);
-            for (int j = 0; j < count; ++j) {
-                const glm::dvec3& w = dirs[std::size_t(first + j)];
+        std::vector<float> y(kMaxGroup * std::size_t(n));
+        std::vector<float> trGroup(kMaxGroup * N);
+        for (const std::vector<int>& group : groups) {
+            std::vector<Sweep> sweeps;
+            for (std::size_t j = 0; j < group.size(); ++j) {
+                const glm::dvec3& w = dirs[std::size_t(group[j])];
                 sh::evalBasis(o.order, w, yd);
-                for (int k = 0; k < n; ++k) y[std::size_t(j) * std::size_t(n) + std::size_t(k)] = c * float(yd[std::size_t(k)]);
-                float* slice = trChunk.data() + std::size_t(j) * N;
-                runSweep(m, sigma, spans, makeSweep(w, m.voxelSize), 0, nullptr, [&](std::size_t vi, const float* tr) {
-                    if (slot[vi] >= 0) slice[slot[vi]] = tr[0];
-                });
+                for (int k = 0; k < n; ++k) y[j * std::size_t(n) + std::size_t(k)] = c * float(yd[std::size_t(k)]);
+                sweeps.push_back(makeSweep(w, m.voxelSize));
             }
+            const std::size_t count = group.size();
+            runSweeps(m, sigma, spans, sweeps, 0, nullptr, [&](std::size_t vi, const float* const* tr) {
+                if (slot[vi] < 0) return;
+                for (std::size_t j = 0; j < count; ++j) trGroup[j * N + std::size_t(slot[vi])] = tr[j][0];
+            });
             tbb::parallel_for(tbb::blocked_range<std::size_t>(0, N, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
                 for (std::size_t a = r.begin(); a < r.end(); ++a)
-                    for (int j = 0; j < count; ++j)
-                        addScaled(n, trChunk[std::size_t(j) * N + a], y.data() + std::size_t(j) * std::size_t(n), work.data() + a * std::size_t(n));
+                    for (std::size_t j = 0; j < count; ++j) addScaled(n, trGroup[j * N + a], y.data() + j * std::size_t(n), work.data() + a * std::size_t(n));
             });
         }
         BounceReport b{0, 1.0, std::numeric_limits<double>::infinity(), std::chrono::duration<double>(now() - t0).count()};
@@ -390,17 +467,22 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
     std::vector<float> last = work;
     double total = bandZeroSum(work, n), previous = total;
     const float cb = float(m.albedo / D);
-    const std::vector<glm::dvec3> bounceDirs = sh::fibonacciSphere(D);
+    std::vector<std::vector<Sweep>> groupSweeps;
+    for (const std::vector<int>& group : groups) {
+        groupSweeps.emplace_back();
+        for (const int i : group) groupSweeps.back().push_back(makeSweep(dirs[std::size_t(i)], m.voxelSize));
+    }
     for (int bounce = 1; bounce <= o.maxBounces; ++bounce) {
         const auto t0 = now();
         std::vector<float> dense(m.voxelCount() * std::size_t(n), 0.0f);
         for (std::size_t a = 0; a < field.active.size(); ++a)
             std::copy_n(last.data() + a * std::size_t(n), n, dense.data() + std::size_t(field.active[a]) * std::size_t(n));
         std::vector<float> next(work.size(), 0.0f);
-        for (const glm::dvec3& w : bounceDirs)
-            runSweep(m, sigma, spans, makeSweep(w, m.voxelSize), n, &dense, [&](std::size_t vi, const float* g) {
+        for (const std::vector<Sweep>& sweeps : groupSweeps)
+            runSweeps(m, sigma, spans, sweeps, n, &dense, [&](std::size_t vi, const float* const* g) {
                 if (slot[vi] < 0) return;
-                addScaled(n, cb, g, next.data() + std::size_t(slot[vi]) * std::size_t(n));
+                float* t = next.data() + std::size_t(slot[vi]) * std::size_t(n);
+                for (std::size_t j = 0; j < sweeps.size(); ++j) addScaled(n, cb, g[j], t);
             });
         const double added = bandZeroSum(next, n);
         for (std::size_t i = 0; i < next.size(); ++i) work[i] += next[i];

@@ -58,11 +58,21 @@ struct TransferOptions {
     /// Refuse (nimbus::InvalidArgument, before allocating) when transferMemory() exceeds this
     /// many bytes; 0 = no limit.
     std::uint64_t maxMemory = 0;
+    /// Directions swept together, 1 to kMaxSweepGroup (Note [Sweep groups] in transfer.cpp):
+    /// sweeps of the same major axis and sign share their reads of each voxel and its visit.
+    /// 1 sweeps one direction at a time, the plain reference the grouped sweep is tested
+    /// against (the same transfer to float rounding). Memory grows by a layer of n² floats per
+    /// direction of a group.
+    int sweepGroup = 8;
 };
+
+inline constexpr int kMaxSweepGroup = 8;
 
 /// The precompute's peak memory [bytes] for a medium and options: per box voxel its extinction,
 /// slot, refined density and one bounce's dense source (n² floats); per active voxel the
-/// transfer so far, the last and the next bounce and the packed field (4 × n² floats). Checked
+/// transfer so far, the last and the next bounce and the packed field (4 × n² floats); the
+/// sweeps' layers (two of n² floats per cell of the largest face, per direction of a group,
+/// and two shared). Checked
 /// against the peak resident size on the Disney cloud (docs/cloud.md, "Memory").
 std::uint64_t transferMemory(const Medium& medium, const TransferOptions& options);
 
