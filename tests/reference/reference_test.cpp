@@ -4,6 +4,7 @@
 #include "scene_builders.h"
 
 #include <nimbus/core/constants.h>
+#include <nimbus/core/error.h>
 #include <nimbus/cubemap/capture.h>
 #include <nimbus/reference/path_tracer.h>
 #include <nimbus/scene/ray_tracer.h>
@@ -134,4 +135,36 @@ TEST(Reference, CornellBoxCaptureAgreesWithReference) {
                         3.0 * ref1.standardError[i][c] + discretisation * (c == 0 ? 1.0 : 0.75) + 0.01 * ref1.mean[0][c])
                 << "one bounce, coefficient " << i << " channel " << c;
     }
+}
+
+// What a thin medium scatters towards the eye (reference::inScattering), against closed forms:
+// under a uniform environment of radiance L the phase integrates to one, so S = L for any g
+// (every path sees L: the estimate is exact); lit by a directional delta light alone,
+// S = E p_HG(ω_l · v) (next-event estimation alone: exact too).
+TEST(Reference, InScatteringClosedForms) {
+    reference::ReferenceOptions o;
+    o.samples = 4096;
+    const glm::dvec3 v = glm::normalize(glm::dvec3(0.3, -0.2, 1.0));
+    scene::Scene sky;
+    sky.environment.type = scene::EnvironmentType::Constant;
+    sky.environment.radiance = {1.0, 0.5, 0.25};
+    const scene::RayTracer skyTracer(sky);
+    scene::Scene sun;
+    scene::Light l;
+    l.type = scene::LightType::Directional;
+    l.name = "sun";
+    l.direction = glm::normalize(glm::dvec3(0.4, -1.0, -0.3));
+    l.irradiance = {3.0, 2.0, 1.0};
+    sun.lights.push_back(l);
+    const scene::RayTracer sunTracer(sun);
+    for (const double g : {-0.3, 0.0, 0.5, 0.85}) {
+        const reference::IrradianceEstimate a = reference::inScattering(skyTracer, {0.1, 0.2, 0.3}, v, g, o);
+        EXPECT_NEAR(a.mean.x, 1.0, 1e-12) << g;
+        EXPECT_NEAR(a.mean.z, 0.25, 1e-12) << g;
+        const reference::IrradianceEstimate b = reference::inScattering(sunTracer, {0.1, 0.2, 0.3}, v, g, o);
+        const double mu = glm::dot(-l.direction, v), d = 1.0 + g * g - 2.0 * g * mu;
+        EXPECT_NEAR(b.mean.x, 3.0 * (1.0 - g * g) / (4.0 * kPi * d * std::sqrt(d)), 1e-12) << g;
+    }
+    EXPECT_THROW(reference::inScattering(skyTracer, {0, 0, 0}, v, 1.0, o), InvalidArgument);
+    EXPECT_THROW(reference::inScattering(skyTracer, {0, 0, 0}, glm::dvec3(0.0), 0.5, o), InvalidArgument);
 }

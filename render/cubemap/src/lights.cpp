@@ -169,8 +169,13 @@ double areaLightVisibility(const scene::RayTracer& tracer, const scene::Light& l
     return any && total > 0.0 ? seen / total : 1.0;
 }
 
-glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& ng,
-                           SplitMix64& rng, int areaSamples, bool includeAreaLights) {
+namespace {
+
+// Every light's light at x by next-event estimation, each direction w towards it weighted by
+// weight(w) (skipped where that is not positive), shadow rays leaving from origin(w).
+template <class Weight, class Origin>
+glm::dvec3 weightedLights(const scene::RayTracer& tracer, const glm::dvec3& x, SplitMix64& rng, int areaSamples, bool includeAreaLights,
+                          Weight&& weight, Origin&& origin) {
     glm::dvec3 e(0.0);
     for (const Light& l : tracer.scene().lights) {
         const int samples = l.isDelta() || (l.type == LightType::Directional && l.angularRadius <= 0.0) ? 1 : std::max(1, areaSamples);
@@ -183,28 +188,28 @@ glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, 
                     const glm::dvec3 d = l.position - x;
                     const double dist = glm::length(d);
                     const glm::dvec3 w = d / dist;
-                    const double c = glm::dot(n, w);
+                    const double c = weight(w);
                     if (c <= 0.0) break;
                     double power = 1.0 / (dist * dist);
                     if (l.type == LightType::Spot) power *= l.spotFalloff(-w);
                     if (power == 0.0) break;
-                    const glm::dvec3 o = tracer.offsetFrom(x, ng, w);
+                    const glm::dvec3 o = origin(w);
                     if (visible(tracer, o, w, glm::length(l.position - o) - kShadowMargin * tracer.epsilon())) contribution += l.intensity * (power * c);
                     break;
                 }
                 case LightType::Directional: {
                     const glm::dvec3 toL = -l.direction;
                     if (l.angularRadius <= 0.0) {
-                        const double c = glm::dot(n, toL);
-                        if (c > 0.0 && visible(tracer, tracer.offsetFrom(x, ng, toL), toL, std::numeric_limits<double>::infinity()))
+                        const double c = weight(toL);
+                        if (c > 0.0 && visible(tracer, origin(toL), toL, std::numeric_limits<double>::infinity()))
                             contribution += l.irradiance * c;
                     } else {
                         const double cosMax = std::cos(l.angularRadius);
                         const glm::dvec3 w = uniformConeDirection(toL, cosMax, rng);
-                        const double c = glm::dot(n, w);
+                        const double c = weight(w);
                         const double pdf = 1.0 / (2.0 * kPi * (1.0 - cosMax));
                         const double L = 1.0 / (kPi * std::sin(l.angularRadius) * std::sin(l.angularRadius));
-                        if (c > 0.0 && visible(tracer, tracer.offsetFrom(x, ng, w), w, std::numeric_limits<double>::infinity()))
+                        if (c > 0.0 && visible(tracer, origin(w), w, std::numeric_limits<double>::infinity()))
                             contribution += l.irradiance * (L * c / pdf);
                     }
                     break;
@@ -216,9 +221,9 @@ glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, 
                     const double dist = std::sqrt(dist2);
                     const double cosMax = std::sqrt(std::max(0.0, 1.0 - l.radius * l.radius / dist2));
                     const glm::dvec3 w = uniformConeDirection(d / dist, cosMax, rng);
-                    const double c = glm::dot(n, w);
+                    const double c = weight(w);
                     if (c <= 0.0) break;
-                    const glm::dvec3 o = tracer.offsetFrom(x, ng, w);
+                    const glm::dvec3 o = origin(w);
                     const glm::dvec3 oc = l.center - o;
                     const double b = glm::dot(oc, w);
                     const double disc = b * b - (glm::dot(oc, oc) - l.radius * l.radius);
@@ -238,9 +243,9 @@ glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, 
                     const glm::dvec3 w = d / dist;
                     double cosL = -glm::dot(nl, w);
                     if (l.twoSided) cosL = std::abs(cosL);
-                    const double c = glm::dot(n, w);
+                    const double c = weight(w);
                     if (cosL <= 0.0 || c <= 0.0) break;
-                    const glm::dvec3 o = tracer.offsetFrom(x, ng, w);
+                    const glm::dvec3 o = origin(w);
                     // The ray leaves from the offset origin along the direction taken from x, so it
                     // meets the light's plane up to ε/cos θ earlier than |y − o|: stop well before.
                     if (visible(tracer, o, w, glm::length(y - o) - kShadowMargin * tracer.epsilon() / std::max(cosL, 1e-3)))
@@ -252,6 +257,23 @@ glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, 
         }
     }
     return e;
+}
+
+} // namespace
+
+glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& ng,
+                           SplitMix64& rng, int areaSamples, bool includeAreaLights) {
+    return weightedLights(
+        tracer, x, rng, areaSamples, includeAreaLights, [&](const glm::dvec3& w) { return glm::dot(n, w); },
+        [&](const glm::dvec3& w) { return tracer.offsetFrom(x, ng, w); });
+}
+
+glm::dvec3 lightInScattering(const scene::RayTracer& tracer, const glm::dvec3& x, const glm::dvec3& view, double g, SplitMix64& rng,
+                             int areaSamples) {
+    const glm::dvec3 v = glm::normalize(view);
+    return weightedLights(
+        tracer, x, rng, areaSamples, true, [&](const glm::dvec3& w) { return henyeyGreenstein(glm::dot(w, v), g); },
+        [&](const glm::dvec3&) { return x; });
 }
 
 } // namespace nimbus::cubemap

@@ -113,6 +113,16 @@ glm::dvec3 standardError(const glm::dvec3& sum, const glm::dvec3& sumSq, double 
     return glm::sqrt(var / n);
 }
 
+// The mean and standard error of a one-value estimate.
+IrradianceEstimate scalarEstimate(const Moments& m, std::uint64_t samples) {
+    IrradianceEstimate est;
+    const double N = double(samples);
+    est.mean = m.sum[0] / N;
+    est.standardError = standardError(m.sum[0], m.sumSq[0], N);
+    est.samples = samples;
+    return est;
+}
+
 } // namespace
 
 RadianceSHEstimate radianceSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order, const ReferenceOptions& o) {
@@ -152,12 +162,24 @@ IrradianceEstimate irradiance(const scene::RayTracer& tracer, const glm::dvec3& 
         const glm::dvec3 w = cosineHemisphereDirection(n, rng);
         out[0] = direct + kPi * pt.Li(tracer.offsetFrom(p, n, w), w, false, rng);
     });
-    IrradianceEstimate est;
-    const double N = double(o.samples);
-    est.mean = m.sum[0] / N;
-    est.standardError = standardError(m.sum[0], m.sumSq[0], N);
-    est.samples = o.samples;
-    return est;
+    return scalarEstimate(m, o.samples);
+}
+
+IrradianceEstimate inScattering(const scene::RayTracer& tracer, const glm::dvec3& p, const glm::dvec3& viewDir, double g,
+                                const ReferenceOptions& o) {
+    if (!(g > -1.0 && g < 1.0)) throw InvalidArgument("reference::inScattering: g: expected -1 < g < 1");
+    const double len = glm::length(viewDir);
+    if (!(len > 0.0) || !std::isfinite(len)) throw InvalidArgument("reference::inScattering: viewDir: expected a finite non-zero direction");
+    const glm::dvec3 v = viewDir / len;
+    const PathTracer pt(tracer, o);
+    const Moments m = runBlocks(1, o, [&](SplitMix64& rng, std::vector<glm::dvec3>& out) {
+        // The lights by next-event estimation, everything else through a direction drawn from
+        // the phase (weight p / pdf = 1), which therefore ignores area lights.
+        const glm::dvec3 direct = cubemap::lightInScattering(tracer, p, v, g, rng, 1);
+        const glm::dvec3 w = henyeyGreensteinDirection(v, g, rng);
+        out[0] = direct + pt.Li(p, w, false, rng);
+    });
+    return scalarEstimate(m, o.samples);
 }
 
 } // namespace nimbus::reference

@@ -147,6 +147,12 @@ double areaLightVisibility(const scene::RayTracer& tracer, const scene::Light& l
 /// Without `includeAreaLights`, sphere and rect lights are skipped.
 glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& normalWS,
                            const glm::dvec3& geometricNormalWS, SplitMix64& rng, int areaSamples, bool includeAreaLights = true);
+/// The light a participating medium at a free-space point scatters towards the eye, per unit
+/// scattering coefficient, from every light of the scene by next-event estimation (as
+/// lightIrradiance(), with the Henyey–Greenstein phase p_HG(ω · v; g) in place of the cosine):
+/// Σ ∫ p_HG L dω over the lights, for a view ray of direction `viewDirWS` (eye → point).
+glm::dvec3 lightInScattering(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& viewDirWS, double g,
+                             SplitMix64& rng, int areaSamples);
 
 
 /// The radiance SH seen at `pointWS`: the capture projected with `table` (order and

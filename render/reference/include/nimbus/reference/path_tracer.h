@@ -60,4 +60,13 @@ struct IrradianceEstimate {
 IrradianceEstimate irradiance(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& normalWS,
                               const ReferenceOptions& options);
 
+/// What a participating medium at a free-space point scatters towards the eye, per unit
+/// scattering coefficient [W·m⁻²·sr⁻¹]: S(x, v) = ∫ p_HG(ω · v; g) L(x, ω) dω for a view ray
+/// of unit direction `viewDirWS` (eye → x) and the Henyey–Greenstein phase of asymmetry g
+/// (−1 < g < 1). The medium is optically thin: it scatters the light reaching x without
+/// changing it (a fog's single scattering). Lights by next-event estimation weighted by the
+/// phase (delta lights included), everything else through directions drawn from the phase.
+IrradianceEstimate inScattering(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& viewDirWS, double g,
+                                const ReferenceOptions& options);
+
 } // namespace nimbus::reference
