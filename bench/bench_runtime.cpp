@@ -11,7 +11,8 @@
 // 128×128 raster over a wall, row by row, as a shader would ask) and random ones (uniform
 // points and normals in the lattice), on one core; and the cost of light layers (runtime
 // lights) against the same field without them, and of finer levels (the page-table lookup and
-// the per-level sort) against the single-level field.
+// the per-level sort) against the single-level field; and fog in-scattering over a froxel grid
+// (BM_FogInScattering) against the batch irradiance and the bandwidth limit.
 // Run: build/bin/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include "machine_limits.h"
 #include "probe_builders.h"
@@ -190,6 +191,51 @@ BENCHMARK(BM_LightLayers)
     ->Args({0, 1, 1, 0})->Args({1, 1, 1, 0})
     ->Args({0, 1, 0, 1})->Args({1, 1, 0, 1})->Args({3, 1, 0, 1})
     ->Unit(benchmark::kMicrosecond);
+
+// Fog (ProbeVolume::inScatteringBatch): a froxel grid of 160 × 90 × 64 (921,600 froxels, the
+// common 1920×1080 / 12 px tiles, 64 slices exponentially from 0.5 to 14 m) seen from inside
+// the field, each froxel's centre and its view ray's direction, g = 0.85; against the batch
+// irradiance of the same field in the same run (BM_Batch) and the bandwidth limit of
+// streaming its six inputs and three outputs (bw_limit, froxels/s). Args: order, lights (0:
+// none; 1: the lamp, spot and sun of test::addRuntimeLights, Layer::Total).
+void BM_FogInScattering(benchmark::State& state) {
+    static const runtime::ProbeVolume withLights = [] {
+        lattice::ProbeField f = test::syntheticField(3, {40, 12, 40}, 3, {0.02, 0.03, 0.0});
+        test::addRuntimeLights(f, 3);
+        return runtime::ProbeVolume(std::move(f));
+    }();
+    const runtime::ProbeVolume& v = state.range(1) != 0 ? withLights : volume(int(state.range(0)));
+    const glm::vec3 lo(v.field().layout.origin);
+    const glm::vec3 ext = float(v.field().layout.spacing) * glm::vec3(v.field().layout.dims - 1);
+    const glm::vec3 eye = lo + glm::vec3(0.5f * ext.x, 0.4f * ext.y, 0.5f);
+    const int tx = 160, ty = 90, tz = 64;
+    const std::size_t n = std::size_t(tx) * ty * tz;
+    Batch b;
+    for (auto& a : b.in) a.resize(n);
+    for (auto& a : b.out) a.resize(n);
+    const float tanHalf = std::tan(0.5f * 60.0f * float(std::numbers::pi) / 180.0f), aspect = 16.0f / 9.0f;
+    std::size_t i = 0;
+    for (int z = 0; z < tz; ++z) {
+        const float depth = 0.5f * std::pow(28.0f, (float(z) + 0.5f) / float(tz)); // 0.5 … 14 m
+        for (int y = 0; y < ty; ++y)
+            for (int x = 0; x < tx; ++x, ++i) {
+                const glm::vec3 d = glm::normalize(glm::vec3((2.0f * (float(x) + 0.5f) / float(tx) - 1.0f) * tanHalf * aspect,
+                                                             (1.0f - 2.0f * (float(y) + 0.5f) / float(ty)) * tanHalf, 1.0f));
+                const glm::vec3 p = eye + depth * d;
+                for (int a = 0; a < 3; ++a) {
+                    b.in[a][i] = p[a];
+                    b.in[3 + a][i] = d[a];
+                }
+            }
+    }
+    for (auto _ : state) {
+        v.inScatteringBatch(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], 0.85f, b.out[0], b.out[1], b.out[2]);
+        benchmark::DoNotOptimize(b.out[0].data());
+    }
+    state.SetItemsProcessed(state.iterations() * std::int64_t(n));
+    state.counters["bw_limit"] = bench::bandwidth() / kBytesPerSample;
+}
+BENCHMARK(BM_FogInScattering)->ArgNames({"order", "lights"})->Args({2, 0})->Args({3, 0})->Args({3, 1})->Unit(benchmark::kMillisecond);
 
 // Finer levels: the order-3 field with `levels` finer levels refined over a slab that the
 // coherent rasters cross (x < 4 m and |z − the raster's plane| < 1 m: about half of the

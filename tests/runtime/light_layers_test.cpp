@@ -31,43 +31,6 @@ using namespace nimbus;
 
 namespace {
 
-// A 6 m floor slab with a table (a 1.6 m square top, 1 m up) and three runtime lights: a
-// point lamp above the table, a spot aimed at the floor beside it and a low sun. `albedo` 0
-// makes every surface black, so the only light anywhere is the lights' direct light.
-scene::Scene tableScene(double albedo, bool runtime) {
-    scene::Scene s;
-    s.materials.push_back(test::material("grey", glm::dvec3(albedo)));
-    s.meshes.push_back(test::boxMesh({-1, -0.1, -1}, {5, 0, 5}, false, 0));
-    s.meshes.push_back(test::boxMesh({1.2, 1.0, 1.2}, {2.8, 1.2, 2.8}, false, 0));
-    scene::Light lamp;
-    lamp.type = scene::LightType::Point;
-    lamp.name = "lamp";
-    lamp.position = {2.0, 2.6, 2.0};
-    lamp.intensity = {20.0, 16.0, 12.0};
-    scene::Light spot;
-    spot.type = scene::LightType::Spot;
-    spot.name = "spot";
-    spot.position = {3.6, 2.8, 0.6};
-    spot.direction = glm::normalize(glm::dvec3(0.2, -1.0, 0.3));
-    spot.intensity = {30.0, 30.0, 30.0};
-    spot.innerAngle = 20.0 * kDegrees;
-    spot.outerAngle = 35.0 * kDegrees;
-    scene::Light sun;
-    sun.type = scene::LightType::Directional;
-    sun.name = "sun";
-    sun.direction = glm::normalize(glm::dvec3(0.5, -1.0, 0.25));
-    sun.irradiance = {3.0, 3.0, 2.5};
-    for (scene::Light* l : {&lamp, &spot, &sun}) {
-        l->runtime = runtime;
-        s.lights.push_back(*l);
-    }
-    scene::Bounds box;
-    box.extend({0.0, 0.05, 0.0});
-    box.extend({4.0, 3.0, 4.0});
-    s.probeVolumes.push_back(box);
-    return s;
-}
-
 bake::BakeOptions layerOptions(int bounces, double spacing = 0.25) {
     bake::BakeOptions o = test::bakeOptions(spacing, 8, bounces);
     o.gradients = bake::GradientKind::None;
@@ -117,8 +80,8 @@ TEST(LightLayers, RuntimeLightsAreExactWhereTheProbesSeeThem) {
     // its cone's edge. Any modelling error (a wrong falloff, a missing cosine, the SH) is
     // orders of magnitude larger.
     constexpr double kFloatTolerance = 3e-5;
-    const test::TracedScene traced(tableScene(0.0, true));
-    const test::TracedScene baked(tableScene(0.0, false));
+    const test::TracedScene traced(test::tableScene(0.0, true));
+    const test::TracedScene baked(test::tableScene(0.0, false));
     const lattice::ProbeField f = test::bakeField(traced.tracer, layerOptions(0));
     const lattice::ProbeField g = test::bakeField(baked.tracer, layerOptions(0));
     ASSERT_EQ(f.runtimeLights.size(), 3u);
@@ -176,8 +139,8 @@ TEST(LightLayers, RuntimeLightsAreExactWhereTheProbesSeeThem) {
 // an order out of range is refused.
 TEST(LightLayers, FoldedRuntimeLightsAreTheBakedOnes) {
     constexpr double kFoldTolerance = 1e-4;
-    const test::TracedScene traced(tableScene(0.0, true));
-    const test::TracedScene baked(tableScene(0.0, false));
+    const test::TracedScene traced(test::tableScene(0.0, true));
+    const test::TracedScene baked(test::tableScene(0.0, false));
     const lattice::ProbeField f = test::bakeField(traced.tracer, layerOptions(0));
     const lattice::ProbeField g = test::bakeField(baked.tracer, layerOptions(0));
     const lattice::ProbeField folded = bake::lightsInSH(traced.tracer, f, 7);
@@ -222,8 +185,8 @@ TEST(LightLayers, FoldedRuntimeLightsAreTheBakedOnes) {
 // noise (1024 paths, under 2%) inside it. The layered Total must also be no worse than the
 // same lights baked into the SH (plus the reference noise).
 TEST(LightLayers, EachLayerMatchesTheReferencesComponent) {
-    const test::TracedScene traced(tableScene(0.6, true));
-    const test::TracedScene baked(tableScene(0.6, false));
+    const test::TracedScene traced(test::tableScene(0.6, true));
+    const test::TracedScene baked(test::tableScene(0.6, false));
     const lattice::ProbeField f = test::bakeField(traced.tracer, layerOptions(6));
     const lattice::ProbeField g = test::bakeField(baked.tracer, layerOptions(6));
     reference::ReferenceOptions ro;
@@ -277,7 +240,7 @@ TEST(LightLayers, EachLayerMatchesTheReferencesComponent) {
 // mixed by leak weights the runtime computes in float (a cubed Chebyshev ratio, normalised
 // over eight corners) — tens of float ulps; measured 1.3e-6 at worst.
 TEST(LightLayers, RuntimeAgreesWithTheBakesSampler) {
-    const test::TracedScene traced(tableScene(0.6, true));
+    const test::TracedScene traced(test::tableScene(0.6, true));
     bake::BakeOptions o = layerOptions(2);
     o.gradients = bake::GradientKind::Lattice;
     o.measuredGradients = false; // on every probe: the samplers' agreement is the subject
@@ -416,7 +379,7 @@ TEST(LightLayers, ShadowEdgeDistancesPutTheEdgeWhereItIs) {
 }
 
 TEST(LightLayers, DeterministicAndRoundTripped) {
-    const test::TracedScene traced(tableScene(0.6, true));
+    const test::TracedScene traced(test::tableScene(0.6, true));
     const bake::BakeOptions o = layerOptions(1);
     std::vector<std::uint8_t> one, two;
     {
@@ -442,7 +405,7 @@ TEST(LightLayers, DeterministicAndRoundTripped) {
 // Extremes: a query exactly at a point light, a sun from below the horizon, and positions
 // beyond float range or not a number (the runtime clamps them to the lattice): finite.
 TEST(LightLayers, ExtremeQueriesStayFinite) {
-    scene::Scene s = tableScene(0.5, true);
+    scene::Scene s = test::tableScene(0.5, true);
     s.lights[2].direction = glm::normalize(glm::dvec3(0.1, 1.0, 0.0)); // shining upwards, from below the floor
     const test::TracedScene traced(std::move(s));
     const lattice::ProbeField f = test::bakeField(traced.tracer, layerOptions(1));
@@ -469,7 +432,7 @@ namespace {
 // The table scene's slab and table with two area lights instead: a 1 × 0.6 m ceiling panel
 // above the table (emitting down) and a 15 cm sphere lamp off to one side.
 scene::Scene panelScene(double albedo, bool runtime) {
-    scene::Scene s = tableScene(albedo, false);
+    scene::Scene s = test::tableScene(albedo, false);
     s.lights.clear();
     scene::Light panel;
     panel.type = scene::LightType::Rect;

@@ -113,6 +113,25 @@ int main(int argc, char** argv) {
         CHECK(e[0] == r[i] && e[1] == g[i] && e[2] == b[i], "point %u: single %g, batch %g", (unsigned)i, (double)e[0], (double)r[i]);
         CHECK(memcmp(e, m, sizeof e) == 0, "point %u: path %g, memory %g", (unsigned)i, (double)e[0], (double)m[0]);
     }
+    /* Fog: the same points with the normals as view directions where they are not zero; the
+     * path and the memory load agree bit for bit; a g out of range and a zero view direction
+     * are refused with the reason. */
+    {
+        float fr[N], fg[N], fb[N], mr[N], mg[N], mb[N];
+        for (i = 0; i < N; ++i)
+            if (nx[i] == 0.0f && ny[i] == 0.0f && nz[i] == 0.0f) ny[i] = -1.0f;
+        CHECK(nimbus_volume_in_scattering_batch(fromPath, N, px, py, pz, nx, ny, nz, 0.8f, &o, fr, fg, fb) == 0, "%s", nimbus_last_error());
+        CHECK(nimbus_volume_in_scattering_batch(fromMemory, N, px, py, pz, nx, ny, nz, 0.8f, NULL, mr, mg, mb) == 0, "%s", nimbus_last_error());
+        for (i = 0; i < N; ++i) {
+            CHECK(isfinite(fr[i]) && isfinite(fg[i]) && isfinite(fb[i]), "fog point %u", (unsigned)i);
+            CHECK(fr[i] == mr[i] && fg[i] == mg[i] && fb[i] == mb[i], "fog point %u: path %g, memory %g", (unsigned)i, (double)fr[i], (double)mr[i]);
+        }
+        CHECK(nimbus_volume_in_scattering_batch(fromPath, N, px, py, pz, nx, ny, nz, 1.0f, &o, fr, fg, fb) != 0, "g = 1 is refused");
+        CHECK(strstr(nimbus_last_error(), "g: expected -1 < g < 1") != NULL, "%s", nimbus_last_error());
+        nx[2] = ny[2] = nz[2] = 0.0f;
+        CHECK(nimbus_volume_in_scattering_batch(fromPath, N, px, py, pz, nx, ny, nz, 0.5f, &o, fr, fg, fb) != 0, "a zero view direction is refused");
+        CHECK(strstr(nimbus_last_error(), "view direction 2") != NULL, "%s", nimbus_last_error());
+    }
     {
         const float p[3] = {0.5f, 0.5f, 0.5f}, n[3] = {0.0f, 1.0f, 0.0f};
         const size_t need = 3u * (size_t)(nimbus_volume_order(fromPath) * nimbus_volume_order(fromPath));

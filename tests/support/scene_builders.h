@@ -1,7 +1,10 @@
 // Small scenes built in code for the analytic tests.
 #pragma once
 
+#include <nimbus/core/constants.h>
 #include <nimbus/scene/scene.h>
+
+#include <glm/geometric.hpp>
 
 #include <glm/vec3.hpp>
 
@@ -41,6 +44,43 @@ inline scene::Scene furnace(double rho, double le) {
     scene::Scene s;
     s.materials.push_back(material("wall", glm::dvec3(rho), glm::dvec3(le)));
     s.meshes.push_back(boxMesh(glm::dvec3(-1), glm::dvec3(1), true, 0));
+    return s;
+}
+
+// A 6 m floor slab with a table (a 1.6 m square top, 1 m up) and three runtime lights: a
+// point lamp above the table, a spot aimed at the floor beside it and a low sun. `albedo` 0
+// makes every surface black, so the only light anywhere is the lights' direct light.
+inline scene::Scene tableScene(double albedo, bool runtime) {
+    scene::Scene s;
+    s.materials.push_back(material("grey", glm::dvec3(albedo)));
+    s.meshes.push_back(boxMesh({-1, -0.1, -1}, {5, 0, 5}, false, 0));
+    s.meshes.push_back(boxMesh({1.2, 1.0, 1.2}, {2.8, 1.2, 2.8}, false, 0));
+    scene::Light lamp;
+    lamp.type = scene::LightType::Point;
+    lamp.name = "lamp";
+    lamp.position = {2.0, 2.6, 2.0};
+    lamp.intensity = {20.0, 16.0, 12.0};
+    scene::Light spot;
+    spot.type = scene::LightType::Spot;
+    spot.name = "spot";
+    spot.position = {3.6, 2.8, 0.6};
+    spot.direction = glm::normalize(glm::dvec3(0.2, -1.0, 0.3));
+    spot.intensity = {30.0, 30.0, 30.0};
+    spot.innerAngle = 20.0 * kDegrees;
+    spot.outerAngle = 35.0 * kDegrees;
+    scene::Light sun;
+    sun.type = scene::LightType::Directional;
+    sun.name = "sun";
+    sun.direction = glm::normalize(glm::dvec3(0.5, -1.0, 0.25));
+    sun.irradiance = {3.0, 3.0, 2.5};
+    for (scene::Light* l : {&lamp, &spot, &sun}) {
+        l->runtime = runtime;
+        s.lights.push_back(*l);
+    }
+    scene::Bounds box;
+    box.extend({0.0, 0.05, 0.0});
+    box.extend({4.0, 3.0, 4.0});
+    s.probeVolumes.push_back(box);
     return s;
 }
 

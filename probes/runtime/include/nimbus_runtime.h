@@ -67,6 +67,14 @@ int nimbus_volume_irradiance(const nimbus_volume* volume, const float position[3
 int nimbus_volume_irradiance_batch(const nimbus_volume* volume, size_t count, const float* px, const float* py, const float* pz,
                                    const float* nx, const float* ny, const float* nz, const nimbus_sample_options* options,
                                    float* r, float* g, float* b);
+/* Fog lit by the probes: what a medium of Henyey-Greenstein asymmetry `g` (-1 < g < 1) at
+ * each of `count` points scatters towards the eye, per unit scattering coefficient
+ * [W m^-2 sr^-1], for view rays of directions (vx, vy, vz) (eye -> point, not zero), into
+ * r, g_out, b (ProbeVolume::inScatteringBatch). Non-zero for a NULL argument or a bad g or
+ * direction (nimbus_last_error()). */
+int nimbus_volume_in_scattering_batch(const nimbus_volume* volume, size_t count, const float* px, const float* py, const float* pz,
+                                      const float* vx, const float* vy, const float* vz, float g, const nimbus_sample_options* options,
+                                      float* r, float* g_out, float* b);
 /* The interpolated radiance SH at a point: order² RGB triples into `sh` (room for `floats`,
  * at least 3·order²). Returns non-zero when it is too small. */
 int nimbus_volume_radiance_sh(const nimbus_volume* volume, const float position[3], const float normal[3],

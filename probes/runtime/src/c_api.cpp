@@ -9,6 +9,7 @@
 #include <nimbus/core/error.h>
 #include <nimbus/runtime/probe_volume.h>
 
+#include <cmath>
 #include <cstdint>
 #include <exception>
 #include <new>
@@ -137,6 +138,32 @@ int nimbus_volume_irradiance_batch(const nimbus_volume* volume, size_t count, co
         using Out = std::span<float>;
         volume->volume.irradianceBatch(In(px, count), In(py, count), In(pz, count), In(nx, count), In(ny, count), In(nz, count),
                                        Out(r, count), Out(g, count), Out(b, count), optionsOf(options));
+        return 0;
+    });
+}
+
+int nimbus_volume_in_scattering_batch(const nimbus_volume* volume, size_t count, const float* px, const float* py, const float* pz,
+                                      const float* vx, const float* vy, const float* vz, float g, const nimbus_sample_options* options,
+                                      float* r, float* g_out, float* b) {
+    if (!volume || (count > 0 && (!px || !py || !pz || !vx || !vy || !vz || !r || !g_out || !b)))
+        return nullArgument("nimbus_volume_in_scattering_batch");
+    // Checked here, so that a build without exceptions returns the error instead of stopping.
+    if (!(g > -1.0f && g < 1.0f)) {
+        setError("nimbus_volume_in_scattering_batch: g: expected -1 < g < 1");
+        return 1;
+    }
+    for (size_t i = 0; i < count; ++i) {
+        const float len2 = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
+        if (!(len2 > 0.0f) || !std::isfinite(len2)) {
+            setError(("nimbus_volume_in_scattering_batch: view direction " + std::to_string(i) + ": expected a finite non-zero direction").c_str());
+            return 1;
+        }
+    }
+    return guarded(1, [&] {
+        using In = std::span<const float>;
+        using Out = std::span<float>;
+        volume->volume.inScatteringBatch(In(px, count), In(py, count), In(pz, count), In(vx, count), In(vy, count), In(vz, count), g,
+                                         Out(r, count), Out(g_out, count), Out(b, count), optionsOf(options));
         return 0;
     });
 }

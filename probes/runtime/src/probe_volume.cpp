@@ -1,5 +1,6 @@
 #include <nimbus/runtime/probe_volume.h>
 
+#include <nimbus/core/constants.h>
 #include <nimbus/core/cpu_dispatch.h>
 #include <nimbus/core/error.h>
 #include <nimbus/lattice/leak_weights.h>
@@ -371,6 +372,76 @@ void ProbeVolume::radianceSH(const glm::vec3& pos, const glm::vec3& normal, cons
         for (int k = 0; k < n; ++k) out[std::size_t(k)] = (1.0f - cs.fade) * out[std::size_t(k)] + cs.fade * mFallback[std::size_t(k)];
 }
 
+namespace {
+
+// The SH basis at a unit direction, order² floats: the hard-coded polynomials up to
+// kMaxFastOrder, the recurrence in double beyond.
+void basisAt(int order, const glm::vec3& dir, float* y) {
+    const int n = order * order;
+    if (order <= sh::kMaxFastOrder) {
+        sh::evalBasisFast(order, dir, std::span<float>(y, std::size_t(n)));
+        return;
+    }
+    double yd[kMaxRuntimeCoefficients];
+    sh::evalBasis(order, glm::dvec3(dir), std::span<double>(yd, std::size_t(n)));
+    for (int k = 0; k < n; ++k) y[k] = float(yd[k]);
+}
+
+// The Henyey–Greenstein phase function [1/sr] at the cosine μ between the light's travel and
+// the scattered direction.
+inline float henyeyGreensteinPhase(float mu, float g) {
+    const float d = std::max(1.0f + g * g - 2.0f * g * mu, 1e-12f);
+    return (1.0f - g * g) / (4.0f * float(kPi) * d * std::sqrt(d));
+}
+
+} // namespace
+
+glm::vec3 ProbeVolume::inScattering(const glm::vec3& pos, const glm::vec3& view, float g, const SampleOptions& o) const {
+    if (!(g > -1.0f && g < 1.0f)) NIMBUS_THROW(InvalidArgument("ProbeVolume::inScattering: g: expected -1 < g < 1"));
+    const float len = glm::length(view);
+    if (!(len > 0.0f) || !std::isfinite(len)) NIMBUS_THROW(InvalidArgument("ProbeVolume::inScattering: viewDir: expected a finite non-zero direction"));
+    const glm::vec3 v = view / len;
+    const lattice::ProbeField& f = mField;
+    const int n = f.coefficientCount();
+    glm::vec3 sh[kMaxRuntimeCoefficients];
+    SampleOptions baked = o;
+    baked.layer = Layer::Baked;
+    radianceSH(pos, glm::vec3(0.0f), baked, std::span<glm::vec3>(sh, std::size_t(n)));
+    float y[kMaxRuntimeCoefficients];
+    basisAt(f.order, v, y);
+    // Funk–Hecke: the phase's zonal harmonics are g^l, so band l of the radiance scales by g^l.
+    glm::vec3 s(0.0f);
+    float gl = 1.0f;
+    for (int l = 0, k = 0; l < f.order; ++l, gl *= g)
+        for (int m = -l; m <= l; ++m, ++k) s += (gl * y[k]) * sh[k];
+    if (o.layer == Layer::Total && !f.runtimeLights.empty()) {
+        const Corners cs = corners(pos, glm::vec3(0.0f), o);
+        glm::vec3 lights(0.0f);
+        for (std::size_t l = 0; l < f.runtimeLights.size(); ++l) {
+            const lattice::Incident in = lattice::incidentLight(f.runtimeLights[l], pos);
+            lights += visibilityAt(cs, l) * henyeyGreensteinPhase(glm::dot(in.towards, v), g) * in.irradiance;
+        }
+        s += (1.0f - cs.fade) * lights;
+    }
+    return s;
+}
+
+void ProbeVolume::inScatteringBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
+                                    std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut,
+                                    std::span<float> b, const SampleOptions& o) const {
+    const std::size_t count = px.size();
+    if (py.size() != count || pz.size() != count || vx.size() != count || vy.size() != count || vz.size() != count)
+        NIMBUS_THROW(InvalidArgument("ProbeVolume::inScatteringBatch: inputs: expected arrays of the same length"));
+    if (r.size() < count || gOut.size() < count || b.size() < count)
+        NIMBUS_THROW(InvalidArgument("ProbeVolume::inScatteringBatch: outputs: expected room for " + std::to_string(count) + " values"));
+    for (std::size_t i = 0; i < count; ++i) {
+        const glm::vec3 s = inScattering({px[i], py[i], pz[i]}, {vx[i], vy[i], vz[i]}, g, o);
+        r[i] = s.x;
+        gOut[i] = s.y;
+        b[i] = s.z;
+    }
+}
+
 void ProbeVolume::lightVisibility(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o, std::span<float> out) const {
     const std::size_t lights = mField.runtimeLights.size();
     if (out.size() < lights)
@@ -411,14 +482,7 @@ glm::vec3 ProbeVolume::irradianceScalar(const glm::vec3& pos, const glm::vec3& n
     radianceSH(pos, normal, baked, std::span<glm::vec3>(sh, std::size_t(n)));
     float y[kMaxRuntimeCoefficients];
     const float len = glm::length(normal);
-    const glm::vec3 dir = len > 0.0f ? normal / len : glm::vec3(0, 1, 0);
-    if (mField.order <= sh::kMaxFastOrder) {
-        sh::evalBasisFast(mField.order, dir, std::span<float>(y, std::size_t(n)));
-    } else {
-        double yd[kMaxRuntimeCoefficients];
-        sh::evalBasis(mField.order, glm::dvec3(dir), std::span<double>(yd, std::size_t(n)));
-        for (int k = 0; k < n; ++k) y[k] = float(yd[k]);
-    }
+    basisAt(mField.order, len > 0.0f ? normal / len : glm::vec3(0, 1, 0), y);
     glm::vec3 e(0.0f);
     for (int k = 0; k < n; ++k) e += mIrradianceScale[std::size_t(k)] * y[k] * sh[k];
     if (o.layer == Layer::Total && !mField.runtimeLights.empty()) e += runtimeDirect(pos, normal, o);

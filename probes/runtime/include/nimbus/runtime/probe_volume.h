@@ -7,6 +7,7 @@
 //   * irradiance(positionWS, normalWS) → RGB [W/m²];
 //   * radianceSH(positionWS, normalWS, options, out) → the interpolated radiance SH (for PRT
 //     objects, glossy shading; the normal only steers the leak-aware weights);
+//   * inScattering(positionWS, viewDirWS, g) → what a fog there scatters towards the eye;
 //   * batch forms over structure-of-arrays inputs.
 // A field with runtime lights (nimbus/lattice/runtime_light.h) adds each one's direct light
 // exactly at the query point, times its visibility interpolated with the SH's weights
@@ -116,6 +117,25 @@ public:
     /// reference the batch kernel is tested and benchmarked against; agrees with it to float
     /// rounding.
     glm::vec3 irradianceScalar(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options = {}) const;
+
+    /// Fog lit by the probes: what a participating medium of Henyey–Greenstein asymmetry `g`
+    /// (−1 < g < 1) at a point scatters towards the eye, per unit scattering coefficient
+    /// [W·m⁻²·sr⁻¹], for a view ray of direction `viewDirWS` (eye → point; need not be unit
+    /// length, not zero):
+    ///     S(x, v) = ∫ p_HG(ω · v) L(x, ω) dω = Σ_l g^l Σ_m L_lm(x) Y_lm(v) + Σ_i vis_i E_i p_HG(ω_i · v)
+    /// — the probes' baked radiance SH convolved with the phase (Funk–Hecke: the phase's zonal
+    /// harmonics are g^l, so band l is scaled by g^l), and with Layer::Total each runtime light
+    /// exactly, its irradiance E_i towards ω_i times its interpolated visibility (an area light as
+    /// a delta at its vector irradiance's direction). The leak-aware weights use no normal: a
+    /// point of a medium has none. A froxel's in-scattered radiance is σ_s · S; the engine
+    /// integrates it along the view with the medium's transmittance (docs/runtime.md, "Fog").
+    /// Throws InvalidArgument for g outside (−1, 1) or a zero or non-finite view direction.
+    glm::vec3 inScattering(const glm::vec3& positionWS, const glm::vec3& viewDirWS, float g, const SampleOptions& options = {}) const;
+    /// inScattering() over structure-of-arrays positions and view directions (a froxel grid);
+    /// outputs r, g, b arrays at least as long as the inputs. The same values as one at a time.
+    void inScatteringBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
+                           std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut,
+                           std::span<float> b, const SampleOptions& options = {}) const;
 
     /// Each runtime light's visibility at a point, in [0, 1] (runtimeLights() order, into `out`,
     /// at least that long), interpolated with the weights the SH uses; with Outside::Fade,
