@@ -271,9 +271,10 @@ void runRender(const RenderArgs& a) {
         const auto t0 = std::chrono::steady_clock::now();
         cloud::relight(f, lit, radiance);
         const auto t1 = std::chrono::steady_clock::now();
-        // The sun's optical depths, swept again as it orbits (Note [Forward scattering]).
+        // The sun's optical depths, swept again as it orbits (Note [Forward scattering]); an
+        // isotropic medium needs no correction.
         std::optional<cloud::SunScattering> sun;
-        if (light.sun) sun = cloud::sunScattering(f, {orbit * light.sun->direction, light.sun->irradiance});
+        if (light.sun && f.g != 0.0) sun = cloud::sunScattering(f, {orbit * light.sun->direction, light.sun->irradiance});
         const auto t2 = std::chrono::steady_clock::now();
         image::Image img(w, h);
         img.rgb = cloud::renderCloud(f.medium, radiance, a.background ? &lit : nullptr, cam, {}, sun ? &*sun : nullptr);

@@ -451,7 +451,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
             const std::size_t count = group.size();
             runSweeps(m, sigma, spans, sweeps, 0, nullptr, [&](std::size_t vi, const float* const* tr) {
                 if (slot[vi] < 0) return;
-                for (std::size_t j = 0; j < count; ++j) trGroup[j * N + std::size_t(slot[vi])] = tr[j][0];
+                for (std::size_t j = 0; j < count; ++j) trGroup[j * N + std::size_t(slot[vi])] = tr[j] ? tr[j][0] : 0.0f; // never null
             });
             tbb::parallel_for(tbb::blocked_range<std::size_t>(0, N, 4096), [&](const tbb::blocked_range<std::size_t>& r) {
                 for (std::size_t a = r.begin(); a < r.end(); ++a)
@@ -482,7 +482,8 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
             runSweeps(m, sigma, spans, sweeps, n, &dense, [&](std::size_t vi, const float* const* g) {
                 if (slot[vi] < 0) return;
                 float* t = next.data() + std::size_t(slot[vi]) * std::size_t(n);
-                for (std::size_t j = 0; j < sweeps.size(); ++j) addScaled(n, cb, g[j], t);
+                for (std::size_t j = 0; j < sweeps.size(); ++j)
+                    if (g[j]) addScaled(n, cb, g[j], t); // every sweep needs a voxel with density: never null
             });
         const double added = bandZeroSum(next, n);
         for (std::size_t i = 0; i < next.size(); ++i) work[i] += next[i];
