@@ -809,3 +809,30 @@ TEST(CloudRender, FindsTheSunOfAnEnvironment) {
     EXPECT_FALSE(cloud::findSun({w, h, sky(0.2).first}).has_value()); // uniform
     EXPECT_FALSE(cloud::findSun({w, h, sky(5.0).first}).has_value()); // a faint disc
 }
+
+// The sun's correction at the extremes: optical depths from 1e-6 to 1e4 per voxel (with voxels of
+// denormal extinction beside empty ones), albedo 0 and 0.999, g from −0.9 to 0.99, the sun at
+// the pole and along an axis: every optical depth and every pixel finite and ≥ 0.
+TEST(CloudRender, SunCorrectionIsStableAtTheExtremes) {
+    for (const double tauPerVoxel : {1e-6, 1.0, 1e4})
+        for (const double albedo : {0.0, 0.999})
+            for (const double g : {-0.9, 0.99}) {
+                cloud::Medium m = cloud::homogeneousSphere(9, 1.0, 1.0, albedo);
+                m.densityScale = tauPerVoxel / m.voxelSize;
+                m.g = g;
+                m.density[m.index({4, 4, 1})] = 1e-40f; // denormal, beside the sphere's edge
+                cloud::TransferOptions o;
+                o.order = 2;
+                o.maxBounces = 4;
+                cloud::TransferReport rep;
+                const cloud::TransferField f = cloud::precomputeTransfer(m, o, rep);
+                std::vector<float> J;
+                cloud::relight(f, cloud::builtInSky(2), J);
+                for (const glm::dvec3& toSun : {glm::dvec3(0, 1, 0), glm::dvec3(1, 0, 0)}) {
+                    const cloud::SunScattering ss = cloud::sunScattering(f, {toSun, glm::dvec3(1e3)});
+                    for (float t : ss.opticalDepth) ASSERT_TRUE(std::isfinite(t) && t >= 0.0f);
+                    const std::vector<float> img = cloud::renderCloud(f.medium, J, nullptr, cloud::defaultCamera(f.medium, 12, 12), {}, &ss);
+                    for (float v : img) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f) << tauPerVoxel << " " << albedo << " " << g;
+                }
+            }
+}
