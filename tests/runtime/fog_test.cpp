@@ -30,12 +30,9 @@
 
 using namespace nimbus;
 
-namespace {
+using test::randomDirection;
 
-glm::vec3 randomDirection(SplitMix64& rng) {
-    const double z = 1.0 - 2.0 * rng.uniform(), phi = 2.0 * kPi * rng.uniform();
-    return glm::vec3(float(std::sqrt(1.0 - z * z) * std::cos(phi)), float(std::sqrt(1.0 - z * z) * std::sin(phi)), float(z));
-}
+namespace {
 
 // A point inside the synthetic fields' lattice (origin (−1, 0.5, 2), spacing 0.4).
 glm::vec3 insidePoint(SplitMix64& rng, const glm::ivec3& dims) {
@@ -151,8 +148,10 @@ TEST(Fog, AgainstThePathTracerInALitRoom) {
     }
 }
 
-// The batch and the C API give what one point at a time does, bit for bit; bad input is a
-// named error, and the C API returns it instead of stopping.
+// The batch (the kernel) gives what one point at a time does to float rounding
+// (Runtime.FogBatchMatchesTheScalarPath checks every option; kRounding as there), and the C API
+// what the batch does, bit for bit; bad input is a named error, and the C API returns it
+// instead of stopping.
 TEST(Fog, BatchAndCApiAgreeAndRefuseBadInput) {
     const lattice::ProbeField f = test::syntheticField(3, {5, 4, 4}, 9);
     const runtime::ProbeVolume v(f);
@@ -163,13 +162,16 @@ TEST(Fog, BatchAndCApiAgreeAndRefuseBadInput) {
         const glm::vec3 p = insidePoint(rng, {5, 4, 4}), d = randomDirection(rng) * 3.0f; // not unit
         px[i] = p.x, py[i] = p.y, pz[i] = p.z, vx[i] = d.x, vy[i] = d.y, vz[i] = d.z;
     }
+    constexpr double kRounding = 1e-4;
     v.inScatteringBatch(px, py, pz, vx, vy, vz, 0.7f, r, g, b);
     for (std::size_t i = 0; i < count; ++i) {
         const glm::vec3 s = v.inScattering({px[i], py[i], pz[i]}, {vx[i], vy[i], vz[i]}, 0.7f);
-        EXPECT_EQ(r[i], s.x);
-        EXPECT_EQ(g[i], s.y);
-        EXPECT_EQ(b[i], s.z);
+        const double tol = kRounding * std::max(1.0, double(glm::length(s)));
+        EXPECT_NEAR(r[i], s.x, tol);
+        EXPECT_NEAR(g[i], s.y, tol);
+        EXPECT_NEAR(b[i], s.z, tol);
     }
+    EXPECT_THROW(v.inScatteringBatch(px, py, pz, vx, vy, vz, 1.5f, r, g, b), InvalidArgument);
     EXPECT_THROW(v.inScattering({0, 1, 2}, {0, 0, 1}, 1.0f), InvalidArgument);
     EXPECT_THROW(v.inScattering({0, 1, 2}, {0, 0, 0}, 0.5f), InvalidArgument);
     const std::vector<std::uint8_t> bytes = lattice::serializeProbeFile(f);

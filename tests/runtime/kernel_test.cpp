@@ -99,6 +99,55 @@ TEST(Runtime, BatchKernelMatchesTheScalarPathOnSyntheticFields) {
         }
 }
 
+// Fog on the batch kernel (inScatteringBatch: the phase's zonal harmonics in place of the
+// cosine's, no normal term, the runtime lights weighted by the phase) against the scalar
+// inScattering, at every order, with every option, delta and area runtime lights, points inside
+// and outside the lattice, and g from −0.5 to 0.85; to kRounding as above (the lights' terms are
+// O(1e3) there, so the bound is relative to |S|).
+TEST(Runtime, FogBatchMatchesTheScalarPath) {
+    constexpr double kRounding = 1e-4;
+    for (int order = 1; order <= 8; ++order)
+        for (int lights = 0; lights < 3; ++lights) {
+            lattice::ProbeField f = syntheticField(order, {7, 5, 6}, std::uint64_t(order) + 50);
+            if (lights == 1) test::addRuntimeLights(f, 5);
+            if (lights == 2) test::addAreaRuntimeLights(f);
+            runtime::ProbeVolume v(std::move(f));
+            v.setFallback(std::vector<glm::vec3>(std::size_t(order * order), glm::vec3(0.3f, 0.2f, 0.1f)));
+            SplitMix64 rng(std::uint64_t(300 + order * 3 + lights));
+            const glm::vec3 lo = glm::vec3(v.field().layout.origin) - 0.5f;
+            const glm::vec3 ext = 0.4f * glm::vec3(6, 4, 5) + 1.0f;
+            const std::size_t n = 101;
+            std::vector<float> in[6], out[3];
+            for (auto& a : in) a.resize(n);
+            for (auto& a : out) a.resize(n);
+            for (std::size_t i = 0; i < n; ++i) {
+                const glm::vec3 p = lo + ext * glm::vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+                glm::vec3 d = randomDirection(rng) * float(0.5 + rng.uniform());
+                if (i % 13 == 0) d = glm::vec3(0.0f, 0.0f, i % 2 ? 1.0f : -1.0f); // polar
+                for (int a = 0; a < 3; ++a) {
+                    in[a][i] = p[a];
+                    in[3 + a][i] = d[a];
+                }
+            }
+            for (const float g : {-0.5f, 0.3f, 0.85f})
+                for (bool gradients : {false, true})
+                    for (bool leak : {false, true})
+                        for (runtime::Outside outside : {runtime::Outside::Clamp, runtime::Outside::Fade}) {
+                            const runtime::SampleOptions o{gradients, leak, outside, 0.3f};
+                            v.inScatteringBatch(in[0], in[1], in[2], in[3], in[4], in[5], g, out[0], out[1], out[2], o);
+                            for (std::size_t i = 0; i < n; ++i) {
+                                const glm::vec3 ref = v.inScattering({in[0][i], in[1][i], in[2][i]}, {in[3][i], in[4][i], in[5][i]}, g, o);
+                                for (int c = 0; c < 3; ++c) {
+                                    ASSERT_TRUE(std::isfinite(out[c][i]));
+                                    ASSERT_NEAR(double(out[c][i]), double(ref[c]), kRounding * std::max(1.0, double(glm::length(ref))))
+                                        << "order " << order << " lights " << lights << " g " << g << " gradients " << gradients << " leak "
+                                        << leak << " fade " << (outside == runtime::Outside::Fade) << " point " << i;
+                                }
+                            }
+                        }
+        }
+}
+
 // A point's result must not depend on the other points of its SIMD block (which decide how
 // many passes the block takes): the same point among coherent and among random neighbours.
 TEST(Runtime, BatchResultDoesNotDependOnTheNeighbours) {

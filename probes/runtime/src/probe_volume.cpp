@@ -429,17 +429,18 @@ glm::vec3 ProbeVolume::inScattering(const glm::vec3& pos, const glm::vec3& view,
 void ProbeVolume::inScatteringBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
                                     std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut,
                                     std::span<float> b, const SampleOptions& o) const {
-    const std::size_t count = px.size();
-    if (py.size() != count || pz.size() != count || vx.size() != count || vy.size() != count || vz.size() != count)
-        NIMBUS_THROW(InvalidArgument("ProbeVolume::inScatteringBatch: inputs: expected arrays of the same length"));
-    if (r.size() < count || gOut.size() < count || b.size() < count)
-        NIMBUS_THROW(InvalidArgument("ProbeVolume::inScatteringBatch: outputs: expected room for " + std::to_string(count) + " values"));
-    for (std::size_t i = 0; i < count; ++i) {
-        const glm::vec3 s = inScattering({px[i], py[i], pz[i]}, {vx[i], vy[i], vz[i]}, g, o);
-        r[i] = s.x;
-        gOut[i] = s.y;
-        b[i] = s.z;
+    if (!(g > -1.0f && g < 1.0f)) NIMBUS_THROW(InvalidArgument("ProbeVolume::inScatteringBatch: g: expected -1 < g < 1"));
+    for (std::size_t i = 0; i < std::min({vx.size(), vy.size(), vz.size()}); ++i) {
+        const float len = glm::length(glm::vec3(vx[i], vy[i], vz[i]));
+        if (!(len > 0.0f) || !std::isfinite(len))
+            NIMBUS_THROW(InvalidArgument("ProbeVolume::inScatteringBatch: view direction " + std::to_string(i) + ": expected a finite non-zero direction"));
     }
+    // The phase's zonal harmonics, g^l per coefficient (the batch kernel's band scale).
+    float scale[kMaxRuntimeCoefficients];
+    float gl = 1.0f;
+    for (int l = 0, k = 0; l < mField.order; ++l, gl *= g)
+        for (int m = -l; m <= l; ++m, ++k) scale[k] = gl;
+    batch(px, py, pz, vx, vy, vz, r, gOut, b, o, false, scale, g);
 }
 
 void ProbeVolume::lightVisibility(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o, std::span<float> out) const {
@@ -656,15 +657,29 @@ struct KernelInput {
     bool edges = false;
     float edgeRamp = 1.0f;
     bool general = false; // the general path alone (ProbeVolume::irradianceBatchGeneral)
+    // Fog (ProbeVolume::inScatteringBatch): the "normals" are view directions, `scale` the
+    // phase's zonal harmonics g^l, no normal term in the leak-aware weights, and the runtime
+    // lights weighted by the phase instead of the cosine.
+    bool fog = false;
+    float fogG = 0.0f;
 };
 
 // Each runtime light's direct irradiance at the block's points times its visibility (one
 // value per lane), added to er/eg/eb: lattice::incidentLight and directIrradiance in lanes.
-[[gnu::always_inline]] inline void addRuntimeLight(const lattice::RuntimeLight& L, const V& vis, const V p[3], const V nrm[3], V& er, V& eg,
-                                                   V& eb) {
+// With `fog`, nrm are the view directions and the light is weighted by the phase
+// p_HG(ω_l · v; g) instead of the cosine (ProbeVolume::inScattering).
+[[gnu::always_inline]] inline void addRuntimeLight(const lattice::RuntimeLight& L, const V& vis, const V p[3], const V nrm[3], bool fog, float g,
+                                                   V& er, V& eg, V& eb) {
     if (lattice::isAreaLight(L.type)) { // the closed forms, lane by lane
         for (int l = 0; l < kLanes; ++l) {
-            const glm::vec3 e = vis[l] * lattice::directIrradiance(L, {p[0][l], p[1][l], p[2][l]}, {nrm[0][l], nrm[1][l], nrm[2][l]});
+            const glm::vec3 at(p[0][l], p[1][l], p[2][l]), n(nrm[0][l], nrm[1][l], nrm[2][l]);
+            glm::vec3 e;
+            if (fog) {
+                const lattice::Incident in = lattice::incidentLight(L, at);
+                e = vis[l] * henyeyGreensteinPhase(glm::dot(in.towards, n), g) * in.irradiance;
+            } else {
+                e = vis[l] * lattice::directIrradiance(L, at, n);
+            }
             er[l] += e.x;
             eg[l] += e.y;
             eb[l] += e.z;
@@ -699,7 +714,15 @@ struct KernelInput {
         }
     }
     V cosv = nrm[0] * tx + nrm[1] * ty + nrm[2] * tz;
-    cosv = cosv > 0.0f ? cosv : V{};
+    if (fog) { // henyeyGreensteinPhase in lanes
+        V d = 1.0f + g * g - 2.0f * g * cosv;
+        d = d > 1e-12f ? d : (V{} + 1e-12f);
+        V root;
+        for (int l = 0; l < kLanes; ++l) root[l] = std::sqrt(d[l]);
+        cosv = (1.0f - g * g) / (4.0f * float(kPi) * d * root);
+    } else {
+        cosv = cosv > 0.0f ? cosv : V{};
+    }
     const V f = vis * scale * cosv;
     er += f * L.intensity.x;
     eg += f * L.intensity.y;
@@ -809,7 +832,12 @@ template <int N, bool Leak, bool Lights, bool Gradients>
         V y[N > 0 ? N : kMaxRuntimeCoefficients];
         if constexpr (N == 0) std::fill(std::begin(y), std::end(y), V{});
         if constexpr (N == 4 || N == 9) { // Â_l Y_k(n), the constants premultiplied
-            convolvedBasis<N>(dx, dy, dz, y);
+            if (in.fog) { // the phase's zonal harmonics instead
+                sh::basisPolynomials(order, dx, dy, dz, y);
+                for (int k = 0; k < n; ++k) y[k] *= in.scale[k];
+            } else {
+                convolvedBasis<N>(dx, dy, dz, y);
+            }
         } else if (order <= sh::kMaxFastOrder) {
             sh::basisPolynomials(order, dx, dy, dz, y);
         } else {
@@ -978,7 +1006,7 @@ template <int N, bool Leak, bool Lights, bool Gradients>
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #endif
             LeakNormals leakN{};
-            if (leak) leakNormals(v + 3, leakN);
+            if (leak && !in.fog) leakNormals(v + 3, leakN); // fog: no normal term
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
 #endif
@@ -1099,7 +1127,7 @@ template <int N, bool Leak, bool Lights, bool Gradients>
                         for (int c = 0; c < 8; ++c) vis += lw[c] * cache.vis[c][l];
                         vis *= invLSum;
                     }
-                    addRuntimeLight(in.lights[l], vis, p, unitNormal, er, eg, eb);
+                    addRuntimeLight(in.lights[l], vis, p, unitNormal, in.fog, in.fogG, er, eg, eb);
                 }
                 dirR = inCell ? er : dirR;
                 dirG = inCell ? eg : dirG;
@@ -1246,16 +1274,19 @@ void ProbeVolume::irradianceBatchGeneral(std::span<const float> px, std::span<co
 
 void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> nx,
                         std::span<const float> ny, std::span<const float> nz, std::span<float> r, std::span<float> g, std::span<float> b,
-                        const SampleOptions& o, bool general) const {
+                        const SampleOptions& o, bool general, const float* fogScale, float fogG) const {
     const std::size_t count = px.size();
     if (py.size() != count || pz.size() != count || nx.size() != count || ny.size() != count || nz.size() != count ||
         r.size() < count || g.size() < count || b.size() < count)
-        NIMBUS_THROW(InvalidArgument(std::string(general ? "ProbeVolume::irradianceBatchGeneral" : "ProbeVolume::irradianceBatch") +
+        NIMBUS_THROW(InvalidArgument(std::string(fogScale ? "ProbeVolume::inScatteringBatch"
+                                                 : general ? "ProbeVolume::irradianceBatchGeneral"
+                                                           : "ProbeVolume::irradianceBatch") +
                                      ": arrays: expected equal sizes (" + std::to_string(count) + ")"));
     if (count == 0) return;
 #if !NIMBUS_VECTOR_KERNEL
     for (std::size_t i = 0; i < count; ++i) {
-        const glm::vec3 e = irradianceScalar({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, o);
+        const glm::vec3 e = fogScale ? inScattering({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, fogG, o)
+                                     : irradianceScalar({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, o);
         r[i] = e.r, g[i] = e.g, b[i] = e.b;
     }
 #else
@@ -1264,8 +1295,11 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
     const bool layers = o.layer == Layer::Total && !mField.runtimeLights.empty();
     auto input = [&](std::size_t k) {
         const lattice::ProbeField& f = mField.level(k);
-        KernelInput in{&f, nullptr, mIrradianceScale.data(), zeros.data(), mBrickNeighbours[k].data(), mFallback.data(), o, o.gradients && f.hasGradients,
-                       o.leakAware && f.hasDistances, layers ? f.runtimeLights.data() : nullptr, layers ? int(f.runtimeLights.size()) : 0};
+        KernelInput in{&f, nullptr, fogScale ? fogScale : mIrradianceScale.data(), zeros.data(), mBrickNeighbours[k].data(), mFallback.data(), o,
+                       o.gradients && f.hasGradients, o.leakAware && f.hasDistances, layers ? f.runtimeLights.data() : nullptr,
+                       layers ? int(f.runtimeLights.size()) : 0};
+        in.fog = fogScale != nullptr;
+        in.fogG = fogG;
         if (in.gradients) in.shAtLattice = mShAtLattice.data();
         in.edges = f.hasEdgeDistances;
         in.edgeRamp = lattice::kShadowEdgeRamp * float(mField.finestSpacing());

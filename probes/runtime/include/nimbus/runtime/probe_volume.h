@@ -132,7 +132,9 @@ public:
     /// Throws InvalidArgument for g outside (−1, 1) or a zero or non-finite view direction.
     glm::vec3 inScattering(const glm::vec3& positionWS, const glm::vec3& viewDirWS, float g, const SampleOptions& options = {}) const;
     /// inScattering() over structure-of-arrays positions and view directions (a froxel grid);
-    /// outputs r, g, b arrays at least as long as the inputs. The same values as one at a time.
+    /// outputs r, g, b arrays at least as long as the inputs. Runs the batch kernel (Note
+    /// [Batch kernel]) with the phase's zonal harmonics in place of the cosine's: the same
+    /// values as one at a time to float rounding.
     void inScatteringBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
                            std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut,
                            std::span<float> b, const SampleOptions& options = {}) const;
@@ -162,7 +164,7 @@ public:
 private:
     void batch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> nx,
                std::span<const float> ny, std::span<const float> nz, std::span<float> r, std::span<float> g, std::span<float> b,
-               const SampleOptions& options, bool general) const;
+               const SampleOptions& options, bool general, const float* fogScale = nullptr, float fogG = 0.0f) const;
     struct Corners; // the usable corners around a point and their weights (probe_volume.cpp)
     Corners corners(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options) const;
     /// Runtime light `light`'s visibility interpolated with the corners' weights.
