@@ -387,6 +387,14 @@ void basisAt(int order, const glm::vec3& dir, float* y) {
     for (int k = 0; k < n; ++k) y[k] = float(yd[k]);
 }
 
+// The Henyey–Greenstein phase's zonal harmonics per coefficient (Funk–Hecke: band l scales by
+// g^l), order² floats: what fog convolves the radiance SH with.
+void phaseBands(int order, float g, float* scale) {
+    float gl = 1.0f;
+    for (int l = 0, k = 0; l < order; ++l, gl *= g)
+        for (int m = -l; m <= l; ++m, ++k) scale[k] = gl;
+}
+
 // The Henyey–Greenstein phase function [1/sr] at the cosine μ between the light's travel and
 // the scattered direction.
 inline float henyeyGreensteinPhase(float mu, float g) {
@@ -409,11 +417,10 @@ glm::vec3 ProbeVolume::inScattering(const glm::vec3& pos, const glm::vec3& view,
     radianceSH(pos, glm::vec3(0.0f), baked, std::span<glm::vec3>(sh, std::size_t(n)));
     float y[kMaxRuntimeCoefficients];
     basisAt(f.order, v, y);
-    // Funk–Hecke: the phase's zonal harmonics are g^l, so band l of the radiance scales by g^l.
+    float scale[kMaxRuntimeCoefficients];
+    phaseBands(f.order, g, scale);
     glm::vec3 s(0.0f);
-    float gl = 1.0f;
-    for (int l = 0, k = 0; l < f.order; ++l, gl *= g)
-        for (int m = -l; m <= l; ++m, ++k) s += (gl * y[k]) * sh[k];
+    for (int k = 0; k < n; ++k) s += (scale[k] * y[k]) * sh[k];
     if (o.layer == Layer::Total && !f.runtimeLights.empty()) {
         const Corners cs = corners(pos, glm::vec3(0.0f), o);
         glm::vec3 lights(0.0f);
@@ -435,11 +442,8 @@ void ProbeVolume::inScatteringBatch(std::span<const float> px, std::span<const f
         if (!(len > 0.0f) || !std::isfinite(len))
             NIMBUS_THROW(InvalidArgument("ProbeVolume::inScatteringBatch: view direction " + std::to_string(i) + ": expected a finite non-zero direction"));
     }
-    // The phase's zonal harmonics, g^l per coefficient (the batch kernel's band scale).
-    float scale[kMaxRuntimeCoefficients];
-    float gl = 1.0f;
-    for (int l = 0, k = 0; l < mField.order; ++l, gl *= g)
-        for (int m = -l; m <= l; ++m, ++k) scale[k] = gl;
+    float scale[kMaxRuntimeCoefficients]; // the batch kernel's band scale
+    phaseBands(mField.order, g, scale);
     batch(px, py, pz, vx, vy, vz, r, gOut, b, o, false, scale, g);
 }
 
