@@ -2,6 +2,7 @@
 # (Embree 3).
 nimbus_add_module(scene
   SOURCES
+    src/medium.cpp
     src/mesh_import.cpp
     src/ray_tracer.cpp
     src/scene.cpp

@@ -15,8 +15,10 @@
 
 #include <glm/geometric.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <vector>
 
 using namespace nimbus;
 
@@ -386,4 +388,72 @@ TEST_F(SceneFiles, AlbedoTextureLookup) {
     EXPECT_NEAR(back.geometricNormal.z, 1.0, 1e-9);
     EXPECT_TRUE(tracer.occluded({glm::vec3(0.5f, 0.5f, -1.0f), glm::vec3(0, 0, 1), 0.0f, 2.0f}));
     EXPECT_FALSE(tracer.occluded({glm::vec3(0.5f, 0.5f, -1.0f), glm::vec3(0, 0, 1), 0.0f, 0.5f}));
+}
+
+// Fog boxes (docs/scene-format.md "media"): a valid one loads with its defaults, and each field
+// that is out of its range is named.
+TEST_F(SceneFiles, MediaLoadAndAreValidated) {
+    const std::string light = R"("environment": {"type": "constant", "radiance": [1, 1, 1]}, )";
+    const scene::Scene s = scene::loadScene(write(withLight(
+        light + R"("media": [{"name": "haze", "type": "homogeneous", "min": [-1, 0, -1], "max": [1, 2, 1], "density": 0.05, "albedo": 0.9},
+                             {"type": "homogeneous", "min": [0, 0, 0], "max": [1, 1, 1], "density": 2, "albedo": [1, 0.5, 0], "g": 0.6}])")));
+    ASSERT_EQ(s.media.size(), 2u);
+    EXPECT_EQ(s.media[0].name, "haze");
+    EXPECT_EQ(s.media[0].albedo, glm::dvec3(0.9));
+    EXPECT_EQ(s.media[0].g, 0.0);
+    EXPECT_EQ(s.media[1].albedo, glm::dvec3(1.0, 0.5, 0.0));
+    EXPECT_EQ(s.media[1].g, 0.6);
+    const auto medium = [&](const std::string& fields) {
+        return withLight(light + R"("media": [{"type": "homogeneous", "min": [0, 0, 0], "max": [1, 1, 1], )" + fields + "}]");
+    };
+    EXPECT_ERROR(medium(R"("density": -1, "albedo": 0.5)"), "/media/0/density: expected a non-negative number");
+    EXPECT_ERROR(medium(R"("density": 1e7, "albedo": 0.5)"), "/media/0/density: expected an extinction of at most");
+    EXPECT_ERROR(medium(R"("density": 1, "albedo": 1.01)"), "/media/0/albedo: expected a single-scattering albedo in [0, 1]");
+    EXPECT_ERROR(medium(R"("density": 1, "albedo": [0.5, -0.1, 0.5])"), "/media/0/albedo: expected a single-scattering albedo in [0, 1]");
+    EXPECT_ERROR(medium(R"("density": 1, "albedo": 0.5, "g": 1)"), "/media/0/g: expected a Henyey-Greenstein asymmetry in (-1, 1)");
+    EXPECT_ERROR(medium(R"("density": 1)"), "/media/0/albedo: required field is missing");
+    EXPECT_ERROR(medium(R"("density": 1, "albedo": 0.5, "desity": 1)"), "/media/0/desity: unknown key 'desity' (did you mean 'density'?)");
+    EXPECT_ERROR(withLight(light + R"("media": [{"type": "vdb", "min": [0, 0, 0], "max": [1, 1, 1], "density": 1, "albedo": 0.5}])"),
+                 "/media/0/type: unknown medium type 'vdb'; expected homogeneous");
+    EXPECT_ERROR(withLight(light + R"("media": [{"type": "homogeneous", "min": [0, 0, 0], "max": [1, 0, 1], "density": 1, "albedo": 0.5}])"),
+                 "/media/0/max: expected max > min on every axis");
+    EXPECT_ERROR(withLight(light + R"("media": [{"type": "homogeneous", "min": [0, 0, 0], "max": [1, 1, 1e8], "density": 1, "albedo": 0.5}])"),
+                 "/media/0/max: expected coordinates within");
+    EXPECT_ERROR(withLight(light + R"("media": {})"), "/media: expected an array");
+}
+
+// A MediumRay's optical depth is the exact integral of its boxes' extinctions, and distanceAt
+// inverts it: two overlapping boxes and a gap between them, along a ray that starts outside.
+TEST(MediumRay, OpticalDepthIsExactAndDistanceInvertsIt) {
+    std::vector<scene::Medium> media(3);
+    const auto box = [&](std::size_t i, double x0, double x1, double density) {
+        media[i].lo = {x0, -1.0, -1.0};
+        media[i].hi = {x1, 1.0, 1.0};
+        media[i].density = density;
+    };
+    box(0, 1.0, 3.0, 0.5);
+    box(1, 2.0, 4.0, 2.0); // overlapping the first
+    box(2, 6.0, 7.0, 1.0); // after a gap
+    const scene::MediumRay ray(media, {0.0, 0.0, 0.0}, {1.0, 0.0, 0.0});
+    // τ(x): 0.5 on [1, 2], 2.5 on [2, 3], 2 on [3, 4], 1 on [6, 7].
+    const auto tau = [](double x) {
+        const auto piece = [x](double a, double b, double s) { return s * std::clamp(x - a, 0.0, b - a); };
+        return piece(1, 3, 0.5) + piece(2, 4, 2.0) + piece(6, 7, 1.0);
+    };
+    for (double x : {0.0, 1.0, 1.5, 2.0, 2.7, 3.5, 4.0, 5.0, 6.25, 7.0, 100.0}) EXPECT_NEAR(ray.opticalDepth(x), tau(x), 1e-12) << x;
+    EXPECT_NEAR(ray.opticalDepth(), 0.5 * 2 + 2.0 * 2 + 1.0, 1e-12);
+    for (double x : {1.25, 2.0, 2.5, 3.9, 6.5}) {
+        const scene::MediumRay::Collision c = ray.distanceAt(tau(x));
+        EXPECT_NEAR(c.t, x, 1e-12) << x;
+    }
+    EXPECT_EQ(ray.distanceAt(2.75).media, 0b011u) << "both boxes fill [2, 3]";
+    EXPECT_EQ(ray.distanceAt(5.5).media, 0b100u) << "the gap is skipped: τ = 5.5 is reached in the last box";
+    EXPECT_NEAR(ray.distanceAt(5.5).t, 6.5, 1e-12);
+    EXPECT_TRUE(std::isinf(ray.distanceAt(6.01).t)) << "beyond the total optical depth";
+    // Clipped to tMax, from inside a box, and along an axis-parallel ray outside every box.
+    EXPECT_NEAR(scene::MediumRay(media, {0, 0, 0}, {1, 0, 0}, 2.5).opticalDepth(), 0.5 + 2.5 * 0.5, 1e-12);
+    EXPECT_NEAR(scene::MediumRay(media, {6.5, 0, 0}, {-1, 0, 0}).opticalDepth(), 0.5 + 5.0, 1e-12);
+    EXPECT_TRUE(scene::MediumRay(media, {0, 2, 0}, {1, 0, 0}).empty());
+    EXPECT_NEAR(scene::transmittance(media, {0, 0, 0}, {10, 0, 0}), std::exp(-6.0), 1e-15);
+    EXPECT_NEAR(scene::extinctionAt(media, {2.5, 0, 0}), 2.5, 0.0);
 }

@@ -228,6 +228,30 @@ Material readMaterial(const Reader& rd, const std::string& name, const json& j, 
     return m;
 }
 
+Medium readMedium(const Reader& rd, const json& j, const std::string& ptr) {
+    rd.keys(j, ptr, {"name", "type", "min", "max", "density", "albedo", "g"}, {"type", "min", "max", "density", "albedo"});
+    const std::string type = rd.string(j["type"], ptr + "/type");
+    if (type != "homogeneous") rd.fail(ptr + "/type", "unknown medium type '" + type + "'; expected homogeneous");
+    Medium m;
+    if (j.contains("name")) m.name = rd.string(j["name"], ptr + "/name");
+    m.lo = rd.vec3(j["min"], ptr + "/min");
+    m.hi = rd.vec3(j["max"], ptr + "/max");
+    if (!(m.hi.x > m.lo.x && m.hi.y > m.lo.y && m.hi.z > m.lo.z)) rd.fail(ptr + "/max", "expected max > min on every axis");
+    m.density = rd.number(j["density"], ptr + "/density", Range::NonNegative);
+    if (m.density > kMaxMediumDensity)
+        rd.fail(ptr + "/density", "expected an extinction of at most " + formatNumber(kMaxMediumDensity) + " per metre, got " + shortDump(j["density"]));
+    const json& a = j["albedo"];
+    m.albedo = a.is_number() ? glm::dvec3(rd.number(a, ptr + "/albedo")) : rd.vec3(a, ptr + "/albedo");
+    for (int c = 0; c < 3; ++c)
+        if (!(m.albedo[c] >= 0.0 && m.albedo[c] <= 1.0))
+            rd.fail(ptr + "/albedo", "expected a single-scattering albedo in [0, 1] (a number or 3), got " + shortDump(a));
+    if (j.contains("g")) {
+        m.g = rd.number(j["g"], ptr + "/g");
+        if (!(m.g > -1.0 && m.g < 1.0)) rd.fail(ptr + "/g", "expected a Henyey-Greenstein asymmetry in (-1, 1), got " + shortDump(j["g"]));
+    }
+    return m;
+}
+
 Light readLight(const Reader& rd, const json& j, const std::string& ptr) {
     if (!j.is_object()) rd.fail(ptr, "expected an object, got " + shortDump(j));
     if (!j.contains("type")) rd.fail(ptr + "/type", "required field is missing (point, spot, directional, sphere or rect)");
@@ -439,6 +463,10 @@ void requireFloatExtent(const Scene& scene, const Reader& rd) {
         within(scene.probeVolumes[i].lo, 0.0, "/probe_volumes/" + std::to_string(i) + "/min");
         within(scene.probeVolumes[i].hi, 0.0, "/probe_volumes/" + std::to_string(i) + "/max");
     }
+    for (std::size_t i = 0; i < scene.media.size(); ++i) {
+        within(scene.media[i].lo, 0.0, "/media/" + std::to_string(i) + "/min");
+        within(scene.media[i].hi, 0.0, "/media/" + std::to_string(i) + "/max");
+    }
     // Mesh vertices are checked against the same bound as they are imported (mesh_import.cpp).
 }
 
@@ -458,7 +486,7 @@ Scene loadScene(const std::filesystem::path& file, SceneUse use) {
         throw FileError(name + ": malformed JSON: expected finite numbers: " + std::string(e.what()));
     }
     const Reader rd(file);
-    rd.keys(j, "", {"format", "version", "materials", "meshes", "lights", "environment", "probe_volumes", "description"});
+    rd.keys(j, "", {"format", "version", "materials", "meshes", "lights", "environment", "probe_volumes", "media", "description"});
     if (j.contains("format") && rd.string(j["format"], "/format") != "nimbus-scene")
         rd.fail("/format", "expected \"nimbus-scene\", got " + shortDump(j["format"]));
     if (j.contains("version")) {
@@ -550,6 +578,12 @@ Scene loadScene(const std::filesystem::path& file, SceneUse use) {
             if (!(b.hi.x > b.lo.x && b.hi.y > b.lo.y && b.hi.z > b.lo.z)) rd.fail(ptr + "/max", "expected max > min on every axis");
             scene.probeVolumes.push_back(b);
         }
+    }
+    if (j.contains("media")) {
+        if (!j["media"].is_array()) rd.fail("/media", "expected an array, got " + shortDump(j["media"]));
+        if (j["media"].size() > kMaxMedia)
+            rd.fail("/media", "expected at most " + std::to_string(kMaxMedia) + " media, got " + std::to_string(j["media"].size()));
+        for (std::size_t i = 0; i < j["media"].size(); ++i) scene.media.push_back(readMedium(rd, j["media"][i], "/media/" + std::to_string(i)));
     }
     requireFloatExtent(scene, rd);
     if (use == SceneUse::Lit) scene.requireSomethingLit();

@@ -64,6 +64,11 @@ inline constexpr double kMaxSceneCoordinate = 1e7;
 /// (no file nimbus would not load back is written).
 inline constexpr double kMaxRadiometricValue = 1e20;
 
+/// Largest extinction coefficient a scene's medium may have [1/m]: one mean free path per
+/// micrometre, a million times a dense fog's, yet a float optical depth across a 1e7 m scene
+/// (1e13) still exponentiates to a clean zero.
+inline constexpr double kMaxMediumDensity = 1e6;
+
 static_assert(kMaxRuntimeOrder <= kMaxFileOrder, "the runtime reads every order a file may hold");
 static_assert(kMaxFileOrder <= kMaxZyzOrder, "stored SH must be rotatable by sh::ZyzRotator");
 static_assert(kMaxFileOrder <= kMaxProductOrder, "shadow fields multiply stored SH");

@@ -18,6 +18,7 @@
 #pragma once
 
 #include <nimbus/image/image.h>
+#include <nimbus/scene/medium.h>
 
 #include <glm/mat4x4.hpp>
 #include <glm/vec2.hpp>
@@ -128,6 +129,9 @@ public:
     std::vector<Light> lights;
     Environment environment;
     std::vector<Bounds> probeVolumes; ///< boxes the probe bake should cover (may be empty)
+    /// Participating media (fog), homogeneous in boxes (nimbus/scene/medium.h). The bake
+    /// ignores them; the reference path tracer and the fog render do not.
+    std::vector<Medium> media;
 
     Bounds bounds() const;           ///< of meshes and area lights
     std::size_t triangleCount() const;

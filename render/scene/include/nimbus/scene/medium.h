@@ -1,0 +1,79 @@
+// nimbus/scene/medium.h — participating media in a scene: fog (docs/scene-format.md "media").
+//
+// A medium is homogeneous inside an axis-aligned box: an extinction coefficient σ_t [1/m]
+// (grey), a single-scattering albedo σ_s/σ_t per channel and the Henyey–Greenstein phase's
+// asymmetry g. Boxes may overlap; where they do, their extinctions and scatterings add.
+//
+// A MediumRay is the media along one ray, o + t·d (d unit, t in metres), as a piecewise
+// constant extinction: its optical depth τ(t) = ∫₀ᵗ σ_t is exact, so transmittance is exact
+// and free-flight distances are drawn by inverting τ, not by tracking.
+//
+// The probe bake does not model media (a fog is lit by the probes as a thin medium); the
+// reference path tracer does (nimbus/reference/path_tracer.h), which is how the cost of that
+// approximation is measured.
+//
+// Thread-safety: a MediumRay is a value; the functions are reentrant.
+#pragma once
+
+#include <glm/vec3.hpp>
+
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+namespace nimbus::scene {
+
+struct Medium {
+    std::string name;
+    glm::dvec3 lo{0.0}, hi{0.0}; ///< the box [m]
+    double density = 0.0;        ///< extinction coefficient σ_t [1/m], ≥ 0
+    glm::dvec3 albedo{0.0};      ///< σ_s/σ_t per channel, each in [0, 1]
+    double g = 0.0;              ///< Henyey–Greenstein asymmetry, −1 < g < 1
+
+    bool contains(const glm::dvec3& p) const {
+        return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
+    }
+};
+
+/// Most media a scene may declare (a MediumRay names them in a 64-bit mask).
+inline constexpr std::size_t kMaxMedia = 64;
+
+/// The media along a ray o + t·d, t in [0, tMax].
+class MediumRay {
+public:
+    MediumRay(std::span<const Medium> media, const glm::dvec3& origin, const glm::dvec3& unitDir,
+              double tMax = std::numeric_limits<double>::infinity());
+
+    bool empty() const { return mBreaks.empty(); }
+    /// τ(t) = ∫₀ᵗ σ_t along the ray (t clamped to [0, tMax]).
+    double opticalDepth(double t) const;
+    double opticalDepth() const { return mTotal; } ///< τ(tMax)
+    /// Where the optical depth reaches tau: the distance t at which τ(t) = tau (+∞ when
+    /// τ(tMax) < tau) and the media (bit i: media[i]) that fill the ray there.
+    struct Collision {
+        double t = std::numeric_limits<double>::infinity();
+        std::uint64_t media = 0;
+    };
+    Collision distanceAt(double tau) const;
+
+private:
+    struct Break {
+        double t;     ///< where this piece starts
+        double sigma; ///< extinction up to the next break
+        double tau;   ///< optical depth at t
+        std::uint64_t media; ///< up to the next break (bit i: media[i])
+    };
+    std::vector<Break> mBreaks; ///< ascending t; the last has sigma 0
+    double mTotal = 0.0;
+};
+
+/// Σ σ_t of the media containing p [1/m].
+double extinctionAt(std::span<const Medium> media, const glm::dvec3& p);
+/// The media's scattering at p: Σ σ_t·albedo [1/m per channel].
+glm::dvec3 scatteringAt(std::span<const Medium> media, const glm::dvec3& p);
+/// e^{−τ} between two points.
+double transmittance(std::span<const Medium> media, const glm::dvec3& a, const glm::dvec3& b);
+
+} // namespace nimbus::scene
