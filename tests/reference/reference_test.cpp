@@ -18,6 +18,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 using namespace nimbus;
 
@@ -167,4 +168,120 @@ TEST(Reference, InScatteringClosedForms) {
     }
     EXPECT_THROW(reference::inScattering(skyTracer, {0, 0, 0}, v, 1.0, o), InvalidArgument);
     EXPECT_THROW(reference::inScattering(skyTracer, {0, 0, 0}, glm::dvec3(0.0), 0.5, o), InvalidArgument);
+}
+
+namespace {
+
+scene::Scene fogScene(const glm::dvec3& lo, const glm::dvec3& hi, double density, glm::dvec3 albedo, double g) {
+    scene::Scene s;
+    scene::Medium m;
+    m.name = "fog";
+    m.lo = lo;
+    m.hi = hi;
+    m.density = density;
+    m.albedo = albedo;
+    m.g = g;
+    s.media.push_back(m);
+    return s;
+}
+
+// Unbiased estimates are held to this many of their own standard errors: a two-sided 4σ
+// band misses a correct estimator once in about 16,000 draws.
+constexpr double kSigmas = 4.0;
+
+} // namespace
+
+// A white furnace for media: a conservative medium (albedo 1) under a uniform environment L
+// neither absorbs nor emits, so the radiance is L everywhere and in every direction, and what
+// the medium adds along a ray is exactly L (1 − T), for any density and any phase. From thin
+// (τ = 0.1 across) to thick (τ = 8, a few tens of scatterings a path), forward and backward.
+TEST(Reference, MediumWhiteFurnace) {
+    reference::ReferenceOptions o;
+    o.samples = 16384;
+    o.seed = 5;
+    const glm::dvec3 L(1.0, 0.5, 0.25);
+    for (const double tau : {0.1, 1.0, 8.0})
+        for (const double g : {0.0, 0.85, -0.5}) {
+            scene::Scene s = fogScene({-1, -1, -1}, {1, 1, 1}, tau / 2.0, glm::dvec3(1.0), g);
+            s.environment.type = scene::EnvironmentType::Constant;
+            s.environment.radiance = L;
+            const scene::RayTracer t(s);
+            const glm::dvec3 eye(-3.0, 0.1, 0.2), v(1.0, 0.0, 0.0);
+            const reference::MediumEstimate e = reference::mediumRadiance(t, eye, v, std::numeric_limits<double>::infinity(), o);
+            EXPECT_NEAR(e.transmittance, std::exp(-tau), 1e-12);
+            const glm::dvec3 expected = L * (1.0 - e.transmittance);
+            std::printf("[ measure  ] white furnace tau=%.1f g=%+.2f: %.5f ± %.5f (closed form %.5f)\n", tau, g, e.mean.x, e.standardError.x,
+                        expected.x);
+            for (int c = 0; c < 3; ++c) EXPECT_NEAR(e.mean[c], expected[c], kSigmas * e.standardError[c] + 1e-12) << tau << " " << g;
+            EXPECT_LT(e.standardError.x, 0.03 * expected.x) << "the estimate must also be precise";
+        }
+}
+
+// Shadows through fog: at the centre of a wide absorbing slab (albedo 0) of half-thickness h,
+// a uniform sky gives E = 2πL ∫₀¹ μ e^{−σh/μ} dμ (= 2πL E₃(σh)), against πL without the slab;
+// with options.media = false (as the bake measures itself) the slab is not there.
+TEST(Reference, AbsorbingSlabAttenuatesTheSky) {
+    const double h = 0.5;
+    reference::ReferenceOptions o;
+    o.samples = 32768;
+    for (const double sigma : {0.2, 2.0}) {
+        scene::Scene s = fogScene({-1e5, -h, -1e5}, {1e5, h, 1e5}, sigma, glm::dvec3(0.0), 0.0);
+        s.environment.type = scene::EnvironmentType::Constant;
+        s.environment.radiance = glm::dvec3(1.0);
+        const scene::RayTracer t(s);
+        // ∫₀¹ μ e^{−σh/μ} dμ by the midpoint rule on 20,000 steps (the integrand is smooth).
+        double integral = 0.0;
+        const int n = 20000;
+        for (int i = 0; i < n; ++i) {
+            const double mu = (i + 0.5) / n;
+            integral += mu * std::exp(-sigma * h / mu) / n;
+        }
+        const double expected = 2.0 * kPi * integral;
+        const reference::IrradianceEstimate e = reference::irradiance(t, {0, 0, 0}, {0, 1, 0}, o);
+        std::printf("[ measure  ] absorbing slab sigma*h=%.1f: E = %.5f ± %.5f (closed form %.5f)\n", sigma * h, e.mean.x, e.standardError.x,
+                    expected);
+        EXPECT_NEAR(e.mean.x, expected, kSigmas * e.standardError.x) << sigma;
+        reference::ReferenceOptions ignore = o;
+        ignore.media = false;
+        EXPECT_NEAR(reference::irradiance(t, {0, 0, 0}, {0, 1, 0}, ignore).mean.x, kPi, 1e-9) << sigma;
+    }
+}
+
+// Single scattering of the sun, in closed form: in a wide slab 0 ≤ y ≤ H under a sun shining
+// straight down, a view ray from y₀ with direction v (v_y > 0) sees, with one scattering
+// (maxBounces 0), σ_s p_HG(−v·down) E e^{−σ(H−y₀)} (1 − e^{−k d})/k, k = σ(1 − v_y): the
+// sun's path shortens as the ray climbs. Every shadow ray goes through the fog.
+TEST(Reference, MediumSingleScatteringOfTheSun) {
+    const double H = 2.0, sigma = 0.3, y0 = 0.2, d = 2.5, g = 0.6;
+    const glm::dvec3 albedo(0.8, 0.5, 0.2), E(3.0, 2.0, 1.0);
+    scene::Scene s = fogScene({-1e5, 0.0, -1e5}, {1e5, H, 1e5}, sigma, albedo, g);
+    scene::Light sun;
+    sun.type = scene::LightType::Directional;
+    sun.direction = {0.0, -1.0, 0.0};
+    sun.irradiance = E;
+    s.lights.push_back(sun);
+    const scene::RayTracer t(s);
+    reference::ReferenceOptions o;
+    o.samples = 16384;
+    o.maxBounces = 0;
+    const glm::dvec3 v(0.8, 0.6, 0.0);
+    const reference::MediumEstimate e = reference::mediumRadiance(t, {0.0, y0, 0.0}, v, d, o);
+    const double mu = glm::dot(glm::dvec3(0, 1, 0), v), q = 1.0 + g * g - 2.0 * g * mu;
+    const double phase = (1.0 - g * g) / (4.0 * kPi * q * std::sqrt(q));
+    const double k = sigma * (1.0 - v.y);
+    const glm::dvec3 expected = sigma * albedo * phase * E * std::exp(-sigma * (H - y0)) * (-std::expm1(-k * d)) / k;
+    std::printf("[ measure  ] single scattering: %.6f ± %.6f (closed form %.6f)\n", e.mean.x, e.standardError.x, expected.x);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(e.mean[c], expected[c], kSigmas * e.standardError[c] + 1e-12) << c;
+    EXPECT_LT(e.standardError.x, 0.02 * expected.x);
+    EXPECT_NEAR(e.transmittance, std::exp(-sigma * d), 1e-12);
+    // Bit-identical for any thread count.
+    reference::MediumEstimate one;
+    {
+        tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+        one = reference::mediumRadiance(t, {0.0, y0, 0.0}, v, d, o);
+    }
+    EXPECT_EQ(one.mean, e.mean);
+    EXPECT_THROW(reference::mediumRadiance(t, {0, 0, 0}, glm::dvec3(0.0), 1.0, o), InvalidArgument);
+    EXPECT_THROW(reference::mediumRadiance(t, {0, 0, 0}, v, -1.0, o), InvalidArgument);
+    EXPECT_THROW(reference::radianceSH(t, {0, 1, 0}, 2, o), InvalidArgument) << "its delta lights ignore media";
 }

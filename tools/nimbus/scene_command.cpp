@@ -103,6 +103,7 @@ void runProbe(const ProbeOptions& o) {
         reference::ReferenceOptions ro;
         ro.samples = o.reference;
         ro.seed = o.seed;
+        ro.media = false; // compared with the capture, which does not model media
         const auto t1 = std::chrono::steady_clock::now();
         ref = std::make_unique<reference::RadianceSHEstimate>(reference::radianceSH(tracer, at, o.order, ro));
         refMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count();

@@ -59,6 +59,7 @@ void addReference(const scene::RayTracer& tracer, std::uint64_t samples, std::ui
         reference::ReferenceOptions ro;
         ro.samples = n;
         ro.seed = round == 0 ? seed : streamSeed(streamSeed(seed, k), round);
+        ro.media = false; // the probes do not model fog (Scene::media): measure what they do model
         return reference::irradiance(tracer, out.points[k], out.normals[k], ro);
     };
     // Each round's points shared among the bake's ranks (nimbus/bake/distribution.h).

@@ -173,9 +173,17 @@ namespace {
 
 // Every light's light at x by next-event estimation, each direction w towards it weighted by
 // weight(w) (skipped where that is not positive), shadow rays leaving from origin(w).
+// With ShadowRays::ThroughMedia, each unoccluded shadow ray also carries the transmittance of
+// the scene's media up to the light.
 template <class Weight, class Origin>
 glm::dvec3 weightedLights(const scene::RayTracer& tracer, const glm::dvec3& x, SplitMix64& rng, int areaSamples, bool includeAreaLights,
-                          Weight&& weight, Origin&& origin) {
+                          ShadowRays shadows, Weight&& weight, Origin&& origin) {
+    const std::vector<scene::Medium>& media = tracer.scene().media;
+    const bool throughMedia = shadows == ShadowRays::ThroughMedia && !media.empty();
+    const auto seen = [&](const glm::dvec3& o, const glm::dvec3& w, double tfar) -> double {
+        if (!visible(tracer, o, w, tfar)) return 0.0;
+        return throughMedia ? std::exp(-scene::MediumRay(media, o, w, tfar).opticalDepth()) : 1.0;
+    };
     glm::dvec3 e(0.0);
     for (const Light& l : tracer.scene().lights) {
         const int samples = l.isDelta() || (l.type == LightType::Directional && l.angularRadius <= 0.0) ? 1 : std::max(1, areaSamples);
@@ -194,23 +202,21 @@ glm::dvec3 weightedLights(const scene::RayTracer& tracer, const glm::dvec3& x, S
                     if (l.type == LightType::Spot) power *= l.spotFalloff(-w);
                     if (power == 0.0) break;
                     const glm::dvec3 o = origin(w);
-                    if (visible(tracer, o, w, glm::length(l.position - o) - kShadowMargin * tracer.epsilon())) contribution += l.intensity * (power * c);
+                    contribution += l.intensity * (power * c * seen(o, w, glm::length(l.position - o) - kShadowMargin * tracer.epsilon()));
                     break;
                 }
                 case LightType::Directional: {
                     const glm::dvec3 toL = -l.direction;
                     if (l.angularRadius <= 0.0) {
                         const double c = weight(toL);
-                        if (c > 0.0 && visible(tracer, origin(toL), toL, std::numeric_limits<double>::infinity()))
-                            contribution += l.irradiance * c;
+                        if (c > 0.0) contribution += l.irradiance * (c * seen(origin(toL), toL, std::numeric_limits<double>::infinity()));
                     } else {
                         const double cosMax = std::cos(l.angularRadius);
                         const glm::dvec3 w = uniformConeDirection(toL, cosMax, rng);
                         const double c = weight(w);
                         const double pdf = 1.0 / (2.0 * kPi * (1.0 - cosMax));
                         const double L = 1.0 / (kPi * std::sin(l.angularRadius) * std::sin(l.angularRadius));
-                        if (c > 0.0 && visible(tracer, origin(w), w, std::numeric_limits<double>::infinity()))
-                            contribution += l.irradiance * (L * c / pdf);
+                        if (c > 0.0) contribution += l.irradiance * (L * c / pdf * seen(origin(w), w, std::numeric_limits<double>::infinity()));
                     }
                     break;
                 }
@@ -229,7 +235,7 @@ glm::dvec3 weightedLights(const scene::RayTracer& tracer, const glm::dvec3& x, S
                     const double disc = b * b - (glm::dot(oc, oc) - l.radius * l.radius);
                     const double t = disc > 0.0 ? b - std::sqrt(disc) : b;
                     const double pdf = 1.0 / (2.0 * kPi * (1.0 - cosMax));
-                    if (visible(tracer, o, w, t - kShadowMargin * tracer.epsilon())) contribution += l.radiance * (c / pdf);
+                    contribution += l.radiance * (c / pdf * seen(o, w, t - kShadowMargin * tracer.epsilon()));
                     break;
                 }
                 case LightType::Rect: {
@@ -248,8 +254,8 @@ glm::dvec3 weightedLights(const scene::RayTracer& tracer, const glm::dvec3& x, S
                     const glm::dvec3 o = origin(w);
                     // The ray leaves from the offset origin along the direction taken from x, so it
                     // meets the light's plane up to ε/cos θ earlier than |y − o|: stop well before.
-                    if (visible(tracer, o, w, glm::length(y - o) - kShadowMargin * tracer.epsilon() / std::max(cosL, 1e-3)))
-                        contribution += l.radiance * (c * cosL * area / dist2);
+                    contribution += l.radiance * (c * cosL * area / dist2 *
+                                                  seen(o, w, glm::length(y - o) - kShadowMargin * tracer.epsilon() / std::max(cosL, 1e-3)));
                     break;
                 }
                 }
@@ -262,17 +268,17 @@ glm::dvec3 weightedLights(const scene::RayTracer& tracer, const glm::dvec3& x, S
 } // namespace
 
 glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& ng,
-                           SplitMix64& rng, int areaSamples, bool includeAreaLights) {
+                           SplitMix64& rng, int areaSamples, bool includeAreaLights, ShadowRays shadows) {
     return weightedLights(
-        tracer, x, rng, areaSamples, includeAreaLights, [&](const glm::dvec3& w) { return glm::dot(n, w); },
+        tracer, x, rng, areaSamples, includeAreaLights, shadows, [&](const glm::dvec3& w) { return glm::dot(n, w); },
         [&](const glm::dvec3& w) { return tracer.offsetFrom(x, ng, w); });
 }
 
 glm::dvec3 lightInScattering(const scene::RayTracer& tracer, const glm::dvec3& x, const glm::dvec3& view, double g, SplitMix64& rng,
-                             int areaSamples) {
+                             int areaSamples, ShadowRays shadows) {
     const glm::dvec3 v = glm::normalize(view);
     return weightedLights(
-        tracer, x, rng, areaSamples, true, [&](const glm::dvec3& w) { return henyeyGreenstein(glm::dot(w, v), g); },
+        tracer, x, rng, areaSamples, true, shadows, [&](const glm::dvec3& w) { return henyeyGreenstein(glm::dot(w, v), g); },
         [&](const glm::dvec3&) { return x; });
 }
 

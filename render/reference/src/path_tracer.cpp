@@ -8,6 +8,7 @@
 #include <nimbus/core/error.h>
 #include <nimbus/core/random.h>
 #include <nimbus/cubemap/capture.h>
+#include <nimbus/scene/medium.h>
 
 #include <glm/geometric.hpp>
 #include <tbb/parallel_for.h>
@@ -15,6 +16,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <span>
 
 namespace nimbus::reference {
 
@@ -27,18 +29,68 @@ using scene::LightType;
 
 class PathTracer {
 public:
-    PathTracer(const scene::RayTracer& tracer, const ReferenceOptions& o) : mT(tracer), mS(tracer.scene()), mO(o) {}
+    PathTracer(const scene::RayTracer& tracer, const ReferenceOptions& o)
+        : mT(tracer), mS(tracer.scene()), mO(o), mMedia(o.media ? std::span<const scene::Medium>(mS.media) : std::span<const scene::Medium>()),
+          mShadows(mMedia.empty() ? cubemap::ShadowRays::Visibility : cubemap::ShadowRays::ThroughMedia) {}
+
+    std::span<const scene::Medium> media() const { return mMedia; }
 
     glm::dvec3 directLight(const glm::dvec3& x, const glm::dvec3& n, const glm::dvec3& ng, SplitMix64& rng) const {
-        return cubemap::lightIrradiance(mT, x, n, ng, rng, 1);
+        return cubemap::lightIrradiance(mT, x, n, ng, rng, 1, true, mShadows);
+    }
+    /// The lights' share of S(x, v) = ∫ p_HG(ω·v; g) L(x, ω) dω.
+    glm::dvec3 directInScattering(const glm::dvec3& x, const glm::dvec3& v, double g, SplitMix64& rng) const {
+        return cubemap::lightInScattering(mT, x, v, g, rng, 1, mShadows);
+    }
+
+    /// Which of the media a collision found scatters, drawn in proportion to their extinction.
+    const scene::Medium& scatterer(std::uint64_t mask, SplitMix64& rng) const {
+        double total = 0.0;
+        for (std::size_t i = 0; i < mMedia.size(); ++i)
+            if (mask >> i & 1u) total += mMedia[i].density;
+        double u = rng.uniform() * total;
+        std::size_t last = 0;
+        for (std::size_t i = 0; i < mMedia.size(); ++i)
+            if (mask >> i & 1u) {
+                last = i;
+                if ((u -= mMedia[i].density) < 0.0) return mMedia[i];
+            }
+        return mMedia[last];
+    }
+
+    /// S(x, v) with the phase of `m`: the lights by next-event estimation, the rest by one
+    /// path in a direction drawn from the phase (weight p/pdf = 1).
+    glm::dvec3 inScattered(const glm::dvec3& x, const glm::dvec3& v, double g, SplitMix64& rng) const {
+        return directInScattering(x, v, g, rng) + Li(x, henyeyGreensteinDirection(v, g, rng), false, rng);
     }
 
     // Radiance arriving at `o` from direction `d`. `seesAreaLights`: whether the first segment
     // counts area-light emission (false when the caller sampled the lights itself).
+    // Through media, each segment draws a free-flight distance by inverting the exact optical
+    // depth (scene::MediumRay): a collision short of the surface scatters (weight σ_s/σ_t,
+    // the lights by next-event estimation through the media, the next direction from the
+    // phase); otherwise the surface is reached with weight 1 (T / P(no collision) = 1).
     glm::dvec3 Li(glm::dvec3 o, glm::dvec3 d, bool seesAreaLights, SplitMix64& rng) const {
         glm::dvec3 throughput(1.0), L(0.0);
         for (int bounce = 0;; ++bounce) {
             const Hit h = mT.intersect(scene::Ray{glm::vec3(o), glm::vec3(d), 0.0f, std::numeric_limits<float>::infinity()});
+            if (!mMedia.empty()) {
+                const scene::MediumRay ray(mMedia, o, d, h.hit() ? double(h.t) : std::numeric_limits<double>::infinity());
+                const scene::MediumRay::Collision c = ray.empty() ? scene::MediumRay::Collision{} : ray.distanceAt(-std::log1p(-rng.uniform()));
+                if (c.media != 0 && std::isfinite(c.t)) {
+                    if (mO.maxBounces >= 0 && bounce >= mO.maxBounces) break;
+                    const scene::Medium& m = scatterer(c.media, rng);
+                    throughput *= m.albedo;
+                    if (throughput == glm::dvec3(0.0)) break;
+                    const glm::dvec3 x = o + c.t * d;
+                    L += throughput * directInScattering(x, d, m.g, rng);
+                    const glm::dvec3 next = henyeyGreensteinDirection(d, m.g, rng);
+                    if (!roulette(bounce, throughput, rng)) break;
+                    o = x;
+                    d = next;
+                    continue;
+                }
+            }
             if (!h.hit()) {
                 L += throughput * mS.environment.eval(d);
                 break;
@@ -56,11 +108,7 @@ public:
             L += throughput * albedo / kPi * directLight(h.position, n, h.geometricNormal, rng);
             const glm::dvec3 next = cosineHemisphereDirection(n, rng);
             throughput *= albedo; // cos/π · π / (cos/π) with the cosine-weighted pdf
-            if (bounce + 1 >= mO.rouletteDepth) {
-                const double q = std::min(0.95, std::max({throughput.x, throughput.y, throughput.z}));
-                if (rng.uniform() >= q) break;
-                throughput /= q;
-            }
+            if (!roulette(bounce, throughput, rng)) break;
             o = mT.offsetFrom(h.position, h.geometricNormal, next);
             d = next;
         }
@@ -68,9 +116,20 @@ public:
     }
 
 private:
+    // Russian roulette from rouletteDepth bounces on; false ends the path.
+    bool roulette(int bounce, glm::dvec3& throughput, SplitMix64& rng) const {
+        if (bounce + 1 < mO.rouletteDepth) return true;
+        const double q = std::min(0.95, std::max({throughput.x, throughput.y, throughput.z}));
+        if (rng.uniform() >= q) return false;
+        throughput /= q;
+        return true;
+    }
+
     const scene::RayTracer& mT;
     const scene::Scene& mS;
     ReferenceOptions mO;
+    std::span<const scene::Medium> mMedia;
+    cubemap::ShadowRays mShadows;
 };
 
 struct Moments {
@@ -127,6 +186,9 @@ IrradianceEstimate scalarEstimate(const Moments& m, std::uint64_t samples) {
 
 RadianceSHEstimate radianceSH(const scene::RayTracer& tracer, const glm::dvec3& p, int order, const ReferenceOptions& o) {
     sh::requireOrder(order, kMaxTestedShOrder, "reference::radianceSH");
+    if (o.media && !tracer.scene().media.empty())
+        throw InvalidArgument("reference::radianceSH: the scene has media, which its closed-form delta lights do not model; "
+                              "expected options.media = false");
     const PathTracer pt(tracer, o);
     const std::size_t n = std::size_t(sh::coefficientCount(order));
     const Moments m = runBlocks(n, o, [&](SplitMix64& rng, std::vector<glm::dvec3>& out) {
@@ -172,14 +234,35 @@ IrradianceEstimate inScattering(const scene::RayTracer& tracer, const glm::dvec3
     if (!(len > 0.0) || !std::isfinite(len)) throw InvalidArgument("reference::inScattering: viewDir: expected a finite non-zero direction");
     const glm::dvec3 v = viewDir / len;
     const PathTracer pt(tracer, o);
-    const Moments m = runBlocks(1, o, [&](SplitMix64& rng, std::vector<glm::dvec3>& out) {
-        // The lights by next-event estimation, everything else through a direction drawn from
-        // the phase (weight p / pdf = 1), which therefore ignores area lights.
-        const glm::dvec3 direct = cubemap::lightInScattering(tracer, p, v, g, rng, 1);
-        const glm::dvec3 w = henyeyGreensteinDirection(v, g, rng);
-        out[0] = direct + pt.Li(p, w, false, rng);
-    });
+    const Moments m = runBlocks(1, o, [&](SplitMix64& rng, std::vector<glm::dvec3>& out) { out[0] = pt.inScattered(p, v, g, rng); });
     return scalarEstimate(m, o.samples);
+}
+
+MediumEstimate mediumRadiance(const scene::RayTracer& tracer, const glm::dvec3& eye, const glm::dvec3& viewDir, double distance,
+                              const ReferenceOptions& o) {
+    const double len = glm::length(viewDir);
+    if (!(len > 0.0) || !std::isfinite(len)) throw InvalidArgument("reference::mediumRadiance: viewDir: expected a finite non-zero direction");
+    if (!(distance >= 0.0)) throw InvalidArgument("reference::mediumRadiance: distance: expected a non-negative distance (or infinity)");
+    const glm::dvec3 v = viewDir / len;
+    const PathTracer pt(tracer, o);
+    const scene::MediumRay ray(pt.media(), eye, v, distance);
+    const double tau = ray.opticalDepth();
+    const double collides = -std::expm1(-tau); // 1 − e^{−τ}: the chance of a collision short of `distance`
+    const Moments m = runBlocks(1, o, [&](SplitMix64& rng, std::vector<glm::dvec3>& out) {
+        out[0] = glm::dvec3(0.0);
+        if (!(collides > 0.0)) return;
+        // A collision drawn from T(t) σ_t(t) / (1 − e^{−τ}) on [0, distance]: the estimate of
+        // ∫ T σ_s S dt is then (1 − e^{−τ}) · (σ_s/σ_t) · S at the collision.
+        const scene::MediumRay::Collision c = ray.distanceAt(-std::log1p(-rng.uniform() * collides));
+        if (c.media == 0 || !std::isfinite(c.t)) return;
+        const scene::Medium& med = pt.scatterer(c.media, rng);
+        if (med.albedo == glm::dvec3(0.0)) return;
+        out[0] = collides * med.albedo * pt.inScattered(eye + c.t * v, v, med.g, rng);
+    });
+    MediumEstimate est;
+    static_cast<IrradianceEstimate&>(est) = scalarEstimate(m, o.samples);
+    est.transmittance = std::exp(-tau);
+    return est;
 }
 
 } // namespace nimbus::reference

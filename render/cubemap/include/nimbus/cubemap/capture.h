@@ -141,18 +141,26 @@ sh::RadianceSH areaLightsSH(const scene::RayTracer& tracer, const glm::dvec3& po
 double areaLightVisibility(const scene::RayTracer& tracer, const scene::Light& light, const glm::dvec3& pointWS, int samplesPerAxis,
                            SplitMix64& rng);
 
+/// What a shadow ray of next-event estimation stands for: the light is seen or hidden
+/// (Visibility), or seen through the scene's media, times their transmittance (ThroughMedia).
+enum class ShadowRays { Visibility, ThroughMedia };
+
 /// Irradiance E(x, n) at a point from every light of the scene by next-event estimation,
 /// with shadow rays leaving along `geometricNormalWS`: delta lights exactly, a sun disc, sphere
 /// and rect lights with `areaSamples` random samples each (averaged), drawn from `rng`.
 /// Without `includeAreaLights`, sphere and rect lights are skipped.
+/// With ShadowRays::ThroughMedia, each shadow ray also carries the transmittance of the scene's
+/// media (Scene::media) up to the light, as the reference path tracer needs; the bake's
+/// capture keeps the default, which ignores them.
 glm::dvec3 lightIrradiance(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& normalWS,
-                           const glm::dvec3& geometricNormalWS, SplitMix64& rng, int areaSamples, bool includeAreaLights = true);
+                           const glm::dvec3& geometricNormalWS, SplitMix64& rng, int areaSamples, bool includeAreaLights = true,
+                           ShadowRays shadows = ShadowRays::Visibility);
 /// The light a participating medium at a free-space point scatters towards the eye, per unit
 /// scattering coefficient, from every light of the scene by next-event estimation (as
 /// lightIrradiance(), with the Henyey–Greenstein phase p_HG(ω · v; g) in place of the cosine):
 /// Σ ∫ p_HG L dω over the lights, for a view ray of direction `viewDirWS` (eye → point).
 glm::dvec3 lightInScattering(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& viewDirWS, double g,
-                             SplitMix64& rng, int areaSamples);
+                             SplitMix64& rng, int areaSamples, ShadowRays shadows = ShadowRays::Visibility);
 
 
 /// The radiance SH seen at `pointWS`: the capture projected with `table` (order and

@@ -9,6 +9,11 @@
 // capture. Sphere and rect lights are sampled explicitly, so a bounce ray that meets one adds
 // nothing (no energy is counted twice); a camera ray (bounce 0) sees its radiance.
 //
+// Participating media (Scene::media, homogeneous boxes) take part unless options.media is
+// false: a path's free flights are drawn from their exact optical depth, collisions scatter
+// with the medium's albedo and Henyey–Greenstein phase, and every shadow ray carries their
+// transmittance. mediumRadiance() integrates a view ray's in-scattering (a froxel's).
+//
 // Estimates come with their own standard errors (the sample standard deviation of the
 // per-sample contributions over √N). Samples run in blocks of kBlockSize on TBB, each block
 // seeded with streamSeed(seed, block); per-block sums are reduced in block order, so the
@@ -32,6 +37,10 @@ struct ReferenceOptions {
     /// direct lighting only; negative = unlimited (ended by Russian roulette).
     int maxBounces = -1;
     int rouletteDepth = 3;
+    /// Model the scene's participating media (Scene::media): free flights, scattering with their
+    /// phase, and shadow rays through them. false ignores them, as the probe bake does (its
+    /// error estimate measures what it models).
+    bool media = true;
 };
 
 inline constexpr std::uint64_t kBlockSize = 256;
@@ -68,5 +77,18 @@ IrradianceEstimate irradiance(const scene::RayTracer& tracer, const glm::dvec3& 
 /// phase (delta lights included), everything else through directions drawn from the phase.
 IrradianceEstimate inScattering(const scene::RayTracer& tracer, const glm::dvec3& pointWS, const glm::dvec3& viewDirWS, double g,
                                 const ReferenceOptions& options);
+
+/// What the scene's media scatter towards an eye along a view ray, up to `distance` [m]
+/// (a froxel's far side, or infinity), with the transmittance over that stretch:
+///   L_m = ∫₀^distance T(t) σ_s(x(t)) S(x(t), v) dt,  T(t) = e^{−τ(t)},
+/// where S is the full in-scattered radiance of inScattering() with each medium's own phase,
+/// through the media (multiple scattering, shadows through fog). Light from beyond `distance`
+/// is not included: the radiance reaching the eye is L_m + T · L(beyond). Collisions are
+/// drawn from T σ_t on [0, distance], so thin fog costs no more samples than thick.
+struct MediumEstimate : IrradianceEstimate {
+    double transmittance = 1.0; ///< e^{−τ(distance)}, exact
+};
+MediumEstimate mediumRadiance(const scene::RayTracer& tracer, const glm::dvec3& eyeWS, const glm::dvec3& viewDirWS, double distance,
+                              const ReferenceOptions& options);
 
 } // namespace nimbus::reference
