@@ -12,12 +12,15 @@
 // points and normals in the lattice), on one core; and the cost of light layers (runtime
 // lights) against the same field without them, and of finer levels (the page-table lookup and
 // the per-level sort) against the single-level field; and fog in-scattering over a froxel grid
-// (BM_FogInScattering) against the batch irradiance and the bandwidth limit.
+// (BM_FogInScattering, with lights dimmed by a volumetric shadow as lights = 2) against the
+// batch irradiance and the bandwidth limit, and the froxel grid's integration
+// (BM_FroxelIntegrate) against the bandwidth limit.
 // Run: build/bin/bench_runtime --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include "machine_limits.h"
 #include "probe_builders.h"
 
 #include <nimbus/core/random.h>
+#include <nimbus/runtime/froxels.h>
 #include <nimbus/runtime/probe_volume.h>
 
 #include <benchmark/benchmark.h>
@@ -197,7 +200,8 @@ BENCHMARK(BM_LightLayers)
 // the field, each froxel's centre and its view ray's direction, g = 0.85; against the batch
 // irradiance of the same field in the same run (BM_Batch) and the bandwidth limit of
 // streaming its six inputs and three outputs (bw_limit, froxels/s). Args: order, lights (0:
-// none; 1: the lamp, spot and sun of test::addRuntimeLights, Layer::Total).
+// none; 1: the lamp, spot and sun of test::addRuntimeLights, Layer::Total; 2: the same, each
+// times a transmittance per froxel, the inScatteringBatch overload for a fog's own shadow).
 void BM_FogInScattering(benchmark::State& state) {
     static const runtime::ProbeVolume withLights = [] {
         lattice::ProbeField f = test::syntheticField(3, {40, 12, 40}, 3, {0.02, 0.03, 0.0});
@@ -228,14 +232,41 @@ void BM_FogInScattering(benchmark::State& state) {
                 }
             }
     }
+    // lights = 2: the same lights, each dimmed by a transmittance per froxel (a volumetric shadow).
+    const std::vector<float> transmittance(state.range(1) == 2 ? v.runtimeLights().size() * n : 0, 0.7f);
     for (auto _ : state) {
-        v.inScatteringBatch(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], 0.85f, b.out[0], b.out[1], b.out[2]);
+        if (state.range(1) == 2)
+            v.inScatteringBatch(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], 0.85f, b.out[0], b.out[1], b.out[2], transmittance);
+        else v.inScatteringBatch(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], 0.85f, b.out[0], b.out[1], b.out[2]);
         benchmark::DoNotOptimize(b.out[0].data());
     }
     state.SetItemsProcessed(state.iterations() * std::int64_t(n));
     state.counters["bw_limit"] = bench::bandwidth() / kBytesPerSample;
 }
-BENCHMARK(BM_FogInScattering)->ArgNames({"order", "lights"})->Args({2, 0})->Args({3, 0})->Args({3, 1})->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_FogInScattering)->ArgNames({"order", "lights"})->Args({2, 0})->Args({3, 0})->Args({3, 1})->Args({3, 2})->Unit(benchmark::kMillisecond);
+
+// The froxel grid's front-to-back integration (runtime::integrateFroxels) over the same
+// 160 × 90 × 64 grid, against streaming its 16 bytes in and 16 out per froxel (bw_limit).
+void BM_FroxelIntegrate(benchmark::State& state) {
+    runtime::FroxelGrid grid; // 160 × 90 × 64
+    grid.farDistance = 14.0f;
+    const std::size_t n = grid.froxelCount();
+    SplitMix64 rng(4);
+    std::vector<glm::vec3> scattering(n);
+    std::vector<float> extinction(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        scattering[i] = glm::vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+        extinction[i] = float(0.2 * rng.uniform());
+    }
+    std::vector<glm::vec4> out(n);
+    for (auto _ : state) {
+        runtime::integrateFroxels(grid, scattering, extinction, out);
+        benchmark::DoNotOptimize(out.data());
+    }
+    state.SetItemsProcessed(state.iterations() * std::int64_t(n));
+    state.counters["bw_limit"] = bench::bandwidth() / 32.0;
+}
+BENCHMARK(BM_FroxelIntegrate)->Unit(benchmark::kMillisecond);
 
 // Finer levels: the order-3 field with `levels` finer levels refined over a slab that the
 // coherent rasters cross (x < 4 m and |z − the raster's plane| < 1 m: about half of the

@@ -246,6 +246,29 @@ TEST(Levels, RuntimeAgreesWithTheBakesSampler) {
             EXPECT_NEAR(double(scalar.x), ref.x, kFloatAgreement * scale) << i;
         }
     }
+    // Fog with a volumetric shadow on the same points (the normals as view directions): the
+    // batch kernel, whose level-sorted chunks must carry each point's transmittance with it,
+    // against the scalar inScattering, point by point; kFogRounding = 1e-4 of |S| (float sums,
+    // as Runtime.FogBatchMatchesTheScalarPath).
+    constexpr double kFogRounding = 1e-4;
+    ASSERT_FALSE(volume.runtimeLights().empty()) << "the two rooms' ceiling light is a runtime light";
+    const std::size_t lights = volume.runtimeLights().size();
+    std::vector<float> transmittance(lights * px.size());
+    for (std::size_t i = 0; i < transmittance.size(); ++i) transmittance[i] = float(0.5 + 0.5 * std::sin(0.37 * double(i)));
+    volume.inScatteringBatch(px, py, pz, nx, ny, nz, 0.6f, r, g, b, transmittance);
+    std::size_t lit = 0;
+    for (std::size_t i = 0; i < px.size(); ++i) {
+        if (i == nanPoint) continue;
+        std::vector<float> t(lights);
+        for (std::size_t l = 0; l < lights; ++l) t[l] = transmittance[l * px.size() + i];
+        const glm::vec3 one = volume.inScattering({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, 0.6f, t);
+        const glm::vec3 clear = volume.inScattering({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, 0.6f);
+        lit += glm::length(clear - one) > 1e-3f * glm::length(clear) ? 1 : 0;
+        const double tol = kFogRounding * std::max(1.0, double(glm::length(one)));
+        EXPECT_NEAR(double(r[i]), double(one.x), tol) << i;
+        EXPECT_NEAR(double(b[i]), double(one.z), tol) << i;
+    }
+    EXPECT_GT(lit, px.size() / 4) << "the shadow must dim the light at many points, or this checks nothing";
 }
 
 TEST(Levels, FileRoundTripsAndIsValidated) {

@@ -14,6 +14,7 @@
 #include <nimbus/core/random.h>
 #include <nimbus/core/sampling.h>
 #include <nimbus/reference/path_tracer.h>
+#include <nimbus/runtime/froxels.h>
 #include <nimbus/runtime/probe_volume.h>
 #include <nimbus/sh/basis.h>
 #include <nimbus/sh/windowing.h>
@@ -193,4 +194,115 @@ TEST(Fog, BatchAndCApiAgreeAndRefuseBadInput) {
               0);
     EXPECT_NE(std::string(nimbus_last_error()).find("view direction 3"), std::string::npos);
     nimbus_volume_free(c);
+}
+
+// The froxel integration (runtime/froxels.h) against its closed form: a homogeneous medium of
+// extinction σ and constant σ_s S adds σ_s S (1 − e^{−σd})/σ by distance d with transmittance
+// e^{−σd}, for any slicing, exact per slice; at σ = 0 it adds σ_s S d, and at σ = 10⁴ per metre
+// it saturates at σ_s S / σ without overflow. kIntegration = 2e-5 relative: float products of
+// up to 64 slices (measured below 4e-6).
+TEST(Fog, FroxelIntegrationClosedForms) {
+    constexpr double kIntegration = 2e-5;
+    runtime::FroxelGrid grid;
+    grid.width = 3;
+    grid.height = 2;
+    grid.depth = 64;
+    grid.nearDistance = 0.25f;
+    grid.farDistance = 80.0f;
+    EXPECT_EQ(grid.sliceDistance(0), 0.0f);
+    EXPECT_NEAR(grid.sliceDistance(1), 0.25, 1e-7);
+    EXPECT_NEAR(grid.sliceDistance(64), 80.0, 1e-4);
+    const std::size_t n = grid.froxelCount();
+    const glm::dvec3 source(2.0, 1.0, 0.5);
+    for (const double sigma : {0.0, 1e-3, 0.05, 1.0, 1e4}) {
+        const std::vector<glm::vec3> scattering(n, glm::vec3(source));
+        const std::vector<float> extinction(n, float(sigma));
+        std::vector<glm::vec4> out(n);
+        runtime::integrateFroxels(grid, scattering, extinction, out);
+        for (int k = 0; k < grid.depth; ++k) {
+            const double d = grid.sliceDistance(k + 1);
+            const double path = sigma > 0.0 ? -std::expm1(-sigma * d) / sigma : d;
+            for (int c = 0; c < 3; ++c) {
+                const double want = source[c] * path;
+                EXPECT_NEAR(out[grid.index(2, 1, k)][c], want, kIntegration * want) << sigma << " slice " << k;
+            }
+            EXPECT_NEAR(out[grid.index(0, 1, k)].w, std::exp(-sigma * d), kIntegration * std::exp(-sigma * d) + 1e-30) << sigma << " slice " << k;
+        }
+        // The lookup: the eye, a slice's far side, halfway through the first slice, beyond far.
+        const std::span<const glm::vec4> f(out);
+        EXPECT_EQ(runtime::lookupFroxels(grid, f, 0.5f, 0.5f, 0.0f), glm::vec4(0, 0, 0, 1));
+        EXPECT_EQ(runtime::lookupFroxels(grid, f, 0.5f / 3.0f, 0.25f, grid.sliceDistance(10)), out[grid.index(0, 0, 9)]);
+        EXPECT_NEAR(runtime::lookupFroxels(grid, f, 0.5f, 0.5f, 0.125f).x, 0.5 * double(out[grid.index(1, 0, 0)].x), 1e-6 * source.x);
+        EXPECT_EQ(runtime::lookupFroxels(grid, f, 0.9f, 0.9f, 1e6f), out[grid.index(2, 1, 63)]);
+    }
+    // A slice of fog between clear air: only it adds light, dimmed by nothing in front of it and
+    // dimming nothing but what lies behind it.
+    std::vector<glm::vec3> scattering(n, glm::vec3(0.0f));
+    std::vector<float> extinction(n, 0.0f);
+    for (std::size_t c = 0; c < 6; ++c) {
+        scattering[grid.index(0, 0, 20) + c] = glm::vec3(source);
+        extinction[grid.index(0, 0, 20) + c] = 0.5f;
+    }
+    std::vector<glm::vec4> out(n);
+    runtime::integrateFroxels(grid, scattering, extinction, out);
+    const double length = double(grid.sliceDistance(21) - grid.sliceDistance(20));
+    EXPECT_EQ(out[grid.index(1, 1, 19)], glm::vec4(0, 0, 0, 1));
+    EXPECT_NEAR(out[grid.index(1, 1, 63)].x, source.x * -std::expm1(-0.5 * length) / 0.5, kIntegration * source.x);
+    EXPECT_NEAR(out[grid.index(1, 1, 63)].w, std::exp(-0.5 * length), kIntegration);
+    // Bad grids and spans are named.
+    runtime::FroxelGrid bad = grid;
+    bad.nearDistance = 0.0f;
+    EXPECT_THROW(runtime::integrateFroxels(bad, scattering, extinction, out), InvalidArgument);
+    bad = grid;
+    bad.depth = 0;
+    EXPECT_THROW(runtime::validateFroxelGrid(bad), InvalidArgument);
+    EXPECT_THROW(runtime::integrateFroxels(grid, std::span<const glm::vec3>(scattering).first(5), extinction, out), InvalidArgument);
+}
+
+// Each runtime light's term scaled by its transmittance (the fog's own shadow): all ones give
+// inScatteringBatch() itself, all zeros the baked SH alone (Layer::Baked), and one light at a
+// time dimmed by t changes the result by (t − 1) times that light's share, which is what the
+// difference of the two full answers with that light alone dimmed gives. kRounding as above.
+TEST(Fog, LightTransmittanceScalesEachRuntimeLight) {
+    constexpr double kRounding = 1e-4;
+    lattice::ProbeField f = test::syntheticField(3, {5, 4, 4}, 31);
+    test::addRuntimeLights(f, 31);
+    const std::size_t lights = f.runtimeLights.size();
+    ASSERT_GE(lights, 2u);
+    const runtime::ProbeVolume v(std::move(f));
+    SplitMix64 rng(8);
+    const std::size_t count = 29;
+    std::vector<float> px(count), py(count), pz(count), vx(count), vy(count), vz(count);
+    for (std::size_t i = 0; i < count; ++i) {
+        const glm::vec3 p = insidePoint(rng, {5, 4, 4}), d = randomDirection(rng);
+        px[i] = p.x, py[i] = p.y, pz[i] = p.z, vx[i] = d.x, vy[i] = d.y, vz[i] = d.z;
+    }
+    const auto run = [&](const std::vector<float>* t, runtime::Layer layer) {
+        std::vector<float> r(count), g(count), b(count);
+        runtime::SampleOptions o;
+        o.layer = layer;
+        if (t) v.inScatteringBatch(px, py, pz, vx, vy, vz, 0.4f, r, g, b, *t, o);
+        else v.inScatteringBatch(px, py, pz, vx, vy, vz, 0.4f, r, g, b, o);
+        return r;
+    };
+    const std::vector<float> plain = run(nullptr, runtime::Layer::Total), baked = run(nullptr, runtime::Layer::Baked);
+    const std::vector<float> ones(lights * count, 1.0f), zeros(lights * count, 0.0f);
+    const std::vector<float> withOnes = run(&ones, runtime::Layer::Total), withZeros = run(&zeros, runtime::Layer::Total);
+    std::vector<float> firstDimmed = ones;
+    for (std::size_t i = 0; i < count; ++i) firstDimmed[i] = 0.25f; // light 0 at a quarter
+    std::vector<float> firstOff = ones;
+    for (std::size_t i = 0; i < count; ++i) firstOff[i] = 0.0f;
+    const std::vector<float> dimmed = run(&firstDimmed, runtime::Layer::Total), off = run(&firstOff, runtime::Layer::Total);
+    double lightShare = 0.0;
+    for (std::size_t i = 0; i < count; ++i) {
+        const double tol = kRounding * std::max(1.0, double(std::abs(plain[i])));
+        EXPECT_NEAR(withOnes[i], plain[i], tol) << i;
+        EXPECT_NEAR(withZeros[i], baked[i], tol) << i;
+        EXPECT_NEAR(dimmed[i], double(off[i]) + 0.25 * double(plain[i] - off[i]), tol) << i;
+        lightShare += double(plain[i] - off[i]);
+    }
+    EXPECT_GT(lightShare, 0.0) << "light 0 must light some of the points, or the test checks nothing";
+    EXPECT_THROW(v.inScatteringBatch(px, py, pz, vx, vy, vz, 0.4f, std::span<float>(firstOff), std::span<float>(firstOff), std::span<float>(firstOff),
+                                     std::span<const float>(ones).first(count)),
+                 InvalidArgument);
 }

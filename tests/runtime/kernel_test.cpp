@@ -100,8 +100,8 @@ TEST(Runtime, BatchKernelMatchesTheScalarPathOnSyntheticFields) {
 }
 
 // Fog on the batch kernel (inScatteringBatch: the phase's zonal harmonics in place of the
-// cosine's, no normal term, the runtime lights weighted by the phase) against the scalar
-// inScattering, at every order, with every option, delta and area runtime lights, points inside
+// cosine's, no normal term, the runtime lights weighted by the phase and, in half the runs,
+// each dimmed by a transmittance per point) against the scalar inScattering, at every order, with every option, delta and area runtime lights, points inside
 // and outside the lattice, and g from −0.5 to 0.85; to kRounding as above (the lights' terms are
 // O(1e3) there, so the bound is relative to |S|).
 TEST(Runtime, FogBatchMatchesTheScalarPath) {
@@ -120,6 +120,8 @@ TEST(Runtime, FogBatchMatchesTheScalarPath) {
             std::vector<float> in[6], out[3];
             for (auto& a : in) a.resize(n);
             for (auto& a : out) a.resize(n);
+            std::vector<float> transmittance(v.runtimeLights().size() * n);
+            for (float& t : transmittance) t = rng.uniform() < 0.2 ? 0.0f : float(rng.uniform());
             for (std::size_t i = 0; i < n; ++i) {
                 const glm::vec3 p = lo + ext * glm::vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
                 glm::vec3 d = randomDirection(rng) * float(0.5 + rng.uniform());
@@ -134,9 +136,16 @@ TEST(Runtime, FogBatchMatchesTheScalarPath) {
                     for (bool leak : {false, true})
                         for (runtime::Outside outside : {runtime::Outside::Clamp, runtime::Outside::Fade}) {
                             const runtime::SampleOptions o{gradients, leak, outside, 0.3f};
-                            v.inScatteringBatch(in[0], in[1], in[2], in[3], in[4], in[5], g, out[0], out[1], out[2], o);
+                            // With lights, half the runs dim each light by a transmittance per point
+                            // (the fog's own shadow), against the scalar path's overload.
+                            const bool shadowed = lights > 0 && gradients == leak;
+                            if (shadowed) v.inScatteringBatch(in[0], in[1], in[2], in[3], in[4], in[5], g, out[0], out[1], out[2], transmittance, o);
+                            else v.inScatteringBatch(in[0], in[1], in[2], in[3], in[4], in[5], g, out[0], out[1], out[2], o);
                             for (std::size_t i = 0; i < n; ++i) {
-                                const glm::vec3 ref = v.inScattering({in[0][i], in[1][i], in[2][i]}, {in[3][i], in[4][i], in[5][i]}, g, o);
+                                std::vector<float> t(v.runtimeLights().size());
+                                for (std::size_t l = 0; l < t.size(); ++l) t[l] = transmittance[l * n + i];
+                                const glm::vec3 p(in[0][i], in[1][i], in[2][i]), d(in[3][i], in[4][i], in[5][i]);
+                                const glm::vec3 ref = shadowed ? v.inScattering(p, d, g, t, o) : v.inScattering(p, d, g, o);
                                 for (int c = 0; c < 3; ++c) {
                                     ASSERT_TRUE(std::isfinite(out[c][i]));
                                     ASSERT_NEAR(double(out[c][i]), double(ref[c]), kRounding * std::max(1.0, double(glm::length(ref))))

@@ -126,6 +126,21 @@ int main(int argc, char** argv) {
             CHECK(isfinite(fr[i]) && isfinite(fg[i]) && isfinite(fb[i]), "fog point %u", (unsigned)i);
             CHECK(fr[i] == mr[i] && fg[i] == mg[i] && fb[i] == mb[i], "fog point %u: path %g, memory %g", (unsigned)i, (double)fr[i], (double)mr[i]);
         }
+        /* A volumetric shadow of all ones changes nothing, bit for bit; NULL is none. */
+        {
+            const size_t lights = nimbus_volume_runtime_light_count(fromPath);
+            float* ones = (float*)malloc((lights > 0 ? lights : 1) * N * sizeof(float));
+            size_t k;
+            CHECK(ones != NULL, "allocation");
+            for (k = 0; k < (lights > 0 ? lights : 1) * N; ++k) ones[k] = 1.0f;
+            CHECK(nimbus_volume_in_scattering_batch_shadowed(fromPath, N, px, py, pz, nx, ny, nz, 0.8f, &o, ones, mr, mg, mb) == 0, "%s", nimbus_last_error());
+            for (i = 0; i < N; ++i) CHECK(fr[i] == mr[i] && fb[i] == mb[i], "shadowed fog point %u: %g, unshadowed %g", (unsigned)i, (double)mr[i], (double)fr[i]);
+            CHECK(nimbus_volume_in_scattering_batch_shadowed(fromPath, N, px, py, pz, nx, ny, nz, 0.8f, &o, NULL, mr, mg, mb) == 0, "%s", nimbus_last_error());
+            for (i = 0; i < N; ++i) CHECK(fr[i] == mr[i], "fog point %u without a shadow", (unsigned)i);
+            CHECK(nimbus_volume_in_scattering_batch_shadowed(fromPath, N, px, py, pz, nx, ny, nz, -1.0f, &o, ones, mr, mg, mb) != 0, "g = -1 is refused");
+            CHECK(strstr(nimbus_last_error(), "nimbus_volume_in_scattering_batch_shadowed: g") != NULL, "%s", nimbus_last_error());
+            free(ones);
+        }
         CHECK(nimbus_volume_in_scattering_batch(fromPath, N, px, py, pz, nx, ny, nz, 1.0f, &o, fr, fg, fb) != 0, "g = 1 is refused");
         CHECK(strstr(nimbus_last_error(), "g: expected -1 < g < 1") != NULL, "%s", nimbus_last_error());
         nx[2] = ny[2] = nz[2] = 0.0f;

@@ -75,6 +75,13 @@ int nimbus_volume_irradiance_batch(const nimbus_volume* volume, size_t count, co
 int nimbus_volume_in_scattering_batch(const nimbus_volume* volume, size_t count, const float* px, const float* py, const float* pz,
                                       const float* vx, const float* vy, const float* vz, float g, const nimbus_sample_options* options,
                                       float* r, float* g_out, float* b);
+/* The same in a medium that is not thin for the runtime lights (a fog's own shadow): light
+ * l's term at point i times light_transmittance[l * count + i], its transmittance through the
+ * medium towards the light (nimbus_volume_runtime_light_count() x count floats, light-major;
+ * NULL: none, as nimbus_volume_in_scattering_batch). */
+int nimbus_volume_in_scattering_batch_shadowed(const nimbus_volume* volume, size_t count, const float* px, const float* py, const float* pz,
+                                               const float* vx, const float* vy, const float* vz, float g, const nimbus_sample_options* options,
+                                               const float* light_transmittance, float* r, float* g_out, float* b);
 /* The interpolated radiance SH at a point: order² RGB triples into `sh` (room for `floats`,
  * at least 3·order²). Returns non-zero when it is too small. */
 int nimbus_volume_radiance_sh(const nimbus_volume* volume, const float position[3], const float normal[3],

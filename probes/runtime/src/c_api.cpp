@@ -83,6 +83,37 @@ int nullArgument(const char* function) {
     return 1;
 }
 
+// The fog batch of both entries; `lightT` may be NULL (no volumetric shadow).
+int inScatteringBatch(const char* who, const nimbus_volume* volume, size_t count, const float* px, const float* py, const float* pz, const float* vx,
+                      const float* vy, const float* vz, float g, const nimbus_sample_options* options, const float* lightT, float* r, float* g_out,
+                      float* b) {
+    if (!volume || (count > 0 && (!px || !py || !pz || !vx || !vy || !vz || !r || !g_out || !b))) return nullArgument(who);
+    // Checked here, so that a build without exceptions returns the error instead of stopping.
+    if (!(g > -1.0f && g < 1.0f)) {
+        setError((std::string(who) + ": g: expected -1 < g < 1").c_str());
+        return 1;
+    }
+    for (size_t i = 0; i < count; ++i) {
+        const float len2 = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
+        if (!(len2 > 0.0f) || !std::isfinite(len2)) {
+            setError((std::string(who) + ": view direction " + std::to_string(i) + ": expected a finite non-zero direction").c_str());
+            return 1;
+        }
+    }
+    return guarded(1, [&] {
+        using In = std::span<const float>;
+        using Out = std::span<float>;
+        const std::size_t lights = volume->volume.runtimeLights().size();
+        if (lightT)
+            volume->volume.inScatteringBatch(In(px, count), In(py, count), In(pz, count), In(vx, count), In(vy, count), In(vz, count), g,
+                                             Out(r, count), Out(g_out, count), Out(b, count), In(lightT, lights * count), optionsOf(options));
+        else
+            volume->volume.inScatteringBatch(In(px, count), In(py, count), In(pz, count), In(vx, count), In(vy, count), In(vz, count), g,
+                                             Out(r, count), Out(g_out, count), Out(b, count), optionsOf(options));
+        return 0;
+    });
+}
+
 } // namespace
 
 extern "C" {
@@ -145,27 +176,14 @@ int nimbus_volume_irradiance_batch(const nimbus_volume* volume, size_t count, co
 int nimbus_volume_in_scattering_batch(const nimbus_volume* volume, size_t count, const float* px, const float* py, const float* pz,
                                       const float* vx, const float* vy, const float* vz, float g, const nimbus_sample_options* options,
                                       float* r, float* g_out, float* b) {
-    if (!volume || (count > 0 && (!px || !py || !pz || !vx || !vy || !vz || !r || !g_out || !b)))
-        return nullArgument("nimbus_volume_in_scattering_batch");
-    // Checked here, so that a build without exceptions returns the error instead of stopping.
-    if (!(g > -1.0f && g < 1.0f)) {
-        setError("nimbus_volume_in_scattering_batch: g: expected -1 < g < 1");
-        return 1;
-    }
-    for (size_t i = 0; i < count; ++i) {
-        const float len2 = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i];
-        if (!(len2 > 0.0f) || !std::isfinite(len2)) {
-            setError(("nimbus_volume_in_scattering_batch: view direction " + std::to_string(i) + ": expected a finite non-zero direction").c_str());
-            return 1;
-        }
-    }
-    return guarded(1, [&] {
-        using In = std::span<const float>;
-        using Out = std::span<float>;
-        volume->volume.inScatteringBatch(In(px, count), In(py, count), In(pz, count), In(vx, count), In(vy, count), In(vz, count), g,
-                                         Out(r, count), Out(g_out, count), Out(b, count), optionsOf(options));
-        return 0;
-    });
+    return inScatteringBatch("nimbus_volume_in_scattering_batch", volume, count, px, py, pz, vx, vy, vz, g, options, nullptr, r, g_out, b);
+}
+
+int nimbus_volume_in_scattering_batch_shadowed(const nimbus_volume* volume, size_t count, const float* px, const float* py, const float* pz,
+                                               const float* vx, const float* vy, const float* vz, float g, const nimbus_sample_options* options,
+                                               const float* light_transmittance, float* r, float* g_out, float* b) {
+    return inScatteringBatch("nimbus_volume_in_scattering_batch_shadowed", volume, count, px, py, pz, vx, vy, vz, g, options, light_transmittance,
+                             r, g_out, b);
 }
 
 int nimbus_volume_radiance_sh(const nimbus_volume* volume, const float position[3], const float normal[3],

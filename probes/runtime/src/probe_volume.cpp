@@ -405,6 +405,20 @@ inline float henyeyGreensteinPhase(float mu, float g) {
 } // namespace
 
 glm::vec3 ProbeVolume::inScattering(const glm::vec3& pos, const glm::vec3& view, float g, const SampleOptions& o) const {
+    return inScatteringStrided(pos, view, g, o, nullptr, 0);
+}
+
+glm::vec3 ProbeVolume::inScattering(const glm::vec3& pos, const glm::vec3& view, float g, std::span<const float> lightTransmittance,
+                                    const SampleOptions& o) const {
+    const std::size_t lights = mField.runtimeLights.size();
+    if (lightTransmittance.size() < lights)
+        NIMBUS_THROW(InvalidArgument("ProbeVolume::inScattering: lightTransmittance: expected " + std::to_string(lights) + " values, got " +
+                                     std::to_string(lightTransmittance.size())));
+    return inScatteringStrided(pos, view, g, o, lightTransmittance.data(), 1);
+}
+
+glm::vec3 ProbeVolume::inScatteringStrided(const glm::vec3& pos, const glm::vec3& view, float g, const SampleOptions& o, const float* transmittance,
+                                           std::size_t stride) const {
     if (!(g > -1.0f && g < 1.0f)) NIMBUS_THROW(InvalidArgument("ProbeVolume::inScattering: g: expected -1 < g < 1"));
     const float len = glm::length(view);
     if (!(len > 0.0f) || !std::isfinite(len)) NIMBUS_THROW(InvalidArgument("ProbeVolume::inScattering: viewDir: expected a finite non-zero direction"));
@@ -426,7 +440,8 @@ glm::vec3 ProbeVolume::inScattering(const glm::vec3& pos, const glm::vec3& view,
         glm::vec3 lights(0.0f);
         for (std::size_t l = 0; l < f.runtimeLights.size(); ++l) {
             const lattice::Incident in = lattice::incidentLight(f.runtimeLights[l], pos);
-            lights += visibilityAt(cs, l) * henyeyGreensteinPhase(glm::dot(in.towards, v), g) * in.irradiance;
+            const float t = transmittance ? transmittance[l * stride] : 1.0f;
+            lights += t * visibilityAt(cs, l) * henyeyGreensteinPhase(glm::dot(in.towards, v), g) * in.irradiance;
         }
         s += (1.0f - cs.fade) * lights;
     }
@@ -436,6 +451,23 @@ glm::vec3 ProbeVolume::inScattering(const glm::vec3& pos, const glm::vec3& view,
 void ProbeVolume::inScatteringBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
                                     std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut,
                                     std::span<float> b, const SampleOptions& o) const {
+    fogBatch(px, py, pz, vx, vy, vz, g, r, gOut, b, o, nullptr);
+}
+
+void ProbeVolume::inScatteringBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
+                                    std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut,
+                                    std::span<float> b, std::span<const float> lightTransmittance, const SampleOptions& o) const {
+    const std::size_t lights = mField.runtimeLights.size(), count = px.size();
+    const bool used = o.layer == Layer::Total && lights > 0;
+    if (used && lightTransmittance.size() < lights * count)
+        NIMBUS_THROW(InvalidArgument("ProbeVolume::inScatteringBatch: lightTransmittance: expected " + std::to_string(lights) + " x " +
+                                     std::to_string(count) + " values (light-major), got " + std::to_string(lightTransmittance.size())));
+    fogBatch(px, py, pz, vx, vy, vz, g, r, gOut, b, o, used ? lightTransmittance.data() : nullptr);
+}
+
+void ProbeVolume::fogBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
+                           std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut, std::span<float> b,
+                           const SampleOptions& o, const float* lightTransmittance) const {
     if (!(g > -1.0f && g < 1.0f)) NIMBUS_THROW(InvalidArgument("ProbeVolume::inScatteringBatch: g: expected -1 < g < 1"));
     for (std::size_t i = 0; i < std::min({vx.size(), vy.size(), vz.size()}); ++i) {
         const float len = glm::length(glm::vec3(vx[i], vy[i], vz[i]));
@@ -444,7 +476,7 @@ void ProbeVolume::inScatteringBatch(std::span<const float> px, std::span<const f
     }
     float scale[kMaxRuntimeCoefficients]; // the batch kernel's band scale
     phaseBands(mField.order, g, scale);
-    batch(px, py, pz, vx, vy, vz, r, gOut, b, o, false, scale, g);
+    batch(px, py, pz, vx, vy, vz, r, gOut, b, o, false, scale, g, lightTransmittance);
 }
 
 void ProbeVolume::lightVisibility(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o, std::span<float> out) const {
@@ -755,6 +787,9 @@ struct Points {
     const float* in[6]; // px, py, pz, nx, ny, nz
     float* out[3];      // r, g, b
     std::size_t count;
+    // Fog's volumetric shadow: light l's term at point i times lightT[l · lightStride + i].
+    const float* lightT = nullptr;
+    std::size_t lightStride = 0;
 };
 
 // N: the coefficient count when known at compile time (4, 9), else 0 (read from the field).
@@ -1131,6 +1166,12 @@ template <int N, bool Leak, bool Lights, bool Gradients>
                         for (int c = 0; c < 8; ++c) vis += lw[c] * cache.vis[c][l];
                         vis *= invLSum;
                     }
+                    if (pts.lightT) { // the tail's lanes repeat the last point, as its inputs do
+                        const float* t = pts.lightT + std::size_t(l) * pts.lightStride + i0;
+                        V tl;
+                        for (int k = 0; k < kLanes; ++k) tl[k] = t[std::min<std::size_t>(std::size_t(k), m - 1)];
+                        vis *= tl;
+                    }
                     addRuntimeLight(in.lights[l], vis, p, unitNormal, in.fog, in.fogG, er, eg, eb);
                 }
                 dirR = inCell ? er : dirR;
@@ -1278,7 +1319,7 @@ void ProbeVolume::irradianceBatchGeneral(std::span<const float> px, std::span<co
 
 void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> nx,
                         std::span<const float> ny, std::span<const float> nz, std::span<float> r, std::span<float> g, std::span<float> b,
-                        const SampleOptions& o, bool general, const float* fogScale, float fogG) const {
+                        const SampleOptions& o, bool general, const float* fogScale, float fogG, const float* lightT) const {
     const std::size_t count = px.size();
     if (py.size() != count || pz.size() != count || nx.size() != count || ny.size() != count || nz.size() != count ||
         r.size() < count || g.size() < count || b.size() < count)
@@ -1289,7 +1330,7 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
     if (count == 0) return;
 #if !NIMBUS_VECTOR_KERNEL
     for (std::size_t i = 0; i < count; ++i) {
-        const glm::vec3 e = fogScale ? inScattering({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, fogG, o)
+        const glm::vec3 e = fogScale ? inScatteringStrided({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, fogG, o, lightT ? lightT + i : nullptr, count)
                                      : irradianceScalar({px[i], py[i], pz[i]}, {nx[i], ny[i], nz[i]}, o);
         r[i] = e.r, g[i] = e.g, b[i] = e.b;
     }
@@ -1310,8 +1351,10 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
         in.general = general;
         return in;
     };
+    const std::size_t lights = layers ? mField.runtimeLights.size() : 0;
+    if (!layers) lightT = nullptr;
     if (mField.levels.empty()) {
-        const Points pts{{px.data(), py.data(), pz.data(), nx.data(), ny.data(), nz.data()}, {r.data(), g.data(), b.data()}, count};
+        const Points pts{{px.data(), py.data(), pz.data(), nx.data(), ny.data(), nz.data()}, {r.data(), g.data(), b.data()}, count, lightT, count};
         irradianceKernel(input(0), pts);
         return;
     }
@@ -1323,6 +1366,7 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
     std::uint8_t level[kChunk];
     std::size_t order[kChunk], starts[kMaxProbeLevels + 2];
     float in[6][kChunk], out[3][kChunk];
+    std::vector<float> sortedT(lightT ? lights * kChunk : 0); // the chunk's transmittances in level order
     for (std::size_t c0 = 0; c0 < count; c0 += kChunk) {
         const std::size_t m = std::min(kChunk, count - c0);
         // The page table for the whole chunk at once, else point by point, then levelAt where
@@ -1334,7 +1378,7 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
                                                   kMixedCell, p, m);
             if (k != kMixedCell) {
                 const Points pts{{px.data() + c0, py.data() + c0, pz.data() + c0, nx.data() + c0, ny.data() + c0, nz.data() + c0},
-                                 {r.data() + c0, g.data() + c0, b.data() + c0}, m};
+                                 {r.data() + c0, g.data() + c0, b.data() + c0}, m, lightT ? lightT + c0 : nullptr, count};
                 irradianceKernel(input(k), pts);
                 continue;
             }
@@ -1349,7 +1393,7 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
         }
         if (same) { // one level for the whole chunk (common when coherent): no copies
             const Points pts{{px.data() + c0, py.data() + c0, pz.data() + c0, nx.data() + c0, ny.data() + c0, nz.data() + c0},
-                             {r.data() + c0, g.data() + c0, b.data() + c0}, m};
+                             {r.data() + c0, g.data() + c0, b.data() + c0}, m, lightT ? lightT + c0 : nullptr, count};
             irradianceKernel(input(level[0]), pts);
             continue;
         }
@@ -1361,10 +1405,14 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
         for (std::size_t i = 0; i < m; ++i) order[fill[level[i]]++] = i;
         for (std::size_t j = 0; j < m; ++j)
             for (int a = 0; a < 6; ++a) in[a][j] = inputs[a][c0 + order[j]];
+        if (lightT)
+            for (std::size_t l = 0; l < lights; ++l)
+                for (std::size_t j = 0; j < m; ++j) sortedT[l * kChunk + j] = lightT[l * count + c0 + order[j]];
         for (std::size_t k = 0; k <= mField.levels.size(); ++k) {
             const std::size_t s = starts[k], e = starts[k + 1];
             if (s == e) continue;
-            const Points pts{{in[0] + s, in[1] + s, in[2] + s, in[3] + s, in[4] + s, in[5] + s}, {out[0] + s, out[1] + s, out[2] + s}, e - s};
+            const Points pts{{in[0] + s, in[1] + s, in[2] + s, in[3] + s, in[4] + s, in[5] + s}, {out[0] + s, out[1] + s, out[2] + s}, e - s,
+                             lightT ? sortedT.data() + s : nullptr, kChunk};
             irradianceKernel(input(k), pts);
         }
         for (std::size_t j = 0; j < m; ++j)

@@ -138,6 +138,20 @@ public:
     void inScatteringBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
                            std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut,
                            std::span<float> b, const SampleOptions& options = {}) const;
+    /// inScattering() in a medium that is not thin for the runtime lights: light l's term is
+    /// multiplied by `lightTransmittance[l]` (runtimeLights() order), the medium's own
+    /// transmittance from the point towards that light: a volumetric shadow, from an engine's
+    /// fog shadow map or, in the fog render, the media's exact optical depth (docs/fog.md).
+    /// Without runtime lights, or with Layer::Baked, the same as inScattering(); throws
+    /// InvalidArgument when `lightTransmittance` has fewer values than there are lights.
+    glm::vec3 inScattering(const glm::vec3& positionWS, const glm::vec3& viewDirWS, float g, std::span<const float> lightTransmittance,
+                           const SampleOptions& options = {}) const;
+    /// The same over a batch, on the batch kernel: light l's term at point i is multiplied by
+    /// `lightTransmittance[l · count + i]` (light-major); throws InvalidArgument when it is
+    /// shorter than lights × count.
+    void inScatteringBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
+                           std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut,
+                           std::span<float> b, std::span<const float> lightTransmittance, const SampleOptions& options = {}) const;
 
     /// Each runtime light's visibility at a point, in [0, 1] (runtimeLights() order, into `out`,
     /// at least that long), interpolated with the weights the SH uses; with Outside::Fade,
@@ -164,11 +178,19 @@ public:
 private:
     void batch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> nx,
                std::span<const float> ny, std::span<const float> nz, std::span<float> r, std::span<float> g, std::span<float> b,
-               const SampleOptions& options, bool general, const float* fogScale = nullptr, float fogG = 0.0f) const;
+               const SampleOptions& options, bool general, const float* fogScale = nullptr, float fogG = 0.0f,
+               const float* lightTransmittance = nullptr) const;
     struct Corners; // the usable corners around a point and their weights (probe_volume.cpp)
     Corners corners(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options) const;
     /// Runtime light `light`'s visibility interpolated with the corners' weights.
     float visibilityAt(const Corners& corners, std::size_t light) const;
+    // inScatteringBatch(), light l's term at point i times lightTransmittance[l · count + i] when given.
+    void fogBatch(std::span<const float> px, std::span<const float> py, std::span<const float> pz, std::span<const float> vx,
+                  std::span<const float> vy, std::span<const float> vz, float g, std::span<float> r, std::span<float> gOut, std::span<float> b,
+                  const SampleOptions& options, const float* lightTransmittance) const;
+    // inScattering(), light l's term times transmittance[l · stride] when given.
+    glm::vec3 inScatteringStrided(const glm::vec3& positionWS, const glm::vec3& viewDirWS, float g, const SampleOptions& options,
+                                  const float* transmittance, std::size_t stride) const;
     /// Σ_l v_l · directIrradiance_l at a point (Layer::Total), scaled by (1 − fade).
     glm::vec3 runtimeDirect(const glm::vec3& positionWS, const glm::vec3& normalWS, const SampleOptions& options) const;
 
