@@ -1,13 +1,17 @@
 // libFuzzer target for the scene JSON loader. The input is a scene file's text; the mesh
 // and image files it may name (mesh.obj, sky.pfm, tex.png in the same folder) are small
 // generated ones. Every input must load, or be refused with a nimbus::Error; a scene that
-// loads is evaluated (its environment in every axis direction, its bounds) and must give
-// finite values. Anything else is a bug: its input goes to tests/fuzz/regressions/scene/.
+// loads is evaluated (its environment in every axis direction, its bounds, a ray through each
+// of its media) and must give finite values. Anything else is a bug: its input goes to
+// tests/fuzz/regressions/scene/.
 #include "fuzz_scratch.h"
 
 #include <nimbus/core/error.h>
 #include <nimbus/image/image.h>
+#include <nimbus/scene/medium.h>
 #include <nimbus/scene/scene.h>
+
+#include <glm/geometric.hpp>
 
 #include <cmath>
 #include <cstdlib>
@@ -39,6 +43,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
             if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) std::abort(); // a loaded scene must evaluate finite
         }
         (void)s.bounds();
+        // Its media: a ray through every box must give a finite, non-negative optical depth
+        // that distanceAt inverts back into the ray.
+        for (const nimbus::scene::Medium& m : s.media) {
+            const glm::dvec3 c = 0.5 * (m.lo + m.hi);
+            const nimbus::scene::MediumRay ray(s.media, c - glm::dvec3(1e3, 0.5, 0.25), glm::normalize(glm::dvec3(1e3, 0.5, 0.25)));
+            const double tau = ray.opticalDepth();
+            if (!(tau >= 0.0) || std::isnan(tau)) std::abort();
+            if (std::isfinite(tau) && tau > 0.0 && !(ray.distanceAt(0.5 * tau).t >= 0.0)) std::abort();
+        }
     } catch (const nimbus::Error&) {
         // refused cleanly
     }

@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
     for (const char* sub : {"scene", "fields", "image", "medium", "prt"}) std::filesystem::create_directories(dir / sub);
     int count = 0;
 
-    // Scenes: every light and environment type, transforms, textures, probe volumes.
+    // Scenes: every light and environment type, transforms, textures, probe volumes, media.
     const std::string base = R"("format": "nimbus-scene", "version": 1,
         "materials": {"w": {"albedo": [0.5, 0.5, 0.5]}, "e": {"albedo": [0.2, 0.2, 0.2], "emission": [1, 2, 3]},
                       "t": {"albedo_texture": "tex.png"}},
@@ -59,6 +59,9 @@ int main(int argc, char** argv) {
         R"("environment": {"type": "image", "file": "sky.pfm", "layout": "latlong", "rotation_degrees": 45, "flip": true, "scale": 2})",
         R"("environment": {"type": "sky", "sun_direction": [0.3, 1, 0.2], "zenith_radiance": [1, 1, 1], "ground_radiance": [0.1, 0.1, 0.1]})",
         R"("environment": {"type": "none"}, "lights": [])",
+        R"("environment": {"type": "constant", "radiance": [1, 1, 1]},
+           "media": [{"name": "haze", "type": "homogeneous", "min": [-1, 0, -1], "max": [1, 2, 1], "density": 0.05, "albedo": 0.9, "g": 0.5},
+                     {"type": "homogeneous", "min": [0, 0, 0], "max": [3, 1, 1], "density": 2, "albedo": [1, 0.5, 0]}])",
     };
     for (const std::string& r : rest) {
         const std::string text = "{" + base + r + "}";
