@@ -20,8 +20,10 @@
 #include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <sys/wait.h>
 
 namespace {
@@ -428,6 +430,90 @@ TEST_F(Cli, CloudPrecomputeAndRender) {
     const auto [givenFrame, givenSum] = render("0.2,0.3,-1,50,48,44", "sg.exr");
     EXPECT_GE(givenFrame["sun_ms"].get<double>(), 0.0);
     EXPECT_GT(givenSum, autoSum);
+}
+
+// `nimbus cloud render --scene S --probes P`: a scene's fog lit by its bake through a froxel
+// grid, checked against the path tracer with the medium in the scene (docs/fog.md). A ground,
+// a slab that shadows it, a runtime sun and a sky, in a fog box (albedo 0.8, g 0.3).
+// - A haze (σ_t = 0.05/m, τ ≈ 0.2 across): within kHaze = 3% on average (measured 0.6%, about
+//   the reference's noise at 2,048 paths; 1.9% with --thin-fog).
+// - A dense fog (σ_t = 1/m): lit as a thin medium (--thin-fog) it is far too bright, since the
+//   probes were baked in clear air (measured +57%): the check must see that, or the reference
+//   is not modelling the medium (kThinBias = 20%). The sun's transmittance through the fog (the
+//   default) takes most of it away (measured 23% mean): within kDense = 35%, and at least
+//   kShadowGain = 15 points better than thin. What remains is the sky and the bounced light of
+//   the SH, seen through the fog as if it were clear, and the fog's own multiple scattering.
+// Transmittance is exact in both (float rounding, kTransmittance).
+TEST_F(Cli, FogRenderAgainstThePathTracer) {
+    constexpr double kHaze = 0.03, kThinBias = 0.2, kDense = 0.35, kShadowGain = 0.15, kTransmittance = 1e-5;
+    std::ofstream(dir / "ground.obj") << "v -4 0 -4\nv -4 0 4\nv 4 0 4\nv 4 0 -4\nf 1 2 3 4\n";
+    std::ofstream(dir / "slab.obj") << "v -0.6 1.5 -0.6\nv 0.6 1.5 -0.6\nv 0.6 1.5 0.6\nv -0.6 1.5 0.6\nv -0.6 1.7 -0.6\nv 0.6 1.7 -0.6\n"
+                                       "v 0.6 1.7 0.6\nv -0.6 1.7 0.6\nf 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\nf 2 6 7 3\nf 3 7 8 4\nf 4 8 5 1\n";
+    const auto writeScene = [&](const std::string& name, const std::string& media) {
+        std::ofstream(dir / name) << R"({"materials": {"grey": {"albedo": [0.5, 0.5, 0.5]}},
+            "meshes": [{"file": "ground.obj", "material": "grey"}, {"file": "slab.obj", "material": "grey"}],
+            "lights": [{"type": "directional", "name": "sun", "bake": "runtime", "direction": [-0.3, -1.0, -0.2], "irradiance": [3.0, 3.0, 2.5]}],
+            "environment": {"type": "constant", "radiance": [0.3, 0.4, 0.6]},)" + media + R"(
+            "probe_volumes": [{"min": [-2, 0.05, -2], "max": [2, 2.5, 2]}]})";
+        return (dir / name).string();
+    };
+    const auto fog = [](const char* density) {
+        return std::string(R"("media": [{"type": "homogeneous", "min": [-2, 0, -2], "max": [2, 2.5, 2], "density": )") + density +
+               R"(, "albedo": 0.8, "g": 0.3}],)";
+    };
+    const std::string clear = writeScene("clear.json", ""), haze = writeScene("haze.json", fog("0.05")), dense = writeScene("dense.json", fog("1.0"));
+    const std::string probes = (dir / "p.nprobe").string();
+    const Result bake = run("bake " + clear + " -o " + probes + " --spacing 0.4 --cube-res 8 --error-points 0");
+    ASSERT_EQ(bake.exitCode, 0) << bake.out;
+    const std::string view = " --probes " + probes + " --size 64x36 --froxels 32x18x24 --near 0.2 --camera -1.8,1.2,1.8,1.5,0.6,-1.5";
+    std::map<std::string, nlohmann::json> got;
+    for (const auto& [name, scene, flags] : {std::tuple{"haze", haze, ""}, std::tuple{"dense", dense, ""}, std::tuple{"dense thin", dense, " --thin-fog"}}) {
+        const std::string image = (dir / "fog.exr").string();
+        const Result r = run("cloud render --scene " + scene + view + flags + " -o " + image + " --reference 2048 --check-froxels 48 --json");
+        ASSERT_EQ(r.exitCode, 0) << r.out;
+        got[name] = nlohmann::json::parse(r.out);
+        EXPECT_TRUE(std::filesystem::exists(image)) << name;
+        const nlohmann::json& ref = got[name]["reference"];
+        std::printf("[ measure  ] fog %s: %.1f%% mean, %.1f%% p95, bias %+.1f%% over %d froxels; transmittance within %.2g\n", name,
+                    100 * ref["mean_error"].get<double>(), 100 * ref["p95_error"].get<double>(), 100 * ref["bias"].get<double>(),
+                    ref["froxels"].get<int>(), ref["transmittance_max_error"].get<double>());
+        EXPECT_EQ(ref["froxels"].get<int>(), 48) << name;
+        EXPECT_LE(ref["transmittance_max_error"].get<double>(), kTransmittance) << name;
+        EXPECT_GT(got[name]["froxels_in_media"].get<int>(), 0) << name;
+        std::filesystem::remove(image);
+    }
+    const auto error = [&](const char* name, const char* field) { return got[name]["reference"][field].get<double>(); };
+    EXPECT_LE(error("haze", "mean_error"), kHaze);
+    EXPECT_GE(error("dense thin", "bias"), kThinBias);
+    EXPECT_LE(error("dense", "mean_error"), kDense);
+    EXPECT_LE(error("dense", "mean_error"), error("dense thin", "mean_error") - kShadowGain);
+    // The same image whatever the thread count.
+    const std::string one = (dir / "one.pfm").string(), two = (dir / "two.pfm").string();
+    ASSERT_EQ(run("cloud render --scene " + haze + view + " -o " + one + " --threads 1").exitCode, 0);
+    ASSERT_EQ(run("cloud render --scene " + haze + view + " -o " + two + " --threads 2").exitCode, 0);
+    std::ifstream fa(one, std::ios::binary), fb(two, std::ios::binary);
+    EXPECT_EQ(std::string(std::istreambuf_iterator<char>(fa), {}), std::string(std::istreambuf_iterator<char>(fb), {}));
+    // The viewer draws the fog too (its froxel grid, recomputed as the camera moves), and none
+    // where the scene has no media.
+    const Result shown = runWithDisplay("view " + haze + " --probes " + probes + " --frames 1 --size 64x48 --json --screenshot " + (dir / "v.png").string());
+    ASSERT_EQ(shown.exitCode, 0) << shown.out;
+    const nlohmann::json v = nlohmann::json::parse(shown.out.substr(shown.out.find('{')));
+    ASSERT_TRUE(v.contains("fog")) << shown.out;
+    EXPECT_GT(v["fog"]["froxels_in_media"].get<int>(), 0);
+    const Result plain = runWithDisplay("view " + clear + " --probes " + probes + " --frames 1 --size 64x48 --json --screenshot " + (dir / "w.png").string());
+    ASSERT_EQ(plain.exitCode, 0) << plain.out;
+    EXPECT_FALSE(nlohmann::json::parse(plain.out.substr(plain.out.find('{'))).contains("fog"));
+    // Refusals: a scene without media, a cloud with --probes, a check without --probes.
+    Result bad = run("cloud render --scene " + clear + view + " -o " + (dir / "x.exr").string());
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("/media: expected at least one medium"), std::string::npos) << bad.out;
+    bad = run("cloud render " + probes + " --scene " + haze + view + " -o " + (dir / "x.exr").string());
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("expected no cloud transfer"), std::string::npos) << bad.out;
+    bad = run("cloud render --scene " + haze + " --probes " + probes + " --froxels 0x4x4 -o " + (dir / "x.exr").string());
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("--froxels"), std::string::npos) << bad.out;
+    EXPECT_FALSE(std::filesystem::exists(dir / "x.exr"));
 }
 
 TEST_F(Cli, CloudRefusesClearly) {

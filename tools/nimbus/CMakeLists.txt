@@ -6,6 +6,7 @@ add_executable(nimbus
   cloud_command.cpp
   display.cpp
   fields_command.cpp
+  fog_render.cpp
   main.cpp
   mpi_session.cpp
   prt_command.cpp

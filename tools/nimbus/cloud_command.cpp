@@ -3,9 +3,12 @@
 //      [--resolution R] [--seed N] [--threads N] [--json]`
 // `nimbus cloud render OUT.vdb [--env IMAGE | --scene SCENE [--light-at x,y,z] | --sh FILE] [--camera …]
 //      [--sun auto|none|x,y,z,r,g,b] -o IMAGE [--size WxH] [--frames N] [--exposure E] [--background] [--json]`
+// `nimbus cloud render --scene SCENE --probes FILE.nprobe -o IMAGE [--camera …] [--size WxH] [--froxels WxHxD]
+//      [--near D] [--reference N [--check-froxels K] [--seed S]] [--exposure E] [--json]` — the scene's fog (fog_render.h)
 // Diffuse cloud PRT (nimbus::cloud, docs/cloud.md): precompute the transfer of an OpenVDB
 // density grid (or of the built-in procedural cloud), then relight and ray-march it.
 #include "commands.h"
+#include "fog_render.h"
 #include "memory_size.h"
 
 #include <nimbus/cloud/medium.h>
@@ -54,9 +57,10 @@ struct PrecomputeArgs {
 struct RenderArgs {
     std::string input, output, env, scene, shFile, camera, lightAt, size = "512x512";
     std::string sun = "auto"; // auto, none, or x,y,z,r,g,b
-    int frames = 1;
+    int frames = 1, threads = 0;
     double exposure = 1.0;
     bool json = false, background = false;
+    FogRenderArgs fog; // with --probes: the scene's fog (fog_render.h)
 };
 
 // The cloud library names its options; the user typed flags.
@@ -245,7 +249,27 @@ Lighting lighting(const RenderArgs& a, const cloud::TransferField& f) {
     return out;
 }
 
+// `--probes`: the scene's fog lit by a bake, not a cloud; the cloud's own options do not apply.
+void runSceneFog(const RenderArgs& a) {
+    if (!a.input.empty()) throw InvalidArgument("--probes: renders the --scene's fog; expected no cloud transfer '" + a.input + "' with it");
+    if (a.scene.empty()) throw InvalidArgument("--probes: expected --scene, the scene whose media (fog) the probes light");
+    if (!a.env.empty() || !a.shFile.empty() || !a.lightAt.empty() || a.background || a.frames != 1 || a.sun != "auto")
+        throw InvalidArgument("--probes: the fog is lit by the probes alone; expected none of --env, --sh, --light-at, --background, --frames, --sun");
+    FogRenderArgs f = a.fog;
+    f.scene = a.scene;
+    f.output = a.output;
+    f.camera = a.camera;
+    f.size = a.size;
+    f.exposure = a.exposure;
+    f.json = a.json;
+    runFogRender(f);
+}
+
 void runRender(const RenderArgs& a) {
+    const auto limit = threadLimit(a.threads);
+    if (!a.fog.probes.empty()) return runSceneFog(a);
+    if (a.input.empty()) throw InvalidArgument("input: expected a transfer .vdb from nimbus cloud precompute (or --scene with --probes for the scene's fog)");
+    if (a.fog.reference > 0) throw InvalidArgument("--reference: expected --probes (the fog render's check)");
     if (a.frames < 1 || a.frames > 100000) throw InvalidArgument("--frames: expected 1 to 100000, got " + std::to_string(a.frames));
     if (!(a.exposure >= 0.0 && a.exposure <= 1e30)) throw InvalidArgument("--exposure: expected a finite factor >= 0, got " + formatNumber(a.exposure));
     const auto [w, h] = parseImageSize(a.size);
@@ -329,7 +353,7 @@ void addCloudCommand(CLI::App& app) {
 
     auto ra = std::make_shared<RenderArgs>();
     CLI::App* ren = cloudCmd->add_subcommand("render", "Relight a precomputed cloud and ray-march it into an image");
-    ren->add_option("input", ra->input, "Transfer .vdb from nimbus cloud precompute")->required();
+    ren->add_option("input", ra->input, "Transfer .vdb from nimbus cloud precompute (none with --probes)");
     ren->add_option("-o,--output", ra->output, "Output image (.exr, .hdr, .pfm, .png); with --frames N, NAME_0000.EXT …")->required();
     ren->add_option("--env", ra->env, "Lat-long environment image as the lighting");
     ren->add_option("--scene", ra->scene, "Scene whose emitters, seen from the cloud's centre, light it");
@@ -344,6 +368,14 @@ void addCloudCommand(CLI::App& app) {
     ren->add_option("--frames", ra->frames, "Frames: the lighting orbits about +Y once")->capture_default_str();
     ren->add_option("--exposure", ra->exposure, "Multiplies the image")->capture_default_str();
     ren->add_flag("--background", ra->background, "Show the lighting (its SH, clamped at 0) behind the cloud instead of black");
+    ren->add_option("--probes", ra->fog.probes, "With --scene and no input: render the scene's fog (its media) lit by this bake (.nprobe), through a froxel grid");
+    ren->add_option("--froxels", ra->fog.froxels, "With --probes: the froxel grid WxHxD (columns across, down, slices)")->capture_default_str();
+    ren->add_option("--near", ra->fog.nearDistance, "With --probes: where the exponential slices start [m]")->capture_default_str();
+    ren->add_option("--threads", ra->threads, "Worker threads (0: all cores); the image is the same for any count")->capture_default_str();
+    ren->add_flag("--thin-fog", ra->fog.thinFog, "With --probes: no transmittance through the fog towards the runtime lights (the thin-medium fog)");
+    ren->add_option("--reference", ra->fog.reference, "With --probes: check froxels against the path tracer with this many paths each");
+    ren->add_option("--check-froxels", ra->fog.checkFroxels, "With --reference: how many froxels (drawn in front of surfaces, in media)")->capture_default_str();
+    ren->add_option("--seed", ra->fog.seed, "With --reference: seed of the draw and the paths")->capture_default_str();
     ren->add_flag("--json", ra->json, R"(Print {"frames": [{"relight_ms": …, "sun_ms": … (with a sun), "render_ms": …}, …]})");
     ren->callback([ra] { withFlagNames(kCloudFlags, [&] { runRender(*ra); }); });
 }

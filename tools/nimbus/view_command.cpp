@@ -5,7 +5,8 @@
 // library at every vertex, as an engine's lightmap-free path would), a dynamic sphere moved
 // through the level, lit by the runtime library every frame and darkening the scene around it
 // through its ambient-occlusion field (nimbus::fields), probe gizmos, and the relit
-// cloud with its light dragged by the mouse; the frame time on screen. docs/viz.md.
+// cloud with its light dragged by the mouse, and the scene's fog (its media) lit by the probes
+// through a froxel grid as the camera moves (docs/fog.md); the frame time on screen. docs/viz.md.
 //
 // With --prt the dynamic object is a PRT object (nimbus prt bake; one file per transfer kind,
 // e.g. its unshadowed, shadowed and interreflected transfers), lit every frame by the probes
@@ -17,6 +18,7 @@
 // With --screenshot the window is hidden, N frames are drawn and the last one is written as a
 // PNG (under its own Xvfb when there is no display: display.cpp).
 #include "commands.h"
+#include "fog_render.h"
 
 #include <nimbus/cloud/render.h>
 #include <nimbus/cloud/transfer.h>
@@ -33,6 +35,7 @@
 #include <nimbus/sh/rotation.h>
 
 #include <GLFW/glfw3.h>
+#include <tbb/parallel_for.h>
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
@@ -161,6 +164,15 @@ struct Viewer {
     // The scene's vertices and their unoccluded display colours, for the object's AO.
     std::vector<glm::dvec3> scenePos, sceneNormal, sceneColour;
     std::vector<char> darkened; // recoloured by the object's AO last frame
+    // The scene's fog (its media, lit by the probes through a froxel grid: docs/fog.md), at every
+    // vertex: the fog's radiance in front of it (display units) and its transmittance; recomputed
+    // when the camera moves.
+    std::vector<glm::dvec3> fogAdd;
+    std::vector<double> fogT;
+    std::optional<FogFroxels> fogGrid;
+    std::optional<FogCamera> fogCamera;
+    glm::dvec3 fogEye{0.0}, fogTarget{0.0};
+    double fogMs = 0.0;
     fields::AoField objectAo; // the dynamic sphere's ambient-occlusion field (Kontkanen & Laine)
     std::vector<std::size_t> cloudVoxels;
     std::vector<float> cloudRadiance;
@@ -333,13 +345,63 @@ struct Viewer {
             const bool near = d2 < reach * reach;
             if (!near && !darkened[k]) continue;
             const double open = near ? 1.0 - fields::ambientOcclusion(std::span(&inst, 1), scenePos[k], sceneNormal[k]) : 1.0;
-            const glm::dvec3 c = open * sceneColour[k];
+            const glm::dvec3 c = fogged(k, open * sceneColour[k]);
             float* rgba = &sceneTris.rgba[4 * k];
             rgba[0] = srgb(c.x);
             rgba[1] = srgb(c.y);
             rgba[2] = srgb(c.z);
             darkened[k] = near;
         }
+    }
+
+    // A scene vertex's displayed colour `c` seen through the fog.
+    glm::dvec3 fogged(std::size_t k, const glm::dvec3& c) const { return fogAdd.empty() ? c : fogAdd[k] + fogT[k] * c; }
+    // Any point's (the object's vertices).
+    glm::dvec3 fogged(const glm::dvec3& p, const glm::dvec3& c) const {
+        if (!fogGrid) return c;
+        double u = 0.0, v = 0.0, d = 0.0;
+        if (!fogCamera->project(p, u, v, d)) return c;
+        const glm::vec4 f = runtime::lookupFroxels(fogGrid->grid, fogGrid->integrated, float(u), float(v), float(d));
+        return exposure * glm::dvec3(f) + double(f.w) * c;
+    }
+
+    // The fog for the camera where it is now (nothing to do without media or probes, or when
+    // the camera has not moved): a froxel grid of 96 × 64 × 48 to the scene's far side, looked up
+    // at every vertex.
+    void updateFog() {
+        if (!probes || sc.media.empty()) return;
+        const glm::dvec3 e = eye();
+        if (fogGrid && e == fogEye && target == fogTarget) return;
+        const auto t0 = std::chrono::steady_clock::now();
+        fogEye = e;
+        fogTarget = target;
+        fogCamera.emplace(e, target, fov, double(width) / height);
+        runtime::FroxelGrid grid;
+        grid.width = 96;
+        grid.height = 64;
+        grid.depth = 48;
+        double far = 0.0;
+        for (int c = 0; c < 8; ++c) far = std::max(far, glm::length(glm::dvec3(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z) - e));
+        const double diag = glm::length(hi - lo);
+        grid.nearDistance = float(std::max(0.01 * diag, 1e-3));
+        grid.farDistance = float(std::max(far, 2.0 * double(grid.nearDistance)));
+        fogGrid = fogFroxels(sc, *probes, *fogCamera, grid, false);
+        fogAdd.assign(scenePos.size(), glm::dvec3(0.0));
+        fogT.assign(scenePos.size(), 1.0);
+        tbb::parallel_for(std::size_t(0), scenePos.size(), [&](std::size_t k) {
+            double u = 0.0, v = 0.0, d = 0.0;
+            if (!fogCamera->project(scenePos[k], u, v, d)) return;
+            const glm::vec4 f = runtime::lookupFroxels(fogGrid->grid, fogGrid->integrated, float(u), float(v), float(d));
+            fogAdd[k] = exposure * glm::dvec3(f);
+            fogT[k] = double(f.w);
+            const glm::dvec3 c = fogged(k, sceneColour[k]);
+            float* rgba = &sceneTris.rgba[4 * k];
+            rgba[0] = srgb(c.x);
+            rgba[1] = srgb(c.y);
+            rgba[2] = srgb(c.z);
+        });
+        darkened.assign(scenePos.size(), 0); // every vertex recoloured: the object's AO goes on top again
+        fogMs = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
 
     void buildGizmos() {
@@ -397,7 +459,7 @@ struct Viewer {
                 const glm::dvec3 c = 0.8 * irradiance(p, n) / kPi;
                 objectMean += c;
                 ++count;
-                b.add(p, exposure * c);
+                b.add(p, fogged(p, exposure * c));
             }
         objectMean /= double(std::max(count, 1));
         return b;
@@ -421,7 +483,10 @@ struct Viewer {
         objectMean = glm::dvec3(0.0);
         for (const glm::vec3& r : prtRadiance) objectMean += glm::dvec3(r) / double(prtRadiance.size());
         for (const glm::uvec3& tri : f.triangles)
-            for (int k = 0; k < 3; ++k) b.add(pose.toWorld(glm::dvec3(f.positions[tri[k]])), exposure * glm::dvec3(prtRadiance[tri[k]]));
+            for (int k = 0; k < 3; ++k) {
+                const glm::dvec3 p = pose.toWorld(glm::dvec3(f.positions[tri[k]]));
+                b.add(p, fogged(p, exposure * glm::dvec3(prtRadiance[tri[k]])));
+            }
         return b;
     }
 
@@ -441,6 +506,7 @@ struct Viewer {
         glEnable(GL_CULL_FACE);
         glFrontFace(GL_CCW);
         glCullFace(GL_BACK);
+        updateFog();
         applyObjectAo();
         sceneTris.draw(GL_TRIANGLES);
         objectTris().draw(GL_TRIANGLES);
@@ -559,15 +625,19 @@ void runView(const ViewArgs& a) {
     }
     glfwDestroyWindow(win);
     if (a.json) {
-        std::printf("%s\n", nlohmann::json{{"frames", frameMs.size()},
-                                           {"frame_ms", frameMs},
-                                           {"object_at", {v.objectAt.x, v.objectAt.y, v.objectAt.z}},
-                                           {"object_mean_radiance", {v.objectMean.x, v.objectMean.y, v.objectMean.z}},
-                                           {"object_shading", v.shadingName()},
-                                           {"exposure", v.exposure},
-                                           {"screenshot", a.screenshot}}
-                                .dump(2)
-                                .c_str());
+        nlohmann::json j{{"frames", frameMs.size()},
+                         {"frame_ms", frameMs},
+                         {"object_at", {v.objectAt.x, v.objectAt.y, v.objectAt.z}},
+                         {"object_mean_radiance", {v.objectMean.x, v.objectMean.y, v.objectMean.z}},
+                         {"object_shading", v.shadingName()},
+                         {"exposure", v.exposure},
+                         {"screenshot", a.screenshot}};
+        if (v.fogGrid) // the scene's fog: its last froxel grid and what the fog update took
+            j["fog"] = {{"froxels", {v.fogGrid->grid.width, v.fogGrid->grid.height, v.fogGrid->grid.depth}},
+                        {"froxels_in_media", v.fogGrid->inMedia},
+                        {"in_scatter_ms", v.fogGrid->inScatterMs},
+                        {"fog_ms", v.fogMs}};
+        std::printf("%s\n", j.dump(2).c_str());
     } else if (headless) {
         std::printf("view: %zu frames, last %.1f ms -> %s\n", frameMs.size(), frameMs.back(), a.screenshot.c_str());
     }
