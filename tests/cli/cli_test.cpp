@@ -435,17 +435,18 @@ TEST_F(Cli, CloudPrecomputeAndRender) {
 // `nimbus cloud render --scene S --probes P`: a scene's fog lit by its bake through a froxel
 // grid, checked against the path tracer with the medium in the scene (docs/fog.md). A ground,
 // a slab that shadows it, a runtime sun and a sky, in a fog box (albedo 0.8, g 0.3).
-// - A haze (σ_t = 0.05/m, τ ≈ 0.2 across): within kHaze = 3% on average (measured 0.6%, about
-//   the reference's noise at 2,048 paths; 1.9% with --thin-fog).
-// - A dense fog (σ_t = 1/m): lit as a thin medium (--thin-fog) it is far too bright, since the
-//   probes were baked in clear air (measured +57%): the check must see that, or the reference
-//   is not modelling the medium (kThinBias = 20%). The sun's transmittance through the fog (the
-//   default) takes most of it away (measured 23% mean): within kDense = 35%, and at least
-//   kShadowGain = 15 points better than thin. What remains is the sky and the bounced light of
-//   the SH, seen through the fog as if it were clear, and the fog's own multiple scattering.
-// Transmittance is exact in both (float rounding, kTransmittance).
+// - A haze (σ_t = 0.05/m, τ ≈ 0.2 across): within kHaze = 3% on average (measured 0.8%, about
+//   the reference's noise at 2,048 paths).
+// - A dense fog (σ_t = 1/m): lit as a thin medium (--fog-lighting thin) it is far too bright,
+//   since the probes were baked in clear air (measured +57%): the check must see that, or the
+//   reference is not modelling the medium (kThinBias = 20%). Each step of --fog-lighting must
+//   then help: the runtime lights dimmed through the fog (shadowed, measured 23%) by at least
+//   kShadowGain = 15 points, and the SH seen through it too (full, the default, measured 16%)
+//   by kFullGain = 3 more, within kDense = 25%. What remains is the direction of the fog's
+//   transmittance and its multiple scattering (Note [The probes' light through fog]).
+// Transmittance is exact in all (float rounding, kTransmittance).
 TEST_F(Cli, FogRenderAgainstThePathTracer) {
-    constexpr double kHaze = 0.03, kThinBias = 0.2, kDense = 0.35, kShadowGain = 0.15, kTransmittance = 1e-5;
+    constexpr double kHaze = 0.03, kThinBias = 0.2, kDense = 0.25, kShadowGain = 0.15, kFullGain = 0.03, kTransmittance = 1e-5;
     std::ofstream(dir / "ground.obj") << "v -4 0 -4\nv -4 0 4\nv 4 0 4\nv 4 0 -4\nf 1 2 3 4\n";
     std::ofstream(dir / "slab.obj") << "v -0.6 1.5 -0.6\nv 0.6 1.5 -0.6\nv 0.6 1.5 0.6\nv -0.6 1.5 0.6\nv -0.6 1.7 -0.6\nv 0.6 1.7 -0.6\n"
                                        "v 0.6 1.7 0.6\nv -0.6 1.7 0.6\nf 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\nf 2 6 7 3\nf 3 7 8 4\nf 4 8 5 1\n";
@@ -467,7 +468,9 @@ TEST_F(Cli, FogRenderAgainstThePathTracer) {
     ASSERT_EQ(bake.exitCode, 0) << bake.out;
     const std::string view = " --probes " + probes + " --size 64x36 --froxels 32x18x24 --near 0.2 --camera -1.8,1.2,1.8,1.5,0.6,-1.5";
     std::map<std::string, nlohmann::json> got;
-    for (const auto& [name, scene, flags] : {std::tuple{"haze", haze, ""}, std::tuple{"dense", dense, ""}, std::tuple{"dense thin", dense, " --thin-fog"}}) {
+    for (const auto& [name, scene, flags] : {std::tuple{"haze", haze, ""}, std::tuple{"dense", dense, ""},
+                                             std::tuple{"dense shadowed", dense, " --fog-lighting shadowed"},
+                                             std::tuple{"dense thin", dense, " --fog-lighting thin"}}) {
         const std::string image = (dir / "fog.exr").string();
         const Result r = run("cloud render --scene " + scene + view + flags + " -o " + image + " --reference 2048 --check-froxels 48 --json");
         ASSERT_EQ(r.exitCode, 0) << r.out;
@@ -486,7 +489,8 @@ TEST_F(Cli, FogRenderAgainstThePathTracer) {
     EXPECT_LE(error("haze", "mean_error"), kHaze);
     EXPECT_GE(error("dense thin", "bias"), kThinBias);
     EXPECT_LE(error("dense", "mean_error"), kDense);
-    EXPECT_LE(error("dense", "mean_error"), error("dense thin", "mean_error") - kShadowGain);
+    EXPECT_LE(error("dense shadowed", "mean_error"), error("dense thin", "mean_error") - kShadowGain);
+    EXPECT_LE(error("dense", "mean_error"), error("dense shadowed", "mean_error") - kFullGain);
     // The same image whatever the thread count.
     const std::string one = (dir / "one.pfm").string(), two = (dir / "two.pfm").string();
     ASSERT_EQ(run("cloud render --scene " + haze + view + " -o " + one + " --threads 1").exitCode, 0);
@@ -513,6 +517,9 @@ TEST_F(Cli, FogRenderAgainstThePathTracer) {
     bad = run("cloud render --scene " + haze + " --probes " + probes + " --froxels 0x4x4 -o " + (dir / "x.exr").string());
     EXPECT_EQ(bad.exitCode, 1);
     EXPECT_NE(bad.out.find("--froxels"), std::string::npos) << bad.out;
+    bad = run("cloud render --scene " + haze + " --probes " + probes + " --fog-lighting thick -o " + (dir / "x.exr").string());
+    EXPECT_EQ(bad.exitCode, 1);
+    EXPECT_NE(bad.out.find("--fog-lighting: expected thin, shadowed or full"), std::string::npos) << bad.out;
     EXPECT_FALSE(std::filesystem::exists(dir / "x.exr"));
 }
 

@@ -61,6 +61,7 @@ struct RenderArgs {
     double exposure = 1.0;
     bool json = false, background = false;
     FogRenderArgs fog; // with --probes: the scene's fog (fog_render.h)
+    std::string fogLighting = "full";
 };
 
 // The cloud library names its options; the user typed flags.
@@ -256,6 +257,7 @@ void runSceneFog(const RenderArgs& a) {
     if (!a.env.empty() || !a.shFile.empty() || !a.lightAt.empty() || a.background || a.frames != 1 || a.sun != "auto")
         throw InvalidArgument("--probes: the fog is lit by the probes alone; expected none of --env, --sh, --light-at, --background, --frames, --sun");
     FogRenderArgs f = a.fog;
+    f.lighting = parseFogLighting(a.fogLighting);
     f.scene = a.scene;
     f.output = a.output;
     f.camera = a.camera;
@@ -372,7 +374,10 @@ void addCloudCommand(CLI::App& app) {
     ren->add_option("--froxels", ra->fog.froxels, "With --probes: the froxel grid WxHxD (columns across, down, slices)")->capture_default_str();
     ren->add_option("--near", ra->fog.nearDistance, "With --probes: where the exponential slices start [m]")->capture_default_str();
     ren->add_option("--threads", ra->threads, "Worker threads (0: all cores); the image is the same for any count")->capture_default_str();
-    ren->add_flag("--thin-fog", ra->fog.thinFog, "With --probes: no transmittance through the fog towards the runtime lights (the thin-medium fog)");
+    ren->add_option("--fog-lighting", ra->fogLighting,
+                    "With --probes: thin (the probes as if the fog were thin), shadowed (runtime lights dimmed through it), "
+                    "full (the probes' SH seen through it too)")
+        ->capture_default_str();
     ren->add_option("--reference", ra->fog.reference, "With --probes: check froxels against the path tracer with this many paths each");
     ren->add_option("--check-froxels", ra->fog.checkFroxels, "With --reference: how many froxels (drawn in front of surfaces, in media)")->capture_default_str();
     ren->add_option("--seed", ra->fog.seed, "With --reference: seed of the draw and the paths")->capture_default_str();

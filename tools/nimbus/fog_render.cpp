@@ -62,9 +62,39 @@ double towardsLight(std::span<const scene::Medium> media, const lattice::Runtime
     return scene::MediumRay(media, glm::dvec3(x), glm::dvec3(in.towards), far).opticalDepth();
 }
 
+// Note [The probes' light through fog]
+// The probes were baked in clear air, so the light they hold at a froxel, L_sh(ω), is what
+// would arrive there without the fog. Through it, what arrives from ω is the part that crosses
+// the fog unscattered, T(ω) L_sh(ω), plus what the fog on the way scatters into ω. The second
+// is taken as one scattering event, by fog lit as the froxel is, with the medium's phase: the
+// light at the froxel convolved with p_HG(g). With T(ω) replaced by its mean T̄ over the sphere
+// (kFogDirections rays to the first surface, the media's exact optical depth along each),
+//     S ≈ T̄ S_sh(g) + S_lights(g) + ρ (1 − T̄) S_all(g²),
+// where S_sh is the baked SH alone, S_lights the runtime lights (already dimmed by their own
+// transmittance), and S_all(g²) everything at the phase g²: the view's phase convolved with the
+// fog's is the lobe of g·g, since Henyey–Greenstein lobes' zonal harmonics multiply (g^l g^l).
+// Exact in both limits the reference is tested in: a conservative fog under a uniform sky
+// (ρ = 1, S = L: the white furnace) and an absorbing one (ρ = 0: S = T̄ S_sh, exact for uniform
+// light). What it leaves out: the direction of T (a wall of fog on one side dims the whole SH),
+// and the fog's multiple scattering beyond the one event. T̄ varies slowly across the screen,
+// so it is traced on every other column and row.
+//
+// The directions: the 6 axes and the 8 diagonals, unit length.
+constexpr double kD = 0.57735026918962576;
+const glm::dvec3 kFogDirections[14] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}, {kD, kD, kD}, {kD, kD, -kD},
+                                       {kD, -kD, kD}, {kD, -kD, -kD}, {-kD, kD, kD}, {-kD, kD, -kD}, {-kD, -kD, kD}, {-kD, -kD, -kD}};
+
 double luminance(const glm::dvec3& c) { return 0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z; }
 
 } // namespace
+
+const char* fogLightingName(FogLighting l) { return l == FogLighting::Thin ? "thin" : l == FogLighting::Shadowed ? "shadowed" : "full"; }
+
+FogLighting parseFogLighting(const std::string& text) {
+    for (const FogLighting l : {FogLighting::Thin, FogLighting::Shadowed, FogLighting::Full})
+        if (text == fogLightingName(l)) return l;
+    throw InvalidArgument("--fog-lighting: expected thin, shadowed or full, got '" + text + "'");
+}
 
 FogCamera::FogCamera(const glm::dvec3& eyeWS, const glm::dvec3& target, double fovDegrees, double widthOverHeight)
     : eye(eyeWS), view(lookAt(eyeWS, target, "--camera")), tanHalf(std::tan(0.5 * fovDegrees * std::numbers::pi / 180.0)), aspect(widthOverHeight) {}
@@ -84,7 +114,7 @@ bool FogCamera::project(const glm::dvec3& p, double& u, double& v, double& dista
 }
 
 FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& volume, const FogCamera& camera, const runtime::FroxelGrid& grid,
-                      bool thinFog) {
+                      FogLighting lighting, const scene::RayTracer* tracer) {
     runtime::validateFroxelGrid(grid);
     // 1. Per froxel, at its centre: the media's extinction and scattering σ_s · S, S from the probes
     //    with each medium's own phase (ProbeVolume::inScatteringBatch).
@@ -103,6 +133,30 @@ FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& vol
                 vx[i] = float(d.x), vy[i] = float(d.y), vz[i] = float(d.z);
             }
     });
+    // Full: T̄, the mean transmittance around a froxel (Note [The probes' light through fog]), on
+    // every other column and row (it varies slowly across the screen), where there is fog.
+    const int cw = (grid.width + 1) / 2, ch = (grid.height + 1) / 2;
+    const auto coarseOf = [&](std::size_t i) {
+        const std::size_t x = i % std::size_t(grid.width), y = i / std::size_t(grid.width) % std::size_t(grid.height);
+        const std::size_t k = i / (std::size_t(grid.width) * std::size_t(grid.height));
+        return (k * std::size_t(ch) + y / 2) * std::size_t(cw) + x / 2;
+    };
+    std::vector<float> meanT(lighting == FogLighting::Full ? std::size_t(cw) * std::size_t(ch) * std::size_t(grid.depth) : 0, 1.0f);
+    if (lighting == FogLighting::Full)
+        tbb::parallel_for(0, grid.depth, [&](int k) {
+            for (int y = 0; y < ch; ++y)
+                for (int x = 0; x < cw; ++x) {
+                    const std::size_t i = grid.index(std::min(2 * x, grid.width - 1), std::min(2 * y, grid.height - 1), k);
+                    const glm::dvec3 p(px[i], py[i], pz[i]);
+                    if (!(scene::extinctionAt(scene.media, p) > 0.0)) continue;
+                    double mean = 0.0;
+                    for (const glm::dvec3& d : kFogDirections) {
+                        const double far = tracer ? tracer->freeDistance(p, d, std::numeric_limits<double>::infinity()) : std::numeric_limits<double>::infinity();
+                        mean += std::exp(-scene::MediumRay(scene.media, p, d, far).opticalDepth()) / double(std::size(kFogDirections));
+                    }
+                    meanT[(std::size_t(k) * std::size_t(ch) + std::size_t(y)) * std::size_t(cw) + std::size_t(x)] = float(mean);
+                }
+        });
     std::size_t inMedia = 0;
     for (const scene::Medium& m : scene.media) {
         std::vector<std::size_t> at;
@@ -116,14 +170,14 @@ FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& vol
         }
         // In chunks on every core (a point's result does not depend on its batch). Each runtime
         // light's transmittance through the media from the froxel towards it (unless
-        // thinFog): the fog's own shadow, which the probes, baked in clear air, lack.
+        // thin): the fog's own shadow, which the probes, baked in clear air, lack.
         const std::vector<lattice::RuntimeLight>& lights = volume.runtimeLights();
         constexpr std::size_t kChunk = 4096;
         tbb::parallel_for(std::size_t(0), (at.size() + kChunk - 1) / kChunk, [&](std::size_t c) {
             const std::size_t c0 = c * kChunk, len = std::min(kChunk, at.size() - c0);
             const auto in = [&](std::vector<float>& v) { return std::span<const float>(v).subspan(c0, len); };
             const auto out = [&](std::vector<float>& v) { return std::span<float>(v).subspan(c0, len); };
-            if (thinFog) {
+            if (lighting == FogLighting::Thin) {
                 volume.inScatteringBatch(in(qx), in(qy), in(qz), in(wx), in(wy), in(wz), float(m.g), out(r), out(g), out(bl));
                 return;
             }
@@ -133,6 +187,21 @@ FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& vol
                 for (std::size_t l = 0; l < lights.size(); ++l) lightT[l * len + j] = float(std::exp(-towardsLight(scene.media, lights[l], x)));
             }
             volume.inScatteringBatch(in(qx), in(qy), in(qz), in(wx), in(wy), in(wz), float(m.g), out(r), out(g), out(bl), lightT);
+            if (lighting != FogLighting::Full) return;
+            // Note [The probes' light through fog]: S = T̄ S_sh + S_lights + ρ (1 − T̄) A.
+            std::vector<float> sr(len), sg(len), sb(len), ar(len), ag(len), ab(len);
+            runtime::SampleOptions baked;
+            baked.layer = runtime::Layer::Baked;
+            volume.inScatteringBatch(in(qx), in(qy), in(qz), in(wx), in(wy), in(wz), float(m.g), sr, sg, sb, baked);
+            volume.inScatteringBatch(in(qx), in(qy), in(qz), in(wx), in(wy), in(wz), float(m.g * m.g), ar, ag, ab, lightT);
+            for (std::size_t j = 0; j < len; ++j) {
+                const std::size_t i = c0 + j;
+                const float t = meanT[coarseOf(at[i])], k = 1.0f - t;
+                const glm::vec3 rho(m.albedo);
+                r[i] += (t - 1.0f) * sr[j] + rho.x * k * ar[j];
+                g[i] += (t - 1.0f) * sg[j] + rho.y * k * ag[j];
+                bl[i] += (t - 1.0f) * sb[j] + rho.z * k * ab[j];
+            }
         });
         const glm::vec3 sigmaS = glm::vec3(m.density * m.albedo);
         for (std::size_t j = 0; j < at.size(); ++j) {
@@ -187,7 +256,7 @@ void runFogRender(const FogRenderArgs& a) {
     if (!(a.nearDistance > 0.0) || !(grid.nearDistance < grid.farDistance))
         throw InvalidArgument("--near: expected a distance above 0 and below the scene's far side (" + formatNumber(far) + " m), got " +
                               formatNumber(a.nearDistance));
-    const FogFroxels froxels = fogFroxels(s, volume, rays, grid, a.thinFog);
+    const FogFroxels froxels = fogFroxels(s, volume, rays, grid, a.lighting, &tracer);
     const std::size_t n = grid.froxelCount();
     const std::vector<glm::vec4>& fog = froxels.integrated;
     const std::vector<float>& extinction = froxels.extinction;
@@ -301,7 +370,7 @@ void runFogRender(const FogRenderArgs& a) {
     if (a.json) {
         nlohmann::json j{{"froxels", {grid.width, grid.height, grid.depth}},
                          {"froxels_in_media", inMedia},
-                         {"light_transmittance", !a.thinFog},
+                         {"fog_lighting", fogLightingName(a.lighting)},
                          {"far_m", grid.farDistance},
                          {"in_scatter_ms", inScatterMs},
                          {"integrate_ms", integrateMs},

@@ -7,6 +7,7 @@
 #include <nimbus/core/frame.h>
 #include <nimbus/runtime/froxels.h>
 #include <nimbus/runtime/probe_volume.h>
+#include <nimbus/scene/ray_tracer.h>
 #include <nimbus/scene/scene.h>
 
 #include <glm/vec3.hpp>
@@ -41,10 +42,18 @@ struct FogFroxels {
     std::size_t inMedia = 0;
     double inScatterMs = 0.0, integrateMs = 0.0;
 };
-/// `grid`'s near and far distances are used as given. `thinFog`: no transmittance towards the
-/// runtime lights (the thin-medium fog).
+/// How the fog is lit (`--fog-lighting`): Thin, by the probes as if the fog were optically thin;
+/// Shadowed, with each runtime light dimmed by its transmittance through the media; Full, the
+/// probes' SH also seen through the fog (Note [The probes' light through fog], fog_render.cpp).
+enum class FogLighting { Thin, Shadowed, Full };
+const char* fogLightingName(FogLighting lighting);
+/// "thin", "shadowed" or "full"; InvalidArgument naming --fog-lighting otherwise.
+FogLighting parseFogLighting(const std::string& text);
+
+/// `grid`'s near and far distances are used as given. `tracer` (may be null: then nothing
+/// blocks the fog's view) finds how far the SH's light travels through the fog (Full).
 FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& volume, const FogCamera& camera, const runtime::FroxelGrid& grid,
-                      bool thinFog);
+                      FogLighting lighting, const scene::RayTracer* tracer);
 
 struct FogRenderArgs {
     std::string scene, probes, output, camera, size = "512x512", froxels = "160x90x64";
@@ -53,7 +62,7 @@ struct FogRenderArgs {
     int checkFroxels = 64;       ///< froxels checked against the reference
     std::uint64_t seed = 1;
     bool json = false;
-    bool thinFog = false; ///< light the fog as a thin medium: no transmittance towards the runtime lights
+    FogLighting lighting = FogLighting::Full;
 };
 
 void runFogRender(const FogRenderArgs& args);

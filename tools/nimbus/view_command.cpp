@@ -31,6 +31,7 @@
 #include <nimbus/image/image.h>
 #include <nimbus/prt/probe_lighting.h>
 #include <nimbus/runtime/probe_volume.h>
+#include <nimbus/scene/ray_tracer.h>
 #include <nimbus/scene/scene.h>
 #include <nimbus/sh/rotation.h>
 
@@ -170,6 +171,7 @@ struct Viewer {
     std::vector<glm::dvec3> fogAdd;
     std::vector<double> fogT;
     std::optional<FogFroxels> fogGrid;
+    std::unique_ptr<scene::RayTracer> tracer; // how far the probes' light crosses the fog
     std::optional<FogCamera> fogCamera;
     glm::dvec3 fogEye{0.0}, fogTarget{0.0};
     double fogMs = 0.0;
@@ -373,6 +375,7 @@ struct Viewer {
         const glm::dvec3 e = eye();
         if (fogGrid && e == fogEye && target == fogTarget) return;
         const auto t0 = std::chrono::steady_clock::now();
+        if (!tracer) tracer = std::make_unique<scene::RayTracer>(sc);
         fogEye = e;
         fogTarget = target;
         fogCamera.emplace(e, target, fov, double(width) / height);
@@ -385,7 +388,7 @@ struct Viewer {
         const double diag = glm::length(hi - lo);
         grid.nearDistance = float(std::max(0.01 * diag, 1e-3));
         grid.farDistance = float(std::max(far, 2.0 * double(grid.nearDistance)));
-        fogGrid = fogFroxels(sc, *probes, *fogCamera, grid, false);
+        fogGrid = fogFroxels(sc, *probes, *fogCamera, grid, FogLighting::Full, tracer.get());
         fogAdd.assign(scenePos.size(), glm::dvec3(0.0));
         fogT.assign(scenePos.size(), 1.0);
         tbb::parallel_for(std::size_t(0), scenePos.size(), [&](std::size_t k) {
