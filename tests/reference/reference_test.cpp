@@ -217,6 +217,31 @@ TEST(Reference, MediumWhiteFurnace) {
         }
 }
 
+// The white furnace through a heterogeneous medium (a grid of random extinctions, a fifth of
+// its voxels empty, up to 3/m on 0.3 m voxels): free flights inverted voxel by voxel must keep
+// the closed form L (1 − T) on rays through it, T exact.
+TEST(Reference, MediumWhiteFurnaceInAGrid) {
+    reference::ReferenceOptions o;
+    o.samples = 16384;
+    o.seed = 9;
+    scene::Scene s;
+    s.media.push_back(test::randomGridMedium(3));
+    s.media[0].albedo = glm::dvec3(1.0);
+    s.media[0].g = 0.6;
+    s.environment.type = scene::EnvironmentType::Constant;
+    s.environment.radiance = glm::dvec3(1.0, 0.5, 0.25);
+    const scene::RayTracer t(s);
+    const glm::dvec3 centre = 0.5 * (s.media[0].lo + s.media[0].hi);
+    for (const glm::dvec3& v : {glm::dvec3(1, 0, 0), glm::normalize(glm::dvec3(0.3, 0.5, 0.8))}) {
+        const reference::MediumEstimate e = reference::mediumRadiance(t, centre - 3.0 * v, v, std::numeric_limits<double>::infinity(), o);
+        EXPECT_NEAR(e.transmittance, std::exp(-scene::MediumRay(s.media, centre - 3.0 * v, v).opticalDepth()), 1e-12);
+        EXPECT_LT(e.transmittance, 0.9) << "the ray must cross the grid's fog";
+        std::printf("[ measure  ] white furnace in a grid: %.5f ± %.5f (closed form %.5f)\n", e.mean.x, e.standardError.x, 1.0 - e.transmittance);
+        for (int c = 0; c < 3; ++c)
+            EXPECT_NEAR(e.mean[c], s.environment.radiance[c] * (1.0 - e.transmittance), kSigmas * e.standardError[c] + 1e-12) << c;
+    }
+}
+
 // Shadows through fog: at the centre of a wide absorbing slab (albedo 0) of half-thickness h,
 // a uniform sky gives E = 2πL ∫₀¹ μ e^{−σh/μ} dμ (= 2πL E₃(σh)), against πL without the slab;
 // with options.media = false (as the bake measures itself) the slab is not there.

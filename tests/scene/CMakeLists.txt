@@ -1,4 +1,7 @@
 nimbus_add_gtest(test_scene SOURCES scene_test.cpp LIBS nimbus::scene nimbus::image)
+if(NIMBUS_WITH_OPENVDB)
+  nimbus_add_gtest(test_scene_vdb SOURCES vdb_media_test.cpp LIBS nimbus::scene nimbus::vdb)
+endif()
 
 # The JSON Schema against the bundled scenes (when python3 has jsonschema).
 find_package(Python3 COMPONENTS Interpreter QUIET)

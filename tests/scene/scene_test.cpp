@@ -1,6 +1,7 @@
 // Scene loading and validation: the bundled scenes load, and every invalid input the
 // format documents gives an error naming the file, the field and what was expected.
 #include "foreign_image.h"
+#include "scene_builders.h"
 #include "test_data.h"
 
 #include <nimbus/core/error.h>
@@ -18,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <memory>
 #include <vector>
 
 using namespace nimbus;
@@ -413,8 +415,8 @@ TEST_F(SceneFiles, MediaLoadAndAreValidated) {
     EXPECT_ERROR(medium(R"("density": 1, "albedo": 0.5, "g": 1)"), "/media/0/g: expected a Henyey-Greenstein asymmetry in (-1, 1)");
     EXPECT_ERROR(medium(R"("density": 1)"), "/media/0/albedo: required field is missing");
     EXPECT_ERROR(medium(R"("density": 1, "albedo": 0.5, "desity": 1)"), "/media/0/desity: unknown key 'desity' (did you mean 'density'?)");
-    EXPECT_ERROR(withLight(light + R"("media": [{"type": "vdb", "min": [0, 0, 0], "max": [1, 1, 1], "density": 1, "albedo": 0.5}])"),
-                 "/media/0/type: unknown medium type 'vdb'; expected homogeneous");
+    EXPECT_ERROR(withLight(light + R"("media": [{"type": "smoke", "min": [0, 0, 0], "max": [1, 1, 1], "density": 1, "albedo": 0.5}])"),
+                 "/media/0/type: unknown medium type 'smoke'; expected homogeneous or vdb");
     EXPECT_ERROR(withLight(light + R"("media": [{"type": "homogeneous", "min": [0, 0, 0], "max": [1, 0, 1], "density": 1, "albedo": 0.5}])"),
                  "/media/0/max: expected max > min on every axis");
     EXPECT_ERROR(withLight(light + R"("media": [{"type": "homogeneous", "min": [0, 0, 0], "max": [1, 1, 1e8], "density": 1, "albedo": 0.5}])"),
@@ -456,4 +458,44 @@ TEST(MediumRay, OpticalDepthIsExactAndDistanceInvertsIt) {
     EXPECT_TRUE(scene::MediumRay(media, {0, 2, 0}, {1, 0, 0}).empty());
     EXPECT_NEAR(scene::transmittance(media, {0, 0, 0}, {10, 0, 0}), std::exp(-6.0), 1e-15);
     EXPECT_NEAR(scene::extinctionAt(media, {2.5, 0, 0}), 2.5, 0.0);
+}
+
+
+// A grid medium's optical depth along a ray is exact voxel by voxel (the DDA): against a fine
+// midpoint quadrature of extinctionAt (200,000 steps; its error is at most a step's worth of
+// the largest extinction at each of the ~15 voxel faces crossed, below kQuadrature = 1e-4 of
+// the depth), on rays from outside and inside, oblique and along the axes, with a homogeneous
+// box overlapping it; and distanceAt inverts it.
+TEST(MediumRay, GridOpticalDepthIsExactVoxelByVoxel) {
+    constexpr double kQuadrature = 1e-4;
+    std::vector<scene::Medium> media{test::randomGridMedium(7)};
+    media.push_back(scene::Medium{});
+    media[1].lo = {-0.5, 0.0, 2.2};
+    media[1].hi = {0.2, 1.2, 2.5};
+    media[1].density = 0.8;
+    const glm::dvec3 centre = 0.5 * (media[0].lo + media[0].hi);
+    const std::pair<glm::dvec3, glm::dvec3> rays[] = {
+        {centre - glm::dvec3(3.0, 0.4, 0.2), glm::normalize(glm::dvec3(3.0, 0.4, 0.2))},
+        {centre + glm::dvec3(0.05, 0.02, -0.01), glm::normalize(glm::dvec3(-0.3, 0.8, 0.5))},
+        {centre + glm::dvec3(0.01, 0.01, 0.01), glm::dvec3(1.0, 0.0, 0.0)},
+        {centre + glm::dvec3(0.01, 0.01, 0.01), glm::dvec3(0.0, -1.0, 0.0)},
+        {glm::dvec3(-2.0, 0.9, 2.31), glm::normalize(glm::dvec3(1.0, 0.1, 0.05))}};
+    for (const auto& [o, d] : rays) {
+        const double far = 8.0;
+        const scene::MediumRay ray(media, o, d, far);
+        const int steps = 200000;
+        double tau = 0.0;
+        for (int k = 0; k < steps; ++k) tau += scene::extinctionAt(media, o + (k + 0.5) * far / steps * d) * far / steps;
+        EXPECT_NEAR(ray.opticalDepth(), tau, kQuadrature * (1.0 + tau)) << o.x << " " << d.x;
+        EXPECT_GT(tau, 0.1) << "every ray crosses the grid";
+        for (const double f : {0.25, 0.5, 0.9}) {
+            const scene::MediumRay::Collision c = ray.distanceAt(f * ray.opticalDepth());
+            ASSERT_TRUE(std::isfinite(c.t));
+            EXPECT_NEAR(ray.opticalDepth(c.t), f * ray.opticalDepth(), 1e-9 * (1.0 + tau));
+            EXPECT_NE(c.media, 0u);
+        }
+    }
+    EXPECT_EQ(media[0].extinctionAt(media[0].lo + glm::dvec3(0.15)), double(media[0].grid->sigma[0]));
+    EXPECT_EQ(media[0].extinctionAt(media[0].hi), double(media[0].grid->sigma.back())) << "the far faces belong to the last voxel";
+    EXPECT_EQ(media[0].extinctionAt(media[0].hi + 1e-9), 0.0);
 }

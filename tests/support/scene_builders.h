@@ -5,8 +5,11 @@
 #include <nimbus/scene/scene.h>
 
 #include <glm/geometric.hpp>
-
 #include <glm/vec3.hpp>
+
+#include <algorithm>
+#include <cstdint>
+#include <memory>
 
 namespace nimbus::test {
 
@@ -83,5 +86,27 @@ inline scene::Scene tableScene(double albedo, bool runtime) {
     s.probeVolumes.push_back(box);
     return s;
 }
+
+// A 5 × 4 × 3 grid of random extinctions, a fifth of them zero, at an odd origin and spacing.
+inline scene::Medium randomGridMedium(std::uint64_t seed) {
+    auto grid = std::make_shared<scene::MediumGrid>();
+    grid->dims = {5, 4, 3};
+    grid->lo = {-1.0, 0.5, 2.0};
+    grid->voxelSize = 0.3;
+    std::uint64_t s = seed;
+    for (int i = 0; i < 60; ++i) {
+        s = s * 6364136223846793005ull + 1442695040888963407ull;
+        const double u = double(s >> 11) / 9007199254740992.0;
+        grid->sigma.push_back(u < 0.2 ? 0.0f : float(3.0 * u));
+    }
+    scene::Medium m;
+    m.lo = grid->lo;
+    m.hi = grid->lo + grid->voxelSize * glm::dvec3(grid->dims);
+    m.density = *std::max_element(grid->sigma.begin(), grid->sigma.end());
+    m.albedo = glm::dvec3(0.7);
+    m.grid = std::move(grid);
+    return m;
+}
+
 
 } // namespace nimbus::test

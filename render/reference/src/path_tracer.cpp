@@ -14,6 +14,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <span>
@@ -43,19 +44,22 @@ public:
         return cubemap::lightInScattering(mT, x, v, g, rng, 1, mShadows);
     }
 
-    /// Which of the media a collision found scatters, drawn in proportion to their extinction.
-    const scene::Medium& scatterer(std::uint64_t mask, SplitMix64& rng) const {
-        double total = 0.0;
-        for (std::size_t i = 0; i < mMedia.size(); ++i)
-            if (mask >> i & 1u) total += mMedia[i].density;
-        double u = rng.uniform() * total;
+    /// Which of the media a collision at x found scatters, drawn in proportion to their
+    /// extinction there (`mask`: those filling the ray at x).
+    const scene::Medium& scatterer(std::uint64_t mask, const glm::dvec3& x, SplitMix64& rng) const {
+        if (std::popcount(mask) == 1) return mMedia[std::size_t(std::countr_zero(mask))];
+        double sigma[scene::kMaxMedia] = {}, total = 0.0;
         std::size_t last = 0;
         for (std::size_t i = 0; i < mMedia.size(); ++i)
             if (mask >> i & 1u) {
+                sigma[i] = mMedia[i].extinctionAt(x);
+                total += sigma[i];
                 last = i;
-                if ((u -= mMedia[i].density) < 0.0) return mMedia[i];
             }
-        return mMedia[last];
+        double u = rng.uniform() * total;
+        for (std::size_t i = 0; i < mMedia.size(); ++i)
+            if (mask >> i & 1u && (u -= sigma[i]) < 0.0) return mMedia[i];
+        return mMedia[last]; // rounding, or x a hair outside a box: the last of them
     }
 
     /// S(x, v) with the phase of `m`: the lights by next-event estimation, the rest by one
@@ -79,10 +83,10 @@ public:
                 const scene::MediumRay::Collision c = ray.empty() ? scene::MediumRay::Collision{} : ray.distanceAt(-std::log1p(-rng.uniform()));
                 if (c.media != 0 && std::isfinite(c.t)) {
                     if (mO.maxBounces >= 0 && bounce >= mO.maxBounces) break;
-                    const scene::Medium& m = scatterer(c.media, rng);
+                    const glm::dvec3 x = o + c.t * d;
+                    const scene::Medium& m = scatterer(c.media, x, rng);
                     throughput *= m.albedo;
                     if (throughput == glm::dvec3(0.0)) break;
-                    const glm::dvec3 x = o + c.t * d;
                     L += throughput * directInScattering(x, d, m.g, rng);
                     const glm::dvec3 next = henyeyGreensteinDirection(d, m.g, rng);
                     if (!roulette(bounce, throughput, rng)) break;
@@ -255,9 +259,10 @@ MediumEstimate mediumRadiance(const scene::RayTracer& tracer, const glm::dvec3& 
         // ∫ T σ_s S dt is then (1 − e^{−τ}) · (σ_s/σ_t) · S at the collision.
         const scene::MediumRay::Collision c = ray.distanceAt(-std::log1p(-rng.uniform() * collides));
         if (c.media == 0 || !std::isfinite(c.t)) return;
-        const scene::Medium& med = pt.scatterer(c.media, rng);
+        const glm::dvec3 x = eye + c.t * v;
+        const scene::Medium& med = pt.scatterer(c.media, x, rng);
         if (med.albedo == glm::dvec3(0.0)) return;
-        out[0] = collides * med.albedo * pt.inScattered(eye + c.t * v, v, med.g, rng);
+        out[0] = collides * med.albedo * pt.inScattered(x, v, med.g, rng);
     });
     MediumEstimate est;
     static_cast<IrradianceEstimate&>(est) = scalarEstimate(m, o.samples);

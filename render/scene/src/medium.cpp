@@ -31,41 +31,106 @@ std::pair<double, double> clipToBox(const Medium& m, const glm::dvec3& o, const 
 
 } // namespace
 
+double MediumGrid::sigmaAt(const glm::dvec3& p) const {
+    const glm::dvec3 u = (p - lo) / voxelSize;
+    const glm::ivec3 v(int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z)));
+    // A point on the grid's far faces belongs to the last voxel.
+    glm::ivec3 c = v;
+    for (int a = 0; a < 3; ++a) {
+        if (u[a] >= 0.0 && u[a] <= double(dims[a])) c[a] = std::min(v[a], dims[a] - 1);
+        else return 0.0;
+    }
+    return double(sigma[index(c)]);
+}
+
+namespace {
+
+// From t on, medium `medium` has extinction `sigma` along the ray.
+struct Event {
+    double t;
+    std::size_t medium;
+    double sigma;
+};
+
+// A grid medium's voxels along the ray's stretch [t0, t1] inside its box, by a 3D DDA: an event
+// where the extinction changes (runs of equal voxels, empty space too, are one piece).
+void gridEvents(const MediumGrid& g, std::size_t medium, const glm::dvec3& o, const glm::dvec3& d, double t0, double t1, std::vector<Event>& out) {
+    const double h = g.voxelSize;
+    glm::ivec3 v, step;
+    glm::dvec3 next, delta;
+    for (int a = 0; a < 3; ++a) {
+        // The voxel the ray is in just after t0: on a face, the one it is heading into.
+        const double u = (o[a] + t0 * d[a] - g.lo[a]) / h;
+        const double f = std::floor(u);
+        v[a] = std::clamp(int(f) - (d[a] < 0.0 && u == f ? 1 : 0), 0, g.dims[a] - 1);
+        if (d[a] > 0.0) {
+            step[a] = 1;
+            next[a] = (g.lo[a] + double(v[a] + 1) * h - o[a]) / d[a];
+            delta[a] = h / d[a];
+        } else if (d[a] < 0.0) {
+            step[a] = -1;
+            next[a] = (g.lo[a] + double(v[a]) * h - o[a]) / d[a];
+            delta[a] = -h / d[a];
+        } else {
+            step[a] = 0;
+            next[a] = std::numeric_limits<double>::infinity();
+            delta[a] = std::numeric_limits<double>::infinity();
+        }
+    }
+    double t = t0, last = -1.0;
+    while (t < t1) {
+        const double s = double(g.sigma[g.index(v)]);
+        if (s != last) {
+            out.push_back({t, medium, s});
+            last = s;
+        }
+        const int a = next.x <= next.y && next.x <= next.z ? 0 : next.y <= next.z ? 1 : 2;
+        t = std::max(t, next[a]);
+        v[a] += step[a];
+        next[a] += delta[a];
+        if (v[a] < 0 || v[a] >= g.dims[a]) break;
+    }
+    out.push_back({t1, medium, 0.0});
+}
+
+} // namespace
+
 MediumRay::MediumRay(std::span<const Medium> media, const glm::dvec3& o, const glm::dvec3& d, double tMax) {
     if (media.size() > kMaxMedia) throw InvalidArgument("scene::MediumRay: expected at most " + std::to_string(kMaxMedia) + " media");
-    // Each box contributes its σ from where the ray enters it to where it leaves.
-    struct Event {
-        double t;
-        std::size_t medium;
-        bool enters;
-    };
     std::vector<Event> events;
     for (std::size_t i = 0; i < media.size(); ++i) {
         const Medium& m = media[i];
         if (!(m.density > 0.0)) continue;
         const auto [t0, t1] = clipToBox(m, o, d, tMax);
         if (!(t0 < t1)) continue;
-        events.push_back({t0, i, true});
-        events.push_back({t1, i, false});
+        if (m.grid) {
+            gridEvents(*m.grid, i, o, d, t0, t1, events);
+        } else {
+            events.push_back({t0, i, m.density});
+            events.push_back({t1, i, 0.0});
+        }
     }
     if (events.empty()) return;
-    std::sort(events.begin(), events.end(), [](const Event& a, const Event& b) { return a.t < b.t; });
+    // Each medium's own events are in order; among media, by distance.
+    std::stable_sort(events.begin(), events.end(), [](const Event& a, const Event& b) { return a.t < b.t; });
+    double current[kMaxMedia] = {};
     std::uint64_t active = 0;
-    double tau = 0.0;
     for (std::size_t i = 0; i < events.size();) {
         const double t = events[i].t;
-        if (!mBreaks.empty()) tau += mBreaks.back().sigma * (t - mBreaks.back().t);
+        const double tau = mBreaks.empty() ? 0.0 : mBreaks.back().tau + mBreaks.back().sigma * (t - mBreaks.back().t);
         for (; i < events.size() && events[i].t == t; ++i) {
             const std::uint64_t bit = std::uint64_t(1) << events[i].medium;
-            active = events[i].enters ? active | bit : active & ~bit;
+            current[events[i].medium] = events[i].sigma;
+            active = events[i].sigma > 0.0 ? active | bit : active & ~bit;
         }
         // The sum over the active set, not a running sum: no rounding residue once a box is left.
         double sigma = 0.0;
         for (std::size_t m = 0; m < media.size(); ++m)
-            if (active >> m & 1u) sigma += media[m].density;
+            if (active >> m & 1u) sigma += current[m];
+        if (!mBreaks.empty() && mBreaks.back().sigma == sigma && mBreaks.back().media == active) continue; // no change
         mBreaks.push_back({t, sigma, tau, active});
     }
-    mTotal = tau;
+    mTotal = mBreaks.back().tau; // the last break closes every medium: σ = 0 after it
 }
 
 double MediumRay::opticalDepth(double t) const {
@@ -88,15 +153,13 @@ MediumRay::Collision MediumRay::distanceAt(double tau) const {
 
 double extinctionAt(std::span<const Medium> media, const glm::dvec3& p) {
     double s = 0.0;
-    for (const Medium& m : media)
-        if (m.contains(p)) s += m.density;
+    for (const Medium& m : media) s += m.extinctionAt(p);
     return s;
 }
 
 glm::dvec3 scatteringAt(std::span<const Medium> media, const glm::dvec3& p) {
     glm::dvec3 s(0.0);
-    for (const Medium& m : media)
-        if (m.contains(p)) s += m.density * m.albedo;
+    for (const Medium& m : media) s += m.extinctionAt(p) * m.albedo;
     return s;
 }
 

@@ -12,6 +12,9 @@
 #include <nimbus/core/json_text.h>
 #include <nimbus/core/limits.h>
 #include <nimbus/sh/cubemap.h>
+#if NIMBUS_SCENE_WITH_VDB
+#include <nimbus/vdb/dense_grid.h>
+#endif
 
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
@@ -228,18 +231,8 @@ Material readMaterial(const Reader& rd, const std::string& name, const json& j, 
     return m;
 }
 
-Medium readMedium(const Reader& rd, const json& j, const std::string& ptr) {
-    rd.keys(j, ptr, {"name", "type", "min", "max", "density", "albedo", "g"}, {"type", "min", "max", "density", "albedo"});
-    const std::string type = rd.string(j["type"], ptr + "/type");
-    if (type != "homogeneous") rd.fail(ptr + "/type", "unknown medium type '" + type + "'; expected homogeneous");
-    Medium m;
-    if (j.contains("name")) m.name = rd.string(j["name"], ptr + "/name");
-    m.lo = rd.vec3(j["min"], ptr + "/min");
-    m.hi = rd.vec3(j["max"], ptr + "/max");
-    if (!(m.hi.x > m.lo.x && m.hi.y > m.lo.y && m.hi.z > m.lo.z)) rd.fail(ptr + "/max", "expected max > min on every axis");
-    m.density = rd.number(j["density"], ptr + "/density", Range::NonNegative);
-    if (m.density > kMaxMediumDensity)
-        rd.fail(ptr + "/density", "expected an extinction of at most " + formatNumber(kMaxMediumDensity) + " per metre, got " + shortDump(j["density"]));
+// A medium's albedo and g, common to every type.
+void readScattering(const Reader& rd, const json& j, const std::string& ptr, Medium& m) {
     const json& a = j["albedo"];
     m.albedo = a.is_number() ? glm::dvec3(rd.number(a, ptr + "/albedo")) : rd.vec3(a, ptr + "/albedo");
     for (int c = 0; c < 3; ++c)
@@ -249,6 +242,66 @@ Medium readMedium(const Reader& rd, const json& j, const std::string& ptr) {
         m.g = rd.number(j["g"], ptr + "/g");
         if (!(m.g > -1.0 && m.g < 1.0)) rd.fail(ptr + "/g", "expected a Henyey-Greenstein asymmetry in (-1, 1), got " + shortDump(j["g"]));
     }
+}
+
+// `"type": "vdb"`: σ_t per voxel = density_scale × the float grid's value, the grid's own
+// transform placing it (vdb::readDenseFloatGrid checks the file; its messages are quoted).
+void readVdbMedium(const Reader& rd, const json& j, const std::string& ptr, Medium& m) {
+    rd.keys(j, ptr, {"name", "type", "file", "grid", "density_scale", "albedo", "g"}, {"type", "file", "albedo"});
+    m.file = rd.file(j["file"], ptr + "/file");
+    const std::string gridName = j.contains("grid") ? rd.string(j["grid"], ptr + "/grid") : "density";
+    const double scale = j.contains("density_scale") ? rd.number(j["density_scale"], ptr + "/density_scale", Range::NonNegative) : 1.0;
+    if (scale > kMaxMediumDensity)
+        rd.fail(ptr + "/density_scale", "expected an extinction per unit density of at most " + formatNumber(kMaxMediumDensity) + " per metre, got " +
+                                            shortDump(j["density_scale"]));
+#if NIMBUS_SCENE_WITH_VDB
+    vdb::DenseGrid dense;
+    try {
+        dense = vdb::readDenseFloatGrid(m.file, gridName, ptr + "/grid", kMaxMediumGridVoxels);
+    } catch (const FileError& e) {
+        rd.fail(ptr + "/file", e.what());
+    }
+    auto grid = std::make_shared<MediumGrid>();
+    grid->dims = dense.dims;
+    grid->voxelSize = dense.voxelSize;
+    grid->lo = dense.origin - 0.5 * dense.voxelSize;
+    grid->sigma.resize(dense.values.size());
+    float largest = 0.0f;
+    for (const float v : dense.values) largest = std::max(largest, v);
+    if (!(double(largest) * scale <= kMaxMediumDensity))
+        rd.fail(ptr + "/density_scale", "the grid's largest density " + formatNumber(largest) + " times " + formatNumber(scale) +
+                                            " is an extinction above " + formatNumber(kMaxMediumDensity) + " per metre");
+    for (std::size_t i = 0; i < dense.values.size(); ++i) grid->sigma[i] = float(double(dense.values[i]) * scale);
+    m.lo = grid->lo;
+    m.hi = grid->lo + grid->voxelSize * glm::dvec3(grid->dims);
+    m.density = double(largest) * scale;
+    m.grid = std::move(grid);
+#else
+    (void)gridName;
+    rd.fail(ptr + "/type", "this nimbus was built without OpenVDB (NIMBUS_WITH_OPENVDB=OFF); expected homogeneous");
+#endif
+    readScattering(rd, j, ptr, m);
+}
+
+Medium readMedium(const Reader& rd, const json& j, const std::string& ptr) {
+    if (!j.is_object()) rd.fail(ptr, "expected an object, got " + shortDump(j));
+    if (!j.contains("type")) rd.fail(ptr + "/type", "required field is missing (homogeneous or vdb)");
+    const std::string type = rd.string(j["type"], ptr + "/type");
+    Medium m;
+    if (j.contains("name")) m.name = rd.string(j["name"], ptr + "/name");
+    if (type == "vdb") {
+        readVdbMedium(rd, j, ptr, m);
+        return m;
+    }
+    if (type != "homogeneous") rd.fail(ptr + "/type", "unknown medium type '" + type + "'; expected homogeneous or vdb");
+    rd.keys(j, ptr, {"name", "type", "min", "max", "density", "albedo", "g"}, {"type", "min", "max", "density", "albedo"});
+    m.lo = rd.vec3(j["min"], ptr + "/min");
+    m.hi = rd.vec3(j["max"], ptr + "/max");
+    if (!(m.hi.x > m.lo.x && m.hi.y > m.lo.y && m.hi.z > m.lo.z)) rd.fail(ptr + "/max", "expected max > min on every axis");
+    m.density = rd.number(j["density"], ptr + "/density", Range::NonNegative);
+    if (m.density > kMaxMediumDensity)
+        rd.fail(ptr + "/density", "expected an extinction of at most " + formatNumber(kMaxMediumDensity) + " per metre, got " + shortDump(j["density"]));
+    readScattering(rd, j, ptr, m);
     return m;
 }
 
@@ -464,8 +517,9 @@ void requireFloatExtent(const Scene& scene, const Reader& rd) {
         within(scene.probeVolumes[i].hi, 0.0, "/probe_volumes/" + std::to_string(i) + "/max");
     }
     for (std::size_t i = 0; i < scene.media.size(); ++i) {
-        within(scene.media[i].lo, 0.0, "/media/" + std::to_string(i) + "/min");
-        within(scene.media[i].hi, 0.0, "/media/" + std::to_string(i) + "/max");
+        const bool grid = scene.media[i].grid != nullptr; // a grid's bounds come from its file
+        within(scene.media[i].lo, 0.0, "/media/" + std::to_string(i) + (grid ? "/file" : "/min"));
+        within(scene.media[i].hi, 0.0, "/media/" + std::to_string(i) + (grid ? "/file" : "/max"));
     }
     // Mesh vertices are checked against the same bound as they are imported (mesh_import.cpp).
 }

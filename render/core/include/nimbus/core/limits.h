@@ -69,6 +69,9 @@ inline constexpr double kMaxRadiometricValue = 1e20;
 /// (1e13) still exponentiates to a clean zero.
 inline constexpr double kMaxMediumDensity = 1e6;
 
+/// Most voxels of a scene's OpenVDB fog volume once dense: 2²⁷ (512 MiB of float σ_t).
+inline constexpr std::size_t kMaxMediumGridVoxels = std::size_t(1) << 27;
+
 static_assert(kMaxRuntimeOrder <= kMaxFileOrder, "the runtime reads every order a file may hold");
 static_assert(kMaxFileOrder <= kMaxZyzOrder, "stored SH must be rotatable by sh::ZyzRotator");
 static_assert(kMaxFileOrder <= kMaxProductOrder, "shadow fields multiply stored SH");

@@ -1,12 +1,14 @@
 // nimbus/scene/medium.h — participating media in a scene: fog (docs/scene-format.md "media").
 //
-// A medium is homogeneous inside an axis-aligned box: an extinction coefficient σ_t [1/m]
-// (grey), a single-scattering albedo σ_s/σ_t per channel and the Henyey–Greenstein phase's
-// asymmetry g. Boxes may overlap; where they do, their extinctions and scatterings add.
+// A medium fills an axis-aligned box: homogeneous, with an extinction coefficient σ_t [1/m]
+// (grey), or heterogeneous, with σ_t per voxel of a grid (an OpenVDB fog volume); and a
+// single-scattering albedo σ_s/σ_t per channel and the Henyey–Greenstein phase's asymmetry g.
+// Media may overlap; where they do, their extinctions and scatterings add.
 //
 // A MediumRay is the media along one ray, o + t·d (d unit, t in metres), as a piecewise
-// constant extinction: its optical depth τ(t) = ∫₀ᵗ σ_t is exact, so transmittance is exact
-// and free-flight distances are drawn by inverting τ, not by tracking.
+// constant extinction (a grid's voxels crossed by a 3D DDA, Amanatides and Woo 1987): its
+// optical depth τ(t) = ∫₀ᵗ σ_t is exact, so transmittance is exact and free-flight distances
+// are drawn by inverting τ, not by tracking.
 //
 // The probe bake does not model media (a fog is lit by the probes as a thin medium); the
 // reference path tracer does (nimbus/reference/path_tracer.h), which is how the cost of that
@@ -18,22 +20,48 @@
 #include <glm/vec3.hpp>
 
 #include <cstdint>
+#include <filesystem>
 #include <limits>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
 
 namespace nimbus::scene {
 
+/// A heterogeneous medium's voxels: σ_t per voxel, each constant over its cube (nearest voxel),
+/// so that a ray's optical depth through them is exact, voxel by voxel.
+struct MediumGrid {
+    glm::ivec3 dims{0};
+    glm::dvec3 lo{0.0};        ///< the minimum corner of voxel (0, 0, 0) [m]
+    double voxelSize = 1.0;    ///< [m]
+    std::vector<float> sigma;  ///< σ_t [1/m] per voxel, x fastest, then y, then z
+
+    std::size_t index(const glm::ivec3& v) const {
+        return std::size_t(v.x) + std::size_t(dims.x) * (std::size_t(v.y) + std::size_t(dims.y) * std::size_t(v.z));
+    }
+    /// σ_t of the voxel holding p; 0 outside the grid.
+    double sigmaAt(const glm::dvec3& p) const;
+};
+
 struct Medium {
     std::string name;
-    glm::dvec3 lo{0.0}, hi{0.0}; ///< the box [m]
-    double density = 0.0;        ///< extinction coefficient σ_t [1/m], ≥ 0
+    glm::dvec3 lo{0.0}, hi{0.0}; ///< the box [m] (a grid's bounds)
+    double density = 0.0;        ///< extinction coefficient σ_t [1/m], ≥ 0 (a grid's largest)
     glm::dvec3 albedo{0.0};      ///< σ_s/σ_t per channel, each in [0, 1]
     double g = 0.0;              ///< Henyey–Greenstein asymmetry, −1 < g < 1
+    /// `"type": "vdb"`: σ_t per voxel, from an OpenVDB float grid times its density scale; null
+    /// for a homogeneous box.
+    std::shared_ptr<const MediumGrid> grid;
+    std::filesystem::path file; ///< vdb: the file it came from (for messages)
 
     bool contains(const glm::dvec3& p) const {
         return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
+    }
+    /// σ_t at p [1/m]: 0 outside the box.
+    double extinctionAt(const glm::dvec3& p) const {
+        if (!contains(p)) return 0.0;
+        return grid ? grid->sigmaAt(p) : density;
     }
 };
 
