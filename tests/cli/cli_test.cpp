@@ -435,18 +435,20 @@ TEST_F(Cli, CloudPrecomputeAndRender) {
 // `nimbus cloud render --scene S --probes P`: a scene's fog lit by its bake through a froxel
 // grid, checked against the path tracer with the medium in the scene (docs/fog.md). A ground,
 // a slab that shadows it, a runtime sun and a sky, in a fog box (albedo 0.8, g 0.3).
-// - A haze (σ_t = 0.05/m, τ ≈ 0.2 across): within kHaze = 3% on average (measured 0.8%, about
+// - A haze (σ_t = 0.05/m, τ ≈ 0.2 across): within kHaze = 3% on average (measured 0.6%, about
 //   the reference's noise at 2,048 paths).
+// - An OpenVDB fog volume (the procedural cloud's grid, up to 0.2/m): within kGrid = 5%
+//   (measured 1.6%; its p95, 7%, is the froxels the grid's voxels cut, whose S is the centre's).
 // - A dense fog (σ_t = 1/m): lit as a thin medium (--fog-lighting thin) it is far too bright,
 //   since the probes were baked in clear air (measured +57%): the check must see that, or the
 //   reference is not modelling the medium (kThinBias = 20%). Each step of --fog-lighting must
-//   then help: the runtime lights dimmed through the fog (shadowed, measured 23%) by at least
-//   kShadowGain = 15 points, and the SH seen through it too (full, the default, measured 16%)
+//   then help: the runtime lights dimmed through the fog (shadowed, measured 21%) by at least
+//   kShadowGain = 15 points, and the SH seen through it too (full, the default, measured 15%)
 //   by kFullGain = 3 more, within kDense = 25%. What remains is the direction of the fog's
 //   transmittance and its multiple scattering (Note [The probes' light through fog]).
 // Transmittance is exact in all (float rounding, kTransmittance).
 TEST_F(Cli, FogRenderAgainstThePathTracer) {
-    constexpr double kHaze = 0.03, kThinBias = 0.2, kDense = 0.25, kShadowGain = 0.15, kFullGain = 0.03, kTransmittance = 1e-5;
+    constexpr double kHaze = 0.03, kGrid = 0.05, kThinBias = 0.2, kDense = 0.25, kShadowGain = 0.15, kFullGain = 0.03, kTransmittance = 1e-5;
     std::ofstream(dir / "ground.obj") << "v -4 0 -4\nv -4 0 4\nv 4 0 4\nv 4 0 -4\nf 1 2 3 4\n";
     std::ofstream(dir / "slab.obj") << "v -0.6 1.5 -0.6\nv 0.6 1.5 -0.6\nv 0.6 1.5 0.6\nv -0.6 1.5 0.6\nv -0.6 1.7 -0.6\nv 0.6 1.7 -0.6\n"
                                        "v 0.6 1.7 0.6\nv -0.6 1.7 0.6\nf 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\nf 2 6 7 3\nf 3 7 8 4\nf 4 8 5 1\n";
@@ -463,12 +465,16 @@ TEST_F(Cli, FogRenderAgainstThePathTracer) {
                R"(, "albedo": 0.8, "g": 0.3}],)";
     };
     const std::string clear = writeScene("clear.json", ""), haze = writeScene("haze.json", fog("0.05")), dense = writeScene("dense.json", fog("1.0"));
+    // An OpenVDB fog volume: the procedural cloud's density grid (10 × 6 × 6 voxels of 0.625 m),
+    // up to 0.2/m, cut by the ground.
+    ASSERT_EQ(run("cloud precompute -o " + (dir / "cloud.vdb").string() + " --order 1 --resolution 16 --bounces 0").exitCode, 0);
+    const std::string grid = writeScene("grid.json", R"("media": [{"type": "vdb", "file": "cloud.vdb", "density_scale": 0.3, "albedo": 0.8, "g": 0.3}],)");
     const std::string probes = (dir / "p.nprobe").string();
     const Result bake = run("bake " + clear + " -o " + probes + " --spacing 0.4 --cube-res 8 --error-points 0");
     ASSERT_EQ(bake.exitCode, 0) << bake.out;
     const std::string view = " --probes " + probes + " --size 64x36 --froxels 32x18x24 --near 0.2 --camera -1.8,1.2,1.8,1.5,0.6,-1.5";
     std::map<std::string, nlohmann::json> got;
-    for (const auto& [name, scene, flags] : {std::tuple{"haze", haze, ""}, std::tuple{"dense", dense, ""},
+    for (const auto& [name, scene, flags] : {std::tuple{"haze", haze, ""}, std::tuple{"dense", dense, ""}, std::tuple{"grid", grid, ""},
                                              std::tuple{"dense shadowed", dense, " --fog-lighting shadowed"},
                                              std::tuple{"dense thin", dense, " --fog-lighting thin"}}) {
         const std::string image = (dir / "fog.exr").string();
@@ -487,6 +493,7 @@ TEST_F(Cli, FogRenderAgainstThePathTracer) {
     }
     const auto error = [&](const char* name, const char* field) { return got[name]["reference"][field].get<double>(); };
     EXPECT_LE(error("haze", "mean_error"), kHaze);
+    EXPECT_LE(error("grid", "mean_error"), kGrid);
     EXPECT_GE(error("dense thin", "bias"), kThinBias);
     EXPECT_LE(error("dense", "mean_error"), kDense);
     EXPECT_LE(error("dense shadowed", "mean_error"), error("dense thin", "mean_error") - kShadowGain);

@@ -96,6 +96,14 @@ FogLighting parseFogLighting(const std::string& text) {
     throw InvalidArgument("--fog-lighting: expected thin, shadowed or full, got '" + text + "'");
 }
 
+double fogFarDistance(const scene::Scene& scene, const glm::dvec3& eye) {
+    double far = 0.0;
+    for (const scene::Medium& m : scene.media)
+        for (int c = 0; c < 8; ++c)
+            far = std::max(far, glm::length(glm::dvec3(c & 1 ? m.hi.x : m.lo.x, c & 2 ? m.hi.y : m.lo.y, c & 4 ? m.hi.z : m.lo.z) - eye));
+    return far;
+}
+
 FogCamera::FogCamera(const glm::dvec3& eyeWS, const glm::dvec3& target, double fovDegrees, double widthOverHeight)
     : eye(eyeWS), view(lookAt(eyeWS, target, "--camera")), tanHalf(std::tan(0.5 * fovDegrees * std::numbers::pi / 180.0)), aspect(widthOverHeight) {}
 
@@ -120,7 +128,6 @@ FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& vol
     //    with each medium's own phase (ProbeVolume::inScatteringBatch).
     const auto t0 = std::chrono::steady_clock::now();
     const std::size_t n = grid.froxelCount();
-    std::vector<float> extinction(n, 0.0f);
     std::vector<glm::vec3> scattering(n, glm::vec3(0.0f));
     std::vector<float> px(n), py(n), pz(n), vx(n), vy(n), vz(n);
     tbb::parallel_for(0, grid.depth, [&](int k) {
@@ -133,6 +140,35 @@ FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& vol
                 vx[i] = float(d.x), vy[i] = float(d.y), vz[i] = float(d.z);
             }
     });
+    // Each medium's extinction per froxel: its optical depth along the froxel's centre ray over
+    // the slice, divided by the slice's length (exact along that ray, so a froxel that a box's
+    // face or a grid's voxels cut is as dense as what it holds, not as its centre).
+    struct Share {
+        std::vector<std::size_t> at; // froxels
+        std::vector<float> sigma;    // the medium's mean σ_t in each
+    };
+    std::vector<Share> shares(scene.media.size());
+    std::vector<float> extinction(n, 0.0f);
+    for (std::size_t mi = 0; mi < scene.media.size(); ++mi) {
+        std::vector<std::vector<std::pair<std::size_t, float>>> columns(std::size_t(grid.width) * std::size_t(grid.height));
+        tbb::parallel_for(std::size_t(0), columns.size(), [&](std::size_t c) {
+            const int x = int(c % std::size_t(grid.width)), y = int(c / std::size_t(grid.width));
+            const scene::MediumRay ray(std::span<const scene::Medium>(scene.media).subspan(mi, 1), camera.eye,
+                                       camera.ray((x + 0.5) / grid.width, (y + 0.5) / grid.height), double(grid.farDistance));
+            if (ray.empty()) return;
+            for (int k = 0; k < grid.depth; ++k) {
+                const double d0 = grid.sliceDistance(k), d1 = grid.sliceDistance(k + 1);
+                const double tau = ray.opticalDepth(d1) - ray.opticalDepth(d0);
+                if (tau > 0.0) columns[c].push_back({grid.index(x, y, k), float(tau / (d1 - d0))});
+            }
+        });
+        for (const auto& column : columns)
+            for (const auto& [i, sigma] : column) {
+                shares[mi].at.push_back(i);
+                shares[mi].sigma.push_back(sigma);
+                extinction[i] += sigma;
+            }
+    }
     // Full: T̄, the mean transmittance around a froxel (Note [The probes' light through fog]), on
     // every other column and row (it varies slowly across the screen), where there is fog.
     const int cw = (grid.width + 1) / 2, ch = (grid.height + 1) / 2;
@@ -148,7 +184,7 @@ FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& vol
                 for (int x = 0; x < cw; ++x) {
                     const std::size_t i = grid.index(std::min(2 * x, grid.width - 1), std::min(2 * y, grid.height - 1), k);
                     const glm::dvec3 p(px[i], py[i], pz[i]);
-                    if (!(scene::extinctionAt(scene.media, p) > 0.0)) continue;
+                    if (!(extinction[i] > 0.0f)) continue;
                     double mean = 0.0;
                     for (const glm::dvec3& d : kFogDirections) {
                         const double far = tracer ? tracer->freeDistance(p, d, std::numeric_limits<double>::infinity()) : std::numeric_limits<double>::infinity();
@@ -157,12 +193,11 @@ FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& vol
                     meanT[(std::size_t(k) * std::size_t(ch) + std::size_t(y)) * std::size_t(cw) + std::size_t(x)] = float(mean);
                 }
         });
-    std::size_t inMedia = 0;
-    for (const scene::Medium& m : scene.media) {
-        std::vector<std::size_t> at;
-        for (std::size_t i = 0; i < n; ++i)
-            if (m.density > 0.0 && m.contains({px[i], py[i], pz[i]})) at.push_back(i);
-        inMedia += at.size();
+    const std::size_t inMedia = std::size_t(std::count_if(extinction.begin(), extinction.end(), [](float e) { return e > 0.0f; }));
+    for (std::size_t mi = 0; mi < scene.media.size(); ++mi) {
+        const scene::Medium& m = scene.media[mi];
+        const std::vector<std::size_t>& at = shares[mi].at;
+        const std::vector<float>& sigma = shares[mi].sigma;
         std::vector<float> qx(at.size()), qy(at.size()), qz(at.size()), wx(at.size()), wy(at.size()), wz(at.size()), r(at.size()), g(at.size()), bl(at.size());
         for (std::size_t j = 0; j < at.size(); ++j) {
             qx[j] = px[at[j]], qy[j] = py[at[j]], qz[j] = pz[at[j]];
@@ -203,10 +238,9 @@ FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& vol
                 bl[i] += (t - 1.0f) * sb[j] + rho.z * k * ab[j];
             }
         });
-        const glm::vec3 sigmaS = glm::vec3(m.density * m.albedo);
+        const glm::vec3 albedo(m.albedo);
         for (std::size_t j = 0; j < at.size(); ++j) {
-            extinction[at[j]] += float(m.density);
-            scattering[at[j]] += sigmaS * glm::vec3(r[j], g[j], bl[j]);
+            scattering[at[j]] += sigma[j] * albedo * glm::vec3(r[j], g[j], bl[j]);
         }
     }
     const double inScatterMs = msSince(t0);
@@ -247,14 +281,11 @@ void runFogRender(const FogRenderArgs& a) {
     double fov = 50.0;
     if (!a.camera.empty()) parseCamera(a.camera, eye, target, fov);
     const FogCamera rays(eye, target, fov, double(w) / double(h));
-    // The grid reaches the scene's farthest corner.
-    double far = 0.0;
-    for (int c = 0; c < 8; ++c)
-        far = std::max(far, glm::length(glm::dvec3(c & 1 ? b.hi.x : b.lo.x, c & 2 ? b.hi.y : b.lo.y, c & 4 ? b.hi.z : b.lo.z) - eye));
+    const double far = fogFarDistance(s, eye);
     grid.nearDistance = float(a.nearDistance);
     grid.farDistance = float(std::max(far, 2.0 * a.nearDistance));
     if (!(a.nearDistance > 0.0) || !(grid.nearDistance < grid.farDistance))
-        throw InvalidArgument("--near: expected a distance above 0 and below the scene's far side (" + formatNumber(far) + " m), got " +
+        throw InvalidArgument("--near: expected a distance above 0 and below the fog's far side (" + formatNumber(far) + " m), got " +
                               formatNumber(a.nearDistance));
     const FogFroxels froxels = fogFroxels(s, volume, rays, grid, a.lighting, &tracer);
     const std::size_t n = grid.froxelCount();

@@ -50,6 +50,10 @@ const char* fogLightingName(FogLighting lighting);
 /// "thin", "shadowed" or "full"; InvalidArgument naming --fog-lighting otherwise.
 FogLighting parseFogLighting(const std::string& text);
 
+/// How far from `eye` a froxel grid must reach to hold all of the scene's media: the farthest
+/// corner of their boxes (beyond it, a pixel sees the last slice's fog, all of it).
+double fogFarDistance(const scene::Scene& scene, const glm::dvec3& eye);
+
 /// `grid`'s near and far distances are used as given. `tracer` (may be null: then nothing
 /// blocks the fog's view) finds how far the SH's light travels through the fog (Full).
 FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& volume, const FogCamera& camera, const runtime::FroxelGrid& grid,

@@ -368,7 +368,7 @@ struct Viewer {
     }
 
     // The fog for the camera where it is now (nothing to do without media or probes, or when
-    // the camera has not moved): a froxel grid of 96 × 64 × 48 to the scene's far side, looked up
+    // the camera has not moved): a froxel grid of 96 × 64 × 48 to the fog's far side, looked up
     // at every vertex.
     void updateFog() {
         if (!probes || sc.media.empty()) return;
@@ -383,8 +383,7 @@ struct Viewer {
         grid.width = 96;
         grid.height = 64;
         grid.depth = 48;
-        double far = 0.0;
-        for (int c = 0; c < 8; ++c) far = std::max(far, glm::length(glm::dvec3(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z) - e));
+        const double far = fogFarDistance(sc, e);
         const double diag = glm::length(hi - lo);
         grid.nearDistance = float(std::max(0.01 * diag, 1e-3));
         grid.farDistance = float(std::max(far, 2.0 * double(grid.nearDistance)));
