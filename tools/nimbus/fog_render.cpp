@@ -124,8 +124,8 @@ bool FogCamera::project(const glm::dvec3& p, double& u, double& v, double& dista
 FogFroxels fogFroxels(const scene::Scene& scene, const runtime::ProbeVolume& volume, const FogCamera& camera, const runtime::FroxelGrid& grid,
                       FogLighting lighting, const scene::RayTracer* tracer) {
     runtime::validateFroxelGrid(grid);
-    // 1. Per froxel, at its centre: the media's extinction and scattering σ_s · S, S from the probes
-    //    with each medium's own phase (ProbeVolume::inScatteringBatch).
+    // 1. Per froxel: the media's extinction over it and their scattering σ_s · S, S from the
+    //    probes at its centre with each medium's own phase (ProbeVolume::inScatteringBatch).
     const auto t0 = std::chrono::steady_clock::now();
     const std::size_t n = grid.froxelCount();
     std::vector<glm::vec3> scattering(n, glm::vec3(0.0f));

@@ -10,6 +10,7 @@
 #include <glm/geometric.hpp>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -1366,7 +1367,9 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
     std::uint8_t level[kChunk];
     std::size_t order[kChunk], starts[kMaxProbeLevels + 2];
     float in[6][kChunk], out[3][kChunk];
-    std::vector<float> sortedT(lightT ? lights * kChunk : 0); // the chunk's transmittances in level order
+    // The chunk's light transmittances in level order: per thread, so that a query neither
+    // allocates (it cannot throw bad_alloc) nor puts 32 KiB more on the caller's stack.
+    thread_local std::array<float, std::size_t(kMaxRuntimeLights) * kChunk> sortedT;
     for (std::size_t c0 = 0; c0 < count; c0 += kChunk) {
         const std::size_t m = std::min(kChunk, count - c0);
         // The page table for the whole chunk at once, else point by point, then levelAt where
