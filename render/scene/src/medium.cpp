@@ -33,12 +33,10 @@ std::pair<double, double> clipToBox(const Medium& m, const glm::dvec3& o, const 
 
 double MediumGrid::sigmaAt(const glm::dvec3& p) const {
     const glm::dvec3 u = (p - lo) / voxelSize;
-    const glm::ivec3 v(int(std::floor(u.x)), int(std::floor(u.y)), int(std::floor(u.z)));
-    // A point on the grid's far faces belongs to the last voxel.
-    glm::ivec3 c = v;
+    glm::ivec3 c;
     for (int a = 0; a < 3; ++a) {
-        if (u[a] >= 0.0 && u[a] <= double(dims[a])) c[a] = std::min(v[a], dims[a] - 1);
-        else return 0.0;
+        if (!(u[a] >= 0.0 && u[a] <= double(dims[a]))) return 0.0; // outside (or NaN), before any conversion to int
+        c[a] = std::min(int(u[a]), dims[a] - 1);                    // a point on the far faces is in the last voxel
     }
     return double(sigma[index(c)]);
 }
