@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
-#include <vector>
 
 namespace nimbus::runtime {
 
@@ -32,8 +31,8 @@ void integrateFroxels(const FroxelGrid& grid, std::span<const glm::vec3> scatter
     if (scattering.size() < n || extinction.size() < n || out.size() < n)
         NIMBUS_THROW(InvalidArgument("integrateFroxels: expected " + std::to_string(n) + " froxels in every span"));
     const std::size_t column = std::size_t(grid.width) * std::size_t(grid.height);
-    // Slice lengths once; columns advance together, slice by slice (unit stride in x).
-    std::vector<glm::vec4> state(column, glm::vec4(0.0f, 0.0f, 0.0f, 1.0f));
+    // Columns advance together, slice by slice (unit stride in x); each froxel starts from the
+    // one in front of it in `out`, so the pass allocates nothing.
     for (int k = 0; k < grid.depth; ++k) {
         const float length = grid.sliceDistance(k + 1) - grid.sliceDistance(k);
         const std::size_t base = std::size_t(k) * column;
@@ -44,18 +43,23 @@ void integrateFroxels(const FroxelGrid& grid, std::span<const glm::vec3> scatter
             // thin slices), and the slice's transmittance.
             const float stepT = std::exp(-tau);
             const float path = tau > 0.0f ? -std::expm1(-tau) / sigma : length;
-            glm::vec4& s = state[c];
+            const glm::vec4 s = k == 0 ? glm::vec4(0.0f, 0.0f, 0.0f, 1.0f) : out[base - column + c];
             const glm::vec3 add = scattering[base + c] * (s.w * path);
-            s = glm::vec4(s.x + add.x, s.y + add.y, s.z + add.z, s.w * stepT);
-            out[base + c] = s;
+            out[base + c] = glm::vec4(s.x + add.x, s.y + add.y, s.z + add.z, s.w * stepT);
         }
     }
 }
 
 glm::vec4 lookupFroxels(const FroxelGrid& grid, std::span<const glm::vec4> integrated, float u, float v, float distance) {
     if (!(distance > 0.0f)) return {0.0f, 0.0f, 0.0f, 1.0f};
-    // The slice holding `distance` (the first whose far side is beyond it) and where in it.
+    // The slice holding `distance` (the first whose far side is not before it) and where in it:
+    // from the slicing's inverse, then stepped to the exact boundaries (float rounding).
     int k = 0;
+    if (distance > grid.nearDistance && grid.depth > 1) {
+        const float f = std::log(distance / grid.nearDistance) / std::log(grid.farDistance / grid.nearDistance);
+        k = 1 + int(std::min(f, 1.0f) * float(grid.depth - 1)); // f < 1 beyond near; clamped before the int
+    }
+    while (k > 0 && grid.sliceDistance(k) >= distance) --k;
     while (k < grid.depth && grid.sliceDistance(k + 1) < distance) ++k;
     float f = 1.0f;
     if (k == grid.depth) k = grid.depth - 1;
