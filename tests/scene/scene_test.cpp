@@ -456,7 +456,7 @@ TEST(MediumRay, OpticalDepthIsExactAndDistanceInvertsIt) {
     EXPECT_NEAR(scene::MediumRay(media, {0, 0, 0}, {1, 0, 0}, 2.5).opticalDepth(), 0.5 + 2.5 * 0.5, 1e-12);
     EXPECT_NEAR(scene::MediumRay(media, {6.5, 0, 0}, {-1, 0, 0}).opticalDepth(), 0.5 + 5.0, 1e-12);
     EXPECT_TRUE(scene::MediumRay(media, {0, 2, 0}, {1, 0, 0}).empty());
-    EXPECT_NEAR(scene::transmittance(media, {0, 0, 0}, {10, 0, 0}), std::exp(-6.0), 1e-15);
+    EXPECT_NEAR(std::exp(-scene::MediumRay(media, {0, 0, 0}, {1, 0, 0}, 10.0).opticalDepth()), std::exp(-6.0), 1e-15);
     EXPECT_NEAR(scene::extinctionAt(media, {2.5, 0, 0}), 2.5, 0.0);
 }
 

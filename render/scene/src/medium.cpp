@@ -2,8 +2,6 @@
 
 #include <nimbus/core/error.h>
 
-#include <glm/geometric.hpp>
-
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -153,19 +151,6 @@ double extinctionAt(std::span<const Medium> media, const glm::dvec3& p) {
     double s = 0.0;
     for (const Medium& m : media) s += m.extinctionAt(p);
     return s;
-}
-
-glm::dvec3 scatteringAt(std::span<const Medium> media, const glm::dvec3& p) {
-    glm::dvec3 s(0.0);
-    for (const Medium& m : media) s += m.extinctionAt(p) * m.albedo;
-    return s;
-}
-
-double transmittance(std::span<const Medium> media, const glm::dvec3& a, const glm::dvec3& b) {
-    const glm::dvec3 d = b - a;
-    const double len = glm::length(d);
-    if (!(len > 0.0)) return 1.0;
-    return std::exp(-MediumRay(media, a, d / len, len).opticalDepth());
 }
 
 } // namespace nimbus::scene

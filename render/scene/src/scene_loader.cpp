@@ -143,6 +143,15 @@ public:
         return glm::normalize(d / m);
     }
 
+    /// `min` and `max` of the object `j`, max > min on every axis.
+    Bounds box(const json& j, const std::string& ptr) const {
+        Bounds b;
+        b.lo = vec3(j["min"], ptr + "/min");
+        b.hi = vec3(j["max"], ptr + "/max");
+        if (!(b.hi.x > b.lo.x && b.hi.y > b.lo.y && b.hi.z > b.lo.z)) fail(ptr + "/max", "expected max > min on every axis");
+        return b;
+    }
+
     std::string string(const json& j, const std::string& ptr) const {
         if (!j.is_string()) fail(ptr, "expected a string, got " + shortDump(j));
         return j.get<std::string>();
@@ -295,9 +304,9 @@ Medium readMedium(const Reader& rd, const json& j, const std::string& ptr) {
     }
     if (type != "homogeneous") rd.fail(ptr + "/type", "unknown medium type '" + type + "'; expected homogeneous or vdb");
     rd.keys(j, ptr, {"name", "type", "min", "max", "density", "albedo", "g"}, {"type", "min", "max", "density", "albedo"});
-    m.lo = rd.vec3(j["min"], ptr + "/min");
-    m.hi = rd.vec3(j["max"], ptr + "/max");
-    if (!(m.hi.x > m.lo.x && m.hi.y > m.lo.y && m.hi.z > m.lo.z)) rd.fail(ptr + "/max", "expected max > min on every axis");
+    const Bounds box = rd.box(j, ptr);
+    m.lo = box.lo;
+    m.hi = box.hi;
     m.density = rd.number(j["density"], ptr + "/density", Range::NonNegative);
     if (m.density > kMaxMediumDensity)
         rd.fail(ptr + "/density", "expected an extinction of at most " + formatNumber(kMaxMediumDensity) + " per metre, got " + shortDump(j["density"]));
@@ -626,11 +635,7 @@ Scene loadScene(const std::filesystem::path& file, SceneUse use) {
             const std::string ptr = "/probe_volumes/" + std::to_string(i);
             const json& v = j["probe_volumes"][i];
             rd.keys(v, ptr, {"min", "max"}, {"min", "max"});
-            Bounds b;
-            b.lo = rd.vec3(v["min"], ptr + "/min");
-            b.hi = rd.vec3(v["max"], ptr + "/max");
-            if (!(b.hi.x > b.lo.x && b.hi.y > b.lo.y && b.hi.z > b.lo.z)) rd.fail(ptr + "/max", "expected max > min on every axis");
-            scene.probeVolumes.push_back(b);
+            scene.probeVolumes.push_back(rd.box(v, ptr));
         }
     }
     if (j.contains("media")) {

@@ -99,9 +99,5 @@ private:
 
 /// Σ σ_t of the media containing p [1/m].
 double extinctionAt(std::span<const Medium> media, const glm::dvec3& p);
-/// The media's scattering at p: Σ σ_t·albedo [1/m per channel].
-glm::dvec3 scatteringAt(std::span<const Medium> media, const glm::dvec3& p);
-/// e^{−τ} between two points.
-double transmittance(std::span<const Medium> media, const glm::dvec3& a, const glm::dvec3& b);
 
 } // namespace nimbus::scene
