@@ -195,15 +195,16 @@ TEST(CloudTransfer, MultipleScatteringMatchesDeltaTracking) {
 // Thick voxels (issue 19): what a camera sees of a sphere 7 voxels across at 0.1, 1, 3 and 10
 // optical depths per voxel (albedo 0.9, uniform radiance 1), the sum over 8 × 8 pixels of
 // renderCloud() against referenceRadiance() through the same medium, with
-// TransferOptions::refine = 0 (automatic, factors 1, 3, 5 and 7): within kRefined (measured
-// −0.8%, −1.4%, −3.5% and −8.9%, converging slowly with the factor; unrefined it is −3%, −18% and −51% at 1, 3 and 10, so the
-// test fails without the refinement at 3 and 10). The issue's 2% is not yet met at 3 and 10.
+// TransferOptions::refine = 0 (automatic, factors 1, 3, 5 and 7): within kRefined plus 3
+// standard errors, the issue's 2% where the automatic factor reaches kThickVoxel (measured
+// −0.1%, −0.6%, −1.2%; unrefined it is −2.5%, −17% and −47% at 1, 3 and 10, so the test fails
+// without the refinement), 3% at 10, where the factor is capped (measured −2.4%).
 TEST(CloudTransfer, ThickVoxelsAgainstDeltaTracking) {
     struct Case {
         double tauPerVoxel, kRefined;
     };
     const sh::RadianceSH light = uniformLight(1, 1.0);
-    for (const Case c : {Case{0.1, 0.03}, Case{1.0, 0.03}, Case{3.0, 0.05}, Case{10.0, 0.12}}) {
+    for (const Case c : {Case{0.1, 0.02}, Case{1.0, 0.02}, Case{3.0, 0.02}, Case{10.0, 0.03}}) {
         cloud::TransferOptions o;
         o.order = 1;
         o.tolerance = 1e-4;
@@ -650,6 +651,31 @@ TEST(CloudRender, SkippingEmptySpaceKeepsTheImage) {
         full.skipEmpty = false;
         const std::vector<float> a = cloud::renderCloud(dots, white, nullptr, cam, skip), b = cloud::renderCloud(dots, white, nullptr, cam, full);
         EXPECT_EQ(a, b);
+    }
+}
+
+// The medium ends at the box (the centres ± half a voxel), where the march and the sweeps stop,
+// although the trilinear lookup would reach the outermost voxels up to the next centre out. A
+// white furnace (albedo 1, uniform radiance 1) filling a box of 4³ voxels, σh = 0.3, seen
+// along an axis through a face from outside: the medium is invisible, so the scattered part is
+// exactly 1 − e^{−τ}, with τ = σh (N − 1 + ¾) = 1.125 (the trilinear falls to half at each
+// face) → 0.6753. A reference that collided in the shell beyond the faces would see τ = 1.2,
+// 0.6988; 3 standard errors of 40,000 paths are 0.007.
+TEST(CloudReference, MediumEndsAtTheBoxFaces) {
+    cloud::Medium m;
+    m.dims = glm::ivec3(4);
+    m.voxelSize = 0.5;
+    m.origin = glm::dvec3(0.25);
+    m.densityScale = 0.3 / m.voxelSize;
+    m.albedo = 1.0;
+    m.density.assign(m.voxelCount(), 1.0f);
+    EXPECT_EQ(cloud::extinctionAt(m, {1.0, 1.0, 2.0 + 1e-9}), 0.0) << "just past the face z = 2";
+    EXPECT_NEAR(cloud::extinctionAt(m, {1.0, 1.0, 2.0 - 1e-9}), 0.5 * 0.6, 1e-6) << "half the outermost voxel's, at the face";
+    const double tau = 0.3 * (4 - 1 + 0.75);
+    for (const glm::dvec3 d : {glm::dvec3(0, 0, -1), glm::dvec3(1, 0, 0)}) {
+        const glm::dvec3 eye = glm::dvec3(1.1, 0.9, 1.05) - 3.0 * d;
+        const cloud::ScatterEstimate e = cloud::referenceRadiance(m, eye, d, uniformLight(1, 1.0), 40000, 5);
+        EXPECT_NEAR(e.mean.x, 1.0 - std::exp(-tau), 3 * e.standardError.x) << d.x << "," << d.z;
     }
 }
 

@@ -105,6 +105,14 @@ bool clipToMedium(const Medium& m, const glm::dvec3& o, const glm::dvec3& d, dou
 }
 
 double extinctionAt(const Medium& m, const glm::dvec3& p) {
+    // The box is the centres ± half a voxel. Past its faces the trilinear lookup still reaches
+    // the outermost voxels (up to the next centre out), but the medium ends there: the march and
+    // the sweeps stop at the box, and a reference path from a camera outside it must not
+    // collide in a shell that they do not have (half a voxel deep: 1.2 optical depths of the
+    // thick-voxel test's sphere at 10 per voxel).
+    const glm::dvec3 g = (p - m.origin) / m.voxelSize + 0.5;
+    if (!(g.x >= 0.0 && g.y >= 0.0 && g.z >= 0.0 && g.x <= double(m.dims.x) && g.y <= double(m.dims.y) && g.z <= double(m.dims.z)))
+        return 0.0;
     float d;
     sampleTrilinear(m, m.density, 1, p, &d);
     return m.extinction(d);

@@ -52,8 +52,8 @@ struct TransferOptions {
     /// odd factor that brings the densest voxel to at most kThickVoxel optical depths (capped at
     /// kMaxAutomaticRefinement and by kMaxMediumVoxels). One value of J per voxel cannot hold the lit skin of a voxel several
     /// optical depths thick, where the camera sees the cloud: measured on a sphere (docs/cloud.md,
-    /// "Thick voxels"), the render is 3%, 18% and 51% too dark at 1, 3 and 10 optical depths per
-    /// voxel unrefined. Memory and time grow with the cube of the factor.
+    /// "Thick voxels"), the render is 2.5%, 17% and 47% too dark at 1, 3 and 10 optical depths
+    /// per voxel unrefined. Memory and time grow with the cube of the factor.
     int refine = 1;
     /// Refuse (nimbus::InvalidArgument, before allocating) when transferMemory() exceeds this
     /// many bytes; 0 = no limit.
