@@ -195,16 +195,17 @@ TEST(CloudTransfer, MultipleScatteringMatchesDeltaTracking) {
 // Thick voxels (issue 19): what a camera sees of a sphere 7 voxels across at 0.1, 1, 3 and 10
 // optical depths per voxel (albedo 0.9, uniform radiance 1), the sum over 8 × 8 pixels of
 // renderCloud() against referenceRadiance() through the same medium, with
-// TransferOptions::refine = 0 (automatic, factors 1, 3, 5 and 7): within kRefined plus 3
-// standard errors, the issue's 2% where the automatic factor reaches kThickVoxel (measured
-// −0.1%, −0.6%, −1.2%; unrefined it is −2.5%, −17% and −47% at 1, 3 and 10, so the test fails
-// without the refinement), 3% at 10, where the factor is capped (measured −2.4%).
+// TransferOptions::refine = 0 (automatic, factors 1, 3, 5 and 9): within kRefined = 2% (the
+// issue's aim) plus 3 standard errors (measured −0.1%, −0.6%, −1.2% and −1.7%; unrefined it is
+// −2.5%, −17% and −47% at 1, 3 and 10, so the test fails without the refinement; the noise
+// allowance, about 1%, does not tell −1.7% from the −2.4% of the old cap of 7 at 10: the factor
+// table in docs/cloud.md does).
 TEST(CloudTransfer, ThickVoxelsAgainstDeltaTracking) {
     struct Case {
         double tauPerVoxel, kRefined;
     };
     const sh::RadianceSH light = uniformLight(1, 1.0);
-    for (const Case c : {Case{0.1, 0.02}, Case{1.0, 0.02}, Case{3.0, 0.02}, Case{10.0, 0.03}}) {
+    for (const Case c : {Case{0.1, 0.02}, Case{1.0, 0.02}, Case{3.0, 0.02}, Case{10.0, 0.02}}) {
         cloud::TransferOptions o;
         o.order = 1;
         o.tolerance = 1e-4;

@@ -78,7 +78,7 @@ std::uint64_t transferMemory(const Medium& medium, const TransferOptions& option
 
 /// The optical depth per voxel above which refine = 0 subdivides, and its largest factor.
 inline constexpr double kThickVoxel = 0.75;
-inline constexpr int kMaxAutomaticRefinement = 7;
+inline constexpr int kMaxAutomaticRefinement = 9;
 /// The factor TransferOptions::refine = 0 chooses for a medium (as precomputed, after the
 /// similarity relation).
 int automaticRefinement(const Medium& medium);
