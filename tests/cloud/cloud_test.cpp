@@ -20,6 +20,7 @@
 #include <tbb/global_control.h>
 
 #include <glm/geometric.hpp>
+#include <glm/vector_relational.hpp>
 
 #include <cmath>
 #include <fstream>
@@ -199,7 +200,9 @@ TEST(CloudTransfer, MultipleScatteringMatchesDeltaTracking) {
 // issue's aim) plus 3 standard errors (measured −0.1%, −0.6%, −1.2% and −1.7%; unrefined it is
 // −2.5%, −17% and −47% at 1, 3 and 10, so the test fails without the refinement; the noise
 // allowance, about 1%, does not tell −1.7% from the −2.4% of the old cap of 7 at 10: the factor
-// table in docs/cloud.md does).
+// table in docs/cloud.md does). The same holds for the visible J, the render's J where the
+// camera's central ray sees it, weighted as the march weighs it, against referenceScattered()
+// at the same points (measured +0.0%, +0.6%, −0.3% and −1.8%; unrefined −9% and −57% at 3 and 10).
 TEST(CloudTransfer, ThickVoxelsAgainstDeltaTracking) {
     struct Case {
         double tauPerVoxel, kRefined;
@@ -236,6 +239,40 @@ TEST(CloudTransfer, ThickVoxelsAgainstDeltaTracking) {
             }
         std::printf("%4.1f optical depths per voxel: refined %dx, seen %+.4f (+- %.4f) of the reference\n", c.tauPerVoxel, rep.refine, got / want - 1.0, std::sqrt(var) / want);
         EXPECT_NEAR(got / want, 1.0, c.kRefined + 3 * std::sqrt(var) / want) << "optical depth per voxel " << c.tauPerVoxel;
+
+        // Visible J: along the ray to the image's centre, at the march's samples (half a fine
+        // voxel apart) with its weights T (1 − e^{−σΔ}) until T < 1%, the render's J (trilinear
+        // σJ / σ of the fine voxels) against referenceScattered() at the same points.
+        const cloud::Medium& fm = fine.medium;
+        const glm::dvec3 d = glm::normalize(cam.target - cam.eye);
+        double t0 = 0.0, t1 = 0.0;
+        ASSERT_TRUE(cloud::clipToMedium(fm, cam.eye, d, t0, t1));
+        const double step = 0.5 * fm.voxelSize;
+        double T = 1.0, seen = 0.0, truth = 0.0, truthVar = 0.0;
+        for (int k = 0; T > 0.01 && t0 + (k + 0.5) * step < t1; ++k) {
+            const glm::dvec3 p = cam.eye + (t0 + (k + 0.5) * step) * d;
+            const double sigma = cloud::extinctionAt(fm, p);
+            if (sigma <= 0.0) continue;
+            const glm::dvec3 g = (p - fm.origin) / fm.voxelSize;
+            const glm::ivec3 b(glm::floor(g));
+            const glm::dvec3 f = g - glm::dvec3(b);
+            double sigmaJ = 0.0, sum = 0.0;
+            for (int corner = 0; corner < 8; ++corner) {
+                const glm::ivec3 q = b + glm::ivec3(corner & 1, (corner >> 1) & 1, corner >> 2);
+                if (glm::any(glm::lessThan(q, glm::ivec3(0))) || glm::any(glm::greaterThanEqual(q, fm.dims))) continue;
+                const double w = (corner & 1 ? f.x : 1 - f.x) * ((corner >> 1) & 1 ? f.y : 1 - f.y) * (corner >> 2 ? f.z : 1 - f.z);
+                sum += w * fm.extinction(fm.index(q));
+                sigmaJ += w * fm.extinction(fm.index(q)) * double(J[3 * fm.index(q)]);
+            }
+            const cloud::ScatterEstimate e = cloud::referenceScattered(m, p, light, 10000, 500 + std::uint64_t(k));
+            const double w = T * -std::expm1(-sigma * step);
+            seen += w * sigmaJ / sum;
+            truth += w * e.mean.x;
+            truthVar += w * w * e.standardError.x * e.standardError.x;
+            T *= std::exp(-sigma * step);
+        }
+        std::printf("%4.1f optical depths per voxel: visible J %+.4f (+- %.4f) of the reference\n", c.tauPerVoxel, seen / truth - 1.0, std::sqrt(truthVar) / truth);
+        EXPECT_NEAR(seen / truth, 1.0, c.kRefined + 3 * std::sqrt(truthVar) / truth) << "visible J, optical depth per voxel " << c.tauPerVoxel;
     }
 }
 
