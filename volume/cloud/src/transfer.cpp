@@ -287,12 +287,17 @@ void runSweeps(const Medium& m, const std::vector<float>& sigma, const RowSpans&
                             if (su <= 0.0f) wx += wu, wu = 0.0f; // nothing upstream: the source is Sx's
                             if (sx <= 0.0f) wu += wx, wx = 0.0f; // nothing here: S(u)'s
                             float bq[4], cq[4];
-                            for (int q = 0; q < 4; ++q) {
-                                // Each neighbour's share of su, at most 1: wu / su itself overflows when
-                                // su is denormal, and ∞ · 0 at an empty neighbour is NaN.
-                                bq[q] = su > 0.0f ? wu * (t.w4[q] * prevSigma[n4[q]] / su) : 0.0f;
-                                cq[q] = e * t.w4[q];
+                            // Each neighbour's share wu · w σ / su. With su normal, wu / su ≤ 1 / FLT_MIN
+                            // is finite and one division serves the four; with su denormal it can
+                            // overflow (and ∞ · 0 at an empty neighbour is NaN), so each share is
+                            // divided first, at most 1.
+                            if (su >= std::numeric_limits<float>::min()) {
+                                const float r = wu / su;
+                                for (int q = 0; q < 4; ++q) bq[q] = r * (t.w4[q] * prevSigma[n4[q]]);
+                            } else {
+                                for (int q = 0; q < 4; ++q) bq[q] = su > 0.0f ? wu * (t.w4[q] * prevSigma[n4[q]] / su) : 0.0f;
                             }
+                            for (int q = 0; q < 4; ++q) cq[q] = e * t.w4[q];
                             const std::size_t w = std::size_t(C);
                             gatherStep(C, wx, bq, cq, sxv, &prevSrc[n4[0] * w], &prevSrc[n4[1] * w], &prevSrc[n4[2] * w], &prevSrc[n4[3] * w],
                                        &t.prev[n4[0] * w], &t.prev[n4[1] * w], &t.prev[n4[2] * w], &t.prev[n4[3] * w], out);
@@ -472,12 +477,14 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
         groupSweeps.emplace_back();
         for (const int i : group) groupSweeps.back().push_back(makeSweep(dirs[std::size_t(i)], m.voxelSize));
     }
+    // The dense source is zero but at the voxels with density, which each bounce overwrites:
+    // allocated and zeroed once (n² floats per box voxel, 100 MB for the Disney cloud at order 4).
+    std::vector<float> dense(m.voxelCount() * std::size_t(n), 0.0f), next(work.size());
     for (int bounce = 1; bounce <= o.maxBounces; ++bounce) {
         const auto t0 = now();
-        std::vector<float> dense(m.voxelCount() * std::size_t(n), 0.0f);
         for (std::size_t a = 0; a < field.active.size(); ++a)
             std::copy_n(last.data() + a * std::size_t(n), n, dense.data() + std::size_t(field.active[a]) * std::size_t(n));
-        std::vector<float> next(work.size(), 0.0f);
+        std::fill(next.begin(), next.end(), 0.0f);
         for (const std::vector<Sweep>& sweeps : groupSweeps)
             runSweeps(m, sigma, spans, sweeps, n, &dense, [&](std::size_t vi, const float* const* g) {
                 if (slot[vi] < 0) return;
@@ -497,7 +504,7 @@ TransferField precomputeTransfer(const Medium& input, const TransferOptions& o, 
         report.bounces.push_back(b);
         if (onBounce) onBounce(b);
         field.bounces = bounce;
-        last = std::move(next);
+        std::swap(last, next);
         if (b.remaining < o.tolerance) {
             field.converged = true;
             break;
