@@ -77,6 +77,43 @@ TEST_F(VdbMedia, AGridLoadsAsExtinctionPerVoxel) {
     EXPECT_NEAR(ray.opticalDepth(), 0.5 * (0.2 + 0.4 + 0.6 + 0.8), 1e-6);
 }
 
+// A `transform` places the grid in the level on top of its own: here scaled 2×, turned 90°
+// about +y and moved by (5, 1, 0). σ_t stays per metre of the world, so the voxel row that
+// the unplaced test crosses in 2 m (τ = 1) is 4 m long and τ = 2. An oblique ray's optical
+// depth from the DDA in the grid's frame matches a midpoint quadrature of extinctionAt in the
+// world within kQuadrature: each of the at most 12 voxel faces it crosses costs the quadrature
+// at most one step (1e-4 m here) of the largest extinction (0.8 /m), 1e-3 in all.
+TEST_F(VdbMedia, ATransformPlacesTheGrid) {
+    constexpr double kQuadrature = 1e-3;
+    const scene::Scene s = scene::loadScene(write(R"({"type": "vdb", "file": "fog.vdb", "density_scale": 0.2, "albedo": 0.9,
+        "transform": {"translate": [5, 1, 0], "rotate": {"axis": [0, 1, 0], "degrees": 90}, "scale": 2}})"));
+    const scene::Medium& m = s.media[0];
+    ASSERT_TRUE(m.placed);
+    auto world = [&](const glm::dvec3& local) { return glm::dvec3(m.localToWorld * glm::dvec4(local, 1.0)); };
+    // Voxel (2, 1, 1)'s centre in the grid's frame is (2, 0.5, -0.5); rotating +x to -z.
+    const glm::dvec3 c = world({2.0, 0.5, -0.5});
+    EXPECT_NEAR(c.x, 5.0 - 1.0, 1e-12);
+    EXPECT_NEAR(c.y, 1.0 + 1.0, 1e-12);
+    EXPECT_NEAR(c.z, -4.0, 1e-12);
+    EXPECT_NEAR(m.extinctionAt(c), 0.2 * 3.0, 1e-6) << "voxel (2, 1, 1), placed";
+    EXPECT_EQ(m.extinctionAt({2.0, 0.5, -0.5}), 0.0) << "where it was before it was placed";
+    // The row (y, z) = (0, 0) of the grid, now along -z.
+    const glm::dvec3 o = world({0.0, 0.0, -1.0}), d = glm::normalize(world({1.0, 0.0, -1.0}) - o);
+    EXPECT_NEAR(scene::MediumRay(s.media, o, d).opticalDepth(), 2.0 * 0.5 * (0.2 + 0.4 + 0.6 + 0.8), 1e-6);
+    // An oblique ray, in world metres.
+    const glm::dvec3 from = world({0.5, -0.5, -1.5}), to = world({2.9, 0.9, 0.2});
+    const glm::dvec3 along = glm::normalize(to - from);
+    const double length = glm::length(to - from);
+    const int steps = int(length / 1e-4);
+    double quadrature = 0.0;
+    for (int k = 0; k < steps; ++k) quadrature += m.extinctionAt(from + (k + 0.5) * (length / steps) * along) * (length / steps);
+    const double tau = scene::MediumRay(s.media, from, along, length).opticalDepth();
+    EXPECT_GT(tau, 0.5);
+    EXPECT_NEAR(tau, quadrature, kQuadrature);
+    // Its world bounds: the corners where the transform puts them.
+    for (int corner = 0; corner < 8; ++corner) EXPECT_TRUE(m.contains(m.corner(corner) * (1 - 1e-12) + 1e-12 * c)) << corner;
+}
+
 TEST_F(VdbMedia, BadFilesAndFieldsAreNamed) {
     const auto expectError = [&](const std::string& medium, const std::string& needle) {
         const std::string msg = error(medium);
@@ -90,6 +127,10 @@ TEST_F(VdbMedia, BadFilesAndFieldsAreNamed) {
     expectError(R"({"type": "vdb", "file": "fog.vdb", "density_scale": 5e5, "albedo": 0.9})", "/media/0/density_scale: the grid's largest density");
     expectError(R"({"type": "vdb", "file": "fog.vdb", "albedo": 2})", "/media/0/albedo: expected a single-scattering albedo in [0, 1]");
     expectError(R"({"type": "vdb", "file": "fog.vdb", "albedo": 0.5, "min": [0, 0, 0]})", "/media/0/min: unknown key 'min'");
+    expectError(R"({"type": "vdb", "file": "fog.vdb", "albedo": 0.5, "transform": {"scale": [1, 0, 1]}})",
+                "/media/0/transform: expected an invertible affine transform");
+    expectError(R"({"type": "vdb", "file": "fog.vdb", "albedo": 0.5, "transform": {"translate": [1e9, 0, 0]}})",
+                "/media/0/transform: expected coordinates within");
     std::ofstream(dir / "cut.vdb") << "not a vdb";
     expectError(R"({"type": "vdb", "file": "cut.vdb", "albedo": 0.5})", "/media/0/file: " + (dir / "cut.vdb").string() + ": not a readable OpenVDB file");
 }

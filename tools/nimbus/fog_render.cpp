@@ -99,8 +99,7 @@ FogLighting parseFogLighting(const std::string& text) {
 double fogFarDistance(const scene::Scene& scene, const glm::dvec3& eye) {
     double far = 0.0;
     for (const scene::Medium& m : scene.media)
-        for (int c = 0; c < 8; ++c)
-            far = std::max(far, glm::length(glm::dvec3(c & 1 ? m.hi.x : m.lo.x, c & 2 ? m.hi.y : m.lo.y, c & 4 ? m.hi.z : m.lo.z) - eye));
+        for (int c = 0; c < 8; ++c) far = std::max(far, glm::length(m.corner(c) - eye));
     return far;
 }
 

@@ -66,9 +66,12 @@ void runCheck(const std::string& path) {
     std::printf("  probe volumes %zu\n", s.probeVolumes.size());
     if (!s.media.empty()) std::printf("  media      %zu\n", s.media.size());
     for (const auto& m : s.media) {
-        std::printf("    %-20s %s, (%.4g, %.4g, %.4g) to (%.4g, %.4g, %.4g) m, sigma_t %s%.4g /m, albedo (%.3g, %.3g, %.3g), g %.3g\n",
-                    m.name.empty() ? "(unnamed)" : m.name.c_str(), m.grid ? "vdb" : "homogeneous", m.lo.x, m.lo.y, m.lo.z, m.hi.x, m.hi.y, m.hi.z,
-                    m.grid ? "up to " : "", m.density, m.albedo.x, m.albedo.y, m.albedo.z, m.g);
+        scene::Bounds mb; // in the world: a placed grid's box is where its transform puts it
+        for (int c = 0; c < 8; ++c) mb.extend(m.corner(c));
+        std::printf("    %-20s %s, (%.4g, %.4g, %.4g) to (%.4g, %.4g, %.4g) m%s, sigma_t %s%.4g /m, albedo (%.3g, %.3g, %.3g), g %.3g\n",
+                    m.name.empty() ? "(unnamed)" : m.name.c_str(), m.grid ? "vdb" : "homogeneous", mb.lo.x, mb.lo.y, mb.lo.z, mb.hi.x, mb.hi.y, mb.hi.z,
+                    m.placed ? " (placed by its transform; these are its world bounds)" : "", m.grid ? "up to " : "", m.density, m.albedo.x, m.albedo.y,
+                    m.albedo.z, m.g);
         if (m.grid) std::printf("    %-20s %d x %d x %d voxels of %.4g m from %s\n", "", m.grid->dims.x, m.grid->dims.y, m.grid->dims.z, m.grid->voxelSize, m.file.string().c_str());
     }
 }

@@ -97,10 +97,13 @@ MediumRay::MediumRay(std::span<const Medium> media, const glm::dvec3& o, const g
     for (std::size_t i = 0; i < media.size(); ++i) {
         const Medium& m = media[i];
         if (!(m.density > 0.0)) continue;
-        const auto [t0, t1] = clipToBox(m, o, d, tMax);
+        // In the medium's frame the ray is o' + t d' with the same t (d' is not a unit vector
+        // unless the map is rigid), so the slabs and the DDA give world distances.
+        const glm::dvec3 oL = m.toLocal(o), dL = m.placed ? glm::dvec3(m.worldToLocal * glm::dvec4(d, 0.0)) : d;
+        const auto [t0, t1] = clipToBox(m, oL, dL, tMax);
         if (!(t0 < t1)) continue;
         if (m.grid) {
-            gridEvents(*m.grid, i, o, d, t0, t1, events);
+            gridEvents(*m.grid, i, oL, dL, t0, t1, events);
         } else {
             events.push_back({t0, i, m.density});
             events.push_back({t1, i, 0.0});

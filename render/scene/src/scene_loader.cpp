@@ -254,9 +254,15 @@ void readScattering(const Reader& rd, const json& j, const std::string& ptr, Med
 }
 
 // `"type": "vdb"`: σ_t per voxel = density_scale × the float grid's value, the grid's own
-// transform placing it (vdb::readDenseFloatGrid checks the file; its messages are quoted).
+// transform placing it, then the optional `transform` (as a mesh's) placing that in the level
+// (vdb::readDenseFloatGrid checks the file; its messages are quoted).
 void readVdbMedium(const Reader& rd, const json& j, const std::string& ptr, Medium& m) {
-    rd.keys(j, ptr, {"name", "type", "file", "grid", "density_scale", "albedo", "g"}, {"type", "file", "albedo"});
+    rd.keys(j, ptr, {"name", "type", "file", "grid", "density_scale", "albedo", "g", "transform"}, {"type", "file", "albedo"});
+    if (j.contains("transform")) {
+        m.localToWorld = rd.transform(j["transform"], ptr + "/transform");
+        m.worldToLocal = glm::inverse(m.localToWorld);
+        m.placed = true;
+    }
     m.file = rd.file(j["file"], ptr + "/file");
     const std::string gridName = j.contains("grid") ? rd.string(j["grid"], ptr + "/grid") : "density";
     const double scale = j.contains("density_scale") ? rd.number(j["density_scale"], ptr + "/density_scale", Range::NonNegative) : 1.0;
@@ -526,9 +532,15 @@ void requireFloatExtent(const Scene& scene, const Reader& rd) {
         within(scene.probeVolumes[i].hi, 0.0, "/probe_volumes/" + std::to_string(i) + "/max");
     }
     for (std::size_t i = 0; i < scene.media.size(); ++i) {
-        const bool grid = scene.media[i].grid != nullptr; // a grid's bounds come from its file
-        within(scene.media[i].lo, 0.0, "/media/" + std::to_string(i) + (grid ? "/file" : "/min"));
-        within(scene.media[i].hi, 0.0, "/media/" + std::to_string(i) + (grid ? "/file" : "/max"));
+        const Medium& med = scene.media[i];
+        const std::string ptr = "/media/" + std::to_string(i);
+        if (med.placed) { // its corners in the world, where the transform puts them
+            for (int c = 0; c < 8; ++c) within(med.corner(c), 0.0, ptr + "/transform");
+            continue;
+        }
+        const bool grid = med.grid != nullptr; // a grid's bounds come from its file
+        within(med.lo, 0.0, ptr + (grid ? "/file" : "/min"));
+        within(med.hi, 0.0, ptr + (grid ? "/file" : "/max"));
     }
     // Mesh vertices are checked against the same bound as they are imported (mesh_import.cpp).
 }

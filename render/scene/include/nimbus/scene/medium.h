@@ -1,9 +1,13 @@
 // nimbus/scene/medium.h — participating media in a scene: fog (docs/scene-format.md "media").
 //
-// A medium fills an axis-aligned box: homogeneous, with an extinction coefficient σ_t [1/m]
-// (grey), or heterogeneous, with σ_t per voxel of a grid (an OpenVDB fog volume); and a
-// single-scattering albedo σ_s/σ_t per channel and the Henyey–Greenstein phase's asymmetry g.
-// Media may overlap; where they do, their extinctions and scatterings add.
+// A medium fills a box: homogeneous, with an extinction coefficient σ_t [1/m] (grey), or
+// heterogeneous, with σ_t per voxel of a grid (an OpenVDB fog volume); and a single-scattering
+// albedo σ_s/σ_t per channel and the Henyey–Greenstein phase's asymmetry g. Media may
+// overlap; where they do, their extinctions and scatterings add. The box is axis-aligned in
+// the medium's own frame, which is the world's unless the scene places a grid by a
+// `transform` (any invertible affine map: rotated, scaled, sheared); σ_t is per metre of the
+// world whatever the map, so a placed grid's voxels keep their extinction, not their optical
+// depth, when scaled.
 //
 // A MediumRay is the media along one ray, o + t·d (d unit, t in metres), as a piecewise
 // constant extinction (a grid's voxels crossed by a 3D DDA, Amanatides and Woo 1987): its
@@ -17,6 +21,7 @@
 // Thread-safety: a MediumRay is a value; the functions are reentrant.
 #pragma once
 
+#include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
 #include <cstdint>
@@ -46,7 +51,7 @@ struct MediumGrid {
 
 struct Medium {
     std::string name;
-    glm::dvec3 lo{0.0}, hi{0.0}; ///< the box [m] (a grid's bounds)
+    glm::dvec3 lo{0.0}, hi{0.0}; ///< the box [m] in the medium's own frame (a grid's bounds)
     double density = 0.0;        ///< extinction coefficient σ_t [1/m], ≥ 0 (a grid's largest)
     glm::dvec3 albedo{0.0};      ///< σ_s/σ_t per channel, each in [0, 1]
     double g = 0.0;              ///< Henyey–Greenstein asymmetry, −1 < g < 1
@@ -54,14 +59,24 @@ struct Medium {
     /// for a homogeneous box.
     std::shared_ptr<const MediumGrid> grid;
     std::filesystem::path file; ///< vdb: the file it came from (for messages)
+    /// The medium's frame: world = localToWorld · local. Identity unless `placed`.
+    glm::dmat4 localToWorld{1.0}, worldToLocal{1.0};
+    bool placed = false;
 
-    bool contains(const glm::dvec3& p) const {
+    glm::dvec3 toLocal(const glm::dvec3& p) const { return placed ? glm::dvec3(worldToLocal * glm::dvec4(p, 1.0)) : p; }
+    /// Corner c of the box in the world (bit 0: x = hi, bit 1: y, bit 2: z).
+    glm::dvec3 corner(int c) const {
+        const glm::dvec3 q(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z);
+        return placed ? glm::dvec3(localToWorld * glm::dvec4(q, 1.0)) : q;
+    }
+    bool contains(const glm::dvec3& world) const {
+        const glm::dvec3 p = toLocal(world);
         return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
     }
     /// σ_t at p [1/m]: 0 outside the box.
     double extinctionAt(const glm::dvec3& p) const {
         if (!contains(p)) return 0.0;
-        return grid ? grid->sigmaAt(p) : density;
+        return grid ? grid->sigmaAt(toLocal(p)) : density;
     }
 };
 
