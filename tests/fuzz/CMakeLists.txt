@@ -51,7 +51,7 @@ set_tests_properties(fuzz.replay PROPERTIES FIXTURES_REQUIRED fuzz_seeds TIMEOUT
 # (ctest fuzz.<target>.replay; under ASan/UBSan in the sanitizer build). With
 # NIMBUS_LIBFUZZER (clang, tools/fuzz.sh) they are libFuzzer executables instead.
 if(TARGET nimbus::fields AND TARGET nimbus::cloud AND TARGET nimbus::image AND TARGET nimbus::prt)
-  set(nimbus_fuzz_libs_scene nimbus::scene nimbus::image)
+  set(nimbus_fuzz_libs_scene nimbus::scene nimbus::image nimbus::vdb OpenVDB::openvdb)
   set(nimbus_fuzz_libs_fields nimbus::fields)
   set(nimbus_fuzz_libs_image nimbus::image nimbus::sh)
   set(nimbus_fuzz_libs_medium nimbus::cloud OpenVDB::openvdb)

@@ -1,6 +1,7 @@
 // libFuzzer target for the scene JSON loader. The input is a scene file's text; the mesh
-// and image files it may name (mesh.obj, sky.pfm, tex.png in the same folder) are small
-// generated ones. Every input must load, or be refused with a nimbus::Error; a scene that
+// and image files it may name (mesh.obj, sky.pfm, tex.png, fog.vdb in the same folder) are small
+// generated ones; fog.vdb holds a fog grid `density`, one with a rotated transform, one that
+// is not float and one with no active voxels, so that every refusal of a VDB medium is reachable. Every input must load, or be refused with a nimbus::Error; a scene that
 // loads is evaluated (its environment in every axis direction, its bounds, a ray through each
 // of its media) and must give finite values. Anything else is a bug: its input goes to
 // tests/fuzz/regressions/scene/.
@@ -11,7 +12,11 @@
 #include <nimbus/scene/medium.h>
 #include <nimbus/scene/scene.h>
 
+#include <nimbus/vdb/vdb_file.h>
+
 #include <glm/geometric.hpp>
+
+#include <openvdb/openvdb.h>
 
 #include <cmath>
 #include <cstdlib>
@@ -26,6 +31,25 @@ void writeSideFiles() {
         for (std::size_t i = 0; i < tex.rgb.size(); ++i) tex.rgb[i] = 0.5f;
         nimbus::image::writeImage(d / "sky.pfm", sky);
         nimbus::image::writeImage(d / "tex.png", tex);
+        openvdb::initialize();
+        auto floatGrid = [](const char* name, openvdb::math::Transform::Ptr xf, int voxels) {
+            openvdb::FloatGrid::Ptr g = openvdb::FloatGrid::create(0.0f);
+            g->setName(name);
+            g->setTransform(xf);
+            // tree().setValue, not an accessor: an accessor registers in TBB's concurrent_hash_map,
+            // whose header UBSan flags (a misaligned downcast of its sentinel) in the fuzz build.
+            for (int i = 0; i < voxels; ++i) g->tree().setValue(openvdb::Coord(i % 3, (i / 3) % 2, i / 6), 0.25f * float(i + 1));
+            return g;
+        };
+        openvdb::math::Transform::Ptr placed = openvdb::math::Transform::createLinearTransform(0.5);
+        placed->postTranslate(openvdb::Vec3d(-1.0, 0.0, 0.5));
+        openvdb::math::Transform::Ptr rotated = openvdb::math::Transform::createLinearTransform(0.5);
+        rotated->postRotate(0.3, openvdb::math::Y_AXIS);
+        openvdb::Int32Grid::Ptr mask = openvdb::Int32Grid::create(0);
+        mask->setName("mask");
+        mask->tree().setValue(openvdb::Coord(0), 1);
+        nimbus::vdb::writeVdbFile(d / "fog.vdb", {floatGrid("density", placed, 12), floatGrid("rotated", rotated, 4), mask,
+                                                  floatGrid("empty", openvdb::math::Transform::createLinearTransform(1.0), 0)});
         return true;
     }();
     (void)done;
@@ -46,7 +70,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         // Its media: a ray through every box must give a finite, non-negative optical depth
         // that distanceAt inverts back into the ray.
         for (const nimbus::scene::Medium& m : s.media) {
-            const glm::dvec3 c = 0.5 * (m.lo + m.hi);
+            const glm::dvec3 c = 0.5 * (m.corner(0) + m.corner(7));
             const nimbus::scene::MediumRay ray(s.media, c - glm::dvec3(1e3, 0.5, 0.25), glm::normalize(glm::dvec3(1e3, 0.5, 0.25)));
             const double tau = ray.opticalDepth();
             if (!(tau >= 0.0) || std::isnan(tau)) std::abort();
