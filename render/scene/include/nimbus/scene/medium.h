@@ -69,14 +69,15 @@ struct Medium {
         const glm::dvec3 q(c & 1 ? hi.x : lo.x, c & 2 ? hi.y : lo.y, c & 4 ? hi.z : lo.z);
         return placed ? glm::dvec3(localToWorld * glm::dvec4(q, 1.0)) : q;
     }
-    bool contains(const glm::dvec3& world) const {
-        const glm::dvec3 p = toLocal(world);
+    bool containsLocal(const glm::dvec3& p) const {
         return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
     }
-    /// σ_t at p [1/m]: 0 outside the box.
-    double extinctionAt(const glm::dvec3& p) const {
-        if (!contains(p)) return 0.0;
-        return grid ? grid->sigmaAt(toLocal(p)) : density;
+    bool contains(const glm::dvec3& world) const { return containsLocal(toLocal(world)); }
+    /// σ_t at a world point p [1/m]: 0 outside the box.
+    double extinctionAt(const glm::dvec3& world) const {
+        const glm::dvec3 p = toLocal(world);
+        if (!containsLocal(p)) return 0.0;
+        return grid ? grid->sigmaAt(p) : density;
     }
 };
 
