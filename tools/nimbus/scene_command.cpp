@@ -72,7 +72,9 @@ void runCheck(const std::string& path) {
                     m.name.empty() ? "(unnamed)" : m.name.c_str(), m.grid ? "vdb" : "homogeneous", mb.lo.x, mb.lo.y, mb.lo.z, mb.hi.x, mb.hi.y, mb.hi.z,
                     m.placed ? " (placed by its transform; these are its world bounds)" : "", m.grid ? "up to " : "", m.density, m.albedo.x, m.albedo.y,
                     m.albedo.z, m.g);
-        if (m.grid) std::printf("    %-20s %d x %d x %d voxels of %.4g m from %s\n", "", m.grid->dims.x, m.grid->dims.y, m.grid->dims.z, m.grid->voxelSize, m.file.string().c_str());
+        if (m.grid)
+            std::printf("    %-20s %d x %d x %d voxels of %.4g m%s from %s\n", "", m.grid->dims.x, m.grid->dims.y, m.grid->dims.z, m.grid->voxelSize,
+                        m.placed ? " before its transform" : "", m.file.string().c_str());
     }
 }
 
