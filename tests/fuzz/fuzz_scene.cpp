@@ -1,7 +1,8 @@
-// libFuzzer target for the scene JSON loader. The input is a scene file's text; the mesh
-// and image files it may name (mesh.obj, sky.pfm, tex.png, fog.vdb in the same folder) are small
-// generated ones; fog.vdb holds a fog grid `density`, one with a rotated transform, one that
-// is not float and one with no active voxels, so that every refusal of a VDB medium is reachable. Every input must load, or be refused with a nimbus::Error; a scene that
+// libFuzzer target for the scene JSON loader. The input is a scene file's text; the mesh,
+// image and OpenVDB files it may name (mesh.obj, sky.pfm, tex.png, fog.vdb in the same folder)
+// are small generated ones; fog.vdb holds a fog grid `density`, one with a rotated transform,
+// one that is not float and one with no active voxels, so that every refusal of a VDB medium
+// is reachable. Every input must load, or be refused with a nimbus::Error; a scene that
 // loads is evaluated (its environment in every axis direction, its bounds, a ray through each
 // of its media) and must give finite values. Anything else is a bug: its input goes to
 // tests/fuzz/regressions/scene/.

@@ -63,7 +63,8 @@ int main(int argc, char** argv) {
            "media": [{"name": "haze", "type": "homogeneous", "min": [-1, 0, -1], "max": [1, 2, 1], "density": 0.05, "albedo": 0.9, "g": 0.5},
                      {"type": "homogeneous", "min": [0, 0, 0], "max": [3, 1, 1], "density": 2, "albedo": [1, 0.5, 0]}])",
         R"("environment": {"type": "constant", "radiance": [1, 1, 1]},
-           "media": [{"name": "cloud", "type": "vdb", "file": "fog.vdb", "grid": "density", "density_scale": 2, "albedo": 0.8, "g": 0.3},
+           "media": [{"name": "cloud", "type": "vdb", "file": "fog.vdb", "grid": "density", "density_scale": 2, "albedo": 0.8, "g": 0.3,
+                      "transform": {"translate": [0, 1, 0], "rotate": {"axis": [1, 1, 0], "degrees": 20}, "scale": [1, 2, 1]}},
                      {"type": "vdb", "file": "fog.vdb", "albedo": [0.9, 0.9, 1]}])",
     };
     for (const std::string& r : rest) {
