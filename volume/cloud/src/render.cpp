@@ -85,10 +85,16 @@ private:
     std::vector<std::uint8_t> occupied_;
 };
 
+// The medium's box: the voxel centres ± half a voxel.
+struct Box {
+    glm::dvec3 lo, hi;
+};
+Box boxOf(const Medium& m) { return {m.origin - 0.5 * m.voxelSize, m.position(m.dims - 1) + 0.5 * m.voxelSize}; }
+
 } // namespace
 
 bool clipToMedium(const Medium& m, const glm::dvec3& o, const glm::dvec3& d, double& t0, double& t1) {
-    const glm::dvec3 lo = m.origin - 0.5 * m.voxelSize, hi = m.position(m.dims - 1) + 0.5 * m.voxelSize;
+    const auto [lo, hi] = boxOf(m);
     t0 = 0.0;
     t1 = 1e300;
     for (int a = 0; a < 3; ++a) {
@@ -105,14 +111,12 @@ bool clipToMedium(const Medium& m, const glm::dvec3& o, const glm::dvec3& d, dou
 }
 
 double extinctionAt(const Medium& m, const glm::dvec3& p) {
-    // The box is the centres ± half a voxel. Past its faces the trilinear lookup still reaches
-    // the outermost voxels (up to the next centre out), but the medium ends there: the march and
-    // the sweeps stop at the box, and a reference path from a camera outside it must not
-    // collide in a shell that they do not have (half a voxel deep: 1.2 optical depths of the
-    // thick-voxel test's sphere at 10 per voxel).
-    const glm::dvec3 g = (p - m.origin) / m.voxelSize + 0.5;
-    if (!(g.x >= 0.0 && g.y >= 0.0 && g.z >= 0.0 && g.x <= double(m.dims.x) && g.y <= double(m.dims.y) && g.z <= double(m.dims.z)))
-        return 0.0;
+    // Past the box's faces the trilinear lookup still reaches the outermost voxels (up to the
+    // next centre out), but the medium ends there: the march and the sweeps stop at the box, and
+    // a reference path from a camera outside it must not collide in a shell that they do not
+    // have (half a voxel deep: 1.2 optical depths of the thick-voxel test's sphere at 10 per voxel).
+    const auto [lo, hi] = boxOf(m);
+    if (!(p.x >= lo.x && p.y >= lo.y && p.z >= lo.z && p.x <= hi.x && p.y <= hi.y && p.z <= hi.z)) return 0.0;
     float d;
     sampleTrilinear(m, m.density, 1, p, &d);
     return m.extinction(d);
