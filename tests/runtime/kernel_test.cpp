@@ -41,62 +41,68 @@ using test::syntheticField;
 // them agrees to ~1e-5; 1e-4 × max(1, |E|) leaves margin and still catches any wrong weight,
 // corner or coefficient (those change E by O(0.1)).
 TEST(Runtime, BatchKernelMatchesTheScalarPathOnSyntheticFields) {
-    constexpr double kRounding = 1e-4;
-    for (int order = 1; order <= 8; ++order)
-        for (const glm::ivec3 dims : {glm::ivec3(9, 6, 7), glm::ivec3(1, 5, 3)}) {
-            runtime::ProbeVolume v(syntheticField(order, dims, std::uint64_t(order)));
-            std::vector<glm::vec3> ambient(std::size_t(order * order), glm::vec3(0.3f, 0.2f, 0.1f));
-            v.setFallback(ambient);
-            SplitMix64 rng(std::uint64_t(100 + order));
-            const glm::vec3 lo = glm::vec3(v.field().layout.origin) - 0.5f;
-            const glm::vec3 ext = 0.4f * glm::vec3(dims - 1) + 1.0f;
-            const std::size_t n = 203; // not a multiple of the 8 lanes
-            std::vector<float> in[6], out[3];
-            std::vector<bool> onProbe(n);
-            for (auto& a : in) a.resize(n);
-            for (auto& a : out) a.resize(n);
-            for (std::size_t i = 0; i < n; ++i) {
-                // Inside, or outside across one face: clamping two axes puts points on lattice
-                // edges, where the direction to an unrelocated probe can tie two distance bins
-                // exactly and float rounding may break the tie either way (both are right).
-                const glm::vec3 inner = glm::vec3(v.field().layout.origin) + 0.4f * glm::vec3(dims - 1) *
-                                        glm::vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
-                glm::vec3 p = inner;
-                if (i % 3 == 0) p[int(i / 3) % 3] = lo[int(i / 3) % 3] + ext[int(i / 3) % 3] * float(rng.uniform());
-                onProbe[i] = i % 7 == 0;
-                if (onProbe[i]) p = glm::vec3(v.field().layout.position(glm::ivec3(int(i) % dims.x, 0, dims.z - 1)));
-                glm::vec3 nrm = randomDirection(rng) * float(0.5 + rng.uniform());
-                if (i % 11 == 0) nrm = glm::vec3(0.0f);                            // zero: +Y
-                if (i % 13 == 0) nrm = glm::vec3(0.0f, 0.0f, i % 2 ? 1.0f : -1.0f); // polar
-                if (i % 17 == 0) nrm = glm::vec3(1.0f, 1e-7f, 0.0f);               // grazing
-                for (int a = 0; a < 3; ++a) {
-                    in[a][i] = p[a];
-                    in[3 + a][i] = nrm[a];
+    // Every block width the machine runs (Note [Wide blocks]: 16 lanes with AVX-512, and 8).
+    for (const int lanes : {0, 8}) {
+        runtime::setBatchLanes(lanes);
+        SCOPED_TRACE("lanes " + std::to_string(runtime::batchLanes()));
+        constexpr double kRounding = 1e-4;
+        for (int order = 1; order <= 8; ++order)
+            for (const glm::ivec3 dims : {glm::ivec3(9, 6, 7), glm::ivec3(1, 5, 3)}) {
+                runtime::ProbeVolume v(syntheticField(order, dims, std::uint64_t(order)));
+                std::vector<glm::vec3> ambient(std::size_t(order * order), glm::vec3(0.3f, 0.2f, 0.1f));
+                v.setFallback(ambient);
+                SplitMix64 rng(std::uint64_t(100 + order));
+                const glm::vec3 lo = glm::vec3(v.field().layout.origin) - 0.5f;
+                const glm::vec3 ext = 0.4f * glm::vec3(dims - 1) + 1.0f;
+                const std::size_t n = 203; // not a multiple of 4, 8 or 16 lanes
+                std::vector<float> in[6], out[3];
+                std::vector<bool> onProbe(n);
+                for (auto& a : in) a.resize(n);
+                for (auto& a : out) a.resize(n);
+                for (std::size_t i = 0; i < n; ++i) {
+                    // Inside, or outside across one face: clamping two axes puts points on lattice
+                    // edges, where the direction to an unrelocated probe can tie two distance bins
+                    // exactly and float rounding may break the tie either way (both are right).
+                    const glm::vec3 inner = glm::vec3(v.field().layout.origin) + 0.4f * glm::vec3(dims - 1) *
+                                            glm::vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+                    glm::vec3 p = inner;
+                    if (i % 3 == 0) p[int(i / 3) % 3] = lo[int(i / 3) % 3] + ext[int(i / 3) % 3] * float(rng.uniform());
+                    onProbe[i] = i % 7 == 0;
+                    if (onProbe[i]) p = glm::vec3(v.field().layout.position(glm::ivec3(int(i) % dims.x, 0, dims.z - 1)));
+                    glm::vec3 nrm = randomDirection(rng) * float(0.5 + rng.uniform());
+                    if (i % 11 == 0) nrm = glm::vec3(0.0f);                            // zero: +Y
+                    if (i % 13 == 0) nrm = glm::vec3(0.0f, 0.0f, i % 2 ? 1.0f : -1.0f); // polar
+                    if (i % 17 == 0) nrm = glm::vec3(1.0f, 1e-7f, 0.0f);               // grazing
+                    for (int a = 0; a < 3; ++a) {
+                        in[a][i] = p[a];
+                        in[3 + a][i] = nrm[a];
+                    }
                 }
-            }
-            for (bool gradients : {false, true})
-                for (bool leak : {false, true})
-                    for (runtime::Outside outside : {runtime::Outside::Clamp, runtime::Outside::Fade})
-                        for (bool general : {false, true}) {
-                        const runtime::SampleOptions o{gradients, leak, outside, 0.3f};
-                        if (general)
-                            v.irradianceBatchGeneral(in[0], in[1], in[2], in[3], in[4], in[5], out[0], out[1], out[2], o);
-                        else
-                            v.irradianceBatch(in[0], in[1], in[2], in[3], in[4], in[5], out[0], out[1], out[2], o);
-                        for (std::size_t i = 0; i < n; ++i) {
-                            // At a probe, the directions to its unrelocated neighbours lie exactly on
-                            // distance-bin edges, and a 1-ulp difference picks either bin.
-                            if (leak && onProbe[i]) continue;
-                            const glm::vec3 ref = v.irradianceScalar({in[0][i], in[1][i], in[2][i]}, {in[3][i], in[4][i], in[5][i]}, o);
-                            for (int c = 0; c < 3; ++c) {
-                                ASSERT_TRUE(std::isfinite(out[c][i]));
-                                ASSERT_NEAR(double(out[c][i]), double(ref[c]), kRounding * std::max(1.0, double(glm::length(ref))))
-                                    << "order " << order << " dims " << dims.x << " gradients " << gradients << " leak " << leak
-                                    << " fade " << (outside == runtime::Outside::Fade) << " general " << general << " point " << i;
+                for (bool gradients : {false, true})
+                    for (bool leak : {false, true})
+                        for (runtime::Outside outside : {runtime::Outside::Clamp, runtime::Outside::Fade})
+                            for (bool general : {false, true}) {
+                            const runtime::SampleOptions o{gradients, leak, outside, 0.3f};
+                            if (general)
+                                v.irradianceBatchGeneral(in[0], in[1], in[2], in[3], in[4], in[5], out[0], out[1], out[2], o);
+                            else
+                                v.irradianceBatch(in[0], in[1], in[2], in[3], in[4], in[5], out[0], out[1], out[2], o);
+                            for (std::size_t i = 0; i < n; ++i) {
+                                // At a probe, the directions to its unrelocated neighbours lie exactly on
+                                // distance-bin edges, and a 1-ulp difference picks either bin.
+                                if (leak && onProbe[i]) continue;
+                                const glm::vec3 ref = v.irradianceScalar({in[0][i], in[1][i], in[2][i]}, {in[3][i], in[4][i], in[5][i]}, o);
+                                for (int c = 0; c < 3; ++c) {
+                                    ASSERT_TRUE(std::isfinite(out[c][i]));
+                                    ASSERT_NEAR(double(out[c][i]), double(ref[c]), kRounding * std::max(1.0, double(glm::length(ref))))
+                                        << "order " << order << " dims " << dims.x << " gradients " << gradients << " leak " << leak
+                                        << " fade " << (outside == runtime::Outside::Fade) << " general " << general << " point " << i;
+                                }
                             }
                         }
-                    }
-        }
+            }
+    }
+    runtime::setBatchLanes(0);
 }
 
 // Fog on the batch kernel (inScatteringBatch: the phase's zonal harmonics in place of the
@@ -105,106 +111,124 @@ TEST(Runtime, BatchKernelMatchesTheScalarPathOnSyntheticFields) {
 // and outside the lattice, and g from −0.5 to 0.85; to kRounding as above (the lights' terms are
 // O(1e3) there, so the bound is relative to |S|).
 TEST(Runtime, FogBatchMatchesTheScalarPath) {
-    constexpr double kRounding = 1e-4;
-    for (int order = 1; order <= 8; ++order)
-        for (int lights = 0; lights < 3; ++lights) {
-            lattice::ProbeField f = syntheticField(order, {7, 5, 6}, std::uint64_t(order) + 50);
-            if (lights == 1) test::addRuntimeLights(f, 5);
-            if (lights == 2) test::addAreaRuntimeLights(f);
-            runtime::ProbeVolume v(std::move(f));
-            v.setFallback(std::vector<glm::vec3>(std::size_t(order * order), glm::vec3(0.3f, 0.2f, 0.1f)));
-            SplitMix64 rng(std::uint64_t(300 + order * 3 + lights));
-            const glm::vec3 lo = glm::vec3(v.field().layout.origin) - 0.5f;
-            const glm::vec3 ext = 0.4f * glm::vec3(6, 4, 5) + 1.0f;
-            const std::size_t n = 101;
-            std::vector<float> in[6], out[3];
-            for (auto& a : in) a.resize(n);
-            for (auto& a : out) a.resize(n);
-            std::vector<float> transmittance(v.runtimeLights().size() * n);
-            for (float& t : transmittance) t = rng.uniform() < 0.2 ? 0.0f : float(rng.uniform());
-            for (std::size_t i = 0; i < n; ++i) {
-                const glm::vec3 p = lo + ext * glm::vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
-                glm::vec3 d = randomDirection(rng) * float(0.5 + rng.uniform());
-                if (i % 13 == 0) d = glm::vec3(0.0f, 0.0f, i % 2 ? 1.0f : -1.0f); // polar
-                for (int a = 0; a < 3; ++a) {
-                    in[a][i] = p[a];
-                    in[3 + a][i] = d[a];
+    // Every block width the machine runs (Note [Wide blocks]: 16 lanes with AVX-512, and 8).
+    for (const int lanes : {0, 8}) {
+        runtime::setBatchLanes(lanes);
+        SCOPED_TRACE("lanes " + std::to_string(runtime::batchLanes()));
+        constexpr double kRounding = 1e-4;
+        for (int order = 1; order <= 8; ++order)
+            for (int lights = 0; lights < 3; ++lights) {
+                lattice::ProbeField f = syntheticField(order, {7, 5, 6}, std::uint64_t(order) + 50);
+                if (lights == 1) test::addRuntimeLights(f, 5);
+                if (lights == 2) test::addAreaRuntimeLights(f);
+                runtime::ProbeVolume v(std::move(f));
+                v.setFallback(std::vector<glm::vec3>(std::size_t(order * order), glm::vec3(0.3f, 0.2f, 0.1f)));
+                SplitMix64 rng(std::uint64_t(300 + order * 3 + lights));
+                const glm::vec3 lo = glm::vec3(v.field().layout.origin) - 0.5f;
+                const glm::vec3 ext = 0.4f * glm::vec3(6, 4, 5) + 1.0f;
+                const std::size_t n = 101;
+                std::vector<float> in[6], out[3];
+                for (auto& a : in) a.resize(n);
+                for (auto& a : out) a.resize(n);
+                std::vector<float> transmittance(v.runtimeLights().size() * n);
+                for (float& t : transmittance) t = rng.uniform() < 0.2 ? 0.0f : float(rng.uniform());
+                for (std::size_t i = 0; i < n; ++i) {
+                    const glm::vec3 p = lo + ext * glm::vec3(float(rng.uniform()), float(rng.uniform()), float(rng.uniform()));
+                    glm::vec3 d = randomDirection(rng) * float(0.5 + rng.uniform());
+                    if (i % 13 == 0) d = glm::vec3(0.0f, 0.0f, i % 2 ? 1.0f : -1.0f); // polar
+                    for (int a = 0; a < 3; ++a) {
+                        in[a][i] = p[a];
+                        in[3 + a][i] = d[a];
+                    }
                 }
-            }
-            for (const float g : {-0.5f, 0.3f, 0.85f})
-                for (bool gradients : {false, true})
-                    for (bool leak : {false, true})
-                        for (runtime::Outside outside : {runtime::Outside::Clamp, runtime::Outside::Fade}) {
-                            const runtime::SampleOptions o{gradients, leak, outside, 0.3f};
-                            // With lights, half the runs dim each light by a transmittance per point
-                            // (the fog's own shadow), against the scalar path's overload.
-                            const bool shadowed = lights > 0 && gradients == leak;
-                            if (shadowed) v.inScatteringBatch(in[0], in[1], in[2], in[3], in[4], in[5], g, out[0], out[1], out[2], transmittance, o);
-                            else v.inScatteringBatch(in[0], in[1], in[2], in[3], in[4], in[5], g, out[0], out[1], out[2], o);
-                            for (std::size_t i = 0; i < n; ++i) {
-                                std::vector<float> t(v.runtimeLights().size());
-                                for (std::size_t l = 0; l < t.size(); ++l) t[l] = transmittance[l * n + i];
-                                const glm::vec3 p(in[0][i], in[1][i], in[2][i]), d(in[3][i], in[4][i], in[5][i]);
-                                const glm::vec3 ref = shadowed ? v.inScattering(p, d, g, t, o) : v.inScattering(p, d, g, o);
-                                for (int c = 0; c < 3; ++c) {
-                                    ASSERT_TRUE(std::isfinite(out[c][i]));
-                                    ASSERT_NEAR(double(out[c][i]), double(ref[c]), kRounding * std::max(1.0, double(glm::length(ref))))
-                                        << "order " << order << " lights " << lights << " g " << g << " gradients " << gradients << " leak "
-                                        << leak << " fade " << (outside == runtime::Outside::Fade) << " point " << i;
+                for (const float g : {-0.5f, 0.3f, 0.85f})
+                    for (bool gradients : {false, true})
+                        for (bool leak : {false, true})
+                            for (runtime::Outside outside : {runtime::Outside::Clamp, runtime::Outside::Fade}) {
+                                const runtime::SampleOptions o{gradients, leak, outside, 0.3f};
+                                // With lights, half the runs dim each light by a transmittance per point
+                                // (the fog's own shadow), against the scalar path's overload.
+                                const bool shadowed = lights > 0 && gradients == leak;
+                                if (shadowed) v.inScatteringBatch(in[0], in[1], in[2], in[3], in[4], in[5], g, out[0], out[1], out[2], transmittance, o);
+                                else v.inScatteringBatch(in[0], in[1], in[2], in[3], in[4], in[5], g, out[0], out[1], out[2], o);
+                                for (std::size_t i = 0; i < n; ++i) {
+                                    std::vector<float> t(v.runtimeLights().size());
+                                    for (std::size_t l = 0; l < t.size(); ++l) t[l] = transmittance[l * n + i];
+                                    const glm::vec3 p(in[0][i], in[1][i], in[2][i]), d(in[3][i], in[4][i], in[5][i]);
+                                    const glm::vec3 ref = shadowed ? v.inScattering(p, d, g, t, o) : v.inScattering(p, d, g, o);
+                                    for (int c = 0; c < 3; ++c) {
+                                        ASSERT_TRUE(std::isfinite(out[c][i]));
+                                        ASSERT_NEAR(double(out[c][i]), double(ref[c]), kRounding * std::max(1.0, double(glm::length(ref))))
+                                            << "order " << order << " lights " << lights << " g " << g << " gradients " << gradients << " leak "
+                                            << leak << " fade " << (outside == runtime::Outside::Fade) << " point " << i;
+                                    }
                                 }
                             }
-                        }
-        }
+            }
+    }
+    runtime::setBatchLanes(0);
 }
 
 // A point's result must not depend on the other points of its SIMD block (which decide how
 // many passes the block takes): the same point among coherent and among random neighbours.
 TEST(Runtime, BatchResultDoesNotDependOnTheNeighbours) {
-    const runtime::ProbeVolume v(syntheticField(3, {9, 6, 7}, 3));
-    SplitMix64 rng(9);
-    const glm::vec3 probe(0.1f, 1.3f, 3.1f), normal = glm::normalize(glm::vec3(0.3f, 0.8f, -0.5f));
-    std::vector<float> px(8), py(8), pz(8), nx(8), ny(8), nz(8), r(8), g(8), b(8);
-    std::vector<float> seen;
-    for (int trial = 0; trial < 20; ++trial) {
-        for (int l = 0; l < 8; ++l) {
-            const float spread = trial % 2 ? 3.0f : 0.01f;
-            px[std::size_t(l)] = probe.x + spread * float(rng.uniform());
-            py[std::size_t(l)] = probe.y + spread * float(rng.uniform());
-            pz[std::size_t(l)] = probe.z + spread * float(rng.uniform());
-            const glm::vec3 d = randomDirection(rng);
-            nx[std::size_t(l)] = d.x;
-            ny[std::size_t(l)] = d.y;
-            nz[std::size_t(l)] = d.z;
+    // Every block width the machine runs (Note [Wide blocks]: 16 lanes with AVX-512, and 8).
+    for (const int lanes : {0, 8}) {
+        runtime::setBatchLanes(lanes);
+        SCOPED_TRACE("lanes " + std::to_string(runtime::batchLanes()));
+        const runtime::ProbeVolume v(syntheticField(3, {9, 6, 7}, 3));
+        SplitMix64 rng(9);
+        const glm::vec3 probe(0.1f, 1.3f, 3.1f), normal = glm::normalize(glm::vec3(0.3f, 0.8f, -0.5f));
+        std::vector<float> px(8), py(8), pz(8), nx(8), ny(8), nz(8), r(8), g(8), b(8);
+        std::vector<float> seen;
+        for (int trial = 0; trial < 20; ++trial) {
+            for (int l = 0; l < 8; ++l) {
+                const float spread = trial % 2 ? 3.0f : 0.01f;
+                px[std::size_t(l)] = probe.x + spread * float(rng.uniform());
+                py[std::size_t(l)] = probe.y + spread * float(rng.uniform());
+                pz[std::size_t(l)] = probe.z + spread * float(rng.uniform());
+                const glm::vec3 d = randomDirection(rng);
+                nx[std::size_t(l)] = d.x;
+                ny[std::size_t(l)] = d.y;
+                nz[std::size_t(l)] = d.z;
+            }
+            const std::size_t slot = std::size_t(trial % 8);
+            px[slot] = probe.x, py[slot] = probe.y, pz[slot] = probe.z;
+            nx[slot] = normal.x, ny[slot] = normal.y, nz[slot] = normal.z;
+            for (bool gradients : {false, true}) {
+                v.irradianceBatch(px, py, pz, nx, ny, nz, r, g, b, {gradients, true});
+                seen.push_back(g[slot]);
+            }
         }
-        const std::size_t slot = std::size_t(trial % 8);
-        px[slot] = probe.x, py[slot] = probe.y, pz[slot] = probe.z;
-        nx[slot] = normal.x, ny[slot] = normal.y, nz[slot] = normal.z;
-        for (bool gradients : {false, true}) {
-            v.irradianceBatch(px, py, pz, nx, ny, nz, r, g, b, {gradients, true});
-            seen.push_back(g[slot]);
-        }
+        for (std::size_t i = 2; i < seen.size(); ++i) EXPECT_EQ(seen[i], seen[i % 2]) << i;
     }
-    for (std::size_t i = 2; i < seen.size(); ++i) EXPECT_EQ(seen[i], seen[i % 2]) << i;
+    runtime::setBatchLanes(0);
 }
 
 // Extremes: far and huge coordinates (clamped, gradients included), a cell whose probes are
 // all unusable.
 TEST(Runtime, BatchKernelIsFiniteAtTheExtremes) {
-    lattice::ProbeField f = syntheticField(3, {4, 4, 4}, 4);
-    for (std::size_t i = 0; i < f.probeCapacity(); ++i)
-        if (f.probeCoord(i).x < 2) f.flags[i] = 0; // the x < 2 half is unusable
-    const runtime::ProbeVolume v(std::move(f));
-    for (const glm::vec3 p : {glm::vec3(1e30f, -1e30f, 1e30f), glm::vec3(-1e6f), glm::vec3(-1.0f, 0.5f, 2.0f), glm::vec3(-0.9f, 0.6f, 2.1f)})
-        for (bool leak : {false, true}) {
-            const glm::vec3 e = v.irradiance(p, {0, 0, 1}, {true, leak});
-            const glm::vec3 ref = v.irradianceScalar(p, {0, 0, 1}, {true, leak});
-            for (int c = 0; c < 3; ++c) {
-                EXPECT_TRUE(std::isfinite(e[c])) << p.x;
-                EXPECT_NEAR(double(e[c]), double(ref[c]), 1e-4 * std::max(1.0, double(glm::length(ref)))) << p.x;
+    // Every block width the machine runs (Note [Wide blocks]: 16 lanes with AVX-512, and 8).
+    for (const int lanes : {0, 8}) {
+        runtime::setBatchLanes(lanes);
+        SCOPED_TRACE("lanes " + std::to_string(runtime::batchLanes()));
+        lattice::ProbeField f = syntheticField(3, {4, 4, 4}, 4);
+        for (std::size_t i = 0; i < f.probeCapacity(); ++i)
+            if (f.probeCoord(i).x < 2) f.flags[i] = 0; // the x < 2 half is unusable
+        const runtime::ProbeVolume v(std::move(f));
+        for (const glm::vec3 p : {glm::vec3(1e30f, -1e30f, 1e30f), glm::vec3(-1e6f), glm::vec3(-1.0f, 0.5f, 2.0f), glm::vec3(-0.9f, 0.6f, 2.1f)})
+            for (bool leak : {false, true}) {
+                const glm::vec3 e = v.irradiance(p, {0, 0, 1}, {true, leak});
+                const glm::vec3 ref = v.irradianceScalar(p, {0, 0, 1}, {true, leak});
+                for (int c = 0; c < 3; ++c) {
+                    EXPECT_TRUE(std::isfinite(e[c])) << p.x;
+                    EXPECT_NEAR(double(e[c]), double(ref[c]), 1e-4 * std::max(1.0, double(glm::length(ref)))) << p.x;
+                }
             }
-        }
-    // Cell (0,0,0) has no usable probe: zero light, not a division by zero.
-    EXPECT_EQ(v.irradiance({-0.9f, 0.6f, 2.1f}, {0, 1, 0}), glm::vec3(0.0f));
+        // Cell (0,0,0) has no usable probe: zero light, not a division by zero.
+        EXPECT_EQ(v.irradiance({-0.9f, 0.6f, 2.1f}, {0, 1, 0}), glm::vec3(0.0f));
+    }
+    runtime::setBatchLanes(0);
 }
 
 #if NIMBUS_EXCEPTIONS

@@ -1,7 +1,6 @@
 #include <nimbus/runtime/probe_volume.h>
 
 #include <nimbus/core/constants.h>
-#include <nimbus/core/cpu_dispatch.h>
 #include <nimbus/core/error.h>
 #include <nimbus/lattice/leak_weights.h>
 #include <nimbus/sh/basis.h>
@@ -11,6 +10,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -542,8 +542,9 @@ glm::vec3 ProbeVolume::irradianceScalar(const glm::vec3& pos, const glm::vec3& n
 namespace {
 
 // Note [Batch kernel]
-// The batch irradiance runs 8 points per block, one point per SIMD lane (GCC vector
-// extensions; compiled for AVX-512, AVX2+FMA and baseline x86-64 and chosen at load time).
+// The batch irradiance runs blocks of 8 points (16 with AVX-512, 4 on aarch64), one point per
+// SIMD lane (GCC vector extensions; compiled for AVX-512, AVX2+FMA and baseline x86-64 and
+// chosen at run time: Note [Kernel copies]).
 // For a point p with unit normal n, trilinear weights w_c over the usable corners c of its
 // lattice cell and SH coefficients L_c,k:
 //     E(p, n) = Σ_k Â_l(k) Y_k(n) · Σ_c w_c L_c,k / Σ_c w_c.
@@ -582,100 +583,42 @@ namespace {
 // Eight lanes (256 bits: one AVX register, two SSE ones) on x86-64; four (128 bits) on
 // aarch64, whose NEON vectors are 128-bit and where GCC splits wider generic vectors partly
 // into scalar code (docs/build.md).
+// With AVX-512 the kernel runs 16 lanes (512 bits) instead (Note [Wide blocks]).
 #if defined(__aarch64__)
-constexpr int kLanes = 4;
+constexpr int kBaseLanes = 4;
 #else
-constexpr int kLanes = 8;
+constexpr int kBaseLanes = 8;
 #endif
-using V = float __attribute__((vector_size(kLanes * sizeof(float))));
-using VI = std::int32_t __attribute__((vector_size(kLanes * sizeof(std::int32_t))));
-
-// Bit l set where lane l of a comparison mask is true (a movemask in portable vector code).
-[[gnu::always_inline]] inline unsigned laneBits(const VI& m) {
-#if defined(__aarch64__)
-    VI t = m & VI{1, 2, 4, 8};
-    t |= __builtin_shufflevector(t, t, 2, 3, 0, 1);
-    t |= __builtin_shufflevector(t, t, 1, 0, 3, 2);
-#else
-    VI t = m & VI{1, 2, 4, 8, 16, 32, 64, 128};
-    t |= __builtin_shufflevector(t, t, 4, 5, 6, 7, 0, 1, 2, 3);
-    t |= __builtin_shufflevector(t, t, 2, 3, 0, 1, 6, 7, 4, 5);
-    t |= __builtin_shufflevector(t, t, 1, 0, 3, 2, 5, 4, 7, 6);
-#endif
-    return unsigned(t[0]);
-}
-
-// lattice::distanceBin of every lane's direction `dir`, branch-free: the same major axis and
-// the same comparisons against the thirds of the face (3u in double, as there, so that a
-// direction on a third's edge falls in the same bin). A zero or NaN direction gets some bin
-// in range (leakFactors does not use it: such a lane's weight is 1).
-[[gnu::always_inline]] inline void distanceBins(const V dir[3], VI& out) {
-    static_assert(lattice::kDistanceBinsPerEdge == 3, "the thirds of a face");
-    using VD = double __attribute__((vector_size(kLanes * sizeof(double))));
-    const V x = dir[0], y = dir[1], z = dir[2];
-    const V ax = x < 0.0f ? -x : x, ay = y < 0.0f ? -y : y, az = z < 0.0f ? -z : z;
-    const VI xMajor = (ax >= ay) & (ax >= az), yMajor = ~xMajor & (ay >= az); // else z
-    const V u = xMajor ? (x >= 0.0f ? z : -z) : yMajor ? x : (z >= 0.0f ? -x : x);
-    const V v = yMajor ? (y >= 0.0f ? z : -z) : y;
-    const V m = xMajor ? ax : yMajor ? ay : az;
-    const VI face = xMajor ? (x >= 0.0f ? VI{} : VI{} + 1) : yMajor ? (y >= 0.0f ? VI{} + 2 : VI{} + 3) : (z >= 0.0f ? VI{} + 4 : VI{} + 5);
-    const VD u3 = 3.0 * __builtin_convertvector(u, VD), v3 = 3.0 * __builtin_convertvector(v, VD), md = __builtin_convertvector(m, VD);
-    // A true comparison is −1 per lane: the counts are negated sums.
-    const VI col = -(__builtin_convertvector(u3 >= -md, VI) + __builtin_convertvector(u3 >= md, VI));
-    const VI row = -(__builtin_convertvector(v3 <= md, VI) + __builtin_convertvector(v3 <= -md, VI));
-    out = (face * 3 + row) * 3 + col;
-}
-
-// The unit normals leakFactors() weighs with: `normal` / |normal| per lane (as leakFactor()
-// divides), and which lanes have a normal at all.
-struct LeakNormals {
-    V unit[3];
-    VI has;
+// The lane types of a W-lane block: a member typedef, since GCC drops vector_size on a type
+// that depends on a template parameter.
+template <int W>
+struct LaneTypes;
+template <>
+struct LaneTypes<4> {
+    typedef float V __attribute__((vector_size(16)));
+    typedef std::int32_t VI __attribute__((vector_size(16)));
+    typedef double VD __attribute__((vector_size(32)));
 };
-[[gnu::always_inline]] inline void leakNormals(const V normal[3], LeakNormals& out) {
-    const V n2 = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
-    V nlen;
-    for (int l = 0; l < kLanes; ++l) nlen[l] = std::sqrt(n2[l]); // (vectorised: square roots without errno)
-    out.has = nlen > 0.0f;
-    const V safeLen = out.has ? nlen : (V{} + 1.0f);
-    for (int a = 0; a < 3; ++a) out.unit[a] = normal[a] / safeLen;
-}
-
-// leakFactor() for every lane at once, with its operations per lane but for 1/dist, which
-// multiplies: offsets `d` from probe slot `i` to the points, their normals `n`, into `out`, and
-// the visibility factor alone into `visible` (out-parameters: a vector returned by value would
-// change the ABI between the clones).
-[[gnu::always_inline]] inline void leakFactors(const lattice::ProbeField& f, std::size_t i, const V d[3], const LeakNormals& n, V& out, V& visible) {
-    const V d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-    V dist;
-    for (int l = 0; l < kLanes; ++l) dist[l] = std::sqrt(d2[l]);
-    const VI far = dist > kCoincident * float(f.layout.spacing); // not: the probe is at the point (weight 1)
-    const V inv = 1.0f / (far ? dist : (V{} + 1.0f));
-    const V dir[3] = {d[0] * inv, d[1] * inv, d[2] * inv};
-    const V cosine = -dir[0] * n.unit[0] + -dir[1] * n.unit[1] + -dir[2] * n.unit[2];
-    const V wrap = 0.5f * (cosine + 1.0f);
-    V w = n.has ? wrap * wrap + kWrapBias : (V{} + 1.0f);
-    VI bin;
-    distanceBins(dir, bin);
-    V mean, mean2;
-    const float* stats = f.distances.data() + i * lattice::kDistanceBins * 2;
-    for (int l = 0; l < kLanes; ++l) {
-        mean[l] = stats[std::size_t(bin[l]) * 2];
-        mean2[l] = stats[std::size_t(bin[l]) * 2 + 1];
-    }
-    const double spacing = f.layout.spacing;
-    const V floorVar = V{} + kVarianceFloor * float(spacing * spacing);
-    V var = mean2 - mean * mean;
-    var = var < floorVar ? floorVar : var; // std::max(var, floor)
-    const V gap = dist - mean;
-    const V cheb = var / (var + gap * gap);
-    static_assert(lattice::kLeakChebyshevPower == 3, "the power as lattice::leakChebyshevPower multiplies it out");
-    V power = cheb * cheb * cheb;
-    power = power < kChebyshevFloor ? (V{} + kChebyshevFloor) : power;
-    w = dist > mean ? w * power : w;
-    out = far ? w : (V{} + 1.0f);
-    visible = far && dist > mean ? power : (V{} + 1.0f);
-}
+template <>
+struct LaneTypes<8> {
+    typedef float V __attribute__((vector_size(32)));
+    typedef std::int32_t VI __attribute__((vector_size(32)));
+    typedef double VD __attribute__((vector_size(64)));
+};
+template <>
+struct LaneTypes<16> {
+    typedef float V __attribute__((vector_size(64)));
+    typedef std::int32_t VI __attribute__((vector_size(64)));
+    typedef double VD __attribute__((vector_size(128)));
+};
+template <int W>
+using VecF = typename LaneTypes<W>::V;
+template <int W>
+using VecI = typename LaneTypes<W>::VI;
+#define NIMBUS_LANE_TYPES(W)                                                                                           \
+    using V [[maybe_unused]] = VecF<W>;                                                                                \
+    using VI [[maybe_unused]] = VecI<W>;                                                                               \
+    [[maybe_unused]] constexpr int kLanes = W
 
 struct KernelInput {
     const lattice::ProbeField* field;
@@ -701,89 +644,6 @@ struct KernelInput {
     float fogG = 0.0f;
 };
 
-// Each runtime light's direct irradiance at the block's points times its visibility (one
-// value per lane), added to er/eg/eb: lattice::incidentLight and directIrradiance in lanes.
-// With `fog`, nrm are the view directions and the light is weighted by the phase
-// p_HG(ω_l · v; g) instead of the cosine (ProbeVolume::inScattering).
-[[gnu::always_inline]] inline void addRuntimeLight(const lattice::RuntimeLight& L, const V& vis, const V p[3], const V nrm[3], bool fog, float g,
-                                                   V& er, V& eg, V& eb) {
-    if (lattice::isAreaLight(L.type)) { // the closed forms, lane by lane
-        for (int l = 0; l < kLanes; ++l) {
-            const glm::vec3 at(p[0][l], p[1][l], p[2][l]), n(nrm[0][l], nrm[1][l], nrm[2][l]);
-            glm::vec3 e;
-            if (fog) {
-                const lattice::Incident in = lattice::incidentLight(L, at);
-                e = vis[l] * henyeyGreensteinPhase(glm::dot(in.towards, n), g) * in.irradiance;
-            } else {
-                e = vis[l] * lattice::directIrradiance(L, at, n);
-            }
-            er[l] += e.x;
-            eg[l] += e.y;
-            eb[l] += e.z;
-        }
-        return;
-    }
-    V tx, ty, tz, scale;
-    if (L.type == lattice::RuntimeLightType::Directional) {
-        tx = V{} - L.direction.x;
-        ty = V{} - L.direction.y;
-        tz = V{} - L.direction.z;
-        scale = V{} + 1.0f;
-    } else {
-        const V lx = L.position.x - p[0], ly = L.position.y - p[1], lz = L.position.z - p[2];
-        const V len2 = lx * lx + ly * ly + lz * lz;
-        V len;
-        for (int l = 0; l < kLanes; ++l) len[l] = std::sqrt(len2[l]);
-        const VI usable = (len > 0.0f) & (len <= std::numeric_limits<float>::max());
-        V dist = len > lattice::kRuntimeLightMinDistance ? len : (V{} + lattice::kRuntimeLightMinDistance);
-        dist = usable ? dist : (V{} + lattice::kRuntimeLightMinDistance);
-        const V inv = 1.0f / (usable ? len : (V{} + 1.0f));
-        tx = usable ? lx * inv : V{};
-        ty = usable ? ly * inv : (V{} - 1.0f);
-        tz = usable ? lz * inv : V{};
-        scale = 1.0f / (dist * dist);
-        if (L.type == lattice::RuntimeLightType::Spot) {
-            const V c = -(tx * L.direction.x + ty * L.direction.y + tz * L.direction.z);
-            const float span = L.cosInner - L.cosOuter;
-            const V x = (c - L.cosOuter) * (1.0f / (span > 0.0f ? span : 1.0f));
-            const V smooth = x * x * (3.0f - 2.0f * x);
-            scale = c <= L.cosOuter ? V{} : (c < L.cosInner ? scale * smooth : scale);
-        }
-    }
-    V cosv = nrm[0] * tx + nrm[1] * ty + nrm[2] * tz;
-    if (fog) { // henyeyGreensteinPhase in lanes
-        V d = 1.0f + g * g - 2.0f * g * cosv;
-        d = d > 1e-12f ? d : (V{} + 1e-12f);
-        V root;
-        for (int l = 0; l < kLanes; ++l) root[l] = std::sqrt(d[l]);
-        cosv = (1.0f - g * g) / (4.0f * float(kPi) * d * root);
-    } else {
-        cosv = cosv > 0.0f ? cosv : V{};
-    }
-    const V f = vis * scale * cosv;
-    er += f * L.intensity.x;
-    eg += f * L.intensity.y;
-    eb += f * L.intensity.z;
-}
-
-// The cosine-convolved basis Â_l Y_k(n) of orders 2 (N = 4) and 3 (N = 9):
-// sh::basisPolynomials' constants times Â₀ = π, Â₁ = 2π/3, Â₂ = π/4 (one rounding where the
-// general path has two: within the kernels' agreement with irradianceScalar).
-template <int N>
-[[gnu::always_inline]] inline void convolvedBasis(const V& x, const V& y, const V& z, V* out) {
-    out[0] = V{} + 0.886226925452757f;
-    out[1] = -1.023326707946489f * y;
-    out[2] = 1.023326707946489f * z;
-    out[3] = -1.023326707946489f * x;
-    if constexpr (N == 9) {
-        out[4] = 0.858085530809783f * x * y;
-        out[5] = -0.858085530809783f * y * z;
-        out[6] = 0.247707956100376f * (3.0f * z * z - 1.0f);
-        out[7] = -0.858085530809783f * x * z;
-        out[8] = 0.429042765404892f * (x * x - y * y);
-    }
-}
-
 struct Points {
     const float* in[6]; // px, py, pz, nx, ny, nz
     float* out[3];      // r, g, b
@@ -793,449 +653,103 @@ struct Points {
     std::size_t lightStride = 0;
 };
 
-// N: the coefficient count when known at compile time (4, 9), else 0 (read from the field).
-// Leak, Lights, Gradients: false compiles that feature out (the common cases' instantiations:
-// dead code and the registers it holds go); true reads it from `in`.
-template <int N, bool Leak, bool Lights, bool Gradients>
-[[gnu::always_inline]] inline void runBlocks(const KernelInput& in, const Points& pts) {
-    const bool leak = Leak && in.leak;
-    const int lightCount = Lights ? in.lightCount : 0;
-    const bool gradients = Gradients && in.gradients;
-    const lattice::ProbeField& f = *in.field;
-    const lattice::LatticeLayout& L = f.layout;
-    const int n = N > 0 ? N : f.coefficientCount();
-    const int order = N == 4 ? 2 : N == 9 ? 3 : f.order;
-    const float h = float(L.spacing), invH = float(1.0 / L.spacing);
-    const glm::vec3 origin(L.origin);
-    const std::uint8_t usableFlags = leak ? std::uint8_t(lattice::kProbeValid) : std::uint8_t(lattice::kProbeValid | lattice::kProbeFilled);
-    const bool fade = in.options.outside == Outside::Fade;
-    const glm::ivec3 brickDims = L.brickDims();
-    const std::int32_t* brickTable = f.brickTable.data();
-    const std::uint8_t* flags = f.flags.data();
-    const float* shBase = gradients ? in.shAtLattice : f.sh.data();
-    const float* gradBase = gradients ? f.gradients.data() : nullptr;
-    VI maxBase[3];
-    V maxCoord[3];
-    bool flat[3];
-    for (int a = 0; a < 3; ++a) {
-        maxBase[a] = VI{} + std::max(0, L.dims[a] - 2);
-        maxCoord[a] = V{} + float(L.dims[a] - 1);
-        flat[a] = L.dims[a] == 1;
-    }
-
-    struct CellCorners {
-        glm::ivec3 cell{-1};
-        std::size_t index[8];
-        const float* corner[8];
-        const float* grad[8];
-        const float* vis[8]; // the corner's visibility row (runtime lights), or zeros
-        const float* edge[8]; // its shadow-edge distances, or zeros
-        float usable[8];
-        bool any = false;
-        bool all = false; // every corner usable
-        // With gradients: each coefficient's range over the usable corners (Note [Bounded gradients]).
-        float lo[3 * kMaxRuntimeCoefficients], hi[3 * kMaxRuntimeCoefficients];
-    } cache;
-    for (std::size_t i0 = 0; i0 < pts.count; i0 += kLanes) {
-        const std::size_t m = std::min<std::size_t>(kLanes, pts.count - i0);
-        V v[6];
-        if (m == kLanes) {
-            for (int a = 0; a < 6; ++a) std::memcpy(&v[a], pts.in[a] + i0, sizeof(V));
-        } else { // the tail: pad with the last point (its lanes join that point's pass)
-            for (int a = 0; a < 6; ++a) {
-                float lanes[kLanes];
-                for (int l = 0; l < kLanes; ++l) lanes[l] = pts.in[a][i0 + std::min<std::size_t>(std::size_t(l), m - 1)];
-                std::memcpy(&v[a], lanes, sizeof(V));
-            }
-        }
-        const V px = v[0], py = v[1], pz = v[2];
-
-        // Unit normal (a zero normal means +Y) and the cosine-convolved basis Â_l Y_k(n).
-        const V len2 = v[3] * v[3] + v[4] * v[4] + v[5] * v[5];
-        // 1/|n|: engines pass unit normals, so near 1 two Newton steps from 1 give it to float
-        // precision (relative error < 1e-8 for |len² − 1| < 0.01) without the square root and
-        // division; other lanes take the exact path. Each lane's choice depends on its own
-        // normal only.
-        const V eps = len2 - 1.0f;
-        const VI nearUnit = (eps < 0.01f) & (eps > -0.01f);
-        V invLen = 1.5f - 0.5f * len2;
-        invLen = invLen * (1.5f - 0.5f * len2 * invLen * invLen);
-        const VI zeroNormal = len2 <= 0.0f;
-        if (laneBits(nearUnit) != (1u << kLanes) - 1) {
-            V len;
-            for (int l = 0; l < kLanes; ++l) len[l] = std::sqrt(len2[l]);
-            invLen = nearUnit ? invLen : 1.0f / (zeroNormal ? (V{} + 1.0f) : len);
-        }
-        const V dx = zeroNormal ? V{} : v[3] * invLen;
-        const V dy = zeroNormal ? (V{} + 1.0f) : v[4] * invLen;
-        const V dz = zeroNormal ? V{} : v[5] * invLen;
-        V y[N > 0 ? N : kMaxRuntimeCoefficients];
-        if constexpr (N == 0) std::fill(std::begin(y), std::end(y), V{});
-        if constexpr (N == 4 || N == 9) { // Â_l Y_k(n), the constants premultiplied
-            if (in.fog) { // the phase's zonal harmonics instead
-                sh::basisPolynomials(order, dx, dy, dz, y);
-                for (int k = 0; k < n; ++k) y[k] *= in.scale[k];
-            } else {
-                convolvedBasis<N>(dx, dy, dz, y);
-            }
-        } else if (order <= sh::kMaxFastOrder) {
-            sh::basisPolynomials(order, dx, dy, dz, y);
-        } else {
-            double yd[kMaxRuntimeCoefficients];
-            for (int l = 0; l < kLanes; ++l) {
-                sh::evalBasis(order, glm::dvec3(dx[l], dy[l], dz[l]), std::span<double>(yd, std::size_t(n)));
-                for (int k = 0; k < n; ++k) y[k][l] = float(yd[k]);
-            }
-        }
-        if constexpr (N != 4 && N != 9)
-            for (int k = 0; k < n; ++k) y[k] *= in.scale[k];
-
-        // Lattice cell, fractions and distance outside the lattice.
-        const V p[3] = {px, py, pz};
-        V frac[3], q[3], outside{};
-        VI base[3];
-        for (int a = 0; a < 3; ++a) {
-            const V raw = (p[a] - origin[a]) * invH;
-            V g = raw > 0.0f ? raw : V{}; // NaN → 0
-            g = g < maxCoord[a] ? g : maxCoord[a];
-            if (fade) {
-                const V d = (raw - g) * h;
-                const V ad = d < 0.0f ? -d : d;
-                outside = ad > outside ? ad : outside;
-            }
-            const VI b = __builtin_convertvector(g, VI);
-            base[a] = b < maxBase[a] ? b : maxBase[a];
-            frac[a] = flat[a] ? V{} : g - __builtin_convertvector(base[a], V);
-            q[a] = frac[a] * h; // clamped position − cell corner [m]
-        }
-
-        V outR{}, outG{}, outB{};
-        V dirR{}, dirG{}, dirB{}; // the runtime lights' direct light (added after the fade)
-        const V unitNormal[3] = {dx, dy, dz};
-        unsigned remaining = (1u << kLanes) - 1;
-        while (remaining) {
-            const int lead = __builtin_ctz(remaining);
-            const glm::ivec3 cell(base[0][lead], base[1][lead], base[2][lead]);
-            const VI inCell = (base[0] == cell.x) & (base[1] == cell.y) & (base[2] == cell.z);
-            const unsigned inCellBits = laneBits(inCell);
-            remaining &= ~inCellBits;
-
-            // The usable corners of this cell and their weights per lane.
-            const glm::vec3 cellPos = origin + h * glm::vec3(cell);
-            // All eight corners, always: an unusable one reads a zero row with zero weight,
-            // so the loops below have fixed trip counts and no branches.
-            // The corners' data, cached: consecutive passes of a coherent batch share cells.
-            if (cell != cache.cell) {
-                cache.cell = cell;
-                std::int64_t idx[8]; // data indices (−1: unallocated)
-                const glm::ivec3 lc = cell & 3, cb0 = cell >> 2;
-                const std::int32_t slot0 = brickTable[lattice::LatticeLayout::brickIndex(cb0, brickDims)];
-                if (slot0 >= 0) { // the cell's brick, then its neighbours' slots
-                    const std::int32_t* nb = in.brickNeighbours + std::size_t(slot0) * 8;
-                    for (int c = 0; c < 8; ++c) {
-                        const glm::ivec3 pc = lc + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1); // 0…4 per axis
-                        const std::int32_t slot = nb[(pc.x >> 2) + 2 * (pc.y >> 2) + 4 * (pc.z >> 2)];
-                        const glm::ivec3 l = pc & 3;
-                        idx[c] = slot < 0 ? -1 : std::int64_t(slot) * lattice::kProbesPerBrick + l.x + 4 * (l.y + 4 * l.z);
-                    }
-                } else { // the cell's own brick is not allocated; its neighbours may be
-                    for (int c = 0; c < 8; ++c) {
-                        const glm::ivec3 pc = cell + glm::ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
-                        idx[c] = -1;
-                        if (pc.x < L.dims.x && pc.y < L.dims.y && pc.z < L.dims.z) { // cell ≥ 0 by construction
-                            const glm::ivec3 b = pc >> 2, l = pc & 3;
-                            const std::int32_t slot = brickTable[lattice::LatticeLayout::brickIndex(b, brickDims)];
-                            if (slot >= 0) idx[c] = std::int64_t(slot) * lattice::kProbesPerBrick + l.x + 4 * (l.y + 4 * l.z);
-                        }
-                    }
-                }
-                // A corner past the lattice's far face (a lattice one probe thick there) may be
-                // a padding slot of an allocated brick: the dims test keeps it out.
-                cache.any = false;
-                cache.all = true;
-                for (int c = 0; c < 8; ++c) {
-                    const bool inside = cell.x + (c & 1) < L.dims.x && cell.y + ((c >> 1) & 1) < L.dims.y && cell.z + (c >> 2) < L.dims.z;
-                    const bool usable = inside && idx[c] >= 0 && (flags[std::size_t(idx[c])] & usableFlags);
-                    const std::size_t i = usable ? std::size_t(idx[c]) : 0;
-                    cache.index[c] = i;
-                    cache.corner[c] = usable ? shBase + i * std::size_t(n) * 3 : in.zeros;
-                    cache.grad[c] = usable && gradients ? gradBase + i * std::size_t(n) * 9 : in.zeros;
-                    cache.vis[c] = usable && lightCount > 0 ? f.visibilityOf(i) : in.zeros;
-                    cache.edge[c] = usable && lightCount > 0 && in.edges ? f.edgeDistanceOf(i) : in.zeros;
-                    cache.usable[c] = usable ? 1.0f : 0.0f;
-                    cache.any |= usable;
-                    cache.all &= usable;
-                }
-                if (gradients && cache.any) {
-                    // The corners' own SH L_c: their K_c row (already in cache) unless relocated,
-                    // as the constructor shifted only those.
-                    // In lane vectors: whole chunks of 8 coefficients, then the rest one by one.
-                    const int rowLength = 3 * n, chunks = rowLength / kLanes;
-                    V lo[3 * kMaxRuntimeCoefficients / kLanes]{}, hi[3 * kMaxRuntimeCoefficients / kLanes]{};
-                    bool first = true;
-                    for (int c = 0; c < 8; ++c) {
-                        if (cache.usable[c] == 0.0f) continue;
-                        const float* o = &f.offsets[3 * cache.index[c]];
-                        const float* s = o[0] == 0.0f && o[1] == 0.0f && o[2] == 0.0f ? cache.corner[c] : f.shOf(cache.index[c]);
-                        for (int chunk = 0; chunk < chunks; ++chunk) {
-                            V x;
-                            std::memcpy(&x, s + chunk * kLanes, sizeof(V));
-                            if (first) {
-                                lo[chunk] = hi[chunk] = x;
-                            } else {
-                                lo[chunk] = x < lo[chunk] ? x : lo[chunk];
-                                hi[chunk] = x > hi[chunk] ? x : hi[chunk];
-                            }
-                        }
-                        for (int j = chunks * kLanes; j < rowLength; ++j) {
-                            cache.lo[j] = first ? s[j] : std::min(cache.lo[j], s[j]);
-                            cache.hi[j] = first ? s[j] : std::max(cache.hi[j], s[j]);
-                        }
-                        first = false;
-                    }
-                    std::memcpy(cache.lo, lo, sizeof(V) * std::size_t(chunks));
-                    std::memcpy(cache.hi, hi, sizeof(V) * std::size_t(chunks));
-                }
-            }
-            const float* const* corner = cache.corner;
-            const float* const* grad = cache.grad;
-            const float* usableF = cache.usable;
-            const bool anyUsable = cache.any;
-
-            // Trilinear weights per lane (times the leak-aware factors).
-            V w[8];
-            V wsum{};
-            float leakF[8][kLanes];
-            // The runtime lights' weights: without the normal term (Note [Light weights]).
-            const bool lightWeights = leak && lightCount > 0;
-            V wl[8];
-            V lsum{};
-            float visF[8][kLanes];
-            const V wx[2] = {1.0f - frac[0], frac[0]}, wy[2] = {1.0f - frac[1], frac[1]}, wz[2] = {1.0f - frac[2], frac[2]};
-            const V wxy[4] = {wx[0] * wy[0], wx[1] * wy[0], wx[0] * wy[1], wx[1] * wy[1]};
-            // Note [Plain cells]: without leak-aware weights, light layers or gradients, in a cell
-            // whose eight corners are all usable, the trilinear weights sum to 1 (to a rounding),
-            // so nothing is normalised: each corner's irradiance at the lanes' normals
-            // (Σ_k Â Y_k L_c,k, a chain per corner and channel: 24 independent chains), then
-            // their weighted sum.
-            if (!leak && lightCount == 0 && !gradients && cache.all && !in.general) {
-                V accR{}, accG{}, accB{};
-#pragma GCC unroll 8
-                for (int c = 0; c < 8; ++c) {
-                    const float* s = corner[c];
-                    V er = y[0] * s[0], eg = y[0] * s[1], eb = y[0] * s[2];
-#pragma GCC unroll 16
-                    for (int k = 1; k < n; ++k) {
-                        er += y[k] * s[3 * k];
-                        eg += y[k] * s[3 * k + 1];
-                        eb += y[k] * s[3 * k + 2];
-                    }
-                    const V wc = wxy[c & 3] * wz[c >> 2];
-                    accR += wc * er;
-                    accG += wc * eg;
-                    accB += wc * eb;
-                }
-                outR = inCell ? accR : outR;
-                outG = inCell ? accG : outG;
-                outB = inCell ? accB : outB;
-                continue;
-            }
-            // Set when leak, read only then; GCC at -O1 (the TSan build) cannot see that.
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+// Note [Kernel copies]
+// The kernel's code is compiled once per instruction set, each copy in a namespace of its own
+// under `#pragma GCC target` (clang: a pragma attribute), and chosen at run time by a CPU check:
+// AVX-512 (x86-64-v4) runs 16-lane blocks (Note [Wide blocks]) or 8-lane ones, AVX2 (x86-64-v3)
+// and the baseline 8-lane ones. Not GCC's target_clones on the entry point: GCC 12 lowers the
+// vector operations of the functions it inlines there for the baseline target before it knows
+// the clone's, so a 512-bit comparison became lane-by-lane scalar code and 256-bit ones pairs
+// of SSE operations. Other targets (aarch64) compile one copy for the target. The check is an
+// ordinary call on first use, not an ifunc resolver, so ThreadSanitizer builds run it too.
+//
+// Note [Wide blocks]
+// AVX-512 machines run blocks of 16 lanes in 512-bit registers: an FMA there does the work of
+// two 256-bit ones at the same throughput on this project's machines (measured in bench_runtime:
+// BM_FmaPeak at both widths). A block straddles a cell boundary more often (15/34 of a screen
+// raster's blocks against 7/34), and a straddling block takes a second pass, but a pass costs
+// about what an 8-lane one does. setBatchLanes(8) keeps 8-lane blocks (the tests compare the two).
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#define NIMBUS_KERNEL_COPIES 1
+#else
+#define NIMBUS_KERNEL_COPIES 0
 #endif
-            LeakNormals leakN{};
-            if (leak && !in.fog) leakNormals(v + 3, leakN); // fog: no normal term
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
+
+#if NIMBUS_KERNEL_COPIES
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("arch=x86-64-v4"))), apply_to = function)
+#pragma clang attribute push(__attribute__((min_vector_width(512))), apply_to = function) // else clang splits 512-bit vectors
+#else
+#pragma GCC push_options
+#pragma GCC target("arch=x86-64-v4")
 #endif
-            for (int c = 0; c < 8; ++c) {
-                V tri = wxy[c & 3] * wz[c >> 2] * usableF[c];
-                wl[c] = V{};
-                if (leak && usableF[c] > 0.0f) {
-                    const std::size_t i = cache.index[c];
-                    const glm::vec3 cb(float(c & 1), float((c >> 1) & 1), float(c >> 2));
-                    const glm::vec3 probePos = cellPos + h * cb + glm::vec3(f.offsets[3 * i], f.offsets[3 * i + 1], f.offsets[3 * i + 2]);
-                    const V d[3] = {(cellPos.x + q[0]) - probePos.x, (cellPos.y + q[1]) - probePos.y, (cellPos.z + q[2]) - probePos.z};
-                    V lf, vf;
-                    leakFactors(f, i, d, leakN, lf, vf);
-                    lf = inCell ? lf : (V{} + 1.0f);
-                    for (int l = 0; l < kLanes; ++l) leakF[c][l] = lf[l];
-                    if (lightWeights) {
-                        vf = inCell ? vf : (V{} + 1.0f);
-                        for (int l = 0; l < kLanes; ++l) visF[c][l] = vf[l];
-                        const V vw = tri * vf;
-                        wl[c] = tri > 0.0f ? (vw > kWeightFloor ? vw : (V{} + kWeightFloor)) : V{};
-                        lsum += wl[c];
-                    }
-                    const V lw = tri * lf;
-                    tri = tri > 0.0f ? (lw > kWeightFloor ? lw : (V{} + kWeightFloor)) : V{};
-                }
-                w[c] = tri;
-                wsum += tri;
-            }
-            if (!anyUsable) { // no usable probe: zero lighting (then the fade, if any)
-                outR = inCell ? V{} : outR;
-                outG = inCell ? V{} : outG;
-                outB = inCell ? V{} : outB;
-                continue;
-            }
-            // Every usable corner has zero trilinear weight (the point lies on the far face
-            // of the cell from them): weight them equally, as radianceSH() does.
-            const VI none = wsum <= 0.0f;
-            if (laneBits(none) & inCellBits) {
-                wsum = V{};
-                lsum = V{};
-                for (int c = 0; c < 8; ++c) {
-                    V alt = V{} + usableF[c], altL = alt;
-                    if (leak && usableF[c] > 0.0f)
-                        for (int l = 0; l < kLanes; ++l) alt[l] = std::max(leakF[c][l], kWeightFloor);
-                    if (lightWeights && usableF[c] > 0.0f)
-                        for (int l = 0; l < kLanes; ++l) altL[l] = std::max(visF[c][l], kWeightFloor);
-                    w[c] = none ? alt : w[c];
-                    wsum += w[c];
-                    wl[c] = none ? altL : wl[c];
-                    lsum += wl[c];
-                }
-            }
-            const V invSum = 1.0f / (wsum > 0.0f ? wsum : (V{} + 1.0f));
+namespace v4 {
+#include "batch_kernel.inl"
+void kernel8(const KernelInput& in, const Points& pts) { runKernel<8>(in, pts); }
+void kernel16(const KernelInput& in, const Points& pts) { runKernel<16>(in, pts); }
+} // namespace v4
+#if defined(__clang__)
+#pragma clang attribute pop
+#pragma clang attribute pop
+#pragma clang attribute push(__attribute__((target("arch=x86-64-v3"))), apply_to = function)
+#else
+#pragma GCC pop_options
+#pragma GCC push_options
+#pragma GCC target("arch=x86-64-v3")
+#endif
+namespace v3 {
+#include "batch_kernel.inl"
+void kernel8(const KernelInput& in, const Points& pts) { runKernel<8>(in, pts); }
+} // namespace v3
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
+#pragma GCC pop_options
+#endif
+#endif // NIMBUS_KERNEL_COPIES
 
-            // Sums over the corners in two chains of four (FMA latency bounds one chain of
-            // eight; a full tree costs more additions).
-            V accR{}, accG{}, accB{};
-            if (!gradients) {
-#pragma GCC unroll 16
-                for (int k = 0; k < n; ++k) {
-                    V t[3];
-                    for (int ch = 0; ch < 3; ++ch) {
-                        V half[2];
-                        for (int hh = 0; hh < 2; ++hh) {
-                            const int c = 4 * hh;
-                            half[hh] = w[c] * corner[c][3 * k + ch];
-                            half[hh] += w[c + 1] * corner[c + 1][3 * k + ch];
-                            half[hh] += w[c + 2] * corner[c + 2][3 * k + ch];
-                            half[hh] += w[c + 3] * corner[c + 3][3 * k + ch];
-                        }
-                        t[ch] = half[0] + half[1];
-                    }
-                    accR += y[k] * t[0];
-                    accG += y[k] * t[1];
-                    accB += y[k] * t[2];
-                }
-            } else {
-                V qa[3][2];
-                for (int a = 0; a < 3; ++a) {
-                    qa[a][0] = q[a];
-                    qa[a][1] = q[a] - h;
-                }
-                for (int k = 0; k < n; ++k) {
-                    V t[3];
-                    for (int ch = 0; ch < 3; ++ch) {
-                        const V lo = V{} + cache.lo[3 * k + ch], hi = V{} + cache.hi[3 * k + ch];
-                        V term[8];
-                        for (int c = 0; c < 8; ++c) {
-                            const float* g = grad[c] + 9 * k + 3 * ch;
-                            V x = corner[c][3 * k + ch] + g[0] * qa[0][c & 1] + g[1] * qa[1][(c >> 1) & 1] + g[2] * qa[2][(c >> 2) & 1];
-                            x = x < lo ? lo : x; // Note [Bounded gradients]: within the cell's range
-                            x = x > hi ? hi : x;
-                            term[c] = w[c] * x;
-                        }
-                        t[ch] = ((term[0] + term[1]) + (term[2] + term[3])) + ((term[4] + term[5]) + (term[6] + term[7]));
-                    }
-                    accR += y[k] * t[0];
-                    accG += y[k] * t[1];
-                    accB += y[k] * t[2];
-                }
-            }
-            outR = inCell ? accR * invSum : outR;
-            outG = inCell ? accG * invSum : outG;
-            outB = inCell ? accB * invSum : outB;
-            if (lightCount > 0) {
-                V er{}, eg{}, eb{};
-                const V* lw = lightWeights ? wl : w;
-                const V invLSum = lightWeights ? 1.0f / (lsum > 0.0f ? lsum : (V{} + 1.0f)) : invSum;
-                for (int l = 0; l < lightCount; ++l) {
-                    V vis{};
-                    if (in.edges && lattice::hasShadowEdge(in.lights[l].type)) { // lattice::edgeVisibility in lanes
-                        V d{};
-                        for (int c = 0; c < 8; ++c) d += lw[c] * cache.edge[c][l];
-                        vis = 0.5f + (d * invLSum) * (1.0f / in.edgeRamp);
-                        vis = vis < 0.0f ? V{} : vis;
-                        vis = vis > 1.0f ? (V{} + 1.0f) : vis;
-                    } else {
-                        for (int c = 0; c < 8; ++c) vis += lw[c] * cache.vis[c][l];
-                        vis *= invLSum;
-                    }
-                    if (pts.lightT) { // the tail's lanes repeat the last point, as its inputs do
-                        const float* t = pts.lightT + std::size_t(l) * pts.lightStride + i0;
-                        V tl;
-                        for (int k = 0; k < kLanes; ++k) tl[k] = t[std::min<std::size_t>(std::size_t(k), m - 1)];
-                        vis *= tl;
-                    }
-                    addRuntimeLight(in.lights[l], vis, p, unitNormal, in.fog, in.fogG, er, eg, eb);
-                }
-                dirR = inCell ? er : dirR;
-                dirG = inCell ? eg : dirG;
-                dirB = inCell ? eb : dirB;
-            }
-        }
+namespace baseline {
+#include "batch_kernel.inl"
+void kernel(const KernelInput& in, const Points& pts) { runKernel<kBaseLanes>(in, pts); }
+} // namespace baseline
 
-        if (fade) {
-            if (laneBits(outside > 0.0f)) {
-                const float fd = in.options.fadeDistance;
-                V t = fd > 0.0f ? outside * (1.0f / fd) : (outside > 0.0f ? (V{} + 1.0f) : V{});
-                t = t < 1.0f ? t : (V{} + 1.0f);
-                V fr{}, fg{}, fb{};
-                for (int k = 0; k < n; ++k) {
-                    fr += y[k] * in.fallback[k].x;
-                    fg += y[k] * in.fallback[k].y;
-                    fb += y[k] * in.fallback[k].z;
-                }
-                outR = (1.0f - t) * outR + t * fr;
-                outG = (1.0f - t) * outG + t * fg;
-                outB = (1.0f - t) * outB + t * fb;
-                dirR *= 1.0f - t;
-                dirG *= 1.0f - t;
-                dirB *= 1.0f - t;
-            }
-        }
-        outR += dirR;
-        outG += dirG;
-        outB += dirB;
-        if (m == kLanes) {
-            std::memcpy(pts.out[0] + i0, &outR, sizeof(V));
-            std::memcpy(pts.out[1] + i0, &outG, sizeof(V));
-            std::memcpy(pts.out[2] + i0, &outB, sizeof(V));
-        } else {
-            for (std::size_t l = 0; l < m; ++l) {
-                pts.out[0][i0 + l] = outR[l];
-                pts.out[1][i0 + l] = outG[l];
-                pts.out[2][i0 + l] = outB[l];
-            }
-        }
-    }
+std::atomic<int> gBatchLanes{0}; // setBatchLanes(): 0 is the widest the CPU runs
+
+#if NIMBUS_KERNEL_COPIES
+enum class Isa { Baseline, V3, V4 };
+Isa cpuIsa() {
+    static const Isa isa = [] {
+        if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512bw") &&
+            __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") &&
+            __builtin_cpu_supports("bmi2"))
+            return Isa::V4;
+        if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") && __builtin_cpu_supports("bmi") && __builtin_cpu_supports("bmi2"))
+            return Isa::V3;
+        return Isa::Baseline;
+    }();
+    return isa;
+}
+#endif
+
+// The lanes the kernel runs at now: 16 on AVX-512 unless setBatchLanes(8), else kBaseLanes.
+int kernelLanes() {
+#if NIMBUS_KERNEL_COPIES
+    if (cpuIsa() == Isa::V4 && gBatchLanes.load(std::memory_order_relaxed) != kBaseLanes) return 16;
+#endif
+    return kBaseLanes;
 }
 
-// On x86-64 the kernel is compiled for AVX-512 and AVX2 beside the baseline, and the loader
-// picks the machine's best (nimbus/core/cpu_dispatch.h).
-NIMBUS_CPU_CLONES
-void irradianceKernel(const KernelInput& in, const Points& pts) {
-    // The common cases (no leak-aware weights, no light layers) without their code.
-    const bool plain = !in.leak && in.lightCount == 0 && !in.general;
-    switch (in.field->coefficientCount()) {
-    case 4:
-        if (plain && !in.gradients) runBlocks<4, false, false, false>(in, pts);
-        else if (plain) runBlocks<4, false, false, true>(in, pts);
-        else runBlocks<4, true, true, true>(in, pts);
-        break;
-    case 9:
-        if (plain && !in.gradients) runBlocks<9, false, false, false>(in, pts);
-        else if (plain) runBlocks<9, false, false, true>(in, pts);
-        else runBlocks<9, true, true, true>(in, pts);
-        break;
-    default: runBlocks<0, true, true, true>(in, pts); break;
+void runIrradianceKernel(const KernelInput& in, const Points& pts) {
+#if NIMBUS_KERNEL_COPIES
+    switch (cpuIsa()) {
+    case Isa::V4: // leak-aware weights stay at 8 lanes: their per-lane loads are slower at 16
+        kernelLanes() == 16 && !in.leak ? v4::kernel16(in, pts) : v4::kernel8(in, pts);
+        return;
+    case Isa::V3: v3::kernel8(in, pts); return;
+    case Isa::Baseline: break;
     }
+#endif
+    baseline::kernel(in, pts);
 }
 
 } // namespace
@@ -1269,6 +783,7 @@ std::uint8_t pageTableLevel(const glm::ivec3& dims, const glm::vec3& origin, flo
     for (int a = 0; a < 3; ++a) {
         // Eight lanes of minima and maxima, so that the loop vectorises (a NaN is caught by
         // `finite`, whatever it does to the lanes).
+        constexpr int kLanes = kBaseLanes;
         float mnl[kLanes], mxl[kLanes];
         int finite = 1;
         std::fill(mnl, mnl + kLanes, p[a][0]);
@@ -1356,7 +871,7 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
     if (!layers) lightT = nullptr;
     if (mField.levels.empty()) {
         const Points pts{{px.data(), py.data(), pz.data(), nx.data(), ny.data(), nz.data()}, {r.data(), g.data(), b.data()}, count, lightT, count};
-        irradianceKernel(input(0), pts);
+        runIrradianceKernel(input(0), pts);
         return;
     }
     // Several levels (Note [Levels]): each chunk of points is sorted by level (stable, so a
@@ -1382,7 +897,7 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
             if (k != kMixedCell) {
                 const Points pts{{px.data() + c0, py.data() + c0, pz.data() + c0, nx.data() + c0, ny.data() + c0, nz.data() + c0},
                                  {r.data() + c0, g.data() + c0, b.data() + c0}, m, lightT ? lightT + c0 : nullptr, count};
-                irradianceKernel(input(k), pts);
+                runIrradianceKernel(input(k), pts);
                 continue;
             }
         }
@@ -1397,7 +912,7 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
         if (same) { // one level for the whole chunk (common when coherent): no copies
             const Points pts{{px.data() + c0, py.data() + c0, pz.data() + c0, nx.data() + c0, ny.data() + c0, nz.data() + c0},
                              {r.data() + c0, g.data() + c0, b.data() + c0}, m, lightT ? lightT + c0 : nullptr, count};
-            irradianceKernel(input(level[0]), pts);
+            runIrradianceKernel(input(level[0]), pts);
             continue;
         }
         std::fill(std::begin(starts), std::end(starts), 0);
@@ -1416,13 +931,22 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
             if (s == e) continue;
             const Points pts{{in[0] + s, in[1] + s, in[2] + s, in[3] + s, in[4] + s, in[5] + s}, {out[0] + s, out[1] + s, out[2] + s}, e - s,
                              lightT ? sortedT.data() + s : nullptr, kChunk};
-            irradianceKernel(input(k), pts);
+            runIrradianceKernel(input(k), pts);
         }
         for (std::size_t j = 0; j < m; ++j)
             for (int a = 0; a < 3; ++a) outputs[a][c0 + order[j]] = out[a][j];
     }
 #endif // NIMBUS_VECTOR_KERNEL
 }
+
+#if NIMBUS_VECTOR_KERNEL
+void setBatchLanes(int lanes) { gBatchLanes.store(lanes, std::memory_order_relaxed); }
+
+int batchLanes() { return kernelLanes(); }
+#else
+void setBatchLanes(int) {}
+int batchLanes() { return 1; }
+#endif
 
 glm::vec3 ProbeVolume::irradiance(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {
     float r, g, b;

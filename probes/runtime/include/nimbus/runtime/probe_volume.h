@@ -238,4 +238,12 @@ struct LoadResult {
     explicit operator bool() const { return volume.has_value(); }
 };
 
+/// The batch kernel's width in points per SIMD block, for every volume: 0 (the default) runs
+/// the widest the CPU has (16 lanes with AVX-512 on x86-64, else 8; 4 on aarch64), 8 keeps
+/// the 8-lane kernel (to compare the two, as the tests do). Results agree to float rounding
+/// whatever the width. Atomic: may be called while other threads sample.
+void setBatchLanes(int lanes);
+/// The width the batch kernel runs at now (4, 8 or 16; 1 where it is the scalar path).
+int batchLanes();
+
 } // namespace nimbus::runtime
