@@ -94,14 +94,20 @@ constexpr double kBytesPerSample = 9 * sizeof(float);
 
 BENCHMARK(bench::BM_MemoryBandwidth)->Unit(benchmark::kMillisecond);
 BENCHMARK(bench::BM_FmaPeak)->Unit(benchmark::kMillisecond);
+BENCHMARK(bench::BM_FmaPeak512)->Unit(benchmark::kMillisecond);
 
 // Args: order, gradients, batch kind (0 random, 1 coherent screen-like, 2 coherent coarse),
-// leak-aware; `general`: the kernel's general path alone (BM_BatchGeneral).
-void runBatch(benchmark::State& state, bool general) {
+// leak-aware; `general`: the kernel's general path alone (BM_BatchGeneral); `lanes`: the
+// kernel's block width (runtime::setBatchLanes: 0 the widest the CPU runs, 8 the 8-lane one).
+void runBatch(benchmark::State& state, bool general, int lanes = 0) {
     const int order = int(state.range(0));
     const runtime::SampleOptions o{state.range(1) != 0, state.range(3) != 0};
     const runtime::ProbeVolume& v = volume(order);
     Batch b = makeBatch(v, int(state.range(2)));
+    runtime::setBatchLanes(lanes);
+    // Leak-aware sampling keeps 8-lane blocks (docs/runtime.md, "The batch kernel").
+    const int width = o.leakAware ? std::min(8, runtime::batchLanes()) : runtime::batchLanes();
+    state.counters["lanes"] = width;
     for (auto _ : state) {
         if (general)
             v.irradianceBatchGeneral(b.in[0], b.in[1], b.in[2], b.in[3], b.in[4], b.in[5], b.out[0], b.out[1], b.out[2], o);
@@ -110,8 +116,10 @@ void runBatch(benchmark::State& state, bool general) {
         benchmark::DoNotOptimize(b.out[0].data());
     }
     state.SetItemsProcessed(state.iterations() * std::int64_t(b.in[0].size()));
-    state.counters["flop_limit"] = bench::flopPeak() / flopsPerSample(order, o.gradients);
+    // The FMA peak at the kernel's width: 16-lane blocks run 512-bit FMAs.
+    state.counters["flop_limit"] = (width == 16 ? bench::flopPeak512() : bench::flopPeak()) / flopsPerSample(order, o.gradients);
     state.counters["bw_limit"] = bench::bandwidth() / kBytesPerSample;
+    runtime::setBatchLanes(0);
 }
 void BM_Batch(benchmark::State& state) { runBatch(state, false); }
 BENCHMARK(BM_Batch)
@@ -124,6 +132,16 @@ BENCHMARK(BM_Batch)
 // The same batches on the kernel's general path alone (irradianceBatchGeneral: the kernel as
 // it was before its plain-sampling specialisations, and what leak-aware and light-layer
 // sampling still run): the baseline of BM_Batch in the same run.
+// The same kernel in 8-lane blocks (runtime::setBatchLanes(8): the width of every machine
+// without AVX-512, and the kernel's only one before Note [Wide blocks]): the baseline of the
+// 16-lane blocks in the same run.
+void BM_Batch8(benchmark::State& state) { runBatch(state, false, 8); }
+BENCHMARK(BM_Batch8)
+    ->ArgNames({"order", "grad", "batch", "leak"})
+    ->Args({2, 0, 1, 0})->Args({2, 1, 1, 0})->Args({3, 0, 1, 0})->Args({3, 1, 1, 0})->Args({3, 0, 2, 0})->Args({3, 1, 2, 0})
+    ->Args({3, 0, 0, 0})->Args({3, 1, 0, 0})->Args({3, 0, 1, 1})->Args({3, 1, 1, 1})
+    ->Unit(benchmark::kMicrosecond);
+
 void BM_BatchGeneral(benchmark::State& state) { runBatch(state, true); }
 BENCHMARK(BM_BatchGeneral)
     ->ArgNames({"order", "grad", "batch", "leak"})

@@ -41,6 +41,31 @@ inline float fmaChains(std::int64_t rounds, float seed) {
     return s[0] + s[7];
 }
 
+// The same with 512-bit vectors, where the CPU has AVX-512 (else 0): the peak of the runtime's
+// 16-lane blocks. Compiled for x86-64-v4 alone and called only after a CPU check.
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+using V16 = float __attribute__((vector_size(64)));
+#if defined(__clang__)
+__attribute__((target("arch=x86-64-v4"), min_vector_width(512)))
+#else
+__attribute__((target("arch=x86-64-v4")))
+#endif
+inline float fmaChains512(std::int64_t rounds, float seed) {
+    V16 acc[12];
+    for (int j = 0; j < 12; ++j) acc[j] = V16{} + (seed + float(j));
+    const V16 a = V16{} + 0.999999f, b = V16{} + 1e-7f;
+    for (std::int64_t r = 0; r < rounds; ++r)
+        for (int j = 0; j < 12; ++j) acc[j] = acc[j] * a + b;
+    V16 s{};
+    for (int j = 0; j < 12; ++j) s += acc[j];
+    return s[0] + s[15];
+}
+inline bool hasAvx512() { return __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl"); }
+#else
+inline float fmaChains512(std::int64_t, float) { return 0.0f; }
+inline bool hasAvx512() { return false; }
+#endif
+
 /// Measured once per run: one core's streaming-read bandwidth [B/s] and FMA peak [FLOP/s].
 inline double bandwidth() {
     static const double bw = [] {
@@ -58,18 +83,27 @@ inline double bandwidth() {
     return bw;
 }
 
+// The best of five runs of `chains` (12 FMA chains of `lanes` floats) [FLOP/s].
+inline double bestFmaRate(float (*chains)(std::int64_t, float), int lanes) {
+    const std::int64_t rounds = 20'000'000;
+    double best = 0.0;
+    for (int r = 0; r < 5; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        benchmark::DoNotOptimize(chains(rounds, float(r)));
+        const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        best = std::max(best, double(rounds) * 12 * lanes * 2 / s);
+    }
+    return best;
+}
+
 inline double flopPeak() {
-    static const double peak = [] {
-        const std::int64_t rounds = 20'000'000;
-        double best = 0.0;
-        for (int r = 0; r < 5; ++r) {
-            const auto t0 = std::chrono::steady_clock::now();
-            benchmark::DoNotOptimize(fmaChains(rounds, float(r)));
-            const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            best = std::max(best, double(rounds) * 12 * 8 * 2 / s);
-        }
-        return best;
-    }();
+    static const double peak = bestFmaRate(fmaChains, 8);
+    return peak;
+}
+
+/// The FMA peak with 512-bit vectors [FLOP/s], or 0 without AVX-512.
+inline double flopPeak512() {
+    static const double peak = hasAvx512() ? bestFmaRate(fmaChains512, 16) : 0.0;
     return peak;
 }
 
@@ -83,6 +117,21 @@ inline void BM_FmaPeak(benchmark::State& state) {
     const std::int64_t rounds = 1'000'000;
     for (auto _ : state) benchmark::DoNotOptimize(fmaChains(rounds, 1.0f));
     state.counters["FLOPs"] = benchmark::Counter(double(state.iterations()) * double(rounds) * 12 * 8 * 2, benchmark::Counter::kIsRate);
+}
+
+// The 512-bit peak, where the CPU has AVX-512 (skipped otherwise).
+inline void BM_FmaPeak512(benchmark::State& state) {
+    if (!hasAvx512()) {
+        state.SkipWithError("no AVX-512 on this CPU");
+        return;
+    }
+    const std::int64_t rounds = 1'000'000;
+    for (auto _ : state) {
+        float seed = 1.0f;
+        benchmark::DoNotOptimize(seed); // else the call, a pure function of constants, leaves the loop
+        benchmark::DoNotOptimize(fmaChains512(rounds, seed));
+    }
+    state.counters["FLOPs"] = benchmark::Counter(double(state.iterations()) * double(rounds) * 12 * 16 * 2, benchmark::Counter::kIsRate);
 }
 
 } // namespace nimbus::bench
