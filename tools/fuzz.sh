@@ -20,7 +20,8 @@ build-fuzz/fuzz_probe_file -seed=1 -max_total_time="$((seconds / 2))" -timeout=1
   build-fuzz/corpus build-fuzz/seeds tests/fuzz/regressions 2>&1 | tail -n 25
 
 # The library targets: only they and the seed writer are built.
-flags="-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined -fno-omit-frame-pointer"
+# NIMBUS_KERNEL_COPIES=0: the runtime's batch kernel in its baseline copy alone, as in build-fuzz.
+flags="-fsanitize=address,undefined,fuzzer-no-link -fno-sanitize-recover=undefined -fno-omit-frame-pointer -DNIMBUS_KERNEL_COPIES=0"
 cmake -S . -B build-fuzz-libs -G Ninja -DCMAKE_CXX_COMPILER=clang++-14 -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS="$flags" -DNIMBUS_LIBFUZZER=ON -DNIMBUS_BUILD_BENCH=OFF -DNIMBUS_BUILD_TOOLS=OFF \
   -DNIMBUS_WITH_VTK=OFF -DNIMBUS_WITH_GLFW=OFF --no-warn-unused-cli >/dev/null

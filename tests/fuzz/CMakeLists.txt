@@ -22,6 +22,9 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
   add_executable(fuzz_probe_file fuzz_probe_file.cpp ${sources})
   target_include_directories(fuzz_probe_file PRIVATE ${includes})
   target_compile_options(fuzz_probe_file PRIVATE ${warnings} ${fuzz_flags} -fno-math-errno)
+  # The batch kernel's baseline copy alone: the same code as its AVX2 and AVX-512 copies, which
+  # under the sanitizers take minutes more to compile (probe_volume.cpp, Note [Kernel copies]).
+  target_compile_definitions(fuzz_probe_file PRIVATE NIMBUS_KERNEL_COPIES=0)
   target_link_options(fuzz_probe_file PRIVATE ${fuzz_flags})
   target_link_libraries(fuzz_probe_file PRIVATE glm::glm)
 

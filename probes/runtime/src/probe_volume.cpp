@@ -669,10 +669,14 @@ struct Points {
 // BM_FmaPeak at both widths). A block straddles a cell boundary more often (15/34 of a screen
 // raster's blocks against 7/34), and a straddling block takes a second pass, but a pass costs
 // about what an 8-lane one does. setBatchLanes(8) keeps 8-lane blocks (the tests compare the two).
+// -DNIMBUS_KERNEL_COPIES=0 compiles the baseline copy alone (the fuzz build: its sanitizers
+// make each copy slow to compile, and what it checks is the same code in every copy).
+#if !defined(NIMBUS_KERNEL_COPIES)
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
 #define NIMBUS_KERNEL_COPIES 1
 #else
 #define NIMBUS_KERNEL_COPIES 0
+#endif
 #endif
 
 #if NIMBUS_KERNEL_COPIES
