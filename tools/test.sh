@@ -6,8 +6,9 @@
 #   3. the unit tests again, built with ASan and UBSan in build-asan/;
 #   4. the runtime alone (build-runtime/): configured with NIMBUS_RUNTIME_ONLY and every heavy
 #      package hidden from CMake, built from GLM and a compiler, its fuzz corpus replayed, its
-#      kernel test run, an outside consumer built against its install, and its libraries
-#      checked for POSIX calls; then the same under ThreadSanitizer (build-runtime-tsan/), with
+#      kernel test run (natively, on the machine's own kernel copy, then under qemu-x86_64 as a
+#      Haswell and a Nehalem, on its AVX2 and baseline copies), an outside consumer built against
+#      its install, and its libraries checked for POSIX calls; then the same under ThreadSanitizer (build-runtime-tsan/), with
 #      its scalar path (build-runtime-scalar/), with clang (build-runtime-clang/), without
 #      exceptions or RTTI (build-runtime-noexcept/: -fno-exceptions -fno-rtti, and checked to
 #      throw and catch nothing) and cross-compiled for aarch64 with its tests under qemu
@@ -46,6 +47,12 @@ cmake -S . -B build-runtime -G Ninja -DCMAKE_BUILD_TYPE=Release -DNIMBUS_RUNTIME
 cmake --build build-runtime -j "$jobs"
 ctest --test-dir build-runtime --output-on-failure -j "$jobs"
 bash tools/check_runtime_symbols.sh build-runtime
+echo "== The batch kernel's AVX2 and baseline copies: its tests under qemu-x86_64 as a Haswell and a Nehalem"
+# (qemu's TCG warns of every model feature it lacks, such as pcid: those lines are dropped.)
+for cpu in Haswell:x86-64-v3 Nehalem:x86-64; do
+  NIMBUS_EXPECT_KERNEL_ISA=${cpu#*:} qemu-x86_64 -cpu "${cpu%%:*}" build-runtime/bin/test_runtime_kernel --gtest_brief=1 \
+    2> >(grep -v "TCG doesn't support requested feature" >&2)
+done
 
 echo "== The runtime alone under ThreadSanitizer (build-runtime-tsan/): hot reload while threads sample"
 cmake -S . -B build-runtime-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNIMBUS_RUNTIME_ONLY=ON -DNIMBUS_SANITIZE=thread \

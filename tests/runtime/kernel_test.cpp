@@ -18,6 +18,8 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstdint>
 #include <iterator>
 #include <new>
@@ -103,6 +105,24 @@ TEST(Runtime, BatchKernelMatchesTheScalarPathOnSyntheticFields) {
             }
     }
     runtime::setBatchLanes(0);
+}
+
+// Which copy of the kernel runs and at what width (Note [Kernel copies]): consistent with each
+// other and with setBatchLanes(), and, where NIMBUS_EXPECT_KERNEL_ISA names the copy (CI runs
+// this test under qemu-x86_64 with a Haswell and a Nehalem CPU, docs/build.md), that copy.
+TEST(Runtime, BatchKernelRunsTheCopyTheCpuHas) {
+    const std::string isa = runtime::batchKernelIsa();
+    RecordProperty("isa", isa);
+    std::printf("batch kernel: %s, %d lanes\n", isa.c_str(), runtime::batchLanes());
+    if (const char* want = std::getenv("NIMBUS_EXPECT_KERNEL_ISA")) {
+        EXPECT_EQ(isa, want);
+    }
+    const int wide = isa == "x86-64-v4" ? 16 : isa == "aarch64" ? 4 : isa == "scalar" ? 1 : 8;
+    EXPECT_EQ(runtime::batchLanes(), wide);
+    runtime::setBatchLanes(8);
+    EXPECT_EQ(runtime::batchLanes(), wide == 16 ? 8 : wide);
+    runtime::setBatchLanes(0);
+    EXPECT_EQ(runtime::batchLanes(), wide);
 }
 
 // Fog on the batch kernel (inScatteringBatch: the phase's zonal harmonics in place of the

@@ -947,9 +947,27 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
 void setBatchLanes(int lanes) { gBatchLanes.store(lanes, std::memory_order_relaxed); }
 
 int batchLanes() { return kernelLanes(); }
+
+const char* batchKernelIsa() {
+#if NIMBUS_KERNEL_COPIES
+    switch (cpuIsa()) {
+    case Isa::V4: return "x86-64-v4";
+    case Isa::V3: return "x86-64-v3";
+    case Isa::Baseline: break;
+    }
+    return "x86-64";
+#elif defined(__aarch64__)
+    return "aarch64";
+#elif defined(__x86_64__)
+    return "x86-64";
+#else
+    return "generic";
+#endif
+}
 #else
 void setBatchLanes(int) {}
 int batchLanes() { return 1; }
+const char* batchKernelIsa() { return "scalar"; }
 #endif
 
 glm::vec3 ProbeVolume::irradiance(const glm::vec3& pos, const glm::vec3& normal, const SampleOptions& o) const {

@@ -245,5 +245,9 @@ struct LoadResult {
 void setBatchLanes(int lanes);
 /// The width the batch kernel runs at now (4, 8 or 16; 1 where it is the scalar path).
 int batchLanes();
+/// The instruction set of the batch kernel's copy this CPU runs: "x86-64-v4" (AVX-512),
+/// "x86-64-v3" (AVX2 and FMA), "x86-64" (the baseline), "aarch64" (NEON), "generic" (another
+/// target's vector code) or "scalar" (the scalar path), for logs and tests.
+const char* batchKernelIsa();
 
 } // namespace nimbus::runtime
