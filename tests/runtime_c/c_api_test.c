@@ -71,6 +71,11 @@ int main(int argc, char** argv) {
         fprintf(stderr, "usage: c_api_test FILE.nprobe\n");
         return 2;
     }
+    CHECK(nimbus_batch_kernel_isa() != NULL && nimbus_batch_kernel_isa()[0] != '\0', "the kernel's copy has a name");
+    nimbus_set_batch_lanes(8);
+    CHECK(nimbus_batch_lanes() >= 1 && nimbus_batch_lanes() <= 8, "8-lane blocks at most: %d", nimbus_batch_lanes());
+    nimbus_set_batch_lanes(0);
+    CHECK(nimbus_batch_lanes() >= 1 && nimbus_batch_lanes() <= 16, "the widest: %d", nimbus_batch_lanes());
     nimbus_sample_options_default(&o);
     CHECK(o.gradients == 1 && o.leak_aware == 1 && o.outside == NIMBUS_OUTSIDE_CLAMP && o.layer == NIMBUS_LAYER_TOTAL, "the C++ defaults");
 

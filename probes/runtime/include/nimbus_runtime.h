@@ -109,6 +109,14 @@ int nimbus_set_allocator(void* (*allocate)(size_t bytes, size_t alignment, void*
 /* Bytes of probe data held now (from the allocator set, or the default one). */
 size_t nimbus_held_bytes(void);
 
+/* The batch kernel (runtime::setBatchLanes, batchLanes, batchKernelIsa): its block width, 0
+ * for the widest the CPU runs (16 lanes with AVX-512) or 8 for 8-lane blocks; the width it
+ * runs at; and the instruction set of the copy this CPU runs ("x86-64-v4", "x86-64-v3",
+ * "x86-64", "aarch64", "generic" or "scalar"; a static string). */
+void nimbus_set_batch_lanes(int lanes);
+int nimbus_batch_lanes(void);
+const char* nimbus_batch_kernel_isa(void);
+
 #ifdef __cplusplus
 }
 #endif

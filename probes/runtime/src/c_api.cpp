@@ -251,4 +251,10 @@ int nimbus_set_allocator(void* (*allocate)(size_t, size_t, void*), void (*deallo
 
 size_t nimbus_held_bytes(void) { return nimbus::heldBytes(); }
 
+void nimbus_set_batch_lanes(int lanes) { nimbus::runtime::setBatchLanes(lanes); }
+
+int nimbus_batch_lanes(void) { return nimbus::runtime::batchLanes(); }
+
+const char* nimbus_batch_kernel_isa(void) { return nimbus::runtime::batchKernelIsa(); }
+
 } // extern "C"
