@@ -659,8 +659,8 @@ struct Points {
 // AVX-512 (x86-64-v4) runs 16-lane blocks (Note [Wide blocks]) or 8-lane ones, AVX2 (x86-64-v3)
 // and the baseline 8-lane ones. Not GCC's target_clones on the entry point: GCC 12 lowers the
 // vector operations of the functions it inlines there for the baseline target before it knows
-// the clone's, so a 512-bit comparison became lane-by-lane scalar code and 256-bit ones pairs
-// of SSE operations. Other targets (aarch64) compile one copy for the target. The check is an
+// the clone's, so its 512-bit comparisons became lane-by-lane scalar code (seen in the
+// disassembly; 8-lane blocks ran 3% faster as copies too). Other targets (aarch64) compile one copy for the target. The check is an
 // ordinary call on first use, not an ifunc resolver, so ThreadSanitizer builds run it too.
 //
 // Note [Wide blocks]
