@@ -70,8 +70,7 @@ template <int W>
 
 // leakFactor() for every lane at once, with its operations per lane but for 1/dist, which
 // multiplies: offsets `d` from probe slot `i` to the points, their normals `n`, into `out`, and
-// the visibility factor alone into `visible` (out-parameters: a vector returned by value would
-// change the ABI between the clones).
+// the visibility factor alone into `visible`.
 template <int W>
 [[gnu::always_inline]] inline void leakFactors(const lattice::ProbeField& f, std::size_t i, const VecF<W> d[3], const LeakNormals<W>& n,
                                                VecF<W>& out, VecF<W>& visible) {

@@ -735,19 +735,11 @@ Isa cpuIsa() {
 }
 #endif
 
-// The lanes the kernel runs at now: 16 on AVX-512 unless setBatchLanes(8), else kBaseLanes.
-int kernelLanes() {
-#if NIMBUS_KERNEL_COPIES
-    if (cpuIsa() == Isa::V4 && gBatchLanes.load(std::memory_order_relaxed) != kBaseLanes) return 16;
-#endif
-    return kBaseLanes;
-}
-
 void runIrradianceKernel(const KernelInput& in, const Points& pts) {
 #if NIMBUS_KERNEL_COPIES
     switch (cpuIsa()) {
     case Isa::V4: // leak-aware weights stay at 8 lanes: their per-lane loads are slower at 16
-        kernelLanes() == 16 && !in.leak ? v4::kernel16(in, pts) : v4::kernel8(in, pts);
+        batchLanes() == 16 && !in.leak ? v4::kernel16(in, pts) : v4::kernel8(in, pts);
         return;
     case Isa::V3: v3::kernel8(in, pts); return;
     case Isa::Baseline: break;
@@ -946,7 +938,13 @@ void ProbeVolume::batch(std::span<const float> px, std::span<const float> py, st
 #if NIMBUS_VECTOR_KERNEL
 void setBatchLanes(int lanes) { gBatchLanes.store(lanes, std::memory_order_relaxed); }
 
-int batchLanes() { return kernelLanes(); }
+// 16 on AVX-512 unless setBatchLanes(8), else kBaseLanes.
+int batchLanes() {
+#if NIMBUS_KERNEL_COPIES
+    if (cpuIsa() == Isa::V4 && gBatchLanes.load(std::memory_order_relaxed) != kBaseLanes) return 16;
+#endif
+    return kBaseLanes;
+}
 
 const char* batchKernelIsa() {
 #if NIMBUS_KERNEL_COPIES
