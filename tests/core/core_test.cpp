@@ -7,6 +7,7 @@
 #include <nimbus/core/checksum.h>
 #include <nimbus/core/constants.h>
 #include <nimbus/core/error.h>
+#include <nimbus/core/fast_exp.h>
 #include <nimbus/core/frame.h>
 #include <nimbus/core/limits.h>
 #include <nimbus/core/random.h>
@@ -16,10 +17,14 @@
 
 #include <glm/geometric.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -201,4 +206,43 @@ TEST(Frame, LookAtHasAFrameForEveryViewDirection) {
     EXPECT_NEAR(level.up.y, 1.0, kTol);
     EXPECT_THROW(lookAt(glm::dvec3(1.0), glm::dvec3(1.0), "test"), InvalidArgument);
     EXPECT_THROW(lookAt(glm::dvec3(0.0), glm::dvec3(1e308, 1e308, 0.0) * 10.0, "test"), InvalidArgument);
+}
+
+// expNegative against the correctly rounded e^{−t} (double exp, rounded to float): at most
+// kUlp = 2 units in the last place over 10⁶ arguments spread evenly over [0, 87] and 10⁶ spread
+// logarithmically over [1e-8, 1] (where optical depths of thin voxels fall), exact at 0,
+// non-increasing (the sweep's weights stay a convex combination only if e^{−τ} never exceeds
+// the exact value by more than rounding), and at the extremes 0 from 87 on, 0 at infinity,
+// finite at NaN.
+TEST(FastExp, WithinTwoUlpOfTheCorrectlyRoundedValue) {
+    constexpr std::int64_t kUlp = 2;
+    auto ulps = [](float a, float b) {
+        std::int32_t ia = 0, ib = 0;
+        std::memcpy(&ia, &a, sizeof a);
+        std::memcpy(&ib, &b, sizeof b);
+        return std::abs(std::int64_t(ia) - std::int64_t(ib));
+    };
+    std::int64_t worst = 0;
+    float previous = 2.0f;
+    bool monotone = true;
+    constexpr int kCount = 1000000;
+    for (int i = 0; i < kCount; ++i) {
+        const float t = 87.0f * float(i) / float(kCount);
+        const float e = expNegative(t);
+        worst = std::max(worst, ulps(e, float(std::exp(-double(t)))));
+        monotone = monotone && e <= previous;
+        previous = e;
+    }
+    for (int i = 0; i < kCount; ++i) {
+        const float t = float(std::pow(10.0, -8.0 + 8.0 * double(i) / kCount));
+        worst = std::max(worst, ulps(expNegative(t), float(std::exp(-double(t)))));
+    }
+    EXPECT_LE(worst, kUlp);
+    EXPECT_TRUE(monotone);
+    EXPECT_EQ(expNegative(0.0f), 1.0f);
+    EXPECT_EQ(expNegative(87.0f), 0.0f);
+    EXPECT_EQ(expNegative(std::numeric_limits<float>::infinity()), 0.0f);
+    EXPECT_EQ(expNegative(-1.0f), 1.0f);
+    EXPECT_TRUE(std::isfinite(expNegative(std::numeric_limits<float>::quiet_NaN())));
+    std::printf("expNegative: worst %lld ulp\n", static_cast<long long>(worst));
 }
