@@ -1,6 +1,7 @@
 #include <nimbus/cloud/transfer.h>
 
 #include <nimbus/core/error.h>
+#include <nimbus/core/fast_exp.h>
 #include <nimbus/core/finite.h>
 #include <nimbus/core/format.h>
 #include <nimbus/core/library_error.h>
@@ -79,15 +80,68 @@ Sweep makeSweep(const glm::dvec3& w, double h) {
     return s;
 }
 
-// One voxel's gather over C channels. The layer buffers it reads (prev) and writes (cur) are
-// distinct arrays, which __restrict tells the compiler, so the channel loop vectorises
-// without the run-time overlap checks it otherwise adds per voxel.
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void gatherStep(int C, float a0, const float* bq, const float* cq, const float* __restrict sxv, const float* __restrict s0,
-                       const float* __restrict s1, const float* __restrict s2, const float* __restrict s3, const float* __restrict g0,
-                       const float* __restrict g1, const float* __restrict g2, const float* __restrict g3, float* __restrict out) {
-    const float b0 = bq[0], b1 = bq[1], b2 = bq[2], b3 = bq[3], c0 = cq[0], c1 = cq[1], c2 = cq[2], c3 = cq[3];
-    for (int k = 0; k < C; ++k) {
-        out[k] = a0 * sxv[k] + b0 * s0[k] + b1 * s1[k] + b2 * s2[k] + b3 * s3[k] + c0 * g0[k] + c1 * g1[k] + c2 * g2[k] + c3 * g3[k];
+// One row span of one sweep's gather over C channels (Note [Sweeps]), in two passes: the
+// step's coefficients for every voxel of the span, then the C-channel gather. Each pass is a
+// plain loop over the span, so the first vectorises over voxels (the four upstream
+// extinctions of consecutive voxels are consecutive in the previous layer) and the second over
+// channels, and each streams its few rows of the layer buffers in order. Pointers are at the
+// span's first cell (source, values: C floats a cell); off4[q] is neighbour q's offset in
+// cells. `scratch` holds 3 floats a voxel. The buffers read (prev) and written (cur) are
+// distinct arrays, which __restrict tells the compiler.
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void gatherRow(
+    int C, int count, float step, const std::ptrdiff_t* off4, const float* w4, const float* __restrict sigmaPrev,
+    const float* __restrict sigmaCur, const float* __restrict srcPrev, const float* __restrict srcCur, const float* __restrict gPrev,
+    float* __restrict gCur, float* __restrict scratch) {
+    const std::ptrdiff_t o0 = off4[0], o1 = off4[1], o2 = off4[2], o3 = off4[3];
+    const float w0 = w4[0], w1 = w4[1], w2 = w4[2], w3 = w4[3];
+    float* __restrict A = scratch;              // wx, the source's weight here
+    float* __restrict U = scratch + count;      // wu, the upstream source's weight
+    float* __restrict E = scratch + 2 * count;  // e^{−τ}
+    for (int i = 0; i < count; ++i) {
+        const float su = w0 * sigmaPrev[i + o0] + w1 * sigmaPrev[i + o1] + w2 * sigmaPrev[i + o2] + w3 * sigmaPrev[i + o3];
+        const float sx = sigmaCur[i];
+        const float tau = 0.5f * (sx + su) * step;
+        const float e = expNegative(tau);
+        // Short characteristics, source linear in optical depth: out = wx Sx + wu S(u) + e G(u),
+        // S(u) = Σ w σ S / su. Both branches of wu are computed and one selected, so that the
+        // loop has no branch (the division sees τ ≥ 0.05 either way).
+        const float thin = tau * (0.5f - tau * (1.0f / 3.0f - tau * 0.125f)), thick = (1.0f - e) / std::max(tau, 0.05f) - e;
+        float wu = tau < 0.05f ? thin : thick;
+        float wx = (1.0f - e) - wu;
+        wx = su <= 0.0f ? wx + wu : wx; // nothing upstream: the source is Sx's
+        wu = su <= 0.0f ? 0.0f : wu;
+        wu = sx <= 0.0f ? wu + wx : wu; // nothing here: S(u)'s
+        wx = sx <= 0.0f ? 0.0f : wx;
+        A[i] = wx;
+        U[i] = wu;
+        E[i] = e;
+    }
+    for (int i = 0; i < count; ++i) {
+        // Each neighbour's share (wu / su) · w σ. With su normal, wu / su ≤ 1 / FLT_MIN is
+        // finite; with su denormal it can overflow (and ∞ · 0 at an empty neighbour is NaN),
+        // so each share is divided first, at most 1.
+        const float su = w0 * sigmaPrev[i + o0] + w1 * sigmaPrev[i + o1] + w2 * sigmaPrev[i + o2] + w3 * sigmaPrev[i + o3];
+        float b0, b1, b2, b3;
+        if (su >= std::numeric_limits<float>::min()) {
+            const float r = U[i] / su;
+            b0 = r * (w0 * sigmaPrev[i + o0]), b1 = r * (w1 * sigmaPrev[i + o1]), b2 = r * (w2 * sigmaPrev[i + o2]), b3 = r * (w3 * sigmaPrev[i + o3]);
+        } else if (su > 0.0f) {
+            const float wu = U[i];
+            b0 = wu * (w0 * sigmaPrev[i + o0] / su), b1 = wu * (w1 * sigmaPrev[i + o1] / su), b2 = wu * (w2 * sigmaPrev[i + o2] / su),
+            b3 = wu * (w3 * sigmaPrev[i + o3] / su);
+        } else {
+            b0 = b1 = b2 = b3 = 0.0f;
+        }
+        const float a0 = A[i], e = E[i], c0 = e * w0, c1 = e * w1, c2 = e * w2, c3 = e * w3;
+        const std::ptrdiff_t x = std::ptrdiff_t(i) * C;
+        const float* __restrict sx = srcCur + x;
+        const float *__restrict s0 = srcPrev + x + o0 * C, *__restrict s1 = srcPrev + x + o1 * C, *__restrict s2 = srcPrev + x + o2 * C,
+                    *__restrict s3 = srcPrev + x + o3 * C;
+        const float *__restrict g0 = gPrev + x + o0 * C, *__restrict g1 = gPrev + x + o1 * C, *__restrict g2 = gPrev + x + o2 * C,
+                    *__restrict g3 = gPrev + x + o3 * C;
+        float* __restrict out = gCur + x;
+        for (int k = 0; k < C; ++k)
+            out[k] = a0 * sx[k] + b0 * s0[k] + b1 * s1[k] + b2 * s2[k] + b3 * s3[k] + c0 * g0[k] + c1 * g1[k] + c2 * g2[k] + c3 * g3[k];
     }
 }
 
@@ -218,6 +272,8 @@ void runSweeps(const Medium& m, const std::vector<float>& sigma, const RowSpans&
     for (int li = 0; li < layers; ++li) {
         const int layer = s0.sign > 0 ? layers - 1 - li : li; // against the light
         tbb::parallel_for(tbb::blocked_range<int>(0, nc), [&](const tbb::blocked_range<int>& rows) {
+            std::vector<std::size_t> rowIndex; // the dense index of each voxel of the hull (gathers)
+            std::vector<float> scratch;        // gatherRow()'s coefficients
             for (int ic = rows.begin(); ic < rows.end(); ++ic) {
                 const std::size_t row = std::size_t(ic) + 1;
                 const bool hasDensity = !spans.active[s0.major][std::size_t(layer) * std::size_t(nc) + std::size_t(ic)].empty();
@@ -249,59 +305,61 @@ void runSweeps(const Medium& m, const std::vector<float>& sigma, const RowSpans&
                     if (C > 0) std::fill_n(curSrc.begin() + std::ptrdiff_t(c0 * std::size_t(C)), std::size_t(nb) * std::size_t(C), 0.0f);
                 }
                 curZero[row] = !hasDensity;
-                for (int ib = hull.lo; ib <= hull.hi; ++ib) {
+                auto voxelIndex = [&](int ib) {
                     glm::ivec3 p;
                     p[s0.major] = layer;
                     p[s0.b] = ib;
                     p[s0.c] = ic;
-                    const std::size_t vi = m.index(p);
+                    return m.index(p);
+                };
+                if (C > 0) {
+                    // Gathers: the layer's extinction and source for the hull, then each sweep's
+                    // span as a row (gatherRow()), then the visits, voxel by voxel.
+                    const std::size_t len = std::size_t(hull.hi - hull.lo + 1), w = std::size_t(C);
+                    rowIndex.resize(len);
+                    scratch.resize(3 * len);
+                    for (int ib = hull.lo; ib <= hull.hi; ++ib) {
+                        const std::size_t vi = voxelIndex(ib), cell = row * pitch + std::size_t(ib) + 1;
+                        rowIndex[std::size_t(ib - hull.lo)] = vi;
+                        curSigma[cell] = sigma[vi];
+                        std::copy_n(source->data() + vi * w, C, curSrc.begin() + std::ptrdiff_t(cell * w));
+                    }
+                    for (std::size_t j = 0; j < G; ++j) {
+                        if (computed[j].empty()) continue;
+                        const std::size_t c0 = row * pitch + std::size_t(computed[j].lo) + 1;
+                        gatherRow(C, computed[j].hi - computed[j].lo + 1, group[j].step, st[j].off4, st[j].w4, prevSigma.data() + c0,
+                                  curSigma.data() + c0, prevSrc.data() + c0 * w, curSrc.data() + c0 * w, st[j].prev.data() + c0 * w,
+                                  st[j].cur.data() + c0 * w, scratch.data());
+                    }
+                    for (int ib = hull.lo; ib <= hull.hi; ++ib) {
+                        const std::size_t cell = row * pitch + std::size_t(ib) + 1;
+                        const float* outs[kMaxGroup];
+                        for (std::size_t j = 0; j < G; ++j)
+                            outs[j] = ib < computed[j].lo || ib > computed[j].hi ? nullptr : st[j].cur.data() + cell * w;
+                        visit(rowIndex[std::size_t(ib - hull.lo)], outs);
+                    }
+                    continue;
+                }
+                for (int ib = hull.lo; ib <= hull.hi; ++ib) {
+                    const std::size_t vi = voxelIndex(ib);
                     const std::size_t cell = row * pitch + std::size_t(ib) + 1;
                     const float sx = sigma[vi];
                     curSigma[cell] = sx;
-                    const float* sxv = C > 0 ? source->data() + vi * std::size_t(C) : nullptr;
-                    if (C > 0) std::copy_n(sxv, C, curSrc.begin() + std::ptrdiff_t(cell * std::size_t(C)));
                     const float* outs[kMaxGroup];
                     for (std::size_t j = 0; j < G; ++j) {
                         outs[j] = nullptr;
                         if (ib < computed[j].lo || ib > computed[j].hi) continue;
                         State& t = st[j];
                         const Sweep& s = group[j];
-                        std::size_t n4[4];
-                        float su = 0.0f;
+                        float su = 0.0f, tu = 0.0f;
                         for (int q = 0; q < 4; ++q) {
-                            n4[q] = std::size_t(std::ptrdiff_t(cell) + t.off4[q]);
-                            su += t.w4[q] * prevSigma[n4[q]];
+                            const std::size_t nq = std::size_t(std::ptrdiff_t(cell) + t.off4[q]);
+                            su += t.w4[q] * prevSigma[nq];
+                            tu += t.w4[q] * t.prev[nq];
                         }
-                        const float e = std::exp(-0.5f * (sx + su) * s.step);
-                        float* out = &t.cur[cell * std::size_t(width)];
-                        if (C <= 0) {
-                            float tu = 0.0f;
-                            for (int q = 0; q < 4; ++q) tu += t.w4[q] * t.prev[n4[q]];
-                            out[0] = C == 0 ? e * tu : tu + 0.5f * (sx + su) * s.step;
-                        } else {
-                            // Short characteristics, source linear in optical depth (Note [Sweeps]):
-                            // out = wx Sx + wu S(u) + e G(u), S(u) = Σ w σ S / su.
-                            const float tau = 0.5f * (sx + su) * s.step;
-                            float wu = tau < 0.05f ? tau * (0.5f - tau * (1.0f / 3.0f - tau * 0.125f)) : (1.0f - e) / tau - e;
-                            float wx = (1.0f - e) - wu;
-                            if (su <= 0.0f) wx += wu, wu = 0.0f; // nothing upstream: the source is Sx's
-                            if (sx <= 0.0f) wu += wx, wx = 0.0f; // nothing here: S(u)'s
-                            float bq[4], cq[4];
-                            // Each neighbour's share wu · w σ / su. With su normal, wu / su ≤ 1 / FLT_MIN
-                            // is finite and one division serves the four; with su denormal it can
-                            // overflow (and ∞ · 0 at an empty neighbour is NaN), so each share is
-                            // divided first, at most 1.
-                            if (su >= std::numeric_limits<float>::min()) {
-                                const float r = wu / su;
-                                for (int q = 0; q < 4; ++q) bq[q] = r * (t.w4[q] * prevSigma[n4[q]]);
-                            } else {
-                                for (int q = 0; q < 4; ++q) bq[q] = su > 0.0f ? wu * (t.w4[q] * prevSigma[n4[q]] / su) : 0.0f;
-                            }
-                            for (int q = 0; q < 4; ++q) cq[q] = e * t.w4[q];
-                            const std::size_t w = std::size_t(C);
-                            gatherStep(C, wx, bq, cq, sxv, &prevSrc[n4[0] * w], &prevSrc[n4[1] * w], &prevSrc[n4[2] * w], &prevSrc[n4[3] * w],
-                                       &t.prev[n4[0] * w], &t.prev[n4[1] * w], &t.prev[n4[2] * w], &t.prev[n4[3] * w], out);
-                        }
+                        const float tau = 0.5f * (sx + su) * s.step;
+                        float* out = &t.cur[cell];
+                        out[0] = C == 0 ? std::exp(-tau) * tu : tu + tau;
                         outs[j] = out;
                     }
                     visit(vi, outs);
