@@ -99,33 +99,40 @@ TEST(CloudTransfer, DirectMatchesTheSphereClosedForm) {
 }
 
 // The volume furnace: albedo 1 under uniform radiance 1 scatters radiance 1 everywhere, at
-// any optical depth (σR = 2 here: paths scatter several times). Converged to 1e-4, the
-// interior must read 1 within kFurnace = 0.5% (measured 0.02% after 25 bounces: the sweeps
-// conserve energy exactly, so what remains is the truncated tail of the series), and nowhere
-// more than 1 + 1e-4 (no energy created).
+// any optical depth (σR = 2 here: paths scatter several times), and through empty gaps inside
+// the medium too (the second medium: the sphere cut by empty slots, where each sweep steps out
+// of the medium and back in). Converged to 1e-4, the interior must read 1 within kFurnace =
+// 0.5% (measured 0.02% after 25 and 19 bounces: the sweeps conserve energy exactly, so what remains is
+// the truncated tail of the series), and nowhere more than 1 + 1e-4 (no energy created).
 TEST(CloudTransfer, FurnaceConvergesToTheLighting) {
     constexpr double kFurnace = 0.005;
-    const cloud::Medium m = cloud::homogeneousSphere(25, 1.0, 2.0, 1.0);
-    cloud::TransferOptions o;
-    o.order = 1;
-    o.maxBounces = 200;
-    o.tolerance = 1e-4;
-    cloud::TransferReport rep;
-    const cloud::TransferField f = cloud::precomputeTransfer(m, o, rep);
-    EXPECT_TRUE(rep.converged);
-    std::vector<float> J;
-    cloud::relight(f, uniformLight(1, 1.0), J);
-    double worst = 0.0, maxJ = 0.0;
-    for (std::size_t a = 0; a < f.active.size(); ++a) {
-        const std::size_t vi = f.active[a];
-        maxJ = std::max(maxJ, double(J[3 * vi]));
-        if (m.density[vi] >= 1.0f) worst = std::max(worst, std::abs(double(J[3 * vi]) - 1.0));
+    cloud::Medium slotted = cloud::homogeneousSphere(25, 1.0, 2.0, 1.0);
+    for (std::size_t i = 0; i < slotted.voxelCount(); ++i)
+        if (slotted.coord(i).x % 5 == 0 || slotted.coord(i).y == 12) slotted.density[i] = 0.0f;
+    const cloud::Medium media[] = {cloud::homogeneousSphere(25, 1.0, 2.0, 1.0), slotted};
+    for (const cloud::Medium& m : media) {
+        cloud::TransferOptions o;
+        o.order = 1;
+        o.maxBounces = 200;
+        o.tolerance = 1e-4;
+        cloud::TransferReport rep;
+        const cloud::TransferField f = cloud::precomputeTransfer(m, o, rep);
+        EXPECT_TRUE(rep.converged);
+        std::vector<float> J;
+        cloud::relight(f, uniformLight(1, 1.0), J);
+        double worst = 0.0, maxJ = 0.0;
+        for (std::size_t a = 0; a < f.active.size(); ++a) {
+            const std::size_t vi = f.active[a];
+            maxJ = std::max(maxJ, double(J[3 * vi]));
+            if (m.density[vi] >= 1.0f) worst = std::max(worst, std::abs(double(J[3 * vi]) - 1.0));
+        }
+        std::printf("furnace%s: %zu bounces, interior |J - 1| <= %.4f, max J %.6f\n", &m == &media[1] ? " with slots" : "",
+                    rep.bounces.size() - 1, worst, maxJ);
+        EXPECT_LT(worst, kFurnace);
+        EXPECT_LE(maxJ, 1.0 + 1e-4);
+        // Each bounce adds less than the one before (albedo 1: geometric decay by escape).
+        for (std::size_t b = 2; b < rep.bounces.size(); ++b) EXPECT_LT(rep.bounces[b].added, rep.bounces[b - 1].added);
     }
-    std::printf("furnace: %zu bounces, interior |J - 1| <= %.4f, max J %.6f\n", rep.bounces.size() - 1, worst, maxJ);
-    EXPECT_LT(worst, kFurnace);
-    EXPECT_LE(maxJ, 1.0 + 1e-4);
-    // Each bounce adds less than the one before (albedo 1: geometric decay by escape).
-    for (std::size_t b = 2; b < rep.bounces.size(); ++b) EXPECT_LT(rep.bounces[b].added, rep.bounces[b - 1].added);
 }
 
 // Bounces run to the tolerance, not to the cap (issue 19): at albedo 0.99 a bounce shrinks the
