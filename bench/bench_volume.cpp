@@ -5,7 +5,9 @@
 //     BM_MemoryBandwidth and against a plain streaming sum over the same array
 //     (BM_ReadTransfer); a relight is bandwidth-bound;
 //   * precompute time against resolution (the procedural cloud at 64³ and 128³, the Disney
-//     cloud at 1/16 when ../shared/data has it), per bounce and for the direct transfer;
+//     cloud at 1/16 when ../shared/data has it), per bounce and for the direct transfer; a
+//     bounce of the Disney cloud against the sweep of the start of issue 19, in the same
+//     iteration (BM_BounceDisneyVsIssueStart);
 //   * render time of a 512² frame; the ray march over the Disney cloud at 128² and 1920×1080,
 //     with and without skipping empty bricks, against OpenVDB's VolumeRayIntersector finding
 //     the same rays' active intervals (BM_VdbIntervalsDisney), and with the sun's single
@@ -17,6 +19,7 @@
 // Run: build/bin/bench_volume --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //      build/bin/bench_volume --study
 #include "bench_main.h"
+#include "cloud_sweep_baseline.h"
 #include "machine_limits.h"
 #include "test_data.h"
 
@@ -34,6 +37,7 @@
 
 #include <glm/geometric.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -104,6 +108,19 @@ void BM_ReadTransfer(benchmark::State& state) {
 }
 BENCHMARK(BM_ReadTransfer)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond)->Iterations(10);
 
+// The Disney cloud at 1/16 from ../shared/data, loaded once, at density scale 1 (the CLI's
+// default for files); null when the data is not there.
+const cloud::Medium* disneyCloud() {
+    static const std::optional<cloud::Medium> m = []() -> std::optional<cloud::Medium> {
+        const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb");
+        if (!file) return std::nullopt;
+        cloud::Medium c = cloud::loadMedium(*file);
+        c.densityScale = 1.0;
+        return c;
+    }();
+    return m ? &*m : nullptr;
+}
+
 void precompute(benchmark::State& state, const cloud::Medium& m, int bounces, int sweepGroup = cloud::kMaxSweepGroup) {
     cloud::TransferOptions o;
     o.order = 4;
@@ -131,16 +148,63 @@ BENCHMARK(BM_PrecomputeProcedural)->Arg(64)->Arg(128)->Unit(benchmark::kSecond)-
 // Argument: TransferOptions::sweepGroup; 1 sweeps one direction at a time, the baseline of
 // Note [Sweep groups] in the same run.
 void BM_PrecomputeDisney(benchmark::State& state) {
-    const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb");
-    if (!file) {
+    const cloud::Medium* disney = disneyCloud();
+    if (!disney) {
         state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
         return;
     }
-    cloud::Medium m = cloud::loadMedium(*file);
+    cloud::Medium m = *disney;
     m.densityScale = 0.05;
     precompute(state, m, 2, int(state.range(0)));
 }
 BENCHMARK(BM_PrecomputeDisney)->ArgName("sweep_group")->Arg(1)->Arg(8)->Unit(benchmark::kSecond)->Iterations(1);
+
+// The sweep against the one nimbus had when issue 19 was filed (bench/cloud_sweep_baseline.h,
+// one direction at a time over the whole box), one bounce each of the Disney cloud at 1/16,
+// order 4, 64 directions, from the same direct transfer, in the same iteration: counters
+// bounce_s (precomputeTransfer's first bounce), issue_start_bounce_s and their ratio speedup;
+// max_difference, the largest difference between the two bounces over their largest value,
+// shows they compute the same thing (float rounding and expNegative only).
+void BM_BounceDisneyVsIssueStart(benchmark::State& state) {
+    const cloud::Medium* disney = disneyCloud();
+    if (!disney) {
+        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
+        return;
+    }
+    cloud::Medium m = *disney;
+    m.densityScale = 0.05;
+    cloud::TransferOptions o;
+    o.order = 4;
+    o.tolerance = 0.0;
+    o.maxBounces = 0;
+    cloud::TransferReport rep;
+    const cloud::TransferField direct = cloud::precomputeTransfer(m, o, rep);
+    const int n = o.order * o.order;
+    std::vector<float> last(direct.active.size() * std::size_t(n));
+    for (std::size_t a = 0; a < direct.active.size(); ++a)
+        for (int k = 0; k < n; ++k) last[a * std::size_t(n) + std::size_t(k)] = direct.transfer[direct.at(a, k)];
+    o.maxBounces = 1;
+    double current = 0.0, start = 0.0, difference = 0.0;
+    for (auto _ : state) {
+        const std::vector<float> next = bench::baseline::bounce(m, o.order, rep.directions, last, start);
+        const cloud::TransferField f = cloud::precomputeTransfer(m, o, rep);
+        current = rep.bounces.at(1).seconds;
+        double largest = 0.0, worst = 0.0;
+        for (std::size_t a = 0; a < f.active.size(); ++a)
+            for (int k = 0; k < n; ++k) {
+                const double b = double(f.transfer[f.at(a, k)]) - double(last[a * std::size_t(n) + std::size_t(k)]);
+                largest = std::max(largest, std::abs(b));
+                worst = std::max(worst, std::abs(b - double(next[a * std::size_t(n) + std::size_t(k)])));
+            }
+        difference = worst / largest;
+    }
+    state.counters["bounce_s"] = current;
+    state.counters["issue_start_bounce_s"] = start;
+    state.counters["speedup"] = start / current;
+    state.counters["max_difference"] = difference;
+    state.counters["bounce_ns_per_voxel_direction"] = 1e9 * current / (double(rep.activeVoxels) * rep.directions);
+}
+BENCHMARK(BM_BounceDisneyVsIssueStart)->Unit(benchmark::kSecond)->Iterations(1)->UseRealTime();
 
 void BM_Render512(benchmark::State& state) {
     cloud::TransferOptions o;
@@ -154,22 +218,6 @@ void BM_Render512(benchmark::State& state) {
 }
 BENCHMARK(BM_Render512)->Unit(benchmark::kMillisecond);
 
-// The ray march over the Disney cloud at 1/16 (density scale 1, the CLI's default for files),
-// with and without skipping empty bricks (the same image), against OpenVDB's hierarchical DDA
-// (tools::VolumeRayIntersector) over the same density grid: it only finds each camera ray's
-// intervals of active voxels, the empty-space skipping alone, without shading them.
-// Counter: pixels_per_s (2 threads). Arguments: width, height.
-const cloud::Medium* disneyCloud() {
-    static const std::optional<cloud::Medium> m = []() -> std::optional<cloud::Medium> {
-        const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb");
-        if (!file) return std::nullopt;
-        cloud::Medium c = cloud::loadMedium(*file);
-        c.densityScale = 1.0;
-        return c;
-    }();
-    return m ? &*m : nullptr;
-}
-
 // The Disney cloud as a field of g = 0.85, for the sun's single scattering.
 cloud::TransferField disneyField(const cloud::Medium& m) {
     cloud::TransferField f;
@@ -178,6 +226,11 @@ cloud::TransferField disneyField(const cloud::Medium& m) {
     return f;
 }
 
+// The ray march over the Disney cloud at 1/16 (density scale 1, the CLI's default for files),
+// with and without skipping empty bricks (the same image), against OpenVDB's hierarchical DDA
+// (tools::VolumeRayIntersector) over the same density grid: it only finds each camera ray's
+// intervals of active voxels, the empty-space skipping alone, without shading them.
+// Counter: pixels_per_s (2 threads). Arguments: width, height.
 void marchDisney(benchmark::State& state, bool skip, bool sun) {
     const cloud::Medium* m = disneyCloud();
     if (!m) {
