@@ -22,9 +22,11 @@
 #include <glm/geometric.hpp>
 #include <glm/vector_relational.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <limits>
 
 using namespace nimbus;
 
@@ -906,4 +908,52 @@ TEST(CloudRender, SunCorrectionIsStableAtTheExtremes) {
                     for (float v : img) ASSERT_TRUE(std::isfinite(v) && v >= 0.0f) << tauPerVoxel << " " << albedo << " " << g;
                 }
             }
+}
+
+// The sun's optical depth sweep (sunScattering()) in a box filled with a homogeneous medium,
+// against the closed form: with the medium ending half a voxel beyond the outermost centres
+// (the box faces), a voxel k whole steps from the face towards the sun along an axis or a
+// diagonal (where the upstream point is a voxel centre, so interpolation is exact) is
+// σ_t Δ (k + ½) deep, Δ = h or h√3, σ_t the true medium's (the similarity relation undone:
+// a = a' / (1 − g + a' g), σ_t = σ_t' / (1 − a g)). Within kRound = 1e-5 (float sums of at most
+// 14 steps; measured below 1e-6), on a box of three different sides so that the axes cannot
+// be confused.
+TEST(CloudRender, SunOpticalDepthIsExactInAHomogeneousBox) {
+    constexpr double kRound = 1e-5;
+    cloud::Medium m;
+    m.dims = {12, 10, 14};
+    m.voxelSize = 0.1;
+    m.densityScale = 5.0;
+    m.albedo = 0.9;
+    m.density.assign(m.voxelCount(), 1.0f);
+    cloud::TransferField f;
+    f.medium = m;
+    f.g = 0.5;
+    const double a = m.albedo / (1.0 - f.g + m.albedo * f.g), sigma = 5.0 / (1.0 - a * f.g);
+    std::vector<glm::ivec3> suns;
+    for (int axis = 0; axis < 3; ++axis)
+        for (int s : {-1, 1}) {
+            glm::ivec3 d(0);
+            d[axis] = s;
+            suns.push_back(d);
+        }
+    for (int sx : {-1, 1})
+        for (int sy : {-1, 1}) suns.push_back({sx, sy, 1}), suns.push_back({sx, sy, -1});
+    double worst = 0.0;
+    for (const glm::ivec3& s : suns) {
+        const cloud::SunScattering sun = cloud::sunScattering(f, {glm::dvec3(s), glm::dvec3(1.0)});
+        EXPECT_NEAR(sun.extinctionScale * 5.0, sigma, 1e-12);
+        const bool diagonal = s.x != 0 && s.y != 0 && s.z != 0;
+        const double step = m.voxelSize * (diagonal ? std::sqrt(3.0) : 1.0);
+        for (std::size_t i = 0; i < m.voxelCount(); ++i) {
+            const glm::ivec3 p = m.coord(i);
+            int k = std::numeric_limits<int>::max();
+            for (int ax = 0; ax < 3; ++ax)
+                if (s[ax] != 0) k = std::min(k, s[ax] > 0 ? m.dims[ax] - 1 - p[ax] : p[ax]);
+            const double expected = sigma * step * (k + 0.5);
+            worst = std::max(worst, std::abs(double(sun.opticalDepth[i]) - expected) / expected);
+        }
+        ASSERT_LE(worst, kRound) << "sun towards " << s.x << "," << s.y << "," << s.z;
+    }
+    std::printf("sun optical depth in a homogeneous box: worst relative error %.2e\n", worst);
 }
