@@ -161,22 +161,30 @@ struct Span {
 };
 
 // Per major axis a (rows along (a + 1) % 3, indexed by layer along a and row along
-// (a + 2) % 3): the span of the row's voxels with extinction. Note [Rows downstream].
+// (a + 2) % 3): the span of the row's voxels with extinction. Note [Rows downstream]. Only the
+// axes in `axes` (bit a for axis a) are filled; a sweep reads its major axis's alone.
 struct RowSpans {
     std::vector<Span> active[3];
 };
 
-RowSpans rowSpans(const Medium& m, const std::vector<float>& sigma) {
+RowSpans rowSpans(const Medium& m, const std::vector<float>& sigma, unsigned axes = 7u) {
     RowSpans r;
-    for (int a = 0; a < 3; ++a) {
-        const int b = (a + 1) % 3, c = (a + 2) % 3;
-        r.active[a].assign(std::size_t(m.dims[a]) * std::size_t(m.dims[c]), Span{});
-        for (std::size_t i = 0; i < sigma.size(); ++i)
-            if (sigma[i] > 0.0f) {
-                const glm::ivec3 p = m.coord(i);
-                r.active[a][std::size_t(p[a]) * std::size_t(m.dims[c]) + std::size_t(p[c])].add(p[b], p[b]);
+    const glm::ivec3 d = m.dims;
+    for (int a = 0; a < 3; ++a)
+        if (axes & (1u << a)) r.active[a].assign(std::size_t(d[a]) * std::size_t(d[(a + 2) % 3]), Span{});
+    // In the dense order (x fastest), one pass for all the axes asked for.
+    std::size_t i = 0;
+    for (int z = 0; z < d.z; ++z)
+        for (int y = 0; y < d.y; ++y)
+            for (int x = 0; x < d.x; ++x, ++i) {
+                if (!(sigma[i] > 0.0f)) continue;
+                const int p[3] = {x, y, z};
+                for (int a = 0; a < 3; ++a) {
+                    if (!(axes & (1u << a))) continue;
+                    const int b = (a + 1) % 3, c = (a + 2) % 3;
+                    r.active[a][std::size_t(p[a]) * std::size_t(d[c]) + std::size_t(p[c])].add(p[b], p[b]);
+                }
             }
-    }
     return r;
 }
 
@@ -687,7 +695,8 @@ SunScattering sunScattering(const TransferField& f, const DeltaSun& sun) {
     std::vector<float> sigma(m.voxelCount());
     for (std::size_t i = 0; i < sigma.size(); ++i) sigma[i] = float(m.extinction(i) * out.extinctionScale);
     out.opticalDepth.assign(m.voxelCount(), 0.0f);
-    runSweep(m, sigma, rowSpans(m, sigma), makeSweep(out.sun.direction, m.voxelSize), kOpticalDepth, nullptr,
+    const Sweep sweep = makeSweep(out.sun.direction, m.voxelSize);
+    runSweep(m, sigma, rowSpans(m, sigma, 1u << sweep.major), sweep, kOpticalDepth, nullptr,
              [&](std::size_t vi, const float* tau) { out.opticalDepth[vi] = tau[0]; });
     return out;
 }
