@@ -145,6 +145,22 @@ __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) vo
     }
 }
 
+// One row span of one sweep's transmittance (transmittance: Tr(x) = e^{−τ} Tr(u)) or optical
+// depth (τ(x) = τ(u) + τ), τ the step's (Note [Sweeps]); pointers and offsets as gatherRow()'s,
+// one value a cell. A plain loop over the span, so that it vectorises.
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void depthRow(
+    bool transmittance, int count, float step, const std::ptrdiff_t* off4, const float* w4, const float* __restrict sigmaPrev,
+    const float* __restrict sigmaCur, const float* __restrict prev, float* __restrict cur) {
+    const std::ptrdiff_t o0 = off4[0], o1 = off4[1], o2 = off4[2], o3 = off4[3];
+    const float w0 = w4[0], w1 = w4[1], w2 = w4[2], w3 = w4[3];
+    for (int i = 0; i < count; ++i) {
+        const float su = w0 * sigmaPrev[i + o0] + w1 * sigmaPrev[i + o1] + w2 * sigmaPrev[i + o2] + w3 * sigmaPrev[i + o3];
+        const float tu = w0 * prev[i + o0] + w1 * prev[i + o1] + w2 * prev[i + o2] + w3 * prev[i + o3];
+        const float tau = 0.5f * (sigmaCur[i] + su) * step;
+        cur[i] = transmittance ? expNegative(tau) * tu : tu + tau;
+    }
+}
+
 // t += c · g over n channels; the sweep's layer buffer g is not the accumulator t.
 inline void addScaled(int n, float c, const float* __restrict g, float* __restrict t) {
     for (int k = 0; k < n; ++k) t[k] += c * g[k];
@@ -280,7 +296,7 @@ void runSweeps(const Medium& m, const std::vector<float>& sigma, const RowSpans&
     for (int li = 0; li < layers; ++li) {
         const int layer = s0.sign > 0 ? layers - 1 - li : li; // against the light
         tbb::parallel_for(tbb::blocked_range<int>(0, nc), [&](const tbb::blocked_range<int>& rows) {
-            std::vector<std::size_t> rowIndex; // the dense index of each voxel of the hull (gathers)
+            std::vector<std::size_t> rowIndex; // the dense index of each voxel of the hull
             std::vector<float> scratch;        // gatherRow()'s coefficients
             for (int ic = rows.begin(); ic < rows.end(); ++ic) {
                 const std::size_t row = std::size_t(ic) + 1;
@@ -313,64 +329,37 @@ void runSweeps(const Medium& m, const std::vector<float>& sigma, const RowSpans&
                     if (C > 0) std::fill_n(curSrc.begin() + std::ptrdiff_t(c0 * std::size_t(C)), std::size_t(nb) * std::size_t(C), 0.0f);
                 }
                 curZero[row] = !hasDensity;
-                auto voxelIndex = [&](int ib) {
+                // The layer's extinction (and source) for the hull, then each sweep's span as a
+                // row (gatherRow(), depthRow()), then the visits, voxel by voxel.
+                const std::size_t len = std::size_t(hull.hi - hull.lo + 1), w = std::size_t(width);
+                rowIndex.resize(len);
+                for (int ib = hull.lo; ib <= hull.hi; ++ib) {
                     glm::ivec3 p;
                     p[s0.major] = layer;
                     p[s0.b] = ib;
                     p[s0.c] = ic;
-                    return m.index(p);
-                };
-                if (C > 0) {
-                    // Gathers: the layer's extinction and source for the hull, then each sweep's
-                    // span as a row (gatherRow()), then the visits, voxel by voxel.
-                    const std::size_t len = std::size_t(hull.hi - hull.lo + 1), w = std::size_t(C);
-                    rowIndex.resize(len);
-                    scratch.resize(3 * len);
-                    for (int ib = hull.lo; ib <= hull.hi; ++ib) {
-                        const std::size_t vi = voxelIndex(ib), cell = row * pitch + std::size_t(ib) + 1;
-                        rowIndex[std::size_t(ib - hull.lo)] = vi;
-                        curSigma[cell] = sigma[vi];
-                        std::copy_n(source->data() + vi * w, C, curSrc.begin() + std::ptrdiff_t(cell * w));
-                    }
-                    for (std::size_t j = 0; j < G; ++j) {
-                        if (computed[j].empty()) continue;
-                        const std::size_t c0 = row * pitch + std::size_t(computed[j].lo) + 1;
-                        gatherRow(C, computed[j].hi - computed[j].lo + 1, group[j].step, st[j].off4, st[j].w4, prevSigma.data() + c0,
-                                  curSigma.data() + c0, prevSrc.data() + c0 * w, curSrc.data() + c0 * w, st[j].prev.data() + c0 * w,
-                                  st[j].cur.data() + c0 * w, scratch.data());
-                    }
-                    for (int ib = hull.lo; ib <= hull.hi; ++ib) {
-                        const std::size_t cell = row * pitch + std::size_t(ib) + 1;
-                        const float* outs[kMaxGroup];
-                        for (std::size_t j = 0; j < G; ++j)
-                            outs[j] = ib < computed[j].lo || ib > computed[j].hi ? nullptr : st[j].cur.data() + cell * w;
-                        visit(rowIndex[std::size_t(ib - hull.lo)], outs);
-                    }
-                    continue;
+                    const std::size_t vi = m.index(p), cell = row * pitch + std::size_t(ib) + 1;
+                    rowIndex[std::size_t(ib - hull.lo)] = vi;
+                    curSigma[cell] = sigma[vi];
+                    if (C > 0) std::copy_n(source->data() + vi * w, C, curSrc.begin() + std::ptrdiff_t(cell * w));
+                }
+                if (C > 0) scratch.resize(3 * len);
+                for (std::size_t j = 0; j < G; ++j) {
+                    if (computed[j].empty()) continue;
+                    const std::size_t c0 = row * pitch + std::size_t(computed[j].lo) + 1;
+                    const int count = computed[j].hi - computed[j].lo + 1;
+                    if (C > 0)
+                        gatherRow(C, count, group[j].step, st[j].off4, st[j].w4, prevSigma.data() + c0, curSigma.data() + c0, prevSrc.data() + c0 * w,
+                                  curSrc.data() + c0 * w, st[j].prev.data() + c0 * w, st[j].cur.data() + c0 * w, scratch.data());
+                    else
+                        depthRow(C == 0, count, group[j].step, st[j].off4, st[j].w4, prevSigma.data() + c0, curSigma.data() + c0,
+                                 st[j].prev.data() + c0, st[j].cur.data() + c0);
                 }
                 for (int ib = hull.lo; ib <= hull.hi; ++ib) {
-                    const std::size_t vi = voxelIndex(ib);
                     const std::size_t cell = row * pitch + std::size_t(ib) + 1;
-                    const float sx = sigma[vi];
-                    curSigma[cell] = sx;
                     const float* outs[kMaxGroup];
-                    for (std::size_t j = 0; j < G; ++j) {
-                        outs[j] = nullptr;
-                        if (ib < computed[j].lo || ib > computed[j].hi) continue;
-                        State& t = st[j];
-                        const Sweep& s = group[j];
-                        float su = 0.0f, tu = 0.0f;
-                        for (int q = 0; q < 4; ++q) {
-                            const std::size_t nq = std::size_t(std::ptrdiff_t(cell) + t.off4[q]);
-                            su += t.w4[q] * prevSigma[nq];
-                            tu += t.w4[q] * t.prev[nq];
-                        }
-                        const float tau = 0.5f * (sx + su) * s.step;
-                        float* out = &t.cur[cell];
-                        out[0] = C == 0 ? std::exp(-tau) * tu : tu + tau;
-                        outs[j] = out;
-                    }
-                    visit(vi, outs);
+                    for (std::size_t j = 0; j < G; ++j) outs[j] = ib < computed[j].lo || ib > computed[j].hi ? nullptr : st[j].cur.data() + cell * w;
+                    visit(rowIndex[std::size_t(ib - hull.lo)], outs);
                 }
             }
         });
