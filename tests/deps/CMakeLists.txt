@@ -24,10 +24,11 @@ endforeach()
 
 # GLFW needs a display: run it under Xvfb (Mesa llvmpipe) when xvfb-run exists. The leak
 # checker is off for it: Mesa's and X11's one-time allocations are not ours to free.
+# -noreset as for test_viz (tests/viz/CMakeLists.txt).
 find_program(XVFB_RUN xvfb-run)
 if(XVFB_RUN)
   add_test(NAME deps.GlfwSmoke.OpensAWindowUnderXvfb
-           COMMAND ${XVFB_RUN} -a -s "-screen 0 640x480x24" $<TARGET_FILE:smoke_glfw>)
+           COMMAND ${XVFB_RUN} -a -s "-screen 0 640x480x24 -noreset" $<TARGET_FILE:smoke_glfw>)
   set_tests_properties(deps.GlfwSmoke.OpensAWindowUnderXvfb PROPERTIES
                        ENVIRONMENT "ASAN_OPTIONS=detect_leaks=0;LIBGL_ALWAYS_SOFTWARE=1" TIMEOUT 120)
 else()

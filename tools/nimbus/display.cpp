@@ -69,7 +69,9 @@ std::string startXvfb(const std::string& who, int width, int height) {
             ::dup2(null, STDOUT_FILENO);
             ::dup2(null, STDERR_FILENO);
         }
-        const char* argv[] = {"Xvfb", "-displayfd", fdArg.c_str(), "-screen", "0", screen.c_str(), "-nolisten", "tcp", nullptr};
+        // -noreset: without it the server resets when its last client disconnects, dropping a
+        // window that connects during the reset (a command that renders one window after another).
+        const char* argv[] = {"Xvfb", "-displayfd", fdArg.c_str(), "-screen", "0", screen.c_str(), "-nolisten", "tcp", "-noreset", nullptr};
         ::execvp("Xvfb", const_cast<char* const*>(argv));
         ::_exit(127);
     }
