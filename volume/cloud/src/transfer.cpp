@@ -329,6 +329,7 @@ void runSweeps(const Medium& m, const std::vector<float>& sigma, const RowSpans&
                     if (C > 0) std::fill_n(curSrc.begin() + std::ptrdiff_t(c0 * std::size_t(C)), std::size_t(nb) * std::size_t(C), 0.0f);
                 }
                 curZero[row] = !hasDensity;
+                if (hull.empty()) continue; // every sweep that needs the row has only outside values there
                 // The layer's extinction (and source) for the hull, then each sweep's span as a
                 // row (gatherRow(), depthRow()), then the visits, voxel by voxel.
                 const std::size_t len = std::size_t(hull.hi - hull.lo + 1), w = std::size_t(width);
