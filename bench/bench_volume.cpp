@@ -109,8 +109,8 @@ void BM_ReadTransfer(benchmark::State& state) {
 BENCHMARK(BM_ReadTransfer)->Arg(128)->Arg(256)->Unit(benchmark::kMillisecond)->Iterations(10);
 
 // The Disney cloud at 1/16 from ../shared/data, loaded once, at density scale 1 (the CLI's
-// default for files); null when the data is not there.
-const cloud::Medium* disneyCloud() {
+// default for files); null, and the benchmark skipped, when the data is not there.
+const cloud::Medium* disneyCloud(benchmark::State& state) {
     static const std::optional<cloud::Medium> m = []() -> std::optional<cloud::Medium> {
         const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb");
         if (!file) return std::nullopt;
@@ -118,8 +118,13 @@ const cloud::Medium* disneyCloud() {
         c.densityScale = 1.0;
         return c;
     }();
+    if (!m) state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
     return m ? &*m : nullptr;
 }
+
+// The Disney cloud thinned to 0.17 optical depths per voxel, where the transfer is accurate
+// (density scale 0.05), for the precompute's timings.
+constexpr double kThinDisneyDensityScale = 0.05;
 
 void precompute(benchmark::State& state, const cloud::Medium& m, int bounces, int sweepGroup = cloud::kMaxSweepGroup) {
     cloud::TransferOptions o;
@@ -148,13 +153,10 @@ BENCHMARK(BM_PrecomputeProcedural)->Arg(64)->Arg(128)->Unit(benchmark::kSecond)-
 // Argument: TransferOptions::sweepGroup; 1 sweeps one direction at a time, the baseline of
 // Note [Sweep groups] in the same run.
 void BM_PrecomputeDisney(benchmark::State& state) {
-    const cloud::Medium* disney = disneyCloud();
-    if (!disney) {
-        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
-        return;
-    }
+    const cloud::Medium* disney = disneyCloud(state);
+    if (!disney) return;
     cloud::Medium m = *disney;
-    m.densityScale = 0.05;
+    m.densityScale = kThinDisneyDensityScale;
     precompute(state, m, 2, int(state.range(0)));
 }
 BENCHMARK(BM_PrecomputeDisney)->ArgName("sweep_group")->Arg(1)->Arg(8)->Unit(benchmark::kSecond)->Iterations(1);
@@ -166,13 +168,10 @@ BENCHMARK(BM_PrecomputeDisney)->ArgName("sweep_group")->Arg(1)->Arg(8)->Unit(ben
 // max_difference, the largest difference between the two bounces over their largest value,
 // shows they compute the same thing (float rounding and expNegative only).
 void BM_BounceDisneyVsIssueStart(benchmark::State& state) {
-    const cloud::Medium* disney = disneyCloud();
-    if (!disney) {
-        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
-        return;
-    }
+    const cloud::Medium* disney = disneyCloud(state);
+    if (!disney) return;
     cloud::Medium m = *disney;
-    m.densityScale = 0.05;
+    m.densityScale = kThinDisneyDensityScale;
     cloud::TransferOptions o;
     o.order = 4;
     o.tolerance = 0.0;
@@ -232,11 +231,8 @@ cloud::TransferField disneyField(const cloud::Medium& m) {
 // intervals of active voxels, the empty-space skipping alone, without shading them.
 // Counter: pixels_per_s (2 threads). Arguments: width, height.
 void marchDisney(benchmark::State& state, bool skip, bool sun) {
-    const cloud::Medium* m = disneyCloud();
-    if (!m) {
-        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
-        return;
-    }
+    const cloud::Medium* m = disneyCloud(state);
+    if (!m) return;
     const std::vector<float> radiance(m->voxelCount() * 3, 1.0f); // the march's cost does not depend on J
     const cloud::Camera cam = cloud::defaultCamera(*m, int(state.range(0)), int(state.range(1)));
     cloud::MarchOptions o;
@@ -259,11 +255,8 @@ BENCHMARK(BM_MarchDisneySun)->Args({128, 128})->Args({1920, 1080})->Unit(benchma
 // against BM_MemoryBandwidth: box_GBps counts 8 bytes a box voxel (its extinction read, its
 // optical depth written), the least a pass over the box moves.
 void BM_SunSweepDisney(benchmark::State& state) {
-    const cloud::Medium* m = disneyCloud();
-    if (!m) {
-        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
-        return;
-    }
+    const cloud::Medium* m = disneyCloud(state);
+    if (!m) return;
     const cloud::TransferField f = disneyField(*m);
     for (auto _ : state) benchmark::DoNotOptimize(cloud::sunScattering(f, cloud::builtInSun()).opticalDepth.data());
     state.counters["box_voxels_per_s"] = benchmark::Counter(double(m->voxelCount()), benchmark::Counter::kIsIterationInvariantRate);
@@ -272,11 +265,8 @@ void BM_SunSweepDisney(benchmark::State& state) {
 BENCHMARK(BM_SunSweepDisney)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_VdbIntervalsDisney(benchmark::State& state) {
-    const cloud::Medium* m = disneyCloud();
-    if (!m) {
-        state.SkipWithError("../shared/data/volumes/wdas_cloud not present");
-        return;
-    }
+    const cloud::Medium* m = disneyCloud(state);
+    if (!m) return;
     openvdb::initialize();
     openvdb::FloatGrid::Ptr grid = openvdb::FloatGrid::create(0.0f);
     openvdb::math::Transform::Ptr xform = openvdb::math::Transform::createLinearTransform(m->voxelSize);
@@ -332,7 +322,7 @@ void forwardScatteringStudy() {
     const sh::RadianceSH sky = cloud::builtInSky(1, false);
     for (const double g : {0.0, 0.5, 0.85}) {
         cloud::Medium m = cloud::loadMedium(*file);
-        m.densityScale = 0.05;
+        m.densityScale = kThinDisneyDensityScale;
         m.albedo = 0.9;
         m.g = g;
         cloud::TransferOptions o;
@@ -389,7 +379,7 @@ void study() {
     }
     if (const auto file = test::sharedData("volumes/wdas_cloud/wdas_cloud_sixteenth.vdb")) {
         cloud::Medium m = cloud::loadMedium(*file);
-        m.densityScale = 0.05;
+        m.densityScale = kThinDisneyDensityScale;
         m.albedo = 0.9;
         std::vector<glm::ivec3> pts;
         SplitMix64 rng(4);
